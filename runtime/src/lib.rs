@@ -1,1 +1,3 @@
+//! grasp runtime: symbolic executor, trajectories and metrics.
 
+pub mod metrics;

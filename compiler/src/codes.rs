@@ -1,0 +1,271 @@
+//! The stable diagnostic codes, their severities and their long
+//! explanations (`grasp explain CODE`).
+//!
+//! Groups: `E01xx` syntax and import, `E02xx` names and types. A code, once
+//! published, keeps its meaning; retired codes are not reused.
+
+use crate::diagnostic::Severity;
+
+macro_rules! codes {
+    ($( $variant:ident = $code:literal, $sev:ident, $title:literal, $explain:literal; )*) => {
+        /// A stable diagnostic code.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Code { $( $variant, )* }
+
+        impl Code {
+            pub const ALL: &'static [Code] = &[ $( Code::$variant, )* ];
+
+            pub fn as_str(self) -> &'static str {
+                match self { $( Code::$variant => $code, )* }
+            }
+
+            pub fn severity(self) -> Severity {
+                match self { $( Code::$variant => Severity::$sev, )* }
+            }
+
+            /// One line: what the code means.
+            pub fn title(self) -> &'static str {
+                match self { $( Code::$variant => $title, )* }
+            }
+
+            /// The long explanation with an example, as `grasp explain` prints it.
+            pub fn explanation(self) -> &'static str {
+                match self { $( Code::$variant => $explain, )* }
+            }
+
+            pub fn parse(s: &str) -> Option<Code> {
+                let s = s.trim().to_ascii_uppercase();
+                Code::ALL.iter().copied().find(|c| c.as_str() == s)
+            }
+        }
+    };
+}
+
+codes! {
+    Syntax = "E0101", Error, "syntax error",
+"The text does not follow the grammar of grasp. The message says what the
+parser expected at the marked position, in words.
+
+Example:
+
+    plan {
+      1: pick red_block
+      2 place red_block top blue_block   // `:` missing after the step number
+    }
+
+Fix: write `2: place red_block top blue_block`.";
+
+    InvalidUtf8 = "E0102", Error, "file is not valid UTF-8",
+"grasp sources and task files are UTF-8 text. The marked byte starts a
+sequence that is not UTF-8 (a binary file, or text saved in Latin-1 or
+UTF-16). Re-save the file as UTF-8.";
+
+    EmptyInput = "E0103", Error, "empty input",
+"The file contains no program: it is empty or holds only whitespace and
+comments. A grasp program has at least one item (`scene`, `plan`, `code`,
+`demo`, or a declaration); a task JSON file has at least an object.";
+
+    TooDeep = "E0104", Error, "nesting too deep",
+"Brackets, operators or JSON values are nested more deeply than grasp
+accepts (64 levels for source, 128 for JSON). No real task program needs
+this much nesting; the file is probably generated wrongly. The marked
+position is where the limit was crossed.";
+
+    BadLiteral = "E0105", Error, "invalid literal",
+"A number or string literal cannot be read: a step number too large, a number
+that is not finite, or an unknown escape in a string (grasp strings know
+`\\\"`, `\\\\`, `\\n` and `\\t`).
+
+Example:
+
+    scene { a: block { at: (1e999, 0, 0) } }   // not a finite number";
+
+    JsonSyntax = "E0110", Error, "invalid JSON",
+"The task file is not valid JSON. The marked position is the first place where
+the text stops being JSON; the message says what was expected there.";
+
+    JsonShape = "E0111", Error, "JSON of the wrong shape",
+"The file is valid JSON but not a task in the expected format: a required
+field is missing, or a field has the wrong type. For a LongVIL task file the
+fields are `id`, `object_list` (list of names), `positions`
+(`{name: {x, y, z}}`), `action_sequences` (list of call strings such as
+`\"pick('green cuboid')\"`) and `code` (list of code lines, or one string per
+step).
+
+Example:
+
+    { \"object_list\": \"green cuboid\" }   // must be a list: [\"green cuboid\"]";
+
+    CodeSyntax = "E0112", Error, "invalid primitive code",
+"A line of imported primitive code (the Python-like code a model writes) does
+not parse. grasp reads a small subset of Python: assignments `name = expr`,
+calls `f(arg, ...)`, string and number literals, names and comments. It never
+executes the code.
+
+Example:
+
+    \"moveto(green_cuboid_pos\"      // `)` missing";
+
+    CodeUnsupported = "E0113", Error, "unsupported construct in primitive code",
+"The imported code uses Python that is outside the subset grasp checks: loops,
+conditionals, function definitions, imports, attribute access, arithmetic.
+Primitive programs in LongVIL are straight-line sequences of primitive calls;
+write the steps out.
+
+Example:
+
+    \"for o in objects: pick()\"   // write one step per object";
+
+    BadAction = "E0114", Error, "invalid plan action",
+"An entry of a plan (`action_sequences` in a LongVIL task) is not one of the
+plan actions with the right arguments. LongVIL writes `pick('obj')`,
+`place('reference', 'direction')` (the held object is implicit),
+`open('obj')` and `close('obj')`.
+
+Example:
+
+    \"place('blue box')\"   // the direction is missing: place('blue box', 'into')";
+
+    UnknownName = "E0201", Error, "unknown name",
+"A name in a plan, code or demo does not refer to an object of the scene, a
+variable bound earlier with `let`, or a relation. The help lists the closest
+known names.
+
+Example:
+
+    scene { red_block: block { at: (0.4, 0.0, 0.03) } }
+    code { step 1 { moveto(getpos(red_blok)); pick() } }   // did you mean `red_block`?";
+
+    UnknownKind = "E0202", Error, "unknown object kind",
+"An object is declared with a kind that neither the standard library nor the
+file declares. Declare it with `kind name { ... }` or use a known kind
+(`block`, `cube`, `cuboid`, `cylinder`, `hexagonalprism`, `triangularprism`,
+`box`, `drawer`, `banana`, `carrot`, ...).
+
+Example:
+
+    kind sponge { size: (0.09, 0.06, 0.03) }
+    scene { s: sponge { at: (0.4, 0.1, 0.015) } }";
+
+    UnknownRelation = "E0203", Error, "unknown relation",
+"A plan step or a `getpos` call names a spatial relation that is not
+declared. The standard relations are `left`, `right`, `front`, `behind`,
+`on_top_of` (alias `top`) and `into`.
+
+Example:
+
+    1: place red_block above blue_block   // did you mean `top`?";
+
+    UnknownCallable = "E0204", Error, "unknown action, primitive or function",
+"A plan step names an action, or code calls a primitive, that is not declared.
+Plan actions are `pick`, `place`, `open`, `close`; primitives are `getpos`,
+`moveto`, `pick`, `place`, `open`, `close` (with `use std::tabletop`).
+
+Example:
+
+    code { step 1 { move_to(getpos(red_block)) } }   // did you mean `moveto`?";
+
+    UnknownPredicate = "E0205", Error, "unknown predicate",
+"A declaration (a precondition, an effect, an axiom, a relation's definition)
+uses a predicate or function that is not declared. In declarations every
+predicate must be known; only `demo` blocks accept new predicates (an open
+vocabulary, as Video2Demo's models write them).";
+
+    Duplicate = "E0206", Error, "defined twice",
+"An object, kind, relation, action, primitive, predicate, plan step or code
+step is defined twice. Object names are compared with spaces and underscores
+treated alike, so `\"green cuboid\"` and `green_cuboid` are the same object.";
+
+    Arity = "E0207", Error, "wrong number of arguments",
+"A call or plan step has more or fewer arguments than its declaration.
+
+Example:
+
+    1: place red_block blue_block   // place takes an object, a relation and a reference";
+
+    TypeMismatch = "E0208", Error, "mismatched types",
+"An argument has the wrong type: an object where a position is expected, a
+relation where an object is expected, a number in a formula where a truth
+value is expected, or an object of a kind the parameter does not accept.
+
+Example:
+
+    code { step 1 { moveto(red_block) } }   // moveto takes a position: moveto(getpos(red_block))";
+
+    StepMismatch = "E0209", Error, "plan and code steps do not line up",
+"Every plan step needs a code step with the same number and every code step a
+plan step. A step without a counterpart is reported at the step that has one.
+
+Example:
+
+    plan { 1: pick a  2: place a top b }
+    code { step 1 { moveto(getpos(a)); pick() } }   // step 2 has no code";
+
+    StepOrder = "E0210", Error, "steps out of order",
+"Plan steps, code steps and demo timesteps are numbered 1, 2, 3, ... in order,
+without gaps or repeats.";
+
+    BadAttribute = "E0211", Error, "unknown or ill-typed attribute",
+"An object or kind has an attribute grasp does not know, or a known attribute
+with a value of the wrong form. Object attributes: `at: (x, y, z)` (metres,
+the centre of the object), `size: (x, y, z)`, `color: name`, `open`,
+`closed`, `mass: kg`. Kind attributes: `size`, `mass`, `interior`, and flags
+(`stackable`, `graspable`, `container`, `openable`, or your own).
+
+Example:
+
+    scene { a: block { position: (0.4, 0, 0.03) } }   // did you mean `at`?";
+
+    UnknownModule = "E0212", Error, "unknown module",
+"A `use` names a module that does not exist. The standard library has
+`std::tabletop` (LongVIL's kinds, relations, actions and primitives) and
+`std::video2demo` (the Video2Demo predicate vocabulary and its axioms).";
+
+    ArityConflict = "E0213", Error, "predicate used with different numbers of arguments",
+"In a `demo`, a predicate outside the declared vocabulary takes its arity from
+its first use; a later use with another number of arguments is an error,
+since it cannot be the same predicate.";
+
+    KindCycle = "E0214", Error, "kind inherits from itself",
+"A kind's chain of parents comes back to the kind itself.
+
+Example:
+
+    kind a: b {}
+    kind b: a {}";
+
+    BadClause = "E0215", Error, "unknown or misplaced clause",
+"A declaration body contains a clause it does not take. Relations take
+`target:`, `holds:` and `requires:`; actions and primitives take `pre:` and
+`effect:`. Each clause appears at most once (`holds:`, `target:`) or collects
+a list (`pre:`, `effect:`, `requires:`).";
+
+    UnusedVariable = "W0201", Warning, "unused variable",
+"A `let` binding is never used. It is harmless, but in generated code it
+often means the code computed a target and then moved somewhere else.
+
+Example:
+
+    step 2 { let target = getpos(b, top); moveto(getpos(b, left)); place() }";
+
+    Unplanned = "W0202", Warning, "code without a plan",
+"The file has code but no plan (or a plan but no code). The checker can only
+compare the two when both are present.";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_unique_and_grouped() {
+        let mut seen = std::collections::HashSet::new();
+        for c in Code::ALL {
+            assert!(seen.insert(c.as_str()), "duplicate {}", c.as_str());
+            let s = c.as_str();
+            assert!(s.starts_with('E') || s.starts_with('W') || s.starts_with('U'));
+            assert!(!c.explanation().is_empty());
+            assert_eq!(Code::parse(&s.to_lowercase()), Some(*c));
+        }
+    }
+}
