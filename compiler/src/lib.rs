@@ -1,9 +1,17 @@
 //! The grasp compiler: source text in, typed core IR and diagnostics out.
 //!
-//! This crate does no IO. The command line (`grasp`) reads files and prints;
-//! everything here takes text and returns data.
+//! Pipeline: `syntax` (pest → AST) or `import` (external formats → AST),
+//! `resolve` (declarations in scope), `types` (checking and lowering),
+//! `ir` (the checked program). `driver` ties them together. This crate does
+//! no IO: the command line (`grasp`) reads files and prints.
 
 pub mod codes;
 pub mod diagnostic;
+pub mod driver;
+pub mod ir;
+pub mod resolve;
 pub mod source;
 pub mod syntax;
+pub mod types;
+
+pub use driver::{InputFormat, Output, Session};

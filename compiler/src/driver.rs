@@ -1,0 +1,204 @@
+//! The compilation driver: one [`Session`] holds the source files (the
+//! embedded stdlib first, then the user's) and turns a file into a checked
+//! program and its diagnostics. No IO: callers hand in text.
+
+use crate::codes::Code;
+use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
+use crate::ir::Program;
+use crate::resolve::{EnvBuilder, Module, STDLIB};
+use crate::source::{FileId, SourceMap, Span};
+use crate::syntax::{self, ast::Item, Parsed};
+use crate::types::{check_items, CheckOptions};
+use std::sync::OnceLock;
+
+/// How to read an input file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputFormat {
+    /// grasp source.
+    Grasp,
+    /// A LongVIL task JSON file.
+    LongVil,
+}
+
+/// The result of compiling one file.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// The checked program; present even when there were errors (with the
+    /// erroneous parts left out), so tools can show what was understood.
+    pub program: Program,
+    /// The syntax tree the program came from (for `fmt` of imported files).
+    pub parsed: Parsed,
+    /// Sorted by position; errors, warnings and advice together.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Output {
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// The parsed stdlib, shared by every session (their file ids are the same
+/// in every session: the stdlib is always added first).
+fn stdlib() -> &'static [(Module, Parsed)] {
+    static STD: OnceLock<Vec<(Module, Parsed)>> = OnceLock::new();
+    STD.get_or_init(|| {
+        STDLIB
+            .iter()
+            .enumerate()
+            .map(|(i, (path, text))| {
+                let module = Module::from_path(path).unwrap_or(Module::User);
+                (module, syntax::parse(FileId(i as u32), text))
+            })
+            .collect()
+    })
+}
+
+/// A set of source files compiled together.
+#[derive(Debug, Clone)]
+pub struct Session {
+    pub sources: SourceMap,
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Session::new()
+    }
+}
+
+impl Session {
+    pub fn new() -> Session {
+        let mut sources = SourceMap::new();
+        for (path, text) in STDLIB {
+            sources.add(format!("<{path}>"), *text);
+        }
+        Session { sources }
+    }
+
+    pub fn add_file(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
+        self.sources.add(name, text)
+    }
+
+    /// Add a file read as bytes. Text that is not UTF-8 is added with the
+    /// bad bytes replaced, and comes back with an E0102 diagnostic at the
+    /// first bad byte.
+    pub fn add_bytes(&mut self, name: impl Into<String>, bytes: Vec<u8>) -> (FileId, Option<Diagnostic>) {
+        match String::from_utf8(bytes) {
+            Ok(text) => (self.add_file(name, text), None),
+            Err(e) => {
+                let at = e.utf8_error().valid_up_to();
+                let bad = e.as_bytes().get(at).copied().unwrap_or(0);
+                // The valid prefix is unchanged by the lossy conversion, so
+                // `at` still points at the replacement character (3 bytes).
+                let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+                let file = self.add_file(name, text);
+                let d = Diagnostic::new(Code::InvalidUtf8, Span::new(file, at, at + 3), "the file is not valid UTF-8")
+                    .with_label(format!("byte 0x{bad:02x} at offset {at} does not start a UTF-8 character"))
+                    .with_help("save the file as UTF-8 text");
+                (file, Some(d))
+            }
+        }
+    }
+
+    /// Parse (or import) a file without checking it.
+    pub fn parse(&self, file: FileId, format: InputFormat) -> Parsed {
+        let text = self.sources.text(file);
+        match format {
+            InputFormat::Grasp => syntax::parse(file, text),
+            InputFormat::LongVil => crate::syntax::parse(file, text), // IMPORT-PENDING
+        }
+    }
+
+    /// Parse or import, resolve, typecheck and lower a file.
+    pub fn compile(&self, file: FileId, format: InputFormat) -> Output {
+        let parsed = self.parse(file, format);
+        self.check_parsed(parsed)
+    }
+
+    /// Resolve, typecheck and lower an already parsed file.
+    pub fn check_parsed(&self, parsed: Parsed) -> Output {
+        let mut diagnostics = parsed.diagnostics.clone();
+        let mut builder = EnvBuilder::new();
+        let mut used: Vec<Module> = Vec::new();
+        for item in &parsed.file.items {
+            let Item::Use(u) = item else { continue };
+            let path = u.path_string();
+            match Module::from_path(&path) {
+                Some(m) if used.contains(&m) => diagnostics.push(
+                    Diagnostic::new(Code::Duplicate, u.span, format!("`{path}` is used twice"))
+                        .with_help("remove the second `use`"),
+                ),
+                Some(m) => used.push(m),
+                None => {
+                    let mut d = Diagnostic::new(Code::UnknownModule, u.span, format!("unknown module `{path}`"))
+                        .with_label("no such module");
+                    d = match did_you_mean(&path, STDLIB.iter().map(|(p, _)| *p)) {
+                        Some(h) => d.with_help(h),
+                        None => d.with_help("the standard modules are `std::tabletop` and `std::video2demo`"),
+                    };
+                    diagnostics.push(d);
+                }
+            }
+        }
+        used.sort();
+        for (module, std_parsed) in stdlib() {
+            if used.contains(module) {
+                diagnostics.extend(std_parsed.diagnostics.iter().cloned());
+                builder.add_items(&std_parsed.file.items, *module);
+            }
+        }
+        builder.add_items(&parsed.file.items, Module::User);
+        let (env, env_diags) = builder.finish();
+        diagnostics.extend(env_diags);
+        let opts = CheckOptions {
+            had_syntax_errors: parsed.has_errors(),
+        };
+        let (program, check_diags) = check_items(env, &parsed.file.items, opts);
+        diagnostics.extend(check_diags);
+        sort_diagnostics(&mut diagnostics);
+        Output {
+            program,
+            parsed,
+            diagnostics,
+        }
+    }
+}
+
+/// The whole stdlib parses and checks without a diagnostic (a test, and a
+/// guard for users who edit `stdlib/`).
+pub fn stdlib_diagnostics() -> Vec<Diagnostic> {
+    let mut s = Session::new();
+    let f = s.add_file("<stdlib check>", "use std::tabletop\nuse std::video2demo\n");
+    s.compile(f, InputFormat::Grasp).diagnostics
+}
+
+/// A span covering a whole file, for diagnostics about the file itself.
+pub fn file_span(sources: &SourceMap, file: FileId) -> Span {
+    Span::new(file, 0, sources.text(file).len().min(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stdlib_is_clean() {
+        let d = stdlib_diagnostics();
+        assert!(d.is_empty(), "{d:#?}");
+    }
+
+    #[test]
+    fn a_small_program_checks_and_lowers() {
+        let mut s = Session::new();
+        let f = s.add_file(
+            "t.grasp",
+            "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 0.03) }\n  b: cube { at: (0.4, 0.2, 0.03) }\n}\n\
+             plan {\n  1: pick a\n  2: place a top b\n}\n\
+             code {\n  step 1 { let p = getpos(a)\n moveto(p)\n pick() }\n  step 2 { moveto(getpos(b, top)); place() }\n}\n",
+        );
+        let out = s.compile(f, InputFormat::Grasp);
+        assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
+        assert_eq!(out.program.plan.len(), 2);
+        assert_eq!(out.program.code[1].ops.len(), 3);
+    }
+}

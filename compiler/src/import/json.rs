@@ -1,0 +1,1131 @@
+//! A span-preserving JSON parser for importers (`serde_json` keeps no
+//! positions, and every diagnostic about an imported file must point into
+//! it).
+//!
+//! Role: text → [`JsonValue`] tree in which every value, key and string
+//! knows its byte range in the file. Strings also carry an [`OffsetMap`], so
+//! a position *inside the decoded string* (say, the argument of a call in
+//! `"pick('green cuboid')"`) can be mapped back to the exact bytes of the
+//! file even when escapes (`\n`, `\"`, `\u00e9`, surrogate pairs) make the
+//! decoded and the written text differ in length.
+//!
+//! Invariants:
+//! - every span lies inside the text and on character boundaries;
+//! - the parser is iterative (an explicit stack), so nesting depth costs heap,
+//!   not call stack; depth beyond [`JsonOptions::max_depth`] (default
+//!   [`MAX_DEPTH`] = 128) is reported as `E0104` where the limit is crossed,
+//!   and every value in a returned tree is therefore at most that deep (so
+//!   recursive passes over the tree are safe);
+//! - object members keep their order; a repeated key is reported (`E0206`)
+//!   and the first occurrence wins;
+//! - a syntax error (`E0110`) stops the parse: there is no tree then
+//!   (`JsonParsed::value` is `None`). Other problems (a duplicate key, a
+//!   number that is not finite) are reported and the tree is still built.
+//!
+//! Extension point: [`JsonOptions::lenient`] is where tolerated deviations
+//! from RFC 8259 go. Today it accepts exactly one — a trailing comma before
+//! `]` or `}`, reported as a warning. Anything more (comments, single
+//! quotes, `NaN`) belongs behind that flag too, and only there.
+
+use crate::codes::Code;
+use crate::diagnostic::{Diagnostic, Severity};
+use crate::source::{FileId, Span};
+use std::collections::HashMap;
+use std::ops::Range;
+
+/// Default nesting limit (see `grasp explain E0104`).
+pub const MAX_DEPTH: usize = 128;
+
+/// How strictly to read JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JsonOptions {
+    /// Accept a trailing comma before `]` / `}` with a warning instead of an
+    /// error. This is the hook for lenient recovery; nothing else is
+    /// relaxed yet.
+    pub lenient: bool,
+    /// Deepest nesting of lists and objects accepted.
+    pub max_depth: usize,
+}
+
+impl Default for JsonOptions {
+    fn default() -> JsonOptions {
+        JsonOptions {
+            lenient: false,
+            max_depth: MAX_DEPTH,
+        }
+    }
+}
+
+/// A JSON value and the bytes it was written with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JsonValue {
+    pub kind: JsonKind,
+    /// From the first to the last byte of the value (quotes and brackets
+    /// included).
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum JsonKind {
+    Null,
+    Bool(bool),
+    Number(f64),
+    String(JsonString),
+    Array(Vec<JsonValue>),
+    /// Members in file order, without repeated keys (the first one is kept).
+    Object(Vec<(JsonString, JsonValue)>),
+}
+
+/// A decoded JSON string (a value or a key).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JsonString {
+    /// The decoded text, escapes resolved.
+    pub value: String,
+    /// The string as written, quotes included.
+    pub span: Span,
+    /// Decoded offset → file offset.
+    pub map: OffsetMap,
+}
+
+/// Maps byte offsets in a decoded string back to byte offsets in the file.
+///
+/// Stores only the escapes: between two escapes decoded and written text are
+/// byte-for-byte identical, so a string without escapes costs no allocation.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OffsetMap {
+    /// File offset of the first byte after the opening quote.
+    content_start: u32,
+    escapes: Vec<Escape>,
+}
+
+/// One escape sequence: `decoded_len` bytes of the decoded string at
+/// `decoded` were written as `source_len` bytes at file offset `source`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Escape {
+    decoded: u32,
+    decoded_len: u32,
+    source: u32,
+    source_len: u32,
+}
+
+impl OffsetMap {
+    /// File offset of decoded offset `x`. A position strictly inside the
+    /// decoded text of an escape maps to the start of the escape, or to its
+    /// end when `end` is set (so a range covering part of an escape covers
+    /// all of it in the file).
+    fn offset(&self, x: usize, end: bool) -> usize {
+        let x = u32::try_from(x).unwrap_or(u32::MAX);
+        let k = self
+            .escapes
+            .partition_point(|e| e.decoded.saturating_add(e.decoded_len) <= x);
+        if let Some(e) = self.escapes.get(k) {
+            if e.decoded < x {
+                let at = if end {
+                    e.source.saturating_add(e.source_len)
+                } else {
+                    e.source
+                };
+                return at as usize;
+            }
+        }
+        let at = match k.checked_sub(1).and_then(|i| self.escapes.get(i)) {
+            Some(p) => {
+                let after = p.decoded.saturating_add(p.decoded_len);
+                p.source
+                    .saturating_add(p.source_len)
+                    .saturating_add(x.saturating_sub(after))
+            }
+            None => self.content_start.saturating_add(x),
+        };
+        at as usize
+    }
+}
+
+impl JsonString {
+    /// The text between the quotes.
+    pub fn content_span(&self) -> Span {
+        let start = (self.span.start + 1).min(self.span.end);
+        let end = self.span.end.saturating_sub(1).max(start);
+        Span {
+            file: self.span.file,
+            start,
+            end,
+        }
+    }
+
+    /// The file offset of a byte offset in [`JsonString::value`] (clamped
+    /// to the string).
+    pub fn source_offset(&self, decoded: usize) -> usize {
+        let c = self.content_span();
+        self.map
+            .offset(decoded.min(self.value.len()), false)
+            .clamp(c.start as usize, c.end as usize)
+    }
+
+    /// The file span of a byte range of [`JsonString::value`]. Ranges that
+    /// cut through an escape are widened to the whole escape; out-of-range
+    /// offsets are clamped to the string.
+    pub fn source_span(&self, decoded: Range<usize>) -> Span {
+        let c = self.content_span();
+        let lo = c.start as usize;
+        let hi = c.end as usize;
+        let s = decoded.start.min(self.value.len());
+        let e = decoded.end.min(self.value.len()).max(s);
+        let start = self.map.offset(s, false).clamp(lo, hi);
+        let end = self.map.offset(e, true).clamp(start, hi);
+        Span::new(self.span.file, start, end)
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.value
+    }
+}
+
+impl JsonValue {
+    /// What the value is, in words, for messages: "a list", "an object".
+    pub fn describe(&self) -> &'static str {
+        match &self.kind {
+            JsonKind::Null => "`null`",
+            JsonKind::Bool(true) => "`true`",
+            JsonKind::Bool(false) => "`false`",
+            JsonKind::Number(_) => "a number",
+            JsonKind::String(_) => "a string",
+            JsonKind::Array(_) => "a list",
+            JsonKind::Object(_) => "an object",
+        }
+    }
+
+    /// The member `key` of an object.
+    pub fn get(&self, key: &str) -> Option<&JsonValue> {
+        self.member(key).map(|(_, v)| v)
+    }
+
+    /// The member `key` of an object, with its key.
+    pub fn member(&self, key: &str) -> Option<(&JsonString, &JsonValue)> {
+        match &self.kind {
+            JsonKind::Object(m) => m.iter().find(|(k, _)| k.value == key).map(|(k, v)| (k, v)),
+            _ => None,
+        }
+    }
+
+    pub fn as_string(&self) -> Option<&JsonString> {
+        match &self.kind {
+            JsonKind::String(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(&self) -> Option<&str> {
+        self.as_string().map(|s| s.value.as_str())
+    }
+
+    pub fn as_number(&self) -> Option<f64> {
+        match self.kind {
+            JsonKind::Number(n) => Some(n),
+            _ => None,
+        }
+    }
+
+    pub fn as_array(&self) -> Option<&[JsonValue]> {
+        match &self.kind {
+            JsonKind::Array(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    pub fn as_object(&self) -> Option<&[(JsonString, JsonValue)]> {
+        match &self.kind {
+            JsonKind::Object(m) => Some(m),
+            _ => None,
+        }
+    }
+
+    pub fn is_null(&self) -> bool {
+        matches!(self.kind, JsonKind::Null)
+    }
+
+    /// The first byte of the value (`{` of an object): where to point when
+    /// something is missing from it, without underlining all of it.
+    pub fn opening(&self) -> Span {
+        let end = if self.span.is_empty() {
+            self.span.start
+        } else {
+            self.span.start + 1
+        };
+        Span {
+            file: self.span.file,
+            start: self.span.start,
+            end,
+        }
+    }
+}
+
+/// The result of [`parse`].
+#[derive(Debug, Clone, Default)]
+pub struct JsonParsed {
+    /// `None` after a syntax error, an empty input or too deep nesting.
+    pub value: Option<JsonValue>,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Parse one JSON document.
+pub fn parse(file: FileId, text: &str, options: JsonOptions) -> JsonParsed {
+    let mut p = Parser {
+        file,
+        text,
+        bytes: text.as_bytes(),
+        pos: 0,
+        options,
+        diagnostics: Vec::new(),
+    };
+    let value = p.document().ok();
+    JsonParsed {
+        value,
+        diagnostics: p.diagnostics,
+    }
+}
+
+/// A fatal error has been pushed to the diagnostics; stop.
+struct Fatal;
+
+enum Frame {
+    Array {
+        start: usize,
+        items: Vec<JsonValue>,
+    },
+    Object {
+        start: usize,
+        members: Vec<(JsonString, JsonValue)>,
+        key: Option<JsonString>,
+    },
+}
+
+struct Parser<'a> {
+    file: FileId,
+    text: &'a str,
+    bytes: &'a [u8],
+    pos: usize,
+    options: JsonOptions,
+    diagnostics: Vec<Diagnostic>,
+}
+
+const VALUE_WORDS: &str = "a value (an object, a list, a string, a number, `true`, `false` or `null`)";
+
+impl Parser<'_> {
+    fn span(&self, start: usize, end: usize) -> Span {
+        Span::new(self.file, start, end)
+    }
+
+    fn peek(&self) -> Option<u8> {
+        self.bytes.get(self.pos).copied()
+    }
+
+    fn skip_ws(&mut self) {
+        while let Some(b' ' | b'\t' | b'\n' | b'\r') = self.peek() {
+            self.pos += 1;
+        }
+    }
+
+    /// What stands at `at`, in words, and its span.
+    fn found(&self, at: usize) -> (String, Span) {
+        let tail = self.text.get(at..).unwrap_or("");
+        let Some(c) = tail.chars().next() else {
+            return ("the end of the file".to_string(), self.span(at, at));
+        };
+        if c.is_alphanumeric() || c == '_' {
+            let len: usize = tail
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .take(24)
+                .map(char::len_utf8)
+                .sum();
+            let word = tail.get(..len).unwrap_or("");
+            return (format!("`{word}`"), self.span(at, at + len));
+        }
+        let what = match c {
+            '\n' | '\r' => "the end of the line".to_string(),
+            '`' => "a backtick".to_string(),
+            _ => format!("`{c}`"),
+        };
+        (what, self.span(at, at + c.len_utf8()))
+    }
+
+    /// Report "expected …, found …" at the current position.
+    fn expected(&mut self, what: &str) -> Fatal {
+        let (found, span) = self.found(self.pos);
+        let mut d = Diagnostic::new(
+            Code::JsonSyntax,
+            span,
+            format!("expected {what}, found {found}"),
+        )
+        .with_label(format!("expected {what}"));
+        if let Some(help) = self.help_for(self.pos) {
+            d = d.with_help(help);
+        }
+        self.diagnostics.push(d);
+        Fatal
+    }
+
+    /// A hint for common non-JSON at `at`.
+    fn help_for(&self, at: usize) -> Option<&'static str> {
+        let tail = self.text.get(at..).unwrap_or("");
+        let word: String = tail
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        match word.as_str() {
+            "True" | "False" | "None" | "TRUE" | "FALSE" | "NULL" | "Null" => {
+                return Some("JSON writes `true`, `false` and `null` in lowercase")
+            }
+            "NaN" | "Infinity" => return Some("JSON numbers are finite; there is no `NaN` or `Infinity`"),
+            _ => {}
+        }
+        match tail.chars().next() {
+            Some('\'') => Some("JSON strings use double quotes: \"green cuboid\""),
+            Some('/') | Some('#') => Some("JSON has no comments"),
+            Some('\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}') => {
+                Some("this is a typographic quote; JSON strings use straight double quotes")
+            }
+            _ => None,
+        }
+    }
+
+    fn error(&mut self, span: Span, message: impl Into<String>, label: &str) -> Fatal {
+        self.diagnostics
+            .push(Diagnostic::new(Code::JsonSyntax, span, message).with_label(label));
+        Fatal
+    }
+
+    fn document(&mut self) -> Result<JsonValue, Fatal> {
+        // A UTF-8 byte order mark may precede the text (RFC 8259 §8.1).
+        if self.text.starts_with('\u{feff}') {
+            self.pos = '\u{feff}'.len_utf8();
+        }
+        self.skip_ws();
+        if self.pos >= self.bytes.len() {
+            self.diagnostics.push(
+                Diagnostic::new(Code::EmptyInput, self.span(0, 0), "the file contains no JSON value")
+                    .with_help("a task file is a JSON object: `{ \"object_list\": [...], ... }`"),
+            );
+            return Err(Fatal);
+        }
+        let value = self.value_tree()?;
+        self.skip_ws();
+        if self.pos < self.bytes.len() {
+            return Err(self.expected("the end of the file after the JSON value"));
+        }
+        Ok(value)
+    }
+
+    fn too_deep(&mut self, at: usize) -> Fatal {
+        let limit = self.options.max_depth;
+        self.diagnostics.push(
+            Diagnostic::new(
+                Code::TooDeep,
+                self.span(at, at + 1),
+                format!("JSON values nested more than {limit} levels deep"),
+            )
+            .with_label("the limit is crossed here")
+            .with_help("no task file needs this much nesting; the file is probably generated wrongly"),
+        );
+        Fatal
+    }
+
+    /// One value, containers included, without recursion.
+    fn value_tree(&mut self) -> Result<JsonValue, Fatal> {
+        let mut stack: Vec<Frame> = Vec::new();
+        'value: loop {
+            self.skip_ws();
+            let start = self.pos;
+            let mut done = match self.peek() {
+                Some(open @ (b'{' | b'[')) => {
+                    if stack.len() >= self.options.max_depth {
+                        return Err(self.too_deep(start));
+                    }
+                    self.pos += 1;
+                    self.skip_ws();
+                    if open == b'{' {
+                        if self.peek() == Some(b'}') {
+                            self.pos += 1;
+                            JsonValue {
+                                kind: JsonKind::Object(Vec::new()),
+                                span: self.span(start, self.pos),
+                            }
+                        } else {
+                            let key = self.member_key(false)?;
+                            stack.push(Frame::Object {
+                                start,
+                                members: Vec::new(),
+                                key: Some(key),
+                            });
+                            continue 'value;
+                        }
+                    } else if self.peek() == Some(b']') {
+                        self.pos += 1;
+                        JsonValue {
+                            kind: JsonKind::Array(Vec::new()),
+                            span: self.span(start, self.pos),
+                        }
+                    } else {
+                        stack.push(Frame::Array {
+                            start,
+                            items: Vec::new(),
+                        });
+                        continue 'value;
+                    }
+                }
+                Some(b'"') => {
+                    let s = self.string()?;
+                    JsonValue {
+                        span: s.span,
+                        kind: JsonKind::String(s),
+                    }
+                }
+                Some(b'-' | b'0'..=b'9') => self.number()?,
+                Some(b'a'..=b'z') => self.literal()?,
+                _ => return Err(self.expected(VALUE_WORDS)),
+            };
+            // Hand the finished value to the enclosing containers, closing
+            // as many as end here.
+            loop {
+                let Some(top) = stack.last_mut() else {
+                    return Ok(done);
+                };
+                match top {
+                    Frame::Array { items, .. } => {
+                        items.push(done);
+                        self.skip_ws();
+                        match self.peek() {
+                            Some(b',') => {
+                                self.pos += 1;
+                                self.skip_ws();
+                                if self.peek() != Some(b']') {
+                                    continue 'value;
+                                }
+                                self.trailing_comma(b']')?;
+                            }
+                            Some(b']') => {}
+                            _ => return Err(self.expected("`,` or `]` after a list element")),
+                        }
+                        // At `]`.
+                        self.pos += 1;
+                        let Some(Frame::Array { start, items }) = stack.pop() else {
+                            return Err(Fatal);
+                        };
+                        done = JsonValue {
+                            kind: JsonKind::Array(items),
+                            span: self.span(start, self.pos),
+                        };
+                    }
+                    Frame::Object { members, key, .. } => {
+                        if let Some(k) = key.take() {
+                            members.push((k, done));
+                        }
+                        self.skip_ws();
+                        match self.peek() {
+                            Some(b',') => {
+                                self.pos += 1;
+                                self.skip_ws();
+                                if self.peek() != Some(b'}') {
+                                    let k = self.member_key(true)?;
+                                    if let Some(Frame::Object { key, .. }) = stack.last_mut() {
+                                        *key = Some(k);
+                                    }
+                                    continue 'value;
+                                }
+                                self.trailing_comma(b'}')?;
+                            }
+                            Some(b'}') => {}
+                            _ => return Err(self.expected("`,` or `}` after an object member")),
+                        }
+                        self.pos += 1;
+                        let Some(Frame::Object { start, members, .. }) = stack.pop() else {
+                            return Err(Fatal);
+                        };
+                        done = JsonValue {
+                            kind: JsonKind::Object(self.dedupe(members)),
+                            span: self.span(start, self.pos),
+                        };
+                    }
+                }
+            }
+        }
+    }
+
+    /// At `close` right after a `,`: in lenient mode a warning (the
+    /// container closes); in strict mode an error.
+    fn trailing_comma(&mut self, close: u8) -> Result<(), Fatal> {
+        let comma = self.text.get(..self.pos).and_then(|t| t.rfind(',')).unwrap_or(self.pos);
+        let close = char::from(close);
+        if self.options.lenient {
+            let mut d = Diagnostic::new(
+                Code::JsonSyntax,
+                self.span(comma, comma + 1),
+                format!("trailing comma before `{close}`"),
+            )
+            .with_label("JSON does not allow this comma")
+            .with_help("accepted because the file is read leniently; remove the comma");
+            d.severity = Severity::Warning;
+            self.diagnostics.push(d);
+            return Ok(());
+        }
+        let what = if close == ']' {
+            "a list element after `,`"
+        } else {
+            "an object member after `,`"
+        };
+        let (found, span) = self.found(self.pos);
+        self.diagnostics.push(
+            Diagnostic::new(Code::JsonSyntax, span, format!("expected {what}, found {found}"))
+                .with_label(format!("expected {what}"))
+                .with_secondary(self.span(comma, comma + 1), "this comma")
+                .with_help(format!("JSON does not allow a comma before `{close}`; remove it")),
+        );
+        Err(Fatal)
+    }
+
+    /// `"key" :` — after `{` or `,`.
+    fn member_key(&mut self, after_comma: bool) -> Result<JsonString, Fatal> {
+        self.skip_ws();
+        if self.peek() != Some(b'"') {
+            let what = if after_comma {
+                "a quoted key after `,`"
+            } else {
+                "a quoted key or `}`"
+            };
+            return Err(self.expected(what));
+        }
+        let key = self.string()?;
+        self.skip_ws();
+        if self.peek() != Some(b':') {
+            let what = format!("`:` after the key \"{}\"", short(&key.value));
+            return Err(self.expected(&what));
+        }
+        self.pos += 1;
+        Ok(key)
+    }
+
+    /// Drop repeated keys (keeping the first) and report them.
+    fn dedupe(&mut self, members: Vec<(JsonString, JsonValue)>) -> Vec<(JsonString, JsonValue)> {
+        let n = members.len();
+        if n < 2 {
+            return members;
+        }
+        let mut first_of: Vec<Option<usize>> = vec![None; n];
+        let mut any = false;
+        if n <= 16 {
+            for (i, slot) in first_of.iter_mut().enumerate().skip(1) {
+                let Some((ki, _)) = members.get(i) else { continue };
+                *slot = members
+                    .iter()
+                    .take(i)
+                    .position(|(kj, _)| kj.value == ki.value);
+                any |= slot.is_some();
+            }
+        } else {
+            let mut seen: HashMap<&str, usize> = HashMap::with_capacity(n);
+            for (i, (k, _)) in members.iter().enumerate() {
+                if let Some(&j) = seen.get(k.value.as_str()) {
+                    if let Some(slot) = first_of.get_mut(i) {
+                        *slot = Some(j);
+                        any = true;
+                    }
+                } else {
+                    seen.insert(k.value.as_str(), i);
+                }
+            }
+        }
+        if !any {
+            return members;
+        }
+        for (i, first) in first_of.iter().enumerate() {
+            let (Some(j), Some((k, _))) = (first, members.get(i)) else {
+                continue;
+            };
+            let Some((fk, _)) = members.get(*j) else { continue };
+            self.diagnostics.push(
+                Diagnostic::new(
+                    Code::Duplicate,
+                    k.content_span(),
+                    format!("the key \"{}\" appears twice in this object", short(&k.value)),
+                )
+                .with_label("repeated here; this member is ignored")
+                .with_secondary(fk.content_span(), "first used here"),
+            );
+        }
+        members
+            .into_iter()
+            .zip(first_of)
+            .filter(|(_, first)| first.is_none())
+            .map(|(m, _)| m)
+            .collect()
+    }
+
+    fn literal(&mut self) -> Result<JsonValue, Fatal> {
+        let start = self.pos;
+        let tail = self.text.get(start..).unwrap_or("");
+        let len = tail
+            .bytes()
+            .take_while(|b| b.is_ascii_alphanumeric() || *b == b'_')
+            .count();
+        let kind = match tail.get(..len) {
+            Some("true") => JsonKind::Bool(true),
+            Some("false") => JsonKind::Bool(false),
+            Some("null") => JsonKind::Null,
+            _ => return Err(self.expected(VALUE_WORDS)),
+        };
+        self.pos += len;
+        Ok(JsonValue {
+            kind,
+            span: self.span(start, self.pos),
+        })
+    }
+
+    fn digits(&mut self) -> usize {
+        let from = self.pos;
+        while self.peek().is_some_and(|b| b.is_ascii_digit()) {
+            self.pos += 1;
+        }
+        self.pos - from
+    }
+
+    fn number(&mut self) -> Result<JsonValue, Fatal> {
+        let start = self.pos;
+        if self.peek() == Some(b'-') {
+            self.pos += 1;
+        }
+        match self.peek() {
+            Some(b'0') => {
+                self.pos += 1;
+                if self.peek().is_some_and(|b| b.is_ascii_digit()) {
+                    let zero = self.pos - 1;
+                    self.digits();
+                    return Err(self.error(
+                        self.span(zero, self.pos),
+                        "numbers in JSON have no leading zeros",
+                        "leading zero",
+                    ));
+                }
+            }
+            Some(b'1'..=b'9') => {
+                self.digits();
+            }
+            _ => return Err(self.expected("a digit after `-`")),
+        }
+        if self.peek() == Some(b'.') {
+            self.pos += 1;
+            if self.digits() == 0 {
+                return Err(self.expected("a digit after the decimal point"));
+            }
+        }
+        if let Some(b'e' | b'E') = self.peek() {
+            self.pos += 1;
+            if let Some(b'+' | b'-') = self.peek() {
+                self.pos += 1;
+            }
+            if self.digits() == 0 {
+                return Err(self.expected("a digit in the exponent"));
+            }
+        }
+        let span = self.span(start, self.pos);
+        let text = self.text.get(start..self.pos).unwrap_or("");
+        let value = match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            _ => {
+                self.diagnostics.push(
+                    Diagnostic::new(
+                        Code::BadLiteral,
+                        span,
+                        format!("`{}` is not a finite number", short(text)),
+                    )
+                    .with_label("too large"),
+                );
+                0.0
+            }
+        };
+        Ok(JsonValue {
+            kind: JsonKind::Number(value),
+            span,
+        })
+    }
+
+    /// A string at `"`.
+    fn string(&mut self) -> Result<JsonString, Fatal> {
+        let open = self.pos;
+        self.pos += 1;
+        let content_start = self.pos;
+        let mut value = String::new();
+        let mut escapes: Vec<Escape> = Vec::new();
+        loop {
+            let run = self.pos;
+            while self
+                .peek()
+                .is_some_and(|b| b != b'"' && b != b'\\' && b >= 0x20)
+            {
+                self.pos += 1;
+            }
+            // The run stops at an ASCII byte or the end: char boundaries.
+            value.push_str(self.text.get(run..self.pos).unwrap_or(""));
+            match self.peek() {
+                None => {
+                    let d = Diagnostic::new(
+                        Code::JsonSyntax,
+                        self.span(open, open + 1),
+                        "unterminated string: the file ends before its closing `\"`",
+                    )
+                    .with_label("this string is never closed");
+                    self.diagnostics.push(d);
+                    return Err(Fatal);
+                }
+                Some(b'"') => {
+                    self.pos += 1;
+                    break;
+                }
+                Some(b'\\') => {
+                    let esc = self.pos;
+                    let decoded = value.len();
+                    self.escape(&mut value)?;
+                    escapes.push(Escape {
+                        decoded: u32::try_from(decoded).unwrap_or(u32::MAX),
+                        decoded_len: u32::try_from(value.len() - decoded).unwrap_or(u32::MAX),
+                        source: u32::try_from(esc).unwrap_or(u32::MAX),
+                        source_len: u32::try_from(self.pos - esc).unwrap_or(u32::MAX),
+                    });
+                }
+                Some(c) => {
+                    let name = match c {
+                        b'\n' => "a line break".to_string(),
+                        b'\t' => "a tab".to_string(),
+                        b'\r' => "a carriage return".to_string(),
+                        _ => format!("the control character U+{c:04X}"),
+                    };
+                    let esc = match c {
+                        b'\n' => "\\n".to_string(),
+                        b'\t' => "\\t".to_string(),
+                        b'\r' => "\\r".to_string(),
+                        _ => format!("\\u{c:04x}"),
+                    };
+                    let at = self.pos;
+                    self.diagnostics.push(
+                        Diagnostic::new(
+                            Code::JsonSyntax,
+                            self.span(at, at + 1),
+                            format!("{name} inside a string"),
+                        )
+                        .with_label("not allowed in a JSON string")
+                        .with_secondary(self.span(open, open + 1), "the string starts here")
+                        .with_help(format!(
+                            "write it as `{esc}`, or close the string with `\"` if it was meant to end"
+                        )),
+                    );
+                    return Err(Fatal);
+                }
+            }
+        }
+        Ok(JsonString {
+            value,
+            span: self.span(open, self.pos),
+            map: OffsetMap {
+                content_start: u32::try_from(content_start).unwrap_or(u32::MAX),
+                escapes,
+            },
+        })
+    }
+
+    /// An escape at `\`; pushes the decoded character.
+    fn escape(&mut self, value: &mut String) -> Result<(), Fatal> {
+        let esc = self.pos;
+        let c = match self.bytes.get(esc + 1) {
+            Some(b'"') => '"',
+            Some(b'\\') => '\\',
+            Some(b'/') => '/',
+            Some(b'b') => '\u{8}',
+            Some(b'f') => '\u{c}',
+            Some(b'n') => '\n',
+            Some(b'r') => '\r',
+            Some(b't') => '\t',
+            Some(b'u') => {
+                self.pos = esc + 2;
+                let hi = self.hex4(esc)?;
+                let c = if (0xD800..0xDC00).contains(&hi) {
+                    let lo_at = self.pos;
+                    if self.bytes.get(lo_at) == Some(&b'\\') && self.bytes.get(lo_at + 1) == Some(&b'u') {
+                        self.pos = lo_at + 2;
+                        let lo = self.hex4(lo_at)?;
+                        if !(0xDC00..0xE000).contains(&lo) {
+                            return Err(self.bad_surrogate(esc, self.pos));
+                        }
+                        char::from_u32(0x10000 + ((hi - 0xD800) << 10) + (lo - 0xDC00))
+                    } else {
+                        return Err(self.bad_surrogate(esc, self.pos));
+                    }
+                } else if (0xDC00..0xE000).contains(&hi) {
+                    return Err(self.bad_surrogate(esc, self.pos));
+                } else {
+                    char::from_u32(hi)
+                };
+                value.push(c.unwrap_or('\u{fffd}'));
+                return Ok(());
+            }
+            None => {
+                // `\` is the last byte: the string is not closed either.
+                let d = Diagnostic::new(
+                    Code::JsonSyntax,
+                    self.span(esc, esc + 1),
+                    "unterminated string: the file ends after `\\`",
+                )
+                .with_label("the string is never closed");
+                self.diagnostics.push(d);
+                return Err(Fatal);
+            }
+            Some(_) => {
+                let ch = self
+                    .text
+                    .get(esc + 1..)
+                    .and_then(|t| t.chars().next())
+                    .unwrap_or('?');
+                let end = esc + 1 + ch.len_utf8();
+                let shown = if ch.is_control() {
+                    format!("U+{:04X}", u32::from(ch))
+                } else {
+                    ch.to_string()
+                };
+                self.diagnostics.push(
+                    Diagnostic::new(
+                        Code::JsonSyntax,
+                        self.span(esc, end),
+                        format!("invalid escape `\\{shown}` in a string"),
+                    )
+                    .with_label("unknown escape")
+                    .with_help(
+                        "JSON strings know `\\\"`, `\\\\`, `\\/`, `\\b`, `\\f`, `\\n`, `\\r`, `\\t` and `\\uXXXX`; write a backslash as `\\\\`",
+                    ),
+                );
+                return Err(Fatal);
+            }
+        };
+        value.push(c);
+        self.pos = esc + 2;
+        Ok(())
+    }
+
+    /// Four hex digits at the current position (the `\u` at `esc` is
+    /// already consumed).
+    fn hex4(&mut self, esc: usize) -> Result<u32, Fatal> {
+        let mut v = 0u32;
+        for _ in 0..4 {
+            let Some(d) = self.peek().and_then(|b| char::from(b).to_digit(16)) else {
+                let end = match self.text.get(self.pos..).and_then(|t| t.chars().next()) {
+                    Some(c) if c != '"' => self.pos + c.len_utf8(),
+                    _ => self.pos,
+                };
+                let shown = self.text.get(esc..end).unwrap_or("\\u");
+                return Err(self.error(
+                    self.span(esc, end),
+                    format!("invalid escape `{shown}`: `\\u` takes four hex digits"),
+                    "expected four hex digits after `\\u`",
+                ));
+            };
+            v = v * 16 + d;
+            self.pos += 1;
+        }
+        Ok(v)
+    }
+
+    fn bad_surrogate(&mut self, start: usize, end: usize) -> Fatal {
+        let shown = self.text.get(start..end).unwrap_or("").to_string();
+        self.diagnostics.push(
+            Diagnostic::new(
+                Code::JsonSyntax,
+                self.span(start, end),
+                format!("invalid escape `{shown}`: an unpaired UTF-16 surrogate"),
+            )
+            .with_label("not a character")
+            .with_help("a character outside the BMP is written as a pair such as `\\ud83d\\ude00`"),
+        );
+        Fatal
+    }
+}
+
+/// A string for a message: at most 40 characters.
+fn short(s: &str) -> String {
+    if s.chars().count() <= 40 {
+        s.to_string()
+    } else {
+        let mut t: String = s.chars().take(39).collect();
+        t.push('…');
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(text: &str) -> JsonValue {
+        let p = parse(FileId(0), text, JsonOptions::default());
+        assert!(p.diagnostics.is_empty(), "{:#?}", p.diagnostics);
+        p.value.unwrap()
+    }
+
+    /// The single diagnostic of a failing parse: (code, message, underlined text).
+    fn err(text: &str) -> (Code, String, String) {
+        let p = parse(FileId(0), text, JsonOptions::default());
+        assert_eq!(p.diagnostics.len(), 1, "{:#?}", p.diagnostics);
+        let d = &p.diagnostics[0];
+        (d.code, d.message.clone(), text[d.span.range()].to_string())
+    }
+
+    #[test]
+    fn parses_values_with_spans() {
+        let text = r#" { "a": [1, -2.5e3, true, null], "b": "x" } "#;
+        let v = ok(text);
+        assert_eq!(&text[v.span.range()], r#"{ "a": [1, -2.5e3, true, null], "b": "x" }"#);
+        let a = v.get("a").unwrap();
+        let items = a.as_array().unwrap();
+        assert_eq!(items.len(), 4);
+        assert_eq!(&text[items[1].span.range()], "-2.5e3");
+        assert_eq!(items[1].as_number(), Some(-2500.0));
+        let (k, b) = v.member("b").unwrap();
+        assert_eq!(&text[k.span.range()], "\"b\"");
+        assert_eq!(&text[k.content_span().range()], "b");
+        assert_eq!(b.as_str(), Some("x"));
+    }
+
+    #[test]
+    fn decoded_offsets_map_back_through_escapes() {
+        let text = r#""a\"b\n\u00e9\ud83d\ude00 tail""#;
+        let v = ok(text);
+        let s = v.as_string().unwrap();
+        assert_eq!(s.value, "a\"b\né😀 tail");
+        let find = |needle: &str| {
+            let i = s.value.find(needle).unwrap();
+            text[s.source_span(i..i + needle.len()).range()].to_string()
+        };
+        assert_eq!(find("tail"), "tail");
+        assert_eq!(find("b"), "b");
+        assert_eq!(find("\""), "\\\"");
+        assert_eq!(find("é"), "\\u00e9");
+        assert_eq!(find("😀"), "\\ud83d\\ude00");
+        // Part of a multi-byte escape widens to the whole escape.
+        let e = s.value.find('é').unwrap();
+        assert_eq!(&text[s.source_span(e..e + 1).range()], "\\u00e9");
+        assert_eq!(&text[s.source_span(0..s.value.len()).range()], &text[1..text.len() - 1]);
+        assert_eq!(s.source_offset(s.value.len()), text.len() - 1);
+    }
+
+    #[test]
+    fn syntax_errors_say_what_was_expected() {
+        assert_eq!(
+            err(r#"{"a": 1 ]"#),
+            (
+                Code::JsonSyntax,
+                "expected `,` or `}` after an object member, found `]`".to_string(),
+                "]".to_string()
+            )
+        );
+        let (c, m, t) = err("[1, 2");
+        assert_eq!((c, t.as_str()), (Code::JsonSyntax, ""));
+        assert_eq!(m, "expected `,` or `]` after a list element, found the end of the file");
+        let (c, m, t) = err("{\"a\" 1}");
+        assert_eq!((c, t.as_str()), (Code::JsonSyntax, "1"));
+        assert_eq!(m, "expected `:` after the key \"a\", found `1`");
+        let (_, m, t) = err("[1] x");
+        assert_eq!(t, "x");
+        assert!(m.contains("end of the file after the JSON value"), "{m}");
+        let (_, m, t) = err("[True]");
+        assert_eq!(t, "True");
+        assert!(m.starts_with("expected a value"), "{m}");
+        let (_, _, t) = err("[1,]");
+        assert_eq!(t, "]");
+        let (_, m, t) = err("[01]");
+        assert_eq!((m.as_str(), t.as_str()), ("numbers in JSON have no leading zeros", "01"));
+        let (_, _, t) = err("[1.]");
+        assert_eq!(t, "]");
+    }
+
+    #[test]
+    fn string_errors_are_exact() {
+        let (c, m, t) = err("[\"abc");
+        assert_eq!((c, t.as_str()), (Code::JsonSyntax, "\""));
+        assert!(m.starts_with("unterminated string"), "{m}");
+        let (_, m, t) = err("[\"a\\qb\"]");
+        assert_eq!((m.as_str(), t.as_str()), ("invalid escape `\\q` in a string", "\\q"));
+        let (_, _, t) = err("[\"a\\u12G4\"]");
+        assert_eq!(t, "\\u12G");
+        let (_, m, t) = err("[\"a\nb\"]");
+        assert_eq!((m.as_str(), t.as_str()), ("a line break inside a string", "\n"));
+        let (_, m, t) = err("[\"\\ud800x\"]");
+        assert!(m.contains("unpaired"), "{m}");
+        assert_eq!(t, "\\ud800");
+    }
+
+    #[test]
+    fn empty_input_and_depth() {
+        assert_eq!(err(" \n\t").0, Code::EmptyInput);
+        assert_eq!(err("").0, Code::EmptyInput);
+        let deep = format!("{}{}", "[".repeat(10_000), "]".repeat(10_000));
+        let p = parse(FileId(0), &deep, JsonOptions::default());
+        assert_eq!(p.diagnostics.len(), 1);
+        assert_eq!(p.diagnostics[0].code, Code::TooDeep);
+        assert_eq!(p.diagnostics[0].span.start as usize, MAX_DEPTH);
+        let fine = format!("{}{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
+        ok(&fine);
+        let objs = format!("{}1{}", "{\"a\":".repeat(200), "}".repeat(200));
+        assert_eq!(err(&objs).0, Code::TooDeep);
+    }
+
+    #[test]
+    fn duplicate_keys_keep_the_first() {
+        let text = r#"{"a": 1, "b": 2, "a": 3}"#;
+        let p = parse(FileId(0), text, JsonOptions::default());
+        assert_eq!(p.diagnostics.len(), 1);
+        let d = &p.diagnostics[0];
+        assert_eq!(d.code, Code::Duplicate);
+        assert_eq!(d.span.start, 18);
+        assert_eq!(&text[d.labels[0].span.range()], "a");
+        let v = p.value.unwrap();
+        assert_eq!(v.as_object().unwrap().len(), 2);
+        assert_eq!(v.get("a").unwrap().as_number(), Some(1.0));
+        // The hashed path for big objects.
+        let many: Vec<String> = (0..40).map(|i| format!("\"k{}\": {i}", i % 30)).collect();
+        let text = format!("{{{}}}", many.join(","));
+        let p = parse(FileId(0), &text, JsonOptions::default());
+        assert_eq!(p.diagnostics.len(), 10);
+        assert_eq!(p.value.unwrap().as_object().unwrap().len(), 30);
+    }
+
+    #[test]
+    fn lenient_mode_accepts_trailing_commas_with_a_warning() {
+        let text = "{\"a\": [1, 2,], }";
+        let p = parse(
+            FileId(0),
+            text,
+            JsonOptions {
+                lenient: true,
+                ..JsonOptions::default()
+            },
+        );
+        assert_eq!(p.diagnostics.len(), 2);
+        assert!(p.diagnostics.iter().all(|d| d.severity == Severity::Warning));
+        assert_eq!(&text[p.diagnostics[0].span.range()], ",");
+        let v = p.value.unwrap();
+        assert_eq!(v.get("a").unwrap().as_array().unwrap().len(), 2);
+        assert_eq!(err(text).0, Code::JsonSyntax);
+    }
+
+    #[test]
+    fn large_input_is_fast_enough() {
+        let item = r#"{"name": "blue hexagonalprism", "pos": {"x": -0.17770652, "y": 0.63, "z": 0.03}, "tags": ["a\nb", true, null]},"#;
+        let mut text = String::from("[");
+        while text.len() < 2_000_000 {
+            text.push_str(item);
+        }
+        text.push_str("null]");
+        let t = std::time::Instant::now();
+        let v = ok(&text);
+        assert!(v.as_array().unwrap().len() > 10_000);
+        // Generous: debug builds are slow; release does 10 MB in well under a second.
+        assert!(t.elapsed().as_secs() < 10);
+    }
+}

@@ -1,0 +1,612 @@
+//! Name resolution: the declarations in scope — the stdlib modules a file
+//! `use`s and the file's own — collected into one [`Env`].
+//!
+//! A user declaration behaves exactly like a built-in one; the only
+//! difference is the module it is recorded under. Actions live in two
+//! namespaces: plan steps see every action except those of
+//! `std::video2demo`, demo timesteps every action except those of
+//! `std::tabletop`, so both modules may declare `open`.
+
+use crate::codes::Code;
+use crate::diagnostic::{did_you_mean, Diagnostic};
+use crate::source::Span;
+use crate::syntax::ast::{self, Expr, Item, Value};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// The embedded standard library: module path and source.
+pub const STDLIB: &[(&str, &str)] = &[
+    ("std::tabletop", include_str!("../../../stdlib/tabletop.grasp")),
+    ("std::video2demo", include_str!("../../../stdlib/video2demo.grasp")),
+];
+
+/// Where a declaration comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Module {
+    Tabletop,
+    Video2Demo,
+    User,
+}
+
+impl Module {
+    pub fn from_path(path: &str) -> Option<Module> {
+        match path {
+            "std::tabletop" => Some(Module::Tabletop),
+            "std::video2demo" => Some(Module::Video2Demo),
+            _ => None,
+        }
+    }
+}
+
+/// The types of the checker.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Ty {
+    /// A scene object, optionally of a kind (or one of its descendants).
+    Object(Option<String>),
+    Pos,
+    Relation,
+    Number,
+    Bool,
+}
+
+impl Ty {
+    pub fn describe(&self) -> String {
+        match self {
+            Ty::Object(None) => "an object".into(),
+            Ty::Object(Some(k)) => format!("an object of kind `{k}`"),
+            Ty::Pos => "a position".into(),
+            Ty::Relation => "a relation".into(),
+            Ty::Number => "a number".into(),
+            Ty::Bool => "a truth value".into(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamInfo {
+    pub name: String,
+    pub ty: Ty,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct KindInfo {
+    pub name: String,
+    pub parent: Option<String>,
+    pub size: Option<[f64; 3]>,
+    pub interior: Option<[f64; 3]>,
+    pub mass: Option<f64>,
+    pub flags: BTreeSet<String>,
+    pub span: Span,
+    pub module: Module,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RelationInfo {
+    pub name: String,
+    pub aliases: Vec<String>,
+    pub params: Vec<ParamInfo>,
+    /// The point `getpos(ref, this)` returns, as (x, y, z) over the
+    /// reference parameter (the second one).
+    pub target: Option<Expr>,
+    /// When the relation holds between its two parameters.
+    pub holds: Option<Expr>,
+    /// What must hold before an action establishes the relation.
+    pub requires: Vec<Expr>,
+    pub span: Span,
+    pub module: Module,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionInfo {
+    pub name: String,
+    pub params: Vec<ParamInfo>,
+    pub pre: Vec<Expr>,
+    pub effect: Vec<Expr>,
+    pub span: Span,
+    pub module: Module,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrimitiveInfo {
+    pub name: String,
+    pub params: Vec<ParamInfo>,
+    pub ret: Option<Ty>,
+    pub pre: Vec<Expr>,
+    pub effect: Vec<Expr>,
+    pub span: Span,
+    pub module: Module,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredicateInfo {
+    pub name: String,
+    pub params: Vec<ParamInfo>,
+    pub definition: Option<Expr>,
+    pub span: Span,
+    pub module: Module,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxiomInfo {
+    pub name: String,
+    pub params: Vec<ParamInfo>,
+    pub body: Expr,
+    pub span: Span,
+    pub module: Module,
+}
+
+/// Built-in functions of the formula language: object geometry and
+/// arithmetic helpers. (name, parameter types, result type)
+pub const INTRINSICS: &[(&str, &[Ty], Ty)] = &[
+    ("x", &[Ty::Object(None)], Ty::Number),
+    ("y", &[Ty::Object(None)], Ty::Number),
+    ("z", &[Ty::Object(None)], Ty::Number),
+    ("size_x", &[Ty::Object(None)], Ty::Number),
+    ("size_y", &[Ty::Object(None)], Ty::Number),
+    ("size_z", &[Ty::Object(None)], Ty::Number),
+    ("interior_x", &[Ty::Object(None)], Ty::Number),
+    ("interior_y", &[Ty::Object(None)], Ty::Number),
+    ("interior_z", &[Ty::Object(None)], Ty::Number),
+    ("top", &[Ty::Object(None)], Ty::Number),
+    ("bottom", &[Ty::Object(None)], Ty::Number),
+    ("abs", &[Ty::Number], Ty::Number),
+    ("min", &[Ty::Number, Ty::Number], Ty::Number),
+    ("max", &[Ty::Number, Ty::Number], Ty::Number),
+];
+
+/// Everything declared in scope.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Env {
+    pub modules: BTreeSet<String>,
+    pub kinds: BTreeMap<String, KindInfo>,
+    pub relations: BTreeMap<String, RelationInfo>,
+    /// Alias (`top`) → canonical relation name (`on_top_of`); every
+    /// canonical name maps to itself.
+    pub relation_names: BTreeMap<String, String>,
+    pub actions: Vec<ActionInfo>,
+    /// Keyed by name and arity (`getpos` has two forms).
+    pub primitives: BTreeMap<(String, usize), PrimitiveInfo>,
+    pub predicates: BTreeMap<String, PredicateInfo>,
+    pub axioms: Vec<AxiomInfo>,
+}
+
+/// Which actions a lookup may see.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionSpace {
+    Plan,
+    Demo,
+}
+
+impl Env {
+    pub fn relation(&self, name: &str) -> Option<&RelationInfo> {
+        self.relation_names
+            .get(name)
+            .and_then(|c| self.relations.get(c))
+    }
+
+    /// Canonical name of a relation or alias.
+    pub fn relation_key(&self, name: &str) -> Option<&str> {
+        self.relation_names.get(name).map(String::as_str)
+    }
+
+    pub fn action(&self, space: ActionSpace, name: &str) -> Option<&ActionInfo> {
+        self.actions
+            .iter()
+            .filter(|a| a.name == name && visible(space, a.module))
+            // The user's own declaration wins over the library's.
+            .max_by_key(|a| a.module == Module::User)
+    }
+
+    pub fn action_names(&self, space: ActionSpace) -> Vec<&str> {
+        let mut v: Vec<&str> = self
+            .actions
+            .iter()
+            .filter(|a| visible(space, a.module))
+            .map(|a| a.name.as_str())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    pub fn primitive_arities(&self, name: &str) -> Vec<usize> {
+        self.primitives
+            .keys()
+            .filter(|(n, _)| n == name)
+            .map(|(_, a)| *a)
+            .collect()
+    }
+
+    /// The kind and its ancestors, nearest first (cycles are cut; they are
+    /// reported when the environment is built).
+    pub fn kind_chain(&self, kind: &str) -> Vec<&KindInfo> {
+        let mut chain = Vec::new();
+        let mut seen = BTreeSet::new();
+        let mut cur = self.kinds.get(kind);
+        while let Some(k) = cur {
+            if !seen.insert(k.name.as_str()) {
+                break;
+            }
+            chain.push(k);
+            cur = k.parent.as_deref().and_then(|p| self.kinds.get(p));
+        }
+        chain
+    }
+
+    pub fn kind_is(&self, kind: &str, ancestor: &str) -> bool {
+        ancestor == "object" || self.kind_chain(kind).iter().any(|k| k.name == ancestor)
+    }
+
+    /// Every flag any kind declares: each is a predicate over objects.
+    pub fn flags(&self) -> BTreeSet<&str> {
+        self.kinds
+            .values()
+            .flat_map(|k| k.flags.iter().map(String::as_str))
+            .collect()
+    }
+}
+
+fn visible(space: ActionSpace, module: Module) -> bool {
+    match space {
+        ActionSpace::Plan => module != Module::Video2Demo,
+        ActionSpace::Demo => module != Module::Tabletop,
+    }
+}
+
+/// Builds an [`Env`] from declarations, reporting duplicates and malformed
+/// declarations.
+pub struct EnvBuilder {
+    pub env: Env,
+    pub diagnostics: Vec<Diagnostic>,
+    /// Spans of first definitions, for "first defined here" labels.
+    first: BTreeMap<(String, String), Span>,
+}
+
+impl Default for EnvBuilder {
+    fn default() -> Self {
+        EnvBuilder::new()
+    }
+}
+
+impl EnvBuilder {
+    pub fn new() -> EnvBuilder {
+        EnvBuilder {
+            env: Env::default(),
+            diagnostics: Vec::new(),
+            first: BTreeMap::new(),
+        }
+    }
+
+    /// Record `name` in namespace `ns`; false (and a diagnostic) if it was
+    /// already there.
+    fn claim(&mut self, ns: &str, name: &str, span: Span, what: &str) -> bool {
+        let key = (ns.to_string(), name.to_string());
+        if let Some(first) = self.first.get(&key) {
+            self.diagnostics.push(
+                Diagnostic::new(Code::Duplicate, span, format!("{what} `{name}` is defined twice"))
+                    .with_label("defined again here")
+                    .with_secondary(*first, "first defined here")
+                    .with_help("remove one of the definitions, or rename one"),
+            );
+            return false;
+        }
+        self.first.insert(key, span);
+        true
+    }
+
+    pub fn add_items(&mut self, items: &[Item], module: Module) {
+        for item in items {
+            match item {
+                Item::Kind(k) => self.add_kind(k, module),
+                Item::Relation(r) => self.add_relation(r, module),
+                Item::Action(a) => self.add_action(a, module),
+                Item::Primitive(p) => self.add_primitive(p, module),
+                Item::Predicate(p) => self.add_predicate(p, module),
+                Item::Axiom(a) => self.add_axiom(a, module),
+                Item::Use(_) | Item::Scene(_) | Item::Plan(_) | Item::Code(_) | Item::Demo(_) => {}
+            }
+        }
+    }
+
+    /// Report kind cycles and unknown parents; call after all items.
+    pub fn finish(mut self) -> (Env, Vec<Diagnostic>) {
+        let kinds: Vec<KindInfo> = self.env.kinds.values().cloned().collect();
+        for k in &kinds {
+            if let Some(p) = &k.parent {
+                if !self.env.kinds.contains_key(p) && p != "object" {
+                    let mut d = Diagnostic::new(
+                        Code::UnknownKind,
+                        k.span,
+                        format!("kind `{}` extends unknown kind `{p}`", k.name),
+                    );
+                    if let Some(h) = did_you_mean(p, self.env.kinds.keys().map(String::as_str)) {
+                        d = d.with_help(h);
+                    }
+                    self.diagnostics.push(d);
+                }
+            }
+            let mut seen = BTreeSet::new();
+            let mut cur = Some(k.name.clone());
+            while let Some(c) = cur {
+                if !seen.insert(c.clone()) {
+                    if c == k.name {
+                        self.diagnostics.push(
+                            Diagnostic::new(Code::KindCycle, k.span, format!("kind `{}` inherits from itself", k.name))
+                                .with_help("break the cycle of parents"),
+                        );
+                    }
+                    break;
+                }
+                cur = self.env.kinds.get(&c).and_then(|x| x.parent.clone());
+            }
+        }
+        (self.env, self.diagnostics)
+    }
+
+    fn params(&mut self, params: &[ast::Param]) -> Vec<ParamInfo> {
+        let mut seen = BTreeMap::new();
+        let mut out = Vec::new();
+        for p in params {
+            if let Some(first) = seen.insert(p.name.name.clone(), p.span) {
+                self.diagnostics.push(
+                    Diagnostic::new(
+                        Code::Duplicate,
+                        p.span,
+                        format!("parameter `{}` is declared twice", p.name.name),
+                    )
+                    .with_secondary(first, "first declared here"),
+                );
+            }
+            let ty = match p.ty.as_ref().map(|t| t.name.as_str()) {
+                None | Some("object") => Ty::Object(None),
+                Some("pos") => Ty::Pos,
+                Some("relation") => Ty::Relation,
+                Some("number") => Ty::Number,
+                Some("bool") => Ty::Bool,
+                // A kind; checked once all kinds are known.
+                Some(k) => Ty::Object(Some(k.to_string())),
+            };
+            out.push(ParamInfo {
+                name: p.name.name.clone(),
+                ty,
+                span: p.span,
+            });
+        }
+        out
+    }
+
+    fn add_kind(&mut self, k: &ast::KindDecl, module: Module) {
+        if !self.claim("kind", &k.name.name, k.name.span, "kind") {
+            return;
+        }
+        let mut info = KindInfo {
+            name: k.name.name.clone(),
+            parent: k.parent.as_ref().map(|p| p.name.clone()),
+            size: None,
+            interior: None,
+            mass: None,
+            flags: BTreeSet::new(),
+            span: k.name.span,
+            module,
+        };
+        for a in &k.attrs {
+            match (a.name.name.as_str(), &a.value) {
+                ("size", Some(v)) => info.size = self.vec3(v, "size", true),
+                ("interior", Some(v)) => info.interior = self.vec3(v, "interior", true),
+                ("mass", Some(Value::Number(n))) if n.value > 0.0 => info.mass = Some(n.value),
+                ("size" | "interior" | "mass", _) => self.bad_value(a),
+                (flag, None) => {
+                    info.flags.insert(flag.to_string());
+                }
+                (_, Some(v)) => self.diagnostics.push(
+                    Diagnostic::new(
+                        Code::BadAttribute,
+                        a.name.span,
+                        format!("kinds have no attribute `{}`", a.name.name),
+                    )
+                    .with_secondary(v.span(), "this value")
+                    .with_help("kind attributes are `size`, `interior` and `mass`; a word on its own is a flag, such as `stackable`"),
+                ),
+            }
+        }
+        self.env.kinds.insert(info.name.clone(), info);
+    }
+
+    pub(crate) fn vec3(&mut self, v: &Value, what: &str, positive: bool) -> Option<[f64; 3]> {
+        match v {
+            Value::Vector(ns, _) if ns.len() == 3 => {
+                let a = [ns.first()?.value, ns.get(1)?.value, ns.get(2)?.value];
+                if positive && a.iter().any(|x| *x <= 0.0) {
+                    self.diagnostics.push(
+                        Diagnostic::new(Code::BadAttribute, v.span(), format!("`{what}` must be positive in every axis"))
+                            .with_label("here"),
+                    );
+                    return None;
+                }
+                Some(a)
+            }
+            _ => {
+                self.diagnostics.push(
+                    Diagnostic::new(Code::BadAttribute, v.span(), format!("`{what}` takes three numbers"))
+                        .with_label("expected `(x, y, z)`")
+                        .with_help(format!("write `{what}: (0.05, 0.05, 0.06)`")),
+                );
+                None
+            }
+        }
+    }
+
+    fn bad_value(&mut self, a: &ast::Attr) {
+        let span = a.value.as_ref().map_or(a.span, Value::span);
+        self.diagnostics.push(
+            Diagnostic::new(Code::BadAttribute, span, format!("`{}` has a value of the wrong form", a.name.name))
+                .with_label("this value")
+                .with_help("`size` and `interior` take `(x, y, z)`; `mass` takes a positive number"),
+        );
+    }
+
+    fn clauses<'a>(
+        &mut self,
+        clauses: &'a [ast::Clause],
+        allowed: &[(&str, bool)],
+        what: &str,
+    ) -> BTreeMap<&'a str, Vec<Expr>> {
+        let mut out: BTreeMap<&str, Vec<Expr>> = BTreeMap::new();
+        let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+        for c in clauses {
+            let kw = c.keyword.name.as_str();
+            let Some((_, single)) = allowed.iter().find(|(k, _)| *k == kw) else {
+                let names: Vec<&str> = allowed.iter().map(|(k, _)| *k).collect();
+                let mut d = Diagnostic::new(Code::BadClause, c.keyword.span, format!("{what} take no `{kw}:` clause"))
+                    .with_label("unknown clause")
+                    .with_help(format!(
+                        "{what} take {}",
+                        names.iter().map(|n| format!("`{n}:`")).collect::<Vec<_>>().join(", ")
+                    ));
+                if let Some(h) = did_you_mean(kw, names.iter().copied()) {
+                    d = d.with_help(h);
+                }
+                self.diagnostics.push(d);
+                continue;
+            };
+            if *single {
+                if let Some(first) = seen.insert(kw, c.span) {
+                    self.diagnostics.push(
+                        Diagnostic::new(Code::BadClause, c.keyword.span, format!("`{kw}:` is given twice"))
+                            .with_secondary(first, "first given here"),
+                    );
+                    continue;
+                }
+                if c.exprs.len() != 1 {
+                    self.diagnostics.push(
+                        Diagnostic::new(Code::BadClause, c.span, format!("`{kw}:` takes exactly one expression"))
+                            .with_label(format!("{} given", c.exprs.len())),
+                    );
+                    continue;
+                }
+            }
+            out.entry(kw).or_default().extend(c.exprs.iter().cloned());
+        }
+        out
+    }
+
+    fn add_relation(&mut self, r: &ast::RelationDecl, module: Module) {
+        if !self.claim("relation", &r.name.name, r.name.span, "relation") {
+            return;
+        }
+        for a in &r.aliases {
+            if self.claim("relation", &a.name, a.span, "relation") {
+                self.env.relation_names.insert(a.name.clone(), r.name.name.clone());
+            }
+        }
+        self.env
+            .relation_names
+            .insert(r.name.name.clone(), r.name.name.clone());
+        let params = self.params(&r.params);
+        if params.len() != 2 {
+            self.diagnostics.push(
+                Diagnostic::new(Code::Arity, r.name.span, format!("relation `{}` must take two parameters", r.name.name))
+                    .with_help("a relation relates an object to a reference: `relation left(a, b) { … }`"),
+            );
+        }
+        let mut c = self.clauses(&r.clauses, &[("target", true), ("holds", true), ("requires", false)], "relations");
+        let info = RelationInfo {
+            name: r.name.name.clone(),
+            aliases: r.aliases.iter().map(|a| a.name.clone()).collect(),
+            params,
+            target: c.remove("target").and_then(|mut v| v.pop()),
+            holds: c.remove("holds").and_then(|mut v| v.pop()),
+            requires: c.remove("requires").unwrap_or_default(),
+            span: r.name.span,
+            module,
+        };
+        self.env.relations.insert(info.name.clone(), info);
+    }
+
+    fn add_action(&mut self, a: &ast::ActionDecl, module: Module) {
+        let ns = match module {
+            Module::Tabletop => "action:plan",
+            Module::Video2Demo => "action:demo",
+            Module::User => "action:user",
+        };
+        if !self.claim(ns, &a.name.name, a.name.span, "action") {
+            return;
+        }
+        let params = self.params(&a.params);
+        let mut c = self.clauses(&a.clauses, &[("pre", false), ("effect", false)], "actions");
+        self.env.actions.push(ActionInfo {
+            name: a.name.name.clone(),
+            params,
+            pre: c.remove("pre").unwrap_or_default(),
+            effect: c.remove("effect").unwrap_or_default(),
+            span: a.name.span,
+            module,
+        });
+    }
+
+    fn add_primitive(&mut self, p: &ast::PrimitiveDecl, module: Module) {
+        let key = format!("{}/{}", p.name.name, p.params.len());
+        if !self.claim("primitive", &key, p.name.span, "primitive") {
+            return;
+        }
+        let params = self.params(&p.params);
+        let ret = match p.ret.as_ref().map(|t| t.name.as_str()) {
+            None => None,
+            Some("pos") => Some(Ty::Pos),
+            Some("number") => Some(Ty::Number),
+            Some("bool") => Some(Ty::Bool),
+            Some(other) => {
+                let span = p.ret.as_ref().map_or(p.span, |t| t.span);
+                self.diagnostics.push(
+                    Diagnostic::new(Code::TypeMismatch, span, format!("a primitive cannot return `{other}`"))
+                        .with_help("primitives return `pos`, `number` or `bool`, or nothing"),
+                );
+                None
+            }
+        };
+        let mut c = self.clauses(&p.clauses, &[("pre", false), ("effect", false)], "primitives");
+        self.env.primitives.insert(
+            (p.name.name.clone(), p.params.len()),
+            PrimitiveInfo {
+                name: p.name.name.clone(),
+                params,
+                ret,
+                pre: c.remove("pre").unwrap_or_default(),
+                effect: c.remove("effect").unwrap_or_default(),
+                span: p.name.span,
+                module,
+            },
+        );
+    }
+
+    fn add_predicate(&mut self, p: &ast::PredicateDecl, module: Module) {
+        if !self.claim("predicate", &p.name.name, p.name.span, "predicate") {
+            return;
+        }
+        let params = self.params(&p.params);
+        self.env.predicates.insert(
+            p.name.name.clone(),
+            PredicateInfo {
+                name: p.name.name.clone(),
+                params,
+                definition: p.definition.clone(),
+                span: p.name.span,
+                module,
+            },
+        );
+    }
+
+    fn add_axiom(&mut self, a: &ast::AxiomDecl, module: Module) {
+        if !self.claim("axiom", &a.name.name, a.name.span, "axiom") {
+            return;
+        }
+        let params = self.params(&a.params);
+        self.env.axioms.push(AxiomInfo {
+            name: a.name.name.clone(),
+            params,
+            body: a.body.clone(),
+            span: a.name.span,
+            module,
+        });
+    }
+}
