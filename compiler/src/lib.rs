@@ -13,5 +13,6 @@ pub mod resolve;
 pub mod source;
 pub mod syntax;
 pub mod types;
+pub mod verify;
 
 pub use driver::{InputFormat, Output, Session};

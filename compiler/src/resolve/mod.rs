@@ -246,6 +246,16 @@ impl Env {
     }
 }
 
+/// "`a:`, `b:` and `c:`"
+fn and_list(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("`{n}:`")).collect();
+    match quoted.as_slice() {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
+}
+
 fn visible(space: ActionSpace, module: Module) -> bool {
     match space {
         ActionSpace::Plan => module != Module::Video2Demo,
@@ -459,10 +469,7 @@ impl EnvBuilder {
                 let names: Vec<&str> = allowed.iter().map(|(k, _)| *k).collect();
                 let mut d = Diagnostic::new(Code::BadClause, c.keyword.span, format!("{what} take no `{kw}:` clause"))
                     .with_label("unknown clause")
-                    .with_help(format!(
-                        "{what} take {}",
-                        names.iter().map(|n| format!("`{n}:`")).collect::<Vec<_>>().join(", ")
-                    ));
+                    .with_help(format!("{what} take {}", and_list(&names)));
                 if let Some(h) = did_you_mean(kw, names.iter().copied()) {
                     d = d.with_help(h);
                 }

@@ -90,6 +90,7 @@ impl Lowerer {
                             Span::new(self.file, at, at + 1 + (j - i) + other.len_utf8() - 1),
                             format!("unknown escape `\\{other}` in a string"),
                         )
+                        .with_label("unknown escape")
                         .with_help("grasp strings know `\\\"`, `\\\\`, `\\n` and `\\t`"),
                     );
                     value.push(other);

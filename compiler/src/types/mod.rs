@@ -979,6 +979,12 @@ fn fact(a: &ast::Atom) -> ir::Fact {
     }
 }
 
+/// The keyword at the start of a block, for a label that should not cover
+/// the whole block.
+fn head(span: Span, keyword: &str) -> Span {
+    Span::new(span.file, span.start as usize, span.start as usize + keyword.len())
+}
+
 fn scope_of(params: &[ParamInfo]) -> BTreeMap<String, Ty> {
     params.iter().map(|p| (p.name.clone(), p.ty.clone())).collect()
 }
@@ -1039,7 +1045,7 @@ fn align(ck: &mut Checker<'_>, plans: &[&ast::Plan], codes: &[&ast::Code]) {
                     ck.push(
                         Diagnostic::new(Code::StepMismatch, s.span, format!("plan step {} has no code", s.number.value))
                             .with_label("this step")
-                            .with_secondary(code.span, "the code block")
+                            .with_secondary(head(code.span, "code"), "the code block")
                             .with_help(format!("add `step {} {{ … }}` to the code", s.number.value)),
                     );
                 }
@@ -1049,19 +1055,19 @@ fn align(ck: &mut Checker<'_>, plans: &[&ast::Plan], codes: &[&ast::Code]) {
                     ck.push(
                         Diagnostic::new(Code::StepMismatch, s.number.span, format!("code step {} has no plan step", s.number.value))
                             .with_label("this step")
-                            .with_secondary(plan.span, "the plan")
+                            .with_secondary(head(plan.span, "plan"), "the plan")
                             .with_help("every code step implements the plan step with its number"),
                     );
                 }
             }
         }
         (Some(plan), None) if !plan.steps.is_empty() => ck.push(
-            Diagnostic::new(Code::Unplanned, plan.span, "the plan has no code")
+            Diagnostic::new(Code::Unplanned, head(plan.span, "plan"), "the plan has no code")
                 .with_label("this plan")
                 .with_help("add a `code { step 1 { … } }` block to check the code against the plan"),
         ),
         (None, Some(code)) if !code.steps.is_empty() => ck.push(
-            Diagnostic::new(Code::Unplanned, code.span, "the code has no plan")
+            Diagnostic::new(Code::Unplanned, head(code.span, "code"), "the code has no plan")
                 .with_label("this code")
                 .with_help("add a `plan { 1: … }` block to check the code against it"),
         ),

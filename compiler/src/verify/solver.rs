@@ -1,0 +1,349 @@
+//! The encoder and the solver: the only code that talks to z3.
+//!
+//! One z3 context per compilation (`solve_all`); the base assertions are
+//! asserted once, each query in its own `push`/`pop`. A query holds when its
+//! assertions are unsatisfiable. `unknown` (a timeout, or a model that fails
+//! its re-check) is reported as such and never as success.
+
+use super::term::{Assignment, Evaluator, Node, B, R};
+use std::collections::{BTreeSet, HashMap};
+use std::time::{Duration, Instant};
+use z3::ast::{Bool, Int, Real};
+
+/// An assertion with a name, so an unsat core can say which facts clash.
+#[derive(Debug, Clone)]
+pub struct Tracked {
+    pub label: String,
+    pub term: B,
+}
+
+/// One property: it holds when `tracked` ∪ `assertions` (with the base) is
+/// unsatisfiable.
+#[derive(Debug, Clone)]
+pub struct Query {
+    pub name: String,
+    pub assertions: Vec<B>,
+    pub tracked: Vec<Tracked>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// Unsatisfiable: the property holds. `core` names the tracked
+    /// assertions that were needed.
+    Holds { core: Vec<String> },
+    /// Satisfiable: a counterexample.
+    Fails { model: Assignment },
+    /// The solver could not decide.
+    Unknown { reason: String },
+}
+
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub verdict: Verdict,
+    /// The query as SMT-LIB, when asked for (`--dump-smt`).
+    pub smt2: Option<String>,
+    pub elapsed: Duration,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct SolverOptions {
+    pub timeout_ms: u64,
+    pub dump_smt: bool,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            timeout_ms: 2000,
+            dump_smt: false,
+        }
+    }
+}
+
+/// Exact rational for the shortest decimal that reads back as `v`.
+fn decimal(v: f64) -> (String, String) {
+    let s = format!("{v}");
+    let (neg, s) = match s.strip_prefix('-') {
+        Some(rest) => (true, rest.to_string()),
+        None => (false, s),
+    };
+    let (int, frac) = s.split_once('.').unwrap_or((s.as_str(), ""));
+    let mut num: String = format!("{int}{frac}").trim_start_matches('0').to_string();
+    if num.is_empty() {
+        num = "0".into();
+    }
+    if neg && num != "0" {
+        num.insert(0, '-');
+    }
+    let den = format!("1{}", "0".repeat(frac.len()));
+    (num, den)
+}
+
+fn zero() -> Real {
+    Real::from_int(&Int::from_i64(0))
+}
+
+struct Encoder {
+    bools: HashMap<usize, Bool>,
+    reals: HashMap<usize, Real>,
+}
+
+impl Encoder {
+    fn bool(&mut self, t: &B) -> Bool {
+        if let Some(x) = self.bools.get(&t.id()) {
+            return x.clone();
+        }
+        let out = match t.node() {
+            Node::BoolConst(v) => Bool::from_bool(*v),
+            Node::BoolVar(n) => Bool::new_const(n.as_str()),
+            Node::Not(x) => self.bool(x).not(),
+            Node::And(xs) => {
+                let v: Vec<Bool> = xs.iter().map(|x| self.bool(x)).collect();
+                Bool::and(&v)
+            }
+            Node::Or(xs) => {
+                let v: Vec<Bool> = xs.iter().map(|x| self.bool(x)).collect();
+                Bool::or(&v)
+            }
+            Node::Implies(a, c) => self.bool(a).implies(self.bool(c)),
+            Node::Iff(a, c) => self.bool(a).iff(self.bool(c)),
+            Node::IteB(c, x, y) => self.bool(c).ite(&self.bool(x), &self.bool(y)),
+            Node::EqR(a, c) => self.real(a).eq(self.real(c)),
+            Node::Lt(a, c) => self.real(a).lt(self.real(c)),
+            Node::Le(a, c) => self.real(a).le(self.real(c)),
+            // Real-sorted nodes never sit in a B (the constructors see to it).
+            _ => Bool::from_bool(false),
+        };
+        self.bools.insert(t.id(), out.clone());
+        out
+    }
+
+    fn real(&mut self, t: &R) -> Real {
+        if let Some(x) = self.reals.get(&t.id()) {
+            return x.clone();
+        }
+        let out = match t.node() {
+            Node::RealConst(v) => {
+                let (n, d) = decimal(*v);
+                Real::from_rational_str(&n, &d).unwrap_or_else(zero)
+            }
+            Node::RealVar(n) => Real::new_const(n.as_str()),
+            Node::IteR(c, x, y) => self.bool(c).ite(&self.real(x), &self.real(y)),
+            Node::Add(xs) => {
+                let v: Vec<Real> = xs.iter().map(|x| self.real(x)).collect();
+                Real::add(&v)
+            }
+            Node::Neg(x) => self.real(x).unary_minus(),
+            Node::Mul(a, c) => Real::mul(&[self.real(a), self.real(c)]),
+            Node::Div(a, c) => self.real(a).div(self.real(c)),
+            _ => zero(),
+        };
+        self.reals.insert(t.id(), out.clone());
+        out
+    }
+}
+
+/// Names of the variables in terms.
+fn collect_vars(terms: &[&B]) -> (BTreeSet<String>, BTreeSet<String>) {
+    fn walk_b(t: &B, seen: &mut BTreeSet<usize>, rs: &mut BTreeSet<String>, bs: &mut BTreeSet<String>) {
+        if !seen.insert(t.id()) {
+            return;
+        }
+        match t.node() {
+            Node::BoolVar(n) => {
+                bs.insert(n.clone());
+            }
+            Node::Not(x) => walk_b(x, seen, rs, bs),
+            Node::And(xs) | Node::Or(xs) => xs.iter().for_each(|x| walk_b(x, seen, rs, bs)),
+            Node::Implies(a, c) | Node::Iff(a, c) => {
+                walk_b(a, seen, rs, bs);
+                walk_b(c, seen, rs, bs);
+            }
+            Node::IteB(c, x, y) => {
+                walk_b(c, seen, rs, bs);
+                walk_b(x, seen, rs, bs);
+                walk_b(y, seen, rs, bs);
+            }
+            Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
+                walk_r(a, seen, rs, bs);
+                walk_r(c, seen, rs, bs);
+            }
+            _ => {}
+        }
+    }
+    fn walk_r(t: &R, seen: &mut BTreeSet<usize>, rs: &mut BTreeSet<String>, bs: &mut BTreeSet<String>) {
+        if !seen.insert(t.id()) {
+            return;
+        }
+        match t.node() {
+            Node::RealVar(n) => {
+                rs.insert(n.clone());
+            }
+            Node::IteR(c, x, y) => {
+                walk_b(c, seen, rs, bs);
+                walk_r(x, seen, rs, bs);
+                walk_r(y, seen, rs, bs);
+            }
+            Node::Add(xs) => xs.iter().for_each(|x| walk_r(x, seen, rs, bs)),
+            Node::Neg(x) => walk_r(x, seen, rs, bs),
+            Node::Mul(a, c) | Node::Div(a, c) => {
+                walk_r(a, seen, rs, bs);
+                walk_r(c, seen, rs, bs);
+            }
+            _ => {}
+        }
+    }
+    let mut seen = BTreeSet::new();
+    let mut rs = BTreeSet::new();
+    let mut bs = BTreeSet::new();
+    for t in terms {
+        walk_b(t, &mut seen, &mut rs, &mut bs);
+    }
+    (rs, bs)
+}
+
+/// Decide every query in one context. Base assertions hold in all of them.
+pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Vec<Outcome> {
+    let mut cfg = z3::Config::new();
+    cfg.set_timeout_msec(opts.timeout_ms);
+    z3::with_z3_config(&cfg, || {
+        let solver = z3::Solver::new();
+        let mut enc = Encoder {
+            bools: HashMap::new(),
+            reals: HashMap::new(),
+        };
+        let mut labels: HashMap<String, String> = HashMap::new();
+        for (i, t) in base.iter().enumerate() {
+            let p = format!("base{i}");
+            labels.insert(p.clone(), t.label.clone());
+            solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+        }
+        let mut out = Vec::with_capacity(queries.len());
+        for q in queries {
+            let start = Instant::now();
+            solver.push();
+            let mut qlabels = labels.clone();
+            for (i, t) in q.tracked.iter().enumerate() {
+                let p = format!("q{i}");
+                qlabels.insert(p.clone(), t.label.clone());
+                solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+            }
+            for a in &q.assertions {
+                solver.assert(enc.bool(a));
+            }
+            let smt2 = opts
+                .dump_smt
+                .then(|| format!("; grasp query: {}\n{}(check-sat)\n(get-model)\n", q.name, solver.to_smt2()));
+            let verdict = match solver.check() {
+                z3::SatResult::Unsat => {
+                    let mut core: Vec<String> = solver
+                        .get_unsat_core()
+                        .iter()
+                        .filter_map(|c| qlabels.get(&c.to_string()).cloned())
+                        .collect();
+                    core.sort();
+                    core.dedup();
+                    Verdict::Holds { core }
+                }
+                z3::SatResult::Sat => match solver.get_model() {
+                    Some(model) => {
+                        let mut terms: Vec<&B> = base.iter().map(|t| &t.term).collect();
+                        terms.extend(q.tracked.iter().map(|t| &t.term));
+                        terms.extend(q.assertions.iter());
+                        let (rs, bs) = collect_vars(&terms);
+                        let mut a = Assignment::default();
+                        for n in rs {
+                            let v = model
+                                .eval(&Real::new_const(n.as_str()), true)
+                                .map(|x| x.approx_f64())
+                                .unwrap_or(0.0);
+                            a.reals.insert(n, v);
+                        }
+                        for n in bs {
+                            let v = model
+                                .eval(&Bool::new_const(n.as_str()), true)
+                                .and_then(|x| x.as_bool())
+                                .unwrap_or(false);
+                            a.bools.insert(n, v);
+                        }
+                        recheck(a, &terms)
+                    }
+                    None => Verdict::Unknown {
+                        reason: "the solver reported a counterexample but gave no model".into(),
+                    },
+                },
+                z3::SatResult::Unknown => Verdict::Unknown {
+                    reason: solver.get_reason_unknown().unwrap_or_else(|| "unknown".into()),
+                },
+            };
+            solver.pop(1);
+            out.push(Outcome {
+                verdict,
+                smt2,
+                elapsed: start.elapsed(),
+            });
+        }
+        out
+    })
+}
+
+/// Never trust a model blindly: in debug builds every model must satisfy
+/// every assertion under our own evaluator.
+fn recheck(a: Assignment, terms: &[&B]) -> Verdict {
+    if cfg!(debug_assertions) {
+        let mut ev = Evaluator::new(&a, 1e-7);
+        if let Some(bad) = terms.iter().position(|t| !ev.bool(t)) {
+            return Verdict::Unknown {
+                reason: format!("the solver's model failed its re-check at assertion {bad}"),
+            };
+        }
+    }
+    Verdict::Fails { model: a }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::term::*;
+    use super::*;
+
+    #[test]
+    fn decimals_are_exact() {
+        assert_eq!(decimal(0.1), ("1".into(), "10".into()));
+        assert_eq!(decimal(-0.25), ("-25".into(), "100".into()));
+        assert_eq!(decimal(3.0), ("3".into(), "1".into()));
+        assert_eq!(decimal(0.0), ("0".into(), "1".into()));
+    }
+
+    #[test]
+    fn holds_fails_and_cores() {
+        let x = real_var("x");
+        let base = vec![Tracked {
+            label: "x is positive".into(),
+            term: gt(x.clone(), real(0.0)),
+        }];
+        let holds = Query {
+            name: "x > -1".into(),
+            assertions: vec![not(gt(x.clone(), real(-1.0)))],
+            tracked: vec![],
+        };
+        let fails = Query {
+            name: "x > 1".into(),
+            assertions: vec![not(gt(x.clone(), real(1.0)))],
+            tracked: vec![],
+        };
+        let out = solve_all(&base, &[holds, fails], SolverOptions::default());
+        assert_eq!(
+            out[0].verdict,
+            Verdict::Holds {
+                core: vec!["x is positive".into()]
+            }
+        );
+        match &out[1].verdict {
+            Verdict::Fails { model } => {
+                let v = model.reals["x"];
+                assert!(v > 0.0 && v <= 1.0, "{v}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,425 @@
+//! The typed term language between the checker and the solver.
+//!
+//! Terms are built only through the smart constructors here, which keep
+//! sorts apart by type ([`B`] is a truth value, [`R`] a real number) and
+//! simplify as they go (`and(t, true) → t`, constant folding). Terms are
+//! shared DAGs (`Arc`), so a state that refers to the previous state's
+//! positions costs nothing; the encoder and the evaluator memoise by node.
+//!
+//! INVARIANT: a `Node::Var` name determines its sort: a name is never used
+//! both as a Bool and as a Real variable within one query.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::Arc;
+
+#[derive(Debug, PartialEq)]
+pub enum Node {
+    BoolConst(bool),
+    /// A constant; the encoder gives the solver the shortest decimal that
+    /// reads back as this f64, exactly, as a rational.
+    RealConst(f64),
+    BoolVar(String),
+    RealVar(String),
+    Not(B),
+    And(Vec<B>),
+    Or(Vec<B>),
+    Implies(B, B),
+    Iff(B, B),
+    IteB(B, B, B),
+    IteR(B, R, R),
+    Add(Vec<R>),
+    Neg(R),
+    Mul(R, R),
+    Div(R, R),
+    EqR(R, R),
+    Lt(R, R),
+    Le(R, R),
+}
+
+/// A truth-valued term.
+#[derive(Clone, PartialEq)]
+pub struct B(pub(crate) Arc<Node>);
+
+/// A real-valued term.
+#[derive(Clone, PartialEq)]
+pub struct R(pub(crate) Arc<Node>);
+
+impl fmt::Debug for B {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:?}", self.0)
+    }
+}
+impl fmt::Debug for R {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:?}", self.0)
+    }
+}
+
+fn b(n: Node) -> B {
+    B(Arc::new(n))
+}
+fn r(n: Node) -> R {
+    R(Arc::new(n))
+}
+
+impl B {
+    pub fn node(&self) -> &Node {
+        &self.0
+    }
+
+    pub fn constant(&self) -> Option<bool> {
+        match *self.0 {
+            Node::BoolConst(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// Identity of the shared node, for memo tables.
+    pub fn id(&self) -> usize {
+        Arc::as_ptr(&self.0) as usize
+    }
+}
+
+impl R {
+    pub fn node(&self) -> &Node {
+        &self.0
+    }
+
+    pub fn constant(&self) -> Option<f64> {
+        match *self.0 {
+            Node::RealConst(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    pub fn id(&self) -> usize {
+        Arc::as_ptr(&self.0) as usize
+    }
+}
+
+// ------------------------------------------------------------------ constructors
+
+pub fn tt() -> B {
+    b(Node::BoolConst(true))
+}
+
+pub fn ff() -> B {
+    b(Node::BoolConst(false))
+}
+
+pub fn bool_const(v: bool) -> B {
+    b(Node::BoolConst(v))
+}
+
+pub fn bool_var(name: impl Into<String>) -> B {
+    b(Node::BoolVar(name.into()))
+}
+
+pub fn real(v: f64) -> R {
+    r(Node::RealConst(v))
+}
+
+pub fn real_var(name: impl Into<String>) -> R {
+    r(Node::RealVar(name.into()))
+}
+
+pub fn not(x: B) -> B {
+    match x.node() {
+        Node::BoolConst(v) => bool_const(!v),
+        Node::Not(inner) => inner.clone(),
+        _ => b(Node::Not(x)),
+    }
+}
+
+pub fn and(xs: impl IntoIterator<Item = B>) -> B {
+    let mut out = Vec::new();
+    for x in xs {
+        match x.node() {
+            Node::BoolConst(true) => {}
+            Node::BoolConst(false) => return ff(),
+            Node::And(inner) => out.extend(inner.iter().cloned()),
+            _ => out.push(x),
+        }
+    }
+    match out.len() {
+        0 => tt(),
+        1 => out.pop().unwrap_or_else(tt),
+        _ => b(Node::And(out)),
+    }
+}
+
+pub fn or(xs: impl IntoIterator<Item = B>) -> B {
+    let mut out = Vec::new();
+    for x in xs {
+        match x.node() {
+            Node::BoolConst(false) => {}
+            Node::BoolConst(true) => return tt(),
+            Node::Or(inner) => out.extend(inner.iter().cloned()),
+            _ => out.push(x),
+        }
+    }
+    match out.len() {
+        0 => ff(),
+        1 => out.pop().unwrap_or_else(ff),
+        _ => b(Node::Or(out)),
+    }
+}
+
+pub fn implies(a: B, c: B) -> B {
+    match (a.constant(), c.constant()) {
+        (Some(false), _) | (_, Some(true)) => tt(),
+        (Some(true), _) => c,
+        (_, Some(false)) => not(a),
+        _ => b(Node::Implies(a, c)),
+    }
+}
+
+pub fn iff(a: B, c: B) -> B {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) => bool_const(x == y),
+        (Some(true), _) => c,
+        (_, Some(true)) => a,
+        (Some(false), _) => not(c),
+        (_, Some(false)) => not(a),
+        _ => b(Node::Iff(a, c)),
+    }
+}
+
+pub fn ite_b(c: B, t: B, e: B) -> B {
+    match c.constant() {
+        Some(true) => t,
+        Some(false) => e,
+        None if t == e && t.id() == e.id() => t,
+        None => match (t.constant(), e.constant()) {
+            (Some(true), Some(false)) => c,
+            (Some(false), Some(true)) => not(c),
+            _ => b(Node::IteB(c, t, e)),
+        },
+    }
+}
+
+pub fn ite_r(c: B, t: R, e: R) -> R {
+    match c.constant() {
+        Some(true) => t,
+        Some(false) => e,
+        None if t.id() == e.id() => t,
+        None => match (t.constant(), e.constant()) {
+            (Some(x), Some(y)) if x == y => t,
+            _ => r(Node::IteR(c, t, e)),
+        },
+    }
+}
+
+pub fn add(xs: impl IntoIterator<Item = R>) -> R {
+    let mut konst = 0.0;
+    let mut out = Vec::new();
+    for x in xs {
+        match x.node() {
+            Node::RealConst(v) => konst += v,
+            Node::Add(inner) => {
+                for y in inner {
+                    match y.constant() {
+                        Some(v) => konst += v,
+                        None => out.push(y.clone()),
+                    }
+                }
+            }
+            _ => out.push(x),
+        }
+    }
+    if konst != 0.0 || out.is_empty() {
+        out.push(real(konst));
+    }
+    if out.len() == 1 {
+        return out.pop().unwrap_or_else(|| real(0.0));
+    }
+    r(Node::Add(out))
+}
+
+pub fn neg(x: R) -> R {
+    match x.node() {
+        Node::RealConst(v) => real(-v),
+        Node::Neg(inner) => inner.clone(),
+        _ => r(Node::Neg(x)),
+    }
+}
+
+pub fn sub(a: R, c: R) -> R {
+    add([a, neg(c)])
+}
+
+pub fn mul(a: R, c: R) -> R {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) => real(x * y),
+        (Some(1.0), _) => c,
+        (_, Some(1.0)) => a,
+        (Some(z), _) | (_, Some(z)) if z == 0.0 => real(0.0),
+        _ => r(Node::Mul(a, c)),
+    }
+}
+
+pub fn div(a: R, c: R) -> R {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) if y != 0.0 => real(x / y),
+        (_, Some(1.0)) => a,
+        _ => r(Node::Div(a, c)),
+    }
+}
+
+pub fn eq(a: R, c: R) -> B {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) => bool_const(x == y),
+        _ if a.id() == c.id() => tt(),
+        _ => b(Node::EqR(a, c)),
+    }
+}
+
+pub fn lt(a: R, c: R) -> B {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) => bool_const(x < y),
+        _ if a.id() == c.id() => ff(),
+        _ => b(Node::Lt(a, c)),
+    }
+}
+
+pub fn le(a: R, c: R) -> B {
+    match (a.constant(), c.constant()) {
+        (Some(x), Some(y)) => bool_const(x <= y),
+        _ if a.id() == c.id() => tt(),
+        _ => b(Node::Le(a, c)),
+    }
+}
+
+pub fn gt(a: R, c: R) -> B {
+    lt(c, a)
+}
+
+pub fn ge(a: R, c: R) -> B {
+    le(c, a)
+}
+
+pub fn abs(x: R) -> R {
+    match x.constant() {
+        Some(v) => real(v.abs()),
+        None => ite_r(ge(x.clone(), real(0.0)), x.clone(), neg(x)),
+    }
+}
+
+pub fn min(a: R, c: R) -> R {
+    ite_r(le(a.clone(), c.clone()), a, c)
+}
+
+pub fn max(a: R, c: R) -> R {
+    ite_r(ge(a.clone(), c.clone()), a, c)
+}
+
+// ------------------------------------------------------------------ evaluation
+
+/// Values of variables, as a model gives them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Assignment {
+    pub reals: BTreeMap<String, f64>,
+    pub bools: BTreeMap<String, bool>,
+}
+
+/// Evaluate terms under an assignment (missing variables are 0 / false),
+/// memoising shared nodes. Comparisons allow `tol` of rounding, since the
+/// solver's exact rationals come back as floats.
+pub struct Evaluator<'a> {
+    pub assignment: &'a Assignment,
+    pub tol: f64,
+    bools: std::collections::HashMap<usize, bool>,
+    reals: std::collections::HashMap<usize, f64>,
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(assignment: &'a Assignment, tol: f64) -> Evaluator<'a> {
+        Evaluator {
+            assignment,
+            tol,
+            bools: Default::default(),
+            reals: Default::default(),
+        }
+    }
+
+    pub fn bool(&mut self, t: &B) -> bool {
+        if let Some(v) = self.bools.get(&t.id()) {
+            return *v;
+        }
+        let v = match t.node() {
+            Node::BoolConst(v) => *v,
+            Node::BoolVar(n) => self.assignment.bools.get(n).copied().unwrap_or(false),
+            Node::Not(x) => !self.bool(x),
+            Node::And(xs) => xs.iter().all(|x| self.bool(x)),
+            Node::Or(xs) => xs.iter().any(|x| self.bool(x)),
+            Node::Implies(a, c) => !self.bool(a) || self.bool(c),
+            Node::Iff(a, c) => self.bool(a) == self.bool(c),
+            Node::IteB(c, x, y) => {
+                if self.bool(c) {
+                    self.bool(x)
+                } else {
+                    self.bool(y)
+                }
+            }
+            Node::EqR(a, c) => (self.real(a) - self.real(c)).abs() <= self.tol,
+            Node::Lt(a, c) => self.real(a) < self.real(c) + self.tol,
+            Node::Le(a, c) => self.real(a) <= self.real(c) + self.tol,
+            _ => false,
+        };
+        self.bools.insert(t.id(), v);
+        v
+    }
+
+    pub fn real(&mut self, t: &R) -> f64 {
+        if let Some(v) = self.reals.get(&t.id()) {
+            return *v;
+        }
+        let v = match t.node() {
+            Node::RealConst(v) => *v,
+            Node::RealVar(n) => self.assignment.reals.get(n).copied().unwrap_or(0.0),
+            Node::IteR(c, x, y) => {
+                if self.bool(c) {
+                    self.real(x)
+                } else {
+                    self.real(y)
+                }
+            }
+            Node::Add(xs) => xs.iter().map(|x| self.real(x)).sum(),
+            Node::Neg(x) => -self.real(x),
+            Node::Mul(a, c) => self.real(a) * self.real(c),
+            Node::Div(a, c) => self.real(a) / self.real(c),
+            _ => 0.0,
+        };
+        self.reals.insert(t.id(), v);
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constructors_simplify() {
+        let x = bool_var("x");
+        assert_eq!(and([x.clone(), tt()]), x);
+        assert_eq!(and([x.clone(), ff()]).constant(), Some(false));
+        assert_eq!(not(not(x.clone())), x);
+        assert_eq!(add([real(1.0), real(2.0)]).constant(), Some(3.0));
+        assert_eq!(lt(real(1.0), real(2.0)).constant(), Some(true));
+        let y = real_var("y");
+        assert_eq!(le(y.clone(), y.clone()).constant(), Some(true));
+    }
+
+    #[test]
+    fn evaluation_follows_the_formula() {
+        let y = real_var("y");
+        let f = and([gt(abs(y.clone()), real(0.5)), lt(y.clone(), real(0.0))]);
+        let mut a = Assignment::default();
+        a.reals.insert("y".into(), -1.0);
+        assert!(Evaluator::new(&a, 0.0).bool(&f));
+        a.reals.insert("y".into(), 1.0);
+        assert!(!Evaluator::new(&a, 0.0).bool(&f));
+    }
+}

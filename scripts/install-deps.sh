@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Install the system packages grasp builds against, when they are missing:
+# Debian's libz3 (the verifier links it; the z3 crate runs bindgen on its
+# headers, hence libclang) and pkg-config. Safe to run again: it does nothing
+# when everything is present.
+set -euo pipefail
+
+need=()
+for pkg in libz3-dev libclang-dev pkg-config; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
+done
+if ((${#need[@]} == 0)); then
+  exit 0
+fi
+if ! command -v apt-get >/dev/null; then
+  echo "install-deps: missing ${need[*]}, and this is not a Debian-like system; install them by hand" >&2
+  exit 1
+fi
+sudo=""
+if [[ $(id -u) != 0 ]]; then
+  sudo="sudo"
+fi
+echo "install-deps: installing ${need[*]}" >&2
+$sudo apt-get update -qq
+# --no-install-recommends: otherwise apt also upgrades libc and pulls in
+# 32-bit libraries.
+$sudo apt-get install -y -qq --no-install-recommends "${need[@]}"
