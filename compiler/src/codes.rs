@@ -67,13 +67,13 @@ comments. A grasp program has at least one item (`scene`, `plan`, `code`,
 
     TooDeep = "E0104", Error, "nesting too deep",
 "Brackets, operators or JSON values are nested more deeply than grasp
-accepts (64 levels for source, 128 for JSON). No real task program needs
+accepts (32 levels for source and primitive code, 128 for JSON). No real task program needs
 this much nesting; the file is probably generated wrongly. The marked
 position is where the limit was crossed.";
 
     BadLiteral = "E0105", Error, "invalid literal",
 "A number or string literal cannot be read: a step number too large, a number
-that is not finite, or an unknown escape in a string (grasp strings know
+that is not finite (in grasp source or in a JSON file), or an unknown escape in a string (grasp strings know
 `\\\"`, `\\\\`, `\\n` and `\\t`).
 
 Example:
@@ -174,7 +174,9 @@ vocabulary, as Video2Demo's models write them).";
     Duplicate = "E0206", Error, "defined twice",
 "An object, kind, relation, action, primitive, predicate, plan step or code
 step is defined twice. Object names are compared with spaces and underscores
-treated alike, so `\"green cuboid\"` and `green_cuboid` are the same object.";
+treated alike, so `\"green cuboid\"` and `green_cuboid` are the same object.
+In a JSON file, a key given twice in one object is reported the same way (the
+first one is used).";
 
     Arity = "E0207", Error, "wrong number of arguments",
 "A call or plan step has more or fewer arguments than its declaration.
@@ -251,6 +253,116 @@ Example:
     Unplanned = "W0202", Warning, "code without a plan",
 "The file has code but no plan (or a plan but no code). The checker can only
 compare the two when both are present.";
+
+    DemoInconsistent = "E0601", Error, "inconsistent demonstration state",
+"The facts of one state of a demonstration (the `start:` or the `end:` of a
+timestep) contradict the vocabulary's axioms: a hand that holds the scissors
+and is empty, a drawer both open and closed, an object left of itself. The
+labels point at the facts that clash (an unsat core).
+
+Example:
+
+    t 1 { start: human_is_holding(scissors), hand_is_empty() }";
+
+    DemoDiscontinuous = "E0602", Error, "demonstration states do not connect",
+"`end` of timestep t and `start` of timestep t+1 describe the same instant,
+so together they must be consistent. The labels show the facts of the two
+timesteps that contradict each other.
+
+Example:
+
+    t 1 { end: is_open(drawer) }
+    t 2 { start: is_closed(drawer) }";
+
+    DemoEffect = "E0603", Error, "action effect missing from the end state",
+"The action of a timestep has a declared effect (in `std::video2demo` or the
+file) that the timestep's `end:` state contradicts.
+
+Example:
+
+    t 1 { action: open(drawer)  end: is_closed(drawer) }";
+
+    DemoPrecondition = "E0604", Error, "action precondition contradicted by the start state",
+"The action of a timestep has a declared precondition that the timestep's
+`start:` state contradicts.
+
+Example:
+
+    t 1 { start: hand_is_empty()  action: place_down(cup) }   // place_down needs human_is_holding(cup)";
+
+    Precondition = "E0301", Error, "precondition does not hold",
+"The state before a plan step does not satisfy the preconditions of its
+action (from the action's `pre:` in the stdlib or the file, and the
+`requires:` of the relation a `place` establishes): picking with a full hand,
+picking an object with something on top of it, placing on an object that
+carries nothing, placing into a closed drawer. The secondary label points at
+the earlier step that made the precondition false.
+
+Example:
+
+    1: pick a
+    2: place a top b
+    3: pick b          // `b` is not clear: step 2 put `a` on it";
+
+    SpatialConflict = "E0401", Error, "spatial facts cannot all hold",
+"The placements of the plan cannot all land on free space in any
+configuration of the scene: two steps place objects on the same spot (the
+second would land on the first), or a relation contradicts the positions it
+implies. The labels are the clashing facts (an unsat core).
+
+Example:
+
+    2: place a front c
+    4: place b front c   // the spot in front of `c` is taken by `a`";
+
+    Overlap = "E0402", Error, "objects overlap in the scene",
+"Two objects of the scene occupy the same space at the start: their boxes
+(centre `at`, extents `size`) intersect. Move one of them.";
+
+    OutsideWorkspace = "E0403", Error, "outside the workspace",
+"An object of the scene, or a point the code moves to, lies outside the
+scene's `workspace`.";
+
+    OccupiedTarget = "W0401", Warning, "placement lands on another object",
+"In the file's own scene, the spot a placement releases the object over is
+already occupied, so the object lands on top of what is there (auto-stacking,
+as LongVIL's evaluator defines `place()`). That is the defined behaviour, but
+rarely what a plan that says `left`, `front` or the like meant.";
+
+    WrongObject = "E0501", Error, "the code grasps another object than the plan",
+"The code of a `pick` step moves the gripper somewhere else than the object
+the plan picks: to the wrong object, to a placement target, or not at all (a
+missing `moveto`), so `pick()` closes on another object. The help gives a
+configuration of the scene in which it happens.";
+
+    WrongPlacement = "E0502", Error, "the code does not establish the plan's relation",
+"After the code of a `place` step the relation the plan names does not hold:
+the code used another direction, another reference object, or no `moveto`
+before `place()`. The help gives a configuration in which it fails and where
+the object ends up.";
+
+    WrongPrimitives = "E0503", Error, "the code's primitives do not match the plan step",
+"A plan step's code calls the wrong action primitives: a `pick` step without
+`pick()`, a `place` step without `place()`, or a primitive the step does not
+call for (a `place()` in a `pick` step, two `pick()`s).";
+
+    PrimitiveFails = "E0504", Error, "a primitive fails",
+"A primitive of the code cannot run: `pick()` with nothing under the
+end-effector or with a full hand, `place()` with an empty hand, a release
+onto an object that carries nothing or into a closed container, `open()`
+with nothing openable there.";
+
+    Fragile = "W0501", Warning, "the code is right only in this scene",
+"The code does what the plan says in the file's own scene, but not in another
+configuration the plan allows: it relies on where the objects happen to be
+(for example it grasps at the position of one object to pick another that
+stands at the same spot). The help gives a configuration in which it fails.";
+
+    SolverUnknown = "U0001", Error, "the solver could not decide",
+"z3 returned `unknown` for a property (a timeout, or a model that failed its
+re-check). grasp never reports this as verified. Raise the timeout with
+`--timeout-ms`, or reproduce the query with `--dump-smt DIR` and run `z3` on
+it.";
 }
 
 #[cfg(test)]

@@ -41,6 +41,9 @@ pub struct Diagnostic {
     pub primary_label: Option<String>,
     pub labels: Vec<Label>,
     pub help: Option<String>,
+    /// For verifier findings: the configuration of the scene in which the
+    /// property fails (object name, initial centre), for replay.
+    pub counterexample: Option<Vec<(String, [f64; 3])>>,
 }
 
 impl Diagnostic {
@@ -54,6 +57,7 @@ impl Diagnostic {
             primary_label: None,
             labels: Vec::new(),
             help: None,
+            counterexample: None,
         }
     }
 
@@ -120,7 +124,7 @@ pub fn to_json(sources: &SourceMap, d: &Diagnostic) -> serde_json::Value {
     for l in &d.labels {
         labels.push(json_label(sources, l.span, &l.message));
     }
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "code": d.code.as_str(),
         "severity": d.severity.as_str(),
         "message": d.message,
@@ -131,7 +135,15 @@ pub fn to_json(sources: &SourceMap, d: &Diagnostic) -> serde_json::Value {
         "column": column,
         "labels": labels,
         "help": d.help,
-    })
+    });
+    if let (Some(cx), Some(map)) = (&d.counterexample, v.as_object_mut()) {
+        let objects: serde_json::Map<String, serde_json::Value> = cx
+            .iter()
+            .map(|(name, p)| (name.clone(), serde_json::json!(p)))
+            .collect();
+        map.insert("counterexample".into(), serde_json::Value::Object(objects));
+    }
+    v
 }
 
 // ------------------------------------------------------------------ human

@@ -9,6 +9,7 @@ use crate::resolve::{EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::{self, ast::Item, Parsed};
 use crate::types::{check_items, CheckOptions};
+use crate::verify::solver::SolverOptions;
 use std::sync::OnceLock;
 
 /// How to read an input file.
@@ -18,6 +19,30 @@ pub enum InputFormat {
     Grasp,
     /// A LongVIL task JSON file.
     LongVil,
+}
+
+/// What `compile` does beyond typechecking.
+#[derive(Debug, Clone, Copy)]
+pub struct CompileOptions {
+    /// Run the verifier (z3) after a clean typecheck.
+    pub verify: bool,
+    pub solver: SolverOptions,
+}
+
+impl Default for CompileOptions {
+    fn default() -> Self {
+        CompileOptions {
+            verify: true,
+            solver: SolverOptions::default(),
+        }
+    }
+}
+
+/// Figures of one verification, for `--bench` and the notes.
+#[derive(Debug, Clone, Default)]
+pub struct VerifyStats {
+    pub queries: usize,
+    pub solver_time: std::time::Duration,
 }
 
 /// The result of compiling one file.
@@ -30,6 +55,9 @@ pub struct Output {
     pub parsed: Parsed,
     /// Sorted by position; errors, warnings and advice together.
     pub diagnostics: Vec<Diagnostic>,
+    /// The solver queries as SMT-LIB (name, text), when asked for.
+    pub smt2: Vec<(String, String)>,
+    pub stats: VerifyStats,
 }
 
 impl Output {
@@ -105,14 +133,27 @@ impl Session {
         let text = self.sources.text(file);
         match format {
             InputFormat::Grasp => syntax::parse(file, text),
-            InputFormat::LongVil => crate::syntax::parse(file, text), // IMPORT-PENDING
+            InputFormat::LongVil => crate::import::longvil::import_longvil(file, text),
         }
     }
 
-    /// Parse or import, resolve, typecheck and lower a file.
+    /// Parse or import, resolve, typecheck, lower and verify a file.
     pub fn compile(&self, file: FileId, format: InputFormat) -> Output {
+        self.compile_with(file, format, CompileOptions::default())
+    }
+
+    pub fn compile_with(&self, file: FileId, format: InputFormat, opts: CompileOptions) -> Output {
         let parsed = self.parse(file, format);
-        self.check_parsed(parsed)
+        let mut out = self.check_parsed(parsed);
+        if opts.verify && !out.has_errors() {
+            let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
+            out.diagnostics.extend(report.diagnostics);
+            out.smt2.extend(report.smt2);
+            out.stats.queries += report.queries;
+            out.stats.solver_time += report.solver_time;
+            sort_diagnostics(&mut out.diagnostics);
+        }
+        out
     }
 
     /// Resolve, typecheck and lower an already parsed file.
@@ -160,6 +201,8 @@ impl Session {
             program,
             parsed,
             diagnostics,
+            smt2: Vec::new(),
+            stats: VerifyStats::default(),
         }
     }
 }

@@ -309,7 +309,8 @@ struct Parser<'a> {
     diagnostics: Vec<Diagnostic>,
 }
 
-const VALUE_WORDS: &str = "a value (an object, a list, a string, a number, `true`, `false` or `null`)";
+const VALUE_WORDS: &str =
+    "a value (an object, a list, a string, a number, `true`, `false` or `null`)";
 
 impl Parser<'_> {
     fn span(&self, start: usize, end: usize) -> Span {
@@ -377,7 +378,9 @@ impl Parser<'_> {
             "True" | "False" | "None" | "TRUE" | "FALSE" | "NULL" | "Null" => {
                 return Some("JSON writes `true`, `false` and `null` in lowercase")
             }
-            "NaN" | "Infinity" => return Some("JSON numbers are finite; there is no `NaN` or `Infinity`"),
+            "NaN" | "Infinity" => {
+                return Some("JSON numbers are finite; there is no `NaN` or `Infinity`")
+            }
             _ => {}
         }
         match tail.chars().next() {
@@ -404,8 +407,12 @@ impl Parser<'_> {
         self.skip_ws();
         if self.pos >= self.bytes.len() {
             self.diagnostics.push(
-                Diagnostic::new(Code::EmptyInput, self.span(0, 0), "the file contains no JSON value")
-                    .with_help("a task file is a JSON object: `{ \"object_list\": [...], ... }`"),
+                Diagnostic::new(
+                    Code::EmptyInput,
+                    self.span(0, 0),
+                    "the file contains no JSON value",
+                )
+                .with_help("a task file is a JSON object: `{ \"object_list\": [...], ... }`"),
             );
             return Err(Fatal);
         }
@@ -426,7 +433,9 @@ impl Parser<'_> {
                 format!("JSON values nested more than {limit} levels deep"),
             )
             .with_label("the limit is crossed here")
-            .with_help("no task file needs this much nesting; the file is probably generated wrongly"),
+            .with_help(
+                "no task file needs this much nesting; the file is probably generated wrongly",
+            ),
         );
         Fatal
     }
@@ -555,7 +564,11 @@ impl Parser<'_> {
     /// At `close` right after a `,`: in lenient mode a warning (the
     /// container closes); in strict mode an error.
     fn trailing_comma(&mut self, close: u8) -> Result<(), Fatal> {
-        let comma = self.text.get(..self.pos).and_then(|t| t.rfind(',')).unwrap_or(self.pos);
+        let comma = self
+            .text
+            .get(..self.pos)
+            .and_then(|t| t.rfind(','))
+            .unwrap_or(self.pos);
         let close = char::from(close);
         if self.options.lenient {
             let mut d = Diagnostic::new(
@@ -576,10 +589,16 @@ impl Parser<'_> {
         };
         let (found, span) = self.found(self.pos);
         self.diagnostics.push(
-            Diagnostic::new(Code::JsonSyntax, span, format!("expected {what}, found {found}"))
-                .with_label(format!("expected {what}"))
-                .with_secondary(self.span(comma, comma + 1), "this comma")
-                .with_help(format!("JSON does not allow a comma before `{close}`; remove it")),
+            Diagnostic::new(
+                Code::JsonSyntax,
+                span,
+                format!("expected {what}, found {found}"),
+            )
+            .with_label(format!("expected {what}"))
+            .with_secondary(self.span(comma, comma + 1), "this comma")
+            .with_help(format!(
+                "JSON does not allow a comma before `{close}`; remove it"
+            )),
         );
         Err(Fatal)
     }
@@ -615,7 +634,9 @@ impl Parser<'_> {
         let mut any = false;
         if n <= 16 {
             for (i, slot) in first_of.iter_mut().enumerate().skip(1) {
-                let Some((ki, _)) = members.get(i) else { continue };
+                let Some((ki, _)) = members.get(i) else {
+                    continue;
+                };
                 *slot = members
                     .iter()
                     .take(i)
@@ -642,12 +663,17 @@ impl Parser<'_> {
             let (Some(j), Some((k, _))) = (first, members.get(i)) else {
                 continue;
             };
-            let Some((fk, _)) = members.get(*j) else { continue };
+            let Some((fk, _)) = members.get(*j) else {
+                continue;
+            };
             self.diagnostics.push(
                 Diagnostic::new(
                     Code::Duplicate,
                     k.content_span(),
-                    format!("the key \"{}\" appears twice in this object", short(&k.value)),
+                    format!(
+                        "the key \"{}\" appears twice in this object",
+                        short(&k.value)
+                    ),
                 )
                 .with_label("repeated here; this member is ignored")
                 .with_secondary(fk.content_span(), "first used here"),
@@ -849,7 +875,9 @@ impl Parser<'_> {
                 let hi = self.hex4(esc)?;
                 let c = if (0xD800..0xDC00).contains(&hi) {
                     let lo_at = self.pos;
-                    if self.bytes.get(lo_at) == Some(&b'\\') && self.bytes.get(lo_at + 1) == Some(&b'u') {
+                    if self.bytes.get(lo_at) == Some(&b'\\')
+                        && self.bytes.get(lo_at + 1) == Some(&b'u')
+                    {
                         self.pos = lo_at + 2;
                         let lo = self.hex4(lo_at)?;
                         if !(0xDC00..0xE000).contains(&lo) {
@@ -980,7 +1008,10 @@ mod tests {
     fn parses_values_with_spans() {
         let text = r#" { "a": [1, -2.5e3, true, null], "b": "x" } "#;
         let v = ok(text);
-        assert_eq!(&text[v.span.range()], r#"{ "a": [1, -2.5e3, true, null], "b": "x" }"#);
+        assert_eq!(
+            &text[v.span.range()],
+            r#"{ "a": [1, -2.5e3, true, null], "b": "x" }"#
+        );
         let a = v.get("a").unwrap();
         let items = a.as_array().unwrap();
         assert_eq!(items.len(), 4);
@@ -1010,7 +1041,10 @@ mod tests {
         // Part of a multi-byte escape widens to the whole escape.
         let e = s.value.find('é').unwrap();
         assert_eq!(&text[s.source_span(e..e + 1).range()], "\\u00e9");
-        assert_eq!(&text[s.source_span(0..s.value.len()).range()], &text[1..text.len() - 1]);
+        assert_eq!(
+            &text[s.source_span(0..s.value.len()).range()],
+            &text[1..text.len() - 1]
+        );
         assert_eq!(s.source_offset(s.value.len()), text.len() - 1);
     }
 
@@ -1026,7 +1060,10 @@ mod tests {
         );
         let (c, m, t) = err("[1, 2");
         assert_eq!((c, t.as_str()), (Code::JsonSyntax, ""));
-        assert_eq!(m, "expected `,` or `]` after a list element, found the end of the file");
+        assert_eq!(
+            m,
+            "expected `,` or `]` after a list element, found the end of the file"
+        );
         let (c, m, t) = err("{\"a\" 1}");
         assert_eq!((c, t.as_str()), (Code::JsonSyntax, "1"));
         assert_eq!(m, "expected `:` after the key \"a\", found `1`");
@@ -1039,7 +1076,10 @@ mod tests {
         let (_, _, t) = err("[1,]");
         assert_eq!(t, "]");
         let (_, m, t) = err("[01]");
-        assert_eq!((m.as_str(), t.as_str()), ("numbers in JSON have no leading zeros", "01"));
+        assert_eq!(
+            (m.as_str(), t.as_str()),
+            ("numbers in JSON have no leading zeros", "01")
+        );
         let (_, _, t) = err("[1.]");
         assert_eq!(t, "]");
     }
@@ -1050,11 +1090,17 @@ mod tests {
         assert_eq!((c, t.as_str()), (Code::JsonSyntax, "\""));
         assert!(m.starts_with("unterminated string"), "{m}");
         let (_, m, t) = err("[\"a\\qb\"]");
-        assert_eq!((m.as_str(), t.as_str()), ("invalid escape `\\q` in a string", "\\q"));
+        assert_eq!(
+            (m.as_str(), t.as_str()),
+            ("invalid escape `\\q` in a string", "\\q")
+        );
         let (_, _, t) = err("[\"a\\u12G4\"]");
         assert_eq!(t, "\\u12G");
         let (_, m, t) = err("[\"a\nb\"]");
-        assert_eq!((m.as_str(), t.as_str()), ("a line break inside a string", "\n"));
+        assert_eq!(
+            (m.as_str(), t.as_str()),
+            ("a line break inside a string", "\n")
+        );
         let (_, m, t) = err("[\"\\ud800x\"]");
         assert!(m.contains("unpaired"), "{m}");
         assert_eq!(t, "\\ud800");
@@ -1107,7 +1153,10 @@ mod tests {
             },
         );
         assert_eq!(p.diagnostics.len(), 2);
-        assert!(p.diagnostics.iter().all(|d| d.severity == Severity::Warning));
+        assert!(p
+            .diagnostics
+            .iter()
+            .all(|d| d.severity == Severity::Warning));
         assert_eq!(&text[p.diagnostics[0].span.range()], ",");
         let v = p.value.unwrap();
         assert_eq!(v.get("a").unwrap().as_array().unwrap().len(), 2);

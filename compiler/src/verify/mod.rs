@@ -4,5 +4,6 @@
 //! z3. Every property is a query whose assertions are unsatisfiable exactly
 //! when the property holds.
 
+pub mod plan;
 pub mod solver;
 pub mod term;

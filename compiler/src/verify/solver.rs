@@ -5,7 +5,7 @@
 //! assertions are unsatisfiable. `unknown` (a timeout, or a model that fails
 //! its re-check) is reported as such and never as success.
 
-use super::term::{Assignment, Evaluator, Node, B, R};
+use super::term::{Assignment, Exact, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
 use z3::ast::{Bool, Int, Real};
@@ -83,14 +83,16 @@ fn zero() -> Real {
     Real::from_int(&Int::from_i64(0))
 }
 
+/// INVARIANT: the memo tables keep their keys' nodes alive (see
+/// `term::Evaluator`).
 struct Encoder {
-    bools: HashMap<usize, Bool>,
-    reals: HashMap<usize, Real>,
+    bools: HashMap<usize, (B, Bool)>,
+    reals: HashMap<usize, (R, Real)>,
 }
 
 impl Encoder {
     fn bool(&mut self, t: &B) -> Bool {
-        if let Some(x) = self.bools.get(&t.id()) {
+        if let Some((_, x)) = self.bools.get(&t.id()) {
             return x.clone();
         }
         let out = match t.node() {
@@ -114,12 +116,12 @@ impl Encoder {
             // Real-sorted nodes never sit in a B (the constructors see to it).
             _ => Bool::from_bool(false),
         };
-        self.bools.insert(t.id(), out.clone());
+        self.bools.insert(t.id(), (t.clone(), out.clone()));
         out
     }
 
     fn real(&mut self, t: &R) -> Real {
-        if let Some(x) = self.reals.get(&t.id()) {
+        if let Some((_, x)) = self.reals.get(&t.id()) {
             return x.clone();
         }
         let out = match t.node() {
@@ -138,7 +140,7 @@ impl Encoder {
             Node::Div(a, c) => self.real(a).div(self.real(c)),
             _ => zero(),
         };
-        self.reals.insert(t.id(), out.clone());
+        self.reals.insert(t.id(), (t.clone(), out.clone()));
         out
     }
 }
@@ -253,10 +255,13 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
                         let (rs, bs) = collect_vars(&terms);
                         let mut a = Assignment::default();
                         for n in rs {
-                            let v = model
-                                .eval(&Real::new_const(n.as_str()), true)
-                                .map(|x| x.approx_f64())
-                                .unwrap_or(0.0);
+                            let value = model.eval(&Real::new_const(n.as_str()), true);
+                            let v = value.as_ref().map(|x| x.approx_f64()).unwrap_or(0.0);
+                            if let Some((num, den)) = value.as_ref().and_then(|x| x.as_rational()) {
+                                if let Some(r) = Rat::new(num.into(), den.into()) {
+                                    a.exact.insert(n.clone(), r);
+                                }
+                            }
                             a.reals.insert(n, v);
                         }
                         for n in bs {
@@ -291,8 +296,11 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
 /// every assertion under our own evaluator.
 fn recheck(a: Assignment, terms: &[&B]) -> Verdict {
     if cfg!(debug_assertions) {
-        let mut ev = Evaluator::new(&a, 1e-7);
-        if let Some(bad) = terms.iter().position(|t| !ev.bool(t)) {
+        // Exactly, in rationals; where a value is not a small rational the
+        // re-check cannot tell (`None`), and only a clear `false` means the
+        // model is wrong.
+        let mut ev = Exact::new(&a);
+        if let Some(bad) = terms.iter().position(|t| ev.bool(t) == Some(false)) {
             return Verdict::Unknown {
                 reason: format!("the solver's model failed its re-check at assertion {bad}"),
             };

@@ -190,7 +190,7 @@ pub fn ite_b(c: B, t: B, e: B) -> B {
     match c.constant() {
         Some(true) => t,
         Some(false) => e,
-        None if t == e && t.id() == e.id() => t,
+        None if t.id() == e.id() => t,
         None => match (t.constant(), e.constant()) {
             (Some(true), Some(false)) => c,
             (Some(false), Some(true)) => not(c),
@@ -321,16 +321,21 @@ pub fn max(a: R, c: R) -> R {
 pub struct Assignment {
     pub reals: BTreeMap<String, f64>,
     pub bools: BTreeMap<String, bool>,
+    /// The same reals as exact rationals, where the solver gave them so.
+    pub exact: BTreeMap<String, Rat>,
 }
 
 /// Evaluate terms under an assignment (missing variables are 0 / false),
 /// memoising shared nodes. Comparisons allow `tol` of rounding, since the
 /// solver's exact rationals come back as floats.
+///
+/// INVARIANT: the memo tables keep the nodes they are keyed by alive, so a
+/// node address is never reused for another term while they exist.
 pub struct Evaluator<'a> {
     pub assignment: &'a Assignment,
     pub tol: f64,
-    bools: std::collections::HashMap<usize, bool>,
-    reals: std::collections::HashMap<usize, f64>,
+    bools: std::collections::HashMap<usize, (Arc<Node>, bool)>,
+    reals: std::collections::HashMap<usize, (Arc<Node>, f64)>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -344,7 +349,7 @@ impl<'a> Evaluator<'a> {
     }
 
     pub fn bool(&mut self, t: &B) -> bool {
-        if let Some(v) = self.bools.get(&t.id()) {
+        if let Some((_, v)) = self.bools.get(&t.id()) {
             return *v;
         }
         let v = match t.node() {
@@ -367,12 +372,12 @@ impl<'a> Evaluator<'a> {
             Node::Le(a, c) => self.real(a) <= self.real(c) + self.tol,
             _ => false,
         };
-        self.bools.insert(t.id(), v);
+        self.bools.insert(t.id(), (t.0.clone(), v));
         v
     }
 
     pub fn real(&mut self, t: &R) -> f64 {
-        if let Some(v) = self.reals.get(&t.id()) {
+        if let Some((_, v)) = self.reals.get(&t.id()) {
             return *v;
         }
         let v = match t.node() {
@@ -391,7 +396,185 @@ impl<'a> Evaluator<'a> {
             Node::Div(a, c) => self.real(a) / self.real(c),
             _ => 0.0,
         };
-        self.reals.insert(t.id(), v);
+        self.reals.insert(t.id(), (t.0.clone(), v));
+        v
+    }
+}
+
+/// An exact rational with i128 parts (reduced, positive denominator); every
+/// operation that would overflow gives `None`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rat {
+    pub num: i128,
+    pub den: i128,
+}
+
+fn gcd(a: i128, b: i128) -> i128 {
+    let (mut a, mut b) = (a.abs(), b.abs());
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a.max(1)
+}
+
+impl Rat {
+    pub fn new(num: i128, den: i128) -> Option<Rat> {
+        if den == 0 {
+            return None;
+        }
+        let g = gcd(num, den);
+        let s = if den < 0 { -1 } else { 1 };
+        Some(Rat {
+            num: s * num / g,
+            den: s * den / g,
+        })
+    }
+
+    /// The shortest decimal that reads back as `v`, exactly.
+    pub fn from_f64(v: f64) -> Option<Rat> {
+        if !v.is_finite() {
+            return None;
+        }
+        let s = format!("{v}");
+        let (neg, s) = match s.strip_prefix('-') {
+            Some(r) => (true, r.to_string()),
+            None => (false, s),
+        };
+        let (int, frac) = s.split_once('.').unwrap_or((s.as_str(), ""));
+        let digits = format!("{int}{frac}");
+        let num: i128 = digits.parse().ok()?;
+        let den = 10i128.checked_pow(u32::try_from(frac.len()).ok()?)?;
+        Rat::new(if neg { -num } else { num }, den)
+    }
+
+    fn add(self, o: Rat) -> Option<Rat> {
+        let g = gcd(self.den, o.den);
+        let den = (self.den / g).checked_mul(o.den)?;
+        let num = self.num.checked_mul(o.den / g)?.checked_add(o.num.checked_mul(self.den / g)?)?;
+        Rat::new(num, den)
+    }
+
+    fn mul(self, o: Rat) -> Option<Rat> {
+        let g1 = gcd(self.num, o.den);
+        let g2 = gcd(o.num, self.den);
+        Rat::new((self.num / g1).checked_mul(o.num / g2)?, (self.den / g2).checked_mul(o.den / g1)?)
+    }
+
+    fn neg(self) -> Rat {
+        Rat {
+            num: -self.num,
+            den: self.den,
+        }
+    }
+
+    fn cmp0(self) -> std::cmp::Ordering {
+        self.num.cmp(&0)
+    }
+}
+
+/// Exact evaluation under an assignment of rationals, for re-checking a
+/// solver's model without rounding. `None` when a value is missing or an
+/// operation overflows: then the re-check cannot tell.
+pub struct Exact<'a> {
+    pub assignment: &'a Assignment,
+    /// Keeps its keys' nodes alive, as [`Evaluator`] does.
+    reals: std::collections::HashMap<usize, (Arc<Node>, Option<Rat>)>,
+}
+
+impl<'a> Exact<'a> {
+    pub fn new(assignment: &'a Assignment) -> Exact<'a> {
+        Exact {
+            assignment,
+            reals: Default::default(),
+        }
+    }
+
+    pub fn bool(&mut self, t: &B) -> Option<bool> {
+        Some(match t.node() {
+            Node::BoolConst(v) => *v,
+            Node::BoolVar(n) => *self.assignment.bools.get(n)?,
+            Node::Not(x) => !self.bool(x)?,
+            Node::And(xs) => {
+                let mut unknown = false;
+                for x in xs {
+                    match self.bool(x) {
+                        Some(false) => return Some(false),
+                        None => unknown = true,
+                        Some(true) => {}
+                    }
+                }
+                if unknown {
+                    return None;
+                }
+                true
+            }
+            Node::Or(xs) => {
+                let mut unknown = false;
+                for x in xs {
+                    match self.bool(x) {
+                        Some(true) => return Some(true),
+                        None => unknown = true,
+                        Some(false) => {}
+                    }
+                }
+                if unknown {
+                    return None;
+                }
+                false
+            }
+            Node::Implies(a, c) => !self.bool(a)? || self.bool(c)?,
+            Node::Iff(a, c) => self.bool(a)? == self.bool(c)?,
+            Node::IteB(c, x, y) => {
+                if self.bool(c)? {
+                    self.bool(x)?
+                } else {
+                    self.bool(y)?
+                }
+            }
+            Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
+                let d = self.real(a)?.add(self.real(c)?.neg())?.cmp0();
+                match t.node() {
+                    Node::EqR(..) => d.is_eq(),
+                    Node::Lt(..) => d.is_lt(),
+                    _ => d.is_le(),
+                }
+            }
+            _ => return None,
+        })
+    }
+
+    pub fn real(&mut self, t: &R) -> Option<Rat> {
+        if let Some((_, v)) = self.reals.get(&t.id()) {
+            return *v;
+        }
+        let v = (|| -> Option<Rat> {
+            Some(match t.node() {
+                Node::RealConst(v) => Rat::from_f64(*v)?,
+                Node::RealVar(n) => *self.assignment.exact.get(n)?,
+                Node::IteR(c, x, y) => {
+                    if self.bool(c)? {
+                        self.real(x)?
+                    } else {
+                        self.real(y)?
+                    }
+                }
+                Node::Add(xs) => {
+                    let mut acc = Rat::new(0, 1)?;
+                    for x in xs {
+                        acc = acc.add(self.real(x)?)?;
+                    }
+                    acc
+                }
+                Node::Neg(x) => self.real(x)?.neg(),
+                Node::Mul(a, c) => self.real(a)?.mul(self.real(c)?)?,
+                Node::Div(a, c) => {
+                    let d = self.real(c)?;
+                    self.real(a)?.mul(Rat::new(d.den, d.num)?)?
+                }
+                _ => return None,
+            })
+        })();
+        self.reals.insert(t.id(), (t.0.clone(), v));
         v
     }
 }

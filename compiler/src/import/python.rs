@@ -1,0 +1,1160 @@
+//! A reader for the Python subset of primitive code (grammar:
+//! `grammar/python.pest`). The code is parsed, never executed.
+//!
+//! Role: one line of Python-like text → a small tree ([`PyStmt`],
+//! [`PyExpr`]) whose spans point into the *imported file*: the caller passes
+//! a `locate` function that maps a byte range of the line to a [`Span`]
+//! (for LongVIL through [`super::json::JsonString::source_span`], so escapes
+//! in the JSON string are accounted for). Importers turn that tree into
+//! grasp's `ast::Stmt`; this module knows nothing about grasp's primitives.
+//!
+//! The subset: `name = expr`, a call standing as a statement, blank lines
+//! and `#` comments, `;` between or after statements; `expr` is a call
+//! `f(args)`, a string (`'…'` or `"…"`, Python escapes), a decimal number
+//! (optionally negative) or a name; parentheses may group. Python outside
+//! the subset is recognised and reported as `E0113` on the construct
+//! (loops, conditionals, definitions, imports, operators, attribute access,
+//! subscripts, keyword arguments, lists, lambdas, …); anything else that
+//! does not parse is `E0112`, saying what was expected.
+//!
+//! Invariants: a statement with an error is left out of the result (never
+//! half-built); brackets are checked before the grammar runs and nesting is
+//! limited to [`MAX_NESTING`], so neither the parser nor the lowering
+//! recurses deeply.
+
+use crate::codes::Code;
+use crate::diagnostic::Diagnostic;
+use crate::source::Span;
+use pest::iterators::Pair;
+use pest::Parser as _;
+use std::ops::Range;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../../grammar/python.pest"]
+struct PythonParser;
+
+/// How deeply brackets may nest in one line of code.
+pub const MAX_NESTING: usize = 32;
+
+/// A name as written in the code.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PyName {
+    pub name: String,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PyExpr {
+    Call {
+        callee: PyName,
+        args: Vec<PyExpr>,
+        span: Span,
+    },
+    /// A string literal, decoded. `span` is the text between the quotes;
+    /// `literal` the whole literal, quotes (and prefix) included.
+    Str {
+        value: String,
+        span: Span,
+        literal: Span,
+    },
+    Number {
+        value: f64,
+        span: Span,
+    },
+    Name(PyName),
+}
+
+impl PyExpr {
+    pub fn span(&self) -> Span {
+        match self {
+            PyExpr::Call { span, .. } | PyExpr::Number { span, .. } => *span,
+            PyExpr::Str { literal, .. } => *literal,
+            PyExpr::Name(n) => n.span,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PyStmt {
+    /// `target = value`
+    Assign {
+        target: PyName,
+        value: PyExpr,
+        span: Span,
+    },
+    /// A call standing alone.
+    Expr(PyExpr),
+}
+
+impl PyStmt {
+    pub fn span(&self) -> Span {
+        match self {
+            PyStmt::Assign { span, .. } => *span,
+            PyStmt::Expr(e) => e.span(),
+        }
+    }
+}
+
+/// The statements of one line (or of several, see [`parse_lines`]) and the
+/// problems found.
+#[derive(Debug, Clone, Default)]
+pub struct PyParsed {
+    pub stmts: Vec<PyStmt>,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// The lines of `text` with their byte offsets; `\r` before a line break is
+/// not part of the line.
+pub fn split_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut offset = 0;
+    text.split('\n').map(move |l| {
+        let at = offset;
+        offset += l.len() + 1;
+        (at, l.strip_suffix('\r').unwrap_or(l))
+    })
+}
+
+/// Parse every line of `text`; `locate` maps byte ranges of `text`.
+pub fn parse_lines(text: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed {
+    let mut out = PyParsed::default();
+    for (at, line) in split_lines(text) {
+        let shifted = |r: Range<usize>| locate(at + r.start..at + r.end);
+        let p = parse_line(line, &shifted);
+        out.stmts.extend(p.stmts);
+        out.diagnostics.extend(p.diagnostics);
+    }
+    out
+}
+
+/// Parse one line (it must not contain `\n`; a `\n` is treated as the end
+/// of the line). `locate` maps byte ranges of `line` to spans.
+pub fn parse_line(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed {
+    let line = line.split('\n').next().unwrap_or("");
+    let mut out = PyParsed::default();
+    if line.trim().is_empty() {
+        return out;
+    }
+    let code_end = match prescan(line, locate) {
+        Ok(end) => end,
+        Err(d) => {
+            out.diagnostics.push(*d);
+            return out;
+        }
+    };
+    pest::set_error_detail(true);
+    match PythonParser::parse(Rule::line, line) {
+        Ok(mut pairs) => {
+            let mut lw = Lower {
+                locate,
+                line,
+                code_end,
+                diagnostics: Vec::new(),
+            };
+            if let Some(l) = pairs.next() {
+                for p in l.into_inner() {
+                    match p.as_rule() {
+                        Rule::compound => lw.compound(p),
+                        Rule::decorator => {
+                            let span = lw.span(&p);
+                            lw.unsupported(span, "decorators are", "a decorator");
+                        }
+                        Rule::stmt => {
+                            if let Some(s) = lw.stmt(p) {
+                                out.stmts.push(s);
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            out.diagnostics.extend(lw.diagnostics);
+        }
+        Err(e) => out.diagnostics.push(syntax_error(line, locate, &e)),
+    }
+    out
+}
+
+// ------------------------------------------------------------------ prescan
+
+/// Brackets and quotes, before the grammar: an unclosed `(` or string is
+/// reported where it opens, a stray `)` where it stands, and nesting beyond
+/// [`MAX_NESTING`] where it crosses the limit. Returns where the code ends
+/// (at a `#` comment, or the end of the line).
+fn prescan(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> Result<usize, Box<Diagnostic>> {
+    let mut code_end = line.len();
+    match prescan_inner(line, locate, &mut code_end) {
+        Some(d) => Err(Box::new(d)),
+        None => Ok(code_end),
+    }
+}
+
+fn prescan_inner(
+    line: &str,
+    locate: &dyn Fn(Range<usize>) -> Span,
+    code_end: &mut usize,
+) -> Option<Diagnostic> {
+    let mut open: Vec<(char, usize)> = Vec::new();
+    let mut chars = line.char_indices().peekable();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '#' => {
+                *code_end = i;
+                break;
+            }
+            '\'' | '"' => {
+                let mut closed = false;
+                while let Some((_, d)) = chars.next() {
+                    if d == '\\' {
+                        chars.next();
+                    } else if d == c {
+                        closed = true;
+                        break;
+                    }
+                }
+                if !closed {
+                    let end = line.trim_end().len().max(i + 1);
+                    return Some(
+                        Diagnostic::new(
+                            Code::CodeSyntax,
+                            locate(i..end),
+                            format!("unterminated string: expected a closing `{c}`"),
+                        )
+                        .with_label("this string is never closed")
+                        .with_help("a string in primitive code ends on the line where it starts"),
+                    );
+                }
+            }
+            '(' | '[' | '{' => {
+                open.push((c, i));
+                if open.len() > MAX_NESTING {
+                    return Some(
+                        Diagnostic::new(
+                            Code::TooDeep,
+                            locate(i..i + 1),
+                            format!("brackets nested more than {MAX_NESTING} levels deep"),
+                        )
+                        .with_label("the limit is crossed here")
+                        .with_help("no primitive program needs this much nesting; the code is probably generated wrongly"),
+                    );
+                }
+            }
+            ')' | ']' | '}' => {
+                let want = match c {
+                    ')' => '(',
+                    ']' => '[',
+                    _ => '{',
+                };
+                match open.pop() {
+                    Some((o, _)) if o == want => {}
+                    Some((o, at)) => {
+                        return Some(
+                            Diagnostic::new(
+                                Code::CodeSyntax,
+                                locate(i..i + 1),
+                                format!("`{c}` does not match `{o}`"),
+                            )
+                            .with_label(format!("expected `{}`", closer(o)))
+                            .with_secondary(
+                                locate(at..at + 1),
+                                format!("this `{o}` is still open"),
+                            ),
+                        )
+                    }
+                    None => {
+                        return Some(
+                            Diagnostic::new(
+                                Code::CodeSyntax,
+                                locate(i..i + 1),
+                                format!("unmatched `{c}`"),
+                            )
+                            .with_label(format!("there is no `{want}` before it")),
+                        )
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let (o, at) = open.pop()?;
+    Some(
+        Diagnostic::new(
+            Code::CodeSyntax,
+            locate(at..at + 1),
+            format!(
+                "unclosed `{o}`: expected `{}` before the end of the line",
+                closer(o)
+            ),
+        )
+        .with_label("this bracket is never closed")
+        .with_help("each line of primitive code is one complete statement"),
+    )
+}
+
+fn closer(open: char) -> char {
+    match open {
+        '(' => ')',
+        '[' => ']',
+        _ => '}',
+    }
+}
+
+// ------------------------------------------------------------------ syntax errors
+
+fn or_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} or {}", init.join(", "), last),
+    }
+}
+
+fn found_at(line: &str, at: usize) -> (String, usize) {
+    let tail = line.get(at..).unwrap_or("");
+    let Some(c) = tail.chars().next() else {
+        return ("the end of the line".to_string(), 0);
+    };
+    if c.is_alphanumeric() || c == '_' {
+        let len: usize = tail
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .take(24)
+            .map(char::len_utf8)
+            .sum();
+        return (format!("`{}`", tail.get(..len).unwrap_or("")), len);
+    }
+    let what = match c {
+        '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => format!("the typographic quote `{c}`"),
+        '`' => "a backtick".to_string(),
+        _ => format!("`{c}`"),
+    };
+    (what, c.len_utf8())
+}
+
+/// What may follow `prefix` (the line up to the failure): worked out from
+/// the text, which names the choices better than the grammar's attempts.
+fn expected_after(prefix: &str) -> Vec<String> {
+    // Innermost open bracket, outside strings.
+    let mut open: Vec<char> = Vec::new();
+    let mut quote: Option<char> = None;
+    let mut escaped = false;
+    for c in prefix.chars() {
+        if let Some(q) = quote {
+            if escaped {
+                escaped = false;
+            } else if c == '\\' {
+                escaped = true;
+            } else if c == q {
+                quote = None;
+            }
+            continue;
+        }
+        match c {
+            '\'' | '"' => quote = Some(c),
+            '(' | '[' | '{' => open.push(c),
+            ')' | ']' | '}' => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    let inner = open.last().copied();
+    let before = prefix.trim_end();
+    let prev = before.chars().last();
+    let value = "a value (a call, a name, a string or a number)".to_string();
+    let mut out = Vec::new();
+    match prev {
+        None | Some(',' | '(' | '[' | '{' | '=' | ';' | ':') => {
+            if inner == Some('(') && matches!(prev, Some('(' | ',')) {
+                out.push("`)`".to_string());
+            }
+            out.push(value);
+        }
+        Some(c) if c.is_ascii_punctuation() && !matches!(c, ')' | ']' | '}' | '\'' | '"' | '_') => {
+            out.push(value);
+        }
+        Some(_) => {
+            let word: String = before
+                .chars()
+                .rev()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            // A name (not a number) can be called.
+            let word_end = word
+                .chars()
+                .last()
+                .is_some_and(|f| f.is_alphabetic() || f == '_');
+            let stmt = before.rsplit(';').next().unwrap_or("").trim();
+            let bare_name = word_end
+                && stmt
+                    .chars()
+                    .next()
+                    .is_some_and(|f| f.is_alphabetic() || f == '_')
+                && stmt.chars().all(|c| c.is_alphanumeric() || c == '_');
+            if word_end {
+                out.push("`(`".to_string());
+            }
+            if bare_name && inner.is_none() {
+                out.push("`=`".to_string());
+            }
+            match inner {
+                Some('(') => {
+                    out.push("`,`".to_string());
+                    out.push("`)`".to_string());
+                }
+                Some(_) => {}
+                None => out.push("the end of the line".to_string()),
+            }
+        }
+    }
+    out
+}
+
+fn syntax_error(
+    line: &str,
+    locate: &dyn Fn(Range<usize>) -> Span,
+    e: &pest::error::Error<Rule>,
+) -> Diagnostic {
+    use pest::error::InputLocation;
+    let mut at = match e.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    if let Some(attempts) = e.parse_attempts() {
+        at = at.max(attempts.max_position);
+    }
+    let at = crate::source::floor_char_boundary(line, at);
+    let (found, len) = found_at(line, at);
+    let expected = expected_after(line.get(..at).unwrap_or(""));
+    let message = if expected.is_empty() {
+        format!("unexpected {found}")
+    } else {
+        format!("expected {}, found {found}", or_list(&expected))
+    };
+    let mut d = Diagnostic::new(Code::CodeSyntax, locate(at..at + len), message).with_label(
+        if expected.is_empty() {
+            "not valid here".to_string()
+        } else {
+            format!("expected {}", or_list(&expected))
+        },
+    );
+    if found.starts_with("the typographic quote") {
+        d = d.with_help("strings in code use straight quotes: 'green cuboid'");
+    } else {
+        d = d.with_help(SUBSET_HELP);
+    }
+    d
+}
+
+const SUBSET_HELP: &str = "primitive code is straight-line Python: assignments such as `p = getpos('green cuboid')` and calls such as `moveto(p)` or `pick()`";
+
+// ------------------------------------------------------------------ lowering
+
+type P<'i> = Pair<'i, Rule>;
+
+struct Lower<'a> {
+    locate: &'a dyn Fn(Range<usize>) -> Span,
+    line: &'a str,
+    /// Where a trailing `#` comment starts (or the line length).
+    code_end: usize,
+    diagnostics: Vec<Diagnostic>,
+}
+
+impl Lower<'_> {
+    /// The pair's span. Non-atomic rules that end in an optional part take
+    /// in the whitespace (and a comment) after them; that is cut off, so a
+    /// span ends at the last character of its construct.
+    fn span(&self, p: &P<'_>) -> Span {
+        let r = self.range(p);
+        (self.locate)(r)
+    }
+
+    fn range(&self, p: &P<'_>) -> Range<usize> {
+        let s = p.as_span();
+        let (start, end) = (s.start(), s.end());
+        let trimmed = matches!(
+            p.as_rule(),
+            Rule::stmt
+                | Rule::expr_list
+                | Rule::annotation
+                | Rule::expr
+                | Rule::lambda_expr
+                | Rule::operand
+                | Rule::postfix
+                | Rule::kwarg
+                | Rule::star_arg
+                | Rule::compound
+                | Rule::decorator
+        );
+        if !trimmed {
+            return start..end;
+        }
+        let end = end.min(self.code_end).max(start);
+        let text = self.line.get(start..end).unwrap_or("");
+        start..start + text.trim_end_matches([' ', '\t', '\x0C']).len()
+    }
+
+    fn range_span(&self, start: usize, end: usize) -> Span {
+        (self.locate)(start..end)
+    }
+
+    /// E0113: `what` is the plural subject ("`for` loops are").
+    fn unsupported(&mut self, span: Span, what: &str, label: &str) {
+        self.unsupported_help(span, what, label, SUBSET_HELP);
+    }
+
+    fn unsupported_help(&mut self, span: Span, what: &str, label: &str, help: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(
+                Code::CodeUnsupported,
+                span,
+                format!("{what} not supported in primitive code"),
+            )
+            .with_label(label.to_string())
+            .with_help(help.to_string()),
+        );
+    }
+
+    fn invalid(&mut self, span: Span, message: String, label: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(Code::CodeSyntax, span, message)
+                .with_label(label.to_string())
+                .with_help(SUBSET_HELP),
+        );
+    }
+
+    fn compound(&mut self, p: P<'_>) {
+        let span = self.span(&p);
+        let kw = p
+            .into_inner()
+            .next()
+            .map(|k| k.as_str().to_string())
+            .unwrap_or_default();
+        let (what, label, help) = match kw.as_str() {
+            "for" | "while" => (
+                format!("`{kw}` loops are"),
+                "a loop",
+                "primitive code is straight-line: write the steps out, one call per line",
+            ),
+            "if" | "elif" | "else" => (
+                "conditionals (`if`) are".to_string(),
+                "a conditional",
+                "primitive code is straight-line: write the calls of the case that happens",
+            ),
+            "def" => (
+                "function definitions (`def`) are".to_string(),
+                "a function definition",
+                "call the primitives directly: `getpos`, `moveto`, `pick`, `place`, `open`, `close`",
+            ),
+            "class" => (
+                "class definitions are".to_string(),
+                "a class definition",
+                SUBSET_HELP,
+            ),
+            "import" | "from" => (
+                "imports are".to_string(),
+                "an import",
+                "the primitives need no import; leave the line out",
+            ),
+            "try" | "except" | "finally" | "raise" | "assert" => (
+                format!("`{kw}` statements are"),
+                "exception handling",
+                SUBSET_HELP,
+            ),
+            _ => (format!("`{kw}` statements are"), "not in the subset", SUBSET_HELP),
+        };
+        self.unsupported_help(span, &what, label, help);
+    }
+
+    fn stmt(&mut self, p: P<'_>) -> Option<PyStmt> {
+        let span = self.span(&p);
+        let mut lists = Vec::new();
+        let mut ops = Vec::new();
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::expr_list => lists.push(q),
+                Rule::assign_op => ops.push(q.as_str().to_string()),
+                Rule::annotation => {
+                    let s = self.span(&q);
+                    self.unsupported(s, "type annotations are", "an annotation");
+                    return None;
+                }
+                _ => {}
+            }
+        }
+        match ops.as_slice() {
+            [] => {
+                let list = lists.into_iter().next()?;
+                let e = self.single(list)?;
+                let e = self.expr(e)?;
+                if matches!(e, PyExpr::Call { .. }) {
+                    Some(PyStmt::Expr(e))
+                } else {
+                    self.unsupported_help(
+                        e.span(),
+                        "values standing alone as statements are",
+                        "this does nothing",
+                        "a statement is a call such as `pick()` or an assignment such as `p = getpos('box')`",
+                    );
+                    None
+                }
+            }
+            [op] if op == "=" => {
+                let mut it = lists.into_iter();
+                let target = it.next()?;
+                let value = it.next()?;
+                let target = self.single(target);
+                let value = self.single(value);
+                let target = target.and_then(|t| self.target(t));
+                let value = value.and_then(|v| self.expr(v));
+                Some(PyStmt::Assign {
+                    target: target?,
+                    value: value?,
+                    span,
+                })
+            }
+            [op] => {
+                self.unsupported(
+                    span,
+                    &format!("augmented assignments such as `{op}` are"),
+                    "an augmented assignment",
+                );
+                None
+            }
+            _ => {
+                self.unsupported(
+                    span,
+                    "chained assignments such as `a = b = c` are",
+                    "a chained assignment",
+                );
+                None
+            }
+        }
+    }
+
+    /// The one expression of an `expr_list`; a tuple is reported.
+    fn single<'i>(&mut self, list: P<'i>) -> Option<P<'i>> {
+        let r = self.range(&list);
+        let text = self.line.get(r.clone()).unwrap_or("");
+        let span = (self.locate)(r);
+        let mut exprs: Vec<P<'i>> = list.into_inner().collect();
+        if exprs.len() != 1 || text.ends_with(',') {
+            self.unsupported(span, "tuples are", "a tuple");
+            return None;
+        }
+        exprs.pop()
+    }
+
+    /// The left of `=`: a plain name.
+    fn target(&mut self, p: P<'_>) -> Option<PyName> {
+        let span = self.span(&p);
+        let text = p.as_str().trim();
+        let e = self.expr(p)?;
+        match e {
+            PyExpr::Name(n) => Some(n),
+            other => {
+                let what = match other {
+                    PyExpr::Call { .. } => "a call",
+                    PyExpr::Str { .. } => "a string",
+                    PyExpr::Number { .. } => "a number",
+                    PyExpr::Name(_) => "a name",
+                };
+                self.invalid(
+                    span,
+                    format!("cannot assign to {what} `{text}`"),
+                    "the left of `=` must be a name",
+                );
+                None
+            }
+        }
+    }
+
+    fn expr(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let span = self.span(&p);
+        let mut inner: Vec<P<'_>> = p.into_inner().collect();
+        if let [only] = inner.as_slice() {
+            if only.as_rule() == Rule::lambda_expr {
+                self.unsupported(span, "`lambda` expressions are", "a lambda");
+                return None;
+            }
+        }
+        if inner.len() > 1 {
+            let op = inner
+                .iter()
+                .find(|q| q.as_rule() == Rule::bin_op)
+                .map(|q| q.as_str().split_whitespace().collect::<Vec<_>>().join(" "))
+                .unwrap_or_default();
+            if op == "if" || op == "else" {
+                self.unsupported(
+                    span,
+                    "conditional expressions (`a if c else b`) are",
+                    "a conditional",
+                );
+            } else {
+                self.unsupported_help(
+                    span,
+                    &format!("operators such as `{op}` are"),
+                    "an operator",
+                    "primitive code passes values directly; positions come from `getpos(obj)` or `getpos(obj, direction)`",
+                );
+            }
+            return None;
+        }
+        let operand = inner.pop()?;
+        self.operand(operand)
+    }
+
+    fn operand(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let span = self.span(&p);
+        let mut ops = Vec::new();
+        let mut postfix = None;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::unary_op => ops.push(q.as_str().to_string()),
+                Rule::postfix => postfix = Some(q),
+                _ => {}
+            }
+        }
+        let postfix = postfix?;
+        if ops.is_empty() {
+            return self.postfix(postfix);
+        }
+        // `-0.5` is a number.
+        if let [op] = ops.as_slice() {
+            if op == "-" || op == "+" {
+                let mut inner = postfix.clone().into_inner();
+                if let (Some(a), None) = (inner.next(), inner.next()) {
+                    if a.as_rule() == Rule::number {
+                        if let Some(PyExpr::Number { value, .. }) = self.atom(a) {
+                            let value = if op == "-" { -value } else { value };
+                            return Some(PyExpr::Number { value, span });
+                        }
+                        return None;
+                    }
+                }
+            }
+        }
+        let op = ops.first().cloned().unwrap_or_default();
+        self.unsupported_help(
+            span,
+            &format!("operators such as `{op}` are"),
+            "an operator",
+            "only a number may have a sign: `-0.5`",
+        );
+        None
+    }
+
+    fn postfix(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let start = p.as_span().start();
+        let mut inner = p.into_inner();
+        let atom = inner.next()?;
+        let trailers: Vec<P<'_>> = inner.collect();
+        if trailers.is_empty() {
+            return self.atom(atom);
+        }
+        let callee_is_name = atom.as_rule() == Rule::ident;
+        for (i, t) in trailers.iter().enumerate() {
+            let upto = self.range_span(start, t.as_span().end());
+            match t.as_rule() {
+                Rule::attribute => {
+                    self.unsupported(upto, "attribute access (`a.b`) is", "attribute access");
+                    return None;
+                }
+                Rule::subscript => {
+                    self.unsupported(upto, "subscripts (`a[i]`) are", "a subscript");
+                    return None;
+                }
+                _ if i > 0 || !callee_is_name => {
+                    self.unsupported(
+                        upto,
+                        "calls of anything but a plain function name are",
+                        "only `name(...)` can be called",
+                    );
+                    return None;
+                }
+                _ => {}
+            }
+        }
+        let call = trailers.into_iter().next()?;
+        let span = self.range_span(start, call.as_span().end());
+        let callee = PyName {
+            name: atom.as_str().to_string(),
+            span: self.span(&atom),
+        };
+        let mut args = Vec::new();
+        let mut ok = true;
+        for a in call.into_inner() {
+            match a.as_rule() {
+                Rule::kwarg => {
+                    let s = self.span(&a);
+                    self.unsupported(s, "keyword arguments are", "a keyword argument");
+                    ok = false;
+                }
+                Rule::star_arg => {
+                    let s = self.span(&a);
+                    self.unsupported(s, "`*` and `**` arguments are", "an unpacked argument");
+                    ok = false;
+                }
+                _ => match self.expr(a) {
+                    Some(e) => args.push(e),
+                    None => ok = false,
+                },
+            }
+        }
+        ok.then_some(PyExpr::Call { callee, args, span })
+    }
+
+    fn atom(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let span = self.span(&p);
+        match p.as_rule() {
+            Rule::ident => Some(PyExpr::Name(PyName {
+                name: p.as_str().to_string(),
+                span,
+            })),
+            Rule::number => self.number(p),
+            Rule::string => self.string(p),
+            Rule::constant => {
+                let what = format!("the constant `{}` is", p.as_str());
+                self.unsupported(span, &what, "a constant");
+                None
+            }
+            Rule::paren => {
+                let e = p.into_inner().next()?;
+                self.expr(e)
+            }
+            Rule::tuple_display => {
+                self.unsupported(span, "tuples are", "a tuple");
+                None
+            }
+            Rule::list_display => {
+                self.unsupported(span, "lists are", "a list");
+                None
+            }
+            Rule::dict_display => {
+                self.unsupported(span, "dictionaries and sets are", "a dictionary or set");
+                None
+            }
+            _ => None,
+        }
+    }
+
+    fn number(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let span = self.span(&p);
+        let text = p.as_str();
+        let clean: String = text.chars().filter(|c| *c != '_').collect();
+        let lower = clean.to_ascii_lowercase();
+        match clean.parse::<f64>() {
+            Ok(v) if v.is_finite() && !lower.contains("inf") && !lower.contains("nan") => {
+                Some(PyExpr::Number { value: v, span })
+            }
+            Ok(_) => {
+                self.invalid(
+                    span,
+                    format!("`{text}` is not a finite number"),
+                    "too large",
+                );
+                None
+            }
+            Err(_) => {
+                let radix = ["0x", "0o", "0b"].iter().any(|p| lower.starts_with(p));
+                if radix || lower.ends_with('j') {
+                    self.unsupported(
+                        span,
+                        "numbers other than decimal ones are",
+                        "not a decimal number",
+                    );
+                } else {
+                    self.invalid(span, format!("`{text}` is not a number"), "not a number");
+                }
+                None
+            }
+        }
+    }
+
+    fn string(&mut self, p: P<'_>) -> Option<PyExpr> {
+        let literal = self.span(&p);
+        let mut prefix = String::new();
+        let mut inner = None;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::string_prefix => prefix = q.as_str().to_ascii_lowercase(),
+                Rule::sq_string | Rule::dq_string => inner = q.into_inner().next(),
+                _ => {}
+            }
+        }
+        let inner = inner?;
+        if prefix.contains('f') {
+            self.unsupported(literal, "f-strings are", "an f-string");
+            return None;
+        }
+        if prefix.contains('b') {
+            self.unsupported(literal, "byte strings are", "a byte string");
+            return None;
+        }
+        let base = inner.as_span().start();
+        let span = self.span(&inner);
+        let raw = inner.as_str();
+        if prefix.contains('r') {
+            return Some(PyExpr::Str {
+                value: raw.to_string(),
+                span,
+                literal,
+            });
+        }
+        match decode_escapes(raw) {
+            Ok(value) => Some(PyExpr::Str {
+                value,
+                span,
+                literal,
+            }),
+            Err((r, message)) => {
+                let s = self.range_span(base + r.start, base + r.end);
+                self.invalid(s, message, "invalid escape");
+                None
+            }
+        }
+    }
+}
+
+/// Python's string escapes. Unknown escapes keep their backslash, as in
+/// Python. The error range is relative to `raw`.
+fn decode_escapes(raw: &str) -> Result<String, (Range<usize>, String)> {
+    if !raw.contains('\\') {
+        return Ok(raw.to_string());
+    }
+    let mut out = String::with_capacity(raw.len());
+    let mut it = raw.char_indices().peekable();
+    while let Some((i, c)) = it.next() {
+        if c != '\\' {
+            out.push(c);
+            continue;
+        }
+        let Some((j, e)) = it.next() else {
+            out.push('\\');
+            break;
+        };
+        let simple = match e {
+            '\\' => Some('\\'),
+            '\'' => Some('\''),
+            '"' => Some('"'),
+            'n' => Some('\n'),
+            't' => Some('\t'),
+            'r' => Some('\r'),
+            'a' => Some('\u{7}'),
+            'b' => Some('\u{8}'),
+            'f' => Some('\u{c}'),
+            'v' => Some('\u{b}'),
+            _ => None,
+        };
+        if let Some(s) = simple {
+            out.push(s);
+            continue;
+        }
+        let digits = match e {
+            'x' => 2,
+            'u' => 4,
+            'U' => 8,
+            '0'..='7' => {
+                let mut v = e.to_digit(8).unwrap_or(0);
+                for _ in 0..2 {
+                    match it.peek() {
+                        Some(&(_, d @ '0'..='7')) => {
+                            v = v * 8 + d.to_digit(8).unwrap_or(0);
+                            it.next();
+                        }
+                        _ => break,
+                    }
+                }
+                out.push(char::from_u32(v).unwrap_or('\u{fffd}'));
+                continue;
+            }
+            other => {
+                out.push('\\');
+                out.push(other);
+                continue;
+            }
+        };
+        let mut v = 0u32;
+        let mut end = j + e.len_utf8();
+        for _ in 0..digits {
+            match it.peek() {
+                Some(&(k, d)) if d.is_ascii_hexdigit() => {
+                    v = v.wrapping_mul(16) + d.to_digit(16).unwrap_or(0);
+                    end = k + 1;
+                    it.next();
+                }
+                _ => {
+                    let shown = raw.get(i..end).unwrap_or("\\");
+                    return Err((
+                        i..end,
+                        format!("invalid escape `{shown}`: `\\{e}` takes {digits} hex digits"),
+                    ));
+                }
+            }
+        }
+        match char::from_u32(v) {
+            Some(ch) => out.push(ch),
+            None => {
+                let shown = raw.get(i..end).unwrap_or("\\");
+                return Err((i..end, format!("invalid escape `{shown}`: not a character")));
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    fn locate(r: Range<usize>) -> Span {
+        Span::new(FileId(0), r.start, r.end)
+    }
+
+    fn parse(line: &str) -> PyParsed {
+        parse_line(line, &locate)
+    }
+
+    fn ok(line: &str) -> Vec<PyStmt> {
+        let p = parse(line);
+        assert!(p.diagnostics.is_empty(), "{line}: {:#?}", p.diagnostics);
+        p.stmts
+    }
+
+    /// (code, message, underlined text) of the single diagnostic.
+    fn err(line: &str) -> (Code, String, String) {
+        let p = parse(line);
+        assert_eq!(p.diagnostics.len(), 1, "{line}: {:#?}", p.diagnostics);
+        assert!(p.stmts.is_empty());
+        let d = &p.diagnostics[0];
+        (d.code, d.message.clone(), line[d.span.range()].to_string())
+    }
+
+    #[test]
+    fn parses_the_subset() {
+        let s = ok("green_cuboid_pos=getpos('green cuboid')");
+        let [PyStmt::Assign {
+            target,
+            value,
+            span,
+        }] = s.as_slice()
+        else {
+            panic!("{s:#?}")
+        };
+        assert_eq!(target.name, "green_cuboid_pos");
+        assert_eq!(span.range(), 0..39);
+        let PyExpr::Call { callee, args, .. } = value else {
+            panic!()
+        };
+        assert_eq!(callee.name, "getpos");
+        let [PyExpr::Str {
+            value,
+            span,
+            literal,
+        }] = args.as_slice()
+        else {
+            panic!()
+        };
+        assert_eq!(value, "green cuboid");
+        assert_eq!(span.range(), 25..37);
+        assert_eq!(literal.range(), 24..38);
+        assert_eq!(ok("  moveto(p) ; pick();  # done").len(), 2);
+        assert!(ok("# only a comment").is_empty());
+        assert!(ok("   ").is_empty());
+        let s = ok("f(\"a\\\"b\", -0.5, 3, (x), r'\\d')");
+        let [PyStmt::Expr(PyExpr::Call { args, .. })] = s.as_slice() else {
+            panic!()
+        };
+        assert!(matches!(&args[0], PyExpr::Str { value, .. } if value == "a\"b"));
+        assert!(
+            matches!(&args[1], PyExpr::Number { value, span } if *value == -0.5 && span.range() == (10..14))
+        );
+        assert!(matches!(&args[3], PyExpr::Name(n) if n.name == "x"));
+        assert!(matches!(&args[4], PyExpr::Str { value, .. } if value == "\\d"));
+    }
+
+    #[test]
+    fn rejects_python_outside_the_subset_on_the_construct() {
+        let cases = [
+            ("for o in objs: pick()", "for o in objs: pick()"),
+            ("while True:", "while True:"),
+            ("if x: pick()", "if x: pick()"),
+            ("def f():", "def f():"),
+            ("import os", "import os"),
+            ("from robot import pick", "from robot import pick"),
+            ("class A:", "class A:"),
+            ("return p", "return p"),
+            ("with a as b:", "with a as b:"),
+            ("f = lambda x: x", "lambda x: x"),
+            ("moveto(robot.pos)", "robot.pos"),
+            ("moveto(ps[0])", "ps[0]"),
+            ("moveto(p + q)", "p + q"),
+            ("moveto(getpos('a', dir='top'))", "dir='top'"),
+            ("moveto([1, 2])", "[1, 2]"),
+            ("a, b = f()", "a, b"),
+            ("x += 1", "x += 1"),
+            ("a = b = f()", "a = b = f()"),
+            ("pick() if x else place()", "pick() if x else place()"),
+            ("moveto(not p)", "not p"),
+            ("f(True)", "True"),
+            ("f(f'x{y}')", "f'x{y}'"),
+            ("f(0x1F)", "0x1F"),
+            ("x: int = 3", ": int"),
+            ("f()()", "f()()"),
+            ("'a'.join(x)", "'a'.join"),
+            ("p", "p"),
+            ("@decorator", "@decorator"),
+        ];
+        for (line, under) in cases {
+            let (code, msg, text) = err(line);
+            assert_eq!(code, Code::CodeUnsupported, "{line}: {msg}");
+            assert_eq!(text, under, "{line}: {msg}");
+            assert!(msg.ends_with("not supported in primitive code"), "{msg}");
+        }
+    }
+
+    #[test]
+    fn syntax_errors_are_exact() {
+        let (c, m, t) = err("moveto(getpos('a')");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, "("));
+        assert_eq!(m, "unclosed `(`: expected `)` before the end of the line");
+        let (c, m, t) = err("moveto(p))");
+        assert_eq!(
+            (c, m.as_str(), t.as_str()),
+            (Code::CodeSyntax, "unmatched `)`", ")")
+        );
+        let (_, m, t) = err("f(a]");
+        assert_eq!((m.as_str(), t.as_str()), ("`]` does not match `(`", "]"));
+        let (_, m, t) = err("getpos('green cuboid)");
+        assert_eq!(t, "'green cuboid)");
+        assert!(m.starts_with("unterminated string"), "{m}");
+        let (c, m, t) = err("moveto(p q)");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, "q"));
+        assert!(m.starts_with("expected "), "{m}");
+        assert!(m.contains("`,`") && m.contains("`)`"), "{m}");
+        let (c, m, t) = err("x = ");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, ""));
+        assert!(m.contains("a value"), "{m}");
+        let (c, _, t) = err("f(,)");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, ","));
+        let (c, m, t) = err("f('\\x4')");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, "\\x4"));
+        assert!(m.starts_with("invalid escape"), "{m}");
+        let (c, _, t) = err("f() = 1");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, "f()"));
+        let (c, _, _) = err(&format!("f{}{}", "(".repeat(100), ")".repeat(100)));
+        assert_eq!(c, Code::TooDeep);
+        let (c, m, t) = err("pick(\u{2018}a\u{2019})");
+        assert_eq!((c, t.as_str()), (Code::CodeSyntax, "\u{2018}"));
+        assert!(m.contains("typographic"), "{m}");
+    }
+
+    #[test]
+    fn lines_map_through_offsets() {
+        let text = "a = f()\r\n\nmoveto(a)";
+        let p = parse_lines(text, &locate);
+        assert!(p.diagnostics.is_empty());
+        assert_eq!(p.stmts.len(), 2);
+        assert_eq!(&text[p.stmts[1].span().range()], "moveto(a)");
+    }
+}

@@ -1,0 +1,1366 @@
+//! Plan verification: preconditions (E03xx), spatial consistency (E04xx),
+//! plan–code consistency (E05xx) and robustness (W05xx), proved for every
+//! configuration of the scene.
+//!
+//! The world is symbolic: each object's initial centre is `(x_o, y_o,
+//! size_z/2)` with `x_o`, `y_o` unknowns (objects start on the table). Two
+//! executions run over it:
+//! - the *ideal* one gives the plan's own meaning: `pick o` holds `o`,
+//!   `place o r ref` releases `o` over `r`'s target of `ref` (landing on the
+//!   highest surface there), `open`/`close` flip the state;
+//! - the *code* of each step runs from the ideal state before that step,
+//!   with the primitives' semantics (`pick()` grasps the topmost object under
+//!   the end-effector, `place()` releases onto the highest surface or into a
+//!   container), so an error in one step does not cascade into the next.
+//!
+//! The assumptions are only those the plan makes: objects do not overlap at
+//! the start (and lie in the workspace, if one is declared), and the target
+//! of each placement is free. Every property is a query that is unsat
+//! exactly when it holds; a model is a counterexample configuration, which
+//! the file's own scene (when it gives positions) then confirms or not:
+//! wrong in the scene is an error, right in the scene but wrong elsewhere is
+//! the robustness warning W0501.
+//!
+//! The same primitive semantics is implemented concretely by the runtime's
+//! symbolic executor; tests replay every counterexample there.
+#![expect(
+    clippy::indexing_slicing,
+    reason = "object indices are `ir::ObjectId`s, which index `Program::objects` (the IR's invariant), and every per-object vector here has one entry per object"
+)]
+
+use super::solver::{solve_all, Outcome, Query, SolverOptions, Tracked, Verdict};
+use super::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
+use crate::codes::Code;
+use crate::diagnostic::Diagnostic;
+use crate::ir::{Op, PlanStep, Program};
+use crate::resolve::ActionSpace;
+use crate::source::Span;
+use crate::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
+use std::collections::BTreeMap;
+
+/// How much room an interior leaves for a fit; matches the stdlib `into`.
+const FIT_SLACK: f64 = 0.005;
+/// Depth limit for defined predicates that mention each other.
+const MAX_DEPTH: usize = 32;
+
+#[derive(Clone)]
+struct SObj {
+    x: R,
+    y: R,
+    z: R,
+    held: B,
+    closed: B,
+}
+
+#[derive(Clone)]
+struct World {
+    objs: Vec<SObj>,
+    ee: Option<[R; 3]>,
+}
+
+/// What can go wrong when a primitive runs, with the condition under which
+/// it happens.
+#[derive(Clone)]
+struct Failure {
+    when: B,
+    what: String,
+    span: Span,
+}
+
+/// The outcome of running some ops.
+struct Run {
+    world: World,
+    failures: Vec<Failure>,
+    /// For each `place()`: for every object, the condition that the release
+    /// landed on it.
+    landings: Vec<(Span, Vec<B>)>,
+    /// Action primitives called, in order.
+    actions: Vec<(String, Span)>,
+}
+
+#[derive(Debug, Clone)]
+enum Bound {
+    Obj(usize),
+    Rel(String),
+}
+
+/// The verifier's findings for one program.
+#[derive(Debug, Clone, Default)]
+pub struct PlanReport {
+    pub diagnostics: Vec<Diagnostic>,
+    pub queries: usize,
+    /// Each query as SMT-LIB (with `--dump-smt`).
+    pub smt2: Vec<(String, String)>,
+    pub solver_time: std::time::Duration,
+}
+
+struct Ctx<'p> {
+    p: &'p Program,
+    size: Vec<[f64; 3]>,
+    interior: Vec<[f64; 3]>,
+}
+
+impl<'p> Ctx<'p> {
+    fn flag(&self, o: usize, f: &str) -> bool {
+        self.p.objects.get(o).is_some_and(|x| x.flags.contains(f))
+    }
+
+    fn name(&self, o: usize) -> &str {
+        self.p.objects.get(o).map_or("?", |x| x.name.as_str())
+    }
+
+    fn n(&self) -> usize {
+        self.p.objects.len()
+    }
+
+    fn top(&self, w: &World, o: usize) -> R {
+        t::add([w.objs[o].z.clone(), t::real(self.size[o][2] / 2.0)])
+    }
+
+    fn bottom(&self, w: &World, o: usize) -> R {
+        t::sub(w.objs[o].z.clone(), t::real(self.size[o][2] / 2.0))
+    }
+
+    fn floor(&self, w: &World, o: usize) -> R {
+        t::add([self.bottom(w, o), t::real(self.size[o][2] - self.interior[o][2])])
+    }
+
+    fn initial(&self) -> World {
+        let objs = self
+            .p
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| SObj {
+                x: t::real_var(format!("x:{}", o.name)),
+                y: t::real_var(format!("y:{}", o.name)),
+                z: t::real(self.size[i][2] / 2.0),
+                held: t::ff(),
+                closed: t::bool_const(o.closed),
+            })
+            .collect();
+        World { objs, ee: None }
+    }
+
+    /// |a.x − b.x| within `hx` and |a.y − b.y| within `hy` (closed).
+    fn within(&self, ax: &R, ay: &R, bx: &R, by: &R, hx: f64, hy: f64) -> B {
+        t::and([
+            t::le(t::abs(t::sub(ax.clone(), bx.clone())), t::real(hx)),
+            t::le(t::abs(t::sub(ay.clone(), by.clone())), t::real(hy)),
+        ])
+    }
+
+    /// Footprints of `a` (centred at `ax, ay`) and `b` overlap: strictly, so
+    /// boxes that touch do not (the stdlib's `on_top_of` uses the same test).
+    fn overlap(&self, ax: &R, ay: &R, a: usize, w: &World, b: usize) -> B {
+        t::and([
+            t::lt(
+                t::abs(t::sub(ax.clone(), w.objs[b].x.clone())),
+                t::real((self.size[a][0] + self.size[b][0]) / 2.0),
+            ),
+            t::lt(
+                t::abs(t::sub(ay.clone(), w.objs[b].y.clone())),
+                t::real((self.size[a][1] + self.size[b][1]) / 2.0),
+            ),
+        ])
+    }
+
+    // ---------------------------------------------------------- formulas
+
+    fn enc_b(&self, w: &World, e: &Expr, env: &BTreeMap<String, Bound>, depth: usize) -> Result<B, String> {
+        if depth > MAX_DEPTH {
+            return Err("predicates are defined in terms of each other too deeply".into());
+        }
+        Ok(match e {
+            Expr::Bool(v, _) => t::bool_const(*v),
+            Expr::Unary { op: UnOp::Not, operand, .. } => t::not(self.enc_b(w, operand, env, depth)?),
+            Expr::Binary { op, lhs, rhs, .. } => match op {
+                BinOp::And => t::and([self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?]),
+                BinOp::Or => t::or([self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?]),
+                BinOp::Implies => t::implies(self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?),
+                BinOp::Iff => t::iff(self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?),
+                BinOp::Eq | BinOp::Ne => {
+                    let same = match (self.obj_of(lhs, env), self.obj_of(rhs, env)) {
+                        (Some(a), Some(b)) => t::bool_const(a == b),
+                        _ => t::eq(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                    };
+                    if *op == BinOp::Eq {
+                        same
+                    } else {
+                        t::not(same)
+                    }
+                }
+                BinOp::Lt => t::lt(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                BinOp::Le => t::le(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                BinOp::Gt => t::gt(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                BinOp::Ge => t::ge(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                _ => return Err(format!("`{}` is not a truth value", op.symbol())),
+            },
+            Expr::Quant {
+                quantifier, vars, body, ..
+            } => {
+                // Ground over the objects (of the variable's kind, if given).
+                let mut envs = vec![env.clone()];
+                for v in vars {
+                    let kind = v.ty.as_ref().map(|k| k.name.clone());
+                    let mut next = Vec::new();
+                    for e in &envs {
+                        for o in 0..self.n() {
+                            let ok = match &kind {
+                                None => true,
+                                Some(k) => self.p.env.kind_is(&self.p.objects[o].kind, k),
+                            };
+                            if ok {
+                                let mut e2 = e.clone();
+                                e2.insert(v.name.name.clone(), Bound::Obj(o));
+                                next.push(e2);
+                            }
+                        }
+                    }
+                    envs = next;
+                }
+                let parts: Result<Vec<B>, String> = envs.iter().map(|e| self.enc_b(w, body, e, depth)).collect();
+                match quantifier {
+                    Quantifier::Forall => t::and(parts?),
+                    Quantifier::Exists => t::or(parts?),
+                }
+            }
+            Expr::Call { callee, args, .. } => self.enc_call_b(w, &callee.name, args, env, depth)?,
+            other => return Err(format!("cannot use `{other:?}` as a truth value")),
+        })
+    }
+
+    fn obj_of(&self, e: &Expr, env: &BTreeMap<String, Bound>) -> Option<usize> {
+        match e {
+            Expr::Var(v) => match env.get(&v.name) {
+                Some(Bound::Obj(o)) => Some(*o),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    fn arg_obj(&self, args: &[Expr], i: usize, env: &BTreeMap<String, Bound>) -> Result<usize, String> {
+        args.get(i)
+            .and_then(|a| self.obj_of(a, env))
+            .ok_or_else(|| "an argument is not an object".to_string())
+    }
+
+    /// The relation `rel` between objects `a` and `b` in `w`. A held object
+    /// is in no relation.
+    fn relation(&self, w: &World, rel: &str, a: usize, b: usize, depth: usize) -> Result<B, String> {
+        let info = self
+            .p
+            .env
+            .relation(rel)
+            .ok_or_else(|| format!("unknown relation `{rel}`"))?;
+        let Some(holds) = &info.holds else {
+            return Err(format!("relation `{rel}` has no `holds:` definition"));
+        };
+        let mut env = BTreeMap::new();
+        if let [pa, pb] = info.params.as_slice() {
+            env.insert(pa.name.clone(), Bound::Obj(a));
+            env.insert(pb.name.clone(), Bound::Obj(b));
+        }
+        let body = self.enc_b(w, holds, &env, depth + 1)?;
+        Ok(t::and([t::not(w.objs[a].held.clone()), t::not(w.objs[b].held.clone()), body]))
+    }
+
+    fn enc_call_b(&self, w: &World, name: &str, args: &[Expr], env: &BTreeMap<String, Bound>, depth: usize) -> Result<B, String> {
+        if let Some(Bound::Rel(r)) = env.get(name) {
+            let (a, b) = (self.arg_obj(args, 0, env)?, self.arg_obj(args, 1, env)?);
+            return self.relation(w, r, a, b, depth);
+        }
+        match name {
+            "holding" => return Ok(w.objs[self.arg_obj(args, 0, env)?].held.clone()),
+            "closed" => return Ok(w.objs[self.arg_obj(args, 0, env)?].closed.clone()),
+            _ => {}
+        }
+        if self.p.env.relation(name).is_some() {
+            let (a, b) = (self.arg_obj(args, 0, env)?, self.arg_obj(args, 1, env)?);
+            return self.relation(w, name, a, b, depth);
+        }
+        if let Some(pred) = self.p.env.predicates.get(name) {
+            let Some(def) = &pred.definition else {
+                return Err(format!("predicate `{name}` has no definition the verifier can use"));
+            };
+            let mut inner = BTreeMap::new();
+            for (p, a) in pred.params.iter().zip(args) {
+                let o = self.obj_of(a, env).ok_or_else(|| "an argument is not an object".to_string())?;
+                inner.insert(p.name.clone(), Bound::Obj(o));
+            }
+            return self.enc_b(w, def, &inner, depth + 1);
+        }
+        if self.p.env.flags().contains(name) {
+            let o = self.arg_obj(args, 0, env)?;
+            return Ok(t::bool_const(self.flag(o, name)));
+        }
+        Err(format!("`{name}` is not a predicate the verifier knows"))
+    }
+
+    fn enc_r(&self, w: &World, e: &Expr, env: &BTreeMap<String, Bound>, depth: usize) -> Result<R, String> {
+        Ok(match e {
+            Expr::Number(n) => t::real(n.value),
+            Expr::Unary { op: UnOp::Neg, operand, .. } => t::neg(self.enc_r(w, operand, env, depth)?),
+            Expr::Binary { op, lhs, rhs, .. } => {
+                let (a, b) = (self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?);
+                match op {
+                    BinOp::Add => t::add([a, b]),
+                    BinOp::Sub => t::sub(a, b),
+                    BinOp::Mul => t::mul(a, b),
+                    BinOp::Div => t::div(a, b),
+                    _ => return Err(format!("`{}` is not a number", op.symbol())),
+                }
+            }
+            Expr::Call { callee, args, .. } => {
+                let name = callee.name.as_str();
+                match name {
+                    "abs" | "min" | "max" => {
+                        let a = self.enc_r(w, args.first().ok_or("missing argument")?, env, depth)?;
+                        match name {
+                            "abs" => t::abs(a),
+                            _ => {
+                                let b = self.enc_r(w, args.get(1).ok_or("missing argument")?, env, depth)?;
+                                if name == "min" {
+                                    t::min(a, b)
+                                } else {
+                                    t::max(a, b)
+                                }
+                            }
+                        }
+                    }
+                    _ => {
+                        let o = self.arg_obj(args, 0, env)?;
+                        match name {
+                            "x" => w.objs[o].x.clone(),
+                            "y" => w.objs[o].y.clone(),
+                            "z" => w.objs[o].z.clone(),
+                            "size_x" => t::real(self.size[o][0]),
+                            "size_y" => t::real(self.size[o][1]),
+                            "size_z" => t::real(self.size[o][2]),
+                            "interior_x" => t::real(self.interior[o][0]),
+                            "interior_y" => t::real(self.interior[o][1]),
+                            "interior_z" => t::real(self.interior[o][2]),
+                            "top" => self.top(w, o),
+                            "bottom" => self.bottom(w, o),
+                            _ => return Err(format!("`{name}` is not a number")),
+                        }
+                    }
+                }
+            }
+            other => return Err(format!("cannot use `{other:?}` as a number")),
+        })
+    }
+
+    // ---------------------------------------------------------- primitives
+
+    fn getpos(&self, w: &World, o: usize, rel: Option<&str>) -> Result<[R; 3], String> {
+        let Some(rel) = rel else {
+            return Ok([w.objs[o].x.clone(), w.objs[o].y.clone(), self.top(w, o)]);
+        };
+        let info = self.p.env.relation(rel).ok_or_else(|| format!("unknown relation `{rel}`"))?;
+        let Some(Expr::Tuple(parts, _)) = &info.target else {
+            return Err(format!("relation `{rel}` has no `target:`, so `getpos` cannot use it"));
+        };
+        let mut env = BTreeMap::new();
+        if let Some(p) = info.params.get(1) {
+            env.insert(p.name.clone(), Bound::Obj(o));
+        }
+        match parts.as_slice() {
+            [a, b, c] => Ok([self.enc_r(w, a, &env, 0)?, self.enc_r(w, b, &env, 0)?, self.enc_r(w, c, &env, 0)?]),
+            _ => Err(format!("the target of `{rel}` is not a point")),
+        }
+    }
+
+    fn moveto(&self, w: &mut World, p: [R; 3]) {
+        for (i, o) in w.objs.iter_mut().enumerate() {
+            o.x = t::ite_r(o.held.clone(), p[0].clone(), o.x.clone());
+            o.y = t::ite_r(o.held.clone(), p[1].clone(), o.y.clone());
+            o.z = t::ite_r(
+                o.held.clone(),
+                t::sub(p[2].clone(), t::real(self.size[i][2] / 2.0)),
+                o.z.clone(),
+            );
+        }
+        w.ee = Some(p);
+    }
+
+    fn any_held(&self, w: &World) -> B {
+        t::or(w.objs.iter().map(|o| o.held.clone()))
+    }
+
+    /// Candidates under the end-effector, and which of them is topmost.
+    fn topmost(&self, w: &World, ee: &[R; 3], only: impl Fn(usize) -> bool) -> (Vec<B>, Vec<B>) {
+        let cand: Vec<B> = (0..self.n())
+            .map(|o| {
+                if !only(o) {
+                    return t::ff();
+                }
+                t::and([
+                    t::not(w.objs[o].held.clone()),
+                    self.within(&ee[0], &ee[1], &w.objs[o].x, &w.objs[o].y, self.size[o][0] / 2.0, self.size[o][1] / 2.0),
+                ])
+            })
+            .collect();
+        let tops: Vec<R> = (0..self.n()).map(|o| self.top(w, o)).collect();
+        let is_top: Vec<B> = (0..self.n())
+            .map(|o| {
+                let mut parts = vec![cand[o].clone()];
+                for q in 0..self.n() {
+                    if q == o {
+                        continue;
+                    }
+                    // q beats o if higher, or as high and earlier.
+                    let beats = if q < o {
+                        t::ge(tops[q].clone(), tops[o].clone())
+                    } else {
+                        t::gt(tops[q].clone(), tops[o].clone())
+                    };
+                    parts.push(t::implies(cand[q].clone(), t::not(beats)));
+                }
+                t::and(parts)
+            })
+            .collect();
+        (cand, is_top)
+    }
+
+    fn enclosed(&self, w: &World, o: usize) -> B {
+        t::or((0..self.n()).filter(|c| *c != o && self.flag(*c, "container")).map(|c| {
+            t::and([
+                w.objs[c].closed.clone(),
+                self.within(
+                    &w.objs[o].x,
+                    &w.objs[o].y,
+                    &w.objs[c].x,
+                    &w.objs[c].y,
+                    self.interior[c][0] / 2.0,
+                    self.interior[c][1] / 2.0,
+                ),
+                t::lt(self.bottom(w, o), self.top(w, c)),
+                t::ge(self.bottom(w, o), t::sub(self.bottom(w, c), t::real(FIT_SLACK))),
+            ])
+        }))
+    }
+
+    fn pick(&self, run: &mut Run, span: Span) {
+        let Some(ee) = run.world.ee.clone() else {
+            run.failures.push(Failure {
+                when: t::tt(),
+                what: "`pick()` runs before any `moveto`".into(),
+                span,
+            });
+            return;
+        };
+        let w = &run.world;
+        let (cand, is_top) = self.topmost(w, &ee, |_| true);
+        let mut fails = vec![
+            Failure {
+                when: self.any_held(w),
+                what: "`pick()` runs with the hand full".into(),
+                span,
+            },
+            Failure {
+                when: t::not(t::or(cand.iter().cloned())),
+                what: "`pick()` finds nothing under the end-effector".into(),
+                span,
+            },
+        ];
+        for o in 0..self.n() {
+            if !self.flag(o, "graspable") {
+                fails.push(Failure {
+                    when: is_top[o].clone(),
+                    what: format!("`pick()` closes on `{}`, which cannot be grasped", self.name(o)),
+                    span,
+                });
+            }
+            fails.push(Failure {
+                when: t::and([is_top[o].clone(), self.enclosed(w, o)]),
+                what: format!("`pick()` reaches for `{}` inside a closed container", self.name(o)),
+                span,
+            });
+        }
+        let mut nw = run.world.clone();
+        for (o, obj) in nw.objs.iter_mut().enumerate() {
+            obj.held = t::or([obj.held.clone(), is_top[o].clone()]);
+        }
+        run.failures.extend(fails);
+        run.world = nw;
+    }
+
+    fn place(&self, run: &mut Run, span: Span) {
+        let Some(ee) = run.world.ee.clone() else {
+            run.failures.push(Failure {
+                when: t::tt(),
+                what: "`place()` runs before any `moveto`".into(),
+                span,
+            });
+            return;
+        };
+        let w = run.world.clone();
+        let n = self.n();
+        run.failures.push(Failure {
+            when: t::not(self.any_held(&w)),
+            what: "`place()` runs with an empty hand".into(),
+            span,
+        });
+        let mut landed: Vec<B> = vec![t::ff(); n];
+        let mut nw = w.clone();
+        for h in 0..n {
+            if w.objs[h].held.constant() == Some(false) {
+                continue;
+            }
+            let held_h = w.objs[h].held.clone();
+            let mut surfaces: Vec<(usize, B, B, R)> = Vec::new(); // (o, overlap, fits, surface)
+            for o in 0..n {
+                if o == h {
+                    continue;
+                }
+                let overlap = t::and([t::not(w.objs[o].held.clone()), self.overlap(&ee[0], &ee[1], h, &w, o)]);
+                if overlap.constant() == Some(false) {
+                    continue;
+                }
+                let fits = if self.flag(o, "container") {
+                    self.within(
+                        &ee[0],
+                        &ee[1],
+                        &w.objs[o].x,
+                        &w.objs[o].y,
+                        (self.interior[o][0] - self.size[h][0]) / 2.0 + FIT_SLACK,
+                        (self.interior[o][1] - self.size[h][1]) / 2.0 + FIT_SLACK,
+                    )
+                } else {
+                    t::ff()
+                };
+                let surface = t::ite_r(fits.clone(), self.floor(&w, o), self.top(&w, o));
+                surfaces.push((o, overlap, fits, surface));
+            }
+            // Inside a container the object may pile on anything already in
+            // it (a bin of vegetables), stackable or not.
+            let in_bin = t::or(surfaces.iter().map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])));
+            let mut support = t::real(0.0);
+            for (_, overlap, _, s) in &surfaces {
+                support = t::max(support, t::ite_r(overlap.clone(), s.clone(), t::real(0.0)));
+            }
+            // The object giving the support: overlapping, at the support
+            // height, and no earlier one also there.
+            let mut earlier: Vec<B> = Vec::new();
+            for (o, overlap, fits, s) in &surfaces {
+                let at = t::and([overlap.clone(), t::eq(s.clone(), support.clone()), t::gt(support.clone(), t::real(0.0))]);
+                let gives = t::and([at.clone(), t::not(t::or(earlier.iter().cloned()))]);
+                earlier.push(at);
+                let on_it = t::and([held_h.clone(), gives]);
+                landed[*o] = t::or([landed[*o].clone(), on_it.clone()]);
+                if !self.flag(*o, "stackable") {
+                    run.failures.push(Failure {
+                        when: t::and([on_it.clone(), t::not(fits.clone()), t::not(in_bin.clone())]),
+                        what: format!("`place()` puts `{}` on `{}`, which carries nothing", self.name(h), self.name(*o)),
+                        span,
+                    });
+                }
+                run.failures.push(Failure {
+                    when: t::and([on_it, fits.clone(), w.objs[*o].closed.clone()]),
+                    what: format!("`place()` puts `{}` into `{}`, which is closed", self.name(h), self.name(*o)),
+                    span,
+                });
+            }
+            let obj = &mut nw.objs[h];
+            obj.x = t::ite_r(held_h.clone(), ee[0].clone(), w.objs[h].x.clone());
+            obj.y = t::ite_r(held_h.clone(), ee[1].clone(), w.objs[h].y.clone());
+            obj.z = t::ite_r(held_h.clone(), t::add([support, t::real(self.size[h][2] / 2.0)]), w.objs[h].z.clone());
+            obj.held = t::ff();
+        }
+        run.landings.push((span, landed));
+        run.world = nw;
+    }
+
+    fn open_close(&self, run: &mut Run, span: Span, open: bool) {
+        let prim = if open { "open()" } else { "close()" };
+        let Some(ee) = run.world.ee.clone() else {
+            run.failures.push(Failure {
+                when: t::tt(),
+                what: format!("`{prim}` runs before any `moveto`"),
+                span,
+            });
+            return;
+        };
+        let w = run.world.clone();
+        let (cand, is_top) = self.topmost(&w, &ee, |o| self.flag(o, "openable"));
+        run.failures.push(Failure {
+            when: self.any_held(&w),
+            what: format!("`{prim}` runs with the hand full"),
+            span,
+        });
+        run.failures.push(Failure {
+            when: t::not(t::or(cand.iter().cloned())),
+            what: format!("`{prim}` finds nothing openable under the end-effector"),
+            span,
+        });
+        let mut nw = w.clone();
+        for o in 0..self.n() {
+            let already = if open {
+                t::not(w.objs[o].closed.clone())
+            } else {
+                w.objs[o].closed.clone()
+            };
+            run.failures.push(Failure {
+                when: t::and([is_top[o].clone(), already]),
+                what: format!("`{prim}` finds `{}` already {}", self.name(o), if open { "open" } else { "closed" }),
+                span,
+            });
+            nw.objs[o].closed = t::ite_b(is_top[o].clone(), t::bool_const(!open), w.objs[o].closed.clone());
+        }
+        run.world = nw;
+    }
+
+    fn run_ops(&self, start: &World, ops: &[Op]) -> Result<Run, String> {
+        let mut run = Run {
+            world: start.clone(),
+            failures: Vec::new(),
+            landings: Vec::new(),
+            actions: Vec::new(),
+        };
+        let mut regs: BTreeMap<usize, [R; 3]> = BTreeMap::new();
+        for op in ops {
+            match op {
+                Op::Getpos { dst, object, relation, .. } => {
+                    let p = self.getpos(&run.world, object.0, relation.as_deref())?;
+                    regs.insert(dst.0, p);
+                }
+                Op::Moveto { pos, span } => {
+                    let p = regs.get(&pos.0).cloned().ok_or("a position is used before it is computed")?;
+                    if let Some((lo, hi)) = self.p.workspace {
+                        let inside = t::and((0..3).map(|i| {
+                            t::and([t::ge(p[i].clone(), t::real(lo[i])), t::le(p[i].clone(), t::real(hi[i]))])
+                        }));
+                        run.failures.push(Failure {
+                            when: t::not(inside),
+                            what: "`moveto` leaves the workspace".into(),
+                            span: *span,
+                        });
+                    }
+                    self.moveto(&mut run.world, p);
+                }
+                Op::Call { primitive, span, .. } => {
+                    match primitive.as_str() {
+                        "pick" => self.pick(&mut run, *span),
+                        "place" => self.place(&mut run, *span),
+                        "open" => self.open_close(&mut run, *span, true),
+                        "close" => self.open_close(&mut run, *span, false),
+                        _ => {}
+                    }
+                    if matches!(primitive.as_str(), "pick" | "place" | "open" | "close") {
+                        run.actions.push((primitive.clone(), *span));
+                    }
+                }
+            }
+        }
+        Ok(run)
+    }
+
+    /// The plan's own meaning of a step.
+    fn ideal(&self, w: &World, step: &PlanStep) -> Result<World, String> {
+        let mut nw = w.clone();
+        match step.action.as_str() {
+            "pick" => {
+                let o = step.object(0).ok_or("pick needs an object")?.0;
+                let p = self.getpos(w, o, None)?;
+                nw.objs[o].held = t::tt();
+                nw.ee = Some(p);
+            }
+            "place" => {
+                let o = step.object(0).ok_or("place needs an object")?.0;
+                let r = step.relation().ok_or("place needs a relation")?;
+                let reference = step.object(2).ok_or("place needs a reference")?.0;
+                let target = self.getpos(w, reference, Some(r))?;
+                let mut run = Run {
+                    world: w.clone(),
+                    failures: Vec::new(),
+                    landings: Vec::new(),
+                    actions: Vec::new(),
+                };
+                // Only `o` is held in the plan's state before a place.
+                for (i, obj) in run.world.objs.iter_mut().enumerate() {
+                    obj.held = t::bool_const(i == o);
+                }
+                self.moveto(&mut run.world, target);
+                self.place(&mut run, step.span);
+                nw = run.world;
+            }
+            "open" | "close" => {
+                let o = step.object(0).ok_or("open and close need an object")?.0;
+                nw.objs[o].closed = t::bool_const(step.action == "close");
+                nw.ee = Some(self.getpos(w, o, None)?);
+            }
+            other => return Err(format!("the verifier does not know the action `{other}`")),
+        }
+        Ok(nw)
+    }
+}
+
+/// A formula with its parameters replaced by object names, for messages.
+fn show(e: &Expr, subst: &BTreeMap<String, String>) -> String {
+    match e {
+        Expr::Number(n) => format!("{}", n.value),
+        Expr::Bool(v, _) => v.to_string(),
+        Expr::Var(v) => subst.get(&v.name).cloned().unwrap_or_else(|| v.name.clone()),
+        Expr::Str(s) => format!("{:?}", s.value),
+        Expr::Call { callee, args, .. } => {
+            let a: Vec<String> = args.iter().map(|x| show(x, subst)).collect();
+            let f = subst.get(&callee.name).cloned().unwrap_or_else(|| callee.name.clone());
+            format!("{f}({})", a.join(", "))
+        }
+        Expr::Unary { op: UnOp::Not, operand, .. } => format!("not {}", show(operand, subst)),
+        Expr::Unary { operand, .. } => format!("-{}", show(operand, subst)),
+        Expr::Binary { op, lhs, rhs, .. } => format!("{} {} {}", show(lhs, subst), op.symbol(), show(rhs, subst)),
+        Expr::Tuple(xs, _) => format!("({})", xs.iter().map(|x| show(x, subst)).collect::<Vec<_>>().join(", ")),
+        Expr::Quant { body, .. } => show(body, subst),
+    }
+}
+
+/// Object name → a readable position list.
+fn configuration(p: &Program, model: &Assignment) -> (String, Vec<(String, [f64; 3])>) {
+    let mut parts = Vec::new();
+    let mut data = Vec::new();
+    for o in &p.objects {
+        let x = model.reals.get(&format!("x:{}", o.name)).copied().unwrap_or(0.0);
+        let y = model.reals.get(&format!("y:{}", o.name)).copied().unwrap_or(0.0);
+        let z = o.size[2] / 2.0;
+        parts.push(format!("`{}` at ({x:.3}, {y:.3})", o.name));
+        data.push((o.name.clone(), [x, y, z]));
+    }
+    (parts.join(", "), data)
+}
+
+/// The file's own scene as an assignment, when every object has a position.
+fn scene_assignment(p: &Program) -> Option<Assignment> {
+    let mut a = Assignment::default();
+    for o in &p.objects {
+        let at = o.at?;
+        for (axis, v) in [("x", at[0]), ("y", at[1])] {
+            let name = format!("{axis}:{}", o.name);
+            if let Some(r) = Rat::from_f64(v) {
+                a.exact.insert(name.clone(), r);
+            }
+            a.reals.insert(name, v);
+        }
+    }
+    Some(a)
+}
+
+/// A term's value in a concrete configuration: exactly, in rationals (the
+/// scene's decimals are exact, and LongVIL's grid puts objects exactly on
+/// relation boundaries), or in floats where the rationals overflow.
+fn holds_at(a: &Assignment, term: &B) -> bool {
+    Exact::new(a)
+        .bool(term)
+        .unwrap_or_else(|| Evaluator::new(a, 0.0).bool(term))
+}
+
+enum Pending {
+    Pre { step: usize, formula: String, pre: B },
+    Consistent { step: usize, labels: BTreeMap<String, (Span, String)> },
+    Code { step: usize, effect: B, run_failures: Vec<Failure>, code_world: World },
+}
+
+/// Verify the plan, the code against it, and the scene.
+pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
+    let mut report = PlanReport::default();
+    if p.plan.is_empty() || p.objects.is_empty() {
+        return report;
+    }
+    let ctx = Ctx {
+        p,
+        size: p.objects.iter().map(|o| o.size).collect(),
+        interior: p.objects.iter().map(|o| o.interior.unwrap_or(o.size)).collect(),
+    };
+    scene_checks(&ctx, &mut report);
+    let n = ctx.n();
+    let init = ctx.initial();
+
+    // Base assumptions: objects start apart (and in the workspace).
+    let mut base = Vec::new();
+    for a in 0..n {
+        for b in (a + 1)..n {
+            let apart = t::not(ctx.overlap(&init.objs[a].x, &init.objs[a].y, a, &init, b));
+            base.push(Tracked {
+                label: format!("`{}` and `{}` start apart", ctx.name(a), ctx.name(b)),
+                term: apart,
+            });
+        }
+        if let Some((lo, hi)) = p.workspace {
+            let o = &init.objs[a];
+            base.push(Tracked {
+                label: format!("`{}` starts in the workspace", ctx.name(a)),
+                term: t::and([
+                    t::ge(o.x.clone(), t::real(lo[0])),
+                    t::le(o.x.clone(), t::real(hi[0])),
+                    t::ge(o.y.clone(), t::real(lo[1])),
+                    t::le(o.y.clone(), t::real(hi[1])),
+                ]),
+            });
+        }
+    }
+
+    let code_by_step: BTreeMap<u32, &crate::ir::CodeStep> = p.code.iter().map(|c| (c.number, c)).collect();
+    let mut states = vec![init.clone()];
+    let mut free: Vec<Tracked> = Vec::new();
+    let mut free_spans: BTreeMap<String, (Span, String)> = BTreeMap::new();
+    let mut queries = Vec::new();
+    let mut pending = Vec::new();
+    let mut static_diags = Vec::new();
+    let mut landings_by_step: Vec<(usize, Vec<(Span, Vec<B>)>)> = Vec::new();
+    let mut s = init;
+    for (k, step) in p.plan.iter().enumerate() {
+        let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else { continue };
+        // Bind the action's parameters.
+        let mut env = BTreeMap::new();
+        let mut subst = BTreeMap::new();
+        for (param, arg) in action.params.iter().zip(&step.args) {
+            match arg {
+                crate::ir::Arg::Object(o) => {
+                    env.insert(param.name.clone(), Bound::Obj(o.0));
+                    subst.insert(param.name.clone(), ctx.name(o.0).to_string());
+                }
+                crate::ir::Arg::Relation(r) => {
+                    env.insert(param.name.clone(), Bound::Rel(r.clone()));
+                    subst.insert(param.name.clone(), r.clone());
+                }
+            }
+        }
+        let mut pres: Vec<(String, B)> = Vec::new();
+        let mut encode_error = None;
+        for pre in &action.pre {
+            match ctx.enc_b(&s, pre, &env, 0) {
+                Ok(b) => pres.push((show(pre, &subst), b)),
+                Err(e) => encode_error = Some(e),
+            }
+        }
+        // A place must also meet what its relation requires.
+        if step.action == "place" {
+            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+                if let Some(info) = p.env.relation(r) {
+                    let mut renv = BTreeMap::new();
+                    let mut rsub = BTreeMap::new();
+                    if let [pa, pb] = info.params.as_slice() {
+                        renv.insert(pa.name.clone(), Bound::Obj(o.0));
+                        renv.insert(pb.name.clone(), Bound::Obj(rf.0));
+                        rsub.insert(pa.name.clone(), ctx.name(o.0).to_string());
+                        rsub.insert(pb.name.clone(), ctx.name(rf.0).to_string());
+                    }
+                    for req in &info.requires {
+                        match ctx.enc_b(&s, req, &renv, 0) {
+                            Ok(b) => pres.push((show(req, &rsub), b)),
+                            Err(e) => encode_error = Some(e),
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(e) = encode_error {
+            report.diagnostics.push(
+                Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
+                    .with_label("not verified")
+                    .with_help(e),
+            );
+        }
+        for (formula, pre) in pres {
+            if pre.constant() == Some(true) {
+                continue;
+            }
+            queries.push(Query {
+                name: format!("step {}: precondition {formula}", step.number),
+                assertions: vec![t::not(pre.clone())],
+                tracked: free.clone(),
+            });
+            pending.push(Pending::Pre { step: k, formula, pre });
+        }
+
+        // The placement's target must be free and in the workspace (an
+        // assumption of the plan): no other object stands there above the
+        // target's surface, except, for `into`, what is already inside.
+        if step.action == "place" {
+            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+                if let Ok(target) = ctx.getpos(&s, rf.0, Some(r)) {
+                    let into = p.env.relation_key(r) == Some("into");
+                    let mut parts = Vec::new();
+                    for q in 0..n {
+                        if q == o.0 || q == rf.0 {
+                            continue;
+                        }
+                        let mut free_q = vec![
+                            t::not(ctx.overlap(&target[0], &target[1], o.0, &s, q)),
+                            t::le(ctx.top(&s, q), t::add([target[2].clone(), t::real(FIT_SLACK)])),
+                        ];
+                        if into {
+                            if let Ok(inside) = ctx.relation(&s, "into", q, rf.0, 0) {
+                                free_q.push(inside);
+                            }
+                        }
+                        parts.push(t::or(free_q));
+                    }
+                    if let Some((lo, hi)) = p.workspace {
+                        for (i, c) in target.iter().take(2).enumerate() {
+                            parts.push(t::ge(c.clone(), t::real(lo[i])));
+                            parts.push(t::le(c.clone(), t::real(hi[i])));
+                        }
+                    }
+                    let label = format!("the target of step {} is free", step.number);
+                    free_spans.insert(label.clone(), (step.span, format!("step {} places `{}` here", step.number, ctx.name(o.0))));
+                    free.push(Tracked { label, term: t::and(parts) });
+                    queries.push(Query {
+                        name: format!("step {}: the placements so far can all land on free space", step.number),
+                        assertions: vec![],
+                        tracked: free.clone(),
+                    });
+                    pending.push(Pending::Consistent {
+                        step: k,
+                        labels: free_spans.clone(),
+                    });
+                }
+            }
+        }
+
+        // Plan–code consistency.
+        if let Some(code) = code_by_step.get(&step.number) {
+            let wanted: &[&str] = match step.action.as_str() {
+                "pick" => &["pick"],
+                "place" => &["place"],
+                "open" => &["open"],
+                "close" => &["close"],
+                _ => &[],
+            };
+            match ctx.run_ops(&s, &code.ops) {
+                Err(e) => report.diagnostics.push(
+                    Diagnostic::new(Code::SolverUnknown, code.span, format!("code step {} cannot be verified", step.number))
+                        .with_help(e),
+                ),
+                Ok(run) => {
+                    let called: Vec<&str> = run.actions.iter().map(|(a, _)| a.as_str()).collect();
+                    if called != wanted {
+                        static_diags.push(primitive_mismatch(step, code.span, &run.actions, wanted));
+                    } else {
+                        let effect = effect_of(&ctx, step, &s, &run.world);
+                        match effect {
+                            Ok(effect) => {
+                                let no_failure = t::not(t::or(run.failures.iter().map(|f| f.when.clone())));
+                                let all = t::and([effect, no_failure]);
+                                if all.constant() != Some(true) {
+                                    queries.push(Query {
+                                        name: format!("step {}: the code has the plan step's effect", step.number),
+                                        assertions: vec![t::not(all.clone())],
+                                        tracked: free.clone(),
+                                    });
+                                    pending.push(Pending::Code {
+                                        step: k,
+                                        effect: all,
+                                        run_failures: run.failures.clone(),
+                                        code_world: run.world.clone(),
+                                    });
+                                }
+                            }
+                            Err(e) => report.diagnostics.push(
+                                Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
+                                    .with_help(e),
+                            ),
+                        }
+                        landings_by_step.push((k, run.landings));
+                    }
+                }
+            }
+        }
+        match ctx.ideal(&s, step) {
+            Ok(next) => s = next,
+            Err(e) => {
+                report.diagnostics.push(
+                    Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
+                        .with_help(e),
+                );
+                break;
+            }
+        }
+        states.push(s.clone());
+    }
+
+    let outcomes = solve_all(&base, &queries, opts);
+    report.queries = queries.len();
+    for (q, o) in queries.iter().zip(&outcomes) {
+        report.solver_time += o.elapsed;
+        if let Some(text) = &o.smt2 {
+            report.smt2.push((q.name.clone(), text.clone()));
+        }
+    }
+    let scene = scene_assignment(p);
+    let mut first_pre_failure = None;
+    let mut conflicting: Vec<String> = Vec::new();
+    for ((q, outcome), pend) in queries.iter().zip(&outcomes).zip(&pending) {
+        // A placement whose target can never be free is reported once; the
+        // later checks that assume it are vacuous, not findings.
+        if let (Verdict::Holds { core }, Pending::Consistent { step, .. }) = (&outcome.verdict, pend) {
+            if core.iter().any(|c| conflicting.contains(c)) {
+                continue;
+            }
+            conflicting.push(format!("the target of step {} is free", p.plan[*step].number));
+        }
+        interpret(&ctx, q, outcome, pend, &states, scene.as_ref(), &mut report, &mut first_pre_failure);
+    }
+    report.diagnostics.extend(static_diags);
+    // Occupied targets in the file's own scene.
+    if let Some(scene) = &scene {
+        for (k, landings) in &landings_by_step {
+            let step = &p.plan[*k];
+            let reference = step.object(2).map(|o| o.0);
+            let rel = step.relation().and_then(|r| p.env.relation_key(r)).unwrap_or("");
+            for (_, landed) in landings {
+                for (o, cond) in landed.iter().enumerate() {
+                    if !holds_at(scene, cond) {
+                        continue;
+                    }
+                    let expected = match rel {
+                        "on_top_of" => reference == Some(o),
+                        "into" => {
+                            reference == Some(o)
+                                || reference.is_some_and(|r| {
+                                    ctx.relation(&states[*k], "into", o, r, 0).is_ok_and(|b| holds_at(scene, &b))
+                                })
+                        }
+                        _ => false,
+                    };
+                    if !expected {
+                        let what = step
+                            .object(0)
+                            .map(|h| ctx.name(h.0).to_string())
+                            .unwrap_or_else(|| "the object".into());
+                        report.diagnostics.push(
+                            Diagnostic::new(
+                                Code::OccupiedTarget,
+                                step.span,
+                                format!("step {}: `{what}` lands on top of `{}`", step.number, ctx.name(o)),
+                            )
+                            .with_label(format!("the spot is taken by `{}` in this scene", ctx.name(o)))
+                            .with_secondary(p.objects[o].span, "it stands here")
+                            .with_help(format!(
+                                "`place()` releases onto the highest surface under the gripper, so `{what}` ends up stacked on `{}`; if the plan meant free table space, move `{}` first or choose another spot",
+                                ctx.name(o),
+                                ctx.name(o)
+                            )),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    report
+}
+
+fn primitive_mismatch(step: &PlanStep, code_span: Span, called: &[(String, Span)], wanted: &[&str]) -> Diagnostic {
+    let plan = format!("`{}` step", step.action);
+    let (span, message, label) = if let Some((extra, span)) = called.iter().find(|(a, _)| !wanted.contains(&a.as_str())) {
+        (*span, format!("step {} calls `{extra}()`, which a {plan} does not call for", step.number), "not part of this step")
+    } else if called.len() > wanted.len() {
+        let (a, span) = called.last().map_or(("?".to_string(), code_span), |(a, s)| (a.clone(), *s));
+        (span, format!("step {} calls `{a}()` more than once", step.number), "called again here")
+    } else {
+        let missing = wanted.first().copied().unwrap_or("?");
+        (code_span, format!("step {} never calls `{missing}()`", step.number), "this code")
+    };
+    let want = wanted.iter().map(|w| format!("`{w}()`")).collect::<Vec<_>>().join(", ");
+    Diagnostic::new(Code::WrongPrimitives, span, message)
+        .with_label(label)
+        .with_secondary(step.span, "the plan step")
+        .with_help(format!("the code of a {plan} moves to the right place and calls {want} once"))
+}
+
+/// The plan step's declared effect, on the code's world `c`, plus the frame:
+/// objects the step does not name stay where they were in `s`.
+fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, String> {
+    let n = ctx.n();
+    let named: Vec<usize> = step.args.iter().filter_map(|a| match a {
+        crate::ir::Arg::Object(o) => Some(o.0),
+        crate::ir::Arg::Relation(_) => None,
+    }).collect();
+    let mut parts = Vec::new();
+    match step.action.as_str() {
+        "pick" => {
+            let o = named.first().copied().ok_or("pick needs an object")?;
+            for q in 0..n {
+                parts.push(if q == o { c.objs[q].held.clone() } else { t::not(c.objs[q].held.clone()) });
+            }
+        }
+        "place" => {
+            let (o, rf) = (named.first().copied().ok_or("place needs an object")?, named.get(1).copied().ok_or("place needs a reference")?);
+            let r = step.relation().ok_or("place needs a relation")?;
+            for q in 0..n {
+                parts.push(t::not(c.objs[q].held.clone()));
+            }
+            parts.push(ctx.relation(c, r, o, rf, 0)?);
+        }
+        "open" | "close" => {
+            let o = named.first().copied().ok_or("open and close need an object")?;
+            let closed = step.action == "close";
+            parts.push(if closed { c.objs[o].closed.clone() } else { t::not(c.objs[o].closed.clone()) });
+            for q in 0..n {
+                parts.push(t::iff(c.objs[q].held.clone(), s.objs[q].held.clone()));
+                if q != o {
+                    parts.push(t::iff(c.objs[q].closed.clone(), s.objs[q].closed.clone()));
+                }
+            }
+        }
+        _ => {}
+    }
+    let moved = named.first().copied();
+    for q in 0..n {
+        if Some(q) == moved && step.action != "open" && step.action != "close" {
+            continue;
+        }
+        parts.push(t::eq(c.objs[q].x.clone(), s.objs[q].x.clone()));
+        parts.push(t::eq(c.objs[q].y.clone(), s.objs[q].y.clone()));
+        parts.push(t::eq(c.objs[q].z.clone(), s.objs[q].z.clone()));
+    }
+    Ok(t::and(parts))
+}
+
+#[expect(clippy::too_many_arguments, reason = "one call site; the pieces are the verifier's state")]
+fn interpret(
+    ctx: &Ctx<'_>,
+    q: &Query,
+    outcome: &Outcome,
+    pend: &Pending,
+    states: &[World],
+    scene: Option<&Assignment>,
+    report: &mut PlanReport,
+    first_pre_failure: &mut Option<usize>,
+) {
+    let p = ctx.p;
+    let step_of = |k: usize| &p.plan[k];
+    match (&outcome.verdict, pend) {
+        (Verdict::Unknown { reason }, Pending::Pre { step, .. } | Pending::Consistent { step, .. } | Pending::Code { step, .. }) => {
+            let st = step_of(*step);
+            report.diagnostics.push(
+                Diagnostic::new(Code::SolverUnknown, st.span, format!("step {}: the solver could not decide: {}", st.number, q.name))
+                    .with_label("not verified")
+                    .with_help(format!("z3 said `unknown` ({reason}); this is not a proof; raise `--timeout-ms` or inspect the query with `--dump-smt`")),
+            );
+        }
+        (Verdict::Fails { model }, Pending::Pre { step, formula, pre }) => {
+            if first_pre_failure.is_some() {
+                return;
+            }
+            *first_pre_failure = Some(*step);
+            let st = step_of(*step);
+            let (config, data) = configuration(p, model);
+            let mut d = Diagnostic::new(
+                Code::Precondition,
+                st.span,
+                format!("step {}: `{}` needs `{formula}`, which does not hold", st.number, st.action),
+            )
+            .with_label(format!("`{formula}` is false before this step"));
+            // Provenance: the last earlier step after which it became false
+            // (in the counterexample).
+            if let Some(j) = provenance(ctx, *step, formula, states, model) {
+                d = d.with_secondary(step_of(j).span, format!("step {} makes `{formula}` false", step_of(j).number));
+            }
+            let holds_in_scene = scene.is_some_and(|sc| holds_at(sc, pre));
+            d = d.with_help(if holds_in_scene {
+                format!("it fails in this configuration: {config}")
+            } else {
+                "reorder the steps, or add the step that makes it true".to_string()
+            });
+            d.counterexample = Some(data);
+            report.diagnostics.push(d);
+        }
+        (Verdict::Holds { core }, Pending::Consistent { step, labels }) => {
+            let st = step_of(*step);
+            let mut d = Diagnostic::new(
+                Code::SpatialConflict,
+                st.span,
+                format!("step {}: the plan's placements cannot all land on free space", st.number),
+            )
+            .with_label(format!("step {}'s target is never free", st.number));
+            for c in core {
+                if let Some((span, msg)) = labels.get(c) {
+                    if span.start != st.span.start {
+                        d = d.with_secondary(*span, msg.clone());
+                    }
+                }
+            }
+            let others: Vec<&String> = core.iter().filter(|c| !labels.contains_key(*c)).collect();
+            d = d.with_help(if others.is_empty() {
+                "two placements aim at the same spot: the later object would land on the earlier one; choose another relation or reference".to_string()
+            } else {
+                format!(
+                    "together with {}, no configuration leaves every target free",
+                    others.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                )
+            });
+            report.diagnostics.push(d);
+        }
+        (Verdict::Fails { model }, Pending::Code { step, effect, run_failures, code_world }) => {
+            if first_pre_failure.is_some_and(|f| f < *step) {
+                return;
+            }
+            let st = step_of(*step);
+            let (config, data) = configuration(p, model);
+            let mut ev = Evaluator::new(model, 1e-9);
+            let in_scene = scene.map(|sc| holds_at(sc, effect));
+            if in_scene == Some(true) {
+                let mut d = Diagnostic::new(
+                    Code::Fragile,
+                    st.span,
+                    format!("step {}: the code is right in this scene, but not in every configuration", st.number),
+                )
+                .with_label("depends on where the objects happen to be")
+                .with_help(format!("it fails when {config}"));
+                d.counterexample = Some(data);
+                report.diagnostics.push(d);
+                return;
+            }
+            // Say what really happens in the counterexample.
+            if let Some(f) = run_failures.iter().find(|f| ev.bool(&f.when)) {
+                let mut d = Diagnostic::new(Code::PrimitiveFails, f.span, format!("step {}: {}", st.number, f.what))
+                    .with_label("fails here")
+                    .with_secondary(st.span, "the plan step")
+                    .with_help(format!("it happens when {config}"));
+                d.counterexample = Some(data);
+                report.diagnostics.push(d);
+                return;
+            }
+            let n = ctx.n();
+            let mut d = match st.action.as_str() {
+                "pick" => {
+                    let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
+                    let msg = match got {
+                        Some(o) => format!("step {}: the code grasps `{}`, but the plan picks `{}`", st.number, ctx.name(o), st.object(0).map_or("?", |o| ctx.name(o.0))),
+                        None => format!("step {}: the code grasps nothing", st.number),
+                    };
+                    Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
+                }
+                _ => {
+                    let o = st.object(0).map(|o| o.0);
+                    let where_ = o
+                        .map(|o| {
+                            let rels = describe_position(ctx, code_world, o, &mut ev);
+                            format!(
+                                "`{}` ends up at ({:.3}, {:.3}, {:.3}){}",
+                                ctx.name(o),
+                                ev.real(&code_world.objs[o].x),
+                                ev.real(&code_world.objs[o].y),
+                                ev.real(&code_world.objs[o].z),
+                                rels
+                            )
+                        })
+                        .unwrap_or_default();
+                    let want = format!(
+                        "{}({}, {})",
+                        st.relation().unwrap_or("?"),
+                        o.map_or("?", |o| ctx.name(o)),
+                        st.object(2).map_or("?", |r| ctx.name(r.0))
+                    );
+                    let code = if st.action == "place" { Code::WrongPlacement } else { Code::WrongPrimitives };
+                    Diagnostic::new(code, st.span, format!("step {}: the code does not establish `{want}`", st.number))
+                        .with_label(where_)
+                }
+            };
+            let code_span = p.code.iter().find(|c| c.number == st.number).map(|c| c.span);
+            if let Some(cs) = code_span {
+                d = d.with_secondary(cs, "the code of this step");
+            }
+            d = d.with_help(format!("counterexample: {config}"));
+            d.counterexample = Some(data);
+            report.diagnostics.push(d);
+        }
+        _ => {}
+    }
+}
+
+/// ", left of `b`" style list of the relations the object is in with the
+/// others, in the model.
+fn describe_position(ctx: &Ctx<'_>, w: &World, o: usize, ev: &mut Evaluator<'_>) -> String {
+    let mut out = Vec::new();
+    for name in ctx.p.env.relations.keys() {
+        for q in 0..ctx.n() {
+            if q == o {
+                continue;
+            }
+            if let Ok(b) = ctx.relation(w, name, o, q, 0) {
+                if ev.bool(&b) {
+                    out.push(format!("{name}(`{}`)", ctx.name(q)));
+                }
+            }
+        }
+    }
+    if out.is_empty() {
+        String::new()
+    } else {
+        format!(": {}", out.join(", "))
+    }
+}
+
+/// The last step before `k` after which the precondition went from true to
+/// false in the model, by re-encoding it on each earlier state.
+fn provenance(ctx: &Ctx<'_>, k: usize, _formula: &str, states: &[World], model: &Assignment) -> Option<usize> {
+    let step = ctx.p.plan.get(k)?;
+    let action = ctx.p.env.action(ActionSpace::Plan, &step.action)?;
+    let mut env = BTreeMap::new();
+    for (param, arg) in action.params.iter().zip(&step.args) {
+        match arg {
+            crate::ir::Arg::Object(o) => env.insert(param.name.clone(), Bound::Obj(o.0)),
+            crate::ir::Arg::Relation(r) => env.insert(param.name.clone(), Bound::Rel(r.clone())),
+        };
+    }
+    let pre_all = |w: &World| -> Option<bool> {
+        let mut ev = Evaluator::new(model, 1e-9);
+        let mut ok = true;
+        for pre in &action.pre {
+            ok &= ev.bool(&ctx.enc_b(w, pre, &env, 0).ok()?);
+        }
+        if step.action == "place" {
+            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+                let info = ctx.p.env.relation(r)?;
+                let mut renv = BTreeMap::new();
+                if let [pa, pb] = info.params.as_slice() {
+                    renv.insert(pa.name.clone(), Bound::Obj(o.0));
+                    renv.insert(pb.name.clone(), Bound::Obj(rf.0));
+                }
+                for req in &info.requires {
+                    ok &= ev.bool(&ctx.enc_b(w, req, &renv, 0).ok()?);
+                }
+            }
+        }
+        Some(ok)
+    };
+    // states[j] is the state before plan step j.
+    (0..k).rev().find(|j| {
+        let before = states.get(*j).and_then(|w| pre_all(w));
+        let after = states.get(j + 1).and_then(|w| pre_all(w));
+        before == Some(true) && after == Some(false)
+    })
+}
+
+/// Checks of the file's own scene that need no solver: objects overlapping
+/// at the start, objects outside the workspace.
+fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
+    let p = ctx.p;
+    for (a, oa) in p.objects.iter().enumerate() {
+        let Some(pa) = oa.at else { continue };
+        if let Some((lo, hi)) = p.workspace {
+            if (0..2).any(|i| pa[i] < lo[i] || pa[i] > hi[i]) {
+                report.diagnostics.push(
+                    Diagnostic::new(Code::OutsideWorkspace, oa.span, format!("`{}` lies outside the workspace", oa.name))
+                        .with_label(format!("at ({:.3}, {:.3})", pa[0], pa[1])),
+                );
+            }
+        }
+        for (b, ob) in p.objects.iter().enumerate().skip(a + 1) {
+            let Some(pb) = ob.at else { continue };
+            let overlap = (0..3).all(|i| (pa[i] - pb[i]).abs() < (ctx.size[a][i] + ctx.size[b][i]) / 2.0 - 1e-6);
+            if overlap {
+                report.diagnostics.push(
+                    Diagnostic::new(Code::Overlap, ob.span, format!("`{}` and `{}` overlap in the scene", oa.name, ob.name))
+                        .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
+                        .with_secondary(oa.span, format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]))
+                        .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
+                );
+            }
+        }
+    }
+}
