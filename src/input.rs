@@ -31,9 +31,14 @@ pub fn format_of(path: &Path, from: Option<InputFormat>) -> Result<InputFormat, 
     }
 }
 
-pub fn load(session: &mut Session, path: &Path, from: Option<InputFormat>) -> Result<Loaded, String> {
+pub fn load(
+    session: &mut Session,
+    path: &Path,
+    from: Option<InputFormat>,
+) -> Result<Loaded, String> {
     let name = path.display().to_string();
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read `{name}`: {}", describe(&e)))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| format!("cannot read `{name}`: {}", describe(&e)))?;
     if meta.is_dir() {
         return Err(format!("`{name}` is a directory, not a file"));
     }
@@ -45,7 +50,8 @@ pub fn load(session: &mut Session, path: &Path, from: Option<InputFormat>) -> Re
         ));
     }
     let format = format_of(path, from)?;
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read `{name}`: {}", describe(&e)))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| format!("cannot read `{name}`: {}", describe(&e)))?;
     match session.add_bytes(name, bytes) {
         (file, None) => Ok(Loaded::Source { file, format }),
         (_, Some(d)) => Ok(Loaded::Diagnosed(d)),

@@ -4,12 +4,29 @@
 //! error was found (or `fmt --check` found a file that is not canonical),
 //! 2 for usage and I/O problems.
 
+/// `print!` that ignores a closed stdout (`grasp … | head`) instead of
+/// panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 mod bench;
 mod input;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
+use grasp_compiler::driver::CompileOptions;
+use grasp_compiler::verify::solver::SolverOptions;
 use grasp_compiler::{InputFormat, Output, Session};
 use input::Loaded;
 use std::io::{IsTerminal, Write};
@@ -48,6 +65,20 @@ enum Command {
         /// Input format; by default taken from the file extension.
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
+        /// Stop after typechecking: do not run the verifier.
+        #[arg(long)]
+        no_verify: bool,
+        /// Time limit of one solver query, in milliseconds; a query that
+        /// runs out is reported as U0001, never as verified.
+        #[arg(long, default_value_t = 2000, value_name = "MS")]
+        timeout_ms: u64,
+        /// Write every solver query as SMT-LIB into DIR, so a verdict can be
+        /// reproduced with the `z3` command.
+        #[arg(long, value_name = "DIR")]
+        dump_smt: Option<PathBuf>,
+        /// Make predicates outside the declared vocabulary errors in demos.
+        #[arg(long)]
+        strict: bool,
     },
     /// Print files in canonical form; for a task JSON file, the grasp
     /// program it becomes.
@@ -64,21 +95,52 @@ enum Command {
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
     },
+    /// Run a checked program and print its trace and final state.
+    ///
+    /// The symbolic backend is the reference semantics: `pick()` grasps the
+    /// topmost object under the end-effector, `place()` releases onto the
+    /// highest surface under it or into the container there. Programs that
+    /// do not verify are refused unless `--unchecked` is given.
+    Run {
+        file: PathBuf,
+        /// Where to run: `symbolic`, the state-transition executor.
+        #[arg(long, value_enum, default_value_t = Backend::Symbolic)]
+        backend: Backend,
+        /// `human`: the step-by-step trace and the final facts; `json`: the
+        /// final state as one JSON object.
+        #[arg(long, value_enum, default_value_t = OutputFormat::Human)]
+        format: OutputFormat,
+        /// Run even when verification finds errors (names and types must
+        /// still check).
+        #[arg(long)]
+        unchecked: bool,
+        #[arg(long, value_enum)]
+        from: Option<FromFormat>,
+    },
     /// Print the long explanation of a diagnostic code, with an example.
     Explain {
         /// A code such as `E0201`.
         code: String,
     },
-    /// Measure parse + resolve + typecheck throughput on one core.
+    /// Measure the throughput of `check` on one file, on one core.
     Bench {
         /// The file to compile repeatedly.
         file: PathBuf,
         /// How many compilations to time.
-        #[arg(long, default_value_t = 20_000)]
+        #[arg(long, default_value_t = 2_000)]
         iterations: usize,
+        /// Time parse + resolve + typecheck only.
+        #[arg(long)]
+        no_verify: bool,
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
     },
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum Backend {
+    /// The symbolic state-transition executor.
+    Symbolic,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -124,7 +186,25 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> ExitCode {
     match cli.command {
-        Command::Check { files, format, from } => check(&files, format, from),
+        Command::Check {
+            files,
+            format,
+            from,
+            no_verify,
+            timeout_ms,
+            dump_smt,
+            strict,
+        } => {
+            let opts = CompileOptions {
+                verify: !no_verify,
+                strict,
+                solver: SolverOptions {
+                    timeout_ms,
+                    dump_smt: dump_smt.is_some(),
+                },
+            };
+            check(&files, format, from, opts, dump_smt.as_deref())
+        }
         Command::Fmt {
             files,
             check,
@@ -132,11 +212,19 @@ fn run(cli: Cli) -> ExitCode {
             from,
         } => fmt(&files, check, write, from),
         Command::Explain { code } => explain(&code),
+        Command::Run {
+            file,
+            backend,
+            format,
+            unchecked,
+            from,
+        } => run_program(&file, backend, format, unchecked, from),
         Command::Bench {
             file,
             iterations,
+            no_verify,
             from,
-        } => bench::run(&file, iterations, from.map(Into::into)),
+        } => bench::run(&file, iterations, from.map(Into::into), !no_verify),
     }
 }
 
@@ -188,7 +276,13 @@ fn summary(out: &Output) -> String {
     parts.join(", ")
 }
 
-fn check(files: &[PathBuf], format: OutputFormat, from: Option<FromFormat>) -> ExitCode {
+fn check(
+    files: &[PathBuf],
+    format: OutputFormat,
+    from: Option<FromFormat>,
+    opts: CompileOptions,
+    dump_dir: Option<&std::path::Path>,
+) -> ExitCode {
     let mut session = Session::new();
     let mut any_error = false;
     let mut io_error = false;
@@ -204,7 +298,13 @@ fn check(files: &[PathBuf], format: OutputFormat, from: Option<FromFormat>) -> E
         let (diags, out) = match loaded {
             Loaded::Diagnosed(d) => (vec![d], None),
             Loaded::Source { file, format: f } => {
-                let out = session.compile(file, f);
+                let out = session.compile_with(file, f, opts);
+                if let Some(dir) = dump_dir {
+                    if let Err(e) = dump_queries(dir, path, &out.smt2) {
+                        eprintln!("error: {e}");
+                        io_error = true;
+                    }
+                }
                 (out.diagnostics.clone(), Some(out))
             }
         };
@@ -218,15 +318,43 @@ fn check(files: &[PathBuf], format: OutputFormat, from: Option<FromFormat>) -> E
                 eprintln!(
                     "{name}: {}{}",
                     plural(errors, "error"),
-                    if warnings > 0 { format!(", {}", plural(warnings, "warning")) } else { String::new() }
+                    if warnings > 0 {
+                        format!(", {}", plural(warnings, "warning"))
+                    } else {
+                        String::new()
+                    }
                 );
             } else if let Some(out) = &out {
-                let w = if warnings > 0 { format!(", {}", plural(warnings, "warning")) } else { String::new() };
-                println!("{name}: ok ({}){w}", summary(out));
+                let w = if warnings > 0 {
+                    format!(", {}", plural(warnings, "warning"))
+                } else {
+                    String::new()
+                };
+                outln!("{name}: ok ({}){w}", summary(out));
             }
         }
     }
     exit_code(any_error, io_error)
+}
+
+/// `DIR/<file stem>-<n>.smt2`, one file per query, each starting with a
+/// comment that names the property.
+fn dump_queries(
+    dir: &std::path::Path,
+    input: &std::path::Path,
+    queries: &[(String, String)],
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
+    let stem = input
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("input");
+    for (i, (_, text)) in queries.iter().enumerate() {
+        let path = dir.join(format!("{stem}-{:03}.smt2", i + 1));
+        std::fs::write(&path, text)
+            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+    }
+    Ok(())
 }
 
 fn exit_code(any_error: bool, io_error: bool) -> ExitCode {
@@ -260,21 +388,37 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
         };
         let parsed = session.parse(file, format);
         if parsed.has_errors() {
-            let errors: Vec<Diagnostic> = parsed.diagnostics.iter().filter(|d| d.is_error()).cloned().collect();
+            let errors: Vec<Diagnostic> = parsed
+                .diagnostics
+                .iter()
+                .filter(|d| d.is_error())
+                .cloned()
+                .collect();
             emit(&session, &errors, OutputFormat::Human);
-            eprintln!("{}: not formatted: {}", path.display(), plural(errors.len(), "syntax error"));
+            eprintln!(
+                "{}: not formatted: {}",
+                path.display(),
+                plural(errors.len(), "syntax error")
+            );
             any_error = true;
             continue;
         }
-        let text = format!("{:?}", parsed.file); // FMT-PENDING
         let original = session.sources.text(file);
+        let text = if format == InputFormat::Grasp {
+            grasp_compiler::fmt::format_file_with_source(&parsed.file, &parsed.comments, original)
+        } else {
+            grasp_compiler::fmt::format_file(&parsed.file, &parsed.comments)
+        };
         if check {
             if format != InputFormat::Grasp || text != original {
                 not_canonical.push(path.display().to_string());
             }
         } else if write {
             if format != InputFormat::Grasp {
-                eprintln!("error: {} is not grasp source; `fmt --write` rewrites only .grasp files", path.display());
+                eprintln!(
+                    "error: {} is not grasp source; `fmt --write` rewrites only .grasp files",
+                    path.display()
+                );
                 io_error = true;
             } else if text != original {
                 if let Err(e) = std::fs::write(path, &text) {
@@ -283,13 +427,77 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
                 }
             }
         } else {
-            print!("{text}");
+            out!("{text}");
         }
     }
     for p in &not_canonical {
         eprintln!("{p}: not in canonical form (run `grasp fmt --write {p}`)");
     }
     exit_code(any_error || !not_canonical.is_empty(), io_error)
+}
+
+fn run_program(
+    path: &std::path::Path,
+    backend: Backend,
+    format: OutputFormat,
+    unchecked: bool,
+    from: Option<FromFormat>,
+) -> ExitCode {
+    let Backend::Symbolic = backend;
+    let mut session = Session::new();
+    let (file, input_format) = match input::load(&mut session, path, from.map(Into::into)) {
+        Ok(Loaded::Source { file, format }) => (file, format),
+        Ok(Loaded::Diagnosed(d)) => {
+            emit(&session, &[d], OutputFormat::Human);
+            return ExitCode::from(1);
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let out = session.compile(file, input_format);
+    let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
+        .diagnostics
+        .iter()
+        .filter(|d| d.is_error())
+        .partition(|d| d.code.as_str() < "E0300");
+    if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
+        emit(&session, &out.diagnostics, OutputFormat::Human);
+        if type_errors.is_empty() {
+            eprintln!(
+                "{}: not run: {} (pass `--unchecked` to run it anyway)",
+                path.display(),
+                plural(verify_errors.len(), "verification error")
+            );
+        }
+        return ExitCode::from(1);
+    }
+    let program = &out.program;
+    match grasp_runtime::exec::run(program) {
+        Ok(trace) => {
+            if format == OutputFormat::Json {
+                let json = grasp_runtime::exec::final_state_json(program, &trace.final_world);
+                outln!(
+                    "{}",
+                    serde_json::to_string_pretty(&json).unwrap_or_default()
+                );
+            } else {
+                out!("{}", grasp_runtime::exec::render_trace(program, &trace));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(failure) => {
+            if format == OutputFormat::Human {
+                out!("{}", grasp_runtime::exec::render_failure(program, &failure));
+            }
+            let e = &failure.error;
+            let d = Diagnostic::new(Code::PrimitiveFails, e.span, e.message.clone())
+                .with_label(format!("fails at step {}", e.step));
+            emit(&session, &[d], format);
+            ExitCode::from(1)
+        }
+    }
 }
 
 fn explain(code: &str) -> ExitCode {
@@ -300,13 +508,22 @@ fn explain(code: &str) -> ExitCode {
                 Severity::Warning => "warning",
                 Severity::Advice => "advice",
             };
-            println!("{} ({sev}): {}\n\n{}", c.as_str(), c.title(), c.explanation());
+            outln!(
+                "{} ({sev}): {}\n\n{}",
+                c.as_str(),
+                c.title(),
+                c.explanation()
+            );
             ExitCode::SUCCESS
         }
         None => {
             eprintln!(
                 "error: `{code}` is not a grasp diagnostic code\n\nknown codes: {}",
-                Code::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ")
+                Code::ALL
+                    .iter()
+                    .map(|c| c.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
             ExitCode::from(2)
         }

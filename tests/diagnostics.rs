@@ -3,7 +3,12 @@
 //! those codes come out, in order, and snapshots the source together with
 //! the rendered diagnostics in both formats. The bundled examples in
 //! `examples/` must check with no diagnostic at all.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
 
 use grasp_compiler::diagnostic::{render_human, to_json};
 use grasp_compiler::{InputFormat, Session};
@@ -32,12 +37,19 @@ fn expected_codes(bytes: &[u8]) -> Vec<String> {
 #[test]
 fn error_examples_give_exactly_their_expected_diagnostics() {
     let all = files("examples/errors", "grasp");
-    assert!(all.len() >= 20, "expected the error examples, found {}", all.len());
+    assert!(
+        all.len() >= 20,
+        "expected the error examples, found {}",
+        all.len()
+    );
     let mut failures = Vec::new();
     for path in &all {
         let bytes = std::fs::read(path).unwrap();
         let want = expected_codes(&bytes);
-        let name = format!("examples/errors/{}", path.file_name().unwrap().to_string_lossy());
+        let name = format!(
+            "examples/errors/{}",
+            path.file_name().unwrap().to_string_lossy()
+        );
         let mut s = Session::new();
         let (file, bad) = s.add_bytes(name.clone(), bytes);
         let diags = match bad {
@@ -50,13 +62,19 @@ fn error_examples_give_exactly_their_expected_diagnostics() {
         }
         for d in &diags {
             let text = s.sources.text(d.span.file);
-            assert!(d.span.end as usize <= text.len(), "{name}: span outside the file");
+            assert!(
+                d.span.end as usize <= text.len(),
+                "{name}: span outside the file"
+            );
             for l in &d.labels {
                 assert!(l.span.end as usize <= s.sources.text(l.span.file).len());
             }
         }
         let human = render_human(&s.sources, &diags, false, 100);
-        let json: Vec<String> = diags.iter().map(|d| to_json(&s.sources, d).to_string()).collect();
+        let json: Vec<String> = diags
+            .iter()
+            .map(|d| to_json(&s.sources, d).to_string())
+            .collect();
         let snapshot = format!(
             "{}\n──── human ────\n{}\n──── json ────\n{}\n",
             s.sources.text(file).trim_end(),
@@ -82,17 +100,27 @@ fn every_code_has_an_error_example() {
         if code.starts_with("E011") {
             continue;
         }
-        assert!(covered.contains(code), "no example in examples/errors/ produces {code}");
+        assert!(
+            covered.contains(code),
+            "no example in examples/errors/ produces {code}"
+        );
     }
 }
 
 #[test]
 fn bundled_examples_check_without_any_diagnostic() {
     let all = files("examples", "grasp");
-    assert!(all.len() >= 8, "expected at least eight examples, found {}", all.len());
+    assert!(
+        all.len() >= 8,
+        "expected at least eight examples, found {}",
+        all.len()
+    );
     for path in &all {
         let mut s = Session::new();
-        let f = s.add_file(path.display().to_string(), std::fs::read_to_string(path).unwrap());
+        let f = s.add_file(
+            path.display().to_string(),
+            std::fs::read_to_string(path).unwrap(),
+        );
         let out = s.compile(f, InputFormat::Grasp);
         assert!(
             out.diagnostics.is_empty(),

@@ -358,11 +358,13 @@ configuration the plan allows: it relies on where the objects happen to be
 (for example it grasps at the position of one object to pick another that
 stands at the same spot). The help gives a configuration in which it fails.";
 
-    SolverUnknown = "U0001", Error, "the solver could not decide",
-"z3 returned `unknown` for a property (a timeout, or a model that failed its
-re-check). grasp never reports this as verified. Raise the timeout with
-`--timeout-ms`, or reproduce the query with `--dump-smt DIR` and run `z3` on
-it.";
+    SolverUnknown = "U0001", Error, "not verified",
+"The verifier could not decide a property: z3 returned `unknown` (a timeout,
+or a model that failed its re-check), or the property uses something the
+verifier cannot encode yet (a plan action declared in the file, whose effects
+it does not model). grasp never reports this as verified. Raise the timeout
+with `--timeout-ms`, or reproduce the query with `--dump-smt DIR` and run
+`z3` on it.";
 }
 
 #[cfg(test)]

@@ -26,6 +26,8 @@ pub enum InputFormat {
 pub struct CompileOptions {
     /// Run the verifier (z3) after a clean typecheck.
     pub verify: bool,
+    /// Predicates outside the declared vocabulary are errors in demos.
+    pub strict: bool,
     pub solver: SolverOptions,
 }
 
@@ -33,6 +35,7 @@ impl Default for CompileOptions {
     fn default() -> Self {
         CompileOptions {
             verify: true,
+            strict: false,
             solver: SolverOptions::default(),
         }
     }
@@ -110,7 +113,11 @@ impl Session {
     /// Add a file read as bytes. Text that is not UTF-8 is added with the
     /// bad bytes replaced, and comes back with an E0102 diagnostic at the
     /// first bad byte.
-    pub fn add_bytes(&mut self, name: impl Into<String>, bytes: Vec<u8>) -> (FileId, Option<Diagnostic>) {
+    pub fn add_bytes(
+        &mut self,
+        name: impl Into<String>,
+        bytes: Vec<u8>,
+    ) -> (FileId, Option<Diagnostic>) {
         match String::from_utf8(bytes) {
             Ok(text) => (self.add_file(name, text), None),
             Err(e) => {
@@ -120,9 +127,15 @@ impl Session {
                 // `at` still points at the replacement character (3 bytes).
                 let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
                 let file = self.add_file(name, text);
-                let d = Diagnostic::new(Code::InvalidUtf8, Span::new(file, at, at + 3), "the file is not valid UTF-8")
-                    .with_label(format!("byte 0x{bad:02x} at offset {at} does not start a UTF-8 character"))
-                    .with_help("save the file as UTF-8 text");
+                let d = Diagnostic::new(
+                    Code::InvalidUtf8,
+                    Span::new(file, at, at + 3),
+                    "the file is not valid UTF-8",
+                )
+                .with_label(format!(
+                    "byte 0x{bad:02x} at offset {at} does not start a UTF-8 character"
+                ))
+                .with_help("save the file as UTF-8 text");
                 (file, Some(d))
             }
         }
@@ -144,13 +157,31 @@ impl Session {
 
     pub fn compile_with(&self, file: FileId, format: InputFormat, opts: CompileOptions) -> Output {
         let parsed = self.parse(file, format);
-        let mut out = self.check_parsed(parsed);
+        let mut out = self.check_parsed_with(parsed, opts.strict);
         if opts.verify && !out.has_errors() {
             let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
             out.diagnostics.extend(report.diagnostics);
             out.smt2.extend(report.smt2);
             out.stats.queries += report.queries;
             out.stats.solver_time += report.solver_time;
+            if !out.program.demos.is_empty() {
+                let demos = crate::verify::demo::check_demos(&out.program, opts.solver);
+                out.diagnostics.extend(demos.diagnostics);
+                for (query, span, reason) in demos.unknown {
+                    out.diagnostics.push(
+                        Diagnostic::new(
+                            Code::SolverUnknown,
+                            span,
+                            format!("not verified: {query}"),
+                        )
+                        .with_label("not verified")
+                        .with_help(format!("{reason}; this is not a proof")),
+                    );
+                }
+                out.smt2.extend(demos.smt2);
+                out.stats.queries += demos.queries;
+                out.stats.solver_time += demos.solver_time;
+            }
             sort_diagnostics(&mut out.diagnostics);
         }
         out
@@ -158,6 +189,10 @@ impl Session {
 
     /// Resolve, typecheck and lower an already parsed file.
     pub fn check_parsed(&self, parsed: Parsed) -> Output {
+        self.check_parsed_with(parsed, false)
+    }
+
+    fn check_parsed_with(&self, parsed: Parsed, strict: bool) -> Output {
         let mut diagnostics = parsed.diagnostics.clone();
         let mut builder = EnvBuilder::new();
         let mut used: Vec<Module> = Vec::new();
@@ -171,11 +206,17 @@ impl Session {
                 ),
                 Some(m) => used.push(m),
                 None => {
-                    let mut d = Diagnostic::new(Code::UnknownModule, u.span, format!("unknown module `{path}`"))
-                        .with_label("no such module");
+                    let mut d = Diagnostic::new(
+                        Code::UnknownModule,
+                        u.span,
+                        format!("unknown module `{path}`"),
+                    )
+                    .with_label("no such module");
                     d = match did_you_mean(&path, STDLIB.iter().map(|(p, _)| *p)) {
                         Some(h) => d.with_help(h),
-                        None => d.with_help("the standard modules are `std::tabletop` and `std::video2demo`"),
+                        None => d.with_help(
+                            "the standard modules are `std::tabletop` and `std::video2demo`",
+                        ),
                     };
                     diagnostics.push(d);
                 }
@@ -193,6 +234,7 @@ impl Session {
         diagnostics.extend(env_diags);
         let opts = CheckOptions {
             had_syntax_errors: parsed.has_errors(),
+            strict,
         };
         let (program, check_diags) = check_items(env, &parsed.file.items, opts);
         diagnostics.extend(check_diags);

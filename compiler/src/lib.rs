@@ -8,6 +8,7 @@
 pub mod codes;
 pub mod diagnostic;
 pub mod driver;
+pub mod fmt;
 pub mod import;
 pub mod ir;
 pub mod resolve;

@@ -1,3 +1,4 @@
 //! grasp runtime: symbolic executor, trajectories and metrics.
 
+pub mod exec;
 pub mod metrics;

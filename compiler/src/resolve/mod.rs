@@ -15,8 +15,14 @@ use std::collections::{BTreeMap, BTreeSet};
 
 /// The embedded standard library: module path and source.
 pub const STDLIB: &[(&str, &str)] = &[
-    ("std::tabletop", include_str!("../../../stdlib/tabletop.grasp")),
-    ("std::video2demo", include_str!("../../../stdlib/video2demo.grasp")),
+    (
+        "std::tabletop",
+        include_str!("../../../stdlib/tabletop.grasp"),
+    ),
+    (
+        "std::video2demo",
+        include_str!("../../../stdlib/video2demo.grasp"),
+    ),
 ];
 
 /// Where a declaration comes from.
@@ -293,10 +299,14 @@ impl EnvBuilder {
         let key = (ns.to_string(), name.to_string());
         if let Some(first) = self.first.get(&key) {
             self.diagnostics.push(
-                Diagnostic::new(Code::Duplicate, span, format!("{what} `{name}` is defined twice"))
-                    .with_label("defined again here")
-                    .with_secondary(*first, "first defined here")
-                    .with_help("remove one of the definitions, or rename one"),
+                Diagnostic::new(
+                    Code::Duplicate,
+                    span,
+                    format!("{what} `{name}` is defined twice"),
+                )
+                .with_label("defined again here")
+                .with_secondary(*first, "first defined here")
+                .with_help("remove one of the definitions, or rename one"),
             );
             return false;
         }
@@ -341,8 +351,12 @@ impl EnvBuilder {
                 if !seen.insert(c.clone()) {
                     if c == k.name {
                         self.diagnostics.push(
-                            Diagnostic::new(Code::KindCycle, k.span, format!("kind `{}` inherits from itself", k.name))
-                                .with_help("break the cycle of parents"),
+                            Diagnostic::new(
+                                Code::KindCycle,
+                                k.span,
+                                format!("kind `{}` inherits from itself", k.name),
+                            )
+                            .with_help("break the cycle of parents"),
                         );
                     }
                     break;
@@ -428,8 +442,12 @@ impl EnvBuilder {
                 let a = [ns.first()?.value, ns.get(1)?.value, ns.get(2)?.value];
                 if positive && a.iter().any(|x| *x <= 0.0) {
                     self.diagnostics.push(
-                        Diagnostic::new(Code::BadAttribute, v.span(), format!("`{what}` must be positive in every axis"))
-                            .with_label("here"),
+                        Diagnostic::new(
+                            Code::BadAttribute,
+                            v.span(),
+                            format!("`{what}` must be positive in every axis"),
+                        )
+                        .with_label("here"),
                     );
                     return None;
                 }
@@ -437,9 +455,13 @@ impl EnvBuilder {
             }
             _ => {
                 self.diagnostics.push(
-                    Diagnostic::new(Code::BadAttribute, v.span(), format!("`{what}` takes three numbers"))
-                        .with_label("expected `(x, y, z)`")
-                        .with_help(format!("write `{what}: (0.05, 0.05, 0.06)`")),
+                    Diagnostic::new(
+                        Code::BadAttribute,
+                        v.span(),
+                        format!("`{what}` takes three numbers"),
+                    )
+                    .with_label("expected `(x, y, z)`")
+                    .with_help(format!("write `{what}: (0.05, 0.05, 0.06)`")),
                 );
                 None
             }
@@ -449,9 +471,13 @@ impl EnvBuilder {
     fn bad_value(&mut self, a: &ast::Attr) {
         let span = a.value.as_ref().map_or(a.span, Value::span);
         self.diagnostics.push(
-            Diagnostic::new(Code::BadAttribute, span, format!("`{}` has a value of the wrong form", a.name.name))
-                .with_label("this value")
-                .with_help("`size` and `interior` take `(x, y, z)`; `mass` takes a positive number"),
+            Diagnostic::new(
+                Code::BadAttribute,
+                span,
+                format!("`{}` has a value of the wrong form", a.name.name),
+            )
+            .with_label("this value")
+            .with_help("`size` and `interior` take `(x, y, z)`; `mass` takes a positive number"),
         );
     }
 
@@ -467,9 +493,13 @@ impl EnvBuilder {
             let kw = c.keyword.name.as_str();
             let Some((_, single)) = allowed.iter().find(|(k, _)| *k == kw) else {
                 let names: Vec<&str> = allowed.iter().map(|(k, _)| *k).collect();
-                let mut d = Diagnostic::new(Code::BadClause, c.keyword.span, format!("{what} take no `{kw}:` clause"))
-                    .with_label("unknown clause")
-                    .with_help(format!("{what} take {}", and_list(&names)));
+                let mut d = Diagnostic::new(
+                    Code::BadClause,
+                    c.keyword.span,
+                    format!("{what} take no `{kw}:` clause"),
+                )
+                .with_label("unknown clause")
+                .with_help(format!("{what} take {}", and_list(&names)));
                 if let Some(h) = did_you_mean(kw, names.iter().copied()) {
                     d = d.with_help(h);
                 }
@@ -479,15 +509,23 @@ impl EnvBuilder {
             if *single {
                 if let Some(first) = seen.insert(kw, c.span) {
                     self.diagnostics.push(
-                        Diagnostic::new(Code::BadClause, c.keyword.span, format!("`{kw}:` is given twice"))
-                            .with_secondary(first, "first given here"),
+                        Diagnostic::new(
+                            Code::BadClause,
+                            c.keyword.span,
+                            format!("`{kw}:` is given twice"),
+                        )
+                        .with_secondary(first, "first given here"),
                     );
                     continue;
                 }
                 if c.exprs.len() != 1 {
                     self.diagnostics.push(
-                        Diagnostic::new(Code::BadClause, c.span, format!("`{kw}:` takes exactly one expression"))
-                            .with_label(format!("{} given", c.exprs.len())),
+                        Diagnostic::new(
+                            Code::BadClause,
+                            c.span,
+                            format!("`{kw}:` takes exactly one expression"),
+                        )
+                        .with_label(format!("{} given", c.exprs.len())),
                     );
                     continue;
                 }
@@ -503,7 +541,9 @@ impl EnvBuilder {
         }
         for a in &r.aliases {
             if self.claim("relation", &a.name, a.span, "relation") {
-                self.env.relation_names.insert(a.name.clone(), r.name.name.clone());
+                self.env
+                    .relation_names
+                    .insert(a.name.clone(), r.name.name.clone());
             }
         }
         self.env
@@ -512,11 +552,21 @@ impl EnvBuilder {
         let params = self.params(&r.params);
         if params.len() != 2 {
             self.diagnostics.push(
-                Diagnostic::new(Code::Arity, r.name.span, format!("relation `{}` must take two parameters", r.name.name))
-                    .with_help("a relation relates an object to a reference: `relation left(a, b) { … }`"),
+                Diagnostic::new(
+                    Code::Arity,
+                    r.name.span,
+                    format!("relation `{}` must take two parameters", r.name.name),
+                )
+                .with_help(
+                    "a relation relates an object to a reference: `relation left(a, b) { … }`",
+                ),
             );
         }
-        let mut c = self.clauses(&r.clauses, &[("target", true), ("holds", true), ("requires", false)], "relations");
+        let mut c = self.clauses(
+            &r.clauses,
+            &[("target", true), ("holds", true), ("requires", false)],
+            "relations",
+        );
         let info = RelationInfo {
             name: r.name.name.clone(),
             aliases: r.aliases.iter().map(|a| a.name.clone()).collect(),
@@ -565,13 +615,21 @@ impl EnvBuilder {
             Some(other) => {
                 let span = p.ret.as_ref().map_or(p.span, |t| t.span);
                 self.diagnostics.push(
-                    Diagnostic::new(Code::TypeMismatch, span, format!("a primitive cannot return `{other}`"))
-                        .with_help("primitives return `pos`, `number` or `bool`, or nothing"),
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        span,
+                        format!("a primitive cannot return `{other}`"),
+                    )
+                    .with_help("primitives return `pos`, `number` or `bool`, or nothing"),
                 );
                 None
             }
         };
-        let mut c = self.clauses(&p.clauses, &[("pre", false), ("effect", false)], "primitives");
+        let mut c = self.clauses(
+            &p.clauses,
+            &[("pre", false), ("effect", false)],
+            "primitives",
+        );
         self.env.primitives.insert(
             (p.name.name.clone(), p.params.len()),
             PrimitiveInfo {

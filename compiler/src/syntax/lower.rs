@@ -14,26 +14,49 @@ use pest::iterators::Pair;
 /// (and every recursive pass over it) stays shallow.
 const MAX_CHAIN: usize = 256;
 
-pub(super) struct Lowerer {
+pub(super) struct Lowerer<'c> {
     file: FileId,
     base: usize,
+    /// Comment spans of the file (absolute offsets), to keep them out of
+    /// node spans.
+    comments: &'c [super::Comment],
     pub(super) diagnostics: Vec<Diagnostic>,
 }
 
 type P<'i> = Pair<'i, Rule>;
 
-impl Lowerer {
-    pub(super) fn new(file: FileId, base: usize) -> Lowerer {
+impl<'c> Lowerer<'c> {
+    pub(super) fn new(file: FileId, base: usize, comments: &'c [super::Comment]) -> Lowerer<'c> {
         Lowerer {
             file,
             base,
+            comments,
             diagnostics: Vec::new(),
         }
     }
 
+    /// The span of a pair without the whitespace and comments pest leaves
+    /// at its end when an optional or repeated part after it did not match.
     fn span(&self, p: &P<'_>) -> Span {
         let s = p.as_span();
-        Span::new(self.file, self.base + s.start(), self.base + s.end())
+        let text = p.as_str();
+        let start = self.base + s.start();
+        let mut len = text.len();
+        loop {
+            len = text.get(..len).map_or(0, |t| {
+                t.trim_end_matches(|c: char| c.is_ascii_whitespace()).len()
+            });
+            let end = start + len;
+            match self.comments.iter().find(|c| {
+                (c.span.start as usize) < end
+                    && end <= c.span.end as usize
+                    && c.span.start as usize >= start
+            }) {
+                Some(c) => len = c.span.start as usize - start,
+                None => break,
+            }
+        }
+        Span::new(self.file, start, start + len)
     }
 
     fn ident(&self, p: P<'_>) -> Ident {

@@ -83,7 +83,7 @@ pub fn parse(file: FileId, text: &str) -> Parsed {
             Ok(mut pairs) => {
                 let Some(one) = pairs.next() else { break };
                 let end = offset + one.as_span().end();
-                let mut lw = lower::Lowerer::new(file, offset);
+                let mut lw = lower::Lowerer::new(file, offset, &out.comments);
                 if let Some(item) = one.into_inner().next() {
                     if let Some(item) = lw.item(item) {
                         out.file.items.push(item);

@@ -19,10 +19,13 @@ pub struct CheckOptions {
     /// Whether the file had syntax errors: plan/code alignment is then not
     /// reported, since a missing step is most likely one that did not parse.
     pub had_syntax_errors: bool,
+    /// Predicates outside the declared vocabulary are errors in demos.
+    pub strict: bool,
 }
 
 pub struct Checker<'e> {
     env: &'e Env,
+    strict: bool,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -73,6 +76,7 @@ impl<'e> Checker<'e> {
     pub fn new(env: &'e Env) -> Checker<'e> {
         Checker {
             env,
+            strict: false,
             diagnostics: Vec::new(),
         }
     }
@@ -94,8 +98,12 @@ impl<'e> Checker<'e> {
             for p in ps {
                 if let Ty::Object(Some(k)) = &p.ty {
                     if !env.kinds.contains_key(k) {
-                        let mut d = Diagnostic::new(Code::UnknownKind, p.span, format!("unknown type `{k}`"))
-                            .with_label("not a type or kind");
+                        let mut d = Diagnostic::new(
+                            Code::UnknownKind,
+                            p.span,
+                            format!("unknown type `{k}`"),
+                        )
+                        .with_label("not a type or kind");
                         let mut cands: Vec<&str> = env.kinds.keys().map(String::as_str).collect();
                         cands.extend(["object", "pos", "relation", "number", "bool"]);
                         if let Some(h) = did_you_mean(k, cands) {
@@ -117,8 +125,12 @@ impl<'e> Checker<'e> {
                         }
                     }
                     other => self.push(
-                        Diagnostic::new(Code::TypeMismatch, other.span(), "a relation's `target:` is a point `(x, y, z)`")
-                            .with_label("expected three numbers in parentheses"),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            other.span(),
+                            "a relation's `target:` is a point `(x, y, z)`",
+                        )
+                        .with_label("expected three numbers in parentheses"),
                     ),
                 }
             }
@@ -177,9 +189,13 @@ impl<'e> Checker<'e> {
             Expr::Bool(..) => Some(Ty::Bool),
             Expr::Str(n) => {
                 self.push(
-                    Diagnostic::new(Code::TypeMismatch, n.span, "strings have no meaning in a formula")
-                        .with_label("a string")
-                        .with_help("formulas speak of their parameters: write the parameter's name"),
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        n.span,
+                        "strings have no meaning in a formula",
+                    )
+                    .with_label("a string")
+                    .with_help("formulas speak of their parameters: write the parameter's name"),
                 );
                 None
             }
@@ -187,8 +203,12 @@ impl<'e> Checker<'e> {
                 Some(t) => Some(t.clone()),
                 None if self.env.relation(&v.name).is_some() => Some(Ty::Relation),
                 None => {
-                    let mut d = Diagnostic::new(Code::UnknownName, v.span, format!("unknown name `{}`", v.name))
-                        .with_label("not a parameter or bound variable");
+                    let mut d = Diagnostic::new(
+                        Code::UnknownName,
+                        v.span,
+                        format!("unknown name `{}`", v.name),
+                    )
+                    .with_label("not a parameter or bound variable");
                     if let Some(h) = did_you_mean(&v.name, scope.keys().map(String::as_str)) {
                         d = d.with_help(h);
                     }
@@ -198,13 +218,21 @@ impl<'e> Checker<'e> {
             },
             Expr::Tuple(_, span) => {
                 self.push(
-                    Diagnostic::new(Code::TypeMismatch, *span, "a point `(x, y, z)` is only allowed as a relation's `target:`")
-                        .with_label("a point"),
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        *span,
+                        "a point `(x, y, z)` is only allowed as a relation's `target:`",
+                    )
+                    .with_label("a point"),
                 );
                 None
             }
             Expr::Unary { op, operand, .. } => {
-                let want = if *op == UnOp::Not { Ty::Bool } else { Ty::Number };
+                let want = if *op == UnOp::Not {
+                    Ty::Bool
+                } else {
+                    Ty::Number
+                };
                 self.expect(operand, scope, &want);
                 Some(want)
             }
@@ -217,7 +245,11 @@ impl<'e> Checker<'e> {
                 let l = self.expr(lhs, scope);
                 let r = self.expr(rhs, scope);
                 let (Some(l), Some(r)) = (l, r) else {
-                    return Some(if op.is_comparison() { Ty::Bool } else { Ty::Number });
+                    return Some(if op.is_comparison() {
+                        Ty::Bool
+                    } else {
+                        Ty::Number
+                    });
                 };
                 let objects = matches!(l, Ty::Object(_)) && matches!(r, Ty::Object(_));
                 let numbers = l == Ty::Number && r == Ty::Number;
@@ -230,24 +262,39 @@ impl<'e> Checker<'e> {
                         Diagnostic::new(
                             Code::TypeMismatch,
                             *span,
-                            format!("`{}` cannot compare {} with {}", op.symbol(), l.describe(), r.describe()),
+                            format!(
+                                "`{}` cannot compare {} with {}",
+                                op.symbol(),
+                                l.describe(),
+                                r.describe()
+                            ),
                         )
                         .with_secondary(lhs.span(), l.describe())
                         .with_secondary(rhs.span(), r.describe()),
                     );
                 }
-                Some(if op.is_comparison() { Ty::Bool } else { Ty::Number })
+                Some(if op.is_comparison() {
+                    Ty::Bool
+                } else {
+                    Ty::Number
+                })
             }
             Expr::Quant { vars, body, .. } => {
                 let mut inner = scope.clone();
                 for v in vars {
                     let ty = match v.ty.as_ref().map(|t| t.name.as_str()) {
                         None | Some("object") => Ty::Object(None),
-                        Some(k) if self.env.kinds.contains_key(k) => Ty::Object(Some(k.to_string())),
+                        Some(k) if self.env.kinds.contains_key(k) => {
+                            Ty::Object(Some(k.to_string()))
+                        }
                         Some(k) => {
                             self.push(
-                                Diagnostic::new(Code::UnknownKind, v.span, format!("quantifiers range over objects; `{k}` is not a kind"))
-                                    .with_label("not a kind"),
+                                Diagnostic::new(
+                                    Code::UnknownKind,
+                                    v.span,
+                                    format!("quantifiers range over objects; `{k}` is not a kind"),
+                                )
+                                .with_label("not a kind"),
                             );
                             Ty::Object(None)
                         }
@@ -261,7 +308,13 @@ impl<'e> Checker<'e> {
         }
     }
 
-    fn call(&mut self, callee: &ast::Ident, args: &[Expr], span: Span, scope: &BTreeMap<String, Ty>) -> Option<Ty> {
+    fn call(
+        &mut self,
+        callee: &ast::Ident,
+        args: &[Expr],
+        span: Span,
+        scope: &BTreeMap<String, Ty>,
+    ) -> Option<Ty> {
         let name = callee.name.as_str();
         let env = self.env;
         // (parameter types, result)
@@ -270,8 +323,12 @@ impl<'e> Checker<'e> {
                 Some((vec![Ty::Object(None), Ty::Object(None)], Ty::Bool))
             } else {
                 self.push(
-                    Diagnostic::new(Code::TypeMismatch, callee.span, format!("`{name}` is {}, not a predicate", t.describe()))
-                        .with_label("called here"),
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        callee.span,
+                        format!("`{name}` is {}, not a predicate", t.describe()),
+                    )
+                    .with_label("called here"),
                 );
                 return None;
             }
@@ -291,8 +348,12 @@ impl<'e> Checker<'e> {
             cands.extend(env.relation_names.keys().map(String::as_str));
             cands.extend(env.flags());
             cands.extend(INTRINSICS.iter().map(|(n, _, _)| *n));
-            let mut d = Diagnostic::new(Code::UnknownPredicate, callee.span, format!("unknown predicate or function `{name}`"))
-                .with_label("not declared");
+            let mut d = Diagnostic::new(
+                Code::UnknownPredicate,
+                callee.span,
+                format!("unknown predicate or function `{name}`"),
+            )
+            .with_label("not declared");
             d = match did_you_mean(name, cands) {
                 Some(h) => d.with_help(h),
                 None => d.with_help(format!("declare it: `predicate {name}(…)`")),
@@ -308,7 +369,11 @@ impl<'e> Checker<'e> {
                 Diagnostic::new(
                     Code::Arity,
                     span,
-                    format!("`{name}` takes {}, but {} given", plural(params.len(), "argument"), args.len()),
+                    format!(
+                        "`{name}` takes {}, but {} given",
+                        plural(params.len(), "argument"),
+                        args.len()
+                    ),
                 )
                 .with_label(format!("{} given", args.len())),
             );
@@ -326,7 +391,10 @@ impl<'e> Checker<'e> {
         if let [_, second, ..] = scenes {
             self.push(
                 Diagnostic::new(Code::Duplicate, second.span, "a program has one scene")
-                    .with_secondary(scenes.first().map_or(second.span, |s| s.span), "the first scene")
+                    .with_secondary(
+                        scenes.first().map_or(second.span, |s| s.span),
+                        "the first scene",
+                    )
                     .with_help("merge the objects into one `scene { … }`"),
             );
         }
@@ -337,8 +405,14 @@ impl<'e> Checker<'e> {
                 ast::SceneEntry::Frame(f) => {
                     if f.name != "robot" {
                         self.push(
-                            Diagnostic::new(Code::BadAttribute, f.span, format!("unknown frame `{}`", f.name))
-                                .with_help("grasp scenes are given in the robot's base frame: `frame robot`"),
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                f.span,
+                                format!("unknown frame `{}`", f.name),
+                            )
+                            .with_help(
+                                "grasp scenes are given in the robot's base frame: `frame robot`",
+                            ),
                         );
                     }
                 }
@@ -357,7 +431,14 @@ impl<'e> Checker<'e> {
                 ast::SceneEntry::Object(o) => {
                     let key = o.name.key();
                     if key.is_empty() {
-                        self.push(Diagnostic::new(Code::UnknownName, o.name.span, "an object needs a name").with_label("empty name"));
+                        self.push(
+                            Diagnostic::new(
+                                Code::UnknownName,
+                                o.name.span,
+                                "an object needs a name",
+                            )
+                            .with_label("empty name"),
+                        );
                         continue;
                     }
                     if let Some(first) = seen.get(&key) {
@@ -381,8 +462,12 @@ impl<'e> Checker<'e> {
         let env = self.env;
         let kind_ok = env.kinds.contains_key(&o.kind.name);
         if !kind_ok {
-            let mut d = Diagnostic::new(Code::UnknownKind, o.kind.span, format!("unknown kind `{}`", o.kind.name))
-                .with_label("not a declared kind");
+            let mut d = Diagnostic::new(
+                Code::UnknownKind,
+                o.kind.span,
+                format!("unknown kind `{}`", o.kind.name),
+            )
+            .with_label("not a declared kind");
             d = match did_you_mean(&o.kind.name, env.kinds.keys().map(String::as_str)) {
                 Some(h) => d.with_help(h),
                 None if env.kinds.is_empty() => d.with_help("add `use std::tabletop` for the standard kinds, or declare it: `kind name { size: (x, y, z) }`"),
@@ -424,13 +509,21 @@ impl<'e> Checker<'e> {
                 (s @ ("open" | "closed"), None) => {
                     if let Some(first) = state {
                         self.push(
-                            Diagnostic::new(Code::BadAttribute, a.span, "the open/closed state is given twice")
-                                .with_secondary(first, "first given here"),
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                a.span,
+                                "the open/closed state is given twice",
+                            )
+                            .with_secondary(first, "first given here"),
                         );
                     } else if kind_ok && !obj.flags.contains("openable") {
                         self.push(
-                            Diagnostic::new(Code::BadAttribute, a.span, format!("`{}` cannot be `{s}`", o.name.value))
-                                .with_label(format!("a `{}` is not openable", o.kind.name)),
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                a.span,
+                                format!("`{}` cannot be `{s}`", o.name.value),
+                            )
+                            .with_label(format!("a `{}` is not openable", o.kind.name)),
                         );
                     }
                     state = Some(a.span);
@@ -447,7 +540,8 @@ impl<'e> Checker<'e> {
                         _ => "three numbers `(x, y, z)`",
                     };
                     self.push(
-                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}")).with_label("this value"),
+                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
+                            .with_label("this value"),
                     );
                 }
                 (other, _) => {
@@ -455,8 +549,12 @@ impl<'e> Checker<'e> {
                     let mut cands: Vec<&str> = known.to_vec();
                     let flags = env.flags();
                     cands.extend(flags.iter().copied());
-                    let mut d = Diagnostic::new(Code::BadAttribute, a.name.span, format!("objects have no attribute `{other}`"))
-                        .with_label("unknown attribute");
+                    let mut d = Diagnostic::new(
+                        Code::BadAttribute,
+                        a.name.span,
+                        format!("objects have no attribute `{other}`"),
+                    )
+                    .with_label("unknown attribute");
                     d = match did_you_mean(other, cands) {
                         Some(h) => d.with_help(h),
                         None => d.with_help("object attributes are `at`, `size`, `color`, `mass`, `open`, `closed` and the flags of kinds"),
@@ -468,9 +566,13 @@ impl<'e> Checker<'e> {
         self.diagnostics.extend(builder.diagnostics);
         if kind_ok && !has_size && !size_given {
             self.push(
-                Diagnostic::new(Code::BadAttribute, o.name.span, format!("object `{}` has no size", o.name.value))
-                    .with_label(format!("kind `{}` declares none", o.kind.name))
-                    .with_help("give the object `size: (x, y, z)` or its kind one"),
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    o.name.span,
+                    format!("object `{}` has no size", o.name.value),
+                )
+                .with_label(format!("kind `{}` declares none", o.kind.name))
+                .with_help("give the object `size: (x, y, z)` or its kind one"),
             );
         }
         if obj.flags.contains("openable") && state.is_none() {
@@ -489,12 +591,18 @@ impl<'e> Checker<'e> {
             .with_label("not in the scene");
         let cands: Vec<&str> = out.objects.iter().map(|o| o.name.as_str()).collect();
         let keys: Vec<&str> = out.objects.iter().map(|o| o.key.as_str()).collect();
-        d = match did_you_mean(value, cands.iter().copied()).or_else(|| did_you_mean(&name_key(value), keys)) {
+        d = match did_you_mean(value, cands.iter().copied())
+            .or_else(|| did_you_mean(&name_key(value), keys))
+        {
             Some(h) => d.with_help(h),
             None if out.objects.is_empty() => d.with_help("declare the objects in a `scene { … }`"),
             None => d.with_help(format!(
                 "the scene has {}",
-                cands.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
+                cands
+                    .iter()
+                    .map(|c| format!("`{c}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )),
         };
         self.push(d);
@@ -504,13 +612,22 @@ impl<'e> Checker<'e> {
         match self.env.relation_key(value) {
             Some(k) => Some(k.to_string()),
             None => {
-                let mut d = Diagnostic::new(Code::UnknownRelation, span, format!("unknown relation `{value}`"))
-                    .with_label("not a declared relation");
+                let mut d = Diagnostic::new(
+                    Code::UnknownRelation,
+                    span,
+                    format!("unknown relation `{value}`"),
+                )
+                .with_label("not a declared relation");
                 d = match did_you_mean(value, self.env.relation_names.keys().map(String::as_str)) {
                     Some(h) => d.with_help(h),
                     None => d.with_help(format!(
                         "the relations are {}",
-                        self.env.relation_names.keys().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
+                        self.env
+                            .relation_names
+                            .keys()
+                            .map(|c| format!("`{c}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     )),
                 };
                 self.push(d);
@@ -523,8 +640,12 @@ impl<'e> Checker<'e> {
         if let (Ty::Object(Some(k)), Some(o)) = (want, out.object(id)) {
             if !self.env.kind_is(&o.kind, k) {
                 self.push(
-                    Diagnostic::new(Code::TypeMismatch, span, format!("expected an object of kind `{k}`, found `{}`", o.name))
-                        .with_label(format!("a `{}`", o.kind)),
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        span,
+                        format!("expected an object of kind `{k}`, found `{}`", o.name),
+                    )
+                    .with_label(format!("a `{}`", o.kind)),
                 );
             }
         }
@@ -537,9 +658,15 @@ impl<'e> Checker<'e> {
         for (n, span) in numbers {
             if *n != expected {
                 self.push(
-                    Diagnostic::new(Code::StepOrder, *span, format!("{what} {n} is out of order"))
-                        .with_label(format!("expected {what} {expected}"))
-                        .with_help(format!("number the {what}s 1, 2, 3, … without gaps or repeats")),
+                    Diagnostic::new(
+                        Code::StepOrder,
+                        *span,
+                        format!("{what} {n} is out of order"),
+                    )
+                    .with_label(format!("expected {what} {expected}"))
+                    .with_help(format!(
+                        "number the {what}s 1, 2, 3, … without gaps or repeats"
+                    )),
                 );
             }
             expected = n.saturating_add(1).max(expected.saturating_add(1));
@@ -557,19 +684,33 @@ impl<'e> Checker<'e> {
         if out.name.is_none() {
             out.name = plan.name.as_ref().map(|n| n.value.clone());
         }
-        let nums: Vec<(u32, Span)> = plan.steps.iter().map(|s| (s.number.value, s.number.span)).collect();
+        let nums: Vec<(u32, Span)> = plan
+            .steps
+            .iter()
+            .map(|s| (s.number.value, s.number.span))
+            .collect();
         self.numbering(&nums, "step");
         for s in &plan.steps {
             let Some(action) = self.env.action(ActionSpace::Plan, &s.action.name) else {
-                let mut d = Diagnostic::new(Code::UnknownCallable, s.action.span, format!("unknown action `{}`", s.action.name))
-                    .with_label("not a plan action");
+                let mut d = Diagnostic::new(
+                    Code::UnknownCallable,
+                    s.action.span,
+                    format!("unknown action `{}`", s.action.name),
+                )
+                .with_label("not a plan action");
                 let names = self.env.action_names(ActionSpace::Plan);
                 d = match did_you_mean(&s.action.name, names.iter().copied()) {
                     Some(h) => d.with_help(h),
-                    None if names.is_empty() => d.with_help("add `use std::tabletop` for `pick`, `place`, `open` and `close`"),
+                    None if names.is_empty() => d.with_help(
+                        "add `use std::tabletop` for `pick`, `place`, `open` and `close`",
+                    ),
                     None => d.with_help(format!(
                         "the plan actions are {}",
-                        names.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
+                        names
+                            .iter()
+                            .map(|c| format!("`{c}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     )),
                 };
                 self.push(d);
@@ -619,13 +760,15 @@ impl<'e> Checker<'e> {
                         }
                         None => self.unknown_object(out, &a.value, a.span),
                     },
-                    other => self.push(
-                        Diagnostic::new(
-                            Code::TypeMismatch,
-                            a.span,
-                            format!("plan steps name objects and relations; `{}` takes {}", action.name, other.describe()),
+                    other => self.push(Diagnostic::new(
+                        Code::TypeMismatch,
+                        a.span,
+                        format!(
+                            "plan steps name objects and relations; `{}` takes {}",
+                            action.name,
+                            other.describe()
                         ),
-                    ),
+                    )),
                 }
             }
             if args.len() == s.args.len() {
@@ -649,7 +792,11 @@ impl<'e> Checker<'e> {
             );
         }
         let Some(code) = codes.first() else { return };
-        let nums: Vec<(u32, Span)> = code.steps.iter().map(|s| (s.number.value, s.number.span)).collect();
+        let nums: Vec<(u32, Span)> = code
+            .steps
+            .iter()
+            .map(|s| (s.number.value, s.number.span))
+            .collect();
         self.numbering(&nums, "code step");
         let mut vars: BTreeMap<String, Var> = BTreeMap::new();
         let mut next_reg = 0usize;
@@ -658,7 +805,9 @@ impl<'e> Checker<'e> {
             for stmt in &step.body {
                 match stmt {
                     Stmt::Let { name, value, .. } => {
-                        if let Some(val) = self.code_value(value, out, &mut vars, &mut ops, &mut next_reg) {
+                        if let Some(val) =
+                            self.code_value(value, out, &mut vars, &mut ops, &mut next_reg)
+                        {
                             if let Some(old) = vars.get(&name.name) {
                                 if !old.used {
                                     self.unused(&name.name, old.span);
@@ -679,15 +828,23 @@ impl<'e> Checker<'e> {
                             let ret = self.code_value(e, out, &mut vars, &mut ops, &mut next_reg);
                             if ret.is_some() {
                                 self.push(
-                                    Diagnostic::new(Code::UnusedVariable, e.span(), format!("the result of `{}` is not used", callee.name))
-                                        .with_help("bind it with `let` and use it, or remove the call"),
+                                    Diagnostic::new(
+                                        Code::UnusedVariable,
+                                        e.span(),
+                                        format!("the result of `{}` is not used", callee.name),
+                                    )
+                                    .with_help("bind it with `let` and use it, or remove the call"),
                                 );
                             }
                         }
                         other => self.push(
-                            Diagnostic::new(Code::TypeMismatch, other.span(), "a statement must be a primitive call")
-                                .with_label("this does nothing")
-                                .with_help("call a primitive such as `moveto(p)` or `pick()`"),
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                other.span(),
+                                "a statement must be a primitive call",
+                            )
+                            .with_label("this does nothing")
+                            .with_help("call a primitive such as `moveto(p)` or `pick()`"),
                         ),
                     },
                 }
@@ -727,9 +884,10 @@ impl<'e> Checker<'e> {
             CodeExpr::Number(n) => Some(Val::Number(n.value)),
             CodeExpr::Str(n) => match self.find_object(out, &n.value) {
                 Some(id) => Some(Val::Object(id)),
-                None if self.env.relation_key(&n.value).is_some() => {
-                    self.env.relation_key(&n.value).map(|k| Val::Relation(k.to_string()))
-                }
+                None if self.env.relation_key(&n.value).is_some() => self
+                    .env
+                    .relation_key(&n.value)
+                    .map(|k| Val::Relation(k.to_string())),
                 None => {
                     self.unknown_object(out, &n.value, n.span);
                     None
@@ -746,8 +904,12 @@ impl<'e> Checker<'e> {
                 if let Some(k) = self.env.relation_key(&i.name) {
                     return Some(Val::Relation(k.to_string()));
                 }
-                let mut d = Diagnostic::new(Code::UnknownName, i.span, format!("unknown name `{}`", i.name))
-                    .with_label("not a variable, object or relation");
+                let mut d = Diagnostic::new(
+                    Code::UnknownName,
+                    i.span,
+                    format!("unknown name `{}`", i.name),
+                )
+                .with_label("not a variable, object or relation");
                 let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
                 cands.extend(out.objects.iter().map(|o| o.key.as_str()));
                 cands.extend(self.env.relation_names.keys().map(String::as_str));
@@ -762,10 +924,19 @@ impl<'e> Checker<'e> {
                 let Some(prim) = self.env.primitives.get(&(name.to_string(), args.len())) else {
                     let arities = self.env.primitive_arities(name);
                     if arities.is_empty() {
-                        let mut names: Vec<&str> = self.env.primitives.keys().map(|(n, _)| n.as_str()).collect();
+                        let mut names: Vec<&str> = self
+                            .env
+                            .primitives
+                            .keys()
+                            .map(|(n, _)| n.as_str())
+                            .collect();
                         names.dedup();
-                        let mut d = Diagnostic::new(Code::UnknownCallable, callee.span, format!("unknown primitive `{name}`"))
-                            .with_label("not a declared primitive");
+                        let mut d = Diagnostic::new(
+                            Code::UnknownCallable,
+                            callee.span,
+                            format!("unknown primitive `{name}`"),
+                        )
+                        .with_label("not a declared primitive");
                         d = match did_you_mean(name, names.iter().copied()) {
                             Some(h) => d.with_help(h),
                             None if names.is_empty() => d.with_help("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
@@ -782,7 +953,11 @@ impl<'e> Checker<'e> {
                             .map(|p| {
                                 format!(
                                     "`{name}({})`",
-                                    p.params.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+                                    p.params
+                                        .iter()
+                                        .map(|p| p.name.as_str())
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
                                 )
                             })
                             .collect();
@@ -790,7 +965,10 @@ impl<'e> Checker<'e> {
                             Diagnostic::new(
                                 Code::Arity,
                                 *span,
-                                format!("`{name}` does not take {}", plural(args.len(), "argument")),
+                                format!(
+                                    "`{name}` does not take {}",
+                                    plural(args.len(), "argument")
+                                ),
                             )
                             .with_label(format!("{} given", args.len()))
                             .with_help(format!("write {}", forms.join(" or "))),
@@ -821,7 +999,11 @@ impl<'e> Checker<'e> {
                         let mut d = Diagnostic::new(
                             Code::TypeMismatch,
                             a.span(),
-                            format!("`{name}` expects {} here, found {}", p.ty.describe(), got.describe()),
+                            format!(
+                                "`{name}` expects {} here, found {}",
+                                p.ty.describe(),
+                                got.describe()
+                            ),
                         )
                         .with_label(format!("this is {}", got.describe()));
                         if p.ty == Ty::Pos && matches!(got, Ty::Object(_)) {
@@ -830,7 +1012,9 @@ impl<'e> Checker<'e> {
                                 CodeExpr::Ident(i) => i.name.clone(),
                                 _ => "object".into(),
                             };
-                            d = d.with_help(format!("get the object's position first: `{name}(getpos({text}))`"));
+                            d = d.with_help(format!(
+                                "get the object's position first: `{name}(getpos({text}))`"
+                            ));
                         }
                         self.push(d);
                     }
@@ -859,7 +1043,10 @@ impl<'e> Checker<'e> {
                 }
                 if name == "moveto" {
                     if let [Val::Pos(r)] = vals.as_slice() {
-                        ops.push(Op::Moveto { pos: *r, span: *span });
+                        ops.push(Op::Moveto {
+                            pos: *r,
+                            span: *span,
+                        });
                         return None;
                     }
                 }
@@ -894,7 +1081,11 @@ impl<'e> Checker<'e> {
     // ============================================================ demo
 
     fn demo(&mut self, d: &ast::Demo, open: &mut BTreeMap<String, (usize, Span)>) -> ir::Demo {
-        let nums: Vec<(u32, Span)> = d.steps.iter().map(|s| (s.number.value, s.number.span)).collect();
+        let nums: Vec<(u32, Span)> = d
+            .steps
+            .iter()
+            .map(|s| (s.number.value, s.number.span))
+            .collect();
         self.numbering(&nums, "timestep");
         let mut steps = Vec::new();
         for t in &d.steps {
@@ -943,22 +1134,40 @@ impl<'e> Checker<'e> {
                     Diagnostic::new(
                         Code::Arity,
                         a.span,
-                        format!("`{name}` takes {}, but {} given", plural(p.params.len(), "argument"), a.args.len()),
+                        format!(
+                            "`{name}` takes {}, but {} given",
+                            plural(p.params.len(), "argument"),
+                            a.args.len()
+                        ),
                     )
                     .with_label(format!("{} given", a.args.len()))
                     .with_secondary(p.span, "declared here"),
                 );
             }
+        } else if self.strict {
+            let mut d = Diagnostic::new(Code::UnknownPredicate, a.predicate.span, format!("`{name}` is not in the vocabulary"))
+                .with_label("not declared")
+                .with_help("`--strict` accepts only declared predicates; declare it with `predicate` or drop `--strict`");
+            if let Some(h) = did_you_mean(name, self.env.predicates.keys().map(String::as_str)) {
+                d = d.with_help(h);
+            }
+            self.push(d);
         } else {
             match open.get(name) {
                 Some((arity, first)) if *arity != a.args.len() => self.push(
                     Diagnostic::new(
                         Code::ArityConflict,
                         a.span,
-                        format!("`{name}` is used with {} here", plural(a.args.len(), "argument")),
+                        format!(
+                            "`{name}` is used with {} here",
+                            plural(a.args.len(), "argument")
+                        ),
                     )
                     .with_label(format!("{} given", a.args.len()))
-                    .with_secondary(*first, format!("first used with {}", plural(*arity, "argument"))),
+                    .with_secondary(
+                        *first,
+                        format!("first used with {}", plural(*arity, "argument")),
+                    ),
                 ),
                 Some(_) => {}
                 None => {
@@ -982,11 +1191,18 @@ fn fact(a: &ast::Atom) -> ir::Fact {
 /// The keyword at the start of a block, for a label that should not cover
 /// the whole block.
 fn head(span: Span, keyword: &str) -> Span {
-    Span::new(span.file, span.start as usize, span.start as usize + keyword.len())
+    Span::new(
+        span.file,
+        span.start as usize,
+        span.start as usize + keyword.len(),
+    )
 }
 
 fn scope_of(params: &[ParamInfo]) -> BTreeMap<String, Ty> {
-    params.iter().map(|p| (p.name.clone(), p.ty.clone())).collect()
+    params
+        .iter()
+        .map(|p| (p.name.clone(), p.ty.clone()))
+        .collect()
 }
 
 fn compatible(got: &Ty, want: &Ty) -> bool {
@@ -1009,10 +1225,26 @@ pub fn check_items(env: Env, items: &[Item], opts: CheckOptions) -> (ir::Program
         env: Env::default(),
     };
     let mut ck = Checker::new(&env);
+    ck.strict = opts.strict;
     ck.check_declarations();
-    let scenes: Vec<&ast::Scene> = items.iter().filter_map(|i| if let Item::Scene(s) = i { Some(s) } else { None }).collect();
-    let plans: Vec<&ast::Plan> = items.iter().filter_map(|i| if let Item::Plan(s) = i { Some(s) } else { None }).collect();
-    let codes: Vec<&ast::Code> = items.iter().filter_map(|i| if let Item::Code(s) = i { Some(s) } else { None }).collect();
+    let scenes: Vec<&ast::Scene> = items
+        .iter()
+        .filter_map(|i| {
+            if let Item::Scene(s) = i {
+                Some(s)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let plans: Vec<&ast::Plan> = items
+        .iter()
+        .filter_map(|i| if let Item::Plan(s) = i { Some(s) } else { None })
+        .collect();
+    let codes: Vec<&ast::Code> = items
+        .iter()
+        .filter_map(|i| if let Item::Code(s) = i { Some(s) } else { None })
+        .collect();
     ck.scene(&scenes, &mut out);
     ck.plan(&plans, &mut out);
     ck.code(&codes, &mut out);
@@ -1043,33 +1275,49 @@ fn align(ck: &mut Checker<'_>, plans: &[&ast::Plan], codes: &[&ast::Code]) {
             for s in &plan.steps {
                 if !code_steps.contains(&s.number.value) {
                     ck.push(
-                        Diagnostic::new(Code::StepMismatch, s.span, format!("plan step {} has no code", s.number.value))
-                            .with_label("this step")
-                            .with_secondary(head(code.span, "code"), "the code block")
-                            .with_help(format!("add `step {} {{ … }}` to the code", s.number.value)),
+                        Diagnostic::new(
+                            Code::StepMismatch,
+                            s.span,
+                            format!("plan step {} has no code", s.number.value),
+                        )
+                        .with_label("this step")
+                        .with_secondary(head(code.span, "code"), "the code block")
+                        .with_help(format!("add `step {} {{ … }}` to the code", s.number.value)),
                     );
                 }
             }
             for s in &code.steps {
                 if !plan_steps.contains(&s.number.value) {
                     ck.push(
-                        Diagnostic::new(Code::StepMismatch, s.number.span, format!("code step {} has no plan step", s.number.value))
-                            .with_label("this step")
-                            .with_secondary(head(plan.span, "plan"), "the plan")
-                            .with_help("every code step implements the plan step with its number"),
+                        Diagnostic::new(
+                            Code::StepMismatch,
+                            s.number.span,
+                            format!("code step {} has no plan step", s.number.value),
+                        )
+                        .with_label("this step")
+                        .with_secondary(head(plan.span, "plan"), "the plan")
+                        .with_help("every code step implements the plan step with its number"),
                     );
                 }
             }
         }
         (Some(plan), None) if !plan.steps.is_empty() => ck.push(
-            Diagnostic::new(Code::Unplanned, head(plan.span, "plan"), "the plan has no code")
-                .with_label("this plan")
-                .with_help("add a `code { step 1 { … } }` block to check the code against the plan"),
+            Diagnostic::new(
+                Code::Unplanned,
+                head(plan.span, "plan"),
+                "the plan has no code",
+            )
+            .with_label("this plan")
+            .with_help("add a `code { step 1 { … } }` block to check the code against the plan"),
         ),
         (None, Some(code)) if !code.steps.is_empty() => ck.push(
-            Diagnostic::new(Code::Unplanned, head(code.span, "code"), "the code has no plan")
-                .with_label("this code")
-                .with_help("add a `plan { 1: … }` block to check the code against it"),
+            Diagnostic::new(
+                Code::Unplanned,
+                head(code.span, "code"),
+                "the code has no plan",
+            )
+            .with_label("this code")
+            .with_help("add a `plan { 1: … }` block to check the code against it"),
         ),
         _ => {}
     }

@@ -4,6 +4,7 @@
 //! z3. Every property is a query whose assertions are unsatisfiable exactly
 //! when the property holds.
 
+pub mod demo;
 pub mod plan;
 pub mod solver;
 pub mod term;

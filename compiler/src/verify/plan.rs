@@ -38,6 +38,10 @@ use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
 use std::collections::BTreeMap;
 
+/// Where objects may stand when the scene declares no workspace: the 2 m ×
+/// 2 m square around the robot's base (beyond any arm's reach), so that
+/// counterexamples stay on a table.
+const DEFAULT_REACH: ([f64; 3], [f64; 3]) = ([-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]);
 /// How much room an interior leaves for a fit; matches the stdlib `into`.
 const FIT_SLACK: f64 = 0.005;
 /// Depth limit for defined predicates that mention each other.
@@ -67,13 +71,15 @@ struct Failure {
     span: Span,
 }
 
+/// For each `place()` of a run: its span and, per object, the condition
+/// that the release landed on it.
+type Landings = Vec<(Span, Vec<B>)>;
+
 /// The outcome of running some ops.
 struct Run {
     world: World,
     failures: Vec<Failure>,
-    /// For each `place()`: for every object, the condition that the release
-    /// landed on it.
-    landings: Vec<(Span, Vec<B>)>,
+    landings: Landings,
     /// Action primitives called, in order.
     actions: Vec<(String, Span)>,
 }
@@ -122,7 +128,10 @@ impl<'p> Ctx<'p> {
     }
 
     fn floor(&self, w: &World, o: usize) -> R {
-        t::add([self.bottom(w, o), t::real(self.size[o][2] - self.interior[o][2])])
+        t::add([
+            self.bottom(w, o),
+            t::real(self.size[o][2] - self.interior[o][2]),
+        ])
     }
 
     fn initial(&self) -> World {
@@ -167,22 +176,44 @@ impl<'p> Ctx<'p> {
 
     // ---------------------------------------------------------- formulas
 
-    fn enc_b(&self, w: &World, e: &Expr, env: &BTreeMap<String, Bound>, depth: usize) -> Result<B, String> {
+    fn enc_b(
+        &self,
+        w: &World,
+        e: &Expr,
+        env: &BTreeMap<String, Bound>,
+        depth: usize,
+    ) -> Result<B, String> {
         if depth > MAX_DEPTH {
             return Err("predicates are defined in terms of each other too deeply".into());
         }
         Ok(match e {
             Expr::Bool(v, _) => t::bool_const(*v),
-            Expr::Unary { op: UnOp::Not, operand, .. } => t::not(self.enc_b(w, operand, env, depth)?),
+            Expr::Unary {
+                op: UnOp::Not,
+                operand,
+                ..
+            } => t::not(self.enc_b(w, operand, env, depth)?),
             Expr::Binary { op, lhs, rhs, .. } => match op {
-                BinOp::And => t::and([self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?]),
-                BinOp::Or => t::or([self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?]),
-                BinOp::Implies => t::implies(self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?),
-                BinOp::Iff => t::iff(self.enc_b(w, lhs, env, depth)?, self.enc_b(w, rhs, env, depth)?),
+                BinOp::And => t::and([
+                    self.enc_b(w, lhs, env, depth)?,
+                    self.enc_b(w, rhs, env, depth)?,
+                ]),
+                BinOp::Or => t::or([
+                    self.enc_b(w, lhs, env, depth)?,
+                    self.enc_b(w, rhs, env, depth)?,
+                ]),
+                BinOp::Implies => t::implies(
+                    self.enc_b(w, lhs, env, depth)?,
+                    self.enc_b(w, rhs, env, depth)?,
+                ),
+                BinOp::Iff => t::iff(
+                    self.enc_b(w, lhs, env, depth)?,
+                    self.enc_b(w, rhs, env, depth)?,
+                ),
                 BinOp::Eq | BinOp::Ne => {
                     let same = match (self.obj_of(lhs, env), self.obj_of(rhs, env)) {
                         (Some(a), Some(b)) => t::bool_const(a == b),
-                        _ => t::eq(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                        _ => t::eq(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
                     };
                     if *op == BinOp::Eq {
                         same
@@ -190,14 +221,17 @@ impl<'p> Ctx<'p> {
                         t::not(same)
                     }
                 }
-                BinOp::Lt => t::lt(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
-                BinOp::Le => t::le(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
-                BinOp::Gt => t::gt(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
-                BinOp::Ge => t::ge(self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?),
+                BinOp::Lt => t::lt(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
+                BinOp::Le => t::le(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
+                BinOp::Gt => t::gt(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
+                BinOp::Ge => t::ge(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
                 _ => return Err(format!("`{}` is not a truth value", op.symbol())),
             },
             Expr::Quant {
-                quantifier, vars, body, ..
+                quantifier,
+                vars,
+                body,
+                ..
             } => {
                 // Ground over the objects (of the variable's kind, if given).
                 let mut envs = vec![env.clone()];
@@ -219,13 +253,16 @@ impl<'p> Ctx<'p> {
                     }
                     envs = next;
                 }
-                let parts: Result<Vec<B>, String> = envs.iter().map(|e| self.enc_b(w, body, e, depth)).collect();
+                let parts: Result<Vec<B>, String> =
+                    envs.iter().map(|e| self.enc_b(w, body, e, depth)).collect();
                 match quantifier {
                     Quantifier::Forall => t::and(parts?),
                     Quantifier::Exists => t::or(parts?),
                 }
             }
-            Expr::Call { callee, args, .. } => self.enc_call_b(w, &callee.name, args, env, depth)?,
+            Expr::Call { callee, args, .. } => {
+                self.enc_call_b(w, &callee.name, args, env, depth)?
+            }
             other => return Err(format!("cannot use `{other:?}` as a truth value")),
         })
     }
@@ -240,7 +277,12 @@ impl<'p> Ctx<'p> {
         }
     }
 
-    fn arg_obj(&self, args: &[Expr], i: usize, env: &BTreeMap<String, Bound>) -> Result<usize, String> {
+    fn arg_obj(
+        &self,
+        args: &[Expr],
+        i: usize,
+        env: &BTreeMap<String, Bound>,
+    ) -> Result<usize, String> {
         args.get(i)
             .and_then(|a| self.obj_of(a, env))
             .ok_or_else(|| "an argument is not an object".to_string())
@@ -248,7 +290,14 @@ impl<'p> Ctx<'p> {
 
     /// The relation `rel` between objects `a` and `b` in `w`. A held object
     /// is in no relation.
-    fn relation(&self, w: &World, rel: &str, a: usize, b: usize, depth: usize) -> Result<B, String> {
+    fn relation(
+        &self,
+        w: &World,
+        rel: &str,
+        a: usize,
+        b: usize,
+        depth: usize,
+    ) -> Result<B, String> {
         let info = self
             .p
             .env
@@ -263,10 +312,21 @@ impl<'p> Ctx<'p> {
             env.insert(pb.name.clone(), Bound::Obj(b));
         }
         let body = self.enc_b(w, holds, &env, depth + 1)?;
-        Ok(t::and([t::not(w.objs[a].held.clone()), t::not(w.objs[b].held.clone()), body]))
+        Ok(t::and([
+            t::not(w.objs[a].held.clone()),
+            t::not(w.objs[b].held.clone()),
+            body,
+        ]))
     }
 
-    fn enc_call_b(&self, w: &World, name: &str, args: &[Expr], env: &BTreeMap<String, Bound>, depth: usize) -> Result<B, String> {
+    fn enc_call_b(
+        &self,
+        w: &World,
+        name: &str,
+        args: &[Expr],
+        env: &BTreeMap<String, Bound>,
+        depth: usize,
+    ) -> Result<B, String> {
         if let Some(Bound::Rel(r)) = env.get(name) {
             let (a, b) = (self.arg_obj(args, 0, env)?, self.arg_obj(args, 1, env)?);
             return self.relation(w, r, a, b, depth);
@@ -282,11 +342,15 @@ impl<'p> Ctx<'p> {
         }
         if let Some(pred) = self.p.env.predicates.get(name) {
             let Some(def) = &pred.definition else {
-                return Err(format!("predicate `{name}` has no definition the verifier can use"));
+                return Err(format!(
+                    "predicate `{name}` has no definition the verifier can use"
+                ));
             };
             let mut inner = BTreeMap::new();
             for (p, a) in pred.params.iter().zip(args) {
-                let o = self.obj_of(a, env).ok_or_else(|| "an argument is not an object".to_string())?;
+                let o = self
+                    .obj_of(a, env)
+                    .ok_or_else(|| "an argument is not an object".to_string())?;
                 inner.insert(p.name.clone(), Bound::Obj(o));
             }
             return self.enc_b(w, def, &inner, depth + 1);
@@ -298,12 +362,16 @@ impl<'p> Ctx<'p> {
         Err(format!("`{name}` is not a predicate the verifier knows"))
     }
 
-    fn enc_r(&self, w: &World, e: &Expr, env: &BTreeMap<String, Bound>, depth: usize) -> Result<R, String> {
+    fn enc_r(&self, w: &World, e: &Expr, env: &BTreeMap<String, Bound>) -> Result<R, String> {
         Ok(match e {
             Expr::Number(n) => t::real(n.value),
-            Expr::Unary { op: UnOp::Neg, operand, .. } => t::neg(self.enc_r(w, operand, env, depth)?),
+            Expr::Unary {
+                op: UnOp::Neg,
+                operand,
+                ..
+            } => t::neg(self.enc_r(w, operand, env)?),
             Expr::Binary { op, lhs, rhs, .. } => {
-                let (a, b) = (self.enc_r(w, lhs, env, depth)?, self.enc_r(w, rhs, env, depth)?);
+                let (a, b) = (self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?);
                 match op {
                     BinOp::Add => t::add([a, b]),
                     BinOp::Sub => t::sub(a, b),
@@ -316,11 +384,12 @@ impl<'p> Ctx<'p> {
                 let name = callee.name.as_str();
                 match name {
                     "abs" | "min" | "max" => {
-                        let a = self.enc_r(w, args.first().ok_or("missing argument")?, env, depth)?;
+                        let a = self.enc_r(w, args.first().ok_or("missing argument")?, env)?;
                         match name {
                             "abs" => t::abs(a),
                             _ => {
-                                let b = self.enc_r(w, args.get(1).ok_or("missing argument")?, env, depth)?;
+                                let b =
+                                    self.enc_r(w, args.get(1).ok_or("missing argument")?, env)?;
                                 if name == "min" {
                                     t::min(a, b)
                                 } else {
@@ -358,16 +427,26 @@ impl<'p> Ctx<'p> {
         let Some(rel) = rel else {
             return Ok([w.objs[o].x.clone(), w.objs[o].y.clone(), self.top(w, o)]);
         };
-        let info = self.p.env.relation(rel).ok_or_else(|| format!("unknown relation `{rel}`"))?;
+        let info = self
+            .p
+            .env
+            .relation(rel)
+            .ok_or_else(|| format!("unknown relation `{rel}`"))?;
         let Some(Expr::Tuple(parts, _)) = &info.target else {
-            return Err(format!("relation `{rel}` has no `target:`, so `getpos` cannot use it"));
+            return Err(format!(
+                "relation `{rel}` has no `target:`, so `getpos` cannot use it"
+            ));
         };
         let mut env = BTreeMap::new();
         if let Some(p) = info.params.get(1) {
             env.insert(p.name.clone(), Bound::Obj(o));
         }
         match parts.as_slice() {
-            [a, b, c] => Ok([self.enc_r(w, a, &env, 0)?, self.enc_r(w, b, &env, 0)?, self.enc_r(w, c, &env, 0)?]),
+            [a, b, c] => Ok([
+                self.enc_r(w, a, &env)?,
+                self.enc_r(w, b, &env)?,
+                self.enc_r(w, c, &env)?,
+            ]),
             _ => Err(format!("the target of `{rel}` is not a point")),
         }
     }
@@ -398,7 +477,14 @@ impl<'p> Ctx<'p> {
                 }
                 t::and([
                     t::not(w.objs[o].held.clone()),
-                    self.within(&ee[0], &ee[1], &w.objs[o].x, &w.objs[o].y, self.size[o][0] / 2.0, self.size[o][1] / 2.0),
+                    self.within(
+                        &ee[0],
+                        &ee[1],
+                        &w.objs[o].x,
+                        &w.objs[o].y,
+                        self.size[o][0] / 2.0,
+                        self.size[o][1] / 2.0,
+                    ),
                 ])
             })
             .collect();
@@ -425,21 +511,28 @@ impl<'p> Ctx<'p> {
     }
 
     fn enclosed(&self, w: &World, o: usize) -> B {
-        t::or((0..self.n()).filter(|c| *c != o && self.flag(*c, "container")).map(|c| {
-            t::and([
-                w.objs[c].closed.clone(),
-                self.within(
-                    &w.objs[o].x,
-                    &w.objs[o].y,
-                    &w.objs[c].x,
-                    &w.objs[c].y,
-                    self.interior[c][0] / 2.0,
-                    self.interior[c][1] / 2.0,
-                ),
-                t::lt(self.bottom(w, o), self.top(w, c)),
-                t::ge(self.bottom(w, o), t::sub(self.bottom(w, c), t::real(FIT_SLACK))),
-            ])
-        }))
+        t::or(
+            (0..self.n())
+                .filter(|c| *c != o && self.flag(*c, "container"))
+                .map(|c| {
+                    t::and([
+                        w.objs[c].closed.clone(),
+                        self.within(
+                            &w.objs[o].x,
+                            &w.objs[o].y,
+                            &w.objs[c].x,
+                            &w.objs[c].y,
+                            self.interior[c][0] / 2.0,
+                            self.interior[c][1] / 2.0,
+                        ),
+                        t::lt(self.bottom(w, o), self.top(w, c)),
+                        t::ge(
+                            self.bottom(w, o),
+                            t::sub(self.bottom(w, c), t::real(FIT_SLACK)),
+                        ),
+                    ])
+                }),
+        )
     }
 
     fn pick(&self, run: &mut Run, span: Span) {
@@ -465,17 +558,23 @@ impl<'p> Ctx<'p> {
                 span,
             },
         ];
-        for o in 0..self.n() {
+        for (o, top) in is_top.iter().enumerate() {
             if !self.flag(o, "graspable") {
                 fails.push(Failure {
-                    when: is_top[o].clone(),
-                    what: format!("`pick()` closes on `{}`, which cannot be grasped", self.name(o)),
+                    when: top.clone(),
+                    what: format!(
+                        "`pick()` closes on `{}`, which cannot be grasped",
+                        self.name(o)
+                    ),
                     span,
                 });
             }
             fails.push(Failure {
-                when: t::and([is_top[o].clone(), self.enclosed(w, o)]),
-                what: format!("`pick()` reaches for `{}` inside a closed container", self.name(o)),
+                when: t::and([top.clone(), self.enclosed(w, o)]),
+                what: format!(
+                    "`pick()` reaches for `{}` inside a closed container",
+                    self.name(o)
+                ),
                 span,
             });
         }
@@ -515,7 +614,10 @@ impl<'p> Ctx<'p> {
                 if o == h {
                     continue;
                 }
-                let overlap = t::and([t::not(w.objs[o].held.clone()), self.overlap(&ee[0], &ee[1], h, &w, o)]);
+                let overlap = t::and([
+                    t::not(w.objs[o].held.clone()),
+                    self.overlap(&ee[0], &ee[1], h, &w, o),
+                ]);
                 if overlap.constant() == Some(false) {
                     continue;
                 }
@@ -536,7 +638,11 @@ impl<'p> Ctx<'p> {
             }
             // Inside a container the object may pile on anything already in
             // it (a bin of vegetables), stackable or not.
-            let in_bin = t::or(surfaces.iter().map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])));
+            let in_bin = t::or(
+                surfaces
+                    .iter()
+                    .map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])),
+            );
             let mut support = t::real(0.0);
             for (_, overlap, _, s) in &surfaces {
                 support = t::max(support, t::ite_r(overlap.clone(), s.clone(), t::real(0.0)));
@@ -545,7 +651,11 @@ impl<'p> Ctx<'p> {
             // height, and no earlier one also there.
             let mut earlier: Vec<B> = Vec::new();
             for (o, overlap, fits, s) in &surfaces {
-                let at = t::and([overlap.clone(), t::eq(s.clone(), support.clone()), t::gt(support.clone(), t::real(0.0))]);
+                let at = t::and([
+                    overlap.clone(),
+                    t::eq(s.clone(), support.clone()),
+                    t::gt(support.clone(), t::real(0.0)),
+                ]);
                 let gives = t::and([at.clone(), t::not(t::or(earlier.iter().cloned()))]);
                 earlier.push(at);
                 let on_it = t::and([held_h.clone(), gives]);
@@ -553,20 +663,32 @@ impl<'p> Ctx<'p> {
                 if !self.flag(*o, "stackable") {
                     run.failures.push(Failure {
                         when: t::and([on_it.clone(), t::not(fits.clone()), t::not(in_bin.clone())]),
-                        what: format!("`place()` puts `{}` on `{}`, which carries nothing", self.name(h), self.name(*o)),
+                        what: format!(
+                            "`place()` puts `{}` on `{}`, which carries nothing",
+                            self.name(h),
+                            self.name(*o)
+                        ),
                         span,
                     });
                 }
                 run.failures.push(Failure {
                     when: t::and([on_it, fits.clone(), w.objs[*o].closed.clone()]),
-                    what: format!("`place()` puts `{}` into `{}`, which is closed", self.name(h), self.name(*o)),
+                    what: format!(
+                        "`place()` puts `{}` into `{}`, which is closed",
+                        self.name(h),
+                        self.name(*o)
+                    ),
                     span,
                 });
             }
             let obj = &mut nw.objs[h];
             obj.x = t::ite_r(held_h.clone(), ee[0].clone(), w.objs[h].x.clone());
             obj.y = t::ite_r(held_h.clone(), ee[1].clone(), w.objs[h].y.clone());
-            obj.z = t::ite_r(held_h.clone(), t::add([support, t::real(self.size[h][2] / 2.0)]), w.objs[h].z.clone());
+            obj.z = t::ite_r(
+                held_h.clone(),
+                t::add([support, t::real(self.size[h][2] / 2.0)]),
+                w.objs[h].z.clone(),
+            );
             obj.held = t::ff();
         }
         run.landings.push((span, landed));
@@ -596,18 +718,23 @@ impl<'p> Ctx<'p> {
             span,
         });
         let mut nw = w.clone();
-        for o in 0..self.n() {
+        for (o, top) in is_top.iter().enumerate() {
             let already = if open {
                 t::not(w.objs[o].closed.clone())
             } else {
                 w.objs[o].closed.clone()
             };
             run.failures.push(Failure {
-                when: t::and([is_top[o].clone(), already]),
-                what: format!("`{prim}` finds `{}` already {}", self.name(o), if open { "open" } else { "closed" }),
+                when: t::and([top.clone(), already]),
+                what: format!(
+                    "`{prim}` finds `{}` already {}",
+                    self.name(o),
+                    if open { "open" } else { "closed" }
+                ),
                 span,
             });
-            nw.objs[o].closed = t::ite_b(is_top[o].clone(), t::bool_const(!open), w.objs[o].closed.clone());
+            nw.objs[o].closed =
+                t::ite_b(top.clone(), t::bool_const(!open), w.objs[o].closed.clone());
         }
         run.world = nw;
     }
@@ -622,15 +749,26 @@ impl<'p> Ctx<'p> {
         let mut regs: BTreeMap<usize, [R; 3]> = BTreeMap::new();
         for op in ops {
             match op {
-                Op::Getpos { dst, object, relation, .. } => {
+                Op::Getpos {
+                    dst,
+                    object,
+                    relation,
+                    ..
+                } => {
                     let p = self.getpos(&run.world, object.0, relation.as_deref())?;
                     regs.insert(dst.0, p);
                 }
                 Op::Moveto { pos, span } => {
-                    let p = regs.get(&pos.0).cloned().ok_or("a position is used before it is computed")?;
+                    let p = regs
+                        .get(&pos.0)
+                        .cloned()
+                        .ok_or("a position is used before it is computed")?;
                     if let Some((lo, hi)) = self.p.workspace {
                         let inside = t::and((0..3).map(|i| {
-                            t::and([t::ge(p[i].clone(), t::real(lo[i])), t::le(p[i].clone(), t::real(hi[i]))])
+                            t::and([
+                                t::ge(p[i].clone(), t::real(lo[i])),
+                                t::le(p[i].clone(), t::real(hi[i])),
+                            ])
                         }));
                         run.failures.push(Failure {
                             when: t::not(inside),
@@ -640,7 +778,9 @@ impl<'p> Ctx<'p> {
                     }
                     self.moveto(&mut run.world, p);
                 }
-                Op::Call { primitive, span, .. } => {
+                Op::Call {
+                    primitive, span, ..
+                } => {
                     match primitive.as_str() {
                         "pick" => self.pick(&mut run, *span),
                         "place" => self.place(&mut run, *span),
@@ -691,7 +831,11 @@ impl<'p> Ctx<'p> {
                 nw.objs[o].closed = t::bool_const(step.action == "close");
                 nw.ee = Some(self.getpos(w, o, None)?);
             }
-            other => return Err(format!("the verifier does not know the action `{other}`")),
+            other => {
+                return Err(format!(
+                    "`{other}` is declared in the file; the verifier models `pick`, `place`, `open` and `close`, so this step and the ones after it are not verified"
+                ))
+            }
         }
         Ok(nw)
     }
@@ -702,17 +846,35 @@ fn show(e: &Expr, subst: &BTreeMap<String, String>) -> String {
     match e {
         Expr::Number(n) => format!("{}", n.value),
         Expr::Bool(v, _) => v.to_string(),
-        Expr::Var(v) => subst.get(&v.name).cloned().unwrap_or_else(|| v.name.clone()),
+        Expr::Var(v) => subst
+            .get(&v.name)
+            .cloned()
+            .unwrap_or_else(|| v.name.clone()),
         Expr::Str(s) => format!("{:?}", s.value),
         Expr::Call { callee, args, .. } => {
             let a: Vec<String> = args.iter().map(|x| show(x, subst)).collect();
-            let f = subst.get(&callee.name).cloned().unwrap_or_else(|| callee.name.clone());
+            let f = subst
+                .get(&callee.name)
+                .cloned()
+                .unwrap_or_else(|| callee.name.clone());
             format!("{f}({})", a.join(", "))
         }
-        Expr::Unary { op: UnOp::Not, operand, .. } => format!("not {}", show(operand, subst)),
+        Expr::Unary {
+            op: UnOp::Not,
+            operand,
+            ..
+        } => format!("not {}", show(operand, subst)),
         Expr::Unary { operand, .. } => format!("-{}", show(operand, subst)),
-        Expr::Binary { op, lhs, rhs, .. } => format!("{} {} {}", show(lhs, subst), op.symbol(), show(rhs, subst)),
-        Expr::Tuple(xs, _) => format!("({})", xs.iter().map(|x| show(x, subst)).collect::<Vec<_>>().join(", ")),
+        Expr::Binary { op, lhs, rhs, .. } => {
+            format!("{} {} {}", show(lhs, subst), op.symbol(), show(rhs, subst))
+        }
+        Expr::Tuple(xs, _) => format!(
+            "({})",
+            xs.iter()
+                .map(|x| show(x, subst))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         Expr::Quant { body, .. } => show(body, subst),
     }
 }
@@ -722,8 +884,16 @@ fn configuration(p: &Program, model: &Assignment) -> (String, Vec<(String, [f64;
     let mut parts = Vec::new();
     let mut data = Vec::new();
     for o in &p.objects {
-        let x = model.reals.get(&format!("x:{}", o.name)).copied().unwrap_or(0.0);
-        let y = model.reals.get(&format!("y:{}", o.name)).copied().unwrap_or(0.0);
+        let x = model
+            .reals
+            .get(&format!("x:{}", o.name))
+            .copied()
+            .unwrap_or(0.0);
+        let y = model
+            .reals
+            .get(&format!("y:{}", o.name))
+            .copied()
+            .unwrap_or(0.0);
         let z = o.size[2] / 2.0;
         parts.push(format!("`{}` at ({x:.3}, {y:.3})", o.name));
         data.push((o.name.clone(), [x, y, z]));
@@ -757,9 +927,27 @@ fn holds_at(a: &Assignment, term: &B) -> bool {
 }
 
 enum Pending {
-    Pre { step: usize, formula: String, pre: B },
-    Consistent { step: usize, labels: BTreeMap<String, (Span, String)> },
-    Code { step: usize, effect: B, run_failures: Vec<Failure>, code_world: World },
+    /// `index` counts the action's `pre:` formulas, then the relation's
+    /// `requires:` (see [`preconditions`]).
+    Pre {
+        step: usize,
+        index: usize,
+        formula: String,
+        pre: B,
+    },
+    Consistent {
+        step: usize,
+        labels: BTreeMap<String, (Span, String)>,
+        /// Per other object: the condition that it leaves this step's
+        /// target free, to say who is in the way.
+        blockers: Vec<(usize, B)>,
+    },
+    Code {
+        step: usize,
+        effect: B,
+        run_failures: Vec<Failure>,
+        code_world: World,
+    },
 }
 
 /// Verify the plan, the code against it, and the scene.
@@ -771,7 +959,11 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let ctx = Ctx {
         p,
         size: p.objects.iter().map(|o| o.size).collect(),
-        interior: p.objects.iter().map(|o| o.interior.unwrap_or(o.size)).collect(),
+        interior: p
+            .objects
+            .iter()
+            .map(|o| o.interior.unwrap_or(o.size))
+            .collect(),
     };
     scene_checks(&ctx, &mut report);
     let n = ctx.n();
@@ -787,7 +979,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 term: apart,
             });
         }
-        if let Some((lo, hi)) = p.workspace {
+        {
+            let (lo, hi) = p.workspace.unwrap_or(DEFAULT_REACH);
             let o = &init.objs[a];
             base.push(Tracked {
                 label: format!("`{}` starts in the workspace", ctx.name(a)),
@@ -801,17 +994,26 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         }
     }
 
-    let code_by_step: BTreeMap<u32, &crate::ir::CodeStep> = p.code.iter().map(|c| (c.number, c)).collect();
+    let code_by_step: BTreeMap<u32, &crate::ir::CodeStep> =
+        p.code.iter().map(|c| (c.number, c)).collect();
+    let scene = scene_assignment(p);
+    // Whether the file's scene meets every assumption so far: then it
+    // witnesses that they are consistent, and no solver is needed for that.
+    let mut scene_meets_all = scene
+        .as_ref()
+        .is_some_and(|sc| base.iter().all(|a| holds_at(sc, &a.term)));
     let mut states = vec![init.clone()];
     let mut free: Vec<Tracked> = Vec::new();
     let mut free_spans: BTreeMap<String, (Span, String)> = BTreeMap::new();
     let mut queries = Vec::new();
     let mut pending = Vec::new();
     let mut static_diags = Vec::new();
-    let mut landings_by_step: Vec<(usize, Vec<(Span, Vec<B>)>)> = Vec::new();
+    let mut landings_by_step: Vec<(usize, Landings)> = Vec::new();
     let mut s = init;
     for (k, step) in p.plan.iter().enumerate() {
-        let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else { continue };
+        let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else {
+            continue;
+        };
         // Bind the action's parameters.
         let mut env = BTreeMap::new();
         let mut subst = BTreeMap::new();
@@ -827,43 +1029,19 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 }
             }
         }
-        let mut pres: Vec<(String, B)> = Vec::new();
-        let mut encode_error = None;
-        for pre in &action.pre {
-            match ctx.enc_b(&s, pre, &env, 0) {
-                Ok(b) => pres.push((show(pre, &subst), b)),
-                Err(e) => encode_error = Some(e),
-            }
-        }
-        // A place must also meet what its relation requires.
-        if step.action == "place" {
-            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
-                if let Some(info) = p.env.relation(r) {
-                    let mut renv = BTreeMap::new();
-                    let mut rsub = BTreeMap::new();
-                    if let [pa, pb] = info.params.as_slice() {
-                        renv.insert(pa.name.clone(), Bound::Obj(o.0));
-                        renv.insert(pb.name.clone(), Bound::Obj(rf.0));
-                        rsub.insert(pa.name.clone(), ctx.name(o.0).to_string());
-                        rsub.insert(pb.name.clone(), ctx.name(rf.0).to_string());
-                    }
-                    for req in &info.requires {
-                        match ctx.enc_b(&s, req, &renv, 0) {
-                            Ok(b) => pres.push((show(req, &rsub), b)),
-                            Err(e) => encode_error = Some(e),
-                        }
-                    }
-                }
-            }
-        }
+        let (pres, encode_error) = preconditions(&ctx, step, &s);
         if let Some(e) = encode_error {
             report.diagnostics.push(
-                Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
-                    .with_label("not verified")
-                    .with_help(e),
+                Diagnostic::new(
+                    Code::SolverUnknown,
+                    step.span,
+                    format!("step {} cannot be verified", step.number),
+                )
+                .with_label("not verified")
+                .with_help(e),
             );
         }
-        for (formula, pre) in pres {
+        for (index, (formula, pre)) in pres.into_iter().enumerate() {
             if pre.constant() == Some(true) {
                 continue;
             }
@@ -872,31 +1050,43 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 assertions: vec![t::not(pre.clone())],
                 tracked: free.clone(),
             });
-            pending.push(Pending::Pre { step: k, formula, pre });
+            pending.push(Pending::Pre {
+                step: k,
+                index,
+                formula,
+                pre,
+            });
         }
 
         // The placement's target must be free and in the workspace (an
         // assumption of the plan): no other object stands there above the
         // target's surface, except, for `into`, what is already inside.
         if step.action == "place" {
-            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2))
+            {
                 if let Ok(target) = ctx.getpos(&s, rf.0, Some(r)) {
                     let into = p.env.relation_key(r) == Some("into");
                     let mut parts = Vec::new();
+                    let mut blockers = Vec::new();
                     for q in 0..n {
                         if q == o.0 || q == rf.0 {
                             continue;
                         }
                         let mut free_q = vec![
                             t::not(ctx.overlap(&target[0], &target[1], o.0, &s, q)),
-                            t::le(ctx.top(&s, q), t::add([target[2].clone(), t::real(FIT_SLACK)])),
+                            t::le(
+                                ctx.top(&s, q),
+                                t::add([target[2].clone(), t::real(FIT_SLACK)]),
+                            ),
                         ];
                         if into {
                             if let Ok(inside) = ctx.relation(&s, "into", q, rf.0, 0) {
                                 free_q.push(inside);
                             }
                         }
-                        parts.push(t::or(free_q));
+                        let free_q = t::or(free_q);
+                        blockers.push((q, free_q.clone()));
+                        parts.push(free_q);
                     }
                     if let Some((lo, hi)) = p.workspace {
                         for (i, c) in target.iter().take(2).enumerate() {
@@ -905,17 +1095,36 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                         }
                     }
                     let label = format!("the target of step {} is free", step.number);
-                    free_spans.insert(label.clone(), (step.span, format!("step {} places `{}` here", step.number, ctx.name(o.0))));
-                    free.push(Tracked { label, term: t::and(parts) });
-                    queries.push(Query {
-                        name: format!("step {}: the placements so far can all land on free space", step.number),
+                    free_spans.insert(
+                        label.clone(),
+                        (
+                            step.span,
+                            format!("step {} places `{}` here", step.number, ctx.name(o.0)),
+                        ),
+                    );
+                    free.push(Tracked {
+                        label,
+                        term: t::and(parts),
+                    });
+                    // The file's own scene, when it meets every assumption,
+                    // is a witness: no solver needed.
+                    // Each assumption is evaluated in the scene once.
+                    scene_meets_all = scene_meets_all
+                        && scene
+                            .as_ref()
+                            .is_some_and(|sc| free.last().is_some_and(|a| holds_at(sc, &a.term)));
+                    if !scene_meets_all {
+                        queries.push(Query {
+                        name: format!("step {}: the targets of the placements so far can never all be free", step.number),
                         assertions: vec![],
                         tracked: free.clone(),
                     });
-                    pending.push(Pending::Consistent {
-                        step: k,
-                        labels: free_spans.clone(),
-                    });
+                        pending.push(Pending::Consistent {
+                            step: k,
+                            labels: free_spans.clone(),
+                            blockers,
+                        });
+                    }
                 }
             }
         }
@@ -931,22 +1140,35 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
             };
             match ctx.run_ops(&s, &code.ops) {
                 Err(e) => report.diagnostics.push(
-                    Diagnostic::new(Code::SolverUnknown, code.span, format!("code step {} cannot be verified", step.number))
-                        .with_help(e),
+                    Diagnostic::new(
+                        Code::SolverUnknown,
+                        code.span,
+                        format!("code step {} cannot be verified", step.number),
+                    )
+                    .with_help(e),
                 ),
                 Ok(run) => {
                     let called: Vec<&str> = run.actions.iter().map(|(a, _)| a.as_str()).collect();
                     if called != wanted {
-                        static_diags.push(primitive_mismatch(step, code.span, &run.actions, wanted));
+                        static_diags.push(primitive_mismatch(
+                            step,
+                            code.span,
+                            &run.actions,
+                            wanted,
+                        ));
                     } else {
                         let effect = effect_of(&ctx, step, &s, &run.world);
                         match effect {
                             Ok(effect) => {
-                                let no_failure = t::not(t::or(run.failures.iter().map(|f| f.when.clone())));
+                                let no_failure =
+                                    t::not(t::or(run.failures.iter().map(|f| f.when.clone())));
                                 let all = t::and([effect, no_failure]);
                                 if all.constant() != Some(true) {
                                     queries.push(Query {
-                                        name: format!("step {}: the code has the plan step's effect", step.number),
+                                        name: format!(
+                                            "step {}: the code has the plan step's effect",
+                                            step.number
+                                        ),
                                         assertions: vec![t::not(all.clone())],
                                         tracked: free.clone(),
                                     });
@@ -959,8 +1181,12 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                                 }
                             }
                             Err(e) => report.diagnostics.push(
-                                Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
-                                    .with_help(e),
+                                Diagnostic::new(
+                                    Code::SolverUnknown,
+                                    step.span,
+                                    format!("step {} cannot be verified", step.number),
+                                )
+                                .with_help(e),
                             ),
                         }
                         landings_by_step.push((k, run.landings));
@@ -972,8 +1198,12 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
             Ok(next) => s = next,
             Err(e) => {
                 report.diagnostics.push(
-                    Diagnostic::new(Code::SolverUnknown, step.span, format!("step {} cannot be verified", step.number))
-                        .with_help(e),
+                    Diagnostic::new(
+                        Code::SolverUnknown,
+                        step.span,
+                        format!("step {} cannot be verified", step.number),
+                    )
+                    .with_help(e),
                 );
                 break;
             }
@@ -981,35 +1211,96 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         states.push(s.clone());
     }
 
-    let outcomes = solve_all(&base, &queries, opts);
-    report.queries = queries.len();
-    for (q, o) in queries.iter().zip(&outcomes) {
-        report.solver_time += o.elapsed;
-        if let Some(text) = &o.smt2 {
-            report.smt2.push((q.name.clone(), text.clone()));
+    // First one query for every property at once, under all the plan's
+    // assumptions: for a correct program that is the only proof needed.
+    // Only when it fails (or is unknown) are the properties asked one by
+    // one, to say which fails and why. Consistency queries are findings when
+    // unsat, so they are always asked one by one.
+    let is_consistency = |i: &usize| matches!(pending.get(*i), Some(Pending::Consistent { .. }));
+    let props: Vec<&Query> = (0..queries.len())
+        .filter(|i| !is_consistency(i))
+        .filter_map(|i| queries.get(i))
+        .collect();
+    let mut rounds: Vec<(Vec<Query>, Vec<Pending>)> = Vec::new();
+    let all_hold = if props.is_empty() {
+        true
+    } else {
+        let together = Query {
+            name: "every precondition and every code step, at once".into(),
+            assertions: vec![t::or(
+                props.iter().map(|q| t::or(q.assertions.iter().cloned())),
+            )],
+            tracked: free.clone(),
+        };
+        let out = solve_all(&base, std::slice::from_ref(&together), opts);
+        record(&mut report, std::slice::from_ref(&together), &out);
+        matches!(out.first().map(|o| &o.verdict), Some(Verdict::Holds { .. }))
+    };
+    if all_hold {
+        let mut keep_q = Vec::new();
+        let mut keep_p = Vec::new();
+        for (q, pend) in queries.into_iter().zip(pending) {
+            if matches!(pend, Pending::Consistent { .. }) {
+                keep_q.push(q);
+                keep_p.push(pend);
+            }
         }
+        rounds.push((keep_q, keep_p));
+    } else {
+        rounds.push((queries, pending));
     }
-    let scene = scene_assignment(p);
+    let Some((queries, pending)) = rounds.pop() else {
+        return report;
+    };
+    let outcomes = solve_all(&base, &queries, opts);
+    record(&mut report, &queries, &outcomes);
     let mut first_pre_failure = None;
     let mut conflicting: Vec<String> = Vec::new();
     for ((q, outcome), pend) in queries.iter().zip(&outcomes).zip(&pending) {
         // A placement whose target can never be free is reported once; the
         // later checks that assume it are vacuous, not findings.
-        if let (Verdict::Holds { core }, Pending::Consistent { step, .. }) = (&outcome.verdict, pend) {
+        if let (Verdict::Holds { core }, Pending::Consistent { step, .. }) =
+            (&outcome.verdict, pend)
+        {
             if core.iter().any(|c| conflicting.contains(c)) {
                 continue;
             }
-            conflicting.push(format!("the target of step {} is free", p.plan[*step].number));
+            conflicting.push(format!(
+                "the target of step {} is free",
+                p.plan[*step].number
+            ));
         }
-        interpret(&ctx, q, outcome, pend, &states, scene.as_ref(), &mut report, &mut first_pre_failure);
+        interpret(
+            &ctx,
+            q,
+            outcome,
+            pend,
+            &states,
+            scene.as_ref(),
+            &mut report,
+            &mut first_pre_failure,
+        );
     }
     report.diagnostics.extend(static_diags);
-    // Occupied targets in the file's own scene.
+    // Occupied targets in the file's own scene (not where a spatial
+    // conflict already says the target is never free).
+    let conflict_spans: Vec<u32> = report
+        .diagnostics
+        .iter()
+        .filter(|d| d.code == Code::SpatialConflict)
+        .map(|d| d.span.start)
+        .collect();
     if let Some(scene) = &scene {
         for (k, landings) in &landings_by_step {
+            if conflict_spans.contains(&p.plan[*k].span.start) {
+                continue;
+            }
             let step = &p.plan[*k];
             let reference = step.object(2).map(|o| o.0);
-            let rel = step.relation().and_then(|r| p.env.relation_key(r)).unwrap_or("");
+            let rel = step
+                .relation()
+                .and_then(|r| p.env.relation_key(r))
+                .unwrap_or("");
             for (_, landed) in landings {
                 for (o, cond) in landed.iter().enumerate() {
                     if !holds_at(scene, cond) {
@@ -1020,7 +1311,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                         "into" => {
                             reference == Some(o)
                                 || reference.is_some_and(|r| {
-                                    ctx.relation(&states[*k], "into", o, r, 0).is_ok_and(|b| holds_at(scene, &b))
+                                    ctx.relation(&states[*k], "into", o, r, 0)
+                                        .is_ok_and(|b| holds_at(scene, &b))
                                 })
                         }
                         _ => false,
@@ -1052,42 +1344,93 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     report
 }
 
-fn primitive_mismatch(step: &PlanStep, code_span: Span, called: &[(String, Span)], wanted: &[&str]) -> Diagnostic {
+/// Count the queries, their solver time and their SMT-LIB text.
+fn record(report: &mut PlanReport, queries: &[Query], outcomes: &[Outcome]) {
+    report.queries += queries.len();
+    for (q, o) in queries.iter().zip(outcomes) {
+        report.solver_time += o.elapsed;
+        if let Some(text) = &o.smt2 {
+            report.smt2.push((q.name.clone(), text.clone()));
+        }
+    }
+}
+
+fn primitive_mismatch(
+    step: &PlanStep,
+    code_span: Span,
+    called: &[(String, Span)],
+    wanted: &[&str],
+) -> Diagnostic {
     let plan = format!("`{}` step", step.action);
-    let (span, message, label) = if let Some((extra, span)) = called.iter().find(|(a, _)| !wanted.contains(&a.as_str())) {
-        (*span, format!("step {} calls `{extra}()`, which a {plan} does not call for", step.number), "not part of this step")
-    } else if called.len() > wanted.len() {
-        let (a, span) = called.last().map_or(("?".to_string(), code_span), |(a, s)| (a.clone(), *s));
-        (span, format!("step {} calls `{a}()` more than once", step.number), "called again here")
-    } else {
-        let missing = wanted.first().copied().unwrap_or("?");
-        (code_span, format!("step {} never calls `{missing}()`", step.number), "this code")
-    };
-    let want = wanted.iter().map(|w| format!("`{w}()`")).collect::<Vec<_>>().join(", ");
+    let (span, message, label) =
+        if let Some((extra, span)) = called.iter().find(|(a, _)| !wanted.contains(&a.as_str())) {
+            (
+                *span,
+                format!(
+                    "step {} calls `{extra}()`, which a {plan} does not call for",
+                    step.number
+                ),
+                "not part of this step",
+            )
+        } else if called.len() > wanted.len() {
+            let (a, span) = called
+                .last()
+                .map_or(("?".to_string(), code_span), |(a, s)| (a.clone(), *s));
+            (
+                span,
+                format!("step {} calls `{a}()` more than once", step.number),
+                "called again here",
+            )
+        } else {
+            let missing = wanted.first().copied().unwrap_or("?");
+            (
+                code_span,
+                format!("step {} never calls `{missing}()`", step.number),
+                "this code",
+            )
+        };
+    let want = wanted
+        .iter()
+        .map(|w| format!("`{w}()`"))
+        .collect::<Vec<_>>()
+        .join(", ");
     Diagnostic::new(Code::WrongPrimitives, span, message)
         .with_label(label)
         .with_secondary(step.span, "the plan step")
-        .with_help(format!("the code of a {plan} moves to the right place and calls {want} once"))
+        .with_help(format!(
+            "the code of a {plan} moves to the right place and calls {want} once"
+        ))
 }
 
 /// The plan step's declared effect, on the code's world `c`, plus the frame:
 /// objects the step does not name stay where they were in `s`.
 fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, String> {
     let n = ctx.n();
-    let named: Vec<usize> = step.args.iter().filter_map(|a| match a {
-        crate::ir::Arg::Object(o) => Some(o.0),
-        crate::ir::Arg::Relation(_) => None,
-    }).collect();
+    let named: Vec<usize> = step
+        .args
+        .iter()
+        .filter_map(|a| match a {
+            crate::ir::Arg::Object(o) => Some(o.0),
+            crate::ir::Arg::Relation(_) => None,
+        })
+        .collect();
     let mut parts = Vec::new();
     match step.action.as_str() {
         "pick" => {
             let o = named.first().copied().ok_or("pick needs an object")?;
             for q in 0..n {
-                parts.push(if q == o { c.objs[q].held.clone() } else { t::not(c.objs[q].held.clone()) });
+                parts.push(if q == o {
+                    c.objs[q].held.clone()
+                } else {
+                    t::not(c.objs[q].held.clone())
+                });
             }
         }
         "place" => {
-            let (o, rf) = (named.first().copied().ok_or("place needs an object")?, named.get(1).copied().ok_or("place needs a reference")?);
+            let (o, rf) = (
+                named.first().copied().ok_or("place needs an object")?,
+                named.get(1).copied().ok_or("place needs a reference")?,
+            );
             let r = step.relation().ok_or("place needs a relation")?;
             for q in 0..n {
                 parts.push(t::not(c.objs[q].held.clone()));
@@ -1095,9 +1438,16 @@ fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, 
             parts.push(ctx.relation(c, r, o, rf, 0)?);
         }
         "open" | "close" => {
-            let o = named.first().copied().ok_or("open and close need an object")?;
+            let o = named
+                .first()
+                .copied()
+                .ok_or("open and close need an object")?;
             let closed = step.action == "close";
-            parts.push(if closed { c.objs[o].closed.clone() } else { t::not(c.objs[o].closed.clone()) });
+            parts.push(if closed {
+                c.objs[o].closed.clone()
+            } else {
+                t::not(c.objs[o].closed.clone())
+            });
             for q in 0..n {
                 parts.push(t::iff(c.objs[q].held.clone(), s.objs[q].held.clone()));
                 if q != o {
@@ -1119,7 +1469,10 @@ fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, 
     Ok(t::and(parts))
 }
 
-#[expect(clippy::too_many_arguments, reason = "one call site; the pieces are the verifier's state")]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one call site; the pieces are the verifier's state"
+)]
 fn interpret(
     ctx: &Ctx<'_>,
     q: &Query,
@@ -1133,7 +1486,12 @@ fn interpret(
     let p = ctx.p;
     let step_of = |k: usize| &p.plan[k];
     match (&outcome.verdict, pend) {
-        (Verdict::Unknown { reason }, Pending::Pre { step, .. } | Pending::Consistent { step, .. } | Pending::Code { step, .. }) => {
+        (
+            Verdict::Unknown { reason },
+            Pending::Pre { step, .. }
+            | Pending::Consistent { step, .. }
+            | Pending::Code { step, .. },
+        ) => {
             let st = step_of(*step);
             report.diagnostics.push(
                 Diagnostic::new(Code::SolverUnknown, st.span, format!("step {}: the solver could not decide: {}", st.number, q.name))
@@ -1141,7 +1499,15 @@ fn interpret(
                     .with_help(format!("z3 said `unknown` ({reason}); this is not a proof; raise `--timeout-ms` or inspect the query with `--dump-smt`")),
             );
         }
-        (Verdict::Fails { model }, Pending::Pre { step, formula, pre }) => {
+        (
+            Verdict::Fails { model },
+            Pending::Pre {
+                step,
+                index,
+                formula,
+                pre,
+            },
+        ) => {
             if first_pre_failure.is_some() {
                 return;
             }
@@ -1151,13 +1517,19 @@ fn interpret(
             let mut d = Diagnostic::new(
                 Code::Precondition,
                 st.span,
-                format!("step {}: `{}` needs `{formula}`, which does not hold", st.number, st.action),
+                format!(
+                    "step {}: `{}` needs `{formula}`, which does not hold",
+                    st.number, st.action
+                ),
             )
             .with_label(format!("`{formula}` is false before this step"));
             // Provenance: the last earlier step after which it became false
             // (in the counterexample).
-            if let Some(j) = provenance(ctx, *step, formula, states, model) {
-                d = d.with_secondary(step_of(j).span, format!("step {} makes `{formula}` false", step_of(j).number));
+            if let Some(j) = provenance(ctx, *step, *index, states, model) {
+                d = d.with_secondary(
+                    step_of(j).span,
+                    format!("step {} makes `{formula}` false", step_of(j).number),
+                );
             }
             let holds_in_scene = scene.is_some_and(|sc| holds_at(sc, pre));
             d = d.with_help(if holds_in_scene {
@@ -1168,12 +1540,22 @@ fn interpret(
             d.counterexample = Some(data);
             report.diagnostics.push(d);
         }
-        (Verdict::Holds { core }, Pending::Consistent { step, labels }) => {
+        (
+            Verdict::Holds { core },
+            Pending::Consistent {
+                step,
+                labels,
+                blockers,
+            },
+        ) => {
             let st = step_of(*step);
             let mut d = Diagnostic::new(
                 Code::SpatialConflict,
                 st.span,
-                format!("step {}: the plan's placements cannot all land on free space", st.number),
+                format!(
+                    "step {}: the plan's placements cannot all land on free space",
+                    st.number
+                ),
             )
             .with_label(format!("step {}'s target is never free", st.number));
             for c in core {
@@ -1181,6 +1563,29 @@ fn interpret(
                     if span.start != st.span.start {
                         d = d.with_secondary(*span, msg.clone());
                     }
+                }
+            }
+            // In the file's scene, who stands on the target, and which step
+            // put it there.
+            if let Some(sc) = scene {
+                for (q, free_q) in blockers {
+                    if holds_at(sc, free_q) {
+                        continue;
+                    }
+                    let placed = p.plan[..*step]
+                        .iter()
+                        .rev()
+                        .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
+                    d = match placed {
+                        Some(s) => d.with_secondary(
+                            s.span,
+                            format!("step {} puts `{}` there", s.number, ctx.name(*q)),
+                        ),
+                        None => d.with_secondary(
+                            p.objects[*q].span,
+                            format!("`{}` stands there", ctx.name(*q)),
+                        ),
+                    };
                 }
             }
             let others: Vec<&String> = core.iter().filter(|c| !labels.contains_key(*c)).collect();
@@ -1194,8 +1599,18 @@ fn interpret(
             });
             report.diagnostics.push(d);
         }
-        (Verdict::Fails { model }, Pending::Code { step, effect, run_failures, code_world }) => {
-            if first_pre_failure.is_some_and(|f| f < *step) {
+        (
+            Verdict::Fails { model },
+            Pending::Code {
+                step,
+                effect,
+                run_failures,
+                code_world,
+            },
+        ) => {
+            // After a precondition failure the code of that step and of
+            // later ones runs from a state the plan cannot reach.
+            if first_pre_failure.is_some_and(|f| f <= *step) {
                 return;
             }
             let st = step_of(*step);
@@ -1206,7 +1621,10 @@ fn interpret(
                 let mut d = Diagnostic::new(
                     Code::Fragile,
                     st.span,
-                    format!("step {}: the code is right in this scene, but not in every configuration", st.number),
+                    format!(
+                        "step {}: the code is right in this scene, but not in every configuration",
+                        st.number
+                    ),
                 )
                 .with_label("depends on where the objects happen to be")
                 .with_help(format!("it fails when {config}"));
@@ -1216,10 +1634,14 @@ fn interpret(
             }
             // Say what really happens in the counterexample.
             if let Some(f) = run_failures.iter().find(|f| ev.bool(&f.when)) {
-                let mut d = Diagnostic::new(Code::PrimitiveFails, f.span, format!("step {}: {}", st.number, f.what))
-                    .with_label("fails here")
-                    .with_secondary(st.span, "the plan step")
-                    .with_help(format!("it happens when {config}"));
+                let mut d = Diagnostic::new(
+                    Code::PrimitiveFails,
+                    f.span,
+                    format!("step {}: {}", st.number, f.what),
+                )
+                .with_label("fails here")
+                .with_secondary(st.span, "the plan step")
+                .with_help(format!("it happens when {config}"));
                 d.counterexample = Some(data);
                 report.diagnostics.push(d);
                 return;
@@ -1229,7 +1651,12 @@ fn interpret(
                 "pick" => {
                     let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
                     let msg = match got {
-                        Some(o) => format!("step {}: the code grasps `{}`, but the plan picks `{}`", st.number, ctx.name(o), st.object(0).map_or("?", |o| ctx.name(o.0))),
+                        Some(o) => format!(
+                            "step {}: the code grasps `{}`, but the plan picks `{}`",
+                            st.number,
+                            ctx.name(o),
+                            st.object(0).map_or("?", |o| ctx.name(o.0))
+                        ),
                         None => format!("step {}: the code grasps nothing", st.number),
                     };
                     Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
@@ -1255,14 +1682,28 @@ fn interpret(
                         o.map_or("?", |o| ctx.name(o)),
                         st.object(2).map_or("?", |r| ctx.name(r.0))
                     );
-                    let code = if st.action == "place" { Code::WrongPlacement } else { Code::WrongPrimitives };
-                    Diagnostic::new(code, st.span, format!("step {}: the code does not establish `{want}`", st.number))
-                        .with_label(where_)
+                    let code = if st.action == "place" {
+                        Code::WrongPlacement
+                    } else {
+                        Code::WrongPrimitives
+                    };
+                    Diagnostic::new(
+                        code,
+                        st.span,
+                        format!("step {}: the code does not establish `{want}`", st.number),
+                    )
+                    .with_label(where_)
                 }
             };
-            let code_span = p.code.iter().find(|c| c.number == st.number).map(|c| c.span);
+            let code_span = p
+                .code
+                .iter()
+                .find(|c| c.number == st.number)
+                .map(|c| c.span);
             if let Some(cs) = code_span {
-                d = d.with_secondary(cs, "the code of this step");
+                // The `step N` head, not the whole block.
+                let head = Span::new(cs.file, cs.start as usize, cs.start as usize + "step".len());
+                d = d.with_secondary(head, "the code of this step");
             }
             d = d.with_help(format!("counterexample: {config}"));
             d.counterexample = Some(data);
@@ -1295,43 +1736,79 @@ fn describe_position(ctx: &Ctx<'_>, w: &World, o: usize, ev: &mut Evaluator<'_>)
     }
 }
 
-/// The last step before `k` after which the precondition went from true to
-/// false in the model, by re-encoding it on each earlier state.
-fn provenance(ctx: &Ctx<'_>, k: usize, _formula: &str, states: &[World], model: &Assignment) -> Option<usize> {
-    let step = ctx.p.plan.get(k)?;
-    let action = ctx.p.env.action(ActionSpace::Plan, &step.action)?;
+/// The preconditions of a plan step in world `w`: the action's `pre:`, then
+/// the `requires:` of the relation a `place` establishes, each with its text
+/// (parameters replaced by the step's arguments). The error, if any, is the
+/// reason one could not be encoded.
+fn preconditions(ctx: &Ctx<'_>, step: &PlanStep, w: &World) -> (Vec<(String, B)>, Option<String>) {
+    let p = ctx.p;
+    let mut out = Vec::new();
+    let mut error = None;
+    let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else {
+        return (out, None);
+    };
     let mut env = BTreeMap::new();
+    let mut subst = BTreeMap::new();
     for (param, arg) in action.params.iter().zip(&step.args) {
         match arg {
-            crate::ir::Arg::Object(o) => env.insert(param.name.clone(), Bound::Obj(o.0)),
-            crate::ir::Arg::Relation(r) => env.insert(param.name.clone(), Bound::Rel(r.clone())),
-        };
-    }
-    let pre_all = |w: &World| -> Option<bool> {
-        let mut ev = Evaluator::new(model, 1e-9);
-        let mut ok = true;
-        for pre in &action.pre {
-            ok &= ev.bool(&ctx.enc_b(w, pre, &env, 0).ok()?);
+            crate::ir::Arg::Object(o) => {
+                env.insert(param.name.clone(), Bound::Obj(o.0));
+                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
+            }
+            crate::ir::Arg::Relation(r) => {
+                env.insert(param.name.clone(), Bound::Rel(r.clone()));
+                subst.insert(param.name.clone(), r.clone());
+            }
         }
-        if step.action == "place" {
-            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
-                let info = ctx.p.env.relation(r)?;
+    }
+    for pre in &action.pre {
+        match ctx.enc_b(w, pre, &env, 0) {
+            Ok(b) => out.push((show(pre, &subst), b)),
+            Err(e) => error = Some(e),
+        }
+    }
+    if step.action == "place" {
+        if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+            if let Some(info) = p.env.relation(r) {
                 let mut renv = BTreeMap::new();
+                let mut rsub = BTreeMap::new();
                 if let [pa, pb] = info.params.as_slice() {
                     renv.insert(pa.name.clone(), Bound::Obj(o.0));
                     renv.insert(pb.name.clone(), Bound::Obj(rf.0));
+                    rsub.insert(pa.name.clone(), ctx.name(o.0).to_string());
+                    rsub.insert(pb.name.clone(), ctx.name(rf.0).to_string());
                 }
                 for req in &info.requires {
-                    ok &= ev.bool(&ctx.enc_b(w, req, &renv, 0).ok()?);
+                    match ctx.enc_b(w, req, &renv, 0) {
+                        Ok(b) => out.push((show(req, &rsub), b)),
+                        Err(e) => error = Some(e),
+                    }
                 }
             }
         }
-        Some(ok)
+    }
+    (out, error)
+}
+
+/// The last step before `k` after which precondition `index` of step `k`
+/// went from true to false, in the model.
+fn provenance(
+    ctx: &Ctx<'_>,
+    k: usize,
+    index: usize,
+    states: &[World],
+    model: &Assignment,
+) -> Option<usize> {
+    let step = ctx.p.plan.get(k)?;
+    let holds = |w: &World| -> Option<bool> {
+        let (pres, _) = preconditions(ctx, step, w);
+        let (_, b) = pres.get(index)?;
+        Some(holds_at(model, b))
     };
     // states[j] is the state before plan step j.
     (0..k).rev().find(|j| {
-        let before = states.get(*j).and_then(|w| pre_all(w));
-        let after = states.get(j + 1).and_then(|w| pre_all(w));
+        let before = states.get(*j).and_then(&holds);
+        let after = states.get(j + 1).and_then(&holds);
         before == Some(true) && after == Some(false)
     })
 }
@@ -1345,20 +1822,38 @@ fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
         if let Some((lo, hi)) = p.workspace {
             if (0..2).any(|i| pa[i] < lo[i] || pa[i] > hi[i]) {
                 report.diagnostics.push(
-                    Diagnostic::new(Code::OutsideWorkspace, oa.span, format!("`{}` lies outside the workspace", oa.name))
-                        .with_label(format!("at ({:.3}, {:.3})", pa[0], pa[1])),
+                    Diagnostic::new(
+                        Code::OutsideWorkspace,
+                        oa.span,
+                        format!("`{}` lies outside the workspace", oa.name),
+                    )
+                    .with_label(format!("at ({:.3}, {:.3})", pa[0], pa[1]))
+                    .with_help(format!(
+                        "the workspace spans x {:.3} to {:.3} and y {:.3} to {:.3}",
+                        lo[0], hi[0], lo[1], hi[1]
+                    )),
                 );
             }
         }
         for (b, ob) in p.objects.iter().enumerate().skip(a + 1) {
             let Some(pb) = ob.at else { continue };
-            let overlap = (0..3).all(|i| (pa[i] - pb[i]).abs() < (ctx.size[a][i] + ctx.size[b][i]) / 2.0 - 1e-6);
+            let overlap = (0..3)
+                .all(|i| (pa[i] - pb[i]).abs() < (ctx.size[a][i] + ctx.size[b][i]) / 2.0 - 1e-6);
             if overlap {
                 report.diagnostics.push(
-                    Diagnostic::new(Code::Overlap, ob.span, format!("`{}` and `{}` overlap in the scene", oa.name, ob.name))
-                        .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
-                        .with_secondary(oa.span, format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]))
-                        .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
+                    Diagnostic::new(
+                        Code::Overlap,
+                        ob.span,
+                        format!("`{}` and `{}` overlap in the scene", oa.name, ob.name),
+                    )
+                    .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
+                    .with_secondary(
+                        oa.span,
+                        format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]),
+                    )
+                    .with_help(
+                        "their boxes (centre `at`, extents `size`) intersect; move one of them",
+                    ),
                 );
             }
         }

@@ -147,7 +147,12 @@ impl Encoder {
 
 /// Names of the variables in terms.
 fn collect_vars(terms: &[&B]) -> (BTreeSet<String>, BTreeSet<String>) {
-    fn walk_b(t: &B, seen: &mut BTreeSet<usize>, rs: &mut BTreeSet<String>, bs: &mut BTreeSet<String>) {
+    fn walk_b(
+        t: &B,
+        seen: &mut BTreeSet<usize>,
+        rs: &mut BTreeSet<String>,
+        bs: &mut BTreeSet<String>,
+    ) {
         if !seen.insert(t.id()) {
             return;
         }
@@ -173,7 +178,12 @@ fn collect_vars(terms: &[&B]) -> (BTreeSet<String>, BTreeSet<String>) {
             _ => {}
         }
     }
-    fn walk_r(t: &R, seen: &mut BTreeSet<usize>, rs: &mut BTreeSet<String>, bs: &mut BTreeSet<String>) {
+    fn walk_r(
+        t: &R,
+        seen: &mut BTreeSet<usize>,
+        rs: &mut BTreeSet<String>,
+        bs: &mut BTreeSet<String>,
+    ) {
         if !seen.insert(t.id()) {
             return;
         }
@@ -209,7 +219,13 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
     let mut cfg = z3::Config::new();
     cfg.set_timeout_msec(opts.timeout_ms);
     z3::with_z3_config(&cfg, || {
-        let solver = z3::Solver::new();
+        // Everything grasp asks is linear real arithmetic without quantifiers.
+        let solver = z3::Solver::new_for_logic("QF_LRA").unwrap_or_else(z3::Solver::new);
+        // The second arithmetic solver is the faster one on these queries
+        // (measured on the bundled 18-step example: about a third less).
+        let mut params = z3::Params::new();
+        params.set_u32("arith.solver", 2);
+        solver.set_params(&params);
         let mut enc = Encoder {
             bools: HashMap::new(),
             reals: HashMap::new(),
@@ -233,9 +249,19 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
             for a in &q.assertions {
                 solver.assert(enc.bool(a));
             }
-            let smt2 = opts
-                .dump_smt
-                .then(|| format!("; grasp query: {}\n{}(check-sat)\n(get-model)\n", q.name, solver.to_smt2()));
+            // The tracking literals must be asserted too, or the file would
+            // be trivially satisfiable by switching the assumptions off.
+            let smt2 = opts.dump_smt.then(|| {
+                let mut lits: Vec<&String> = qlabels.keys().collect();
+                lits.sort();
+                let asserts: String = lits.iter().map(|l| format!("(assert {l})\n")).collect();
+                let text = solver.to_smt2();
+                let body = text.trim_end().strip_suffix("(check-sat)").unwrap_or(&text);
+                format!(
+                    "; grasp query: {}\n; unsat means the property holds\n{body}{asserts}(check-sat)\n",
+                    q.name
+                )
+            });
             let verdict = match solver.check() {
                 z3::SatResult::Unsat => {
                     let mut core: Vec<String> = solver
@@ -278,7 +304,9 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
                     },
                 },
                 z3::SatResult::Unknown => Verdict::Unknown {
-                    reason: solver.get_reason_unknown().unwrap_or_else(|| "unknown".into()),
+                    reason: solver
+                        .get_reason_unknown()
+                        .unwrap_or_else(|| "unknown".into()),
                 },
             };
             solver.pop(1);

@@ -275,7 +275,39 @@ pub fn eq(a: R, c: R) -> B {
     }
 }
 
+/// `x` when `t` is `abs(x)` as [`abs`] builds it.
+fn abs_arg(t: &R) -> Option<R> {
+    match t.node() {
+        Node::IteR(cond, x, nx) => match (cond.node(), nx.node()) {
+            (Node::Le(zero, y), Node::Neg(z))
+                if zero.constant() == Some(0.0) && y.id() == x.id() && z.id() == x.id() =>
+            {
+                Some(x.clone())
+            }
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// Comparisons with `abs` become linear without case splits: `|x| ≤ c` is
+/// `x ≤ c ∧ −x ≤ c`, and `c ≤ |x|` is `c ≤ x ∨ c ≤ −x` (the solver then
+/// has no if-then-else to split on).
+fn cmp_abs(a: &R, c: &R, strict: bool) -> Option<B> {
+    let op = |l: R, r: R| if strict { lt(l, r) } else { le(l, r) };
+    if let Some(x) = abs_arg(a) {
+        return Some(and([op(x.clone(), c.clone()), op(neg(x), c.clone())]));
+    }
+    if let Some(x) = abs_arg(c) {
+        return Some(or([op(a.clone(), x.clone()), op(a.clone(), neg(x))]));
+    }
+    None
+}
+
 pub fn lt(a: R, c: R) -> B {
+    if let Some(b) = cmp_abs(&a, &c, true) {
+        return b;
+    }
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) => bool_const(x < y),
         _ if a.id() == c.id() => ff(),
@@ -284,6 +316,9 @@ pub fn lt(a: R, c: R) -> B {
 }
 
 pub fn le(a: R, c: R) -> B {
+    if let Some(b) = cmp_abs(&a, &c, false) {
+        return b;
+    }
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) => bool_const(x <= y),
         _ if a.id() == c.id() => tt(),
@@ -302,7 +337,13 @@ pub fn ge(a: R, c: R) -> B {
 pub fn abs(x: R) -> R {
     match x.constant() {
         Some(v) => real(v.abs()),
-        None => ite_r(ge(x.clone(), real(0.0)), x.clone(), neg(x)),
+        // Built directly (not through `ite_r`/`ge`), so that `abs_arg` can
+        // recognise it.
+        None => r(Node::IteR(
+            b(Node::Le(real(0.0), x.clone())),
+            x.clone(),
+            neg(x),
+        )),
     }
 }
 
@@ -450,14 +491,20 @@ impl Rat {
     fn add(self, o: Rat) -> Option<Rat> {
         let g = gcd(self.den, o.den);
         let den = (self.den / g).checked_mul(o.den)?;
-        let num = self.num.checked_mul(o.den / g)?.checked_add(o.num.checked_mul(self.den / g)?)?;
+        let num = self
+            .num
+            .checked_mul(o.den / g)?
+            .checked_add(o.num.checked_mul(self.den / g)?)?;
         Rat::new(num, den)
     }
 
     fn mul(self, o: Rat) -> Option<Rat> {
         let g1 = gcd(self.num, o.den);
         let g2 = gcd(o.num, self.den);
-        Rat::new((self.num / g1).checked_mul(o.num / g2)?, (self.den / g2).checked_mul(o.den / g1)?)
+        Rat::new(
+            (self.num / g1).checked_mul(o.num / g2)?,
+            (self.den / g2).checked_mul(o.den / g1)?,
+        )
     }
 
     fn neg(self) -> Rat {
@@ -593,6 +640,21 @@ mod tests {
         assert_eq!(lt(real(1.0), real(2.0)).constant(), Some(true));
         let y = real_var("y");
         assert_eq!(le(y.clone(), y.clone()).constant(), Some(true));
+    }
+
+    #[test]
+    fn comparisons_with_abs_are_linear() {
+        let y = real_var("y");
+        let f = le(abs(y.clone()), real(0.5));
+        assert!(matches!(f.node(), Node::And(_)), "{f:?}");
+        let g = lt(real(0.5), abs(y.clone()));
+        assert!(matches!(g.node(), Node::Or(_)), "{g:?}");
+        for v in [-1.0, -0.5, 0.0, 0.3, 0.5, 2.0] {
+            let mut a = Assignment::default();
+            a.reals.insert("y".into(), v);
+            assert_eq!(Evaluator::new(&a, 0.0).bool(&f), f64::abs(v) <= 0.5, "{v}");
+            assert_eq!(Evaluator::new(&a, 0.0).bool(&g), 0.5 < f64::abs(v), "{v}");
+        }
     }
 
     #[test]

@@ -1,0 +1,88 @@
+//! Runtime errors of the executor.
+
+use super::trace::{StepTrace, Trace};
+use grasp_compiler::source::Span;
+use std::fmt;
+
+/// What went wrong, for callers that branch on it (the message says it in
+/// words).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// An object has no `at` in the scene.
+    MissingPosition,
+    /// `pick`, `place`, `open` or `close` before any `moveto`.
+    NoEndEffector,
+    /// `moveto` to a point outside the scene's `workspace`.
+    OutsideWorkspace,
+    /// `pick` with something in the hand.
+    HandFull,
+    /// `place` with nothing in the hand.
+    HandEmpty,
+    /// `open` or `close` with something in the hand.
+    HandNotEmpty,
+    /// `pick` finds no object under the end-effector.
+    NothingToPick,
+    /// The topmost object under the end-effector is not `graspable`.
+    NotGraspable,
+    /// The object to pick is inside a closed container.
+    Enclosed,
+    /// `place` lands on an object that is not `stackable`.
+    CannotCarry,
+    /// `place` lands in a closed container.
+    ClosedContainer,
+    /// `open`/`close` finds no openable object under the end-effector.
+    NothingToOpen,
+    /// `open` on an open object.
+    AlreadyOpen,
+    /// `close` on a closed object.
+    AlreadyClosed,
+    /// `getpos(o, rel)` where `rel` has no usable `target:`.
+    BadTarget,
+    /// A position that comes from a primitive the executor cannot compute.
+    UnknownPosition,
+    /// A formula cannot be evaluated (an unbound name, a predicate without a
+    /// definition, recursion deeper than 64, a division by zero, ...).
+    Eval,
+}
+
+/// A runtime error: the code step (0 outside any step), the span of the
+/// operation (or of the object, or of the formula evaluated outside a
+/// step) and a message in the user's terms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExecError {
+    pub step: u32,
+    pub span: Span,
+    pub message: String,
+    pub kind: ErrorKind,
+}
+
+impl fmt::Display for ExecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for ExecError {}
+
+/// A run that stopped: the steps that completed, what the failing step did
+/// before the error, and the error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExecFailure {
+    /// The completed steps; `final_world` is the world when the error
+    /// happened (a failing operation changes nothing).
+    pub trace: Trace,
+    /// The operations of the failing step that ran before the error, with
+    /// the world at the error. `None` when the run failed before any step
+    /// (an object without a position).
+    pub failed_step: Option<StepTrace>,
+    pub error: ExecError,
+}
+
+impl fmt::Display for ExecFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.error.message)
+    }
+}
+
+impl std::error::Error for ExecFailure {}

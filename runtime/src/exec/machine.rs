@@ -1,0 +1,483 @@
+//! The primitive operations over a [`World`]: the executor proper.
+//!
+//! See the module documentation of [`crate::exec`] for the semantics; this
+//! file implements exactly that text, in the same order.
+
+use super::error::{ErrorKind, ExecError};
+use super::eval::{Evaluator, Scratch, Value};
+use super::state::{bodies, Body, World};
+use super::trace::{Event, Support};
+use grasp_compiler::ir::{ObjectId, Op, Program};
+use grasp_compiler::resolve::Ty;
+use grasp_compiler::source::Span;
+use grasp_compiler::syntax::ast::Expr;
+
+/// Tolerance of the support test of `place` (footprints must overlap by
+/// more than this).
+pub const OVERLAP_EPS: f64 = 0.0;
+/// Slack of the "fits the interior" test of `place`, as in `into`.
+pub const FIT_SLACK: f64 = 0.005;
+
+/// A register's content.
+#[derive(Debug, Clone, Copy)]
+enum RegVal<'a> {
+    Unset,
+    Pos([f64; 3]),
+    /// Produced by a primitive the executor gives no meaning to.
+    Opaque(&'a str),
+}
+
+pub(crate) struct Machine<'a> {
+    program: &'a Program,
+    pub world: World,
+    regs: Vec<RegVal<'a>>,
+    /// The register the next position-returning call defines.
+    next_reg: usize,
+    scratch: Scratch<'a>,
+}
+
+fn xy(p: [f64; 3]) -> String {
+    format!("({:.2}, {:.2})", p[0], p[1])
+}
+
+fn xyz(p: [f64; 3]) -> String {
+    format!("({:.4}, {:.4}, {:.4})", p[0], p[1], p[2])
+}
+
+impl<'a> Machine<'a> {
+    pub fn new(program: &'a Program, world: World) -> Machine<'a> {
+        Machine {
+            program,
+            world,
+            regs: Vec::new(),
+            next_reg: 0,
+            scratch: Scratch::default(),
+        }
+    }
+
+    fn name(&self, o: ObjectId) -> &'a str {
+        self.program.object_name(o)
+    }
+
+    fn body(&self, o: ObjectId, step: u32, span: Span) -> Result<Body<'a>, ExecError> {
+        Body::get(self.program, &self.world, o).ok_or_else(|| ExecError {
+            step,
+            span,
+            message: format!("step {step} names an object that is not in the scene"),
+            kind: ErrorKind::Eval,
+        })
+    }
+
+    fn set_reg(&mut self, r: usize, v: RegVal<'a>) {
+        if self.regs.len() <= r {
+            self.regs.resize(r + 1, RegVal::Unset);
+        }
+        if let Some(slot) = self.regs.get_mut(r) {
+            *slot = v;
+        }
+        self.next_reg = self.next_reg.max(r + 1);
+    }
+
+    /// Run one operation of code step `step`.
+    pub fn exec(&mut self, op: &'a Op, step: u32) -> Result<Event, ExecError> {
+        let err = |kind: ErrorKind, message: String| ExecError {
+            step,
+            span: op.span(),
+            message,
+            kind,
+        };
+        match op {
+            Op::Getpos {
+                dst,
+                object,
+                relation,
+                span,
+            } => {
+                let pos = match relation {
+                    None => {
+                        let b = self.body(*object, step, *span)?;
+                        [b.x(), b.y(), b.top()]
+                    }
+                    Some(r) => self.target(r, *object, step, *span)?,
+                };
+                self.set_reg(dst.0, RegVal::Pos(pos));
+                Ok(Event::Getpos {
+                    dst: *dst,
+                    object: *object,
+                    relation: relation.clone(),
+                    pos,
+                })
+            }
+            Op::Moveto { pos, .. } => {
+                let p = match self.regs.get(pos.0).copied().unwrap_or(RegVal::Unset) {
+                    RegVal::Pos(p) => p,
+                    RegVal::Opaque(prim) => {
+                        return Err(err(
+                            ErrorKind::UnknownPosition,
+                            format!("`moveto` at step {step} goes to a position from `{prim}()`, which the executor cannot compute"),
+                        ))
+                    }
+                    RegVal::Unset => {
+                        return Err(err(
+                            ErrorKind::UnknownPosition,
+                            format!("`moveto` at step {step} goes to a position that was never computed"),
+                        ))
+                    }
+                };
+                if let Some((lo, hi)) = self.program.workspace {
+                    for (axis, ((v, l), h)) in
+                        ["x", "y", "z"].iter().zip(p.iter().zip(&lo).zip(&hi))
+                    {
+                        if v < l || v > h {
+                            let bound = if v < l {
+                                format!("< {l:.4}")
+                            } else {
+                                format!("> {h:.4}")
+                            };
+                            return Err(err(
+                                ErrorKind::OutsideWorkspace,
+                                format!(
+                                    "`moveto` at step {step} leaves the workspace: {} has {axis} = {v:.4} {bound}",
+                                    xyz(p)
+                                ),
+                            ));
+                        }
+                    }
+                }
+                self.world.ee = Some(p);
+                let carrying = self.world.holding;
+                if let Some(h) = carrying {
+                    let half = self.program.object(h).map_or(0.0, |o| o.size[2] / 2.0);
+                    if let Some(s) = self.world.object_mut(h) {
+                        s.position = [p[0], p[1], p[2] - half];
+                    }
+                }
+                Ok(Event::Moveto { pos: p, carrying })
+            }
+            Op::Call {
+                primitive, args, ..
+            } => match primitive.as_str() {
+                "pick" => self.pick(step, op.span()),
+                "place" => self.place(step, op.span()),
+                "open" => self.open_close(true, step, op.span()),
+                "close" => self.open_close(false, step, op.span()),
+                other => {
+                    let returns_pos = self.program.env.primitives.iter().any(|((n, a), p)| {
+                        n == other && *a == args.len() && p.ret == Some(Ty::Pos)
+                    });
+                    if returns_pos {
+                        self.set_reg(self.next_reg, RegVal::Opaque(primitive.as_str()));
+                    }
+                    Ok(Event::Other {
+                        primitive: primitive.clone(),
+                    })
+                }
+            },
+        }
+    }
+
+    /// `getpos(o, rel)`: the relation's `target` with its reference (second)
+    /// parameter bound to `o`.
+    fn target(
+        &mut self,
+        rel: &'a str,
+        o: ObjectId,
+        step: u32,
+        span: Span,
+    ) -> Result<[f64; 3], ExecError> {
+        let bad = |message: String| ExecError {
+            step,
+            span,
+            message,
+            kind: ErrorKind::BadTarget,
+        };
+        let program = self.program;
+        let Some(info) = program.env.relation(rel) else {
+            return Err(bad(format!(
+                "`getpos` at step {step} uses unknown relation `{rel}`"
+            )));
+        };
+        let rname = info.name.as_str();
+        let Some(target) = &info.target else {
+            return Err(bad(format!(
+                "`getpos` at step {step} needs the `target:` of relation `{rname}`, which declares none"
+            )));
+        };
+        let (Expr::Tuple(items, _), Some(subject), Some(reference)) =
+            (target, info.params.first(), info.params.get(1))
+        else {
+            return Err(bad(format!(
+                "`getpos` at step {step}: the `target:` of relation `{rname}` is not a point `(x, y, z)`"
+            )));
+        };
+        let [ex, ey, ez] = items.as_slice() else {
+            return Err(bad(format!(
+                "`getpos` at step {step}: the `target:` of relation `{rname}` is not a point `(x, y, z)`"
+            )));
+        };
+        self.body(o, step, span)?;
+        let bindings = [(reference.name.as_str(), Value::Object(o))];
+        let mut ev = Evaluator::new(program, &self.world, &mut self.scratch);
+        let mut out = [0.0; 3];
+        for (slot, e) in out.iter_mut().zip([ex, ey, ez]) {
+            let v = ev.eval_with(e, &bindings).and_then(|v| match v {
+                Value::Number(n) => Ok(n),
+                _ => Err(super::eval::EvalError {
+                    span: e.span(),
+                    message: "a coordinate is not a number".into(),
+                    unbound: None,
+                }),
+            });
+            *slot = match v {
+                Ok(n) => n,
+                Err(e) if e.unbound.as_deref() == Some(subject.name.as_str()) => {
+                    return Err(bad(format!(
+                        "`getpos` at step {step}: the `target:` of relation `{rname}` uses its first parameter `{}`; a target may speak only of the reference `{}`",
+                        subject.name, reference.name
+                    )))
+                }
+                Err(e) => {
+                    let message = format!(
+                        "`getpos` at step {step} cannot compute the target of `{rname}` from `{}`: {}",
+                        self.name(o),
+                        e.message
+                    );
+                    return Err(ExecError {
+                        step,
+                        span,
+                        message,
+                        kind: ErrorKind::Eval,
+                    });
+                }
+            };
+        }
+        Ok(out)
+    }
+
+    fn ee(&self, what: &str, step: u32, span: Span) -> Result<[f64; 3], ExecError> {
+        self.world.ee.ok_or_else(|| ExecError {
+            step,
+            span,
+            message: format!("`{what}()` at step {step} comes before any `moveto`: the end-effector has no position yet"),
+            kind: ErrorKind::NoEndEffector,
+        })
+    }
+
+    /// The topmost non-held object whose footprint contains (x, y) and
+    /// that passes `filter` (ties: the lowest index).
+    fn topmost(&self, x: f64, y: f64, filter: impl Fn(&Body<'a>) -> bool) -> Option<Body<'a>> {
+        let mut best: Option<Body<'a>> = None;
+        for b in bodies(self.program, &self.world) {
+            if b.state.held || !b.footprint_contains(x, y) || !filter(&b) {
+                continue;
+            }
+            if best.is_none_or(|c| b.top() > c.top()) {
+                best = Some(b);
+            }
+        }
+        best
+    }
+
+    fn pick(&mut self, step: u32, span: Span) -> Result<Event, ExecError> {
+        let err = |kind, message| ExecError {
+            step,
+            span,
+            message,
+            kind,
+        };
+        if let Some(h) = self.world.holding {
+            return Err(err(
+                ErrorKind::HandFull,
+                format!(
+                    "`pick()` at step {step} needs an empty hand, but it holds `{}`",
+                    self.name(h)
+                ),
+            ));
+        }
+        let ee = self.ee("pick", step, span)?;
+        let Some(o) = self.topmost(ee[0], ee[1], |_| true) else {
+            return Err(err(
+                ErrorKind::NothingToPick,
+                format!(
+                    "`pick()` at step {step} finds nothing under the end-effector at {}",
+                    xy(ee)
+                ),
+            ));
+        };
+        if !o.has("graspable") {
+            return Err(err(
+                ErrorKind::NotGraspable,
+                format!(
+                    "`pick()` at step {step} reaches `{}`, which is not `graspable`",
+                    o.name()
+                ),
+            ));
+        }
+        let enclosing = bodies(self.program, &self.world).find(|c| {
+            let [ix, iy, _] = c.interior();
+            c.id != o.id
+                && !c.state.held
+                && c.has("container")
+                && c.state.closed
+                && (o.x() - c.x()).abs() <= ix / 2.0
+                && (o.y() - c.y()).abs() <= iy / 2.0
+                && o.bottom() < c.top()
+        });
+        if let Some(c) = enclosing {
+            return Err(err(
+                ErrorKind::Enclosed,
+                format!(
+                    "`pick()` at step {step} cannot reach `{}`: it is inside `{}`, which is closed",
+                    o.name(),
+                    c.name()
+                ),
+            ));
+        }
+        let half = o.size()[2] / 2.0;
+        if let Some(s) = self.world.object_mut(o.id) {
+            s.held = true;
+            s.position = [ee[0], ee[1], ee[2] - half];
+        }
+        self.world.holding = Some(o.id);
+        Ok(Event::Pick { object: o.id })
+    }
+
+    fn place(&mut self, step: u32, span: Span) -> Result<Event, ExecError> {
+        let err = |kind, message| ExecError {
+            step,
+            span,
+            message,
+            kind,
+        };
+        let Some(hid) = self.world.holding else {
+            return Err(err(
+                ErrorKind::HandEmpty,
+                format!("`place()` at step {step} has nothing to place: the hand is empty"),
+            ));
+        };
+        let ee = self.ee("place", step, span)?;
+        let h = self.body(hid, step, span)?;
+        let [tx, ty] = [ee[0], ee[1]];
+        let [hx, hy, hz] = h.size();
+        // The table top is the support to beat; an object must be strictly
+        // higher (ties between objects: the lowest index).
+        let mut best: Option<(f64, Body<'a>, bool)> = None;
+        // Over a container that `h` fits, `h` may pile on anything already
+        // in it (a bin of vegetables), stackable or not.
+        let mut in_bin = false;
+        for o in bodies(self.program, &self.world) {
+            if o.state.held {
+                continue;
+            }
+            let [sx, sy, sz] = o.size();
+            let (dx, dy) = ((tx - o.x()).abs(), (ty - o.y()).abs());
+            if !(dx < (hx + sx) / 2.0 - OVERLAP_EPS && dy < (hy + sy) / 2.0 - OVERLAP_EPS) {
+                continue;
+            }
+            let [ix, iy, iz] = o.interior();
+            let floor = o.has("container")
+                && dx <= (ix - hx) / 2.0 + FIT_SLACK
+                && dy <= (iy - hy) / 2.0 + FIT_SLACK;
+            in_bin |= floor;
+            let surface = if floor {
+                o.bottom() + (sz - iz)
+            } else {
+                o.top()
+            };
+            if surface > best.map_or(0.0, |(s, _, _)| s) {
+                best = Some((surface, o, floor));
+            }
+        }
+        let (support_z, support) = match best {
+            None => (0.0, Support::Table),
+            Some((s, o, true)) => {
+                if o.state.closed {
+                    return Err(err(
+                        ErrorKind::ClosedContainer,
+                        format!(
+                            "`place()` at step {step} puts `{}` into `{}`, which is closed",
+                            h.name(),
+                            o.name()
+                        ),
+                    ));
+                }
+                (s, Support::Into(o.id))
+            }
+            Some((s, o, false)) => {
+                if !o.has("stackable") && !in_bin {
+                    return Err(err(
+                        ErrorKind::CannotCarry,
+                        format!(
+                            "`place()` at step {step} puts `{}` on `{}`, which cannot carry it (it is not `stackable`)",
+                            h.name(),
+                            o.name()
+                        ),
+                    ));
+                }
+                (s, Support::On(o.id))
+            }
+        };
+        let position = [tx, ty, support_z + hz / 2.0];
+        if let Some(s) = self.world.object_mut(hid) {
+            s.held = false;
+            s.position = position;
+        }
+        self.world.holding = None;
+        Ok(Event::Place {
+            object: hid,
+            support,
+            position,
+        })
+    }
+
+    fn open_close(&mut self, open: bool, step: u32, span: Span) -> Result<Event, ExecError> {
+        let what = if open { "open" } else { "close" };
+        let err = |kind, message| ExecError {
+            step,
+            span,
+            message,
+            kind,
+        };
+        if let Some(h) = self.world.holding {
+            return Err(err(
+                ErrorKind::HandNotEmpty,
+                format!(
+                    "`{what}()` at step {step} needs an empty hand, but it holds `{}`",
+                    self.name(h)
+                ),
+            ));
+        }
+        let ee = self.ee(what, step, span)?;
+        let Some(o) = self.topmost(ee[0], ee[1], |b| b.has("openable")) else {
+            return Err(err(
+                ErrorKind::NothingToOpen,
+                format!(
+                    "`{what}()` at step {step} finds nothing openable under the end-effector at {}",
+                    xy(ee)
+                ),
+            ));
+        };
+        if o.state.closed != open {
+            let (kind, state) = if open {
+                (ErrorKind::AlreadyOpen, "open")
+            } else {
+                (ErrorKind::AlreadyClosed, "closed")
+            };
+            return Err(err(
+                kind,
+                format!(
+                    "`{what}()` at step {step} finds `{}` already {state}",
+                    o.name()
+                ),
+            ));
+        }
+        if let Some(s) = self.world.object_mut(o.id) {
+            s.closed = !open;
+        }
+        Ok(if open {
+            Event::Open { object: o.id }
+        } else {
+            Event::Close { object: o.id }
+        })
+    }
+}

@@ -1,0 +1,304 @@
+//! The symbolic executor: the reference semantics of grasp.
+//!
+//! [`run`] executes the code steps of a checked [`Program`] in order over a
+//! concrete [`World`], deterministically, and returns a [`Trace`] of what
+//! every operation did, or an [`ExecFailure`] with the trace up to the
+//! failing step and an [`ExecError`] naming the code step and the span of the
+//! operation (boxed: a failure carries a whole trace). The z3 verifier encodes exactly these semantics; a
+//! counterexample it finds must fail here too ([`run_from`] replays one from
+//! any world).
+//!
+//! # The world
+//!
+//! Frame: the robot's base frame, in metres; x away from the robot, y to its
+//! left, z up; the table top is z = 0. An object's position is the centre of
+//! its bounding box, `size` its extent along x, y and z. For an object o:
+//! `top(o) = z(o) + size_z(o)/2`, `bottom(o) = z(o) − size_z(o)/2`,
+//! `interior_*(o)` is the declared interior, or the size when there is none.
+//! The footprint of o is the rectangle |x − x(o)| ≤ size_x(o)/2,
+//! |y − y(o)| ≤ size_y(o)/2. [`World::initial`] puts every object at its
+//! `at` (an object without one is an error naming it, at its span), with the
+//! declared open/closed state, the hand empty and the end-effector (ee)
+//! unset.
+//!
+//! # Primitive semantics
+//!
+//! * `getpos(o)` = the grasp point: (x(o), y(o), top(o)).
+//!   `getpos(o, rel)` = the relation's `target` evaluated with the reference
+//!   parameter (the second) bound to o. The first parameter is unbound in
+//!   `target`; if the target mentions it, that is an error. Positions are
+//!   read from the current world (a held object's position follows the
+//!   gripper).
+//! * `moveto(p)`: ee := p. If the program's scene has a `workspace` and p is
+//!   outside it (any coordinate below the lower or above the upper corner;
+//!   the bounds themselves are inside) → error.
+//! * `pick()`: error if the hand holds something, or ee is unset.
+//!   Candidates: objects not held whose footprint contains ee's (x, y):
+//!   |ee.x − x(o)| ≤ size_x(o)/2 and |ee.y − y(o)| ≤ size_y(o)/2 (z is
+//!   ignored: the gripper descends vertically). None → error "nothing to
+//!   pick at (x, y)". Take the topmost candidate (largest top; ties → lowest
+//!   object index). Error if it is not `graspable`, or if it lies inside a
+//!   closed container c (c ≠ o, not held, flag `container`, closed, o's
+//!   footprint centre within c's interior footprint — |x(o) − x(c)| ≤
+//!   interior_x(c)/2 and the same in y — and bottom(o) < top(c)). Otherwise
+//!   it becomes held; the held object hangs under the gripper: its position
+//!   := (ee.x, ee.y, ee.z − size_z/2) and it follows every later `moveto`.
+//! * `place()`: error if nothing is held or ee is unset. Target t = (ee.x,
+//!   ee.y). Support candidates: non-held objects o whose footprint overlaps
+//!   the held object h's footprint centred at t: |t.x − x(o)| <
+//!   (size_x(h) + size_x(o))/2 and the same for y (strictly: boxes that
+//!   touch do not overlap, as in the stdlib's `on_top_of`). For each candidate
+//!   its surface = if o has flag `container` and h fits its interior there
+//!   (|t.x − x(o)| ≤ (interior_x(o) − size_x(h))/2 + 0.005 and the same in
+//!   y) then the floor bottom(o) + (size_z(o) − interior_z(o)) ("the
+//!   container-floor case") else top(o). support = max(0 (the table top),
+//!   all surfaces); on a tie the table wins over an object, and an object of
+//!   lower index over one of higher index. h's new position = (t.x, t.y,
+//!   support + size_z(h)/2); h is no longer held. Errors: the object giving
+//!   the max surface (if any) is not `stackable`, it is not the
+//!   container-floor case, and `h` is not over a container it fits (inside
+//!   one, objects pile on whatever is already there) ("cannot carry"), or it is the container-floor case
+//!   and the container is closed ("into a closed container"). Every place
+//!   records which object it landed on ([`Support`]: the one giving the max
+//!   surface, or the table), so the verifier can warn when a placement lands
+//!   on an object the plan did not name ([`Trace::placements`]).
+//! * `open()` / `close()`: error if holding something or ee is unset.
+//!   Candidates: non-held objects with flag `openable` whose footprint
+//!   contains ee's (x, y); the topmost (ties → lowest index); none → error;
+//!   `open` on an already open one or `close` on a closed one → error; else
+//!   flip `closed`.
+//! * Any other primitive (user-declared, e.g. `wipe()`): no state change; it
+//!   is recorded in the trace. A position it returns is opaque: a `moveto`
+//!   to it is an error.
+//!
+//! Every check happens before any change: a failing operation leaves the
+//! world as it was.
+//!
+//! # Formulas
+//!
+//! [`eval_bool`] / [`eval_num`] evaluate the formula language concretely:
+//! the intrinsics x/y/z/size_*/interior_*/top/bottom/abs/min/max;
+//! `holding(o)` and `closed(o)` read the world; kind flags (`stackable(o)`)
+//! read the object's flags; a relation (by name or alias) is its `holds`
+//! with the first parameter bound to the first argument and the second to
+//! the second — and false when either object is held (a held object is in no
+//! relation); defined predicates evaluate their definition (nesting of
+//! predicates and relations is limited to [`MAX_DEPTH`] = 64 levels, deeper
+//! is an error); quantifiers range over all objects, held ones included (or
+//! over the objects of a kind, `forall c: box.`); variables of type relation
+//! can be called as predicates (`r(o, ref)`). A predicate without a
+//! definition other than `holding` and `closed` has no value: an error.
+//!
+//! # Derived state
+//!
+//! [`facts`] lists what holds in a world in the user's terms, sorted;
+//! [`final_state_json`] is the stable JSON form of a world; [`render_trace`]
+//! the readable trace.
+
+mod error;
+mod eval;
+mod machine;
+mod state;
+mod trace;
+
+pub use error::{ErrorKind, ExecError, ExecFailure};
+pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
+pub use machine::{FIT_SLACK, OVERLAP_EPS};
+pub use state::{ObjectState, World};
+pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
+
+use eval::{Evaluator, Scratch};
+use grasp_compiler::ir::{ObjectId, Program};
+use machine::Machine;
+use serde_json::{json, Map, Value as Json};
+use std::fmt::Write as _;
+
+/// Run every code step of `program` from its initial world.
+pub fn run(program: &Program) -> Result<Trace, Box<ExecFailure>> {
+    match World::initial(program) {
+        Ok(world) => run_from(program, world),
+        Err(error) => {
+            // The world as far as the scene gives it (objects without a
+            // position at the origin), so the failure still has one.
+            let world = World {
+                objects: program
+                    .objects
+                    .iter()
+                    .map(|o| ObjectState {
+                        position: o.at.unwrap_or([0.0; 3]),
+                        closed: o.closed,
+                        held: false,
+                    })
+                    .collect(),
+                ee: None,
+                holding: None,
+            };
+            Err(Box::new(ExecFailure {
+                trace: Trace {
+                    steps: Vec::new(),
+                    final_world: world,
+                },
+                failed_step: None,
+                error,
+            }))
+        }
+    }
+}
+
+/// Run every code step of `program` from `world` (which must have one
+/// state per object of the program).
+pub fn run_from(program: &Program, world: World) -> Result<Trace, Box<ExecFailure>> {
+    let mut m = Machine::new(program, world);
+    let mut steps = Vec::with_capacity(program.code.len());
+    for step in &program.code {
+        let mut ops = Vec::with_capacity(step.ops.len());
+        for op in &step.ops {
+            match m.exec(op, step.number) {
+                Ok(event) => ops.push(OpTrace {
+                    span: op.span(),
+                    event,
+                }),
+                Err(error) => {
+                    let failed = StepTrace {
+                        number: step.number,
+                        span: step.span,
+                        ops,
+                        world_after: m.world.clone(),
+                    };
+                    return Err(Box::new(ExecFailure {
+                        trace: Trace {
+                            steps,
+                            final_world: m.world,
+                        },
+                        failed_step: Some(failed),
+                        error,
+                    }));
+                }
+            }
+        }
+        steps.push(StepTrace {
+            number: step.number,
+            span: step.span,
+            ops,
+            world_after: m.world.clone(),
+        });
+    }
+    Ok(Trace {
+        steps,
+        final_world: m.world,
+    })
+}
+
+/// The facts of `world`, sorted: every relation (canonical names, not
+/// aliases) for every ordered pair of distinct non-held objects where it
+/// holds — `on_top_of(red cylinder, blue hexagonalprism)`, with the objects'
+/// names as the source writes them — and the true `holding(x)` and
+/// `closed(x)`. A relation without `holds:`, or whose `holds:` cannot be
+/// evaluated, contributes no fact.
+pub fn facts(program: &Program, world: &World) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut scratch = Scratch::default();
+    let mut ev = Evaluator::new(program, world, &mut scratch);
+    let n = program.objects.len().min(world.objects.len());
+    for (name, rel) in &program.env.relations {
+        if rel.holds.is_none() {
+            continue;
+        }
+        for a in (0..n).map(ObjectId).filter(|a| !world.is_held(*a)) {
+            for b in (0..n)
+                .map(ObjectId)
+                .filter(|b| *b != a && !world.is_held(*b))
+            {
+                if ev.relation(name, a, b, rel.span).unwrap_or(false) {
+                    out.push(format!(
+                        "{name}({}, {})",
+                        program.object_name(a),
+                        program.object_name(b)
+                    ));
+                }
+            }
+        }
+    }
+    if let Some(h) = world.holding {
+        out.push(format!("holding({})", program.object_name(h)));
+    }
+    for (i, s) in world.objects.iter().enumerate().take(n) {
+        if s.closed {
+            out.push(format!("closed({})", program.object_name(ObjectId(i))));
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Rounded to 1e-6 (and −0 made 0), so the output is stable.
+fn round6(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6 + 0.0
+}
+
+/// `{"facts": [..], "objects": {name: {"position": [x, y, z], "open":
+/// bool|null}}, "holding": name|null}`; `open` is null for objects that are
+/// not openable, positions are rounded to 1e-6.
+pub fn final_state_json(program: &Program, world: &World) -> Json {
+    let mut objects = Map::new();
+    for (o, s) in program.objects.iter().zip(&world.objects) {
+        let open = if o.flags.contains("openable") {
+            Json::Bool(!s.closed)
+        } else {
+            Json::Null
+        };
+        objects.insert(
+            o.name.clone(),
+            json!({
+                "position": s.position.map(round6),
+                "open": open,
+            }),
+        );
+    }
+    json!({
+        "facts": facts(program, world),
+        "objects": objects,
+        "holding": world.holding.map(|h| program.object_name(h)),
+    })
+}
+
+fn render_facts(out: &mut String, program: &Program, world: &World) {
+    let fs = facts(program, world);
+    if fs.is_empty() {
+        out.push_str("    (no facts)\n");
+    }
+    for f in fs {
+        let _ = writeln!(out, "    {f}");
+    }
+}
+
+/// The trace step by step ("step 1: pick `green cuboid`" with its
+/// operations indented), then the facts of the final state.
+pub fn render_trace(program: &Program, trace: &Trace) -> String {
+    let mut out = String::new();
+    for s in &trace.steps {
+        trace::render_step(&mut out, program, s);
+    }
+    out.push_str("final state:\n");
+    render_facts(&mut out, program, &trace.final_world);
+    out
+}
+
+/// The completed steps, the operations of the failing step that ran, the
+/// error, and the facts of the world when it happened.
+pub fn render_failure(program: &Program, failure: &ExecFailure) -> String {
+    let mut out = String::new();
+    for s in &failure.trace.steps {
+        trace::render_step(&mut out, program, s);
+    }
+    if let Some(s) = &failure.failed_step {
+        let _ = writeln!(out, "step {}: failed", s.number);
+        for op in &s.ops {
+            let _ = writeln!(out, "    {}", op.describe(program));
+        }
+    }
+    let _ = writeln!(out, "error: {}", failure.error.message);
+    out.push_str("state at the error:\n");
+    render_facts(&mut out, program, &failure.trace.final_world);
+    out
+}

@@ -1,0 +1,215 @@
+//! What a run did: one [`StepTrace`] per code step, one [`OpTrace`] per
+//! operation, in words on demand ([`OpTrace::describe`]).
+
+use super::state::World;
+use grasp_compiler::ir::{ObjectId, Program, Reg};
+use grasp_compiler::source::Span;
+use std::fmt::Write as _;
+
+/// Where a placed object came to rest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Support {
+    /// On the table top (z = 0).
+    Table,
+    /// On the top face of this object.
+    On(ObjectId),
+    /// On the floor of this container.
+    Into(ObjectId),
+}
+
+impl Support {
+    /// The object the placement landed on or in, if any.
+    pub fn object(self) -> Option<ObjectId> {
+        match self {
+            Support::Table => None,
+            Support::On(o) | Support::Into(o) => Some(o),
+        }
+    }
+}
+
+/// What one operation did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// `dst = getpos(object)` or `dst = getpos(object, relation)`.
+    Getpos {
+        dst: Reg,
+        object: ObjectId,
+        relation: Option<String>,
+        pos: [f64; 3],
+    },
+    /// The end-effector moved to `pos`, carrying `carrying`.
+    Moveto {
+        pos: [f64; 3],
+        carrying: Option<ObjectId>,
+    },
+    Pick {
+        object: ObjectId,
+    },
+    /// `object` came to rest at `position` (its centre) on `support`.
+    Place {
+        object: ObjectId,
+        support: Support,
+        position: [f64; 3],
+    },
+    Open {
+        object: ObjectId,
+    },
+    Close {
+        object: ObjectId,
+    },
+    /// A primitive without semantics here (`wipe()`): no state change.
+    Other {
+        primitive: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpTrace {
+    /// The span of the operation in the source.
+    pub span: Span,
+    pub event: Event,
+}
+
+fn p3(p: [f64; 3]) -> String {
+    format!("({:.4}, {:.4}, {:.4})", p[0], p[1], p[2])
+}
+
+impl OpTrace {
+    /// The operation in words: "moveto (0.4000, 0.0000, 0.0600)",
+    /// "pick grasps `green cuboid`", "place puts `red cylinder` on `blue
+    /// hexagonalprism` at (…)".
+    pub fn describe(&self, program: &Program) -> String {
+        let name = |o: ObjectId| program.object_name(o);
+        match &self.event {
+            Event::Getpos {
+                dst: _,
+                object,
+                relation,
+                pos,
+            } => match relation {
+                Some(r) => format!("getpos `{}` `{r}` = {}", name(*object), p3(*pos)),
+                None => format!("getpos `{}` = {}", name(*object), p3(*pos)),
+            },
+            Event::Moveto { pos, carrying } => match carrying {
+                Some(o) => format!("moveto {} carrying `{}`", p3(*pos), name(*o)),
+                None => format!("moveto {}", p3(*pos)),
+            },
+            Event::Pick { object } => format!("pick grasps `{}`", name(*object)),
+            Event::Place {
+                object,
+                support,
+                position,
+            } => {
+                let on = match support {
+                    Support::Table => "on the table".to_string(),
+                    Support::On(o) => format!("on `{}`", name(*o)),
+                    Support::Into(o) => format!("into `{}`", name(*o)),
+                };
+                format!("place puts `{}` {on} at {}", name(*object), p3(*position))
+            }
+            Event::Open { object } => format!("open opens `{}`", name(*object)),
+            Event::Close { object } => format!("close closes `{}`", name(*object)),
+            Event::Other { primitive } => format!("{primitive}() changes nothing"),
+        }
+    }
+
+    /// The short form of a state-changing operation, for a step's headline
+    /// ("pick `green cuboid`"); `None` for `getpos` and `moveto`.
+    pub fn headline(&self, program: &Program) -> Option<String> {
+        let name = |o: ObjectId| program.object_name(o);
+        Some(match &self.event {
+            Event::Getpos { .. } | Event::Moveto { .. } => return None,
+            Event::Pick { object } => format!("pick `{}`", name(*object)),
+            Event::Place {
+                object, support, ..
+            } => match support {
+                Support::Table => format!("place `{}` on the table", name(*object)),
+                Support::On(o) => format!("place `{}` on `{}`", name(*object), name(*o)),
+                Support::Into(o) => format!("place `{}` into `{}`", name(*object), name(*o)),
+            },
+            Event::Open { object } => format!("open `{}`", name(*object)),
+            Event::Close { object } => format!("close `{}`", name(*object)),
+            Event::Other { primitive } => format!("{primitive}()"),
+        })
+    }
+}
+
+/// One code step: its operations and the world after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepTrace {
+    pub number: u32,
+    pub span: Span,
+    pub ops: Vec<OpTrace>,
+    pub world_after: World,
+}
+
+impl StepTrace {
+    /// "pick `green cuboid`", "place `x` on `y`", joined with ", then "; or
+    /// "move" / "nothing" for a step without a state-changing operation.
+    pub fn headline(&self, program: &Program) -> String {
+        let mut out = String::new();
+        for h in self.ops.iter().filter_map(|o| o.headline(program)) {
+            if !out.is_empty() {
+                out.push_str(", then ");
+            }
+            out.push_str(&h);
+        }
+        if out.is_empty() {
+            let moves = self
+                .ops
+                .iter()
+                .any(|o| matches!(o.event, Event::Moveto { .. }));
+            out.push_str(if moves { "move" } else { "nothing" });
+        }
+        out
+    }
+}
+
+/// A placement: the code step, the object placed and where it landed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub step: u32,
+    pub object: ObjectId,
+    pub support: Support,
+    pub position: [f64; 3],
+}
+
+/// A complete run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    pub steps: Vec<StepTrace>,
+    pub final_world: World,
+}
+
+impl Trace {
+    /// Every `place()` of the run, in order, with what it landed on.
+    pub fn placements(&self) -> impl Iterator<Item = Placement> + '_ {
+        self.steps.iter().flat_map(|s| {
+            s.ops.iter().filter_map(move |o| match o.event {
+                Event::Place {
+                    object,
+                    support,
+                    position,
+                } => Some(Placement {
+                    step: s.number,
+                    object,
+                    support,
+                    position,
+                }),
+                _ => None,
+            })
+        })
+    }
+
+    /// The step trace of code step `number`.
+    pub fn step(&self, number: u32) -> Option<&StepTrace> {
+        self.steps.iter().find(|s| s.number == number)
+    }
+}
+
+pub(crate) fn render_step(out: &mut String, program: &Program, step: &StepTrace) {
+    let _ = writeln!(out, "step {}: {}", step.number, step.headline(program));
+    for op in &step.ops {
+        let _ = writeln!(out, "    {}", op.describe(program));
+    }
+}
