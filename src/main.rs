@@ -20,6 +20,7 @@ macro_rules! outln {
 }
 
 mod bench;
+mod eval;
 mod input;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -135,6 +136,9 @@ enum Command {
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
     },
+    /// Score a policy's trajectories and actions against a reference (D_DTW, TCP-PI, TCP-VI, action similarity).
+    #[command(subcommand)]
+    Eval(eval::EvalCommand),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -225,6 +229,7 @@ fn run(cli: Cli) -> ExitCode {
             no_verify,
             from,
         } => bench::run(&file, iterations, from.map(Into::into), !no_verify),
+        Command::Eval(c) => eval::run(c),
     }
 }
 

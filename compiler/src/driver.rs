@@ -71,6 +71,35 @@ impl Output {
 
 /// The parsed stdlib, shared by every session (their file ids are the same
 /// in every session: the stdlib is always added first).
+/// The environment of the stdlib modules a file uses, built once per set of
+/// modules (there are four) and cloned for each compilation.
+/// Environments built from the stdlib, by the set of modules used.
+type EnvCache = std::sync::Mutex<Vec<(Vec<Module>, EnvBuilder)>>;
+
+fn stdlib_env(used: &[Module]) -> EnvBuilder {
+    use std::sync::Mutex;
+    static CACHE: OnceLock<EnvCache> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    if let Ok(c) = cache.lock() {
+        if let Some((_, b)) = c.iter().find(|(m, _)| m.as_slice() == used) {
+            return b.clone();
+        }
+    }
+    let mut builder = EnvBuilder::new();
+    for (module, std_parsed) in stdlib() {
+        if used.contains(module) {
+            builder
+                .diagnostics
+                .extend(std_parsed.diagnostics.iter().cloned());
+            builder.add_items(&std_parsed.file.items, *module);
+        }
+    }
+    if let Ok(mut c) = cache.lock() {
+        c.push((used.to_vec(), builder.clone()));
+    }
+    builder
+}
+
 fn stdlib() -> &'static [(Module, Parsed)] {
     static STD: OnceLock<Vec<(Module, Parsed)>> = OnceLock::new();
     STD.get_or_init(|| {
@@ -193,8 +222,11 @@ impl Session {
     }
 
     fn check_parsed_with(&self, parsed: Parsed, strict: bool) -> Output {
+        self.check_parsed_opts(parsed, strict, false)
+    }
+
+    fn check_parsed_opts(&self, parsed: Parsed, strict: bool, check_stdlib: bool) -> Output {
         let mut diagnostics = parsed.diagnostics.clone();
-        let mut builder = EnvBuilder::new();
         let mut used: Vec<Module> = Vec::new();
         for item in &parsed.file.items {
             let Item::Use(u) = item else { continue };
@@ -223,18 +255,14 @@ impl Session {
             }
         }
         used.sort();
-        for (module, std_parsed) in stdlib() {
-            if used.contains(module) {
-                diagnostics.extend(std_parsed.diagnostics.iter().cloned());
-                builder.add_items(&std_parsed.file.items, *module);
-            }
-        }
+        let mut builder = stdlib_env(&used);
         builder.add_items(&parsed.file.items, Module::User);
         let (env, env_diags) = builder.finish();
         diagnostics.extend(env_diags);
         let opts = CheckOptions {
             had_syntax_errors: parsed.has_errors(),
             strict,
+            check_stdlib,
         };
         let (program, check_diags) = check_items(env, &parsed.file.items, opts);
         diagnostics.extend(check_diags);
@@ -254,7 +282,8 @@ impl Session {
 pub fn stdlib_diagnostics() -> Vec<Diagnostic> {
     let mut s = Session::new();
     let f = s.add_file("<stdlib check>", "use std::tabletop\nuse std::video2demo\n");
-    s.compile(f, InputFormat::Grasp).diagnostics
+    let parsed = s.parse(f, InputFormat::Grasp);
+    s.check_parsed_opts(parsed, false, true).diagnostics
 }
 
 /// A span covering a whole file, for diagnostics about the file itself.

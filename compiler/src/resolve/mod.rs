@@ -12,6 +12,7 @@ use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::source::Span;
 use crate::syntax::ast::{self, Expr, Item, Value};
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 
 /// The embedded standard library: module path and source.
 pub const STDLIB: &[(&str, &str)] = &[
@@ -165,15 +166,20 @@ pub const INTRINSICS: &[(&str, &[Ty], Ty)] = &[
 pub struct Env {
     pub modules: BTreeSet<String>,
     pub kinds: BTreeMap<String, KindInfo>,
-    pub relations: BTreeMap<String, RelationInfo>,
+    // Declarations are shared (`Arc`): an environment is cloned for every
+    // compilation from the cached stdlib one.
+    pub relations: BTreeMap<String, Arc<RelationInfo>>,
     /// Alias (`top`) → canonical relation name (`on_top_of`); every
     /// canonical name maps to itself.
     pub relation_names: BTreeMap<String, String>,
-    pub actions: Vec<ActionInfo>,
+    pub actions: Vec<Arc<ActionInfo>>,
     /// Keyed by name and arity (`getpos` has two forms).
-    pub primitives: BTreeMap<(String, usize), PrimitiveInfo>,
-    pub predicates: BTreeMap<String, PredicateInfo>,
-    pub axioms: Vec<AxiomInfo>,
+    pub primitives: BTreeMap<(String, usize), Arc<PrimitiveInfo>>,
+    pub predicates: BTreeMap<String, Arc<PredicateInfo>>,
+    pub axioms: Vec<Arc<AxiomInfo>>,
+    /// Every flag any kind declares (each is a predicate over objects);
+    /// filled by [`EnvBuilder::finish`].
+    pub flag_set: BTreeSet<String>,
 }
 
 /// Which actions a lookup may see.
@@ -188,6 +194,7 @@ impl Env {
         self.relation_names
             .get(name)
             .and_then(|c| self.relations.get(c))
+            .map(|r| &**r)
     }
 
     /// Canonical name of a relation or alias.
@@ -201,6 +208,7 @@ impl Env {
             .filter(|a| a.name == name && visible(space, a.module))
             // The user's own declaration wins over the library's.
             .max_by_key(|a| a.module == Module::User)
+            .map(|a| &**a)
     }
 
     pub fn action_names(&self, space: ActionSpace) -> Vec<&str> {
@@ -244,11 +252,12 @@ impl Env {
     }
 
     /// Every flag any kind declares: each is a predicate over objects.
-    pub fn flags(&self) -> BTreeSet<&str> {
-        self.kinds
-            .values()
-            .flat_map(|k| k.flags.iter().map(String::as_str))
-            .collect()
+    pub fn flags(&self) -> impl Iterator<Item = &str> + '_ {
+        self.flag_set.iter().map(String::as_str)
+    }
+
+    pub fn is_flag(&self, name: &str) -> bool {
+        self.flag_set.contains(name)
     }
 }
 
@@ -271,6 +280,7 @@ fn visible(space: ActionSpace, module: Module) -> bool {
 
 /// Builds an [`Env`] from declarations, reporting duplicates and malformed
 /// declarations.
+#[derive(Clone)]
 pub struct EnvBuilder {
     pub env: Env,
     pub diagnostics: Vec<Diagnostic>,
@@ -330,6 +340,12 @@ impl EnvBuilder {
 
     /// Report kind cycles and unknown parents; call after all items.
     pub fn finish(mut self) -> (Env, Vec<Diagnostic>) {
+        self.env.flag_set = self
+            .env
+            .kinds
+            .values()
+            .flat_map(|k| k.flags.iter().cloned())
+            .collect();
         let kinds: Vec<KindInfo> = self.env.kinds.values().cloned().collect();
         for k in &kinds {
             if let Some(p) = &k.parent {
@@ -577,7 +593,7 @@ impl EnvBuilder {
             span: r.name.span,
             module,
         };
-        self.env.relations.insert(info.name.clone(), info);
+        self.env.relations.insert(info.name.clone(), Arc::new(info));
     }
 
     fn add_action(&mut self, a: &ast::ActionDecl, module: Module) {
@@ -591,14 +607,14 @@ impl EnvBuilder {
         }
         let params = self.params(&a.params);
         let mut c = self.clauses(&a.clauses, &[("pre", false), ("effect", false)], "actions");
-        self.env.actions.push(ActionInfo {
+        self.env.actions.push(Arc::new(ActionInfo {
             name: a.name.name.clone(),
             params,
             pre: c.remove("pre").unwrap_or_default(),
             effect: c.remove("effect").unwrap_or_default(),
             span: a.name.span,
             module,
-        });
+        }));
     }
 
     fn add_primitive(&mut self, p: &ast::PrimitiveDecl, module: Module) {
@@ -632,7 +648,7 @@ impl EnvBuilder {
         );
         self.env.primitives.insert(
             (p.name.name.clone(), p.params.len()),
-            PrimitiveInfo {
+            Arc::new(PrimitiveInfo {
                 name: p.name.name.clone(),
                 params,
                 ret,
@@ -640,7 +656,7 @@ impl EnvBuilder {
                 effect: c.remove("effect").unwrap_or_default(),
                 span: p.name.span,
                 module,
-            },
+            }),
         );
     }
 
@@ -651,13 +667,13 @@ impl EnvBuilder {
         let params = self.params(&p.params);
         self.env.predicates.insert(
             p.name.name.clone(),
-            PredicateInfo {
+            Arc::new(PredicateInfo {
                 name: p.name.name.clone(),
                 params,
                 definition: p.definition.clone(),
                 span: p.name.span,
                 module,
-            },
+            }),
         );
     }
 
@@ -666,12 +682,12 @@ impl EnvBuilder {
             return;
         }
         let params = self.params(&a.params);
-        self.env.axioms.push(AxiomInfo {
+        self.env.axioms.push(Arc::new(AxiomInfo {
             name: a.name.name.clone(),
             params,
             body: a.body.clone(),
             span: a.name.span,
             module,
-        });
+        }));
     }
 }

@@ -67,8 +67,6 @@ pub fn parse(file: FileId, text: &str) -> Parsed {
         out.diagnostics.push(d);
         return out;
     }
-    // Detailed attempts let a syntax error name the punctuation it wanted.
-    pest::set_error_detail(true);
     let mut offset = skip_trivia(text, 0);
     if offset >= text.len() {
         out.diagnostics.push(
@@ -93,6 +91,7 @@ pub fn parse(file: FileId, text: &str) -> Parsed {
                 offset = skip_trivia(text, end.max(offset + 1));
             }
             Err(e) => {
+                let e = detailed_error(rest).unwrap_or(e);
                 let d = errors::syntax_error(file, offset, rest, &e);
                 let at = d.span.start as usize;
                 out.diagnostics.push(d);
@@ -104,6 +103,20 @@ pub fn parse(file: FileId, text: &str) -> Parsed {
         }
     }
     out
+}
+
+/// Parse an item that failed again, with pest's detailed attempt tracking,
+/// so the error can name the punctuation it wanted. Tracking costs time, so
+/// the first parse runs without it. The switch is process-wide and read when
+/// a parse starts: the lock keeps another thread's error parse from turning
+/// it off under this one (a parse that merely sees it on is only slower).
+fn detailed_error(rest: &str) -> Option<pest::error::Error<Rule>> {
+    static DETAIL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = DETAIL.lock().ok()?;
+    pest::set_error_detail(true);
+    let result = GraspParser::parse(Rule::one_item, rest);
+    pest::set_error_detail(false);
+    result.err()
 }
 
 /// Skip whitespace and `//` comments from `offset`.

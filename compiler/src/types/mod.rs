@@ -8,7 +8,7 @@
 use crate::codes::Code;
 use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::ir::{self, Arg, CallArg, ObjectId, Op, Reg};
-use crate::resolve::{ActionSpace, Env, EnvBuilder, ParamInfo, Ty, INTRINSICS};
+use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, ParamInfo, Ty, INTRINSICS};
 use crate::source::Span;
 use crate::syntax::ast::{self, name_key, BinOp, CodeExpr, Expr, Item, Stmt, UnOp, Value};
 use std::collections::{BTreeMap, BTreeSet};
@@ -21,6 +21,8 @@ pub struct CheckOptions {
     pub had_syntax_errors: bool,
     /// Predicates outside the declared vocabulary are errors in demos.
     pub strict: bool,
+    /// Check the stdlib's declarations too, not only the file's.
+    pub check_stdlib: bool,
 }
 
 pub struct Checker<'e> {
@@ -89,11 +91,11 @@ impl<'e> Checker<'e> {
 
     /// Check every formula of the environment: relations, actions,
     /// primitives, predicate definitions and axioms.
-    pub fn check_declarations(&mut self) {
+    /// `all`: the stdlib's declarations too (they are checked once, by a
+    /// test, not on every compilation).
+    pub fn check_declarations(&mut self, all: bool) {
         let env = self.env;
-        for k in env.kinds.values() {
-            let _ = k;
-        }
+        let mine = |m: Module| all || m == Module::User;
         let params_ok = |c: &mut Checker<'_>, ps: &[ParamInfo]| {
             for p in ps {
                 if let Ty::Object(Some(k)) = &p.ty {
@@ -114,7 +116,7 @@ impl<'e> Checker<'e> {
                 }
             }
         };
-        for r in env.relations.values() {
+        for r in env.relations.values().filter(|r| mine(r.module)) {
             params_ok(self, &r.params);
             let scope = scope_of(&r.params);
             if let Some(t) = &r.target {
@@ -141,27 +143,27 @@ impl<'e> Checker<'e> {
                 self.expect(e, &scope, &Ty::Bool);
             }
         }
-        for a in &env.actions {
+        for a in env.actions.iter().filter(|a| mine(a.module)) {
             params_ok(self, &a.params);
             let scope = scope_of(&a.params);
             for e in a.pre.iter().chain(&a.effect) {
                 self.expect(e, &scope, &Ty::Bool);
             }
         }
-        for p in env.primitives.values() {
+        for p in env.primitives.values().filter(|p| mine(p.module)) {
             params_ok(self, &p.params);
             let scope = scope_of(&p.params);
             for e in p.pre.iter().chain(&p.effect) {
                 self.expect(e, &scope, &Ty::Bool);
             }
         }
-        for p in env.predicates.values() {
+        for p in env.predicates.values().filter(|p| mine(p.module)) {
             params_ok(self, &p.params);
             if let Some(d) = &p.definition {
                 self.expect(d, &scope_of(&p.params), &Ty::Bool);
             }
         }
-        for a in &env.axioms {
+        for a in env.axioms.iter().filter(|a| mine(a.module)) {
             params_ok(self, &a.params);
             self.expect(&a.body, &scope_of(&a.params), &Ty::Bool);
         }
@@ -338,7 +340,7 @@ impl<'e> Checker<'e> {
             Some((p.params.iter().map(|p| p.ty.clone()).collect(), Ty::Bool))
         } else if env.relation(name).is_some() {
             Some((vec![Ty::Object(None), Ty::Object(None)], Ty::Bool))
-        } else if env.flags().contains(name) {
+        } else if env.is_flag(name) {
             Some((vec![Ty::Object(None)], Ty::Bool))
         } else {
             None
@@ -529,7 +531,7 @@ impl<'e> Checker<'e> {
                     state = Some(a.span);
                     obj.closed = s == "closed";
                 }
-                (flag, None) if env.flags().contains(flag) => {
+                (flag, None) if env.is_flag(flag) => {
                     obj.flags.insert(flag.to_string());
                 }
                 (name @ ("at" | "size" | "interior" | "color" | "mass"), _) => {
@@ -547,8 +549,7 @@ impl<'e> Checker<'e> {
                 (other, _) => {
                     let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
                     let mut cands: Vec<&str> = known.to_vec();
-                    let flags = env.flags();
-                    cands.extend(flags.iter().copied());
+                    cands.extend(env.flags());
                     let mut d = Diagnostic::new(
                         Code::BadAttribute,
                         a.name.span,
@@ -1226,7 +1227,7 @@ pub fn check_items(env: Env, items: &[Item], opts: CheckOptions) -> (ir::Program
     };
     let mut ck = Checker::new(&env);
     ck.strict = opts.strict;
-    ck.check_declarations();
+    ck.check_declarations(opts.check_stdlib);
     let scenes: Vec<&ast::Scene> = items
         .iter()
         .filter_map(|i| {

@@ -355,7 +355,7 @@ impl<'p> Ctx<'p> {
             }
             return self.enc_b(w, def, &inner, depth + 1);
         }
-        if self.p.env.flags().contains(name) {
+        if self.p.env.is_flag(name) {
             let o = self.arg_obj(args, 0, env)?;
             return Ok(t::bool_const(self.flag(o, name)));
         }
@@ -1157,7 +1157,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                             wanted,
                         ));
                     } else {
-                        let effect = effect_of(&ctx, step, &s, &run.world);
+                        let ideal_next = ctx.ideal(&s, step).ok();
+                        let effect = effect_of(&ctx, step, &s, &run.world, ideal_next.as_ref());
                         match effect {
                             Ok(effect) => {
                                 let no_failure =
@@ -1403,8 +1404,17 @@ fn primitive_mismatch(
 }
 
 /// The plan step's declared effect, on the code's world `c`, plus the frame:
-/// objects the step does not name stay where they were in `s`.
-fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, String> {
+/// objects the step does not name stay where they were in `s`, and a placed
+/// object rests at the height the plan's own placement gives it (`ideal`):
+/// code that reaches the relation by landing on something else leaves a
+/// state the next steps do not expect.
+fn effect_of(
+    ctx: &Ctx<'_>,
+    step: &PlanStep,
+    s: &World,
+    c: &World,
+    ideal: Option<&World>,
+) -> Result<B, String> {
     let n = ctx.n();
     let named: Vec<usize> = step
         .args
@@ -1436,6 +1446,9 @@ fn effect_of(ctx: &Ctx<'_>, step: &PlanStep, s: &World, c: &World) -> Result<B, 
                 parts.push(t::not(c.objs[q].held.clone()));
             }
             parts.push(ctx.relation(c, r, o, rf, 0)?);
+            if let Some(ideal) = ideal {
+                parts.push(t::eq(c.objs[o].z.clone(), ideal.objs[o].z.clone()));
+            }
         }
         "open" | "close" => {
             let o = named

@@ -220,7 +220,7 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
     cfg.set_timeout_msec(opts.timeout_ms);
     z3::with_z3_config(&cfg, || {
         // Everything grasp asks is linear real arithmetic without quantifiers.
-        let solver = z3::Solver::new_for_logic("QF_LRA").unwrap_or_else(z3::Solver::new);
+        let solver = z3::Solver::new_for_logic("QF_LRA").unwrap_or_default();
         // The second arithmetic solver is the faster one on these queries
         // (measured on the bundled 18-step example: about a third less).
         let mut params = z3::Params::new();
