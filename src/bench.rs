@@ -18,17 +18,17 @@ pub fn run(path: &Path, iterations: usize, from: Option<InputFormat>, verify: bo
     let (file, format) = match input::load(&mut session, path, from) {
         Ok(Loaded::Source { file, format }) => (file, format),
         Ok(Loaded::Diagnosed(d)) => {
-            eprintln!("error: {}", d.message);
+            errln!("error: {}", d.message);
             return ExitCode::from(1);
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             return ExitCode::from(2);
         }
     };
     let first = session.compile_with(file, format, opts);
     if first.has_errors() {
-        eprintln!(
+        errln!(
             "error: {} does not check; benchmark a file without errors",
             path.display()
         );

@@ -19,6 +19,35 @@ const MAX_INPUT: u64 = 256 << 20;
 
 #[derive(clap::Subcommand, Debug)]
 pub enum EvalCommand {
+    /// Score predicted programs against reference tasks: EMA, FSA and SMS (LongVIL).
+    ///
+    /// EMA: the code lines are equal in canonical form (LongVIL-compatible; spacing,
+    /// quotes and comments do not count, variable names do); EMA-IR: the lowered core
+    /// IR is equal (variable names do not count either). FSA: both programs run in the
+    /// symbolic executor from the reference's initial positions and end in the same
+    /// state (held object, open/closed, stacking and containment, positions within
+    /// 1 cm). SMS: the matching prefix of plan steps over the reference's length.
+    /// Rows per level (LongVIL's `level`, else 1–4 / 5–8 / 9–18 actions) and in total.
+    ///
+    /// --pred and --ref are two files (one task) or two directories of `.json` files
+    /// (matched by `id`, else by the reference's file name appearing in the
+    /// prediction's path). Predictions may be LongVIL task files or LongVIL
+    /// predictions (plans in English, code per step).
+    Programs {
+        /// The predicted program(s): a file or a directory.
+        #[arg(long, value_name = "PATH")]
+        pred: PathBuf,
+        /// The reference task(s): a file or a directory.
+        #[arg(long = "ref", value_name = "PATH")]
+        reference: PathBuf,
+        /// `json`: {"n", "ema", "ema_ir", "fsa", "sms", "levels": {…}}.
+        #[arg(long, value_enum, default_value_t = Format::Human)]
+        format: Format,
+        /// Per task, print the first deviating step (both versions) and why the
+        /// final states differ.
+        #[arg(long)]
+        explain: bool,
+    },
     /// Compare a predicted pose trajectory with a reference: D_DTW, TCP-PI and TCP-VI.
     ///
     /// D_DTW = sqrt(DTW/m), the dynamic-time-warping distance of the VLA
@@ -117,6 +146,12 @@ fn parse_weight(s: &str) -> Result<f64, String> {
 
 pub fn run(cmd: EvalCommand) -> ExitCode {
     let result = match cmd {
+        EvalCommand::Programs {
+            pred,
+            reference,
+            format,
+            explain,
+        } => return crate::eval_programs::run(&pred, &reference, format == Format::Json, explain),
         EvalCommand::Trajectory {
             pred,
             reference,
@@ -137,7 +172,7 @@ pub fn run(cmd: EvalCommand) -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {
             for m in &failure.messages {
-                eprintln!("error: {m}");
+                errln!("error: {m}");
             }
             ExitCode::from(failure.code)
         }

@@ -19,8 +19,17 @@ macro_rules! outln {
     }};
 }
 
+/// `eprintln!` that ignores a closed stderr instead of panicking.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 mod bench;
 mod eval;
+mod eval_programs;
 mod input;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -28,6 +37,9 @@ use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::verify::solver::SolverOptions;
+use grasp_compiler::import::prediction::{import_prediction, import_prediction_with_task, looks_like_prediction};
+use grasp_compiler::source::FileId;
+use grasp_compiler::syntax::Parsed;
 use grasp_compiler::{InputFormat, Output, Session};
 use input::Loaded;
 use std::io::{IsTerminal, Write};
@@ -80,6 +92,10 @@ enum Command {
         /// Make predicates outside the declared vocabulary errors in demos.
         #[arg(long)]
         strict: bool,
+        /// The LongVIL task file a prediction belongs to: its objects and
+        /// positions (a prediction alone gives only object names).
+        #[arg(long, value_name = "TASK")]
+        task: Option<PathBuf>,
     },
     /// Print files in canonical form; for a task JSON file, the grasp
     /// program it becomes.
@@ -93,6 +109,20 @@ enum Command {
         /// rewritten).
         #[arg(long)]
         write: bool,
+        #[arg(long, value_enum)]
+        from: Option<FromFormat>,
+        /// The task file of a LongVIL prediction.
+        #[arg(long, value_name = "TASK")]
+        task: Option<PathBuf>,
+    },
+    /// Print the grasp program an imported file (LongVIL task or
+    /// prediction) becomes, in canonical form: what a pipeline's snapshot
+    /// tests compare.
+    Import {
+        file: PathBuf,
+        /// The task file of a LongVIL prediction.
+        #[arg(long, value_name = "TASK")]
+        task: Option<PathBuf>,
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
     },
@@ -117,6 +147,9 @@ enum Command {
         unchecked: bool,
         #[arg(long, value_enum)]
         from: Option<FromFormat>,
+        /// The task file of a LongVIL prediction.
+        #[arg(long, value_name = "TASK")]
+        task: Option<PathBuf>,
     },
     /// Print the long explanation of a diagnostic code, with an example.
     Explain {
@@ -182,7 +215,7 @@ fn main() -> ExitCode {
     match worker.map(|h| h.join()) {
         Ok(Ok(code)) => code,
         _ => {
-            eprintln!("error: internal error (this is a bug in grasp; please report it with the input file)");
+            errln!("error: internal error (this is a bug in grasp; please report it with the input file)");
             ExitCode::from(101)
         }
     }
@@ -198,6 +231,7 @@ fn run(cli: Cli) -> ExitCode {
             timeout_ms,
             dump_smt,
             strict,
+            task,
         } => {
             let opts = CompileOptions {
                 verify: !no_verify,
@@ -207,14 +241,16 @@ fn run(cli: Cli) -> ExitCode {
                     dump_smt: dump_smt.is_some(),
                 },
             };
-            check(&files, format, from, opts, dump_smt.as_deref())
+            check(&files, format, from, opts, dump_smt.as_deref(), task.as_deref())
         }
         Command::Fmt {
             files,
             check,
             write,
             from,
-        } => fmt(&files, check, write, from),
+            task,
+        } => fmt(&files, check, write, from, task.as_deref()),
+        Command::Import { file, task, from } => fmt(&[file], false, false, from, task.as_deref()),
         Command::Explain { code } => explain(&code),
         Command::Run {
             file,
@@ -222,7 +258,8 @@ fn run(cli: Cli) -> ExitCode {
             format,
             unchecked,
             from,
-        } => run_program(&file, backend, format, unchecked, from),
+            task,
+        } => run_program(&file, backend, format, unchecked, from, task.as_deref()),
         Command::Bench {
             file,
             iterations,
@@ -281,21 +318,55 @@ fn summary(out: &Output) -> String {
     parts.join(", ")
 }
 
+/// Parse or import a loaded file: a LongVIL prediction (plans in English)
+/// is imported with its task, when one is given.
+fn parse_input(session: &Session, file: FileId, format: InputFormat, task: Option<FileId>) -> Parsed {
+    let text = session.sources.text(file);
+    if format == InputFormat::LongVil && looks_like_prediction(text) {
+        return match task {
+            Some(t) => import_prediction_with_task(file, text, t, session.sources.text(t)),
+            None => import_prediction(file, text, None),
+        };
+    }
+    session.parse(file, format)
+}
+
+/// Load the `--task` file into the session.
+fn load_task(session: &mut Session, task: Option<&std::path::Path>) -> Result<Option<FileId>, ExitCode> {
+    let Some(path) = task else { return Ok(None) };
+    match input::load(session, path, Some(InputFormat::LongVil)) {
+        Ok(Loaded::Source { file, .. }) => Ok(Some(file)),
+        Ok(Loaded::Diagnosed(d)) => {
+            emit(session, &[d], OutputFormat::Human);
+            Err(ExitCode::from(1))
+        }
+        Err(e) => {
+            errln!("error: {e}");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
 fn check(
     files: &[PathBuf],
     format: OutputFormat,
     from: Option<FromFormat>,
     opts: CompileOptions,
     dump_dir: Option<&std::path::Path>,
+    task: Option<&std::path::Path>,
 ) -> ExitCode {
     let mut session = Session::new();
+    let task = match load_task(&mut session, task) {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
     let mut any_error = false;
     let mut io_error = false;
     for path in files {
         let loaded = match input::load(&mut session, path, from.map(Into::into)) {
             Ok(l) => l,
             Err(e) => {
-                eprintln!("error: {e}");
+                errln!("error: {e}");
                 io_error = true;
                 continue;
             }
@@ -303,10 +374,10 @@ fn check(
         let (diags, out) = match loaded {
             Loaded::Diagnosed(d) => (vec![d], None),
             Loaded::Source { file, format: f } => {
-                let out = session.compile_with(file, f, opts);
+                let out = session.compile_parsed(parse_input(&session, file, f, task), opts);
                 if let Some(dir) = dump_dir {
                     if let Err(e) = dump_queries(dir, path, &out.smt2) {
-                        eprintln!("error: {e}");
+                        errln!("error: {e}");
                         io_error = true;
                     }
                 }
@@ -320,7 +391,7 @@ fn check(
         if format == OutputFormat::Human {
             let name = path.display();
             if errors > 0 {
-                eprintln!(
+                errln!(
                     "{name}: {}{}",
                     plural(errors, "error"),
                     if warnings > 0 {
@@ -372,8 +443,12 @@ fn exit_code(any_error: bool, io_error: bool) -> ExitCode {
     }
 }
 
-fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) -> ExitCode {
+fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>, task: Option<&std::path::Path>) -> ExitCode {
     let mut session = Session::new();
+    let task = match load_task(&mut session, task) {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
     let mut any_error = false;
     let mut io_error = false;
     let mut not_canonical = Vec::new();
@@ -386,12 +461,12 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
                 continue;
             }
             Err(e) => {
-                eprintln!("error: {e}");
+                errln!("error: {e}");
                 io_error = true;
                 continue;
             }
         };
-        let parsed = session.parse(file, format);
+        let parsed = parse_input(&session, file, format, task);
         if parsed.has_errors() {
             let errors: Vec<Diagnostic> = parsed
                 .diagnostics
@@ -400,7 +475,7 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
                 .cloned()
                 .collect();
             emit(&session, &errors, OutputFormat::Human);
-            eprintln!(
+            errln!(
                 "{}: not formatted: {}",
                 path.display(),
                 plural(errors.len(), "syntax error")
@@ -420,14 +495,14 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
             }
         } else if write {
             if format != InputFormat::Grasp {
-                eprintln!(
+                errln!(
                     "error: {} is not grasp source; `fmt --write` rewrites only .grasp files",
                     path.display()
                 );
                 io_error = true;
             } else if text != original {
                 if let Err(e) = std::fs::write(path, &text) {
-                    eprintln!("error: cannot write `{}`: {e}", path.display());
+                    errln!("error: cannot write `{}`: {e}", path.display());
                     io_error = true;
                 }
             }
@@ -436,7 +511,11 @@ fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>) ->
         }
     }
     for p in &not_canonical {
-        eprintln!("{p}: not in canonical form (run `grasp fmt --write {p}`)");
+        if p.ends_with(".grasp") {
+            errln!("{p}: not in canonical form (run `grasp fmt --write {p}`)");
+        } else {
+            errln!("{p}: not grasp source; `grasp import {p}` prints the grasp program it becomes");
+        }
     }
     exit_code(any_error || !not_canonical.is_empty(), io_error)
 }
@@ -447,9 +526,14 @@ fn run_program(
     format: OutputFormat,
     unchecked: bool,
     from: Option<FromFormat>,
+    task: Option<&std::path::Path>,
 ) -> ExitCode {
     let Backend::Symbolic = backend;
     let mut session = Session::new();
+    let task = match load_task(&mut session, task) {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
     let (file, input_format) = match input::load(&mut session, path, from.map(Into::into)) {
         Ok(Loaded::Source { file, format }) => (file, format),
         Ok(Loaded::Diagnosed(d)) => {
@@ -457,11 +541,11 @@ fn run_program(
             return ExitCode::from(1);
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             return ExitCode::from(2);
         }
     };
-    let out = session.compile(file, input_format);
+    let out = session.compile_parsed(parse_input(&session, file, input_format, task), CompileOptions::default());
     let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
         .diagnostics
         .iter()
@@ -470,7 +554,7 @@ fn run_program(
     if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
         emit(&session, &out.diagnostics, OutputFormat::Human);
         if type_errors.is_empty() {
-            eprintln!(
+            errln!(
                 "{}: not run: {} (pass `--unchecked` to run it anyway)",
                 path.display(),
                 plural(verify_errors.len(), "verification error")
@@ -522,7 +606,7 @@ fn explain(code: &str) -> ExitCode {
             ExitCode::SUCCESS
         }
         None => {
-            eprintln!(
+            errln!(
                 "error: `{code}` is not a grasp diagnostic code\n\nknown codes: {}",
                 Code::ALL
                     .iter()

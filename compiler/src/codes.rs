@@ -274,7 +274,7 @@ Example:
     t 1 { end: is_open(drawer) }
     t 2 { start: is_closed(drawer) }";
 
-    DemoEffect = "E0603", Error, "action effect missing from the end state",
+    DemoEffect = "E0603", Error, "end state contradicts the action's effect",
 "The action of a timestep has a declared effect (in `std::video2demo` or the
 file) that the timestep's `end:` state contradicts.
 
@@ -365,6 +365,20 @@ verifier cannot encode yet (a plan action declared in the file, whose effects
 it does not model). grasp never reports this as verified. Raise the timeout
 with `--timeout-ms`, or reproduce the query with `--dump-smt DIR` and run
 `z3` on it.";
+
+    Normalised = "W0101", Warning, "input normalised",
+"Imported model output was read leniently, and the warning says exactly what
+was assumed: typographic quotes (‘ ’ “ ”) read as straight ones, a code
+fence (```python … ```, <begin_code> … <end_code>) removed, a JSON deviation
+(a trailing comma, an unquoted key, a comment) tolerated. Nothing is
+invented: what cannot be read unambiguously is an error.";
+
+    ApproximateName = "W0102", Warning, "name resolved approximately",
+"A name in imported model output did not match an object exactly and was
+resolved to the only candidate that matches when case, spacing, hyphens and
+articles are ignored, or by a unique prefix or suffix (\"box\" for \"blue box\").
+The warning names the choice; an ambiguous or unknown name is an error that
+lists the candidates.";
 }
 
 #[cfg(test)]

@@ -103,15 +103,24 @@ pub fn sort_diagnostics(diags: &mut Vec<Diagnostic>) {
 
 // ------------------------------------------------------------------ JSON
 
-fn json_label(sources: &SourceMap, span: Span, message: &str) -> serde_json::Value {
+/// A label as JSON; `file` is added only when the label lies in another
+/// file than the diagnostic (a prediction's finding that points into its
+/// task file).
+fn json_label(sources: &SourceMap, span: Span, message: &str, primary: Span) -> serde_json::Value {
     let (line, column) = sources.line_col(span);
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "message": message,
         "offset": span.start,
         "length": span.len(),
         "line": line,
         "column": column,
-    })
+    });
+    if span.file != primary.file {
+        if let Some(m) = v.as_object_mut() {
+            m.insert("file".into(), serde_json::Value::String(sources.name(span.file).to_string()));
+        }
+    }
+    v
 }
 
 /// One diagnostic as a JSON object (the `--format json` line).
@@ -119,10 +128,10 @@ pub fn to_json(sources: &SourceMap, d: &Diagnostic) -> serde_json::Value {
     let (line, column) = sources.line_col(d.span);
     let mut labels = Vec::new();
     if let Some(m) = &d.primary_label {
-        labels.push(json_label(sources, d.span, m));
+        labels.push(json_label(sources, d.span, m, d.span));
     }
     for l in &d.labels {
-        labels.push(json_label(sources, l.span, &l.message));
+        labels.push(json_label(sources, l.span, &l.message, d.span));
     }
     let mut v = serde_json::json!({
         "code": d.code.as_str(),

@@ -186,34 +186,40 @@ impl Session {
 
     pub fn compile_with(&self, file: FileId, format: InputFormat, opts: CompileOptions) -> Output {
         let parsed = self.parse(file, format);
+        self.compile_parsed(parsed, opts)
+    }
+
+    /// Resolve, typecheck, lower and verify an already parsed (or imported)
+    /// file.
+    pub fn compile_parsed(&self, parsed: Parsed, opts: CompileOptions) -> Output {
         let mut out = self.check_parsed_with(parsed, opts.strict);
         if opts.verify && !out.has_errors() {
-            let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
-            out.diagnostics.extend(report.diagnostics);
-            out.smt2.extend(report.smt2);
-            out.stats.queries += report.queries;
-            out.stats.solver_time += report.solver_time;
-            if !out.program.demos.is_empty() {
-                let demos = crate::verify::demo::check_demos(&out.program, opts.solver);
-                out.diagnostics.extend(demos.diagnostics);
-                for (query, span, reason) in demos.unknown {
-                    out.diagnostics.push(
-                        Diagnostic::new(
-                            Code::SolverUnknown,
-                            span,
-                            format!("not verified: {query}"),
-                        )
-                        .with_label("not verified")
-                        .with_help(format!("{reason}; this is not a proof")),
-                    );
-                }
-                out.smt2.extend(demos.smt2);
-                out.stats.queries += demos.queries;
-                out.stats.solver_time += demos.solver_time;
-            }
-            sort_diagnostics(&mut out.diagnostics);
+            self.verify(&mut out, opts);
         }
         out
+    }
+
+    fn verify(&self, out: &mut Output, opts: CompileOptions) {
+        let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
+        out.diagnostics.extend(report.diagnostics);
+        out.smt2.extend(report.smt2);
+        out.stats.queries += report.queries;
+        out.stats.solver_time += report.solver_time;
+        if !out.program.demos.is_empty() {
+            let demos = crate::verify::demo::check_demos(&out.program, opts.solver);
+            out.diagnostics.extend(demos.diagnostics);
+            for (query, span, reason) in demos.unknown {
+                out.diagnostics.push(
+                    Diagnostic::new(Code::SolverUnknown, span, format!("not verified: {query}"))
+                        .with_label("not verified")
+                        .with_help(format!("{reason}; this is not a proof")),
+                );
+            }
+            out.smt2.extend(demos.smt2);
+            out.stats.queries += demos.queries;
+            out.stats.solver_time += demos.solver_time;
+        }
+        sort_diagnostics(&mut out.diagnostics);
     }
 
     /// Resolve, typecheck and lower an already parsed file.

@@ -9,9 +9,10 @@
 
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
+use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::verify::demo::{check_demos, DemoReport};
 use grasp_compiler::verify::solver::SolverOptions;
-use grasp_compiler::{InputFormat, Session};
+use grasp_compiler::{InputFormat, Output, Session};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -81,10 +82,19 @@ fn summary(r: &DemoReport) -> Vec<(Code, String, (u32, u32), Option<String>, Vec
 
 /// Check the demos twice: as usual, and with every query sent to the
 /// solver (`dump_smt`), so the quick model search never decides alone.
+/// Parse, resolve and typecheck only: the diagnostics before the verifier.
+fn typecheck(s: &Session, f: grasp_compiler::source::FileId) -> Output {
+    let opts = CompileOptions {
+        verify: false,
+        ..Default::default()
+    };
+    s.compile_with(f, InputFormat::Grasp, opts)
+}
+
 fn check(src: &str) -> Checked {
     let mut s = Session::new();
     let f = s.add_file("t.grasp", src);
-    let out = s.compile(f, InputFormat::Grasp);
+    let out = typecheck(&s, f);
     let report = check_demos(&out.program, Default::default());
     let all = SolverOptions {
         dump_smt: true,
@@ -484,6 +494,52 @@ fn user_actions_in_the_demo_space() {
 }
 
 #[test]
+fn typed_axiom_parameters_apply_to_scene_objects_of_their_kind() {
+    let src = "use std::video2demo\n\
+               kind container { size: (0.1, 0.1, 0.1) }\n\
+               axiom lidded(x: container): is_closed(x)\n\
+               scene { bin: container { at: (0.4, 0, 0.05) } }\n\
+               demo { t 1 { start: is_open(bin), is_open(jar) } }\n";
+    let c = check(src);
+    let d = c.one(Code::DemoInconsistent);
+    // `bin` is a container; `jar` has no known kind, so the axiom says
+    // nothing about it.
+    assert_eq!(c.slice(d.span), "is_open(bin)");
+    assert!(d.labels.is_empty(), "{d:#?}");
+    let help = d.help.as_deref().unwrap();
+    assert!(
+        help.contains("`lidded`") && help.contains("`open_or_closed`"),
+        "{help}"
+    );
+}
+
+#[test]
+fn a_partial_grounding_that_finds_no_error_is_reported_as_unknown() {
+    // An `exists` over more than `MAX_EXISTS` entities is left opaque: the
+    // state is consistent as far as the check goes, but not proved so.
+    let mut body = String::from("  t 1 { start: is_open(box) }\n");
+    for i in 0..=grasp_compiler::verify::demo::MAX_EXISTS {
+        body.push_str(&format!("  t {} {{ start: is_empty(cup{i}) }}\n", i + 2));
+    }
+    let src = format!(
+        "use std::video2demo\naxiom holds_something(x): is_open(x) -> exists y. is_inside(y, x)\n\
+         demo test {{\n{body}}}\n"
+    );
+    let c = check(&src);
+    assert!(c.compile.is_empty(), "{:#?}", c.compile);
+    assert!(
+        c.report.diagnostics.is_empty(),
+        "{:#?}",
+        c.report.diagnostics
+    );
+    assert_eq!(c.report.unknown.len(), 1, "{:#?}", c.report.unknown);
+    let (name, span, reason) = &c.report.unknown[0];
+    assert_eq!(name, "demo `test`: the start of timestep 1 is consistent");
+    assert_eq!(c.slice(*span), "is_open(box)");
+    assert!(reason.contains("grounded only in part"), "{reason}");
+}
+
+#[test]
 fn several_demos_are_checked_apart() {
     let src = "use std::video2demo\n\
                demo a { t 1 { end: is_open(drawer) } }\n\
@@ -500,7 +556,7 @@ fn smt_dumps_name_their_queries_and_use_instant_variables() {
         "t.grasp",
         demo("  t 1 { start: is_closed(drawer) action: open(drawer) end: is_open(drawer) }\n  t 2 { start: is_open(drawer) }"),
     );
-    let out = s.compile(f, InputFormat::Grasp);
+    let out = typecheck(&s, f);
     let opts = SolverOptions {
         dump_smt: true,
         ..Default::default()
@@ -544,7 +600,7 @@ fn all_codes(path: &Path) -> (Vec<String>, DemoReport) {
     if let Some(d) = bad {
         return (vec![d.code.as_str().to_string()], DemoReport::default());
     }
-    let out = s.compile(f, InputFormat::Grasp);
+    let out = typecheck(&s, f);
     let report = check_demos(&out.program, Default::default());
     let all = SolverOptions {
         dump_smt: true,
@@ -554,10 +610,12 @@ fn all_codes(path: &Path) -> (Vec<String>, DemoReport) {
     let mut diags = out.diagnostics;
     diags.extend(report.diagnostics.iter().cloned());
     sort_diagnostics(&mut diags);
-    (
-        diags.iter().map(|d| d.code.as_str().to_string()).collect(),
-        report,
-    )
+    let codes: Vec<String> = diags.iter().map(|d| d.code.as_str().to_string()).collect();
+    // The driver runs the demo checker too (after a clean typecheck).
+    let full = s.compile(f, InputFormat::Grasp).diagnostics;
+    let full: Vec<String> = full.iter().map(|d| d.code.as_str().to_string()).collect();
+    assert_eq!(codes, full, "{}: the driver disagrees", path.display());
+    (codes, report)
 }
 
 #[test]
@@ -769,18 +827,35 @@ fn time_long_demo(distinct: bool) {
     );
 }
 
+/// On-CPU time of this thread so far (Linux), which a loaded machine does
+/// not inflate as it does wall-clock time.
+fn thread_cpu() -> Option<std::time::Duration> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(std::time::Duration::from_nanos(ns))
+}
+
+fn cpu_between(a: Option<std::time::Duration>, b: Option<std::time::Duration>) -> String {
+    match (a, b) {
+        (Some(a), Some(b)) => format!(" ({:.2?} on CPU)", b.saturating_sub(a)),
+        _ => String::new(),
+    }
+}
+
 fn time_demo(src: String, n: usize, what: &str) {
     let mut s = Session::new();
     let f = s.add_file("long.grasp", src);
-    let t0 = Instant::now();
-    let out = s.compile(f, InputFormat::Grasp);
-    let t1 = Instant::now();
+    let (t0, c0) = (Instant::now(), thread_cpu());
+    let out = typecheck(&s, f);
+    let (t1, c1) = (Instant::now(), thread_cpu());
     let report = check_demos(&out.program, Default::default());
-    let t2 = Instant::now();
+    let (t2, c2) = (Instant::now(), thread_cpu());
     eprintln!(
-        "{n} timesteps ({what}): compile {:.2?}, check_demos {:.2?} ({} distinct queries decided by the quick search, {} sent to the solver, solver {:.2?})",
+        "{n} timesteps ({what}): parse+typecheck {:.2?}{}, check_demos {:.2?}{} ({} distinct queries decided by the quick search, {} sent to the solver, solver {:.2?})",
         t1 - t0,
+        cpu_between(c0, c1),
         t2 - t1,
+        cpu_between(c1, c2),
         report.presolved,
         report.queries,
         report.solver_time
@@ -804,9 +879,17 @@ fn a_100_000_timestep_demo_with_distinct_states() {
     time_long_demo(true);
 }
 
+/// 100 000 timesteps in release builds; 20 000 in debug builds, where the
+/// unoptimised grounding of a quarter of a million distinct queries takes
+/// a while (`cargo test --release -- --nocapture 100_000` for the figures).
 #[test]
 fn a_100_000_timestep_demo_of_random_states() {
-    time_demo(random_demo(100_000), 100_000, "random states");
+    let n = if cfg!(debug_assertions) {
+        20_000
+    } else {
+        100_000
+    };
+    time_demo(random_demo(n), n, "random states");
 }
 
 #[test]

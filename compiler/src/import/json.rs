@@ -23,9 +23,27 @@
 //!   number that is not finite) are reported and the tree is still built.
 //!
 //! Extension point: [`JsonOptions::lenient`] is where tolerated deviations
-//! from RFC 8259 go. Today it accepts exactly one — a trailing comma before
-//! `]` or `}`, reported as a warning. Anything more (comments, single
-//! quotes, `NaN`) belongs behind that flag too, and only there.
+//! from RFC 8259 go, and only there; strict mode (the default) accepts
+//! exactly RFC 8259. Each tolerated deviation is a *warning* (code `E0110`,
+//! severity warning) whose span is exactly what was assumed or skipped:
+//!
+//! | deviation | read as | span of the warning |
+//! |---|---|---|
+//! | trailing comma before `]` / `}` | no comma | the comma |
+//! | `// …`, `# …` (to the end of the line), `/* … */` | whitespace | the comment |
+//! | `'single quoted'` string (value or key; `\'` escapes `'`) | a string | the string |
+//! | `\'` inside a double-quoted string | `'` | the escape |
+//! | unquoted key `task_cohesion:` (letters, digits, `_`, `$`, `-`) | the string `"task_cohesion"` | the word |
+//! | key with a missing opening quote `task_cohesion":` | the string `"task_cohesion"` | the word and the stray quote |
+//! | Python `True`, `False`, `None` | `true`, `false`, `null` | the word |
+//! | missing `,` between list elements or object members | a `,` | empty, right after the previous element |
+//! | a `]` / `}` that closes an enclosing container while a list or object inside it is still open | the inner one's closer first | empty, right after its last element |
+//! | the end of the file while containers are open (after a complete element) | their closers | empty, right after the last element |
+//!
+//! What is not recovered stays an `E0110` error at the first position where
+//! the text cannot be read, saying what was expected there: an unterminated
+//! string or `/* comment`, a missing value (`[1,` at the end of the file,
+//! `{"a": }`), a missing `:`, a bare word where a value must be.
 
 use crate::codes::Code;
 use crate::diagnostic::{Diagnostic, Severity};
@@ -39,9 +57,10 @@ pub const MAX_DEPTH: usize = 128;
 /// How strictly to read JSON.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct JsonOptions {
-    /// Accept a trailing comma before `]` / `}` with a warning instead of an
-    /// error. This is the hook for lenient recovery; nothing else is
-    /// relaxed yet.
+    /// Accept the deviations listed in the module documentation (trailing
+    /// commas, comments, single quotes, unquoted keys, Python literals,
+    /// missing commas and closers), each with a warning, instead of an
+    /// error.
     pub lenient: bool,
     /// Deepest nesting of lists and objects accepted.
     pub max_depth: usize,
@@ -96,6 +115,12 @@ pub struct OffsetMap {
     /// File offset of the first byte after the opening quote.
     content_start: u32,
     escapes: Vec<Escape>,
+    /// The string was written without an opening quote (an unquoted key in
+    /// lenient mode): its content starts at the first byte of its span.
+    bare_start: bool,
+    /// The string was written without a closing quote: its content ends at
+    /// the last byte of its span.
+    bare_end: bool,
 }
 
 /// One escape sequence: `decoded_len` bytes of the decoded string at
@@ -142,10 +167,12 @@ impl OffsetMap {
 }
 
 impl JsonString {
-    /// The text between the quotes.
+    /// The text between the quotes (all of it for an unquoted key).
     pub fn content_span(&self) -> Span {
-        let start = (self.span.start + 1).min(self.span.end);
-        let end = self.span.end.saturating_sub(1).max(start);
+        let open = u32::from(!self.map.bare_start);
+        let close = u32::from(!self.map.bare_end);
+        let start = self.span.start.saturating_add(open).min(self.span.end);
+        let end = self.span.end.saturating_sub(close).max(start);
         Span {
             file: self.span.file,
             start,
@@ -300,6 +327,24 @@ enum Frame {
     },
 }
 
+impl Frame {
+    /// The byte that closes this container.
+    fn closer(&self) -> u8 {
+        match self {
+            Frame::Array { .. } => b']',
+            Frame::Object { .. } => b'}',
+        }
+    }
+}
+
+/// What lenient mode makes of an unexpected byte after an element.
+enum Recovery {
+    /// A `,` is assumed before the next element.
+    Comma,
+    /// The innermost container is closed where its last element ends.
+    Close,
+}
+
 struct Parser<'a> {
     file: FileId,
     text: &'a str,
@@ -322,9 +367,61 @@ impl Parser<'_> {
     }
 
     fn skip_ws(&mut self) {
-        while let Some(b' ' | b'\t' | b'\n' | b'\r') = self.peek() {
-            self.pos += 1;
+        loop {
+            while let Some(b' ' | b'\t' | b'\n' | b'\r') = self.peek() {
+                self.pos += 1;
+            }
+            if !self.options.lenient || !self.comment() {
+                return;
+            }
         }
+    }
+
+    /// Lenient mode: skip one comment at the current position (with a
+    /// warning). False when there is none, or when a `/*` is never closed
+    /// (the position stays on it, and [`Parser::expected`] says so).
+    fn comment(&mut self) -> bool {
+        let start = self.pos;
+        let rest = self.bytes.get(start..).unwrap_or(&[]);
+        let (end, what) = if rest.starts_with(b"//") || rest.starts_with(b"#") {
+            let len = rest
+                .iter()
+                .position(|b| matches!(b, b'\n' | b'\r'))
+                .unwrap_or(rest.len());
+            let what = if rest.starts_with(b"#") {
+                "`#`"
+            } else {
+                "`//`"
+            };
+            (start + len, what)
+        } else if rest.starts_with(b"/*") {
+            let body = rest.get(2..).unwrap_or(&[]);
+            match body.windows(2).position(|w| w == b"*/") {
+                Some(i) => (start + 2 + i + 2, "`/* */`"),
+                None => return false,
+            }
+        } else {
+            return false;
+        };
+        self.tolerate(
+            self.span(start, end),
+            format!("{what} comment ignored: JSON has no comments"),
+            "ignored",
+            "remove the comment",
+        );
+        self.pos = end;
+        true
+    }
+
+    /// Record a tolerated deviation (lenient mode): a warning.
+    fn tolerate(&mut self, span: Span, message: String, label: &str, fix: &str) {
+        let mut d = Diagnostic::new(Code::JsonSyntax, span, message)
+            .with_label(label.to_string())
+            .with_help(format!(
+                "accepted because the file is read leniently; {fix}"
+            ));
+        d.severity = Severity::Warning;
+        self.diagnostics.push(d);
     }
 
     /// What stands at `at`, in words, and its span.
@@ -353,6 +450,19 @@ impl Parser<'_> {
 
     /// Report "expected …, found …" at the current position.
     fn expected(&mut self, what: &str) -> Fatal {
+        if self.options.lenient
+            && self
+                .bytes
+                .get(self.pos..)
+                .is_some_and(|t| t.starts_with(b"/*"))
+        {
+            // `skip_ws` stops only at a `/*` that is never closed.
+            return self.error(
+                self.span(self.pos, self.pos + 2),
+                "unterminated comment: the file ends before its closing `*/`",
+                "this comment is never closed",
+            );
+        }
         let (found, span) = self.found(self.pos);
         let mut d = Diagnostic::new(
             Code::JsonSyntax,
@@ -490,8 +600,16 @@ impl Parser<'_> {
                         kind: JsonKind::String(s),
                     }
                 }
+                Some(b'\'') if self.options.lenient => {
+                    let s = self.quoted(b'\'')?;
+                    JsonValue {
+                        span: s.span,
+                        kind: JsonKind::String(s),
+                    }
+                }
                 Some(b'-' | b'0'..=b'9') => self.number()?,
                 Some(b'a'..=b'z') => self.literal()?,
+                Some(b'A'..=b'Z') if self.options.lenient => self.literal()?,
                 _ => return Err(self.expected(VALUE_WORDS)),
             };
             // Hand the finished value to the enclosing containers, closing
@@ -502,19 +620,27 @@ impl Parser<'_> {
                 };
                 match top {
                     Frame::Array { items, .. } => {
+                        let last_end = done.span.end as usize;
                         items.push(done);
                         self.skip_ws();
                         match self.peek() {
                             Some(b',') => {
+                                let comma = self.pos;
                                 self.pos += 1;
                                 self.skip_ws();
                                 if self.peek() != Some(b']') {
                                     continue 'value;
                                 }
-                                self.trailing_comma(b']')?;
+                                self.trailing_comma(comma, b']')?;
                             }
                             Some(b']') => {}
-                            _ => return Err(self.expected("`,` or `]` after a list element")),
+                            _ => match self.recover(&stack, last_end)? {
+                                Recovery::Comma => continue 'value,
+                                Recovery::Close => {
+                                    done = self.close_assumed(&mut stack, last_end)?;
+                                    continue;
+                                }
+                            },
                         }
                         // At `]`.
                         self.pos += 1;
@@ -527,25 +653,37 @@ impl Parser<'_> {
                         };
                     }
                     Frame::Object { members, key, .. } => {
+                        let last_end = done.span.end as usize;
                         if let Some(k) = key.take() {
                             members.push((k, done));
                         }
                         self.skip_ws();
-                        match self.peek() {
+                        let next_key = match self.peek() {
                             Some(b',') => {
+                                let comma = self.pos;
                                 self.pos += 1;
                                 self.skip_ws();
                                 if self.peek() != Some(b'}') {
-                                    let k = self.member_key(true)?;
-                                    if let Some(Frame::Object { key, .. }) = stack.last_mut() {
-                                        *key = Some(k);
-                                    }
-                                    continue 'value;
+                                    Some(self.member_key(true)?)
+                                } else {
+                                    self.trailing_comma(comma, b'}')?;
+                                    None
                                 }
-                                self.trailing_comma(b'}')?;
                             }
-                            Some(b'}') => {}
-                            _ => return Err(self.expected("`,` or `}` after an object member")),
+                            Some(b'}') => None,
+                            _ => match self.recover(&stack, last_end)? {
+                                Recovery::Comma => Some(self.member_key(true)?),
+                                Recovery::Close => {
+                                    done = self.close_assumed(&mut stack, last_end)?;
+                                    continue;
+                                }
+                            },
+                        };
+                        if let Some(k) = next_key {
+                            if let Some(Frame::Object { key, .. }) = stack.last_mut() {
+                                *key = Some(k);
+                            }
+                            continue 'value;
                         }
                         self.pos += 1;
                         let Some(Frame::Object { start, members, .. }) = stack.pop() else {
@@ -561,25 +699,17 @@ impl Parser<'_> {
         }
     }
 
-    /// At `close` right after a `,`: in lenient mode a warning (the
-    /// container closes); in strict mode an error.
-    fn trailing_comma(&mut self, close: u8) -> Result<(), Fatal> {
-        let comma = self
-            .text
-            .get(..self.pos)
-            .and_then(|t| t.rfind(','))
-            .unwrap_or(self.pos);
+    /// At `close` right after the `,` at `comma`: in lenient mode a warning
+    /// (the container closes); in strict mode an error.
+    fn trailing_comma(&mut self, comma: usize, close: u8) -> Result<(), Fatal> {
         let close = char::from(close);
         if self.options.lenient {
-            let mut d = Diagnostic::new(
-                Code::JsonSyntax,
+            self.tolerate(
                 self.span(comma, comma + 1),
                 format!("trailing comma before `{close}`"),
-            )
-            .with_label("JSON does not allow this comma")
-            .with_help("accepted because the file is read leniently; remove the comma");
-            d.severity = Severity::Warning;
-            self.diagnostics.push(d);
+                "JSON does not allow this comma",
+                "remove the comma",
+            );
             return Ok(());
         }
         let what = if close == ']' {
@@ -603,18 +733,221 @@ impl Parser<'_> {
         Err(Fatal)
     }
 
+    /// After an element, at a byte that is neither `,` nor the container's
+    /// closer: what lenient mode assumes (strict mode: the error).
+    fn recover(&mut self, stack: &[Frame], last_end: usize) -> Result<Recovery, Fatal> {
+        let in_list = matches!(stack.last(), Some(Frame::Array { .. }));
+        let what = if in_list {
+            "`,` or `]` after a list element"
+        } else {
+            "`,` or `}` after an object member"
+        };
+        if !self.options.lenient {
+            return Err(self.expected(what));
+        }
+        match self.peek() {
+            None => Ok(Recovery::Close),
+            Some(c @ (b']' | b'}')) => {
+                let encloses = stack.iter().rev().skip(1).any(|f| f.closer() == c);
+                if encloses {
+                    Ok(Recovery::Close)
+                } else {
+                    Err(self.expected(what))
+                }
+            }
+            _ if (in_list && self.at_value()) || (!in_list && self.at_key()) => {
+                let between = if in_list {
+                    "list elements"
+                } else {
+                    "object members"
+                };
+                self.tolerate(
+                    Span::point(self.file, last_end),
+                    format!("missing `,` between {between}: one is assumed"),
+                    "`,` assumed here",
+                    "write the comma",
+                );
+                Ok(Recovery::Comma)
+            }
+            _ => Err(self.expected(what)),
+        }
+    }
+
+    /// Lenient mode: close the containers the file never closes, right
+    /// after the last element (at `last_end`), with one warning: all of
+    /// them at the end of the file, else those inside the one the `]` or
+    /// `}` at the current position closes.
+    fn close_assumed(
+        &mut self,
+        stack: &mut Vec<Frame>,
+        last_end: usize,
+    ) -> Result<JsonValue, Fatal> {
+        let found = self.peek();
+        let mut closers = String::new();
+        let mut opened: Vec<(usize, &'static str)> = Vec::new();
+        let mut inner: Option<JsonValue> = None;
+        loop {
+            let Some(mut frame) = stack.pop() else {
+                return Err(Fatal);
+            };
+            if let Some(v) = inner.take() {
+                match &mut frame {
+                    Frame::Array { items, .. } => items.push(v),
+                    Frame::Object { members, key, .. } => {
+                        if let Some(k) = key.take() {
+                            members.push((k, v));
+                        }
+                    }
+                }
+            }
+            closers.push(char::from(frame.closer()));
+            let (start, kind, what) = match frame {
+                Frame::Array { start, items } => (start, JsonKind::Array(items), "list"),
+                Frame::Object { start, members, .. } => {
+                    (start, JsonKind::Object(self.dedupe(members)), "object")
+                }
+            };
+            opened.push((start, what));
+            inner = Some(JsonValue {
+                kind,
+                span: self.span(start, last_end),
+            });
+            let done = match (found, stack.last()) {
+                (_, None) => true,
+                (Some(c), Some(f)) => f.closer() == c,
+                (None, Some(_)) => false,
+            };
+            if done {
+                break;
+            }
+        }
+        let what = match opened.as_slice() {
+            [(_, what)] => format!("this {what}"),
+            many => {
+                let count = |w: &str| many.iter().filter(|(_, k)| *k == w).count();
+                let mut parts = Vec::new();
+                for (n, one, several) in [
+                    (count("list"), "a list", "lists"),
+                    (count("object"), "an object", "objects"),
+                ] {
+                    match n {
+                        0 => {}
+                        1 => parts.push(one.to_string()),
+                        n => parts.push(format!("{n} {several}")),
+                    }
+                }
+                parts.join(" and ")
+            }
+        };
+        let is = if opened.len() == 1 { "is" } else { "are" };
+        let message = match found {
+            None => format!("the file ends before {what} {is} closed: `{closers}` assumed"),
+            Some(c) => format!(
+                "`{}` closes an enclosing container while {what} inside it {is} still open: `{closers}` assumed",
+                char::from(c)
+            ),
+        };
+        let mut d = Diagnostic::new(Code::JsonSyntax, Span::point(self.file, last_end), message)
+            .with_label(format!("`{closers}` assumed here"))
+            .with_help(format!(
+                "accepted because the file is read leniently; close with `{closers}`"
+            ));
+        for (start, what) in opened {
+            d = d.with_secondary(
+                self.span(start, start + 1),
+                format!("this {what} is never closed"),
+            );
+        }
+        d.severity = Severity::Warning;
+        self.diagnostics.push(d);
+        inner.ok_or(Fatal)
+    }
+
+    /// Lenient mode: a value can start here (after a missing `,`).
+    fn at_value(&self) -> bool {
+        matches!(
+            self.peek(),
+            Some(b'"' | b'\'' | b'{' | b'[' | b'-' | b'0'..=b'9' | b'a'..=b'z' | b'A'..=b'Z')
+        )
+    }
+
+    /// Lenient mode: a key can start here.
+    fn at_key(&self) -> bool {
+        matches!(self.peek(), Some(b'"' | b'\'')) || self.bare_key_len() > 0
+    }
+
+    /// The length of an unquoted key at the current position: letters,
+    /// digits, `_`, `$` and `-`.
+    fn bare_key_len(&self) -> usize {
+        self.text
+            .get(self.pos..)
+            .unwrap_or("")
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || matches!(c, '_' | '$' | '-'))
+            .map(char::len_utf8)
+            .sum()
+    }
+
+    /// Lenient mode: an unquoted key (and the stray closing quote of a key
+    /// whose opening quote is missing), with a warning.
+    fn bare_key(&mut self) -> JsonString {
+        let start = self.pos;
+        let len = self.bare_key_len();
+        let word = self.text.get(start..start + len).unwrap_or("").to_string();
+        self.pos = start + len;
+        let stray = match self.peek() {
+            Some(q @ (b'"' | b'\'')) => {
+                self.pos += 1;
+                Some(char::from(q))
+            }
+            _ => None,
+        };
+        let span = self.span(start, self.pos);
+        let shown = short(&word);
+        match stray {
+            Some(q) => self.tolerate(
+                span,
+                format!("key `{shown}{q}` has no opening `{q}`: read as the string \"{shown}\""),
+                &format!("`{q}` assumed before `{shown}`"),
+                "quote the key on both sides",
+            ),
+            None => self.tolerate(
+                span,
+                format!("unquoted key `{shown}` read as a string"),
+                &format!("read as \"{shown}\""),
+                "quote the key",
+            ),
+        }
+        JsonString {
+            value: word,
+            span,
+            map: OffsetMap {
+                content_start: u32::try_from(start).unwrap_or(u32::MAX),
+                escapes: Vec::new(),
+                bare_start: true,
+                bare_end: stray.is_none(),
+            },
+        }
+    }
+
     /// `"key" :` — after `{` or `,`.
     fn member_key(&mut self, after_comma: bool) -> Result<JsonString, Fatal> {
         self.skip_ws();
-        if self.peek() != Some(b'"') {
-            let what = if after_comma {
-                "a quoted key after `,`"
-            } else {
-                "a quoted key or `}`"
-            };
-            return Err(self.expected(what));
-        }
-        let key = self.string()?;
+        let lenient = self.options.lenient;
+        let key = match self.peek() {
+            Some(b'"') => self.string()?,
+            Some(b'\'') if lenient => self.quoted(b'\'')?,
+            _ if lenient && self.bare_key_len() > 0 => self.bare_key(),
+            _ => {
+                let what = match (after_comma, lenient) {
+                    (true, false) => "a quoted key after `,`",
+                    (false, false) => "a quoted key or `}`",
+                    (true, true) => "a key after `,`",
+                    (false, true) => "a key or `}`",
+                };
+                return Err(self.expected(what));
+            }
+        };
         self.skip_ws();
         if self.peek() != Some(b':') {
             let what = format!("`:` after the key \"{}\"", short(&key.value));
@@ -694,12 +1027,24 @@ impl Parser<'_> {
             .bytes()
             .take_while(|b| b.is_ascii_alphanumeric() || *b == b'_')
             .count();
-        let kind = match tail.get(..len) {
-            Some("true") => JsonKind::Bool(true),
-            Some("false") => JsonKind::Bool(false),
-            Some("null") => JsonKind::Null,
+        let word = tail.get(..len).unwrap_or("");
+        let (kind, python) = match word {
+            "true" => (JsonKind::Bool(true), None),
+            "false" => (JsonKind::Bool(false), None),
+            "null" => (JsonKind::Null, None),
+            "True" if self.options.lenient => (JsonKind::Bool(true), Some("true")),
+            "False" if self.options.lenient => (JsonKind::Bool(false), Some("false")),
+            "None" if self.options.lenient => (JsonKind::Null, Some("null")),
             _ => return Err(self.expected(VALUE_WORDS)),
         };
+        if let Some(json) = python {
+            self.tolerate(
+                self.span(start, start + len),
+                format!("Python's `{word}` read as `{json}`"),
+                &format!("JSON writes `{json}`"),
+                &format!("write `{json}`"),
+            );
+        }
         self.pos += len;
         Ok(JsonValue {
             kind,
@@ -777,6 +1122,12 @@ impl Parser<'_> {
 
     /// A string at `"`.
     fn string(&mut self) -> Result<JsonString, Fatal> {
+        self.quoted(b'"')
+    }
+
+    /// A string at `quote`: `"`, or `'` in lenient mode (with a warning).
+    fn quoted(&mut self, quote: u8) -> Result<JsonString, Fatal> {
+        let q = char::from(quote);
         let open = self.pos;
         self.pos += 1;
         let content_start = self.pos;
@@ -786,7 +1137,7 @@ impl Parser<'_> {
             let run = self.pos;
             while self
                 .peek()
-                .is_some_and(|b| b != b'"' && b != b'\\' && b >= 0x20)
+                .is_some_and(|b| b != quote && b != b'\\' && b >= 0x20)
             {
                 self.pos += 1;
             }
@@ -797,20 +1148,20 @@ impl Parser<'_> {
                     let d = Diagnostic::new(
                         Code::JsonSyntax,
                         self.span(open, open + 1),
-                        "unterminated string: the file ends before its closing `\"`",
+                        format!("unterminated string: the file ends before its closing `{q}`"),
                     )
                     .with_label("this string is never closed");
                     self.diagnostics.push(d);
                     return Err(Fatal);
                 }
-                Some(b'"') => {
+                Some(b) if b == quote => {
                     self.pos += 1;
                     break;
                 }
                 Some(b'\\') => {
                     let esc = self.pos;
                     let decoded = value.len();
-                    self.escape(&mut value)?;
+                    self.escape(&mut value, quote)?;
                     escapes.push(Escape {
                         decoded: u32::try_from(decoded).unwrap_or(u32::MAX),
                         decoded_len: u32::try_from(value.len() - decoded).unwrap_or(u32::MAX),
@@ -841,28 +1192,56 @@ impl Parser<'_> {
                         .with_label("not allowed in a JSON string")
                         .with_secondary(self.span(open, open + 1), "the string starts here")
                         .with_help(format!(
-                            "write it as `{esc}`, or close the string with `\"` if it was meant to end"
+                            "write it as `{esc}`, or close the string with `{q}` if it was meant to end"
                         )),
                     );
                     return Err(Fatal);
                 }
             }
         }
+        let span = self.span(open, self.pos);
+        if quote == b'\'' {
+            self.tolerate(
+                span,
+                format!(
+                    "single-quoted string `'{}'` read as a string",
+                    short(&value)
+                ),
+                "JSON strings use double quotes",
+                "write the string in double quotes",
+            );
+        }
         Ok(JsonString {
             value,
-            span: self.span(open, self.pos),
+            span,
             map: OffsetMap {
                 content_start: u32::try_from(content_start).unwrap_or(u32::MAX),
                 escapes,
+                bare_start: false,
+                bare_end: false,
             },
         })
     }
 
-    /// An escape at `\`; pushes the decoded character.
-    fn escape(&mut self, value: &mut String) -> Result<(), Fatal> {
+    /// An escape at `\` in a string delimited by `quote`; pushes the decoded
+    /// character.
+    fn escape(&mut self, value: &mut String, quote: u8) -> Result<(), Fatal> {
         let esc = self.pos;
         let c = match self.bytes.get(esc + 1) {
             Some(b'"') => '"',
+            // Python's escape of `'`: the way to write it in a single-quoted
+            // string, tolerated in a double-quoted one.
+            Some(b'\'') if self.options.lenient => {
+                if quote == b'"' {
+                    self.tolerate(
+                        self.span(esc, esc + 2),
+                        "`\\'` is not a JSON escape: read as `'`".to_string(),
+                        "read as `'`",
+                        "write `'` without the backslash",
+                    );
+                }
+                '\''
+            }
             Some(b'\\') => '\\',
             Some(b'/') => '/',
             Some(b'b') => '\u{8}',
@@ -1161,6 +1540,176 @@ mod tests {
         let v = p.value.unwrap();
         assert_eq!(v.get("a").unwrap().as_array().unwrap().len(), 2);
         assert_eq!(err(text).0, Code::JsonSyntax);
+    }
+
+    fn lenient(text: &str) -> JsonParsed {
+        parse(
+            FileId(0),
+            text,
+            JsonOptions {
+                lenient: true,
+                ..JsonOptions::default()
+            },
+        )
+    }
+
+    /// Lenient mode reads `text` with only warnings: (message, underlined
+    /// text) of each, and the tree. Strict mode rejects it.
+    fn tolerated(text: &str) -> (Vec<(String, String)>, JsonValue) {
+        let p = lenient(text);
+        assert!(
+            p.diagnostics
+                .iter()
+                .all(|d| d.severity == Severity::Warning && d.code == Code::JsonSyntax),
+            "{:#?}",
+            p.diagnostics
+        );
+        let strict = parse(FileId(0), text, JsonOptions::default());
+        assert!(strict.value.is_none(), "strict mode accepts {text}");
+        let w = p
+            .diagnostics
+            .iter()
+            .map(|d| (d.message.clone(), text[d.span.range()].to_string()))
+            .collect();
+        (w, p.value.unwrap())
+    }
+
+    #[test]
+    fn lenient_mode_reads_keys_without_quotes() {
+        let (w, v) = tolerated("{a_b-1: 1, task\": 2, 'c': 3}");
+        assert_eq!(
+            w,
+            [
+                (
+                    "unquoted key `a_b-1` read as a string".into(),
+                    "a_b-1".into()
+                ),
+                (
+                    "key `task\"` has no opening `\"`: read as the string \"task\"".into(),
+                    "task\"".into()
+                ),
+                (
+                    "single-quoted string `'c'` read as a string".into(),
+                    "'c'".into()
+                ),
+            ]
+        );
+        let text = "{a_b-1: 1, task\": 2, 'c': 3}";
+        let keys: Vec<(&str, &str, &str)> = v
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(k, _)| {
+                (
+                    k.value.as_str(),
+                    &text[k.span.range()],
+                    &text[k.content_span().range()],
+                )
+            })
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                ("a_b-1", "a_b-1", "a_b-1"),
+                ("task", "task\"", "task"),
+                ("c", "'c'", "c")
+            ]
+        );
+        let (k, _) = &v.as_object().unwrap()[0];
+        assert_eq!(&text[k.source_span(2..3).range()], "b");
+    }
+
+    #[test]
+    fn lenient_mode_reads_single_quotes_comments_and_python() {
+        let text = "[ 'it\\'s \"x\"', \"can\\'t\" /* c */, True, # c\n None, False // c\n]";
+        let (w, v) = tolerated(text);
+        let messages: Vec<&str> = w.iter().map(|(m, _)| m.as_str()).collect();
+        assert_eq!(
+            messages,
+            [
+                "single-quoted string `'it's \"x\"'` read as a string",
+                "`\\'` is not a JSON escape: read as `'`",
+                "`/* */` comment ignored: JSON has no comments",
+                "Python's `True` read as `true`",
+                "`#` comment ignored: JSON has no comments",
+                "Python's `None` read as `null`",
+                "Python's `False` read as `false`",
+                "`//` comment ignored: JSON has no comments",
+            ]
+        );
+        let items = v.as_array().unwrap();
+        assert_eq!(items[0].as_str(), Some("it's \"x\""));
+        assert_eq!(items[1].as_str(), Some("can't"));
+        let s = items[0].as_string().unwrap();
+        assert_eq!(&text[s.source_span(0..4).range()], "it\\'s");
+        assert_eq!(&text[s.content_span().range()], "it\\'s \"x\"");
+        assert_eq!(items[2].kind, JsonKind::Bool(true));
+        assert!(items[3].is_null());
+        // Unterminated forms stay errors, said as such.
+        let p = lenient("[1 /* x");
+        assert_eq!(p.diagnostics.len(), 1);
+        assert_eq!(
+            p.diagnostics[0].message,
+            "unterminated comment: the file ends before its closing `*/`"
+        );
+        let p = lenient("['abc");
+        assert_eq!(
+            p.diagnostics[0].message,
+            "unterminated string: the file ends before its closing `'`"
+        );
+        assert_eq!(err("['a']").0, Code::JsonSyntax);
+        assert_eq!(err("[\"\\'\"]").2, "\\'");
+    }
+
+    #[test]
+    fn lenient_mode_assumes_missing_commas_and_closers() {
+        let text = "{\"a\": [1 2 {\"b\": 3 \"c\": 4}] \"d\": [5, [6}";
+        let (w, v) = tolerated(text);
+        let at: Vec<(String, usize)> = w
+            .iter()
+            .zip(lenient(text).diagnostics)
+            .map(|((m, _), d)| (m.clone(), d.span.start as usize))
+            .collect();
+        assert_eq!(
+            at,
+            [
+                ("missing `,` between list elements: one is assumed".into(), 8),
+                ("missing `,` between list elements: one is assumed".into(), 10),
+                ("missing `,` between object members: one is assumed".into(), 18),
+                ("missing `,` between object members: one is assumed".into(), 27),
+                (
+                    "`}` closes an enclosing container while 2 lists inside it are still open: `]]` assumed".into(),
+                    39
+                ),
+            ]
+        );
+        let d = v.get("d").unwrap();
+        assert_eq!(&text[d.span.range()], "[5, [6");
+        assert_eq!(v.get("a").unwrap().as_array().unwrap().len(), 3);
+        assert_eq!(&text[v.span.range()], text);
+        let (w, v) = tolerated("[1, [2, {\"a\": 3 ");
+        assert_eq!(
+            w,
+            [(
+                "the file ends before 2 lists and an object are closed: `}]]` assumed".to_string(),
+                String::new()
+            )]
+        );
+        assert_eq!(v.as_array().unwrap().len(), 2);
+        // Not after a comma, not without a value, not a closer nobody opened.
+        for bad in [
+            "[1,",
+            "{\"a\":",
+            "{\"a\"",
+            "[1}",
+            "{\"a\": 1]",
+            "[x]",
+            "{\"a\": 1 2}",
+        ] {
+            let p = lenient(bad);
+            assert!(p.value.is_none(), "{bad}");
+            assert!(p.diagnostics.iter().any(|d| d.is_error()), "{bad}");
+        }
     }
 
     #[test]

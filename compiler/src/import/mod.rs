@@ -20,9 +20,17 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
+pub mod demo2code;
+pub mod gpt4v;
 pub mod json;
 pub mod longvil;
+pub mod prediction;
 pub mod python;
+pub mod video2demo;
 
 pub use json::{JsonKind, JsonOptions, JsonParsed, JsonString, JsonValue};
 pub use longvil::{import_longvil, looks_like_longvil};
+pub use prediction::{
+    import_prediction, import_prediction_with_task, looks_like_prediction, task_context,
+    TaskContext,
+};

@@ -141,7 +141,8 @@ pub fn parse_line(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed
             return out;
         }
     };
-    pest::set_error_detail(true);
+    // Without pest's attempt tracking (costly): it only matters for the
+    // message of a line that fails, which is parsed again with it.
     match PythonParser::parse(Rule::line, line) {
         Ok(mut pairs) => {
             let mut lw = Lower {
@@ -169,9 +170,27 @@ pub fn parse_line(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed
             }
             out.diagnostics.extend(lw.diagnostics);
         }
-        Err(e) => out.diagnostics.push(syntax_error(line, locate, &e)),
+        Err(e) => {
+            let e = detailed_error(line).unwrap_or(e);
+            out.diagnostics.push(syntax_error(line, locate, &e));
+        }
     }
     out
+}
+
+/// Parse a line that failed again, with pest's detailed attempt tracking, so
+/// the error can say what was expected. The switch is process-wide and read
+/// when a parse starts; it is left on (as this module always left it), and
+/// the parse is repeated if another thread turned it off before it started.
+fn detailed_error(line: &str) -> Option<pest::error::Error<Rule>> {
+    for _ in 0..4 {
+        pest::set_error_detail(true);
+        let e = PythonParser::parse(Rule::line, line).err()?;
+        if e.parse_attempts().is_some() {
+            return Some(e);
+        }
+    }
+    None
 }
 
 // ------------------------------------------------------------------ prescan

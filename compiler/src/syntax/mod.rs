@@ -119,9 +119,13 @@ fn detailed_error(rest: &str) -> Option<pest::error::Error<Rule>> {
     result.err()
 }
 
-/// Skip whitespace and `//` comments from `offset`.
+/// Skip whitespace and `//` comments from `offset` (and a UTF-8 byte-order
+/// mark at the very start, which some editors write).
 fn skip_trivia(text: &str, mut offset: usize) -> usize {
     let bytes = text.as_bytes();
+    if offset == 0 && text.starts_with('\u{feff}') {
+        offset = '\u{feff}'.len_utf8();
+    }
     loop {
         while bytes.get(offset).is_some_and(|b| b.is_ascii_whitespace()) {
             offset += 1;

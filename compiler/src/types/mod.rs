@@ -28,6 +28,9 @@ pub struct CheckOptions {
 pub struct Checker<'e> {
     env: &'e Env,
     strict: bool,
+    /// The file had syntax or import errors: what did not parse is missing,
+    /// so gaps in numbering and unused variables are not findings.
+    incomplete: bool,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -79,6 +82,7 @@ impl<'e> Checker<'e> {
         Checker {
             env,
             strict: false,
+            incomplete: false,
             diagnostics: Vec::new(),
         }
     }
@@ -655,6 +659,9 @@ impl<'e> Checker<'e> {
     // ============================================================ plan
 
     fn numbering(&mut self, numbers: &[(u32, Span)], what: &str) {
+        if self.incomplete {
+            return;
+        }
         let mut expected = 1u32;
         for (n, span) in numbers {
             if *n != expected {
@@ -864,6 +871,9 @@ impl<'e> Checker<'e> {
     }
 
     fn unused(&mut self, name: &str, span: Span) {
+        if self.incomplete {
+            return;
+        }
         self.push(
             Diagnostic::new(Code::UnusedVariable, span, format!("variable `{name}` is never used"))
                 .with_label("bound here")
@@ -1227,6 +1237,7 @@ pub fn check_items(env: Env, items: &[Item], opts: CheckOptions) -> (ir::Program
     };
     let mut ck = Checker::new(&env);
     ck.strict = opts.strict;
+    ck.incomplete = opts.had_syntax_errors;
     ck.check_declarations(opts.check_stdlib);
     let scenes: Vec<&ast::Scene> = items
         .iter()

@@ -40,9 +40,13 @@
 //! Each fact, effect, precondition and ground axiom instance is a tracked
 //! assertion whose label (`start#2`, `end#0`, `effect#1`, `rule#7`) names
 //! its role and index, so an unsat core maps back to source spans and axiom
-//! names. All queries of a program go to one [`solve_all`] call; queries
-//! that are identical up to the instant (the same facts in the same roles,
-//! the same action, in the same demo) are asked once.
+//! names. Queries that are the same up to the instant and a renaming of
+//! entities (the same predicates and polarities in the same roles, the
+//! same action, in the same demo; the axioms name no entity, so such
+//! queries are the same formula) are asked once. A small three-valued
+//! search for a model settles the plainly consistent ones without the
+//! solver (a model found is a model: this never hides an error); the rest
+//! go to one [`solve_all`] call, sharing one solver context.
 //!
 //! # Grounding, and why it is sound
 //!
@@ -76,7 +80,7 @@
 //! [`DemoReport::unknown`], since an error may have been missed.
 
 use super::solver::{solve_all, Query, SolverOptions, Tracked, Verdict};
-use super::term::{self, Assignment, Node, B};
+use super::term::{self, Assignment, B};
 use crate::codes::Code;
 use crate::diagnostic::{sort_diagnostics, Diagnostic};
 use crate::ir::{Demo, DemoStep, Fact, Program};
@@ -84,6 +88,7 @@ use crate::resolve::{ActionInfo, ActionSpace, Env, ParamInfo, Ty, INTRINSICS};
 use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, Ident, Name, Quantifier, UnOp};
 use std::collections::{BTreeSet, HashMap, HashSet};
+use std::fmt::Write as _;
 use std::rc::Rc;
 use std::time::Duration;
 
@@ -93,6 +98,9 @@ pub const MAX_INSTANCES: usize = 20_000;
 /// Largest domain an existential quantifier is expanded over; above it the
 /// quantified formula is opaque.
 pub const MAX_EXISTS: usize = 512;
+/// Axioms and definitions with more parameters are not grounded (which
+/// only drops constraints).
+const MAX_PARAMS: usize = 8;
 
 /// What [`check_demos`] found.
 #[derive(Debug, Clone, Default)]
@@ -163,12 +171,35 @@ type FxSet<K> = HashSet<K, std::hash::BuildHasherDefault<Fx>>;
 
 // ================================================================== formulas
 
+/// Predicate names, interned.
+#[derive(Default)]
+struct Preds {
+    ids: FxMap<String, u32>,
+    names: Vec<String>,
+}
+
+impl Preds {
+    fn intern(&mut self, name: &str) -> u32 {
+        if let Some(id) = self.ids.get(name) {
+            return *id;
+        }
+        let id = u32::try_from(self.names.len()).unwrap_or(u32::MAX);
+        self.ids.insert(name.to_string(), id);
+        self.names.push(name.to_string());
+        id
+    }
+
+    fn name(&self, id: u32) -> &str {
+        self.names.get(id as usize).map_or("?", String::as_str)
+    }
+}
+
 /// A formula compiled for grounding: variables are slots in a binding stack
 /// (the parameters first, then quantified variables, innermost last).
 #[derive(Debug, Clone)]
 enum F {
     Const(bool),
-    Atom(String, Vec<usize>),
+    Atom(u32, Vec<usize>),
     /// A formula without meaning in the demo world: any truth value.
     Opaque,
     Not(Box<F>),
@@ -199,13 +230,13 @@ impl F {
 
     /// Atoms of the formula as (predicate, parameter slot or `None` for a
     /// quantified variable), for matching.
-    fn patterns(&self, params: usize, out: &mut Vec<(String, Vec<Option<usize>>)>) {
+    fn patterns(&self, params: usize, out: &mut Vec<(u32, Vec<Option<usize>>)>) {
         match self {
             F::Atom(p, slots) => {
                 let pat: Vec<Option<usize>> =
                     slots.iter().map(|s| (*s < params).then_some(*s)).collect();
                 if !out.iter().any(|(q, qp)| q == p && *qp == pat) {
-                    out.push((p.clone(), pat));
+                    out.push((*p, pat));
                 }
             }
             F::Not(x) | F::Quant { body: x, .. } => x.patterns(params, out),
@@ -256,7 +287,7 @@ fn is_formula(e: &Expr, scope: &[String]) -> bool {
     }
 }
 
-fn compile(env: &Env, e: &Expr, scope: &mut Vec<String>) -> F {
+fn compile(env: &Env, preds: &mut Preds, e: &Expr, scope: &mut Vec<String>) -> F {
     match e {
         Expr::Bool(v, _) => F::Const(*v),
         Expr::Call { callee, args, .. } => {
@@ -273,35 +304,35 @@ fn compile(env: &Env, e: &Expr, scope: &mut Vec<String>) -> F {
                     _ => return F::Opaque,
                 }
             }
-            F::Atom(canonical(env, &callee.name).to_string(), slots)
+            F::Atom(preds.intern(canonical(env, &callee.name)), slots)
         }
         Expr::Unary {
             op: UnOp::Not,
             operand,
             ..
-        } => F::Not(Box::new(compile(env, operand, scope))),
+        } => F::Not(Box::new(compile(env, preds, operand, scope))),
         Expr::Binary { op, lhs, rhs, .. } => {
-            let two = |scope: &mut Vec<String>| {
+            let two = |preds: &mut Preds, scope: &mut Vec<String>| {
                 (
-                    Box::new(compile(env, lhs, scope)),
-                    Box::new(compile(env, rhs, scope)),
+                    Box::new(compile(env, preds, lhs, scope)),
+                    Box::new(compile(env, preds, rhs, scope)),
                 )
             };
             match op {
                 BinOp::And => {
-                    let (a, c) = two(scope);
+                    let (a, c) = two(preds, scope);
                     F::And(vec![*a, *c])
                 }
                 BinOp::Or => {
-                    let (a, c) = two(scope);
+                    let (a, c) = two(preds, scope);
                     F::Or(vec![*a, *c])
                 }
                 BinOp::Implies => {
-                    let (a, c) = two(scope);
+                    let (a, c) = two(preds, scope);
                     F::Implies(a, c)
                 }
                 BinOp::Iff => {
-                    let (a, c) = two(scope);
+                    let (a, c) = two(preds, scope);
                     F::Iff(a, c)
                 }
                 BinOp::Eq | BinOp::Ne => {
@@ -313,7 +344,7 @@ fn compile(env: &Env, e: &Expr, scope: &mut Vec<String>) -> F {
                             }
                         }
                         (l, r) if is_formula(l, scope) && is_formula(r, scope) => {
-                            let (a, c) = two(scope);
+                            let (a, c) = two(preds, scope);
                             F::Iff(a, c)
                         }
                         _ => F::Opaque,
@@ -336,7 +367,7 @@ fn compile(env: &Env, e: &Expr, scope: &mut Vec<String>) -> F {
             for v in vars {
                 scope.push(v.name.name.clone());
             }
-            let mut f = compile(env, body, scope);
+            let mut f = compile(env, preds, body, scope);
             for v in vars.iter().rev() {
                 scope.pop();
                 f = F::Quant {
@@ -357,13 +388,13 @@ fn compile(env: &Env, e: &Expr, scope: &mut Vec<String>) -> F {
 
 /// An axiom, or a predicate definition read as one.
 struct Rule {
-    /// `the axiom `x` says `…``
+    /// "the axiom `x` says `…`"
     says: String,
     kinds: Vec<Option<String>>,
     body: F,
 }
 
-/// An action's formulas, compiled, with their text for messages.
+/// An action's formulas, compiled.
 struct ActionF<'p> {
     info: &'p ActionInfo,
     pre: Vec<F>,
@@ -372,9 +403,10 @@ struct ActionF<'p> {
 
 struct Vocab<'p> {
     env: &'p Env,
+    preds: Preds,
     rules: Vec<Rule>,
-    /// predicate → (rule, pattern) for every atom of every rule.
-    index: HashMap<String, Vec<(usize, Vec<Option<usize>>)>>,
+    /// By predicate: (rule, pattern) for every atom of every rule.
+    index: Vec<Vec<(usize, Vec<Option<usize>>)>>,
     actions: HashMap<String, Option<Rc<ActionF<'p>>>>,
 }
 
@@ -390,10 +422,11 @@ fn param_kinds(params: &[ParamInfo]) -> Option<Vec<Option<String>>> {
 
 impl<'p> Vocab<'p> {
     fn new(env: &'p Env) -> Vocab<'p> {
+        let mut preds = Preds::default();
         let mut rules = Vec::new();
         for a in &env.axioms {
             // Axioms over numbers or relations say nothing about entities.
-            let Some(kinds) = param_kinds(&a.params) else {
+            let Some(kinds) = param_kinds(&a.params).filter(|k| k.len() <= MAX_PARAMS) else {
                 continue;
             };
             let mut scope: Vec<String> = a.params.iter().map(|p| p.name.clone()).collect();
@@ -404,16 +437,16 @@ impl<'p> Vocab<'p> {
                     show_expr(&a.body, &HashMap::new())
                 ),
                 kinds,
-                body: compile(env, &a.body, &mut scope),
+                body: compile(env, &mut preds, &a.body, &mut scope),
             });
         }
         for p in env.predicates.values() {
             let Some(def) = &p.definition else { continue };
-            let Some(kinds) = param_kinds(&p.params) else {
+            let Some(kinds) = param_kinds(&p.params).filter(|k| k.len() <= MAX_PARAMS) else {
                 continue;
             };
             let mut scope: Vec<String> = p.params.iter().map(|p| p.name.clone()).collect();
-            let head = F::Atom(p.name.clone(), (0..p.params.len()).collect());
+            let head = F::Atom(preds.intern(&p.name), (0..p.params.len()).collect());
             let names: Vec<&str> = p.params.iter().map(|p| p.name.as_str()).collect();
             rules.push(Rule {
                 says: format!(
@@ -423,19 +456,29 @@ impl<'p> Vocab<'p> {
                     show_expr(def, &HashMap::new())
                 ),
                 kinds,
-                body: F::Iff(Box::new(head), Box::new(compile(env, def, &mut scope))),
+                body: F::Iff(
+                    Box::new(head),
+                    Box::new(compile(env, &mut preds, def, &mut scope)),
+                ),
             });
         }
-        let mut index: HashMap<String, Vec<(usize, Vec<Option<usize>>)>> = HashMap::new();
+        let mut index: Vec<Vec<(usize, Vec<Option<usize>>)>> = Vec::new();
         for (i, r) in rules.iter().enumerate() {
             let mut pats = Vec::new();
             r.body.patterns(r.kinds.len(), &mut pats);
             for (p, pat) in pats {
-                index.entry(p).or_default().push((i, pat));
+                let p = p as usize;
+                if index.len() <= p {
+                    index.resize_with(p + 1, Vec::new);
+                }
+                if let Some(v) = index.get_mut(p) {
+                    v.push((i, pat));
+                }
             }
         }
         Vocab {
             env,
+            preds,
             rules,
             index,
             actions: HashMap::new(),
@@ -447,14 +490,13 @@ impl<'p> Vocab<'p> {
             return a.clone();
         }
         let env = self.env;
+        let preds = &mut self.preds;
         let compiled = env.action(ActionSpace::Demo, name).map(|info| {
             let scope: Vec<String> = info.params.iter().map(|p| p.name.clone()).collect();
-            let one = |e: &Expr| compile(env, e, &mut scope.clone());
-            Rc::new(ActionF {
-                info,
-                pre: info.pre.iter().map(one).collect(),
-                effect: info.effect.iter().map(one).collect(),
-            })
+            let mut one = |e: &Expr| compile(env, preds, e, &mut scope.clone());
+            let pre = info.pre.iter().map(&mut one).collect();
+            let effect = info.effect.iter().map(&mut one).collect();
+            Rc::new(ActionF { info, pre, effect })
         });
         self.actions.insert(name.to_string(), compiled.clone());
         compiled
@@ -538,74 +580,401 @@ impl<'p> Entities<'p> {
     }
 }
 
-/// The grounding of one query at one instant.
-struct Grounder<'c, 'p> {
-    vocab: &'c Vocab<'p>,
-    ents: &'c Entities<'p>,
-    /// `s3:` (or `d1.s3:`)
-    instant: String,
-    /// The entities the query mentions: the domain of universal variables.
-    local: Vec<u32>,
-    atoms: FxMap<(String, Vec<u32>), B>,
-    work: Vec<(String, Vec<u32>)>,
-    instances: FxSet<(usize, Vec<u32>)>,
-    opaque: usize,
+/// A short tuple of entity ids, inline up to four.
+///
+/// INVARIANT: `Inline` holds at most four elements (zeros after them) and
+/// `Heap` more than four, so equal tuples have equal representations.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum Tup {
+    Inline(u8, [u32; 4]),
+    Heap(Vec<u32>),
+}
+
+impl Tup {
+    fn new() -> Tup {
+        Tup::Inline(0, [0; 4])
+    }
+
+    fn as_slice(&self) -> &[u32] {
+        match self {
+            Tup::Inline(n, a) => a.get(..*n as usize).unwrap_or(&[]),
+            Tup::Heap(v) => v,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.as_slice().len()
+    }
+
+    fn push(&mut self, x: u32) {
+        match self {
+            Tup::Inline(n, a) if (*n as usize) < a.len() => {
+                if let Some(slot) = a.get_mut(*n as usize) {
+                    *slot = x;
+                }
+                *n += 1;
+            }
+            Tup::Inline(..) => {
+                let mut v = self.as_slice().to_vec();
+                v.push(x);
+                *self = Tup::Heap(v);
+            }
+            Tup::Heap(v) => v.push(x),
+        }
+    }
+
+    fn pop(&mut self) {
+        match self {
+            Tup::Inline(n, a) => {
+                if *n > 0 {
+                    *n -= 1;
+                    if let Some(slot) = a.get_mut(*n as usize) {
+                        *slot = 0;
+                    }
+                }
+            }
+            Tup::Heap(v) => {
+                v.pop();
+                if v.len() <= 4 {
+                    let mut t = Tup::new();
+                    for x in v.iter() {
+                        t.push(*x);
+                    }
+                    *self = t;
+                }
+            }
+        }
+    }
+}
+
+/// A node of a ground formula; children are node ids in the same arena.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum G {
+    Const(bool),
+    /// An atom of the query (`Ground::atoms`).
+    Atom(u32),
+    Not(u32),
+    /// `kids[start..start + len]`
+    And(u32, u32),
+    Or(u32, u32),
+    Implies(u32, u32),
+    Iff(u32, u32),
+}
+
+const FALSE: u32 = 0;
+const TRUE: u32 = 1;
+
+/// What a tracked assertion is: a fact or an action formula of a role (by
+/// index), or an instance of a rule.
+#[derive(Debug, Clone, Copy)]
+enum Label {
+    Role(Role, usize),
+    Rule(usize),
+}
+
+impl Label {
+    fn text(self) -> String {
+        match self {
+            Label::Role(r, i) => format!("{}#{i}", r.tag()),
+            Label::Rule(i) => format!("rule#{i}"),
+        }
+    }
+}
+
+/// One query, ground: an arena of nodes over the query's atoms, and the
+/// tracked assertions. Cheap to build and to search; turned into solver
+/// terms (with readable variable names) only when the solver must decide.
+#[derive(Default)]
+struct Ground {
+    nodes: Vec<G>,
+    kids: Vec<u32>,
+    /// (predicate, entities), or `None` for an opaque variable.
+    atoms: Vec<Option<(u32, Tup)>>,
+    atom_node: Vec<u32>,
+    tracked: Vec<(Label, u32)>,
     /// The grounding hit a bound: a satisfiable verdict proves nothing.
     approx: bool,
 }
 
-impl<'c, 'p> Grounder<'c, 'p> {
-    fn fresh(&mut self) -> B {
-        self.opaque += 1;
-        term::bool_var(format!("{}?{}", self.instant, self.opaque))
+impl Ground {
+    fn node(&self, i: u32) -> G {
+        self.nodes
+            .get(i as usize)
+            .copied()
+            .unwrap_or(G::Const(true))
     }
 
-    fn atom(&mut self, pred: &str, args: Vec<u32>) -> B {
-        let key = (pred.to_string(), args);
-        if let Some(b) = self.atoms.get(&key) {
+    fn kids(&self, start: u32, len: u32) -> &[u32] {
+        let (s, l) = (start as usize, len as usize);
+        self.kids.get(s..s + l).unwrap_or(&[])
+    }
+
+    /// The solver's view: named variables and tracked terms.
+    fn terms(&self, preds: &Preds, ents: &Entities<'_>, instant: &str) -> Vec<Tracked> {
+        let vars: Vec<B> = self
+            .atoms
+            .iter()
+            .enumerate()
+            .map(|(i, a)| match a {
+                Some((p, args)) => {
+                    let names: Vec<&str> = args.as_slice().iter().map(|e| ents.name(*e)).collect();
+                    term::bool_var(format!("{instant}{}({})", preds.name(*p), names.join(",")))
+                }
+                None => term::bool_var(format!("{instant}?{i}")),
+            })
+            .collect();
+        let mut memo: Vec<Option<B>> = vec![None; self.nodes.len()];
+        self.tracked
+            .iter()
+            .map(|(l, t)| Tracked {
+                label: l.text(),
+                term: self.term(*t, &vars, &mut memo),
+            })
+            .collect()
+    }
+
+    fn term(&self, i: u32, vars: &[B], memo: &mut [Option<B>]) -> B {
+        if let Some(Some(b)) = memo.get(i as usize) {
             return b.clone();
         }
-        let names: Vec<&str> = key.1.iter().map(|a| self.ents.name(*a)).collect();
-        let b = term::bool_var(format!("{}{}({})", self.instant, pred, names.join(",")));
-        self.work.push(key.clone());
-        self.atoms.insert(key, b.clone());
+        let b = match self.node(i) {
+            G::Const(v) => term::bool_const(v),
+            G::Atom(a) => vars.get(a as usize).cloned().unwrap_or_else(term::tt),
+            G::Not(x) => term::not(self.term(x, vars, memo)),
+            G::And(s, l) => {
+                let parts: Vec<B> = self
+                    .kids(s, l)
+                    .iter()
+                    .map(|k| self.term(*k, vars, memo))
+                    .collect();
+                term::and(parts)
+            }
+            G::Or(s, l) => {
+                let parts: Vec<B> = self
+                    .kids(s, l)
+                    .iter()
+                    .map(|k| self.term(*k, vars, memo))
+                    .collect();
+                term::or(parts)
+            }
+            G::Implies(a, c) => term::implies(self.term(a, vars, memo), self.term(c, vars, memo)),
+            G::Iff(a, c) => term::iff(self.term(a, vars, memo), self.term(c, vars, memo)),
+        };
+        if let Some(m) = memo.get_mut(i as usize) {
+            *m = Some(b.clone());
+        }
         b
+    }
+}
+
+/// The buffers of a grounding, kept from one query to the next so that
+/// their capacity is reused.
+#[derive(Default)]
+struct Pool {
+    g: Ground,
+    local: Vec<u32>,
+    atom_ids: FxMap<(u32, Tup), u32>,
+    work: Vec<u32>,
+    instances: FxSet<(usize, Tup)>,
+    stack: Vec<u32>,
+    tuples: Vec<Tup>,
+}
+
+/// The grounding of one query at one instant.
+struct Grounder<'c, 'p> {
+    vocab: &'c Vocab<'p>,
+    ents: &'c Entities<'p>,
+    /// The entities the query mentions: the domain of universal variables.
+    local: Vec<u32>,
+    g: Ground,
+    atom_ids: FxMap<(u32, Tup), u32>,
+    work: Vec<u32>,
+    instances: FxSet<(usize, Tup)>,
+    /// Scratch: children of the junctions being built.
+    stack: Vec<u32>,
+    /// Scratch: rule instances to ground.
+    tuples: Vec<Tup>,
+}
+
+impl<'c, 'p> Grounder<'c, 'p> {
+    /// A grounder that reuses the pool's buffers (emptied).
+    fn new(vocab: &'c Vocab<'p>, ents: &'c Entities<'p>, pool: Pool) -> Grounder<'c, 'p> {
+        let Pool {
+            mut g,
+            mut local,
+            mut atom_ids,
+            mut work,
+            mut instances,
+            mut stack,
+            mut tuples,
+        } = pool;
+        g.nodes.clear();
+        g.nodes.extend([G::Const(false), G::Const(true)]);
+        g.kids.clear();
+        g.atoms.clear();
+        g.atom_node.clear();
+        g.tracked.clear();
+        g.approx = false;
+        local.clear();
+        atom_ids.clear();
+        work.clear();
+        instances.clear();
+        stack.clear();
+        tuples.clear();
+        Grounder {
+            vocab,
+            ents,
+            local,
+            g,
+            atom_ids,
+            work,
+            instances,
+            stack,
+            tuples,
+        }
+    }
+
+    fn into_pool(self) -> Pool {
+        Pool {
+            g: self.g,
+            local: self.local,
+            atom_ids: self.atom_ids,
+            work: self.work,
+            instances: self.instances,
+            stack: self.stack,
+            tuples: self.tuples,
+        }
+    }
+
+    fn push(&mut self, n: G) -> u32 {
+        let id = u32::try_from(self.g.nodes.len()).unwrap_or(u32::MAX);
+        self.g.nodes.push(n);
+        id
+    }
+
+    fn konst(v: bool) -> u32 {
+        if v {
+            TRUE
+        } else {
+            FALSE
+        }
+    }
+
+    fn new_atom(&mut self, def: Option<(u32, Tup)>) -> u32 {
+        let id = u32::try_from(self.g.atoms.len()).unwrap_or(u32::MAX);
+        self.g.atoms.push(def);
+        let node = self.push(G::Atom(id));
+        self.g.atom_node.push(node);
+        node
+    }
+
+    fn fresh(&mut self) -> u32 {
+        self.new_atom(None)
+    }
+
+    fn atom(&mut self, pred: u32, args: Tup) -> u32 {
+        let key = (pred, args);
+        if let Some(a) = self.atom_ids.get(&key) {
+            return self.g.atom_node.get(*a as usize).copied().unwrap_or(TRUE);
+        }
+        let id = u32::try_from(self.g.atoms.len()).unwrap_or(u32::MAX);
+        self.work.push(id);
+        let node = self.new_atom(Some(key.clone()));
+        self.atom_ids.insert(key, id);
+        node
+    }
+
+    fn not(&mut self, x: u32) -> u32 {
+        match self.g.node(x) {
+            G::Const(v) => Self::konst(!v),
+            G::Not(y) => y,
+            _ => self.push(G::Not(x)),
+        }
+    }
+
+    /// The conjunction (`and`) or disjunction of `stack[base..]`, which it
+    /// pops.
+    fn junction(&mut self, base: usize, and: bool) -> u32 {
+        // `and`: true is neutral and false absorbs; `or` the other way.
+        let (neutral, absorb) = if and { (TRUE, FALSE) } else { (FALSE, TRUE) };
+        let start = self.g.kids.len();
+        let mut absorbed = false;
+        for p in self.stack.drain(base..) {
+            if p == absorb {
+                absorbed = true;
+            } else if p != neutral {
+                self.g.kids.push(p);
+            }
+        }
+        let len = self.g.kids.len() - start;
+        if absorbed || len < 2 {
+            let one = if len == 1 { self.g.kids.pop() } else { None };
+            self.g.kids.truncate(start);
+            return if absorbed {
+                absorb
+            } else {
+                one.unwrap_or(neutral)
+            };
+        }
+        let start = u32::try_from(start).unwrap_or(u32::MAX);
+        let len = u32::try_from(len).unwrap_or(u32::MAX);
+        self.push(if and {
+            G::And(start, len)
+        } else {
+            G::Or(start, len)
+        })
+    }
+
+    fn implies(&mut self, a: u32, c: u32) -> u32 {
+        match (a, c) {
+            (FALSE, _) | (_, TRUE) => TRUE,
+            (TRUE, _) => c,
+            (_, FALSE) => self.not(a),
+            _ => self.push(G::Implies(a, c)),
+        }
+    }
+
+    fn iff(&mut self, a: u32, c: u32) -> u32 {
+        match (a, c) {
+            (TRUE, _) => c,
+            (_, TRUE) => a,
+            (FALSE, _) => self.not(c),
+            (_, FALSE) => self.not(a),
+            _ => self.push(G::Iff(a, c)),
+        }
     }
 
     /// Ground `f` under `bind`; `pos` is the polarity of the position.
-    fn ground(&mut self, f: &F, bind: &mut Vec<u32>, pos: bool) -> B {
+    fn ground(&mut self, f: &F, bind: &mut Vec<u32>, pos: bool) -> u32 {
         match f {
-            F::Const(v) => term::bool_const(*v),
+            F::Const(v) => Self::konst(*v),
             F::Opaque => self.fresh(),
             F::Atom(p, slots) => {
-                let mut args = Vec::with_capacity(slots.len());
+                let mut args = Tup::new();
                 for s in slots {
                     match bind.get(*s) {
                         Some(e) => args.push(*e),
                         None => return self.fresh(),
                     }
                 }
-                self.atom(p, args)
+                self.atom(*p, args)
             }
-            F::Not(x) => term::not(self.ground(x, bind, !pos)),
-            F::And(xs) => {
-                let mut parts = Vec::with_capacity(xs.len());
-                for x in xs {
-                    parts.push(self.ground(x, bind, pos));
-                }
-                term::and(parts)
+            F::Not(x) => {
+                let x = self.ground(x, bind, !pos);
+                self.not(x)
             }
-            F::Or(xs) => {
-                let mut parts = Vec::with_capacity(xs.len());
+            F::And(xs) | F::Or(xs) => {
+                let base = self.stack.len();
                 for x in xs {
-                    parts.push(self.ground(x, bind, pos));
+                    let t = self.ground(x, bind, pos);
+                    self.stack.push(t);
                 }
-                term::or(parts)
+                self.junction(base, matches!(f, F::And(_)))
             }
             F::Implies(a, c) => {
                 let a = self.ground(a, bind, !pos);
                 let c = self.ground(c, bind, pos);
-                term::implies(a, c)
+                self.implies(a, c)
             }
             F::Iff(a, c) => {
                 if a.has_quant() || c.has_quant() {
@@ -615,15 +984,19 @@ impl<'c, 'p> Grounder<'c, 'p> {
                     let c1 = self.ground(c, bind, pos);
                     let c2 = self.ground(c, bind, !pos);
                     let a2 = self.ground(a, bind, pos);
-                    term::and([term::implies(a1, c1), term::implies(c2, a2)])
+                    let there = self.implies(a1, c1);
+                    let back = self.implies(c2, a2);
+                    let base = self.stack.len();
+                    self.stack.extend([there, back]);
+                    self.junction(base, true)
                 } else {
                     let a = self.ground(a, bind, pos);
                     let c = self.ground(c, bind, pos);
-                    term::iff(a, c)
+                    self.iff(a, c)
                 }
             }
             F::Same(i, j) => match (bind.get(*i), bind.get(*j)) {
-                (Some(x), Some(y)) => term::bool_const(x == y),
+                (Some(x), Some(y)) => Self::konst(x == y),
                 _ => self.fresh(),
             },
             F::Quant { exists, kind, body } => {
@@ -636,33 +1009,35 @@ impl<'c, 'p> Grounder<'c, 'p> {
                         .collect()
                 } else {
                     if self.ents.names.len() > MAX_EXISTS {
-                        self.approx = true;
+                        self.g.approx = true;
                         return self.fresh();
                     }
                     (0..self.ents.len())
                         .filter(|e| self.ents.possibly(*e, kind))
                         .collect()
                 };
-                let mut parts = Vec::with_capacity(domain.len());
+                let base = self.stack.len();
                 for e in domain {
                     bind.push(e);
-                    parts.push(self.ground(body, bind, pos));
+                    let t = self.ground(body, bind, pos);
+                    self.stack.push(t);
                     bind.pop();
                 }
-                if *exists {
-                    term::or(parts)
-                } else {
-                    term::and(parts)
-                }
+                self.junction(base, !*exists)
             }
         }
     }
 
-    /// Add the axiom instances connected to the atoms so far, and theirs.
-    fn close(&mut self, tracked: &mut Vec<Tracked>) {
+    /// Add the rule instances connected to the atoms so far, and theirs.
+    fn close(&mut self) {
         let vocab = self.vocab;
-        while let Some((pred, args)) = self.work.pop() {
-            let Some(pats) = vocab.index.get(&pred) else {
+        let mut tuples = std::mem::take(&mut self.tuples);
+        let mut bind: Vec<u32> = Vec::new();
+        while let Some(atom) = self.work.pop() {
+            let Some(Some((pred, args))) = self.g.atoms.get(atom as usize).cloned() else {
+                continue;
+            };
+            let Some(pats) = vocab.index.get(pred as usize) else {
                 continue;
             };
             for (ri, pat) in pats {
@@ -672,9 +1047,9 @@ impl<'c, 'p> Grounder<'c, 'p> {
                 if pat.len() != args.len() {
                     continue;
                 }
-                let mut binding: Vec<Option<u32>> = vec![None; rule.kinds.len()];
+                let mut binding = [None; MAX_PARAMS];
                 let mut ok = true;
-                for (s, a) in pat.iter().zip(&args) {
+                for (s, a) in pat.iter().zip(args.as_slice()) {
                     let Some(pi) = s else { continue };
                     match binding.get_mut(*pi) {
                         Some(b @ None) => *b = Some(*a),
@@ -685,45 +1060,62 @@ impl<'c, 'p> Grounder<'c, 'p> {
                         }
                     }
                 }
-                if !ok {
+                let Some(binding) = binding.get(..rule.kinds.len()).filter(|_| ok) else {
                     continue;
-                }
-                let choices: Vec<Vec<u32>> = binding
-                    .iter()
-                    .zip(&rule.kinds)
-                    .map(|(b, k)| match b {
-                        Some(e) => {
-                            if self.ents.definitely(*e, k) {
-                                vec![*e]
-                            } else {
-                                Vec::new()
-                            }
-                        }
-                        None => self
-                            .local
-                            .iter()
-                            .copied()
-                            .filter(|e| self.ents.definitely(*e, k))
-                            .collect(),
-                    })
-                    .collect();
-                for tuple in product(&choices) {
-                    if self.instances.contains(&(*ri, tuple.clone())) {
+                };
+                tuples.clear();
+                self.tuples_of(binding, &rule.kinds, &mut Tup::new(), &mut tuples);
+                for tuple in tuples.drain(..) {
+                    let key = (*ri, tuple);
+                    if self.instances.contains(&key) {
                         continue;
                     }
                     if self.instances.len() >= MAX_INSTANCES {
-                        self.approx = true;
+                        self.g.approx = true;
                         self.work.clear();
                         return;
                     }
-                    self.instances.insert((*ri, tuple.clone()));
-                    let mut bind = tuple;
+                    bind.clear();
+                    bind.extend_from_slice(key.1.as_slice());
+                    self.instances.insert(key);
                     let t = self.ground(&rule.body, &mut bind, true);
-                    if t.constant() != Some(true) {
-                        tracked.push(Tracked {
-                            label: format!("rule#{ri}"),
-                            term: t,
-                        });
+                    if t != TRUE {
+                        self.g.tracked.push((Label::Rule(*ri), t));
+                    }
+                }
+            }
+        }
+        self.tuples = tuples;
+    }
+
+    /// The instances of a rule's parameters: bound ones as matched (when of
+    /// their kind), the others over the query's entities (of their kind).
+    fn tuples_of(
+        &self,
+        binding: &[Option<u32>],
+        kinds: &[Option<String>],
+        cur: &mut Tup,
+        out: &mut Vec<Tup>,
+    ) {
+        let i = cur.len();
+        let (Some(b), Some(k)) = (binding.get(i), kinds.get(i)) else {
+            out.push(cur.clone());
+            return;
+        };
+        match b {
+            Some(e) => {
+                if self.ents.definitely(*e, k) {
+                    cur.push(*e);
+                    self.tuples_of(binding, kinds, cur, out);
+                    cur.pop();
+                }
+            }
+            None => {
+                for e in &self.local {
+                    if self.ents.definitely(*e, k) {
+                        cur.push(*e);
+                        self.tuples_of(binding, kinds, cur, out);
+                        cur.pop();
                     }
                 }
             }
@@ -733,115 +1125,103 @@ impl<'c, 'p> Grounder<'c, 'p> {
 
 // ================================================================== quick models
 
+/// Decisions the quick search may take before it leaves a query to the
+/// solver.
+const QUICK_DECISIONS: usize = 256;
+
 /// Whether a small search finds a model of the query, which then needs no
 /// solver call: most states of a demo are plainly consistent. The search
-/// fixes the facts, then assigns the other variables (false first) under
+/// fixes the facts, then assigns the other atoms (false first) under
 /// three-valued evaluation, within [`QUICK_DECISIONS`] decisions. `false`
 /// means only "not found": the solver decides.
-fn quick_sat(tracked: &[Tracked]) -> bool {
-    let mut fixed: FxMap<&str, bool> = FxMap::default();
-    let mut rest: Vec<&B> = Vec::new();
-    for t in tracked {
-        let lit = match t.term.node() {
-            Node::BoolVar(n) => Some((n.as_str(), true)),
-            Node::Not(x) => match x.node() {
-                Node::BoolVar(n) => Some((n.as_str(), false)),
+fn quick_sat(g: &Ground) -> bool {
+    let n = g.atoms.len();
+    let mut a: Vec<Option<bool>> = vec![None; n];
+    let mut rest: Vec<u32> = Vec::new();
+    for (_, t) in &g.tracked {
+        let lit = match g.node(*t) {
+            G::Atom(x) => Some((x, true)),
+            G::Not(y) => match g.node(y) {
+                G::Atom(x) => Some((x, false)),
                 _ => None,
             },
             _ => None,
         };
         match lit {
-            Some((n, v)) => {
-                if fixed.insert(n, v).is_some_and(|old| old != v) {
-                    return false;
-                }
-            }
-            None => rest.push(&t.term),
+            Some((x, v)) => match a.get_mut(x as usize) {
+                Some(Some(old)) if *old != v => return false,
+                Some(slot) => *slot = Some(v),
+                None => return false,
+            },
+            None if *t == TRUE => {}
+            None => rest.push(*t),
         }
-    }
-    let mut vars: Vec<&str> = Vec::new();
-    let mut seen: FxSet<&str> = FxSet::default();
-    for t in &rest {
-        bool_vars(t, &mut |n| {
-            if !fixed.contains_key(n) && seen.insert(n) {
-                vars.push(n);
-            }
-        });
     }
     let mut budget = QUICK_DECISIONS;
-    search(&rest, &mut fixed, &vars, &mut budget)
+    search(g, &rest, &mut a, &mut budget)
 }
 
-/// Decisions the quick search may take before it leaves a query to the
-/// solver.
-const QUICK_DECISIONS: usize = 256;
-
-fn bool_vars<'t>(t: &'t B, f: &mut impl FnMut(&'t str)) {
-    match t.node() {
-        Node::BoolVar(n) => f(n),
-        Node::Not(x) => bool_vars(x, f),
-        Node::And(xs) | Node::Or(xs) => xs.iter().for_each(|x| bool_vars(x, f)),
-        Node::Implies(a, c) | Node::Iff(a, c) => {
-            bool_vars(a, f);
-            bool_vars(c, f);
-        }
-        Node::IteB(c, x, y) => {
-            bool_vars(c, f);
-            bool_vars(x, f);
-            bool_vars(y, f);
-        }
-        _ => {}
+/// The first atom of `t` without a value.
+fn unassigned(g: &Ground, t: u32, a: &[Option<bool>]) -> Option<u32> {
+    match g.node(t) {
+        G::Const(_) => None,
+        G::Atom(x) => matches!(a.get(x as usize), Some(None)).then_some(x),
+        G::Not(x) => unassigned(g, x, a),
+        G::And(s, l) | G::Or(s, l) => g.kids(s, l).iter().find_map(|k| unassigned(g, *k, a)),
+        G::Implies(p, c) | G::Iff(p, c) => unassigned(g, p, a).or_else(|| unassigned(g, c, a)),
     }
 }
 
-fn search<'t>(
-    cs: &[&'t B],
-    a: &mut FxMap<&'t str, bool>,
-    vars: &[&'t str],
-    budget: &mut usize,
-) -> bool {
+/// Depth-first: branch (false first) on an atom of the first constraint the
+/// assignment leaves undecided.
+fn search(g: &Ground, cs: &[u32], a: &mut [Option<bool>], budget: &mut usize) -> bool {
+    let mut pick = None;
     let mut open = false;
     for c in cs {
-        match eval3(c, a) {
+        match eval3(g, *c, a) {
             Some(false) => return false,
-            None => open = true,
+            None => {
+                open = true;
+                if pick.is_none() {
+                    pick = unassigned(g, *c, a);
+                }
+            }
             Some(true) => {}
         }
     }
     if !open {
         return true;
     }
-    let Some((v, later)) = vars.iter().position(|v| !a.contains_key(v)).and_then(|i| {
-        let (v, rest) = vars.get(i..)?.split_first()?;
-        Some((*v, rest))
-    }) else {
-        return false;
-    };
+    let Some(v) = pick else { return false };
     for value in [false, true] {
         if *budget == 0 {
             break;
         }
         *budget -= 1;
-        a.insert(v, value);
-        if search(cs, a, later, budget) {
+        if let Some(x) = a.get_mut(v as usize) {
+            *x = Some(value);
+        }
+        if search(g, cs, a, budget) {
             return true;
         }
     }
-    a.remove(v);
+    if let Some(x) = a.get_mut(v as usize) {
+        *x = None;
+    }
     false
 }
 
-/// Kleene's three-valued evaluation: `None` when the assigned variables do
-/// not decide the term.
-fn eval3(t: &B, a: &FxMap<&str, bool>) -> Option<bool> {
-    match t.node() {
-        Node::BoolConst(v) => Some(*v),
-        Node::BoolVar(n) => a.get(n.as_str()).copied(),
-        Node::Not(x) => eval3(x, a).map(|v| !v),
-        Node::And(xs) => {
+/// Kleene's three-valued evaluation: `None` when the assigned atoms do not
+/// decide the node.
+fn eval3(g: &Ground, t: u32, a: &[Option<bool>]) -> Option<bool> {
+    match g.node(t) {
+        G::Const(v) => Some(v),
+        G::Atom(x) => a.get(x as usize).copied().flatten(),
+        G::Not(x) => eval3(g, x, a).map(|v| !v),
+        G::And(s, l) => {
             let mut all = Some(true);
-            for x in xs {
-                match eval3(x, a) {
+            for k in g.kids(s, l) {
+                match eval3(g, *k, a) {
                     Some(false) => return Some(false),
                     None => all = None,
                     Some(true) => {}
@@ -849,10 +1229,10 @@ fn eval3(t: &B, a: &FxMap<&str, bool>) -> Option<bool> {
             }
             all
         }
-        Node::Or(xs) => {
+        G::Or(s, l) => {
             let mut any = Some(false);
-            for x in xs {
-                match eval3(x, a) {
+            for k in g.kids(s, l) {
+                match eval3(g, *k, a) {
                     Some(true) => return Some(true),
                     None => any = None,
                     Some(false) => {}
@@ -860,39 +1240,13 @@ fn eval3(t: &B, a: &FxMap<&str, bool>) -> Option<bool> {
             }
             any
         }
-        Node::Implies(p, c) => match (eval3(p, a), eval3(c, a)) {
+        G::Implies(p, c) => match (eval3(g, p, a), eval3(g, c, a)) {
             (Some(false), _) | (_, Some(true)) => Some(true),
             (Some(true), Some(false)) => Some(false),
             _ => None,
         },
-        Node::Iff(p, c) => Some(eval3(p, a)? == eval3(c, a)?),
-        Node::IteB(c, x, y) => match eval3(c, a) {
-            Some(true) => eval3(x, a),
-            Some(false) => eval3(y, a),
-            None => match (eval3(x, a), eval3(y, a)) {
-                (Some(p), Some(q)) if p == q => Some(p),
-                _ => None,
-            },
-        },
-        _ => None,
+        G::Iff(p, c) => Some(eval3(g, p, a)? == eval3(g, c, a)?),
     }
-}
-
-/// Every tuple with one element from each list.
-fn product(choices: &[Vec<u32>]) -> Vec<Vec<u32>> {
-    let mut out: Vec<Vec<u32>> = vec![Vec::new()];
-    for c in choices {
-        let mut next = Vec::with_capacity(out.len() * c.len());
-        for prefix in &out {
-            for e in c {
-                let mut t = prefix.clone();
-                t.push(*e);
-                next.push(t);
-            }
-        }
-        out = next;
-    }
-    out
 }
 
 // ================================================================== queries
@@ -939,11 +1293,11 @@ enum Kind {
 }
 
 /// One check of one demo step; several may share a query.
+#[derive(Debug, Clone, Copy)]
 struct Check {
     demo: usize,
     step: usize,
     kind: Kind,
-    name: String,
     query: usize,
 }
 
@@ -953,9 +1307,9 @@ struct StepAction<'p> {
     args: Vec<u32>,
 }
 
-/// Collects the checks, builds each distinct query once, and decides the
-/// plainly satisfiable ones on the spot (so their terms are dropped at
-/// once); the rest wait for the solver.
+/// Collects the checks, grounds each distinct query once, and decides the
+/// plainly satisfiable ones on the spot (so they are dropped at once); the
+/// rest wait for the solver.
 struct Builder {
     /// Send every query to the solver (for `dump_smt`).
     send_all: bool,
@@ -966,6 +1320,9 @@ struct Builder {
     send: Vec<(usize, Query)>,
     seen: FxMap<String, usize>,
     checks: Vec<Check>,
+    pool: Pool,
+    /// Scratch for query keys.
+    key: String,
 }
 
 /// The identity of a query up to the instant and a renaming of entities:
@@ -992,8 +1349,7 @@ impl KeyBuilder<'_, '_> {
                 self.order.len() - 1
             }
         };
-        self.key.push('\u{2}');
-        self.key.push_str(&n.to_string());
+        let _ = write!(self.key, "\u{2}{n}");
     }
 
     fn fact(&mut self, role: Role, f: &Fact) {
@@ -1009,30 +1365,56 @@ impl KeyBuilder<'_, '_> {
     }
 }
 
+/// Where and what one query asks.
+struct Ask<'a, 'p> {
+    check: (usize, usize, Kind),
+    /// The instant, for variable names: `s3:` or `d1.s3:`.
+    prefix: &'a str,
+    instant: usize,
+    groups: &'a [(Role, &'a [Fact])],
+    action: Option<(&'a StepAction<'p>, Role)>,
+}
+
+fn ask<'a, 'p>(
+    prefix: &'a str,
+    check: (usize, usize, Kind),
+    instant: usize,
+    groups: &'a [(Role, &'a [Fact])],
+    action: Option<(&'a StepAction<'p>, Role)>,
+) -> Ask<'a, 'p> {
+    Ask {
+        check,
+        prefix,
+        instant,
+        groups,
+        action,
+    }
+}
+
 impl Builder {
-    /// Add a check of `groups` (and the action's `role` formulas) at
-    /// `instant`; identical queries are shared.
+    /// Add a check; identical queries are shared.
     fn add<'p>(
         &mut self,
+        program: &Program,
         vocab: &Vocab<'p>,
         ents: &Entities<'p>,
-        check: (usize, usize, Kind, String),
-        instant: String,
-        groups: &[(Role, &[Fact])],
-        action: Option<(&StepAction<'p>, Role)>,
+        ask: Ask<'_, 'p>,
     ) {
-        let (demo, step, kind, name) = check;
+        let (demo, step, kind) = ask.check;
+        let mut key = std::mem::take(&mut self.key);
+        key.clear();
         let mut kb = KeyBuilder {
             ents,
-            key: format!("{demo}"),
+            key,
             order: Vec::new(),
         };
-        for (role, facts) in groups {
+        let _ = write!(kb.key, "{demo}");
+        for (role, facts) in ask.groups {
             for f in *facts {
                 kb.fact(*role, f);
             }
         }
-        if let Some((a, role)) = &action {
+        if let Some((a, role)) = &ask.action {
             kb.key.push('\u{3}');
             kb.key.push_str(role.tag());
             kb.key.push_str(&a.f.info.name);
@@ -1040,77 +1422,87 @@ impl Builder {
                 kb.entity(*e);
             }
         }
-        let query = match self.seen.get(&kb.key) {
-            Some(q) => *q,
-            None => {
-                let (tracked, approx) = build_query(vocab, ents, instant, groups, action);
-                let q = self.verdicts.len();
-                if !self.send_all && quick_sat(&tracked) {
-                    self.verdicts.push(Some(Verdict::Fails {
-                        model: Assignment::default(),
-                    }));
-                } else {
-                    self.verdicts.push(None);
-                    self.send.push((
-                        q,
-                        Query {
-                            name: name.clone(),
-                            assertions: Vec::new(),
-                            tracked,
-                        },
-                    ));
-                }
-                self.approx.push(approx);
-                self.seen.insert(kb.key, q);
-                q
-            }
-        };
-        self.checks.push(Check {
+        let check = |query| Check {
             demo,
             step,
             kind,
-            name,
             query,
-        });
+        };
+        if let Some(q) = self.seen.get(&kb.key) {
+            self.checks.push(check(*q));
+            self.key = kb.key;
+            return;
+        }
+        let pool = build_query(
+            vocab,
+            ents,
+            ask.groups,
+            ask.action,
+            std::mem::take(&mut self.pool),
+        );
+        let ground = &pool.g;
+        let q = self.verdicts.len();
+        if !self.send_all && quick_sat(ground) {
+            self.verdicts.push(Some(Verdict::Fails {
+                model: Assignment::default(),
+            }));
+        } else {
+            self.verdicts.push(None);
+            let instant = format!("{}s{}:", ask.prefix, ask.instant);
+            self.send.push((
+                q,
+                Query {
+                    name: check_name(program, &check(q)),
+                    assertions: Vec::new(),
+                    tracked: ground.terms(&vocab.preds, ents, &instant),
+                },
+            ));
+        }
+        self.approx.push(ground.approx);
+        self.pool = pool;
+        self.seen.insert(kb.key.clone(), q);
+        self.key = kb.key;
+        self.checks.push(check(q));
     }
 }
 
+/// Ground a query into `pool.g`.
 fn build_query<'p>(
     vocab: &Vocab<'p>,
     ents: &Entities<'p>,
-    instant: String,
     groups: &[(Role, &[Fact])],
     action: Option<(&StepAction<'p>, Role)>,
-) -> (Vec<Tracked>, bool) {
-    let mut local: BTreeSet<u32> = BTreeSet::new();
+    pool: Pool,
+) -> Pool {
+    let mut g = Grounder::new(vocab, ents, pool);
     for (_, facts) in groups {
         for f in *facts {
-            local.extend(f.args.iter().map(|a| ents.id(a)));
+            g.local.extend(f.args.iter().map(|a| ents.id(a)));
         }
     }
     if let Some((a, _)) = &action {
-        local.extend(a.args.iter().copied());
+        g.local.extend(a.args.iter().copied());
     }
-    let mut g = Grounder {
-        vocab,
-        ents,
-        instant,
-        local: local.into_iter().collect(),
-        atoms: FxMap::default(),
-        work: Vec::new(),
-        instances: FxSet::default(),
-        opaque: 0,
-        approx: false,
-    };
-    let mut tracked = Vec::new();
+    g.local.sort_unstable();
+    g.local.dedup();
     for (role, facts) in groups {
         for (i, f) in facts.iter().enumerate() {
-            let args: Vec<u32> = f.args.iter().map(|a| ents.id(a)).collect();
-            let atom = g.atom(canonical(vocab.env, &f.predicate), args);
-            tracked.push(Tracked {
-                label: format!("{}#{i}", role.tag()),
-                term: if f.negated { term::not(atom) } else { atom },
-            });
+            let mut args = Tup::new();
+            for a in &f.args {
+                args.push(ents.id(a));
+            }
+            let pred = vocab
+                .preds
+                .ids
+                .get(canonical(vocab.env, &f.predicate))
+                .copied();
+            let atom = match pred {
+                Some(p) => g.atom(p, args),
+                // Every fact's predicate is interned before grounding.
+                None => g.fresh(),
+            };
+            let t = if f.negated { g.not(atom) } else { atom };
+            g.g.tracked.push((Label::Role(*role, i), t));
         }
     }
     if let Some((a, role)) = action {
@@ -1122,14 +1514,11 @@ fn build_query<'p>(
         for (j, f) in formulas.iter().enumerate() {
             let mut bind = a.args.clone();
             let t = g.ground(f, &mut bind, true);
-            tracked.push(Tracked {
-                label: format!("{}#{j}", role.tag()),
-                term: t,
-            });
+            g.g.tracked.push((Label::Role(role, j), t));
         }
     }
-    g.close(&mut tracked);
-    (tracked, g.approx)
+    g.close();
+    g.into_pool()
 }
 
 // ================================================================== the check
@@ -1149,6 +1538,13 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
         .iter()
         .map(|d| Entities::new(program, d))
         .collect();
+    for d in &program.demos {
+        for s in &d.steps {
+            for f in s.start.iter().chain(&s.end) {
+                vocab.preds.intern(canonical(&program.env, &f.predicate));
+            }
+        }
+    }
     let mut b = Builder {
         send_all: opts.dump_smt,
         verdicts: Vec::new(),
@@ -1156,6 +1552,8 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
         send: Vec::new(),
         seen: FxMap::default(),
         checks: Vec::new(),
+        pool: Pool::default(),
+        key: String::new(),
     };
     for (d, (demo, ents)) in program.demos.iter().zip(&ents).enumerate() {
         let prefix = if many {
@@ -1163,11 +1561,8 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
         } else {
             String::new()
         };
-        let at = |k: usize| format!("{prefix}s{k}:");
-        let title = demo_title(demo, d);
         let mut prev: Option<&DemoStep> = None;
         for (i, step) in demo.steps.iter().enumerate() {
-            let n = step.number;
             let action = step.action.as_ref().filter(|a| !a.negated).and_then(|a| {
                 let f = vocab.action(&a.predicate)?;
                 (f.info.params.len() == a.args.len()).then(|| StepAction {
@@ -1176,64 +1571,70 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
                 })
             });
             if !step.start.is_empty() {
-                let name = format!("{title}: the start of timestep {n} is consistent");
+                let groups = [(Role::Start, step.start.as_slice())];
                 b.add(
+                    program,
                     &vocab,
                     ents,
-                    (d, i, Kind::State { end: false }, name),
-                    at(i),
-                    &[(Role::Start, &step.start)],
-                    None,
+                    ask(
+                        &prefix,
+                        (d, i, Kind::State { end: false }),
+                        i,
+                        &groups,
+                        None,
+                    ),
                 );
             }
             if !step.end.is_empty() {
-                let name = format!("{title}: the end of timestep {n} is consistent");
+                let groups = [(Role::End, step.end.as_slice())];
                 b.add(
+                    program,
                     &vocab,
                     ents,
-                    (d, i, Kind::State { end: true }, name),
-                    at(i + 1),
-                    &[(Role::End, &step.end)],
-                    None,
+                    ask(
+                        &prefix,
+                        (d, i, Kind::State { end: true }),
+                        i + 1,
+                        &groups,
+                        None,
+                    ),
                 );
             }
             if let Some(p) = prev.filter(|p| !p.end.is_empty() && !step.start.is_empty()) {
-                let name = format!(
-                    "{title}: the end of timestep {} and the start of timestep {n} agree",
-                    p.number
-                );
+                let groups = [
+                    (Role::End, p.end.as_slice()),
+                    (Role::Start, step.start.as_slice()),
+                ];
                 b.add(
+                    program,
                     &vocab,
                     ents,
-                    (d, i, Kind::Connect, name),
-                    at(i),
-                    &[(Role::End, &p.end), (Role::Start, &step.start)],
-                    None,
+                    ask(&prefix, (d, i, Kind::Connect), i, &groups, None),
                 );
             }
-            if let (Some(a), Some(fact)) = (&action, &step.action) {
-                let shown = show_fact(fact);
+            if let Some(a) = &action {
                 if !a.f.pre.is_empty() && !step.start.is_empty() {
-                    let name = format!("{title}: the start of timestep {n} allows `{shown}`");
+                    let groups = [(Role::Start, step.start.as_slice())];
                     b.add(
+                        program,
                         &vocab,
                         ents,
-                        (d, i, Kind::Pre, name),
-                        at(i),
-                        &[(Role::Start, &step.start)],
-                        Some((a, Role::Pre)),
+                        ask(&prefix, (d, i, Kind::Pre), i, &groups, Some((a, Role::Pre))),
                     );
                 }
                 if !a.f.effect.is_empty() && !step.end.is_empty() {
-                    let name =
-                        format!("{title}: the end of timestep {n} allows the effect of `{shown}`");
+                    let groups = [(Role::End, step.end.as_slice())];
                     b.add(
+                        program,
                         &vocab,
                         ents,
-                        (d, i, Kind::Effect, name),
-                        at(i + 1),
-                        &[(Role::End, &step.end)],
-                        Some((a, Role::Effect)),
+                        ask(
+                            &prefix,
+                            (d, i, Kind::Effect),
+                            i + 1,
+                            &groups,
+                            Some((a, Role::Effect)),
+                        ),
                     );
                 }
             }
@@ -1260,7 +1661,7 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
     }
     let verdict = |q: usize| verdicts.get(q).and_then(Option::as_ref);
     // Whether each state was found consistent (an empty state is).
-    let mut consistent: HashMap<(usize, usize, bool), bool> = HashMap::new();
+    let mut consistent: FxMap<(usize, usize, bool), bool> = FxMap::default();
     for c in &b.checks {
         if let Kind::State { end } = c.kind {
             consistent.insert(
@@ -1295,6 +1696,7 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
                     vocab: &vocab,
                     step,
                     prev,
+                    connect: c.kind == Kind::Connect,
                     core,
                 };
                 let d = match c.kind {
@@ -1307,23 +1709,21 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
             }
             Some(Verdict::Unknown { reason }) => {
                 report.unknown.push((
-                    c.name.clone(),
+                    check_name(program, c),
                     check_span(c.kind, step, prev),
                     reason.clone(),
                 ));
             }
-            Some(Verdict::Fails { .. }) => {
-                if b.approx.get(c.query).copied().unwrap_or(false) {
-                    report.unknown.push((
-                        c.name.clone(),
-                        check_span(c.kind, step, prev),
-                        format!(
-                            "the axioms were grounded only in part (more than {MAX_INSTANCES} instances, or an `exists` over more than {MAX_EXISTS} entities)"
-                        ),
-                    ));
-                }
+            Some(Verdict::Fails { .. }) if b.approx.get(c.query).copied().unwrap_or(false) => {
+                report.unknown.push((
+                    check_name(program, c),
+                    check_span(c.kind, step, prev),
+                    format!(
+                        "the axioms were grounded only in part (more than {MAX_INSTANCES} instances, or an `exists` over more than {MAX_EXISTS} entities)"
+                    ),
+                ));
             }
-            None => {}
+            Some(Verdict::Fails { .. }) | None => {}
         }
     }
     sort_diagnostics(&mut report.diagnostics);
@@ -1334,6 +1734,33 @@ fn demo_title(demo: &Demo, d: usize) -> String {
     match &demo.name {
         Some(n) => format!("demo `{n}`"),
         None => format!("demo {}", d + 1),
+    }
+}
+
+/// The name of a check's query, as dumps and undecided checks show it.
+fn check_name(program: &Program, c: &Check) -> String {
+    let Some(demo) = program.demos.get(c.demo) else {
+        return String::new();
+    };
+    let title = demo_title(demo, c.demo);
+    let Some(step) = demo.steps.get(c.step) else {
+        return title;
+    };
+    let n = step.number;
+    let action = step.action.as_ref().map(show_fact).unwrap_or_default();
+    match c.kind {
+        Kind::State { end: false } => format!("{title}: the start of timestep {n} is consistent"),
+        Kind::State { end: true } => format!("{title}: the end of timestep {n} is consistent"),
+        Kind::Connect => {
+            let m = c
+                .step
+                .checked_sub(1)
+                .and_then(|p| demo.steps.get(p))
+                .map_or(0, |p| p.number);
+            format!("{title}: the end of timestep {m} and the start of timestep {n} agree")
+        }
+        Kind::Pre => format!("{title}: the start of timestep {n} allows `{action}`"),
+        Kind::Effect => format!("{title}: the end of timestep {n} allows the effect of `{action}`"),
     }
 }
 
@@ -1362,6 +1789,8 @@ struct CoreCx<'a, 'p> {
     vocab: &'a Vocab<'p>,
     step: &'a DemoStep,
     prev: Option<&'a DemoStep>,
+    /// A continuity check: `end#` facts are the previous step's.
+    connect: bool,
     core: &'a [String],
 }
 
@@ -1379,7 +1808,7 @@ impl CoreCx<'_, '_> {
             Role::Start => &self.step.start,
             Role::End => match self.prev {
                 // In a continuity check `end#` is the previous step's end.
-                Some(p) if self.is_connect() => &p.end,
+                Some(p) if self.connect => &p.end,
                 _ => &self.step.end,
             },
             Role::Pre | Role::Effect => &[],
@@ -1391,11 +1820,6 @@ impl CoreCx<'_, '_> {
             .collect();
         v.sort_by_key(|f| f.span.key());
         v
-    }
-
-    fn is_connect(&self) -> bool {
-        self.core.iter().any(|l| l.starts_with("start#"))
-            && self.core.iter().any(|l| l.starts_with("end#"))
     }
 
     /// "the axiom `x` says `…`" for every rule of the core.
@@ -1493,11 +1917,17 @@ impl CoreCx<'_, '_> {
             .collect();
         used.sort_unstable();
         used.dedup();
-        let shown: Vec<String> = used
+        let mut shown: Vec<String> = used
             .iter()
             .filter_map(|i| formulas.get(*i))
             .map(|e| format!("`{}`", show_expr(e, &subst)))
             .collect();
+        if shown.is_empty() {
+            shown = formulas
+                .iter()
+                .map(|e| format!("`{}`", show_expr(e, &subst)))
+                .collect();
+        }
         let facts = self.facts(state_role);
         let n = self.step.number;
         let act = show_fact(fact);
@@ -1690,12 +2120,19 @@ mod tests {
     }
 
     #[test]
-    fn product_enumerates_tuples() {
-        assert_eq!(
-            product(&[vec![1, 2], vec![3]]),
-            vec![vec![1, 3], vec![2, 3]]
-        );
-        assert_eq!(product(&[]), vec![Vec::<u32>::new()]);
-        assert!(product(&[vec![1], vec![]]).is_empty());
+    fn tuples_stay_canonical() {
+        let mut t = Tup::new();
+        for x in 1..=6 {
+            t.push(x);
+        }
+        assert_eq!(t.as_slice(), &[1, 2, 3, 4, 5, 6]);
+        t.pop();
+        t.pop();
+        let mut u = Tup::new();
+        for x in 1..=4 {
+            u.push(x);
+        }
+        assert_eq!(t, u);
+        assert_eq!(t.len(), 4);
     }
 }

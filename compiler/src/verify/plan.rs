@@ -44,6 +44,9 @@ use std::collections::BTreeMap;
 const DEFAULT_REACH: ([f64; 3], [f64; 3]) = ([-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]);
 /// How much room an interior leaves for a fit; matches the stdlib `into`.
 const FIT_SLACK: f64 = 0.005;
+/// Size limits of the verifier (see `verify_plan`).
+pub const MAX_STEPS: usize = 200;
+pub const MAX_OBJECTS: usize = 40;
 /// Depth limit for defined predicates that mention each other.
 const MAX_DEPTH: usize = 32;
 
@@ -935,13 +938,6 @@ enum Pending {
         formula: String,
         pre: B,
     },
-    Consistent {
-        step: usize,
-        labels: BTreeMap<String, (Span, String)>,
-        /// Per other object: the condition that it leaves this step's
-        /// target free, to say who is in the way.
-        blockers: Vec<(usize, B)>,
-    },
     Code {
         step: usize,
         effect: B,
@@ -954,6 +950,28 @@ enum Pending {
 pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut report = PlanReport::default();
     if p.plan.is_empty() || p.objects.is_empty() {
+        return report;
+    }
+    // The queries grow with steps × objects²; far beyond any benchmark task
+    // (LongVILBench: at most 18 steps and 14 objects) they would take
+    // minutes and gigabytes. Say so instead of trying.
+    if p.plan.len() > MAX_STEPS || p.objects.len() > MAX_OBJECTS {
+        let span = p.plan.first().map_or(Span::default(), |s| s.span);
+        report.diagnostics.push(
+            Diagnostic::new(
+                Code::SolverUnknown,
+                span,
+                format!(
+                    "the plan is too large to verify: {} steps and {} objects",
+                    p.plan.len(),
+                    p.objects.len()
+                ),
+            )
+            .with_label("not verified")
+            .with_help(format!(
+                "the verifier takes up to {MAX_STEPS} plan steps and {MAX_OBJECTS} objects; split the task, or use `--no-verify` to typecheck only"
+            )),
+        );
         return report;
     }
     let ctx = Ctx {
@@ -999,6 +1017,10 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let scene = scene_assignment(p);
     // Whether the file's scene meets every assumption so far: then it
     // witnesses that they are consistent, and no solver is needed for that.
+    let mut never_free: Vec<usize> = Vec::new();
+    // Steps that can never succeed (E0401): their code's failures say the
+    // same again, so they are not reported.
+    let mut conflict_steps: Vec<usize> = Vec::new();
     let mut scene_meets_all = scene
         .as_ref()
         .is_some_and(|sc| base.iter().all(|a| holds_at(sc, &a.term)));
@@ -1011,23 +1033,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut landings_by_step: Vec<(usize, Landings)> = Vec::new();
     let mut s = init;
     for (k, step) in p.plan.iter().enumerate() {
-        let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else {
+        if p.env.action(ActionSpace::Plan, &step.action).is_none() {
             continue;
-        };
-        // Bind the action's parameters.
-        let mut env = BTreeMap::new();
-        let mut subst = BTreeMap::new();
-        for (param, arg) in action.params.iter().zip(&step.args) {
-            match arg {
-                crate::ir::Arg::Object(o) => {
-                    env.insert(param.name.clone(), Bound::Obj(o.0));
-                    subst.insert(param.name.clone(), ctx.name(o.0).to_string());
-                }
-                crate::ir::Arg::Relation(r) => {
-                    env.insert(param.name.clone(), Bound::Rel(r.clone()));
-                    subst.insert(param.name.clone(), r.clone());
-                }
-            }
         }
         let (pres, encode_error) = preconditions(&ctx, step, &s);
         if let Some(e) = encode_error {
@@ -1102,28 +1109,59 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                             format!("step {} places `{}` here", step.number, ctx.name(o.0)),
                         ),
                     );
-                    free.push(Tracked {
+                    let candidate = Tracked {
                         label,
                         term: t::and(parts),
-                    });
-                    // The file's own scene, when it meets every assumption,
-                    // is a witness: no solver needed.
-                    // Each assumption is evaluated in the scene once.
-                    scene_meets_all = scene_meets_all
-                        && scene
-                            .as_ref()
-                            .is_some_and(|sc| free.last().is_some_and(|a| holds_at(sc, &a.term)));
-                    if !scene_meets_all {
-                        queries.push(Query {
-                        name: format!("step {}: the targets of the placements so far can never all be free", step.number),
-                        assertions: vec![],
-                        tracked: free.clone(),
-                    });
-                        pending.push(Pending::Consistent {
-                            step: k,
-                            labels: free_spans.clone(),
-                            blockers,
-                        });
+                    };
+                    // The file's own scene, when it meets every assumption
+                    // so far, witnesses that they are consistent: no solver.
+                    let witnessed = scene_meets_all
+                        && scene.as_ref().is_some_and(|sc| holds_at(sc, &candidate.term));
+                    if witnessed {
+                        free.push(candidate);
+                    } else {
+                        scene_meets_all = false;
+                        let mut tracked = free.clone();
+                        tracked.push(candidate.clone());
+                        let q = Query {
+                            name: format!("step {}: the target can never be free", step.number),
+                            assertions: vec![],
+                            tracked,
+                        };
+                        let out = solve_all(&base, std::slice::from_ref(&q), opts);
+                        record(&mut report, std::slice::from_ref(&q), &out);
+                        match out.first().map(|o| &o.verdict) {
+                            // Some configuration leaves it free: assume so.
+                            Some(Verdict::Fails { .. }) => free.push(candidate),
+                            // Never free: the object always lands on what is
+                            // there. Not an assumption the plan can make, so
+                            // it is dropped for the later steps.
+                            Some(Verdict::Holds { core }) => {
+                                never_free.push(k);
+                                let d = never_free_diag(
+                                    &ctx,
+                                    k,
+                                    &blockers,
+                                    scene.as_ref(),
+                                    core,
+                                    &free_spans,
+                                );
+                                if d.code == Code::SpatialConflict {
+                                    conflict_steps.push(k);
+                                }
+                                report.diagnostics.push(d);
+                            }
+                            Some(Verdict::Unknown { reason }) => report.diagnostics.push(
+                                Diagnostic::new(
+                                    Code::SolverUnknown,
+                                    step.span,
+                                    format!("step {}: the solver could not decide whether the target can be free", step.number),
+                                )
+                                .with_label("not verified")
+                                .with_help(format!("z3 said `unknown` ({reason}); the step's target is not assumed free")),
+                            ),
+                            None => {}
+                        }
                     }
                 }
             }
@@ -1215,85 +1253,45 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     // First one query for every property at once, under all the plan's
     // assumptions: for a correct program that is the only proof needed.
     // Only when it fails (or is unknown) are the properties asked one by
-    // one, to say which fails and why. Consistency queries are findings when
-    // unsat, so they are always asked one by one.
-    let is_consistency = |i: &usize| matches!(pending.get(*i), Some(Pending::Consistent { .. }));
-    let props: Vec<&Query> = (0..queries.len())
-        .filter(|i| !is_consistency(i))
-        .filter_map(|i| queries.get(i))
-        .collect();
-    let mut rounds: Vec<(Vec<Query>, Vec<Pending>)> = Vec::new();
-    let all_hold = if props.is_empty() {
-        true
-    } else {
+    // one, to say which fails and why.
+    if !queries.is_empty() {
         let together = Query {
             name: "every precondition and every code step, at once".into(),
-            assertions: vec![t::or(
-                props.iter().map(|q| t::or(q.assertions.iter().cloned())),
-            )],
+            assertions: vec![t::or(queries.iter().map(|q| t::or(q.assertions.iter().cloned())))],
             tracked: free.clone(),
         };
         let out = solve_all(&base, std::slice::from_ref(&together), opts);
         record(&mut report, std::slice::from_ref(&together), &out);
-        matches!(out.first().map(|o| &o.verdict), Some(Verdict::Holds { .. }))
-    };
-    if all_hold {
-        let mut keep_q = Vec::new();
-        let mut keep_p = Vec::new();
-        for (q, pend) in queries.into_iter().zip(pending) {
-            if matches!(pend, Pending::Consistent { .. }) {
-                keep_q.push(q);
-                keep_p.push(pend);
+        let all_hold = matches!(out.first().map(|o| &o.verdict), Some(Verdict::Holds { .. }));
+        if !all_hold {
+            let outcomes = solve_all(&base, &queries, opts);
+            record(&mut report, &queries, &outcomes);
+            let mut first_pre_failure = None;
+            for ((q, outcome), pend) in queries.iter().zip(&outcomes).zip(&pending) {
+                if let Pending::Code { step, .. } = pend {
+                    if conflict_steps.contains(step) {
+                        continue;
+                    }
+                }
+                interpret(
+                    &ctx,
+                    q,
+                    outcome,
+                    pend,
+                    &states,
+                    scene.as_ref(),
+                    &mut report,
+                    &mut first_pre_failure,
+                );
             }
         }
-        rounds.push((keep_q, keep_p));
-    } else {
-        rounds.push((queries, pending));
-    }
-    let Some((queries, pending)) = rounds.pop() else {
-        return report;
-    };
-    let outcomes = solve_all(&base, &queries, opts);
-    record(&mut report, &queries, &outcomes);
-    let mut first_pre_failure = None;
-    let mut conflicting: Vec<String> = Vec::new();
-    for ((q, outcome), pend) in queries.iter().zip(&outcomes).zip(&pending) {
-        // A placement whose target can never be free is reported once; the
-        // later checks that assume it are vacuous, not findings.
-        if let (Verdict::Holds { core }, Pending::Consistent { step, .. }) =
-            (&outcome.verdict, pend)
-        {
-            if core.iter().any(|c| conflicting.contains(c)) {
-                continue;
-            }
-            conflicting.push(format!(
-                "the target of step {} is free",
-                p.plan[*step].number
-            ));
-        }
-        interpret(
-            &ctx,
-            q,
-            outcome,
-            pend,
-            &states,
-            scene.as_ref(),
-            &mut report,
-            &mut first_pre_failure,
-        );
     }
     report.diagnostics.extend(static_diags);
-    // Occupied targets in the file's own scene (not where a spatial
-    // conflict already says the target is never free).
-    let conflict_spans: Vec<u32> = report
-        .diagnostics
-        .iter()
-        .filter(|d| d.code == Code::SpatialConflict)
-        .map(|d| d.span.start)
-        .collect();
+    // Occupied targets in the file's own scene (not where the target is
+    // taken in every configuration: that was said already).
     if let Some(scene) = &scene {
         for (k, landings) in &landings_by_step {
-            if conflict_spans.contains(&p.plan[*k].span.start) {
+            if never_free.contains(k) {
                 continue;
             }
             let step = &p.plan[*k];
@@ -1343,6 +1341,77 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         }
     }
     report
+}
+
+/// A placement whose target is taken in every configuration the plan
+/// allows. When what is there can carry the object, it lands on it — the
+/// defined behaviour of `place()` (auto-stacking, as in LongVIL's
+/// evaluator), so a warning; when it cannot, the step can never succeed.
+fn never_free_diag(
+    ctx: &Ctx<'_>,
+    k: usize,
+    blockers: &[(usize, B)],
+    scene: Option<&Assignment>,
+    core: &[String],
+    labels: &BTreeMap<String, (Span, String)>,
+) -> Diagnostic {
+    let p = ctx.p;
+    let st = &p.plan[k];
+    let what = st.object(0).map_or("the object", |o| ctx.name(o.0));
+    // Who stands on the target, in the file's scene.
+    let occupants: Vec<usize> = scene
+        .map(|sc| blockers.iter().filter(|(_, free_q)| !holds_at(sc, free_q)).map(|(q, _)| *q).collect())
+        .unwrap_or_default();
+    let cannot_carry: Vec<usize> = occupants
+        .iter()
+        .copied()
+        .filter(|q| !ctx.flag(*q, "stackable") && !ctx.flag(*q, "container"))
+        .collect();
+    let names = |qs: &[usize]| qs.iter().map(|q| format!("`{}`", ctx.name(*q))).collect::<Vec<_>>().join(", ");
+    let mut d = if cannot_carry.is_empty() {
+        let on = if occupants.is_empty() { "what an earlier step put there".to_string() } else { names(&occupants) };
+        Diagnostic::new(
+            Code::OccupiedTarget,
+            st.span,
+            format!("step {}: in every configuration `{what}` lands on top of {on}", st.number),
+        )
+        .with_label("the spot is always taken")
+        .with_help(format!(
+            "`place()` releases onto the highest surface under the gripper, so `{what}` is stacked there; the plan's relation may still hold, but if it meant free table space, choose another relation or reference"
+        ))
+    } else {
+        Diagnostic::new(
+            Code::SpatialConflict,
+            st.span,
+            format!(
+                "step {}: `{what}` can never land on free space: {} is always there and cannot carry it",
+                st.number,
+                names(&cannot_carry)
+            ),
+        )
+        .with_label("the spot is always taken")
+        .with_help("choose another relation or reference, or move what is there first")
+    };
+    for q in &occupants {
+        let placed = p.plan[..k]
+            .iter()
+            .rev()
+            .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
+        d = match placed {
+            Some(s) => d.with_secondary(s.span, format!("step {} puts `{}` there", s.number, ctx.name(*q))),
+            None => d.with_secondary(p.objects[*q].span, format!("`{}` stands there", ctx.name(*q))),
+        };
+    }
+    if occupants.is_empty() {
+        for c in core {
+            if let Some((span, msg)) = labels.get(c) {
+                if span.start != st.span.start {
+                    d = d.with_secondary(*span, msg.clone());
+                }
+            }
+        }
+    }
+    d
 }
 
 /// Count the queries, their solver time and their SMT-LIB text.
@@ -1501,9 +1570,7 @@ fn interpret(
     match (&outcome.verdict, pend) {
         (
             Verdict::Unknown { reason },
-            Pending::Pre { step, .. }
-            | Pending::Consistent { step, .. }
-            | Pending::Code { step, .. },
+            Pending::Pre { step, .. } | Pending::Code { step, .. },
         ) => {
             let st = step_of(*step);
             report.diagnostics.push(
@@ -1551,65 +1618,6 @@ fn interpret(
                 "reorder the steps, or add the step that makes it true".to_string()
             });
             d.counterexample = Some(data);
-            report.diagnostics.push(d);
-        }
-        (
-            Verdict::Holds { core },
-            Pending::Consistent {
-                step,
-                labels,
-                blockers,
-            },
-        ) => {
-            let st = step_of(*step);
-            let mut d = Diagnostic::new(
-                Code::SpatialConflict,
-                st.span,
-                format!(
-                    "step {}: the plan's placements cannot all land on free space",
-                    st.number
-                ),
-            )
-            .with_label(format!("step {}'s target is never free", st.number));
-            for c in core {
-                if let Some((span, msg)) = labels.get(c) {
-                    if span.start != st.span.start {
-                        d = d.with_secondary(*span, msg.clone());
-                    }
-                }
-            }
-            // In the file's scene, who stands on the target, and which step
-            // put it there.
-            if let Some(sc) = scene {
-                for (q, free_q) in blockers {
-                    if holds_at(sc, free_q) {
-                        continue;
-                    }
-                    let placed = p.plan[..*step]
-                        .iter()
-                        .rev()
-                        .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
-                    d = match placed {
-                        Some(s) => d.with_secondary(
-                            s.span,
-                            format!("step {} puts `{}` there", s.number, ctx.name(*q)),
-                        ),
-                        None => d.with_secondary(
-                            p.objects[*q].span,
-                            format!("`{}` stands there", ctx.name(*q)),
-                        ),
-                    };
-                }
-            }
-            let others: Vec<&String> = core.iter().filter(|c| !labels.contains_key(*c)).collect();
-            d = d.with_help(if others.is_empty() {
-                "two placements aim at the same spot: the later object would land on the earlier one; choose another relation or reference".to_string()
-            } else {
-                format!(
-                    "together with {}, no configuration leaves every target free",
-                    others.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
-                )
-            });
             report.diagnostics.push(d);
         }
         (

@@ -5,7 +5,8 @@
 //!   sqrt(DTW/m)), with its building blocks [`geodesic_angle`], [`slerp`] and [`resample`];
 //! * [`action_similarity`]: the paper's action similarity S̄ of 6-D actions;
 //! * [`tcp_pi`], [`tcp_vi`], [`tcp_ai`], [`tcp_pi_windowed_episode`]: the TCP smoothness
-//!   metrics of Valle et al. 2025.
+//!   metrics of Valle et al. 2025;
+//! * [`programs`]: LongVIL's program metrics EMA, FSA and SMS.
 //!
 //! Conventions: positions in metres, quaternions `[x, y, z, w]` (normalised by the metrics;
 //! `q` and `−q` are the same rotation), weights w_t = 1, w_r = 0.25 by default
@@ -19,6 +20,7 @@ mod action;
 mod dtw;
 mod error;
 mod pose;
+pub mod programs;
 mod smoothness;
 
 pub use action::{

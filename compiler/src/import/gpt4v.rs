@@ -1,0 +1,1137 @@
+//! The GPT-4V task importer: the task dictionary GPT-4V writes in
+//! Microsoft's "GPT-4V(ision) for Robotics" prompts (`task_cohesion` with
+//! its `task_sequence` of robot actions, `environment_before` /
+//! `environment_after` with objects, their properties and relations,
+//! `instruction_summary`) → a grasp [`ast::File`]:
+//!
+//! ```text
+//! {"task_cohesion": {"task_sequence": ["MoveHand(\"near the sponge\")", "Grab(<sponge>)", "PickUp(<sponge>)",
+//!                                      "Put(<sponge>, <box>)", "Release(<sponge>)"], …},
+//!  "environment_before": {"objects": ["<sponge>", "<box>", "<kitchen_table>"], …}, …}
+//!
+//! use std::tabletop
+//! scene { sponge: sponge  box: box  kitchen_table: table }
+//! plan { 1: pick sponge  2: place sponge into box }
+//! ```
+//!
+//! # Reading the file
+//!
+//! The model is asked for "a Python dictionary" and often writes something
+//! close to JSON but not JSON; the file is read with [`json`] in lenient
+//! mode, so every tolerated deviation (an unquoted key or one missing its
+//! opening quote, single quotes, comments, trailing or missing commas,
+//! Python's `True`/`False`/`None`, missing closing brackets) is a warning
+//! on exactly what was assumed, and what cannot be read is an `E0110` error
+//! at the first position that cannot be read, saying what was expected.
+//! A reply that wraps the dictionary in a Markdown fence (```` ```python ````
+//! … ```` ``` ````, as the prompts ask) is read from inside the first fence
+//! when the file does not start with `{`; the text around it is ignored
+//! (one warning on the opening fence). Spans always point into the file as
+//! given.
+//!
+//! # Scene
+//!
+//! The objects are those listed under `objects` in `environment_before`,
+//! `environment` and `environment_after` (in this order, each object once).
+//! `<can>` is the object `can`: the angle brackets are dropped, the name
+//! spans the text between them. The kind is the last word of the name,
+//! words being separated by spaces or `_` (`<office_table>` is a `table`);
+//! the words before it are not a colour in this format (`office`, `trash`),
+//! so no `color` is set. Positions are not given: no `at`.
+//! `object_properties` and `spatial_relations` are checked (their keys must
+//! be listed objects, their values lists of strings; a property other than
+//! `GRABBABLE` and `BEING_GRABBED` is a warning) and otherwise not imported:
+//! grasp kinds carry graspability, and the final relations are what the
+//! plan must establish, which the verifier derives from the plan itself.
+//!
+//! # Plan: the GPT-4V robot actions
+//!
+//! The GPT-4V functions are finer than grasp's plan actions: grasp's `pick`
+//! is approach + grasp + lift, its `place` is approach + put + release. The
+//! mapping (function names compared ignoring ASCII case):
+//!
+//! | GPT-4V | grasp |
+//! |---|---|
+//! | `Grab(<x>)` | `pick x` |
+//! | `Put(<x>, <y>)`, `PlaceOn(<x>, <y>)`, `Place(<x>, <y>)` | `place x into y` when the kind of `y` is a `container` in `std::tabletop` (`box`, `drawer`), else `place x on_top_of y` |
+//! | `PickUp(<x>)` while `x` is held (grabbed and not put) | nothing: the lift is part of `pick` |
+//! | `Release(<x>)` right after `Put(<x>, …)` | nothing: the release is part of `place` |
+//! | `MoveHand("…")` | nothing: a motion without pre- or postconditions; grasp plans leave motions to code |
+//! | any other `F(args)` whose lower-case name is a plan action of `std::tabletop` with as many parameters (`Open(<drawer>)`) | `f args` |
+//! | anything else (`SlideOpen`, `RotateOpen`, a `Release` or `PickUp` outside the cases above) | `E0114` on the call, naming the function; the rest is imported |
+//!
+//! Plan steps are numbered 1, 2, … in order; each spans its call (the
+//! action the function name, a `place`'s relation the function name too,
+//! an object the text between `<` and `>`). A call is
+//! `Name(arg, …)` with arguments `<object>`, `"text"`, `'text'` or bare
+//! words; anything else is `E0114` with the position.
+//!
+//! `instruction_summary`, `step_instructions` and unknown fields are
+//! ignored.
+//!
+//! # Diagnostic codes
+//!
+//! Tolerated deviations are `E0110` warnings, unknown properties `E0111`
+//! warnings, until dedicated warning codes exist (proposed: `W0110`
+//! "tolerated JSON deviation", `W0111` "unknown GPT-4V object property").
+//!
+//! Invariants: every span points into the file; nothing panics; problems
+//! are reported with the span of the offending value and the rest is still
+//! imported; the work is linear in the input (object lookups are hashed).
+//!
+//! [`ast::File`]: crate::syntax::ast::File
+
+use super::json::{self, JsonOptions, JsonString, JsonValue};
+use crate::codes::Code as DiagCode;
+use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
+use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
+use crate::source::{FileId, Span};
+use crate::syntax::ast::{
+    name_key, File, Ident, Item, Name, ObjectDecl, Plan, PlanStep, Scene, SceneEntry, StepNo,
+    UseDecl,
+};
+use crate::syntax::Parsed;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::sync::OnceLock;
+
+/// The environments, in the order their objects are collected.
+const ENVIRONMENTS: &[&str] = &["environment_before", "environment", "environment_after"];
+
+/// The object properties of the GPT-4V prompts.
+const PROPERTIES: &[&str] = &["GRABBABLE", "BEING_GRABBED"];
+
+/// The functions of the GPT-4V robot action list (and `PlaceOn`, read as
+/// `Put`), with their arities. `Place` with two arguments is read as `Put`
+/// too; with three it is grasp's own `place`.
+const FUNCTIONS: &[(&str, usize)] = &[
+    ("Grab", 1),
+    ("MoveHand", 1),
+    ("Release", 1),
+    ("PickUp", 1),
+    ("Put", 2),
+    ("PlaceOn", 2),
+    ("SlideOpen", 1),
+    ("RotateOpen", 1),
+];
+
+const TASK_FIELDS: &str = "a GPT-4V task has `task_cohesion` (with `task_sequence`, a list of calls such as \"Grab(<can>)\") and `environment_before` or `environment_after` (with `objects`, a list such as [\"<can>\", \"<tray>\"])";
+
+const MAPPING: &str = "grasp reads `Grab(<x>)` as `pick x` and `Put(<x>, <y>)` as `place x on_top_of y` (`into y` for a container); `MoveHand`, a `PickUp` of the held object and a `Release` right after its `Put` are part of those; other functions need a plan action of the same name in `std::tabletop` (`pick`, `place`, `open`, `close`)";
+
+/// Cheap content sniffing: a `task_cohesion` or `task_sequence` key (quoted
+/// or not) somewhere after a `{`. Does not parse the file.
+pub fn looks_like_gpt4v(text: &str) -> bool {
+    let Some(brace) = text.find('{') else {
+        return false;
+    };
+    let t = text.get(brace..).unwrap_or("");
+    ["task_cohesion", "task_sequence"]
+        .iter()
+        .any(|k| has_key(t, k))
+}
+
+fn has_key(text: &str, key: &str) -> bool {
+    text.match_indices(key).any(|(i, _)| {
+        let before = text.get(..i).and_then(|b| b.chars().next_back());
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+            return false;
+        }
+        let rest = text.get(i + key.len()..).unwrap_or("");
+        let rest = rest.strip_prefix(['"', '\'']).unwrap_or(rest);
+        rest.trim_start().starts_with(':')
+    })
+}
+
+/// Import a GPT-4V task file (or a reply with the task in a fenced block).
+pub fn import_gpt4v(file: FileId, text: &str) -> Parsed {
+    let mut diagnostics = Vec::new();
+    let masked = match fenced_block(text) {
+        Some((fence, body)) => {
+            let mut d = Diagnostic::new(
+                DiagCode::JsonSyntax,
+                Span::new(file, fence.start, fence.end),
+                "the task is read from this fenced block; the text around it is ignored",
+            )
+            .with_label("the block starts here")
+            .with_help("accepted because the file is read leniently; keep only the dictionary");
+            d.severity = Severity::Warning;
+            diagnostics.push(d);
+            mask_outside(text, body)
+        }
+        None => None,
+    };
+    let source = masked.as_deref().unwrap_or(text);
+    let parsed = json::parse(
+        file,
+        source,
+        JsonOptions {
+            lenient: true,
+            ..JsonOptions::default()
+        },
+    );
+    diagnostics.extend(parsed.diagnostics);
+    let mut imp = Importer { file, diagnostics };
+    let ast = match &parsed.value {
+        Some(root) => imp.task(root),
+        None => File::default(),
+    };
+    let mut diagnostics = imp.diagnostics;
+    sort_diagnostics(&mut diagnostics);
+    Parsed {
+        file: ast,
+        comments: Vec::new(),
+        diagnostics,
+    }
+}
+
+/// When the text does not start with `{`: the first line that opens a
+/// ```` ``` ```` fence (its range) and the body after it, up to the closing
+/// fence or the end of the file, if the body holds a `{`.
+fn fenced_block(text: &str) -> Option<(Range<usize>, Range<usize>)> {
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    if t.starts_with('{') {
+        return None;
+    }
+    let mut lines = line_ranges(text);
+    let fence = lines.find(|r| line(text, r).trim_start().starts_with("```"))?;
+    let body_start = next_line_start(text, fence.end);
+    let body_end = lines
+        .find(|r| line(text, r).trim_start().starts_with("```"))
+        .map_or(text.len(), |r| r.start);
+    let body = body_start..body_end.max(body_start);
+    let content = text.get(body.clone())?;
+    if !content.contains('{') {
+        return None;
+    }
+    let fence_text = line(text, &fence);
+    let lead = fence_text.len() - fence_text.trim_start().len();
+    let fence = fence.start + lead..fence.start + fence_text.trim_end().len();
+    Some((fence, body))
+}
+
+/// Byte ranges of the lines of `text`, without their line endings.
+fn line_ranges(text: &str) -> impl Iterator<Item = Range<usize>> + '_ {
+    let mut at = 0;
+    std::iter::from_fn(move || {
+        if at >= text.len() {
+            return None;
+        }
+        let rest = text.get(at..)?;
+        let len = rest.find('\n').unwrap_or(rest.len());
+        let line = at..at + len;
+        at += len + 1;
+        let trimmed = line.start..line.end - usize::from(text.get(line.clone())?.ends_with('\r'));
+        Some(trimmed)
+    })
+}
+
+fn line<'a>(text: &'a str, r: &Range<usize>) -> &'a str {
+    text.get(r.clone()).unwrap_or("")
+}
+
+/// The start of the line after the one that contains `at`.
+fn next_line_start(text: &str, at: usize) -> usize {
+    text.get(at..)
+        .and_then(|rest| rest.find('\n'))
+        .map_or(text.len(), |i| at + i + 1)
+}
+
+/// `text` with every byte outside `keep` replaced by a space (line breaks
+/// kept), so offsets into it are offsets into `text`.
+fn mask_outside(text: &str, keep: Range<usize>) -> Option<String> {
+    let bytes: Vec<u8> = text
+        .bytes()
+        .enumerate()
+        .map(|(i, b)| {
+            if keep.contains(&i) || b == b'\n' {
+                b
+            } else {
+                b' '
+            }
+        })
+        .collect();
+    String::from_utf8(bytes).ok()
+}
+
+/// The declarations of `std::tabletop`: plan actions and container kinds.
+fn tabletop() -> &'static Env {
+    static ENV: OnceLock<Env> = OnceLock::new();
+    ENV.get_or_init(|| {
+        let mut builder = EnvBuilder::new();
+        for (i, (path, text)) in STDLIB.iter().enumerate() {
+            if Module::from_path(path) == Some(Module::Tabletop) {
+                let parsed = crate::syntax::parse(FileId(u32::try_from(i).unwrap_or(0)), text);
+                builder.add_items(&parsed.file.items, Module::Tabletop);
+            }
+        }
+        builder.finish().0
+    })
+}
+
+fn is_container(kind: &str) -> bool {
+    tabletop()
+        .kind_chain(kind)
+        .iter()
+        .any(|k| k.flags.contains("container"))
+}
+
+struct Importer {
+    file: FileId,
+    diagnostics: Vec<Diagnostic>,
+}
+
+impl Importer {
+    fn shape(&mut self, span: Span, message: String, label: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(DiagCode::JsonShape, span, message).with_label(label.to_string()),
+        );
+    }
+
+    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
+        self.shape(
+            v.span,
+            format!("`{field}` must be {expected}, found {}", v.describe()),
+            &format!("expected {expected}"),
+        );
+    }
+
+    fn missing(&mut self, at: &JsonValue, message: String, label: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(DiagCode::JsonShape, at.opening(), message)
+                .with_label(label.to_string())
+                .with_help(TASK_FIELDS),
+        );
+    }
+
+    fn task(&mut self, root: &JsonValue) -> File {
+        if root.as_object().is_none() {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    DiagCode::JsonShape,
+                    root.span,
+                    format!(
+                        "a GPT-4V task is an object (a dictionary), found {}",
+                        root.describe()
+                    ),
+                )
+                .with_label("expected an object")
+                .with_help(TASK_FIELDS),
+            );
+            return File::default();
+        }
+        let mut items = vec![Item::Use(UseDecl {
+            path: vec!["std".to_string(), "tabletop".to_string()],
+            span: Span::point(self.file, root.span.start as usize),
+        })];
+        let objects = self.scene(root);
+        let by_key: HashMap<String, usize> = objects
+            .as_ref()
+            .map(|(_, objs)| {
+                objs.iter()
+                    .enumerate()
+                    .map(|(i, o)| (name_key(&o.name.value), i))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let plan = self.plan(root, objects.as_ref().map(|(_, o)| o.as_slice()), &by_key);
+        if let Some((span, objs)) = objects {
+            items.push(Item::Scene(Scene {
+                name: None,
+                entries: objs.into_iter().map(SceneEntry::Object).collect(),
+                span,
+            }));
+        }
+        if let Some(plan) = plan {
+            items.push(Item::Plan(plan));
+        }
+        File { items }
+    }
+
+    // -------------------------------------------------------------- scene
+
+    /// The objects of all environments (with the span of the first
+    /// `objects` list), or `None` when there is no environment.
+    fn scene(&mut self, root: &JsonValue) -> Option<(Span, Vec<ObjectDecl>)> {
+        let envs: Vec<(&str, &JsonValue)> = ENVIRONMENTS
+            .iter()
+            .filter_map(|k| root.get(k).map(|v| (*k, v)))
+            .collect();
+        if envs.is_empty() {
+            self.missing(
+                root,
+                "the task has no environment (`environment_before` or `environment_after`)"
+                    .to_string(),
+                "this object has no environment",
+            );
+            return None;
+        }
+        let mut objs: Vec<ObjectDecl> = Vec::new();
+        let mut by_key: HashMap<String, usize> = HashMap::new();
+        let mut span = None;
+        for (field, env) in envs {
+            if env.as_object().is_none() {
+                self.wrong_type(field, env, "an object with `objects`");
+                continue;
+            }
+            let Some(list) = env.get("objects") else {
+                self.missing(
+                    env,
+                    format!("`{field}` has no `objects`"),
+                    "this environment has no `objects`",
+                );
+                continue;
+            };
+            let Some(entries) = list.as_array() else {
+                self.wrong_type("objects", list, "a list of object names such as \"<can>\"");
+                continue;
+            };
+            span.get_or_insert(list.span);
+            // Names listed in this environment (for its properties).
+            let mut here: HashMap<String, Span> = HashMap::new();
+            for v in entries {
+                let Some(s) = v.as_string() else {
+                    self.shape(
+                        v.span,
+                        format!(
+                            "the entries of `objects` are object names (strings), found {}",
+                            v.describe()
+                        ),
+                        "expected a string such as \"<can>\"",
+                    );
+                    continue;
+                };
+                let (name, range) = object_name(&s.value);
+                let key = name_key(name);
+                let name_span = s.source_span(range.clone());
+                if key.is_empty() {
+                    self.shape(s.span, "an object name is empty".to_string(), "empty name");
+                    continue;
+                }
+                if let Some(first) = here.get(&key) {
+                    self.diagnostics.push(
+                        Diagnostic::new(
+                            DiagCode::Duplicate,
+                            name_span,
+                            format!("the object `{name}` is listed twice"),
+                        )
+                        .with_label("listed again here; ignored")
+                        .with_secondary(*first, "first listed here"),
+                    );
+                    continue;
+                }
+                here.insert(key.clone(), name_span);
+                if by_key.contains_key(&key) {
+                    continue;
+                }
+                by_key.insert(key, objs.len());
+                let decl = self.object(s, name, range);
+                objs.push(decl);
+            }
+            self.properties(field, env, &here);
+        }
+        span.map(|s| (s, objs))
+    }
+
+    fn object(&mut self, s: &JsonString, name: &str, range: Range<usize>) -> ObjectDecl {
+        let kind_range =
+            last_word(name).map_or(0..0, |r| range.start + r.start..range.start + r.end);
+        let kind = Ident {
+            name: s.value.get(kind_range.clone()).unwrap_or("").to_string(),
+            span: s.source_span(kind_range),
+        };
+        if !is_ident(&kind.name) {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    DiagCode::JsonShape,
+                    kind.span,
+                    format!(
+                        "cannot tell the kind of `{name}`: `{}` is not a name",
+                        kind.name
+                    ),
+                )
+                .with_label("the last word of an object name is its kind")
+                .with_help("kinds are words such as `box`, `can` or `table`"),
+            );
+        }
+        ObjectDecl {
+            name: Name {
+                value: name.to_string(),
+                span: s.source_span(range),
+            },
+            kind,
+            attrs: Vec::new(),
+            span: s.span,
+        }
+    }
+
+    /// `object_properties` and `spatial_relations` of one environment:
+    /// `{"<can>": ["GRABBABLE"], …}`.
+    fn properties(&mut self, env_field: &str, env: &JsonValue, listed: &HashMap<String, Span>) {
+        for field in ["object_properties", "spatial_relations"] {
+            let Some(v) = env.get(field) else { continue };
+            let Some(members) = v.as_object() else {
+                self.wrong_type(field, v, "an object {\"<name>\": [...]}");
+                continue;
+            };
+            for (k, list) in members {
+                let (name, range) = object_name(&k.value);
+                if !listed.contains_key(&name_key(name)) {
+                    let mut d = Diagnostic::new(
+                        DiagCode::JsonShape,
+                        k.source_span(range),
+                        format!(
+                            "`{name}` is in `{field}` but not in the `objects` of `{env_field}`"
+                        ),
+                    )
+                    .with_label("not a listed object");
+                    let mut names: Vec<&str> = listed.keys().map(String::as_str).collect();
+                    names.sort_unstable();
+                    if let Some(h) = did_you_mean(&name_key(name), names) {
+                        d = d.with_help(h);
+                    }
+                    self.diagnostics.push(d);
+                }
+                let Some(entries) = list.as_array() else {
+                    self.wrong_type(field, list, "a list of strings per object");
+                    continue;
+                };
+                for e in entries {
+                    let Some(s) = e.as_string() else {
+                        self.shape(
+                            e.span,
+                            format!(
+                                "the entries of `{field}` are strings, found {}",
+                                e.describe()
+                            ),
+                            "expected a string",
+                        );
+                        continue;
+                    };
+                    if field == "object_properties" && !PROPERTIES.contains(&s.value.as_str()) {
+                        let mut d = Diagnostic::new(
+                            DiagCode::JsonShape,
+                            s.content_span(),
+                            format!("unknown object property `{}`", short(&s.value)),
+                        )
+                        .with_label("not a GPT-4V property; ignored");
+                        d.severity = Severity::Warning;
+                        d = match did_you_mean(&s.value, PROPERTIES.iter().copied()) {
+                            Some(h) => d.with_help(format!(
+                                "{h} the properties are `GRABBABLE` and `BEING_GRABBED`"
+                            )),
+                            None => {
+                                d.with_help("the properties are `GRABBABLE` and `BEING_GRABBED`")
+                            }
+                        };
+                        self.diagnostics.push(d);
+                    }
+                }
+            }
+        }
+    }
+
+    // -------------------------------------------------------------- plan
+
+    fn plan(
+        &mut self,
+        root: &JsonValue,
+        objects: Option<&[ObjectDecl]>,
+        by_key: &HashMap<String, usize>,
+    ) -> Option<Plan> {
+        let Some(cohesion) = root.get("task_cohesion") else {
+            self.missing(
+                root,
+                "the task has no `task_cohesion`".to_string(),
+                "this object has no `task_cohesion`",
+            );
+            return None;
+        };
+        if cohesion.as_object().is_none() {
+            self.wrong_type("task_cohesion", cohesion, "an object with `task_sequence`");
+            return None;
+        }
+        let Some(sequence) = cohesion.get("task_sequence") else {
+            self.missing(
+                cohesion,
+                "`task_cohesion` has no `task_sequence`".to_string(),
+                "this object has no `task_sequence`",
+            );
+            return None;
+        };
+        let Some(entries) = sequence.as_array() else {
+            self.wrong_type(
+                "task_sequence",
+                sequence,
+                "a list of calls such as \"Grab(<can>)\"",
+            );
+            return None;
+        };
+        let kind_of = |key: &str| -> Option<String> {
+            let i = *by_key.get(key)?;
+            objects?.get(i).map(|o| o.kind.name.clone())
+        };
+        let mut mapper = Mapper::default();
+        for v in entries {
+            let Some(s) = v.as_string() else {
+                self.shape(
+                    v.span,
+                    format!(
+                        "a step of `task_sequence` is a string such as \"Grab(<can>)\", found {}",
+                        v.describe()
+                    ),
+                    "expected a string",
+                );
+                continue;
+            };
+            match parse_call(&s.value) {
+                Ok(call) => self.step(s, &call, &mut mapper, &kind_of),
+                Err(e) => {
+                    let span = s.source_span(e.at.clone());
+                    self.diagnostics.push(
+                        Diagnostic::new(DiagCode::BadAction, span, e.message)
+                            .with_label(e.label)
+                            .with_help(
+                                "a step is a call such as `Grab(<can>)` or `Put(<can>, <tray>)`",
+                            ),
+                    );
+                }
+            }
+        }
+        Some(Plan {
+            name: None,
+            steps: mapper.steps,
+            span: sequence.span,
+        })
+    }
+
+    fn unsupported(&mut self, span: Span, message: String, label: &str, help: String) {
+        self.diagnostics.push(
+            Diagnostic::new(DiagCode::BadAction, span, message)
+                .with_label(label.to_string())
+                .with_help(help),
+        );
+    }
+
+    /// One call of `task_sequence`, mapped as the module documentation says.
+    fn step(
+        &mut self,
+        s: &JsonString,
+        call: &Call,
+        m: &mut Mapper,
+        kind_of: &dyn Fn(&str) -> Option<String>,
+    ) {
+        let span = s.source_span(call.range.clone());
+        let callee = Ident {
+            name: call.name.clone(),
+            span: s.source_span(call.name_range.clone()),
+        };
+        let names: Vec<Name> = call
+            .args
+            .iter()
+            .map(|a| Name {
+                value: a.value.clone(),
+                span: s.source_span(a.range.clone()),
+            })
+            .collect();
+        if let Some(empty) = call.args.iter().find(|a| name_key(&a.value).is_empty()) {
+            self.unsupported(
+                s.source_span(empty.written.clone()),
+                format!("an argument of `{}` is empty", call.name),
+                "expected an object such as <can>",
+                MAPPING.to_string(),
+            );
+            return;
+        }
+        let known = if call.name.eq_ignore_ascii_case("place") && names.len() == 2 {
+            Some(&("Put", 2))
+        } else {
+            FUNCTIONS
+                .iter()
+                .find(|(f, _)| f.eq_ignore_ascii_case(&call.name))
+        };
+        if let Some((function, arity)) = known {
+            if names.len() != *arity {
+                let what = if *arity == 1 {
+                    "1 argument".to_string()
+                } else {
+                    format!("{arity} arguments")
+                };
+                self.unsupported(
+                    span,
+                    format!("`{function}` takes {what}; found {}", names.len()),
+                    "wrong number of arguments",
+                    MAPPING.to_string(),
+                );
+                return;
+            }
+        }
+        let key = |n: &Name| name_key(&n.value);
+        match (known.map(|(f, _)| *f), names.as_slice()) {
+            (Some("Grab"), [x]) => {
+                m.push("pick", callee.span, vec![x.clone()], span);
+                m.held = Some(key(x));
+                m.placed = None;
+            }
+            (Some("Put" | "PlaceOn"), [x, y]) => {
+                let kind = kind_of(&key(y)).unwrap_or_else(|| {
+                    let words = last_word(&y.value).unwrap_or(0..0);
+                    y.value.get(words).unwrap_or("").to_string()
+                });
+                let relation = if is_container(&kind) {
+                    "into"
+                } else {
+                    "on_top_of"
+                };
+                let r = Name {
+                    value: relation.to_string(),
+                    span: callee.span,
+                };
+                m.push("place", callee.span, vec![x.clone(), r, y.clone()], span);
+                m.held = None;
+                m.placed = Some(key(x));
+            }
+            (Some("MoveHand"), _) => {}
+            (Some("PickUp"), [x]) => {
+                if m.held.as_deref() != Some(key(x).as_str()) {
+                    self.unsupported(
+                        span,
+                        format!("`{}` of `{}`, which is not held, has no grasp counterpart", call.name, x.value),
+                        "nothing grabbed this object before",
+                        format!("grasp's `pick` lifts what it grabs: write `Grab(<{}>)` before; {MAPPING}", x.value),
+                    );
+                }
+            }
+            (Some("Release"), [x]) => {
+                if m.placed.as_deref() == Some(key(x).as_str()) {
+                    m.placed = None;
+                } else {
+                    self.unsupported(
+                        span,
+                        format!("`{}` of `{}` without a `Put` of it just before has no grasp counterpart", call.name, x.value),
+                        "grasp only releases what it places",
+                        format!("grasp's `place` puts the held object on or into another one and releases it (`Put(<{}>, <where>)`); {MAPPING}", x.value),
+                    );
+                    if m.held.as_deref() == Some(key(x).as_str()) {
+                        m.held = None;
+                    }
+                }
+            }
+            _ => self.other(call, callee, names, span, m),
+        }
+    }
+
+    /// A function without a fixed mapping: the plan action of its lower-case
+    /// name, if `std::tabletop` declares one with as many parameters.
+    fn other(&mut self, call: &Call, callee: Ident, names: Vec<Name>, span: Span, m: &mut Mapper) {
+        let lower = call.name.to_ascii_lowercase();
+        let env = tabletop();
+        let Some(action) = env.action(ActionSpace::Plan, &lower) else {
+            let mut candidates: Vec<&str> = FUNCTIONS.iter().map(|(f, _)| *f).collect();
+            let declared = env.action_names(ActionSpace::Plan);
+            candidates.extend(declared.iter().copied());
+            let hint = match call.name.to_ascii_lowercase().as_str() {
+                "slideopen" | "rotateopen" => " (grasp's `open` opens an object with an empty hand; this function moves a held handle)".to_string(),
+                _ => String::new(),
+            };
+            let help = match did_you_mean(&call.name, candidates) {
+                Some(h) if hint.is_empty() => format!("{h} {MAPPING}"),
+                _ => MAPPING.to_string(),
+            };
+            self.unsupported(
+                span,
+                format!(
+                    "unsupported function `{}`: no plan action `{lower}` in `std::tabletop`{hint}",
+                    call.name
+                ),
+                "unsupported function",
+                help,
+            );
+            return;
+        };
+        if action.params.len() != names.len() {
+            self.unsupported(
+                span,
+                format!(
+                    "`{}` has {} argument(s), but the plan action `{lower}` takes {}",
+                    call.name,
+                    names.len(),
+                    action.params.len()
+                ),
+                "wrong number of arguments",
+                MAPPING.to_string(),
+            );
+            return;
+        }
+        match (lower.as_str(), names.first()) {
+            ("pick", Some(x)) => {
+                m.held = Some(name_key(&x.value));
+                m.placed = None;
+            }
+            ("place", Some(x)) => {
+                m.held = None;
+                m.placed = Some(name_key(&x.value));
+            }
+            _ => m.placed = None,
+        }
+        m.push(&lower, callee.span, names, span);
+    }
+}
+
+/// Plan steps so far and what the hand does.
+#[derive(Default)]
+struct Mapper {
+    steps: Vec<PlanStep>,
+    /// The object grabbed and not yet put (by key).
+    held: Option<String>,
+    /// The object the last step placed, not yet released (by key).
+    placed: Option<String>,
+}
+
+impl Mapper {
+    fn push(&mut self, action: &str, action_span: Span, args: Vec<Name>, span: Span) {
+        let value = u32::try_from(self.steps.len() + 1).unwrap_or(u32::MAX);
+        self.steps.push(PlanStep {
+            number: StepNo { value, span },
+            action: Ident {
+                name: action.to_string(),
+                span: action_span,
+            },
+            args,
+            frames: None,
+            span,
+        });
+    }
+}
+
+// ------------------------------------------------------------------ calls
+
+/// `Name(arg, …)`, as byte ranges of the decoded string.
+#[derive(Debug)]
+struct Call {
+    name: String,
+    name_range: Range<usize>,
+    args: Vec<Arg>,
+    /// From the name to the closing `)`.
+    range: Range<usize>,
+}
+
+#[derive(Debug)]
+struct Arg {
+    /// The argument without `<>` or quotes, trimmed.
+    value: String,
+    range: Range<usize>,
+    /// The argument as written (brackets or quotes included).
+    written: Range<usize>,
+}
+
+#[derive(Debug)]
+struct CallError {
+    at: Range<usize>,
+    message: String,
+    label: String,
+}
+
+fn call_error(at: Range<usize>, message: impl Into<String>, label: impl Into<String>) -> CallError {
+    CallError {
+        at,
+        message: message.into(),
+        label: label.into(),
+    }
+}
+
+/// What stands at `at`, in words, and its range (one character).
+fn found_at(s: &str, at: usize) -> (String, Range<usize>) {
+    match s.get(at..).and_then(|t| t.chars().next()) {
+        None => ("the end of the step".to_string(), at..at),
+        Some(c) => (format!("`{c}`"), at..at + c.len_utf8()),
+    }
+}
+
+fn skip_spaces(s: &str, mut at: usize) -> usize {
+    while let Some(c) = s.get(at..).and_then(|t| t.chars().next()) {
+        if !c.is_whitespace() {
+            break;
+        }
+        at += c.len_utf8();
+    }
+    at
+}
+
+fn parse_call(s: &str) -> Result<Call, CallError> {
+    let start = skip_spaces(s, 0);
+    let rest = s.get(start..).unwrap_or("");
+    let name_len: usize = rest
+        .char_indices()
+        .take_while(|(i, c)| c.is_ascii_alphabetic() || *c == '_' || (*i > 0 && c.is_ascii_digit()))
+        .map(|(_, c)| c.len_utf8())
+        .sum();
+    let trimmed_end = s.trim_end().len().max(start);
+    if name_len == 0 {
+        let at = if start >= trimmed_end {
+            0..s.len()
+        } else {
+            start..trimmed_end
+        };
+        return Err(call_error(
+            at,
+            "a step of `task_sequence` must be a call such as `Grab(<can>)`",
+            "not a call",
+        ));
+    }
+    let name_range = start..start + name_len;
+    let name = s.get(name_range.clone()).unwrap_or("").to_string();
+    let mut at = skip_spaces(s, name_range.end);
+    if s.get(at..).and_then(|t| t.chars().next()) != Some('(') {
+        let (found, r) = found_at(s, at);
+        return Err(call_error(
+            r,
+            format!("expected `(` after `{}`, found {found}", short(&name)),
+            "expected `(`",
+        ));
+    }
+    let open = at;
+    at += 1;
+    let mut args = Vec::new();
+    at = skip_spaces(s, at);
+    if s.get(at..).is_some_and(|t| t.starts_with(')')) {
+        at += 1;
+    } else {
+        loop {
+            at = skip_spaces(s, at);
+            let arg = argument(s, at, open)?;
+            at = skip_spaces(s, arg.written.end);
+            args.push(arg);
+            match s.get(at..).and_then(|t| t.chars().next()) {
+                Some(',') => at += 1,
+                Some(')') => {
+                    at += 1;
+                    break;
+                }
+                None => {
+                    return Err(call_error(
+                        open..open + 1,
+                        "unclosed `(`: expected `)` before the end of the step",
+                        "this `(` is never closed",
+                    ))
+                }
+                Some(_) => {
+                    let (found, r) = found_at(s, at);
+                    return Err(call_error(
+                        r,
+                        format!("expected `,` or `)` after an argument, found {found}"),
+                        "expected `,` or `)`",
+                    ));
+                }
+            }
+        }
+    }
+    let end = at;
+    let after = skip_spaces(s, end);
+    if after < s.len() {
+        return Err(call_error(
+            after..trimmed_end.max(after),
+            "unexpected text after the call",
+            "one call per step",
+        ));
+    }
+    Ok(Call {
+        name,
+        name_range: name_range.clone(),
+        args,
+        range: name_range.start..end,
+    })
+}
+
+/// One argument at `at`: `<object>`, `"text"`, `'text'` or bare words up
+/// to `,` or `)`.
+fn argument(s: &str, at: usize, open: usize) -> Result<Arg, CallError> {
+    let first = s.get(at..).and_then(|t| t.chars().next());
+    let (close, what) = match first {
+        Some('<') => ('>', "`<`"),
+        Some('"') => ('"', "quote"),
+        Some('\'') => ('\'', "quote"),
+        Some(',' | ')') | None => {
+            let (found, r) = found_at(s, at);
+            let r = if first.is_none() { open..open + 1 } else { r };
+            return Err(call_error(
+                r,
+                format!("expected an argument, found {found}"),
+                "expected an object such as <can>",
+            ));
+        }
+        Some(_) => {
+            let rest = s.get(at..).unwrap_or("");
+            let len = rest.find([',', ')']).unwrap_or(rest.len());
+            if let Some(bad) = rest
+                .get(..len)
+                .and_then(|t| t.find(['(', '<', '>', '"', '\'']))
+            {
+                let (found, r) = found_at(s, at + bad);
+                return Err(call_error(
+                    r,
+                    format!("unexpected {found} in an argument"),
+                    "arguments are <object>, \"text\" or plain words",
+                ));
+            }
+            let (value, range) = trimmed(s, at..at + len);
+            return Ok(Arg {
+                value,
+                range: range.clone(),
+                written: range,
+            });
+        }
+    };
+    let inner = at + 1;
+    let rest = s.get(inner..).unwrap_or("");
+    let Some(len) = rest.find(close) else {
+        return Err(call_error(
+            at..inner,
+            format!("unclosed {what}: expected `{close}` before the end of the step"),
+            "never closed",
+        ));
+    };
+    let (value, range) = trimmed(s, inner..inner + len);
+    Ok(Arg {
+        value,
+        range,
+        written: at..inner + len + close.len_utf8(),
+    })
+}
+
+/// The text of `r` without surrounding whitespace, and its range.
+fn trimmed(s: &str, r: Range<usize>) -> (String, Range<usize>) {
+    let t = s.get(r.clone()).unwrap_or("");
+    let lead = t.len() - t.trim_start().len();
+    let v = t.trim();
+    (v.to_string(), r.start + lead..r.start + lead + v.len())
+}
+
+// ------------------------------------------------------------------ names
+
+/// `<can>` → `can` and its range in the string (whitespace and the angle
+/// brackets dropped).
+fn object_name(s: &str) -> (&str, Range<usize>) {
+    let t = s.trim();
+    let lead = s.len() - s.trim_start().len();
+    let (inner, offset) = match t.strip_prefix('<') {
+        Some(rest) => (rest, lead + 1),
+        None => (t, lead),
+    };
+    let inner = inner.strip_suffix('>').unwrap_or(inner);
+    let lead2 = inner.len() - inner.trim_start().len();
+    let name = inner.trim();
+    let start = offset + lead2;
+    (name, start..start + name.len())
+}
+
+/// The range of the last word of a name (words separated by whitespace or
+/// `_`).
+fn last_word(name: &str) -> Option<Range<usize>> {
+    let end = name
+        .trim_end_matches(|c: char| c.is_whitespace() || c == '_')
+        .len();
+    let head = name.get(..end)?;
+    let start = head
+        .rfind(|c: char| c.is_whitespace() || c == '_')
+        .map_or(0, |i| {
+            i + head
+                .get(i..)
+                .and_then(|t| t.chars().next())
+                .map_or(1, char::len_utf8)
+        });
+    (start < end).then_some(start..end)
+}
+
+/// A grasp identifier: `[A-Za-z_][A-Za-z0-9_]*`.
+fn is_ident(s: &str) -> bool {
+    let mut c = s.chars();
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// A string for a message: at most 40 characters.
+fn short(s: &str) -> String {
+    if s.chars().count() <= 40 {
+        s.to_string()
+    } else {
+        let mut t: String = s.chars().take(39).collect();
+        t.push('…');
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_words() {
+        assert_eq!(object_name(" <office_table> "), ("office_table", 2..14));
+        assert_eq!(object_name("can"), ("can", 0..3));
+        assert_eq!(object_name("< big can>"), ("big can", 2..9));
+        assert_eq!(object_name("<>").0, "");
+        assert_eq!(last_word("office_table"), Some(7..12));
+        assert_eq!(last_word("can"), Some(0..3));
+        assert_eq!(last_word("big  can_"), Some(5..8));
+        assert_eq!(last_word("_"), None);
+        assert_eq!(last_word("é_ü"), Some(3..5));
+    }
+
+    #[test]
+    fn calls() {
+        let c = parse_call(" Put(<can>, <tray> ) ").unwrap();
+        assert_eq!((c.name.as_str(), c.range.clone()), ("Put", 1..20));
+        let v: Vec<(&str, Range<usize>)> = c
+            .args
+            .iter()
+            .map(|a| (a.value.as_str(), a.range.clone()))
+            .collect();
+        assert_eq!(v, [("can", 6..9), ("tray", 13..17)]);
+        let c = parse_call("MoveHand(\"near the can\")").unwrap();
+        assert_eq!(c.args[0].value, "near the can");
+        assert_eq!(c.args[0].written, 9..23);
+        assert_eq!(parse_call("Release()").unwrap().args.len(), 0);
+        assert_eq!(parse_call("Grab(can)").unwrap().args[0].range, 5..8);
+        let e = parse_call("Grab(<can)").unwrap_err();
+        assert_eq!(e.at, 5..6);
+        assert_eq!(parse_call("Grab <can>").unwrap_err().at, 5..6);
+        assert_eq!(parse_call("Grab(<can>) now").unwrap_err().at, 12..15);
+        assert_eq!(parse_call("Grab(<a>,)").unwrap_err().at, 9..10);
+        assert_eq!(parse_call("Grab(<a>").unwrap_err().at, 4..5);
+        assert_eq!(parse_call("Grab(<a> <b>)").unwrap_err().at, 9..10);
+        assert_eq!(parse_call("   ").unwrap_err().at, 0..3);
+        assert_eq!(parse_call("grab the can").unwrap_err().at, 5..6);
+    }
+
+    #[test]
+    fn sniffing() {
+        assert!(looks_like_gpt4v("{\"task_cohesion\": {}}"));
+        assert!(looks_like_gpt4v("{task_cohesion\": {"));
+        assert!(looks_like_gpt4v("```python\n{'task_sequence' : []}\n```"));
+        assert!(!looks_like_gpt4v("{\"my_task_sequence\": []}"));
+        assert!(!looks_like_gpt4v("{\"object_list\": []}"));
+        assert!(!looks_like_gpt4v("task_cohesion: 1"));
+    }
+
+    #[test]
+    fn the_module_example() {
+        let text = r#"{"task_cohesion": {"task_sequence": ["MoveHand(\"near the sponge\")", "Grab(<sponge>)", "PickUp(<sponge>)", "Put(<sponge>, <box>)", "Release(<sponge>)"]},
+            "environment_before": {"objects": ["<sponge>", "<box>", "<kitchen_table>"]}}"#;
+        let p = import_gpt4v(FileId(0), text);
+        assert!(p.diagnostics.is_empty(), "{:#?}", p.diagnostics);
+        assert_eq!(
+            crate::fmt::format_file(&p.file, &[]),
+            "use std::tabletop\n\nscene {\n  sponge: sponge\n  box: box\n  kitchen_table: table\n}\n\nplan {\n  1: pick sponge\n  2: place sponge into box\n}\n"
+        );
+    }
+
+    #[test]
+    fn containers_come_from_the_stdlib() {
+        assert!(is_container("box"));
+        assert!(is_container("drawer"));
+        assert!(!is_container("tray"));
+        assert!(tabletop().action(ActionSpace::Plan, "open").is_some());
+    }
+}

@@ -1,0 +1,2800 @@
+//! The LongVIL *prediction* importer: what a model wrote for a task — one
+//! English sentence and one code string per step — checked against the
+//! task's objects and turned into a grasp [`ast::File`]:
+//!
+//! ```text
+//! {"action_sequences": ["A hand picks up the green cuboid and then places it in front of the blue hexagonal prism.", …],
+//!  "code": ["green_cuboid_pos=getpos('green cuboid')\nmoveto(green_cuboid_pos)\npick()\n…", …]}
+//!
+//! use std::tabletop                       // from the task file
+//! scene ID { … }                          // from the task file (spans there)
+//! plan ID { 1: pick "green cuboid"  2: place "green cuboid" front "blue hexagonalprism" … }
+//! code ID { step 1 { … pick() }  step 2 { … place() } … }
+//! ```
+//!
+//! # Inputs
+//!
+//! - A prediction file (`Result.json`): `action_sequences` (a list of
+//!   sentences; entries written as LongVIL calls such as
+//!   `"pick('green cuboid')"` are read too) and `code` (a list of strings,
+//!   one per sentence, or one string), with the task given separately as a
+//!   [`TaskContext`] (see [`task_context`], [`load_task`]).
+//! - A bundle, task and prediction in one file. Two layouts:
+//!   `{"task": {…task…}, "prediction": {"action_sequences": […], "code": […]}}`,
+//!   or the task's own fields plus `predicted_action_sequences` and
+//!   `predicted_code`. The task's own `action_sequences` and `code` (the
+//!   ground truth) are ignored. An explicit `task` argument takes precedence
+//!   over a bundled one.
+//! - Without any task, the objects are the names the prediction uses (the
+//!   code's `getpos` names first, then the sentences'), kinds taken from the
+//!   last word as in [`super::longvil`], positions unknown (a warning says
+//!   so).
+//!
+//! # Plan sentences (a controlled language, no model)
+//!
+//! A sentence is a series of clauses joined by `and`, `then`, `and then`,
+//! `,`, `;` or `.`:
+//!
+//! ```text
+//! clause  := [subject] verb …            subject := [a|the] [left|right|robot|human…] hand|arm|person|robot|gripper…
+//! pick    := (picks [up] | grasps | grabs | takes | lifts [up]) OBJECT [up]
+//! place   := (places | puts | moves | sets | drops | stacks | lays) [it] [down] [OBJECT] WHERE REFERENCE
+//! open    := opens OBJECT          close := (closes | shuts) OBJECT
+//! WHERE   := in front of → front | behind, in back of → behind | (to|on|at) the left of, left of → left
+//!          | … right of → right | on top of, on, onto, atop, upon → top | into, in, inside, within → into
+//! ```
+//!
+//! Any tense (`picks`, `picked`, `picking`) is read; `(Frames 19, 47, 61)`
+//! becomes the steps' `@frames`; other remarks in brackets are ignored with
+//! a warning; a leading `1.` or `Step 1:` is skipped. `place` without an
+//! object places what the last `pick` took (across sentences too). Each
+//! clause is one plan step, numbered consecutively over the whole plan.
+//! A sentence outside the language is `E0114` with the accepted forms.
+//!
+//! # Object names
+//!
+//! Every name (in sentences, and the object arguments of `getpos`, `pick`,
+//! `place`, `open`, `close` in code) is resolved against the task's object
+//! list, articles dropped:
+//! 1. the same name (spaces and underscores alike): taken silently;
+//! 2. the same letters and digits ignoring case, spaces, hyphens
+//!    (`blue hexagonal prism` → `blue hexagonalprism`);
+//! 3. the name is one object's name cut at a word boundary at its start or
+//!    end (`box` → `blue box`, `hexagonal prism` → `blue hexagonalprism`);
+//! 4. one object's name is the end or start of the name
+//!    (`blue box` → `box`).
+//!
+//! The first rule with exactly one object decides; rules 2–4 warn, naming
+//! the choice (one warning per distinct resolution, listing where it was
+//! used). Several objects under a rule, or none under any, is an error
+//! listing the candidates (code `E0201`, message `unknown object …`, the
+//! checker's own wording, so the checker's later report of the same name is
+//! merged with it). Nothing is invented.
+//!
+//! # Code
+//!
+//! When there are as many code strings as sentences, each string is the
+//! code of its sentence; it is split into steps after each action primitive
+//! (`pick`, `place`, `open`, `close`) as [`super::longvil`] does, numbered
+//! consecutively, so a sentence's steps and its code's steps carry the same
+//! numbers, and statements after the last action of a string belong to its
+//! last step. Otherwise (one string, or one line per string as in task
+//! files) the strings are one stream split the same way, and statements
+//! after its last action belong to the last step. Before parsing (with
+//! [`super::python`], never executed): ```` ``` ````/```` ```python ```` fences and
+//! `<begin_code>`/`<end_code>`/`<end_action>` markers are removed,
+//! typographic quotes used as string delimiters become straight ones, and
+//! non-ASCII spaces become spaces — each with a warning. Spans still point
+//! at the bytes of the file. The second argument of `getpos` becomes a
+//! relation when it is an identifier, else stays a string (the checker
+//! reports it).
+//!
+//! A sentence and its code string must describe the same number of steps;
+//! with another layout, the plan and the code must have the same number of
+//! steps: `E0209` otherwise (the checker's own step alignment does not run
+//! after import errors, so this is the one report).
+//!
+//! # Diagnostic codes
+//!
+//! Warnings use placeholder codes until the proposed ones exist (see
+//! [`CODE_NORMALISED`], [`CODE_APPROXIMATE`], [`CODE_NO_TASK`]).
+//!
+//! Invariants: every span lies inside its file (the prediction's or the
+//! task's), on character boundaries; problems are reported with the span of
+//! the offending words and the rest is still imported; nothing panics; the
+//! work is linear in the input (name lookups are hashed).
+//!
+//! [`ast::File`]: crate::syntax::ast::File
+
+use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::longvil::import_longvil;
+use super::python::{self, PyExpr, PyStmt};
+use crate::codes::Code as DiagCode;
+use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
+use crate::source::{FileId, Span};
+use crate::syntax::ast::{
+    name_key, Attr, Code, CodeExpr, CodeStep, File, Frames, Ident, Item, Name, Number, ObjectDecl,
+    Plan, PlanStep, Scene, SceneEntry, StepNo, Stmt, UseDecl, Value,
+};
+use crate::syntax::Parsed;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::sync::OnceLock;
+
+/// Placeholder for the proposed `W0101` "input normalised" (fences, markers,
+/// typographic quotes, odd spaces, ignored remarks). Emitted as a warning.
+pub const CODE_NORMALISED: DiagCode = DiagCode::JsonShape;
+/// Placeholder for the proposed `W0102` "name resolved approximately".
+/// Emitted as a warning.
+pub const CODE_APPROXIMATE: DiagCode = DiagCode::UnknownName;
+/// Placeholder for the proposed `W0103` "no task: objects taken from the
+/// prediction, positions unknown". Emitted as a warning.
+pub const CODE_NO_TASK: DiagCode = DiagCode::JsonShape;
+
+/// The primitives after whose call a code step ends.
+const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
+
+/// At most this many places are labelled in one approximate-name warning.
+const MAX_LABELS: usize = 6;
+
+const SENTENCE_FORMS: &str = "plan sentences read like `A hand picks up X and then places it in front of Y.`: \
+picking is `picks [up] X` (or `grasps`, `grabs`, `takes`, `lifts`), placing is `places [it] WHERE Y` \
+(or `puts`, `moves`, `sets`, `drops`, `stacks`, `lays`), and `opens X`, `closes X`; \
+WHERE is `in front of`, `behind`, `to the left of`, `to the right of`, `on top of`/`on`/`onto`, or `into`/`in`/`inside`; \
+a sentence may hold one clause or several joined by `and`, `then`, `,` or `.`";
+
+const PREDICTION_FIELDS: &str = "a LongVIL prediction has `action_sequences` (one sentence per step) and `code` (one string per sentence); \
+bundled with its task it is `{\"task\": {…}, \"prediction\": {…}}`, or the task's fields plus `predicted_action_sequences` and `predicted_code`";
+
+fn warning(code: DiagCode, span: Span, message: impl Into<String>) -> Diagnostic {
+    Diagnostic {
+        severity: Severity::Warning,
+        ..Diagnostic::new(code, span, message)
+    }
+}
+
+// ====================================================================== task
+
+/// What a task file contributes to a prediction's program: its `use`
+/// declarations and scene (spans in the task file), and its objects.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskContext {
+    pub uses: Vec<UseDecl>,
+    pub scene: Scene,
+    /// The scene's objects in order.
+    pub objects: Vec<TaskObject>,
+    /// The task's own import diagnostics, except those about its plan and
+    /// code (the ground truth, which a prediction's program does not use).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// One object of the task: its name (span in the task file) and initial
+/// position when the task gives one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskObject {
+    pub name: Name,
+    pub at: Option<[f64; 3]>,
+}
+
+/// The task context of an imported task file (see
+/// [`super::longvil::import_longvil`]); `None` when it has no scene.
+pub fn task_context(parsed: &Parsed) -> Option<TaskContext> {
+    let mut uses = Vec::new();
+    let mut scene: Option<&Scene> = None;
+    let mut ground_truth: Vec<Span> = Vec::new();
+    for item in &parsed.file.items {
+        match item {
+            Item::Use(u) => uses.push(u.clone()),
+            Item::Scene(s) if scene.is_none() => scene = Some(s),
+            Item::Plan(p) => ground_truth.push(p.span),
+            Item::Code(c) => ground_truth.push(c.span),
+            _ => {}
+        }
+    }
+    let scene = scene?.clone();
+    let objects = scene
+        .entries
+        .iter()
+        .filter_map(|e| match e {
+            SceneEntry::Object(o) => Some(TaskObject {
+                name: o.name.clone(),
+                at: o
+                    .attrs
+                    .iter()
+                    .find_map(|a| match (&a.name.name[..], &a.value) {
+                        ("at", Some(Value::Vector(ns, _))) => match ns.as_slice() {
+                            [x, y, z] => Some([x.value, y.value, z.value]),
+                            _ => None,
+                        },
+                        _ => None,
+                    }),
+            }),
+            _ => None,
+        })
+        .collect();
+    let diagnostics = parsed
+        .diagnostics
+        .iter()
+        .filter(|d| !ground_truth.iter().any(|g| contains(*g, d.span)))
+        .cloned()
+        .collect();
+    Some(TaskContext {
+        uses,
+        scene,
+        objects,
+        diagnostics,
+    })
+}
+
+fn contains(outer: Span, inner: Span) -> bool {
+    outer.file == inner.file && outer.start <= inner.start && inner.end <= outer.end
+}
+
+/// Import a task file and take its context. `Err` carries the task's
+/// diagnostics when it yields no scene.
+pub fn load_task(file: FileId, text: &str) -> Result<TaskContext, Vec<Diagnostic>> {
+    let parsed = import_longvil(file, text);
+    task_context(&parsed).ok_or(parsed.diagnostics)
+}
+
+/// Import a prediction together with its task file (two files, each span in
+/// its own). When the task cannot be read, its diagnostics are part of the
+/// result and the prediction is imported without a task.
+pub fn import_prediction_with_task(
+    file: FileId,
+    text: &str,
+    task_file: FileId,
+    task_text: &str,
+) -> Parsed {
+    match load_task(task_file, task_text) {
+        Ok(ctx) => import_prediction(file, text, Some(&ctx)),
+        Err(diags) => {
+            let mut p = import_prediction(file, text, None);
+            p.diagnostics.extend(diags);
+            sort_diagnostics(&mut p.diagnostics);
+            p
+        }
+    }
+}
+
+// ====================================================================== sniffing
+
+/// Cheap content sniffing (no full parse): a JSON object with
+/// `predicted_action_sequences`/`predicted_code`, or `task` and
+/// `prediction`, or `action_sequences` whose first entry is a sentence
+/// (has a space, no `(`), or a `code` list without `object_list`.
+pub fn looks_like_prediction(text: &str) -> bool {
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    if !t.starts_with('{') {
+        return false;
+    }
+    if key_at(t, "predicted_action_sequences").is_some()
+        || key_at(t, "predicted_code").is_some()
+        || (key_at(t, "prediction").is_some() && key_at(t, "task").is_some())
+    {
+        return true;
+    }
+    if let Some(after) = key_at(t, "action_sequences") {
+        if let Some(first) = first_list_string(t.get(after..).unwrap_or("")) {
+            return first.contains(' ') && !first.contains('(');
+        }
+    }
+    key_at(t, "code").is_some() && key_at(t, "object_list").is_none()
+}
+
+/// The offset after `"key"` and its `:`, for the first occurrence of the
+/// key followed by a colon.
+fn key_at(text: &str, key: &str) -> Option<usize> {
+    let quoted = format!("\"{key}\"");
+    text.match_indices(&quoted).find_map(|(i, _)| {
+        let rest = text.get(i + quoted.len()..)?;
+        let trimmed = rest.trim_start();
+        trimmed
+            .strip_prefix(':')
+            .map(|_| i + quoted.len() + (rest.len() - trimmed.len()) + 1)
+    })
+}
+
+/// The raw text of the first string of a list at the start of `text`
+/// (after whitespace), up to 400 bytes.
+fn first_list_string(text: &str) -> Option<&str> {
+    let t = text.trim_start().strip_prefix('[')?.trim_start();
+    let body = t.strip_prefix('"')?;
+    let mut escaped = false;
+    for (i, c) in body.char_indices() {
+        if i > 400 {
+            return body.get(..i);
+        }
+        match c {
+            _ if escaped => escaped = false,
+            '\\' => escaped = true,
+            '"' => return body.get(..i),
+            _ => {}
+        }
+    }
+    Some(body)
+}
+
+// ====================================================================== import
+
+/// Import a LongVIL prediction (see the module documentation for the
+/// accepted layouts). `task` gives the objects and the scene; without it, a
+/// task bundled in `text` is used, and failing that the objects are the
+/// names the prediction mentions.
+pub fn import_prediction(file: FileId, text: &str, task: Option<&TaskContext>) -> Parsed {
+    let parsed = json::parse(
+        file,
+        text,
+        JsonOptions {
+            lenient: true,
+            ..JsonOptions::default()
+        },
+    );
+    let mut imp = Importer::new(file);
+    imp.diagnostics = parsed.diagnostics;
+    let file_ast = match &parsed.value {
+        Some(root) => imp.root(text, root, task),
+        None => {
+            // The prediction is unreadable; keep the task's scene so the
+            // program still says what the task was.
+            let mut items = Vec::new();
+            if let Some(t) = task {
+                imp.diagnostics.extend(t.diagnostics.iter().cloned());
+                items.extend(t.uses.iter().cloned().map(Item::Use));
+                items.push(Item::Scene(t.scene.clone()));
+            }
+            File { items }
+        }
+    };
+    let mut diagnostics = imp.diagnostics;
+    sort_diagnostics(&mut diagnostics);
+    Parsed {
+        file: file_ast,
+        comments: Vec::new(),
+        diagnostics,
+    }
+}
+
+/// How a name was matched (the rules of the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rule {
+    Exact,
+    Letters,
+    PartOfName,
+    NameInside,
+}
+
+enum Resolved {
+    Found(usize, Rule),
+    /// Some of the candidates, how many there are, the rule.
+    Ambiguous(Vec<usize>, usize, Rule),
+    Unknown,
+}
+
+/// One object name of the table, with its lookup forms.
+struct Obj {
+    name: String,
+}
+
+/// The object names, indexed for the four rules.
+#[derive(Default)]
+struct Objects {
+    list: Vec<Obj>,
+    by_key: HashMap<String, usize>,
+    by_norm: HashMap<String, Vec<usize>>,
+    /// Word-aligned proper prefixes and suffixes of the normalised names.
+    by_part: HashMap<String, Vec<usize>>,
+}
+
+/// Lowercase letters and digits of `s`, and the offsets (in that form)
+/// where its words start; words are separated by anything that is not a
+/// letter or digit.
+fn normalise(s: &str) -> (String, Vec<usize>) {
+    let mut norm = String::new();
+    let mut starts = Vec::new();
+    let mut in_word = false;
+    for c in s.chars() {
+        if c.is_alphanumeric() {
+            if !in_word {
+                starts.push(norm.len());
+                in_word = true;
+            }
+            norm.extend(c.to_lowercase());
+        } else {
+            in_word = false;
+        }
+    }
+    (norm, starts)
+}
+
+/// Word-aligned proper prefixes and suffixes of a normalised name.
+fn parts(norm: &str, starts: &[usize]) -> Vec<String> {
+    let mut out = Vec::new();
+    for &b in starts.iter().skip(1) {
+        if let (Some(p), Some(s)) = (norm.get(..b), norm.get(b..)) {
+            out.push(p.to_string());
+            out.push(s.to_string());
+        }
+    }
+    out
+}
+
+/// Push `i` unless it is already there; ids arrive in increasing order or
+/// repeat the last one (constant time).
+fn push_unique(v: &mut Vec<usize>, i: usize) {
+    if v.last().is_none_or(|&l| l < i) {
+        v.push(i);
+    }
+}
+
+impl Objects {
+    fn add(&mut self, name: &str) -> usize {
+        let i = self.list.len();
+        let (norm, starts) = normalise(name);
+        self.by_key.entry(name_key(name)).or_insert(i);
+        for p in parts(&norm, &starts) {
+            push_unique(self.by_part.entry(p).or_default(), i);
+        }
+        push_unique(self.by_norm.entry(norm).or_default(), i);
+        self.list.push(Obj {
+            name: name.to_string(),
+        });
+        i
+    }
+
+    fn name(&self, i: usize) -> &str {
+        self.list.get(i).map_or("", |o| o.name.as_str())
+    }
+
+    fn resolve(&self, written: &str, exact_only: bool) -> Resolved {
+        if let Some(&i) = self.by_key.get(&name_key(written)) {
+            return Resolved::Found(i, Rule::Exact);
+        }
+        if exact_only {
+            return Resolved::Unknown;
+        }
+        let (norm, starts) = normalise(written);
+        if norm.is_empty() {
+            return Resolved::Unknown;
+        }
+        // Candidates beyond this many are not listed.
+        const SHOWN: usize = 8;
+        let pick = |ids: &[usize], rule: Rule| match ids {
+            [] => None,
+            [one] => Some(Resolved::Found(*one, rule)),
+            _ => Some(Resolved::Ambiguous(
+                ids.iter().copied().take(SHOWN).collect(),
+                ids.len(),
+                rule,
+            )),
+        };
+        let empty: &[usize] = &[];
+        let letters = self.by_norm.get(&norm).map_or(empty, Vec::as_slice);
+        if let Some(r) = pick(letters, Rule::Letters) {
+            return r;
+        }
+        let part = self.by_part.get(&norm).map_or(empty, Vec::as_slice);
+        if let Some(r) = pick(part, Rule::PartOfName) {
+            return r;
+        }
+        let mut inside = Vec::new();
+        for p in parts(&norm, &starts) {
+            for &i in self.by_norm.get(&p).into_iter().flatten().take(SHOWN + 1) {
+                if !inside.contains(&i) {
+                    inside.push(i);
+                }
+            }
+        }
+        pick(&inside, Rule::NameInside).unwrap_or(Resolved::Unknown)
+    }
+}
+
+/// A non-exact resolution, reported once with the places it was used.
+struct Approx {
+    written: String,
+    object: usize,
+    rule: Rule,
+    spans: Vec<Span>,
+    count: usize,
+}
+
+/// What the hand holds while reading the plan.
+#[derive(Clone)]
+enum Held {
+    Nothing,
+    /// The object, and whether its name was resolved (an unresolved one is
+    /// reported where it was written, so later uses point there too).
+    Object(Name, bool),
+    /// A sentence that could not be read may have changed it.
+    Unknown,
+}
+
+impl Held {
+    fn object(name: Name, resolved: bool) -> Held {
+        Held::Object(name, resolved)
+    }
+}
+
+struct Importer {
+    file: FileId,
+    diagnostics: Vec<Diagnostic>,
+    objects: Objects,
+    /// The objects come from a task (else from the prediction's names).
+    from_task: bool,
+    /// Spans of the objects found in the prediction (no task): name, kind
+    /// and colour ranges.
+    found: Vec<FoundObject>,
+    approx: Vec<Approx>,
+    approx_index: HashMap<(String, usize), usize>,
+}
+
+/// An object named only by the prediction.
+struct FoundObject {
+    name: Name,
+    kind: Ident,
+    color: Option<Name>,
+}
+
+/// What one plan entry produced.
+struct EntryPlan {
+    steps: usize,
+    ok: bool,
+    span: Span,
+}
+
+/// What one code entry produced.
+struct EntryCode {
+    steps: usize,
+    ok: bool,
+    span: Span,
+}
+
+impl Importer {
+    fn new(file: FileId) -> Importer {
+        Importer {
+            file,
+            diagnostics: Vec::new(),
+            objects: Objects::default(),
+            from_task: false,
+            found: Vec::new(),
+            approx: Vec::new(),
+            approx_index: HashMap::new(),
+        }
+    }
+
+    fn shape(&mut self, span: Span, message: String, label: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(DiagCode::JsonShape, span, message)
+                .with_label(label.to_string())
+                .with_help(PREDICTION_FIELDS),
+        );
+    }
+
+    fn root(&mut self, text: &str, root: &JsonValue, task: Option<&TaskContext>) -> File {
+        if root.as_object().is_none() {
+            self.shape(
+                root.span,
+                format!(
+                    "a LongVIL prediction is a JSON object, found {}",
+                    root.describe()
+                ),
+                "expected an object",
+            );
+            return File::default();
+        }
+        // Where the prediction's fields are, and whether a task is bundled.
+        let (bundled, pred, plan_key, code_key) = if let Some(p) = root.get("prediction") {
+            (root.get("task"), p, "action_sequences", "code")
+        } else if root.get("predicted_action_sequences").is_some()
+            || root.get("predicted_code").is_some()
+        {
+            (
+                Some(root),
+                root,
+                "predicted_action_sequences",
+                "predicted_code",
+            )
+        } else {
+            (
+                root.get("object_list").map(|_| root),
+                root,
+                "action_sequences",
+                "code",
+            )
+        };
+        if pred.as_object().is_none() {
+            self.shape(
+                pred.span,
+                format!("`prediction` must be an object, found {}", pred.describe()),
+                "expected an object",
+            );
+            return File::default();
+        }
+        let own;
+        let ctx = match (task, bundled) {
+            (Some(t), _) => Some(t),
+            (None, Some(t)) if t.as_object().is_some() => {
+                let masked = masked_task(text, t);
+                let parsed = import_longvil(self.file, &masked);
+                own = task_context(&parsed);
+                if own.is_none() {
+                    self.diagnostics.extend(parsed.diagnostics);
+                }
+                own.as_ref()
+            }
+            (None, Some(t)) => {
+                self.shape(
+                    t.span,
+                    format!("`task` must be an object, found {}", t.describe()),
+                    "expected a LongVIL task object",
+                );
+                None
+            }
+            (None, None) => None,
+        };
+        let plan_v = pred.get(plan_key);
+        let code_v = pred.get(code_key);
+        if plan_v.is_none() && code_v.is_none() {
+            self.shape(
+                pred.opening(),
+                format!("the prediction has neither `{plan_key}` nor `{code_key}`"),
+                "no prediction fields in this object",
+            );
+        }
+
+        let mut items = Vec::new();
+        let name = match ctx {
+            Some(t) => {
+                self.from_task = true;
+                self.diagnostics.extend(t.diagnostics.iter().cloned());
+                for o in &t.objects {
+                    self.objects.add(&o.name.value);
+                }
+                items.extend(t.uses.iter().cloned().map(Item::Use));
+                t.scene.name.clone()
+            }
+            None => {
+                self.diagnostics.push(
+                    warning(
+                        CODE_NO_TASK,
+                        root.opening(),
+                        "no task: the objects are the names the prediction uses, and their positions are unknown",
+                    )
+                    .with_label("a prediction without its task")
+                    .with_help("give the task file (its `object_list` and `positions`), or bundle it: `{\"task\": {…}, \"prediction\": {…}}`"),
+                );
+                items.push(Item::Use(UseDecl {
+                    path: vec!["std".to_string(), "tabletop".to_string()],
+                    span: Span::point(self.file, root.span.start as usize),
+                }));
+                None
+            }
+        };
+
+        // Code first: without a task its names define the objects.
+        let per_entry = match (
+            plan_v.and_then(JsonValue::as_array),
+            code_v.map(|v| &v.kind),
+        ) {
+            (Some(p), Some(JsonKind::Array(c))) => p.len() == c.len(),
+            _ => false,
+        };
+        let code = code_v.and_then(|v| self.code(v, code_key, name.clone(), per_entry));
+        let plan = plan_v.and_then(|v| self.plan(v, plan_key, name));
+        if let (Some((plan, plan_entries)), Some((code, code_entries))) = (&plan, &code) {
+            self.compare(plan, plan_entries, code, code_entries, plan_v, code_v);
+        }
+        self.report_approximations();
+
+        match ctx {
+            Some(t) => items.push(Item::Scene(t.scene.clone())),
+            None => items.push(Item::Scene(self.found_scene(root.span))),
+        }
+        if let Some((plan, _)) = plan {
+            items.push(Item::Plan(plan));
+        }
+        if let Some((code, _)) = code {
+            items.push(Item::Code(code));
+        }
+        File { items }
+    }
+
+    // -------------------------------------------------------------- names
+
+    /// Resolve a name written at `span`; `exact_only` for the code's names
+    /// when there is no task (they define the objects). Without a task an
+    /// unknown name becomes a new object. Returns the name to use (the
+    /// object's, or the words as written when unresolved).
+    fn name(
+        &mut self,
+        written: &str,
+        span: Span,
+        locate: &dyn Fn(Range<usize>) -> Span,
+        exact_only: bool,
+    ) -> Name {
+        let written_trim = written.trim();
+        match self.objects.resolve(written_trim, exact_only) {
+            Resolved::Found(i, rule) => {
+                if rule != Rule::Exact {
+                    self.note_approx(written_trim, i, rule, span);
+                }
+                let value = if rule == Rule::Exact {
+                    written_trim.to_string()
+                } else {
+                    self.objects.name(i).to_string()
+                };
+                Name { value, span }
+            }
+            Resolved::Ambiguous(ids, total, rule) => {
+                let mut cands: Vec<String> = ids
+                    .iter()
+                    .map(|&i| format!("`{}`", self.objects.name(i)))
+                    .collect();
+                if total > cands.len() {
+                    cands.push(format!("{} more", total - cands.len()));
+                }
+                let how = match rule {
+                    Rule::Letters => "several objects are spelled like it",
+                    _ => "more than one object's name starts or ends with it",
+                };
+                self.diagnostics.push(
+                    Diagnostic::new(
+                        DiagCode::UnknownName,
+                        span,
+                        format!("unknown object `{written_trim}`"),
+                    )
+                    .with_label(format!("could be {}", or_list(&cands)))
+                    .with_help(format!(
+                        "{how} ({}); write the object's full name",
+                        cands.join(", ")
+                    )),
+                );
+                Name {
+                    value: written_trim.to_string(),
+                    span,
+                }
+            }
+            Resolved::Unknown if !self.from_task && !normalise(written_trim).0.is_empty() => {
+                let i = self.objects.add(written_trim);
+                self.found.push(found_object(written, span, locate));
+                debug_assert_eq!(i + 1, self.found.len());
+                Name {
+                    value: written_trim.to_string(),
+                    span,
+                }
+            }
+            Resolved::Unknown => {
+                let names: Vec<&str> = self
+                    .objects
+                    .list
+                    .iter()
+                    .take(200)
+                    .map(|o| o.name.as_str())
+                    .collect();
+                let mut d = Diagnostic::new(
+                    DiagCode::UnknownName,
+                    span,
+                    format!("unknown object `{written_trim}`"),
+                )
+                .with_label("not an object of the task");
+                let listed = names
+                    .iter()
+                    .take(12)
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>();
+                let more = if self.objects.list.len() > 12 {
+                    ", …"
+                } else {
+                    ""
+                };
+                let all = if names.is_empty() {
+                    "the task lists no objects".to_string()
+                } else {
+                    format!("the task's objects are {}{more}", listed.join(", "))
+                };
+                d = match did_you_mean(written_trim, names.iter().copied()) {
+                    Some(h) => d.with_help(format!("{h} {all}")),
+                    None => d.with_help(all),
+                };
+                self.diagnostics.push(d);
+                Name {
+                    value: written_trim.to_string(),
+                    span,
+                }
+            }
+        }
+    }
+
+    fn note_approx(&mut self, written: &str, object: usize, rule: Rule, span: Span) {
+        let key = (written.to_string(), object);
+        let i = match self.approx_index.get(&key) {
+            Some(&i) => i,
+            None => {
+                self.approx.push(Approx {
+                    written: written.to_string(),
+                    object,
+                    rule,
+                    spans: Vec::new(),
+                    count: 0,
+                });
+                let i = self.approx.len() - 1;
+                self.approx_index.insert(key, i);
+                i
+            }
+        };
+        if let Some(a) = self.approx.get_mut(i) {
+            a.count += 1;
+            if a.spans.len() < MAX_LABELS {
+                a.spans.push(span);
+            }
+        }
+    }
+
+    fn report_approximations(&mut self) {
+        let source = if self.from_task {
+            "the task"
+        } else {
+            "the prediction"
+        };
+        for a in std::mem::take(&mut self.approx) {
+            let target = self.objects.name(a.object).to_string();
+            let why = match a.rule {
+                Rule::Exact | Rule::Letters => format!(
+                    "names are compared ignoring case, spaces and hyphens; {source} writes `{target}`"
+                ),
+                Rule::PartOfName => format!(
+                    "`{}` is only part of a name; `{target}` is the only object of {source} whose name starts or ends with it",
+                    a.written
+                ),
+                Rule::NameInside => format!(
+                    "{source} has no `{}`; `{target}` is the only object whose name starts or ends it",
+                    a.written
+                ),
+            };
+            let Some((first, rest)) = a.spans.split_first() else {
+                continue;
+            };
+            let mut d = warning(
+                CODE_APPROXIMATE,
+                *first,
+                format!("`{}` taken as `{target}`", a.written),
+            )
+            .with_label(format!("read as `{target}`"));
+            for s in rest {
+                d = d.with_secondary(*s, "here too");
+            }
+            let times = if a.count > 1 {
+                format!(" (used {} times)", a.count)
+            } else {
+                String::new()
+            };
+            d = d.with_help(format!("{why}{times}"));
+            self.diagnostics.push(d);
+        }
+    }
+
+    fn found_scene(&self, span: Span) -> Scene {
+        let entries = self
+            .found
+            .iter()
+            .map(|f| {
+                let mut attrs = Vec::new();
+                if let Some(c) = &f.color {
+                    attrs.push(Attr {
+                        name: Ident {
+                            name: "color".to_string(),
+                            span: c.span,
+                        },
+                        value: Some(Value::Name(c.clone())),
+                        span: c.span,
+                    });
+                }
+                SceneEntry::Object(ObjectDecl {
+                    name: f.name.clone(),
+                    kind: f.kind.clone(),
+                    attrs,
+                    span: f.name.span,
+                })
+            })
+            .collect();
+        Scene {
+            name: None,
+            entries,
+            span,
+        }
+    }
+
+    // -------------------------------------------------------------- plan
+
+    fn plan(
+        &mut self,
+        v: &JsonValue,
+        key: &str,
+        name: Option<Name>,
+    ) -> Option<(Plan, Vec<EntryPlan>)> {
+        let strings: Vec<&JsonString> = match &v.kind {
+            JsonKind::String(s) => vec![s],
+            JsonKind::Array(entries) => entries
+                .iter()
+                .filter_map(|e| {
+                    let s = e.as_string();
+                    if s.is_none() {
+                        self.shape(
+                            e.span,
+                            format!(
+                                "the entries of `{key}` are sentences (strings), found {}",
+                                e.describe()
+                            ),
+                            "expected a string",
+                        );
+                    }
+                    s
+                })
+                .collect(),
+            _ => {
+                self.shape(
+                    v.span,
+                    format!(
+                        "`{key}` must be a list of sentences, found {}",
+                        v.describe()
+                    ),
+                    "expected a list of strings",
+                );
+                return None;
+            }
+        };
+        if strings.is_empty() && v.as_array().is_some_and(<[JsonValue]>::is_empty) {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    DiagCode::BadAction,
+                    v.span,
+                    "the prediction describes no actions",
+                )
+                .with_label("an empty plan")
+                .with_help(SENTENCE_FORMS),
+            );
+        }
+        let mut steps = Vec::new();
+        let mut entries = Vec::new();
+        let mut held = Held::Nothing;
+        for (i, s) in strings.iter().enumerate() {
+            let before = steps.len();
+            let ok = if is_call_form(&s.value) {
+                self.call_entry(s, &mut steps, &mut held)
+            } else {
+                self.sentence(s, i + 1, &mut steps, &mut held)
+            };
+            entries.push(EntryPlan {
+                steps: steps.len() - before,
+                ok,
+                span: s.span,
+            });
+        }
+        Some((
+            Plan {
+                name,
+                steps,
+                span: v.span,
+            },
+            entries,
+        ))
+    }
+
+    fn next_number(steps: &[PlanStep]) -> u32 {
+        u32::try_from(steps.len() + 1).unwrap_or(u32::MAX)
+    }
+
+    fn bad_sentence(&mut self, s: &JsonString, index: usize, err: &SentenceError) {
+        let (a, b) = trimmed(&s.value);
+        let whole = if a < b { s.source_span(a..b) } else { s.span };
+        let at = s.source_span(err.at.clone());
+        let mut d = Diagnostic::new(
+            DiagCode::BadAction,
+            whole,
+            format!("cannot read plan sentence {index}: {}", err.message),
+        )
+        .with_label(format!("sentence {index}"));
+        if err.at != (a..b) {
+            d = d.with_secondary(at, err.label.clone());
+        }
+        self.diagnostics.push(d.with_help(SENTENCE_FORMS));
+    }
+
+    /// One sentence entry; false when it could not be read.
+    fn sentence(
+        &mut self,
+        s: &JsonString,
+        index: usize,
+        steps: &mut Vec<PlanStep>,
+        held: &mut Held,
+    ) -> bool {
+        let toks = tokenize(&s.value, 0..s.value.len());
+        let clauses = match Reader::new(&s.value, &toks).entry() {
+            Ok(c) => c,
+            Err(e) => {
+                self.bad_sentence(s, index, &e);
+                *held = Held::Unknown;
+                return false;
+            }
+        };
+        let mut framed = steps.len();
+        let mut ok = true;
+        for c in clauses {
+            match c {
+                Clause::Pick { verb, object, span } => {
+                    let mark = self.mark();
+                    let name = self.mention(s, object);
+                    *held = Held::object(name.clone(), !self.errors_since(mark));
+                    steps.push(PlanStep {
+                        number: StepNo {
+                            value: Self::next_number(steps),
+                            span: s.source_span(span.clone()),
+                        },
+                        action: Ident {
+                            name: "pick".to_string(),
+                            span: s.source_span(verb),
+                        },
+                        args: vec![name],
+                        frames: None,
+                        span: s.source_span(span),
+                    });
+                }
+                Clause::Place {
+                    verb,
+                    it,
+                    object,
+                    relation,
+                    reference,
+                    span,
+                } => {
+                    let obj = match (object, it, &*held) {
+                        (Some(o), _, _) => Some(self.mention(s, o)),
+                        (None, it, Held::Object(h, resolved)) => Some(Name {
+                            value: h.value.clone(),
+                            span: match it {
+                                Some(r) if *resolved => s.source_span(r),
+                                _ => h.span,
+                            },
+                        }),
+                        (None, _, Held::Unknown) => {
+                            ok = false;
+                            None
+                        }
+                        (None, it, Held::Nothing) => {
+                            let at = it.unwrap_or_else(|| verb.clone());
+                            self.bad_sentence(
+                                s,
+                                index,
+                                &SentenceError {
+                                    at,
+                                    message: "nothing is held here: no object was picked before this place".to_string(),
+                                    label: "what is placed? nothing was picked up before".to_string(),
+                                },
+                            );
+                            ok = false;
+                            None
+                        }
+                    };
+                    let reference = self.mention(s, reference);
+                    *held = Held::Nothing;
+                    let Some(obj) = obj else { continue };
+                    let (rel, rel_range) = relation;
+                    steps.push(PlanStep {
+                        number: StepNo {
+                            value: Self::next_number(steps),
+                            span: s.source_span(span.clone()),
+                        },
+                        action: Ident {
+                            name: "place".to_string(),
+                            span: s.source_span(verb),
+                        },
+                        args: vec![
+                            obj,
+                            Name {
+                                value: rel.to_string(),
+                                span: s.source_span(rel_range),
+                            },
+                            reference,
+                        ],
+                        frames: None,
+                        span: s.source_span(span),
+                    });
+                }
+                Clause::Toggle {
+                    action,
+                    verb,
+                    object,
+                    span,
+                } => {
+                    let name = self.mention(s, object);
+                    steps.push(PlanStep {
+                        number: StepNo {
+                            value: Self::next_number(steps),
+                            span: s.source_span(span.clone()),
+                        },
+                        action: Ident {
+                            name: action.to_string(),
+                            span: s.source_span(verb),
+                        },
+                        args: vec![name],
+                        frames: None,
+                        span: s.source_span(span),
+                    });
+                }
+                Clause::Frames { numbers, span } => {
+                    let frames = Frames {
+                        frames: numbers
+                            .into_iter()
+                            .map(|(value, r)| StepNo {
+                                value,
+                                span: s.source_span(r),
+                            })
+                            .collect(),
+                        span: s.source_span(span),
+                    };
+                    for st in steps.iter_mut().skip(framed) {
+                        st.frames = Some(frames.clone());
+                    }
+                    framed = steps.len();
+                }
+                Clause::Remark { span } => {
+                    self.diagnostics.push(
+                        warning(
+                            CODE_NORMALISED,
+                            s.source_span(span),
+                            "a remark in brackets is not part of the plan; ignored",
+                        )
+                        .with_label("ignored"),
+                    );
+                }
+            }
+        }
+        ok
+    }
+
+    /// A name in a sentence: the words of `range`, articles dropped.
+    fn mention(&mut self, s: &JsonString, range: Range<usize>) -> Name {
+        let written = s.value.get(range.clone()).unwrap_or("");
+        let start = range.start;
+        let locate = |r: Range<usize>| s.source_span(start + r.start..start + r.end);
+        self.name(written, s.source_span(range), &locate, false)
+    }
+
+    /// An entry written as a LongVIL call, such as `pick('green cuboid')`.
+    fn call_entry(&mut self, s: &JsonString, steps: &mut Vec<PlanStep>, held: &mut Held) -> bool {
+        let locate = |r: Range<usize>| s.source_span(r);
+        let parsed = python::parse_lines(&s.value, &locate);
+        let (a, b) = trimmed(&s.value);
+        let whole = s.source_span(a..b);
+        let bad = |imp: &mut Importer, span: Span, message: String, label: &str| {
+            imp.diagnostics.push(
+                Diagnostic::new(DiagCode::BadAction, span, message)
+                    .with_label(label.to_string())
+                    .with_help("LongVIL actions are `pick('object')`, `place('reference', 'direction')` (it places the object picked last), `open('object')` and `close('object')`"),
+            );
+        };
+        let (callee, args, span) = match (parsed.diagnostics.first(), parsed.stmts.as_slice()) {
+            (None, [PyStmt::Expr(PyExpr::Call { callee, args, span })]) => (callee, args, *span),
+            (first, _) => {
+                let label = first
+                    .map_or("not a single call", |d| d.message.as_str())
+                    .to_string();
+                bad(
+                    self,
+                    whole,
+                    "an action must be a call such as `pick('green cuboid')`".to_string(),
+                    &label,
+                );
+                *held = Held::Unknown;
+                return false;
+            }
+        };
+        let action = callee.name.as_str();
+        let expected = match action {
+            "pick" | "open" | "close" => 1,
+            "place" => 2,
+            _ => {
+                bad(
+                    self,
+                    callee.span,
+                    format!("unknown plan action `{action}`"),
+                    "not a LongVIL action",
+                );
+                *held = Held::Unknown;
+                return false;
+            }
+        };
+        let strings: Vec<(&str, Span)> = args
+            .iter()
+            .filter_map(|a| match a {
+                PyExpr::Str { value, span, .. } => Some((value.as_str(), *span)),
+                _ => None,
+            })
+            .collect();
+        if args.len() != expected || strings.len() != expected {
+            bad(
+                self,
+                span,
+                format!(
+                    "`{action}` takes {expected} quoted argument(s); found {}",
+                    args.len()
+                ),
+                "wrong arguments",
+            );
+            *held = Held::Unknown;
+            return false;
+        }
+        let action_ident = Ident {
+            name: action.to_string(),
+            span: callee.span,
+        };
+        let arg_names = match (action, strings.as_slice()) {
+            ("place", [(reference, rs), (direction, ds)]) => {
+                let reference = self.name_at_span(reference, *rs);
+                let obj = match &*held {
+                    Held::Object(h, _) => h.clone(),
+                    // After an entry that could not be read: no step, and
+                    // no second error.
+                    Held::Unknown => {
+                        *held = Held::Nothing;
+                        return false;
+                    }
+                    Held::Nothing => {
+                        bad(
+                            self,
+                            callee.span,
+                            "`place` with no `pick` before it: nothing is held".to_string(),
+                            "the placed object is the one picked last",
+                        );
+                        return false;
+                    }
+                };
+                *held = Held::Nothing;
+                vec![
+                    obj,
+                    Name {
+                        value: (*direction).to_string(),
+                        span: *ds,
+                    },
+                    reference,
+                ]
+            }
+            (_, [(obj, os)]) => {
+                let mark = self.mark();
+                let n = self.name_at_span(obj, *os);
+                if action == "pick" {
+                    *held = Held::object(n.clone(), !self.errors_since(mark));
+                }
+                vec![n]
+            }
+            _ => return false,
+        };
+        steps.push(PlanStep {
+            number: StepNo {
+                value: Self::next_number(steps),
+                span,
+            },
+            action: action_ident,
+            args: arg_names,
+            frames: None,
+            span,
+        });
+        true
+    }
+
+    /// Resolve a quoted name whose span is already known (inside `s`).
+    fn name_at_span(&mut self, written: &str, span: Span) -> Name {
+        let locate = sub_spans(span, written.len());
+        self.name(written, span, &locate, false)
+    }
+
+    // -------------------------------------------------------------- code
+
+    /// `per_entry`: each string is one sentence's code (steps never span
+    /// two strings); else the strings are one stream, split only after
+    /// actions (as LongVIL task files write code, one line per string).
+    fn code(
+        &mut self,
+        v: &JsonValue,
+        key: &str,
+        name: Option<Name>,
+        per_entry: bool,
+    ) -> Option<(Code, Vec<EntryCode>)> {
+        let strings: Vec<&JsonString> = match &v.kind {
+            JsonKind::String(s) => vec![s],
+            JsonKind::Array(entries) => entries
+                .iter()
+                .filter_map(|e| {
+                    let s = e.as_string();
+                    if s.is_none() {
+                        self.shape(
+                            e.span,
+                            format!(
+                                "the entries of `{key}` are code strings, found {}",
+                                e.describe()
+                            ),
+                            "expected a string",
+                        );
+                    }
+                    s
+                })
+                .collect(),
+            _ => {
+                self.shape(
+                    v.span,
+                    format!(
+                        "`{key}` must be a list of code strings, found {}",
+                        v.describe()
+                    ),
+                    "expected a list of strings",
+                );
+                return None;
+            }
+        };
+        let mut steps = StepBuilder::default();
+        let mut entries = Vec::new();
+        for s in strings {
+            let before = steps.steps.len();
+            let mark = self.mark();
+            let cleaned = self.clean_code(s);
+            for (at, line) in python::split_lines(&cleaned.text) {
+                let locate = |r: Range<usize>| {
+                    let o = cleaned.original(at + r.start..at + r.end);
+                    s.source_span(o)
+                };
+                let parsed = python::parse_line(line, &locate);
+                let failed = !parsed.diagnostics.is_empty();
+                self.diagnostics.extend(parsed.diagnostics);
+                for st in &parsed.stmts {
+                    let stmt = self.code_stmt(st, s);
+                    let ends = ends_step(&stmt);
+                    steps.push(stmt);
+                    if ends {
+                        steps.close();
+                    }
+                }
+                if failed && parsed.stmts.is_empty() && starts_with_action(line) {
+                    let start = line.len() - line.trim_start().len();
+                    steps.extend_span(locate(start..start + line.trim().len()));
+                    steps.close();
+                }
+            }
+            // Statements after the last action belong to the entry's last step.
+            if per_entry {
+                steps.finish();
+            }
+            entries.push(EntryCode {
+                steps: steps.steps.len() - before,
+                ok: !self.errors_since(mark),
+                span: s.span,
+            });
+        }
+        steps.finish();
+        Some((
+            Code {
+                name,
+                steps: steps.steps,
+                span: v.span,
+            },
+            entries,
+        ))
+    }
+
+    /// A mark for [`Importer::errors_since`].
+    fn mark(&self) -> usize {
+        self.diagnostics.len()
+    }
+
+    /// Whether an error was reported after `mark`.
+    fn errors_since(&self, mark: usize) -> bool {
+        self.diagnostics
+            .get(mark..)
+            .is_some_and(|ds| ds.iter().any(Diagnostic::is_error))
+    }
+
+    fn code_stmt(&mut self, st: &PyStmt, s: &JsonString) -> Stmt {
+        match st {
+            PyStmt::Assign {
+                target,
+                value,
+                span,
+            } => Stmt::Let {
+                name: Ident {
+                    name: target.name.clone(),
+                    span: target.span,
+                },
+                value: self.code_expr(value, ArgRole::Plain, s),
+                span: *span,
+            },
+            PyStmt::Expr(e) => Stmt::Expr(self.code_expr(e, ArgRole::Plain, s)),
+        }
+    }
+
+    fn code_expr(&mut self, e: &PyExpr, role: ArgRole, s: &JsonString) -> CodeExpr {
+        match e {
+            PyExpr::Call { callee, args, span } => {
+                let name = callee.name.as_str();
+                let getpos = name == "getpos";
+                let action = ACTION_PRIMITIVES.contains(&name);
+                let args = args
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| {
+                        let role = match (getpos, action, i) {
+                            (true, _, 0) | (_, true, 0) => ArgRole::Object,
+                            (true, _, 1) => ArgRole::Relation,
+                            _ => ArgRole::Plain,
+                        };
+                        self.code_expr(a, role, s)
+                    })
+                    .collect();
+                CodeExpr::Call {
+                    callee: Ident {
+                        name: callee.name.clone(),
+                        span: callee.span,
+                    },
+                    args,
+                    span: *span,
+                }
+            }
+            PyExpr::Str { value, span, .. } => match role {
+                ArgRole::Relation if is_ident(value) => CodeExpr::Ident(Ident {
+                    name: value.clone(),
+                    span: *span,
+                }),
+                ArgRole::Object => {
+                    let exact_only = !self.from_task;
+                    let locate = sub_spans(*span, value.len());
+                    CodeExpr::Str(self.name(value, *span, &locate, exact_only))
+                }
+                _ => CodeExpr::Str(Name {
+                    value: value.clone(),
+                    span: *span,
+                }),
+            },
+            PyExpr::Number { value, span } => CodeExpr::Number(Number {
+                value: *value,
+                span: *span,
+            }),
+            PyExpr::Name(n) => CodeExpr::Ident(Ident {
+                name: n.name.clone(),
+                span: n.span,
+            }),
+        }
+    }
+
+    /// Remove fences and markers, straighten typographic quotes and odd
+    /// spaces, with a warning for each kind of change.
+    fn clean_code(&mut self, s: &JsonString) -> Cleaned {
+        let cleaned = clean(&s.value);
+        let span = |r: &Range<usize>| s.source_span(r.clone());
+        for (r, marker) in &cleaned.markers {
+            self.diagnostics.push(
+                warning(CODE_NORMALISED, span(r), "code fence removed")
+                    .with_label(format!("{} is not code", marker_words(marker))),
+            );
+        }
+        if let Some((first, rest)) = cleaned.quotes.split_first() {
+            let mut d = warning(
+                CODE_NORMALISED,
+                span(&first.0),
+                "typographic quotes read as straight quotes",
+            )
+            .with_label(format!("read as `{}`", first.1));
+            for (r, q) in rest {
+                d = d.with_secondary(span(r), format!("read as `{q}`"));
+            }
+            self.diagnostics
+                .push(d.with_help("strings in code use straight quotes: 'green cuboid'"));
+        }
+        if let Some((first, rest)) = cleaned.spaces.split_first() {
+            let mut d = warning(
+                CODE_NORMALISED,
+                span(first),
+                "unusual space characters read as spaces",
+            )
+            .with_label("read as a space");
+            for r in rest.iter().take(MAX_LABELS) {
+                d = d.with_secondary(span(r), "here too");
+            }
+            self.diagnostics.push(d);
+        }
+        cleaned
+    }
+
+    // -------------------------------------------------------------- alignment
+
+    fn compare(
+        &mut self,
+        plan: &Plan,
+        plan_entries: &[EntryPlan],
+        code: &Code,
+        code_entries: &[EntryCode],
+        plan_v: Option<&JsonValue>,
+        code_v: Option<&JsonValue>,
+    ) {
+        let plans_ok = plan_entries.iter().all(|e| e.ok);
+        let codes_ok = code_entries.iter().all(|e| e.ok);
+        let listed = plan_v.is_some_and(|v| v.as_array().is_some())
+            && code_v.is_some_and(|v| v.as_array().is_some());
+        if listed && plan_entries.len() == code_entries.len() {
+            // Each code string is its sentence's code.
+            for (i, (p, c)) in plan_entries.iter().zip(code_entries).enumerate() {
+                if p.ok && c.ok && p.steps != c.steps {
+                    self.diagnostics.push(
+                        Diagnostic::new(
+                            DiagCode::StepMismatch,
+                            c.span,
+                            format!(
+                                "code entry {} has {} but sentence {} describes {}",
+                                i + 1,
+                                plural(c.steps, "action step"),
+                                i + 1,
+                                plural(p.steps, "step")
+                            ),
+                        )
+                        .with_label(format!("{} here", plural(c.steps, "step")))
+                        .with_secondary(p.span, format!("{} here", plural(p.steps, "step")))
+                        .with_help("each code string implements its sentence: one `pick()`, `place()`, `open()` or `close()` per step"),
+                    );
+                }
+            }
+            return;
+        }
+        if plans_ok && codes_ok && plan.steps.len() != code.steps.len() {
+            let span = code_v.map_or(code.span, |v| v.span);
+            let mut d = Diagnostic::new(
+                DiagCode::StepMismatch,
+                span,
+                format!(
+                    "the prediction has {} ({}) but {} ({})",
+                    plural(plan_entries.len(), "sentence"),
+                    plural(plan.steps.len(), "plan step"),
+                    plural(code_entries.len(), "code entry"),
+                    plural(code.steps.len(), "code step"),
+                ),
+            )
+            .with_label(plural(code_entries.len(), "code entry"));
+            if let Some(p) = plan_v {
+                d = d.with_secondary(p.span, plural(plan_entries.len(), "sentence"));
+            }
+            self.diagnostics.push(d.with_help(
+                "give one code string per sentence, each with the steps its sentence describes",
+            ));
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum ArgRole {
+    Plain,
+    Object,
+    Relation,
+}
+
+fn plural(n: usize, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else if let Some(stem) = what.strip_suffix('y') {
+        format!("{n} {stem}ies")
+    } else {
+        format!("{n} {what}s")
+    }
+}
+
+fn or_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} or {}", init.join(", "), last),
+    }
+}
+
+/// The trimmed byte range of `s`.
+fn trimmed(s: &str) -> (usize, usize) {
+    let a = s.len() - s.trim_start().len();
+    let b = s.trim_end().len().max(a);
+    (a, b)
+}
+
+/// Spans of byte ranges of a name written at `span` whose decoded text is
+/// `len` bytes long: exact when the name was written without escapes (so
+/// decoded and written bytes are the same), else the whole name.
+fn sub_spans(span: Span, len: usize) -> impl Fn(Range<usize>) -> Span {
+    move |r: Range<usize>| {
+        if span.len() == len {
+            let start = span.start as usize;
+            Span::new(span.file, start + r.start.min(len), start + r.end.min(len))
+        } else {
+            span
+        }
+    }
+}
+
+/// The spans of a new object named `written` at `span` (`locate` maps byte
+/// ranges of `written` to the file): kind = last word, colour = the words
+/// before it.
+fn found_object(written: &str, span: Span, locate: &dyn Fn(Range<usize>) -> Span) -> FoundObject {
+    let lead = written.len() - written.trim_start().len();
+    let words = words(written);
+    let (kind_r, color_r) = match words.as_slice() {
+        [] => (lead..lead, None),
+        [only] => (only.clone(), None),
+        [first, .., last] => {
+            let before_last = words.len() - 2;
+            let end = words.get(before_last).map_or(first.end, |w| w.end);
+            (last.clone(), Some(first.start..end))
+        }
+    };
+    let kind = Ident {
+        name: written.get(kind_r.clone()).unwrap_or("").to_string(),
+        span: locate(kind_r),
+    };
+    let color = color_r.map(|r| Name {
+        value: written.get(r.clone()).unwrap_or("").to_string(),
+        span: locate(r),
+    });
+    FoundObject {
+        name: Name {
+            value: written.trim().to_string(),
+            span,
+        },
+        kind,
+        color,
+    }
+}
+
+/// Byte ranges of the whitespace-separated words of `s`.
+fn words(s: &str) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, c) in s.char_indices() {
+        match (c.is_whitespace(), start) {
+            (true, Some(st)) => {
+                out.push(st..i);
+                start = None;
+            }
+            (false, None) => start = Some(i),
+            _ => {}
+        }
+    }
+    if let Some(st) = start {
+        out.push(st..s.len());
+    }
+    out
+}
+
+/// A grasp identifier: `[A-Za-z_][A-Za-z0-9_]*`.
+fn is_ident(s: &str) -> bool {
+    let mut c = s.chars();
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// `pick('a')`: an entry written as a call rather than a sentence.
+fn is_call_form(s: &str) -> bool {
+    let t = s.trim_start();
+    let name_len = t
+        .char_indices()
+        .take_while(|(_, c)| c.is_ascii_alphanumeric() || *c == '_')
+        .count();
+    name_len > 0
+        && t.chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && t.get(name_len..)
+            .is_some_and(|r| r.trim_start().starts_with('('))
+}
+
+/// The task part of `text` with everything else blanked to spaces (so
+/// offsets are unchanged), and its ground truth (`action_sequences`,
+/// `code`) replaced by empty lists.
+fn masked_task(text: &str, task: &JsonValue) -> String {
+    let mut cuts: Vec<Range<usize>> = ["action_sequences", "code"]
+        .iter()
+        .filter_map(|k| task.get(k).map(|v| v.span.range()))
+        .collect();
+    cuts.sort_by_key(|r| r.start);
+    let keep = task.span.range();
+    let mut out = String::with_capacity(text.len());
+    let blank = |out: &mut String, n: usize| out.extend(std::iter::repeat_n(' ', n));
+    blank(&mut out, keep.start);
+    let mut at = keep.start;
+    for c in cuts {
+        if c.start < at || c.end > keep.end {
+            continue;
+        }
+        out.push_str(text.get(at..c.start).unwrap_or(""));
+        out.push_str("[]");
+        blank(&mut out, c.len().saturating_sub(2));
+        at = c.end;
+    }
+    out.push_str(text.get(at..keep.end).unwrap_or(""));
+    blank(&mut out, text.len().saturating_sub(keep.end));
+    out
+}
+
+// ====================================================================== code cleaning
+
+/// Code text after cleaning, with the map back to the original string.
+struct Cleaned {
+    text: String,
+    /// (cleaned start, cleaned len, original start, original len), in order.
+    edits: Vec<(usize, usize, usize, usize)>,
+    /// Removed fences and markers: original range, the marker as written.
+    markers: Vec<(Range<usize>, String)>,
+    /// Replaced typographic quotes: original range, the replacement.
+    quotes: Vec<(Range<usize>, char)>,
+    /// Replaced or removed unusual spaces: original ranges.
+    spaces: Vec<Range<usize>>,
+}
+
+impl Cleaned {
+    /// The original offset of cleaned offset `x`. At a removal, a start
+    /// maps after the removed text and an end before it.
+    fn offset(&self, x: usize, end: bool) -> usize {
+        let k = self.edits.partition_point(|&(cs, cl, _, _)| {
+            if cl == 0 && cs == x {
+                !end
+            } else {
+                cs + cl <= x
+            }
+        });
+        match k.checked_sub(1).and_then(|i| self.edits.get(i)) {
+            Some(&(cs, cl, os, ol)) => os + ol + (x - (cs + cl)),
+            None => x,
+        }
+    }
+
+    /// The original range of a cleaned range (widened over replacements).
+    fn original(&self, r: Range<usize>) -> Range<usize> {
+        let a = self.offset(r.start, false);
+        let b = self.offset(r.end, true).max(a);
+        a..b
+    }
+}
+
+const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
+
+/// A marker for a label: in backticks, or in words when it has backticks.
+fn marker_words(marker: &str) -> String {
+    if marker.contains('`') {
+        match marker.trim_start_matches('`') {
+            "" => "a fence".to_string(),
+            lang => format!("a fence for `{lang}`"),
+        }
+    } else {
+        format!("`{marker}`")
+    }
+}
+
+fn clean(src: &str) -> Cleaned {
+    let mut out = Cleaned {
+        text: String::with_capacity(src.len()),
+        edits: Vec::new(),
+        markers: Vec::new(),
+        quotes: Vec::new(),
+        spaces: Vec::new(),
+    };
+    let mut i = 0;
+    // The open string's quote class: '\'' or '"'.
+    let mut open: Option<char> = None;
+    let mut comment = false;
+    while let Some(c) = src.get(i..).and_then(|t| t.chars().next()) {
+        let len = c.len_utf8();
+        let rest = src.get(i..).unwrap_or("");
+        if c == '\n' {
+            open = None;
+            comment = false;
+            out.text.push(c);
+            i += len;
+            continue;
+        }
+        if open.is_none() && !comment {
+            if let Some(m) = MARKERS.iter().find(|m| rest.starts_with(**m)) {
+                out.edits.push((out.text.len(), 0, i, m.len()));
+                out.markers.push((i..i + m.len(), (*m).to_string()));
+                i += m.len();
+                continue;
+            }
+            if rest.starts_with("```") {
+                let lang: usize = rest
+                    .get(3..)
+                    .unwrap_or("")
+                    .chars()
+                    .take_while(char::is_ascii_alphanumeric)
+                    .map(char::len_utf8)
+                    .sum();
+                let n = 3 + lang;
+                out.edits.push((out.text.len(), 0, i, n));
+                out.markers
+                    .push((i..i + n, rest.get(..n).unwrap_or("```").to_string()));
+                i += n;
+                continue;
+            }
+        }
+        let class = match c {
+            '\'' | '\u{2018}' | '\u{2019}' => Some('\''),
+            '"' | '\u{201c}' | '\u{201d}' => Some('"'),
+            _ => None,
+        };
+        if comment {
+            out.text.push(c);
+            i += len;
+            continue;
+        }
+        match (open, class) {
+            (None, Some(q)) => {
+                open = Some(q);
+                push_char(&mut out, i, c, q);
+            }
+            (Some(o), Some(q)) if o == q => {
+                open = None;
+                push_char(&mut out, i, c, q);
+            }
+            (Some(_), _) if c == '\\' => {
+                out.text.push(c);
+                i += len;
+                if let Some(n) = src.get(i..).and_then(|t| t.chars().next()) {
+                    if n != '\n' {
+                        out.text.push(n);
+                        i += n.len_utf8();
+                    }
+                }
+                continue;
+            }
+            (None, None) if c == '#' => {
+                comment = true;
+                out.text.push(c);
+            }
+            (None, None) if !c.is_ascii() && (c.is_whitespace() || is_invisible(c)) => {
+                if c.is_whitespace() {
+                    out.edits.push((out.text.len(), 1, i, len));
+                    out.text.push(' ');
+                } else {
+                    out.edits.push((out.text.len(), 0, i, len));
+                }
+                out.spaces.push(i..i + len);
+            }
+            _ => out.text.push(c),
+        }
+        i += len;
+    }
+    out
+}
+
+fn is_invisible(c: char) -> bool {
+    matches!(
+        c,
+        '\u{200b}' | '\u{200c}' | '\u{200d}' | '\u{2060}' | '\u{feff}'
+    )
+}
+
+fn push_char(out: &mut Cleaned, at: usize, c: char, straight: char) {
+    if c == straight {
+        out.text.push(c);
+        return;
+    }
+    out.edits.push((out.text.len(), 1, at, c.len_utf8()));
+    out.quotes.push((at..at + c.len_utf8(), straight));
+    out.text.push(straight);
+}
+
+// ====================================================================== code steps
+
+/// Collects statements into numbered steps.
+#[derive(Default)]
+struct StepBuilder {
+    steps: Vec<CodeStep>,
+    body: Vec<Stmt>,
+    span: Option<Span>,
+    /// The first step of the current run (see [`StepBuilder::finish`]).
+    run_start: usize,
+}
+
+impl StepBuilder {
+    fn extend_span(&mut self, s: Span) {
+        self.span = Some(self.span.map_or(s, |a| a.to(s)));
+    }
+
+    fn push(&mut self, stmt: Stmt) {
+        self.extend_span(stmt.span());
+        self.body.push(stmt);
+    }
+
+    fn close(&mut self) {
+        let Some(span) = self.span.take() else { return };
+        let value = u32::try_from(self.steps.len() + 1).unwrap_or(u32::MAX);
+        self.steps.push(CodeStep {
+            number: StepNo { value, span },
+            body: std::mem::take(&mut self.body),
+            span,
+        });
+    }
+
+    /// End a run of code: open statements join the last step of the run
+    /// (it starts at `run_start`), or form one when the run has none.
+    fn finish(&mut self) {
+        if self.steps.len() > self.run_start {
+            if let (Some(span), Some(last)) = (self.span.take(), self.steps.last_mut()) {
+                last.span = last.span.to(span);
+                last.number.span = last.span;
+                last.body.append(&mut self.body);
+            }
+        } else {
+            self.close();
+        }
+        self.run_start = self.steps.len();
+    }
+}
+
+fn ends_step(s: &Stmt) -> bool {
+    let e = match s {
+        Stmt::Let { value, .. } => value,
+        Stmt::Expr(e) => e,
+    };
+    matches!(e, CodeExpr::Call { callee, .. } if ACTION_PRIMITIVES.contains(&callee.name.as_str()))
+}
+
+fn starts_with_action(line: &str) -> bool {
+    let t = line.trim_start();
+    ACTION_PRIMITIVES.iter().any(|p| {
+        t.strip_prefix(p)
+            .is_some_and(|rest| rest.trim_start().starts_with('('))
+    })
+}
+
+// ====================================================================== sentences
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TokKind {
+    Word,
+    /// `,`
+    Comma,
+    /// `.`, `;`, `!`, `?`, `:`
+    Stop,
+    /// `( … )`, the whole group.
+    Paren,
+    /// `[ … ]` or `{ … }`, the whole group.
+    Bracket,
+}
+
+#[derive(Debug, Clone)]
+struct Tok {
+    kind: TokKind,
+    range: Range<usize>,
+    /// Lowercase text of a word.
+    lower: String,
+}
+
+fn is_quote(c: char) -> bool {
+    matches!(
+        c,
+        '\'' | '"' | '`' | '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}'
+    )
+}
+
+/// Tokens of `s` in `range` (offsets stay those of `s`).
+fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
+    let text = s.get(range.clone()).unwrap_or("");
+    let base = range.start;
+    let mut toks = Vec::new();
+    let chars: Vec<(usize, char)> = text.char_indices().collect();
+    let mut k = 0;
+    while let Some(&(i, c)) = chars.get(k) {
+        let at = base + i;
+        let simple = |kind| Tok {
+            kind,
+            range: at..at + c.len_utf8(),
+            lower: String::new(),
+        };
+        match c {
+            _ if c.is_whitespace() || is_invisible(c) => k += 1,
+            ',' => {
+                toks.push(simple(TokKind::Comma));
+                k += 1;
+            }
+            '.' | ';' | '!' | '?' | ':' => {
+                toks.push(simple(TokKind::Stop));
+                k += 1;
+            }
+            '(' | '[' | '{' => {
+                let close = match c {
+                    '(' => ')',
+                    '[' => ']',
+                    _ => '}',
+                };
+                let mut depth = 0usize;
+                let mut end = text.len();
+                let mut j = k;
+                while let Some(&(p, d)) = chars.get(j) {
+                    if d == c {
+                        depth += 1;
+                    } else if d == close {
+                        depth = depth.saturating_sub(1);
+                        if depth == 0 {
+                            end = p + d.len_utf8();
+                            break;
+                        }
+                    }
+                    j += 1;
+                }
+                toks.push(Tok {
+                    kind: if c == '(' {
+                        TokKind::Paren
+                    } else {
+                        TokKind::Bracket
+                    },
+                    range: at..base + end,
+                    lower: String::new(),
+                });
+                k = j + 1;
+            }
+            ')' | ']' | '}' => k += 1,
+            _ if is_quote(c) => k += 1,
+            _ => {
+                let start = k;
+                let mut j = k;
+                while let Some(&(_, d)) = chars.get(j) {
+                    let is_point = d == '.'
+                        && j > start
+                        && chars.get(j - 1).is_some_and(|p| p.1.is_ascii_digit())
+                        && chars.get(j + 1).is_some_and(|n| n.1.is_ascii_digit());
+                    let stops = d.is_whitespace()
+                        || is_invisible(d)
+                        || matches!(
+                            d,
+                            ',' | ';' | '!' | '?' | ':' | '(' | ')' | '[' | ']' | '{' | '}'
+                        )
+                        || (d == '.' && !is_point)
+                        || matches!(d, '"' | '`' | '\u{201c}' | '\u{201d}');
+                    if stops {
+                        break;
+                    }
+                    j += 1;
+                }
+                // Quotes at the edges of a word are not part of it.
+                let mut a = start;
+                let mut b = j;
+                while a < b && chars.get(b - 1).is_some_and(|p| is_quote(p.1)) {
+                    b -= 1;
+                }
+                while a < b && chars.get(a).is_some_and(|p| is_quote(p.1)) {
+                    a += 1;
+                }
+                if a < b {
+                    let from = chars.get(a).map_or(0, |p| p.0);
+                    let to = chars.get(b).map_or(text.len(), |p| p.0);
+                    let word = text.get(from..to).unwrap_or("");
+                    toks.push(Tok {
+                        kind: TokKind::Word,
+                        range: base + from..base + to,
+                        lower: word.to_lowercase(),
+                    });
+                }
+                k = j.max(k + 1);
+            }
+        }
+    }
+    toks
+}
+
+/// One clause of a sentence; ranges are byte ranges of the decoded string.
+#[derive(Debug)]
+enum Clause {
+    Pick {
+        verb: Range<usize>,
+        object: Range<usize>,
+        span: Range<usize>,
+    },
+    Place {
+        verb: Range<usize>,
+        /// `it` (or `them`, `this`, …) when written.
+        it: Option<Range<usize>>,
+        /// An object named explicitly (`places the cube on …`).
+        object: Option<Range<usize>>,
+        relation: (&'static str, Range<usize>),
+        reference: Range<usize>,
+        span: Range<usize>,
+    },
+    /// `open` or `close`.
+    Toggle {
+        action: &'static str,
+        verb: Range<usize>,
+        object: Range<usize>,
+        span: Range<usize>,
+    },
+    Frames {
+        numbers: Vec<(u32, Range<usize>)>,
+        span: Range<usize>,
+    },
+    Remark {
+        span: Range<usize>,
+    },
+}
+
+#[derive(Debug)]
+struct SentenceError {
+    /// Where the problem is.
+    at: Range<usize>,
+    /// For the message: what went wrong.
+    message: String,
+    /// For the label at `at`.
+    label: String,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Verb {
+    Pick,
+    Place,
+    Open,
+    Close,
+}
+
+const ARTICLES: &[&str] = &["the", "a", "an"];
+const SUBJECT_MODIFIERS: &[&str] = &[
+    "left",
+    "right",
+    "robot",
+    "robotic",
+    "robot's",
+    "human",
+    "human's",
+    "person's",
+    "person’s",
+    "user's",
+    "single",
+    "gloved",
+];
+const SUBJECT_NOUNS: &[&str] = &[
+    "hand", "hands", "arm", "person", "human", "robot", "gripper", "user", "man", "woman",
+    "someone", "they", "he", "she", "we", "i", "operator",
+];
+/// Words that may stand between clauses or before a verb.
+const CONNECTIVES: &[&str] = &[
+    "and",
+    "then",
+    "next",
+    "finally",
+    "afterwards",
+    "afterward",
+    "subsequently",
+    "also",
+    "first",
+    "firstly",
+    "lastly",
+    "carefully",
+    "gently",
+    "slowly",
+    "quickly",
+    "is",
+    "was",
+    "proceeds",
+    "to",
+    "now",
+];
+
+fn verb(word: &str) -> Option<Verb> {
+    const PICK: &[&str] = &[
+        "pick", "picks", "picked", "picking", "grasp", "grasps", "grasped", "grasping", "grab",
+        "grabs", "grabbed", "grabbing", "take", "takes", "took", "taking", "lift", "lifts",
+        "lifted", "lifting",
+    ];
+    const PLACE: &[&str] = &[
+        "place", "places", "placed", "placing", "put", "puts", "putting", "move", "moves", "moved",
+        "moving", "set", "sets", "setting", "drop", "drops", "dropped", "dropping", "stack",
+        "stacks", "stacked", "stacking", "lay", "lays", "laid", "laying",
+    ];
+    const OPEN: &[&str] = &["open", "opens", "opened", "opening"];
+    const CLOSE: &[&str] = &[
+        "close", "closes", "closed", "closing", "shut", "shuts", "shutting",
+    ];
+    if PICK.contains(&word) {
+        Some(Verb::Pick)
+    } else if PLACE.contains(&word) {
+        Some(Verb::Place)
+    } else if OPEN.contains(&word) {
+        Some(Verb::Open)
+    } else if CLOSE.contains(&word) {
+        Some(Verb::Close)
+    } else {
+        None
+    }
+}
+
+/// Relation phrases (lowercase words) and the relation each names, longest
+/// first.
+fn relation_phrases() -> &'static [(Vec<String>, &'static str)] {
+    static TABLE: OnceLock<Vec<(Vec<String>, &'static str)>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t: Vec<(Vec<String>, &'static str)> = Vec::new();
+        let mut add = |p: &str, r: &'static str| {
+            t.push((p.split(' ').map(str::to_string).collect(), r));
+        };
+        for p in [
+            "in front of",
+            "in the front of",
+            "to the front of",
+            "at the front of",
+            "front of",
+        ] {
+            add(p, "front");
+        }
+        for p in [
+            "behind",
+            "in back of",
+            "to the back of",
+            "at the back of",
+            "in the back of",
+        ] {
+            add(p, "behind");
+        }
+        for (side, rel) in [("left", "left"), ("right", "right")] {
+            for form in [
+                "to the {} of",
+                "to the {} side of",
+                "to the {}-hand side of",
+                "to the {} hand side of",
+                "to {} of",
+                "on the {} of",
+                "on the {} side of",
+                "on {} of",
+                "at the {} of",
+                "at the {} side of",
+                "the {} of",
+                "the {} side of",
+                "{} of",
+                "{} side of",
+            ] {
+                add(&form.replace("{}", side), rel);
+            }
+        }
+        for p in [
+            "on top of",
+            "on the top of",
+            "at the top of",
+            "on top",
+            "onto",
+            "on to",
+            "atop",
+            "upon",
+            "on",
+        ] {
+            add(p, "top");
+        }
+        for p in ["into", "inside of", "inside", "in", "within"] {
+            add(p, "into");
+        }
+        t.sort_by_key(|(words, _)| std::cmp::Reverse(words.len()));
+        t
+    })
+}
+
+/// A recursive-descent-free reader of one plan entry.
+struct Reader<'a> {
+    text: &'a str,
+    toks: &'a [Tok],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn new(text: &'a str, toks: &'a [Tok]) -> Reader<'a> {
+        Reader { text, toks, pos: 0 }
+    }
+
+    fn word(&self, i: usize) -> Option<&str> {
+        self.toks
+            .get(i)
+            .filter(|t| t.kind == TokKind::Word)
+            .map(|t| t.lower.as_str())
+    }
+
+    fn is(&self, i: usize, set: &[&str]) -> bool {
+        self.word(i).is_some_and(|w| set.contains(&w))
+    }
+
+    fn range(&self, i: usize) -> Range<usize> {
+        self.toks
+            .get(i)
+            .map_or(self.end_point(), |t| t.range.clone())
+    }
+
+    /// The empty range at the end of the text (trailing spaces excluded).
+    fn end_point(&self) -> Range<usize> {
+        let e = self.text.trim_end().len();
+        e..e
+    }
+
+    fn span_of(&self, a: usize, b: usize) -> Range<usize> {
+        match (
+            self.toks.get(a),
+            b.checked_sub(1).and_then(|l| self.toks.get(l)),
+        ) {
+            (Some(x), Some(y)) if b > a => x.range.start..y.range.end,
+            _ => self.range(a),
+        }
+    }
+
+    fn found(&self, i: usize) -> String {
+        match self.toks.get(i) {
+            None => "the end of the sentence".to_string(),
+            Some(t) => {
+                let w = self.text.get(t.range.clone()).unwrap_or("");
+                let short: String = w.chars().take(30).collect();
+                format!("`{short}`")
+            }
+        }
+    }
+
+    /// The subject at `i` (`a hand`, `the robot arm`); the index after it.
+    fn subject(&self, i: usize) -> Option<usize> {
+        let mut j = i;
+        if self.is(j, ARTICLES) {
+            j += 1;
+        }
+        while self.is(j, SUBJECT_MODIFIERS) {
+            j += 1;
+        }
+        // "robot arm", "human hand": a noun after a noun-like modifier.
+        if self.is(j, SUBJECT_NOUNS) {
+            j += 1;
+            if self.is(j, SUBJECT_NOUNS) && !self.is(j - 1, &["they", "he", "she", "we", "i"]) {
+                j += 1;
+            }
+            return Some(j);
+        }
+        None
+    }
+
+    /// The index of the verb of a clause starting at `i`, if there is one.
+    fn clause_verb(&self, i: usize) -> Option<usize> {
+        let mut j = self.subject(i).unwrap_or(i);
+        while self.is(j, CONNECTIVES) {
+            j += 1;
+        }
+        self.word(j).and_then(verb).map(|_| j)
+    }
+
+    /// Where the words from `from` stop: at punctuation, or at a connective
+    /// that starts a new clause (or ends the entry).
+    fn name_end(&self, from: usize) -> usize {
+        let mut i = from;
+        while let Some(t) = self.toks.get(i) {
+            if t.kind != TokKind::Word {
+                return i;
+            }
+            if CONNECTIVES.contains(&t.lower.as_str()) {
+                // The whole run of connectives decides at once (so a long
+                // run costs linear time).
+                let mut j = i;
+                while self.is(j, CONNECTIVES) {
+                    j += 1;
+                }
+                if self.word(j).is_none() || self.clause_verb(j).is_some() {
+                    return i;
+                }
+                i = j;
+                continue;
+            }
+            i += 1;
+        }
+        i
+    }
+
+    fn relation_at(&self, i: usize, end: usize) -> Option<(&'static str, usize)> {
+        let first = self.word(i)?;
+        relation_phrases().iter().find_map(|(words, rel)| {
+            (words.first().map(String::as_str) == Some(first)
+                && i + words.len() <= end
+                && words
+                    .iter()
+                    .enumerate()
+                    .all(|(k, w)| self.word(i + k) == Some(w.as_str())))
+            .then_some((*rel, words.len()))
+        })
+    }
+
+    /// Drop leading articles from the words `a..b`.
+    fn drop_articles(&self, mut a: usize, b: usize) -> usize {
+        while a + 1 < b && self.is(a, ARTICLES) {
+            a += 1;
+        }
+        a
+    }
+
+    fn entry(mut self) -> Result<Vec<Clause>, SentenceError> {
+        let mut out = Vec::new();
+        self.skip_numbering();
+        loop {
+            // Separators, connectives, and parenthesised remarks.
+            loop {
+                match self.toks.get(self.pos) {
+                    Some(t) if matches!(t.kind, TokKind::Comma | TokKind::Stop) => self.pos += 1,
+                    Some(t) if matches!(t.kind, TokKind::Paren | TokKind::Bracket) => {
+                        out.push(self.group(t));
+                        self.pos += 1;
+                    }
+                    Some(_)
+                        if self.is(self.pos, CONNECTIVES) && self.subject(self.pos).is_none() =>
+                    {
+                        self.pos += 1
+                    }
+                    _ => break,
+                }
+            }
+            if self.pos >= self.toks.len() {
+                break;
+            }
+            out.push(self.clause()?);
+        }
+        if !out
+            .iter()
+            .any(|c| !matches!(c, Clause::Frames { .. } | Clause::Remark { .. }))
+        {
+            let message = if self.toks.is_empty() {
+                "the sentence is empty"
+            } else {
+                "it names no action"
+            };
+            return Err(SentenceError {
+                at: 0..self.text.len(),
+                message: message.to_string(),
+                label: "no action here".to_string(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// `1.`, `2)`, `Step 3:` at the start.
+    fn skip_numbering(&mut self) {
+        let digits = |w: Option<&str>| {
+            w.is_some_and(|w| !w.is_empty() && w.chars().all(|c| c.is_ascii_digit()))
+        };
+        let stop = |i: usize| self.toks.get(i).is_some_and(|t| t.kind == TokKind::Stop);
+        if self.word(0) == Some("step") && digits(self.word(1)) {
+            self.pos = if stop(2) { 3 } else { 2 };
+        } else if digits(self.word(0)) && stop(1) {
+            self.pos = 2;
+        }
+    }
+
+    fn group(&self, t: &Tok) -> Clause {
+        let inner_start = (t.range.start + 1).min(t.range.end);
+        let inner_end = if self.text.get(t.range.clone()).is_some_and(|g| {
+            g.len() > 1 && (g.ends_with(')') || g.ends_with(']') || g.ends_with('}'))
+        }) {
+            t.range.end - 1
+        } else {
+            t.range.end
+        };
+        if t.kind == TokKind::Paren {
+            let inner = tokenize(self.text, inner_start..inner_end);
+            let is_frames = inner.first().is_some_and(|w| {
+                w.kind == TokKind::Word && (w.lower == "frames" || w.lower == "frame")
+            });
+            let mut numbers = Vec::new();
+            let mut all_numbers = true;
+            for w in inner.iter().skip(1) {
+                match w.kind {
+                    TokKind::Comma => {}
+                    TokKind::Word if w.lower == "and" => {}
+                    TokKind::Word => match w.lower.parse::<u32>() {
+                        Ok(n) => numbers.push((n, w.range.clone())),
+                        Err(_) => all_numbers = false,
+                    },
+                    _ => all_numbers = false,
+                }
+            }
+            if is_frames && all_numbers {
+                return Clause::Frames {
+                    numbers,
+                    span: t.range.clone(),
+                };
+            }
+        }
+        Clause::Remark {
+            span: t.range.clone(),
+        }
+    }
+
+    fn clause(&mut self) -> Result<Clause, SentenceError> {
+        let start = self.pos;
+        let Some(v) = self.clause_verb(start) else {
+            let mut j = self.subject(start).unwrap_or(start);
+            while self.is(j, CONNECTIVES) {
+                j += 1;
+            }
+            let after = if j > start {
+                format!(
+                    " after `{}`",
+                    self.text.get(self.span_of(start, j)).unwrap_or("")
+                )
+            } else {
+                String::new()
+            };
+            return Err(SentenceError {
+                at: self.range(j),
+                message: format!(
+                    "expected an action such as `picks up`, `places`, `opens` or `closes`{after}, found {}",
+                    self.found(j)
+                ),
+                label: "not an action this importer reads".to_string(),
+            });
+        };
+        let kind = self.word(v).and_then(verb).unwrap_or(Verb::Pick);
+        let mut after_verb = v + 1;
+        if kind == Verb::Pick && self.is(after_verb, &["up"]) {
+            after_verb += 1;
+        }
+        let verb_range = self.span_of(v, after_verb);
+        let verb_text = self.text.get(verb_range.clone()).unwrap_or("").to_string();
+        match kind {
+            Verb::Pick | Verb::Open | Verb::Close => {
+                let end = self.name_end(after_verb);
+                let mut b = end;
+                if kind == Verb::Pick && b > after_verb + 1 && self.is(b - 1, &["up"]) {
+                    b -= 1;
+                }
+                let a = self.drop_articles(after_verb, b);
+                if a >= b {
+                    return Err(SentenceError {
+                        at: self.range(after_verb),
+                        message: format!(
+                            "expected the object after `{verb_text}`, found {}",
+                            self.found(after_verb)
+                        ),
+                        label: "the object is missing".to_string(),
+                    });
+                }
+                self.pos = end;
+                let object = self.span_of(a, b);
+                let span = self.span_of(start, b);
+                Ok(match kind {
+                    Verb::Pick => Clause::Pick {
+                        verb: verb_range,
+                        object,
+                        span,
+                    },
+                    _ => Clause::Toggle {
+                        action: if kind == Verb::Open { "open" } else { "close" },
+                        verb: verb_range,
+                        object,
+                        span,
+                    },
+                })
+            }
+            Verb::Place => {
+                let end = self.name_end(after_verb);
+                let mut i = after_verb;
+                if self.is(i, &["down"]) {
+                    i += 1;
+                }
+                let mut it = None;
+                if i < end && self.is(i, &["it", "them", "this", "that", "one"]) {
+                    it = Some(self.range(i));
+                    i += 1;
+                }
+                if self.is(i, &["down", "back"]) {
+                    i += 1;
+                }
+                let Some((k, (rel, len))) =
+                    (i..end).find_map(|k| self.relation_at(k, end).map(|r| (k, r)))
+                else {
+                    return Err(SentenceError {
+                        at: if i < end { self.span_of(i, end) } else { self.range(i) },
+                        message: format!(
+                            "expected where `{verb_text}` puts it (`in front of`, `behind`, `to the left of`, `to the right of`, `on top of`, `into`), found {}",
+                            self.found(i)
+                        ),
+                        label: "no placement here".to_string(),
+                    });
+                };
+                let object = if k > i {
+                    if it.is_some() {
+                        return Err(SentenceError {
+                            at: self.span_of(i, k),
+                            message: format!(
+                                "expected where `{verb_text}` puts it, found {}",
+                                self.found(i)
+                            ),
+                            label: "not a placement".to_string(),
+                        });
+                    }
+                    let mut b = k;
+                    if b > i + 1 && self.is(b - 1, &["down", "back"]) {
+                        b -= 1;
+                    }
+                    let a = self.drop_articles(i, b);
+                    Some(self.span_of(a, b))
+                } else {
+                    None
+                };
+                let rel_range = self.span_of(k, k + len);
+                let a = self.drop_articles(k + len, end);
+                if a >= end {
+                    let rel_text = self.text.get(rel_range.clone()).unwrap_or("");
+                    return Err(SentenceError {
+                        at: self.range(k + len),
+                        message: format!(
+                            "expected the reference object after `{rel_text}`, found {}",
+                            self.found(k + len)
+                        ),
+                        label: "the reference object is missing".to_string(),
+                    });
+                }
+                self.pos = end;
+                Ok(Clause::Place {
+                    verb: verb_range,
+                    it,
+                    object,
+                    relation: (rel, rel_range),
+                    reference: self.span_of(a, end),
+                    span: self.span_of(start, end),
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clauses(s: &str) -> Result<Vec<Clause>, SentenceError> {
+        let toks = tokenize(s, 0..s.len());
+        Reader::new(s, &toks).entry()
+    }
+
+    fn show(s: &str) -> Vec<String> {
+        match clauses(s) {
+            Err(e) => vec![format!("error: {} @{:?}", e.message, s.get(e.at.clone()))],
+            Ok(cs) => cs
+                .iter()
+                .map(|c| match c {
+                    Clause::Pick { object, .. } => format!("pick {}", &s[object.clone()]),
+                    Clause::Place {
+                        object,
+                        relation,
+                        reference,
+                        ..
+                    } => format!(
+                        "place {} {} {}",
+                        object.clone().map_or("_", |o| &s[o]),
+                        relation.0,
+                        &s[reference.clone()]
+                    ),
+                    Clause::Toggle { action, object, .. } => {
+                        format!("{action} {}", &s[object.clone()])
+                    }
+                    Clause::Frames { numbers, .. } => format!(
+                        "frames {:?}",
+                        numbers.iter().map(|n| n.0).collect::<Vec<_>>()
+                    ),
+                    Clause::Remark { span } => format!("remark {}", &s[span.clone()]),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn reads_the_sentence_forms() {
+        assert_eq!(
+            show("A hand picks up the green cuboid and then places it in front of the blue hexagonal prism."),
+            ["pick green cuboid", "place _ front blue hexagonal prism"]
+        );
+        assert_eq!(
+            show("picks banana, puts it behind box"),
+            ["pick banana", "place _ behind box"]
+        );
+        assert_eq!(
+            show("The robot arm grasps the red block then moves it to the left of the plate"),
+            ["pick red block", "place _ left plate"]
+        );
+        assert_eq!(
+            show("A hand picks up green cuboid and then places to the right of orange cube."),
+            ["pick green cuboid", "place _ right orange cube"]
+        );
+        assert_eq!(
+            show("A hand picks up the blue hexagonal prism and then places it the left of the orange cube."),
+            ["pick blue hexagonal prism", "place _ left orange cube"]
+        );
+        assert_eq!(show("places it on top of the box"), ["place _ top box"]);
+        assert_eq!(
+            show("Puts the cube onto the plate."),
+            ["place cube top plate"]
+        );
+        assert_eq!(show("place it in the box"), ["place _ into box"]);
+        assert_eq!(show("place it inside the bowl"), ["place _ into bowl"]);
+        assert_eq!(show("A hand opens the drawer."), ["open drawer"]);
+        assert_eq!(show("A hand closes the drawer."), ["close drawer"]);
+        assert_eq!(show("1. The hand picks the cube up."), ["pick cube"]);
+        assert_eq!(
+            show("A hand picks up the salt and pepper shaker (Frames 19, 47,61) [placed]"),
+            [
+                "pick salt and pepper shaker",
+                "frames [19, 47, 61]",
+                "remark [placed]"
+            ]
+        );
+        assert_eq!(
+            show("picks up a and places it on b. Then picks up c and places it into d"),
+            ["pick a", "place _ top b", "pick c", "place _ into d"]
+        );
+    }
+
+    #[test]
+    fn rejects_other_sentences_saying_where() {
+        let e = show("A hand reaches towards the blue hexagonal prism.");
+        assert!(e[0].contains("found `reaches`"), "{e:?}");
+        let e = show("A hand picks up and then");
+        assert!(e[0].starts_with("error:"), "{e:?}");
+        let e = show("places it between the cube and the box");
+        assert!(e[0].contains("expected where"), "{e:?}");
+        let e = show("places it on top of");
+        assert!(e[0].contains("reference"), "{e:?}");
+        assert!(show("")[0].contains("empty"));
+        assert!(show("...")[0].contains("no action"));
+    }
+
+    #[test]
+    fn names_resolve_by_the_rules() {
+        let mut o = Objects::default();
+        for n in [
+            "blue hexagonalprism",
+            "blue box",
+            "white box",
+            "box lid",
+            "red cylinder",
+        ] {
+            o.add(n);
+        }
+        let r = |w: &str| match o.resolve(w, false) {
+            Resolved::Found(i, rule) => format!("{} {rule:?}", o.name(i)),
+            Resolved::Ambiguous(_, n, _) => format!("ambiguous {n}"),
+            Resolved::Unknown => "unknown".to_string(),
+        };
+        assert_eq!(r("red  cylinder"), "red cylinder Exact");
+        assert_eq!(r("Red-Cylinder"), "red cylinder Letters");
+        assert_eq!(r("blue hexagonal prism"), "blue hexagonalprism Letters");
+        assert_eq!(r("hexagonal prism"), "blue hexagonalprism PartOfName");
+        assert_eq!(r("prism"), "unknown");
+        assert_eq!(r("box"), "ambiguous 3");
+        assert_eq!(r("lid"), "box lid PartOfName");
+        assert_eq!(r("big red cylinder"), "red cylinder NameInside");
+        assert_eq!(r("cylinder"), "red cylinder PartOfName");
+    }
+
+    #[test]
+    fn cleaning_maps_back() {
+        let src = "<begin_code>\nx = getpos(\u{2018}box\u{2019}, 'into')\u{a0}\n```\n<end_code>";
+        let c = clean(src);
+        assert_eq!(c.text, "\nx = getpos('box', 'into') \n\n");
+        assert_eq!(c.markers.len(), 3);
+        assert_eq!(c.quotes.len(), 2);
+        let i = c.text.find("box").unwrap();
+        assert_eq!(&src[c.original(i..i + 3)], "box");
+        assert_eq!(&src[c.original(i - 1..i + 4)], "\u{2018}box\u{2019}");
+        let j = c.text.find("'into'").unwrap();
+        assert_eq!(&src[c.original(j..j + 6)], "'into'");
+        // A typographic apostrophe inside a straight-quoted string stays.
+        let c = clean("f(\"it\u{2019}s\")");
+        assert_eq!(c.text, "f(\"it\u{2019}s\")");
+        assert!(c.quotes.is_empty());
+    }
+
+    #[test]
+    fn sniffing() {
+        assert!(looks_like_prediction(
+            r#"{"action_sequences": ["A hand picks up x."], "code": []}"#
+        ));
+        assert!(!looks_like_prediction(
+            r#"{"object_list": [], "action_sequences": ["pick('x')"], "code": []}"#
+        ));
+        assert!(looks_like_prediction(r#"{"code": ["pick()"]}"#));
+        assert!(looks_like_prediction(
+            r#"{"object_list": [], "predicted_code": []}"#
+        ));
+        assert!(!looks_like_prediction("[1]"));
+    }
+}

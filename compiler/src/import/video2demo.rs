@@ -1,0 +1,1172 @@
+//! The Video2Demo importer: state–action sequences as a vision-language
+//! model writes them → `use std::video2demo` and one [`ast::Demo`].
+//!
+//! # Inputs (JSON)
+//!
+//! A list whose entries are either timesteps or model replies (both may be
+//! mixed; a bare object of either kind is a list of one):
+//!
+//! ```text
+//! {"timestep": 1, "start_states": ["hand_is_empty()"], "action": "pick_up('mug')",
+//!  "end_states": ["human_is_holding('mug')"]}                      a timestep
+//! {"timestep": 1, "states": ["hand_is_empty()"], "action": "pick_up('mug')"}
+//!                                          the baseline form: `states` are the start
+//! {"reason": "…", "act": {"start_states": […], "end_states": […]}}  a states reply
+//! {"reason": "…", "act": {"action": "pick_up('mug')"}}              an action reply
+//! ```
+//!
+//! or an object `{"name": …, "timesteps" | "steps" | "replies": [ … ]}`
+//! (`name` or `task` names the demo).
+//!
+//! **Merging replies.** Video2Demo asks the model for a timestep's states
+//! first and then for its action, so a states reply opens a timestep and
+//! the action reply right after it completes that timestep. In detail: a
+//! states reply ends any open timestep and opens a new one (if its `act`
+//! also has an `action`, the timestep is complete at once); an action reply
+//! completes the open timestep when that one has no action yet and no other
+//! `timestep` number; otherwise it is a timestep of its own (with no
+//! states). A timestep-form entry ends any open timestep. An `act` that is a
+//! string is read as the action. `reason` is not read.
+//!
+//! **Numbers.** A `timestep` number (a non-negative integer, or a string of
+//! one) is kept as written, so the checker's messages (and its E0210 for
+//! numbers that do not run 1, 2, 3, …) name the timesteps the file names;
+//! an entry without one takes the number after the previous timestep's.
+//!
+//! **Predicates and actions** are Python call strings: `name(arg, …)`, with
+//! arguments quoted (`'…'`, `"…"`), bare (`spoon`) or, typographically,
+//! `’…’` / `“…”` (read as straight quotes, with a warning naming every
+//! such quote), optionally `not name(…)` for a state. They are read by
+//! [`read_call`] (also used by [`super::demo2code`]), never executed. An
+//! empty or `null` `action` is no action; `null` state lists are empty.
+//!
+//! # Diagnostics
+//!
+//! E0110 (JSON syntax), E0111 (shape: a field of the wrong type, an entry
+//! that is neither form), E0112 (a state that is not a call, unbalanced
+//! parentheses, an unterminated quote…: the exact bytes inside the JSON
+//! string), E0114 (the same for an action), E0103 (no timesteps).
+//! Typographic quotes are E0112/E0114 *warnings*. Every span points into the
+//! JSON text, inside the string a value came from (through
+//! [`JsonString::source_span`], so escapes are accounted for). Nothing
+//! panics; an entry with a problem is imported as far as it can be.
+//!
+//! [`ast::Demo`]: crate::syntax::ast::Demo
+
+use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
+use crate::codes::Code;
+use crate::diagnostic::{sort_diagnostics, Diagnostic, Severity};
+use crate::source::{FileId, Span};
+use crate::syntax::ast::{Atom, Demo, File, Ident, Item, Name, StepNo, Timestep, UseDecl};
+use crate::syntax::Parsed;
+use std::ops::Range;
+
+const STATE_FORM: &str =
+    "a state is a call such as `human_is_holding('spoon')`, `is_on_top_of('cup', 'plate')` or `hand_is_empty()`";
+const ACTION_FORM: &str = "an action is a call such as `place_down_at('mug', 'countertop')`";
+const SHAPES: &str = "a Video2Demo demonstration is a list of timesteps {\"timestep\", \"start_states\", \"action\", \"end_states\"} (or {\"timestep\", \"states\", \"action\"}), or of model replies {\"reason\", \"act\": {\"start_states\", \"end_states\"}} / {\"reason\", \"act\": {\"action\"}}";
+
+/// Keys that make an object a timestep.
+const TIMESTEP_KEYS: &[&str] = &["start_states", "end_states", "states", "action", "timestep"];
+/// Keys of a wrapping object that hold the entries.
+const LIST_KEYS: &[&str] = &["timesteps", "steps", "replies", "demo", "demonstration"];
+
+/// Cheap content sniffing: JSON (a list or an object) with a
+/// `start_states`, `end_states` or `act` key, or `states` beside `action`.
+/// Does not parse the file.
+pub fn looks_like_video2demo(text: &str) -> bool {
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    if !(t.starts_with('[') || t.starts_with('{')) {
+        return false;
+    }
+    // `[Scenario 1]` starts a Demo2Code trace, not JSON.
+    let after = t.get(1..).unwrap_or("").trim_start();
+    if t.starts_with('[') && !(after.starts_with('{') || after.starts_with(']')) {
+        return false;
+    }
+    has_key(t, "start_states")
+        || has_key(t, "end_states")
+        || (has_key(t, "act") && has_key(t, "reason"))
+        || (has_key(t, "states") && has_key(t, "action"))
+}
+
+fn has_key(text: &str, key: &str) -> bool {
+    let quoted = format!("\"{key}\"");
+    text.match_indices(&quoted).any(|(i, _)| {
+        text.get(i + quoted.len()..)
+            .is_some_and(|rest| rest.trim_start().starts_with(':'))
+    })
+}
+
+/// Import a Video2Demo state–action sequence.
+pub fn import_video2demo(file: FileId, text: &str) -> Parsed {
+    let parsed = json::parse(file, text, JsonOptions::default());
+    let mut imp = Importer {
+        file,
+        diagnostics: parsed.diagnostics,
+    };
+    let ast = match &parsed.value {
+        Some(root) => imp.root(root),
+        None => File::default(),
+    };
+    let mut diagnostics = imp.diagnostics;
+    sort_diagnostics(&mut diagnostics);
+    Parsed {
+        file: ast,
+        comments: Vec::new(),
+        diagnostics,
+    }
+}
+
+/// `use std::video2demo` at `at`.
+pub(crate) fn use_video2demo(file: FileId, at: usize) -> Item {
+    Item::Use(UseDecl {
+        path: vec!["std".to_string(), "video2demo".to_string()],
+        span: Span::point(file, at),
+    })
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Role {
+    State,
+    Action,
+}
+
+/// A timestep being put together.
+struct Pending {
+    number: Option<(u32, Span)>,
+    start: Vec<Atom>,
+    action: Option<Atom>,
+    end: Vec<Atom>,
+    has_action: bool,
+    span: Span,
+}
+
+impl Pending {
+    fn new(span: Span, number: Option<(u32, Span)>) -> Pending {
+        Pending {
+            number,
+            start: Vec::new(),
+            action: None,
+            end: Vec::new(),
+            has_action: false,
+            span,
+        }
+    }
+}
+
+struct Importer {
+    file: FileId,
+    diagnostics: Vec<Diagnostic>,
+}
+
+impl Importer {
+    fn shape(&mut self, span: Span, message: String, label: &str) {
+        self.diagnostics.push(
+            Diagnostic::new(Code::JsonShape, span, message)
+                .with_label(label.to_string())
+                .with_help(SHAPES),
+        );
+    }
+
+    fn root(&mut self, root: &JsonValue) -> File {
+        let mut items = vec![use_video2demo(self.file, root.span.start as usize)];
+        let mut name = None;
+        let (entries, list_span): (Vec<&JsonValue>, Span) = match &root.kind {
+            JsonKind::Array(a) => (a.iter().collect(), root.span),
+            JsonKind::Object(_) => {
+                if let Some((key, list)) = LIST_KEYS.iter().find_map(|k| root.member(k)) {
+                    name = ["name", "task"]
+                        .iter()
+                        .find_map(|k| root.get(k))
+                        .and_then(JsonValue::as_string)
+                        .map(|s| Name {
+                            value: s.value.clone(),
+                            span: s.content_span(),
+                        });
+                    match list.as_array() {
+                        Some(a) => (a.iter().collect(), list.span),
+                        None => {
+                            self.shape(
+                                list.span,
+                                format!(
+                                    "`{}` must be a list of timesteps, found {}",
+                                    key.value,
+                                    list.describe()
+                                ),
+                                "expected a list",
+                            );
+                            return File { items };
+                        }
+                    }
+                } else if is_entry(root) {
+                    (vec![root], root.span)
+                } else {
+                    self.shape(
+                        root.opening(),
+                        "this object is not a Video2Demo demonstration".to_string(),
+                        "expected a list of timesteps or replies",
+                    );
+                    return File { items };
+                }
+            }
+            _ => {
+                self.shape(
+                    root.span,
+                    format!(
+                        "a Video2Demo demonstration is a JSON list, found {}",
+                        root.describe()
+                    ),
+                    "expected a list",
+                );
+                return File { items };
+            }
+        };
+        if entries.is_empty() {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    Code::EmptyInput,
+                    list_span,
+                    "the demonstration has no timesteps",
+                )
+                .with_label("an empty list")
+                .with_help(SHAPES),
+            );
+            return File { items };
+        }
+        let steps = self.steps(&entries);
+        items.push(Item::Demo(Demo {
+            name,
+            steps,
+            span: list_span,
+        }));
+        File { items }
+    }
+
+    fn steps(&mut self, entries: &[&JsonValue]) -> Vec<Timestep> {
+        let mut out = Vec::with_capacity(entries.len());
+        let mut pending: Option<Pending> = None;
+        for v in entries {
+            if v.as_object().is_none() {
+                self.shape(
+                    v.span,
+                    format!("a timestep or reply is an object, found {}", v.describe()),
+                    "expected an object",
+                );
+                continue;
+            }
+            if let Some(act) = v.get("act") {
+                self.reply(v, act, &mut pending, &mut out);
+            } else if is_entry(v) {
+                if let Some(p) = pending.take() {
+                    finish(p, &mut out);
+                }
+                let number = self.number(v);
+                let mut p = Pending::new(v.span, number);
+                self.states_into(v, &mut p);
+                if let Some(a) = v.get("action") {
+                    p.action = self.action(a);
+                    p.has_action = true;
+                }
+                finish(p, &mut out);
+            } else {
+                self.shape(
+                    v.opening(),
+                    "this object is neither a timestep (`start_states`, `action`, `end_states`) nor a model reply (`reason`, `act`)".to_string(),
+                    "not a timestep",
+                );
+            }
+        }
+        if let Some(p) = pending.take() {
+            finish(p, &mut out);
+        }
+        out
+    }
+
+    /// One model reply `{"reason", "act"}`.
+    fn reply(
+        &mut self,
+        v: &JsonValue,
+        act: &JsonValue,
+        pending: &mut Option<Pending>,
+        out: &mut Vec<Timestep>,
+    ) {
+        let number = self.number(v).or_else(|| self.number(act));
+        let (has_states, action): (bool, Option<Option<Atom>>) = match &act.kind {
+            JsonKind::String(_) => (false, Some(self.action(act))),
+            JsonKind::Object(_) => {
+                let has_states = ["start_states", "end_states", "states"]
+                    .iter()
+                    .any(|k| act.get(k).is_some());
+                (has_states, act.get("action").map(|a| self.action(a)))
+            }
+            _ => {
+                self.shape(
+                    act.span,
+                    format!(
+                        "`act` must be an object with states or an action, found {}",
+                        act.describe()
+                    ),
+                    "expected an object",
+                );
+                return;
+            }
+        };
+        if has_states {
+            if let Some(p) = pending.take() {
+                finish(p, out);
+            }
+            let mut p = Pending::new(v.span, number);
+            self.states_into(act, &mut p);
+            match action {
+                Some(a) => {
+                    p.action = a;
+                    p.has_action = true;
+                    finish(p, out);
+                }
+                None => *pending = Some(p),
+            }
+            return;
+        }
+        let Some(action) = action else {
+            self.shape(
+                act.opening(),
+                "`act` has neither states (`start_states`, `end_states`) nor an `action`"
+                    .to_string(),
+                "nothing to import",
+            );
+            return;
+        };
+        match pending.take() {
+            Some(mut p)
+                if !p.has_action
+                    && match (&p.number, &number) {
+                        (Some((a, _)), Some((b, _))) => a == b,
+                        _ => true,
+                    } =>
+            {
+                p.action = action;
+                p.has_action = true;
+                p.span = p.span.to(v.span);
+                if p.number.is_none() {
+                    p.number = number;
+                }
+                finish(p, out);
+            }
+            other => {
+                if let Some(p) = other {
+                    finish(p, out);
+                }
+                let mut p = Pending::new(v.span, number);
+                p.action = action;
+                p.has_action = true;
+                finish(p, out);
+            }
+        }
+    }
+
+    /// The `timestep` number of an object, if it has a readable one.
+    fn number(&mut self, v: &JsonValue) -> Option<(u32, Span)> {
+        let n = v.get("timestep")?;
+        let parsed = match &n.kind {
+            JsonKind::Number(x) if *x >= 0.0 && x.fract() == 0.0 && *x <= f64::from(u32::MAX) => {
+                // In range and integral: the conversion is exact.
+                Some((*x as u32, n.span))
+            }
+            JsonKind::String(s) => s
+                .value
+                .trim()
+                .parse::<u32>()
+                .ok()
+                .map(|x| (x, s.content_span())),
+            _ => None,
+        };
+        if parsed.is_none() {
+            let what = match &n.kind {
+                JsonKind::String(s) => format!("\"{}\"", s.value),
+                JsonKind::Number(x) => format!("{x}"),
+                _ => n.describe().to_string(),
+            };
+            self.shape(
+                n.span,
+                format!("`timestep` must be a whole number, found {what}"),
+                "expected 1, 2, 3, …",
+            );
+        }
+        parsed
+    }
+
+    /// `start_states` / `states` and `end_states` of `v` into `p`.
+    fn states_into(&mut self, v: &JsonValue, p: &mut Pending) {
+        let start = match (v.member("start_states"), v.member("states")) {
+            (Some((_, s)), Some((k, _))) => {
+                self.shape(
+                    k.span,
+                    "both `start_states` and `states` are given; `states` is ignored".to_string(),
+                    "`states` is the baseline's name for `start_states`",
+                );
+                Some(s)
+            }
+            (Some((_, s)), None) | (None, Some((_, s))) => Some(s),
+            (None, None) => None,
+        };
+        if let Some(s) = start {
+            p.start = self.state_list(s);
+        }
+        if let Some(s) = v.get("end_states") {
+            p.end = self.state_list(s);
+        }
+    }
+
+    fn state_list(&mut self, v: &JsonValue) -> Vec<Atom> {
+        match &v.kind {
+            JsonKind::Null => Vec::new(),
+            JsonKind::Array(items) => {
+                let mut out = Vec::with_capacity(items.len());
+                for item in items {
+                    match item.as_string() {
+                        Some(s) => out.extend(self.atom(s, Role::State)),
+                        None => self.shape(
+                            item.span,
+                            format!(
+                                "a state is a string such as \"is_open('drawer')\", found {}",
+                                item.describe()
+                            ),
+                            "expected a string",
+                        ),
+                    }
+                }
+                out
+            }
+            _ => {
+                self.shape(
+                    v.span,
+                    format!(
+                        "states are a list of strings such as [\"is_open('drawer')\"], found {}",
+                        v.describe()
+                    ),
+                    "expected a list of strings",
+                );
+                Vec::new()
+            }
+        }
+    }
+
+    fn action(&mut self, v: &JsonValue) -> Option<Atom> {
+        match &v.kind {
+            JsonKind::Null => None,
+            JsonKind::String(s) if s.value.trim().is_empty() => None,
+            JsonKind::String(s) => self.atom(s, Role::Action),
+            _ => {
+                self.shape(
+                    v.span,
+                    format!(
+                        "an action is a string such as \"pick_up('mug')\", found {}",
+                        v.describe()
+                    ),
+                    "expected a string",
+                );
+                None
+            }
+        }
+    }
+
+    fn atom(&mut self, s: &JsonString, role: Role) -> Option<Atom> {
+        let locate = |r: Range<usize>| s.source_span(r);
+        let (code, form) = match role {
+            Role::State => (Code::CodeSyntax, STATE_FORM),
+            Role::Action => (Code::BadAction, ACTION_FORM),
+        };
+        match read_call(&s.value) {
+            Ok(call) => {
+                if let Some(w) = typographic_warning(&call, code, &s.value, &locate) {
+                    self.diagnostics.push(w);
+                }
+                if role == Role::Action && call.negated {
+                    self.diagnostics.push(
+                        Diagnostic::new(
+                            Code::BadAction,
+                            locate(call.range.clone()),
+                            "an action cannot be negated",
+                        )
+                        .with_label("`not` belongs to states, not actions")
+                        .with_help(ACTION_FORM),
+                    );
+                    return None;
+                }
+                Some(call.into_atom(&locate))
+            }
+            Err(e) => {
+                self.diagnostics
+                    .push(e.into_diagnostic(code, &locate, form));
+                None
+            }
+        }
+    }
+}
+
+fn is_entry(v: &JsonValue) -> bool {
+    v.get("act").is_some() || TIMESTEP_KEYS.iter().any(|k| v.get(k).is_some())
+}
+
+fn finish(p: Pending, out: &mut Vec<Timestep>) {
+    let (value, span) = match p.number {
+        Some(n) => n,
+        None => {
+            let prev = out.last().map_or(0, |t| t.number.value);
+            let at = p.span.start as usize;
+            let end = if p.span.is_empty() { at } else { at + 1 };
+            (prev.saturating_add(1), Span::new(p.span.file, at, end))
+        }
+    };
+    out.push(Timestep {
+        number: StepNo { value, span },
+        start: p.start,
+        action: p.action,
+        end: p.end,
+        span: p.span,
+    });
+}
+
+/// The warning for typographic quotes in one predicate (one warning per
+/// predicate, a label on each quote), or `None`.
+pub(crate) fn typographic_warning(
+    call: &CallText,
+    code: Code,
+    text: &str,
+    locate: &dyn Fn(Range<usize>) -> Span,
+) -> Option<Diagnostic> {
+    let (first, rest) = call.typographic.split_first()?;
+    let shown = text.get(call.range.clone()).unwrap_or("");
+    let mut d = Diagnostic::new(
+        code,
+        locate(first.clone()),
+        format!("typographic quotes in `{shown}`; read as straight quotes"),
+    )
+    .with_label("a typographic quote")
+    .with_help(format!("write straight quotes: `{}`", call.straight()));
+    for r in rest {
+        d = d.with_secondary(locate(r.clone()), "a typographic quote");
+    }
+    d.severity = Severity::Warning;
+    Some(d)
+}
+
+// ====================================================================== calls
+
+/// One argument of a call, as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallArg {
+    /// The name, quotes removed and `\` escapes resolved.
+    pub value: String,
+    /// The name's bytes: between the quotes, or the bare word.
+    pub range: Range<usize>,
+    /// The opening quote when the argument is quoted.
+    pub quote: Option<char>,
+    /// The whole argument, quotes included.
+    pub literal: Range<usize>,
+}
+
+/// A predicate or action call read by [`read_call`]; ranges are byte
+/// ranges of the text it was read from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallText {
+    pub negated: bool,
+    pub name: String,
+    pub name_range: Range<usize>,
+    pub args: Vec<CallArg>,
+    /// From `not` (or the name) to the closing `)`.
+    pub range: Range<usize>,
+    /// Every typographic quote used as a quote, in order.
+    pub typographic: Vec<Range<usize>>,
+}
+
+impl CallText {
+    /// The call as an [`Atom`], with `locate` mapping ranges to spans.
+    pub fn into_atom(self, locate: &dyn Fn(Range<usize>) -> Span) -> Atom {
+        Atom {
+            negated: self.negated,
+            predicate: Ident {
+                name: self.name,
+                span: locate(self.name_range),
+            },
+            args: self
+                .args
+                .into_iter()
+                .map(|a| Name {
+                    value: a.value,
+                    span: locate(a.range),
+                })
+                .collect(),
+            span: locate(self.range),
+        }
+    }
+
+    /// The call written with straight quotes (for help texts).
+    pub fn straight(&self) -> String {
+        let args: Vec<String> = self
+            .args
+            .iter()
+            .map(|a| match a.quote {
+                Some('`') => format!("`{}`", a.value),
+                Some(q) if double_family(q) => format!("\"{}\"", a.value),
+                Some(_) => format!("'{}'", a.value),
+                None => a.value.clone(),
+            })
+            .collect();
+        format!(
+            "{}{}({})",
+            if self.negated { "not " } else { "" },
+            self.name,
+            args.join(", ")
+        )
+    }
+}
+
+/// Why a call could not be read; ranges are byte ranges of the text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallError {
+    pub range: Range<usize>,
+    pub message: String,
+    pub label: String,
+    pub secondary: Vec<(Range<usize>, String)>,
+    pub help: Option<String>,
+}
+
+impl CallError {
+    fn new(range: Range<usize>, message: impl Into<String>, label: impl Into<String>) -> CallError {
+        CallError {
+            range,
+            message: message.into(),
+            label: label.into(),
+            secondary: Vec::new(),
+            help: None,
+        }
+    }
+
+    /// As a diagnostic with `code`; `form` is the help when the error has
+    /// none of its own.
+    pub fn into_diagnostic(
+        self,
+        code: Code,
+        locate: &dyn Fn(Range<usize>) -> Span,
+        form: &str,
+    ) -> Diagnostic {
+        let mut d = Diagnostic::new(code, locate(self.range), self.message).with_label(self.label);
+        for (r, m) in self.secondary {
+            d = d.with_secondary(locate(r), m);
+        }
+        d.with_help(self.help.unwrap_or_else(|| form.to_string()))
+    }
+}
+
+fn single_family(c: char) -> bool {
+    matches!(c, '\'' | '\u{2018}' | '\u{2019}' | '\u{201a}' | '\u{201b}')
+}
+
+fn double_family(c: char) -> bool {
+    matches!(c, '"' | '\u{201c}' | '\u{201d}' | '\u{201e}' | '\u{201f}')
+}
+
+/// A character that opens a quoted name: `'`, `"`, a backtick, or a
+/// typographic quote.
+pub fn is_quote(c: char) -> bool {
+    single_family(c) || double_family(c) || c == '`'
+}
+
+/// A typographic (curly) quote.
+pub fn is_typographic(c: char) -> bool {
+    ('\u{2018}'..='\u{201f}').contains(&c)
+}
+
+/// Whether `close` ends a name opened by `open`: straight and typographic
+/// quotes of one family close each other; a backtick only a backtick.
+fn closes(open: char, close: char) -> bool {
+    if open == '`' {
+        return close == '`';
+    }
+    (single_family(open) && single_family(close)) || (double_family(open) && double_family(close))
+}
+
+fn sub(text: &str, r: Range<usize>) -> &str {
+    text.get(r).unwrap_or("")
+}
+
+fn char_at(text: &str, at: usize, end: usize) -> Option<char> {
+    if at >= end {
+        return None;
+    }
+    text.get(at..).and_then(|t| t.chars().next())
+}
+
+fn skip_ws(text: &str, mut at: usize, end: usize) -> usize {
+    while let Some(c) = char_at(text, at, end) {
+        if !c.is_whitespace() {
+            break;
+        }
+        at += c.len_utf8();
+    }
+    at
+}
+
+/// What stands at `at`, in words, and its range.
+fn found(text: &str, at: usize, end: usize) -> (String, Range<usize>) {
+    let tail = sub(text, at..end);
+    let Some(c) = tail.chars().next() else {
+        return ("the end of the text".to_string(), at..at);
+    };
+    if c.is_alphanumeric() || c == '_' {
+        let len: usize = tail
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .take(24)
+            .map(char::len_utf8)
+            .sum();
+        return (format!("`{}`", sub(tail, 0..len)), at..at + len);
+    }
+    let what = match c {
+        '`' => "a backtick".to_string(),
+        c if is_typographic(c) => format!("the typographic quote `{c}`"),
+        _ => format!("`{c}`"),
+    };
+    (what, at..at + c.len_utf8())
+}
+
+/// A quoted name read by [`read_quoted`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quoted {
+    pub arg: CallArg,
+    /// The byte after the closing quote.
+    pub end: usize,
+    pub typographic: Vec<Range<usize>>,
+}
+
+/// The quoted name that starts at `at` (which must hold a quote, see
+/// [`is_quote`]); it ends at the first closing quote of its family (see
+/// the module docs) before `end`. `\` takes the next character literally.
+pub fn read_quoted(text: &str, at: usize, end: usize) -> Result<Quoted, CallError> {
+    let Some(open) = char_at(text, at, end).filter(|c| is_quote(*c)) else {
+        return Err(CallError::new(
+            at..at,
+            "expected a quote",
+            "expected a quote",
+        ));
+    };
+    let content = at + open.len_utf8();
+    let mut typographic = Vec::new();
+    if is_typographic(open) {
+        typographic.push(at..content);
+    }
+    let mut value = String::new();
+    let mut it = sub(text, content..end).char_indices();
+    while let Some((i, c)) = it.next() {
+        if c == '\\' {
+            match it.next() {
+                Some((_, e)) => value.push(e),
+                None => break,
+            }
+            continue;
+        }
+        if closes(open, c) {
+            let close = content + i;
+            if is_typographic(c) {
+                typographic.push(close..close + c.len_utf8());
+            }
+            let after = close + c.len_utf8();
+            if value.trim().is_empty() {
+                return Err(CallError::new(
+                    at..after,
+                    "an empty name",
+                    "nothing between the quotes",
+                ));
+            }
+            return Ok(Quoted {
+                arg: CallArg {
+                    value,
+                    range: content..close,
+                    quote: Some(open),
+                    literal: at..after,
+                },
+                end: after,
+                typographic,
+            });
+        }
+        value.push(c);
+    }
+    let stop = sub(text, 0..end).trim_end().len().max(content);
+    let closer = match open {
+        '`' => '`',
+        c if double_family(c) => '"',
+        _ => '\'',
+    };
+    Err(CallError::new(
+        at..stop,
+        format!("unterminated name: expected a closing `{closer}`"),
+        "this name is never closed",
+    ))
+}
+
+/// Parentheses outside quoted names: (opening, closing).
+fn count_parens(text: &str) -> (usize, usize) {
+    let (mut open, mut close) = (0, 0);
+    let mut quote: Option<char> = None;
+    let mut escaped = false;
+    for c in text.chars() {
+        if let Some(q) = quote {
+            if escaped {
+                escaped = false;
+            } else if c == '\\' {
+                escaped = true;
+            } else if closes(q, c) {
+                quote = None;
+            }
+            continue;
+        }
+        match c {
+            '(' => open += 1,
+            ')' => close += 1,
+            c if is_quote(c) => quote = Some(c),
+            _ => {}
+        }
+    }
+    (open, close)
+}
+
+/// Read `text` as one call: `[not] name(arg, …)` with optional whitespace
+/// around the parts and a trailing comma allowed. An argument is a quoted
+/// name (see [`read_quoted`]) or a bare word (anything but whitespace,
+/// quotes, `,`, `(` and `)`). `name` is a grasp identifier.
+pub fn read_call(text: &str) -> Result<CallText, CallError> {
+    read_call_inner(text, true)
+}
+
+fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
+    let end = text.trim_end().len();
+    let start = text.len() - text.trim_start().len();
+    if start >= end {
+        return Err(CallError::new(
+            0..text.len(),
+            "an empty predicate",
+            "nothing here",
+        ));
+    }
+    let whole = start..end;
+    let mut pos = start;
+    let mut negated = false;
+    if let Some(rest) = sub(text, pos..end).strip_prefix("not") {
+        if rest.starts_with(char::is_whitespace) && !rest.trim().is_empty() {
+            negated = true;
+            pos = end - rest.trim_start().len();
+        }
+    }
+    let name_start = pos;
+    let tail = sub(text, pos..end);
+    let name_len = match tail.chars().next() {
+        Some(c) if c.is_ascii_alphabetic() || c == '_' => tail
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .count(),
+        _ => 0,
+    };
+    if name_len == 0 {
+        let (what, r) = found(text, pos, end);
+        if char_at(text, pos, end).is_some_and(is_quote) {
+            return Err(CallError::new(
+                whole,
+                "a predicate must be a call such as `is_open('drawer')`",
+                "not a call",
+            ));
+        }
+        return Err(CallError::new(
+            r,
+            format!("expected a predicate name, found {what}"),
+            "expected a name such as `is_open`",
+        ));
+    }
+    let name_range = name_start..name_start + name_len;
+    let name = sub(text, name_range.clone()).to_string();
+    if !crate::fmt::is_identifier(&name) {
+        return Err(CallError::new(
+            name_range,
+            format!("`{name}` is a reserved word of grasp and cannot name a predicate"),
+            "reserved",
+        ));
+    }
+    pos = skip_ws(text, name_range.end, end);
+    if char_at(text, pos, end) != Some('(') {
+        let label = if pos >= end {
+            format!("expected `(` after `{name}`")
+        } else {
+            format!(
+                "expected `(` after `{name}`, found {}",
+                found(text, pos, end).0
+            )
+        };
+        let mut e = CallError::new(
+            whole,
+            "a predicate must be a call such as `is_open('drawer')`",
+            label,
+        );
+        if pos >= end {
+            e.help = Some(format!(
+                "a predicate without arguments is written `{name}()`"
+            ));
+        }
+        return Err(e);
+    }
+    let open = pos;
+    pos += 1;
+    let mut args = Vec::new();
+    let mut typographic = Vec::new();
+    let close = loop {
+        pos = skip_ws(text, pos, end);
+        let Some(c) = char_at(text, pos, end) else {
+            return Err(unclosed(text, open, end, suggest));
+        };
+        match c {
+            ')' => break pos,
+            ',' => {
+                return Err(CallError::new(
+                    pos..pos + 1,
+                    "expected a name, found `,`",
+                    "expected a name before this `,`",
+                ))
+            }
+            '(' => return Err(extra_paren(text, open, pos, suggest)),
+            c if is_quote(c) => {
+                let q = read_quoted(text, pos, end)?;
+                typographic.extend(q.typographic);
+                args.push(q.arg);
+                pos = q.end;
+            }
+            _ => {
+                let word = sub(text, pos..end);
+                let len: usize = word
+                    .chars()
+                    .take_while(|c| !c.is_whitespace() && !is_quote(*c) && !"(),".contains(*c))
+                    .map(char::len_utf8)
+                    .sum();
+                args.push(CallArg {
+                    value: sub(word, 0..len).to_string(),
+                    range: pos..pos + len,
+                    quote: None,
+                    literal: pos..pos + len,
+                });
+                pos += len;
+            }
+        }
+        pos = skip_ws(text, pos, end);
+        match char_at(text, pos, end) {
+            None => return Err(unclosed(text, open, end, suggest)),
+            Some(',') => pos += 1,
+            Some(')') => break pos,
+            Some('(') => return Err(extra_paren(text, open, pos, suggest)),
+            Some(_) => {
+                let (what, r) = found(text, pos, end);
+                return Err(CallError::new(
+                    r,
+                    format!("expected `,` or `)` after an argument, found {what}"),
+                    "expected `,` or `)`",
+                ));
+            }
+        }
+    };
+    let after = skip_ws(text, close + 1, end);
+    if after < end {
+        if char_at(text, after, end) == Some(')') {
+            let mut e = CallError::new(
+                after..after + 1,
+                format!(
+                    "unbalanced parentheses: {}",
+                    paren_counts(sub(text, 0..end))
+                ),
+                "this `)` has no `(`",
+            );
+            e.secondary
+                .push((open..close + 1, "the call ends here".to_string()));
+            return Err(e);
+        }
+        return Err(CallError::new(
+            after..end,
+            "unexpected text after the predicate",
+            "the predicate ends at the `)` before this",
+        )
+        .with_help("write one predicate per entry"));
+    }
+    Ok(CallText {
+        negated,
+        name,
+        name_range,
+        args,
+        range: start..close + 1,
+        typographic,
+    })
+}
+
+impl CallError {
+    fn with_help(mut self, help: impl Into<String>) -> CallError {
+        self.help = Some(help.into());
+        self
+    }
+}
+
+fn paren_counts(text: &str) -> String {
+    let (o, c) = count_parens(text);
+    format!("{o} `(` and {c} `)`")
+}
+
+/// `text` with the byte range `r` replaced by `with`, read again: the fix
+/// to suggest when it reads.
+fn fixed(text: &str, r: Range<usize>, with: &str) -> Option<String> {
+    let mut t = String::with_capacity(text.len() + with.len());
+    t.push_str(sub(text, 0..r.start));
+    t.push_str(with);
+    t.push_str(sub(text, r.end..text.len()));
+    read_call_inner(&t, false)
+        .ok()
+        .map(|_| t.trim().to_string())
+}
+
+/// A `(` where an argument belongs.
+fn extra_paren(text: &str, open: usize, at: usize, suggest: bool) -> CallError {
+    let (o, c) = count_parens(text);
+    let mut e = if o > c {
+        CallError::new(
+            at..at + 1,
+            format!("unbalanced parentheses: {}", paren_counts(text)),
+            "an extra `(`",
+        )
+    } else {
+        CallError::new(
+            at..at + 1,
+            "the arguments of a predicate are names, not calls",
+            "a nested call",
+        )
+    };
+    e.secondary
+        .push((open..open + 1, "the arguments start here".to_string()));
+    if suggest {
+        if let Some(f) = fixed(text, at..at + 1, "") {
+            e.help = Some(format!("did you mean `{f}`?"));
+        }
+    }
+    e
+}
+
+/// The end of the text before the call's `)`.
+fn unclosed(text: &str, open: usize, end: usize, suggest: bool) -> CallError {
+    let (o, c) = count_parens(sub(text, 0..end));
+    let message = if o > c {
+        format!(
+            "unbalanced parentheses: {}; expected `)` before the end",
+            paren_counts(sub(text, 0..end))
+        )
+    } else {
+        "unclosed `(`: expected `)` before the end".to_string()
+    };
+    let mut e = CallError::new(open..open + 1, message, "this `(` is never closed");
+    if suggest {
+        if let Some(f) = fixed(text, end..end, ")") {
+            e.help = Some(format!("did you mean `{f}`?"));
+        }
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(text: &str) -> CallText {
+        match read_call(text) {
+            Ok(c) => c,
+            Err(e) => panic!("{text}: {e:#?}"),
+        }
+    }
+
+    /// (message, underlined text, help) of a failing read.
+    fn err(text: &str) -> (String, String, Option<String>) {
+        match read_call(text) {
+            Ok(c) => panic!("{text} read as {c:#?}"),
+            Err(e) => (e.message, text[e.range].to_string(), e.help),
+        }
+    }
+
+    #[test]
+    fn reads_calls() {
+        let c = ok("  is_on_top_of('cup', \"plate\")  ");
+        assert_eq!(c.name, "is_on_top_of");
+        assert_eq!(c.range, 2..30);
+        let args: Vec<&str> = c.args.iter().map(|a| a.value.as_str()).collect();
+        assert_eq!(args, ["cup", "plate"]);
+        assert_eq!(c.args[0].range, 16..19);
+        assert!(ok("hand_is_empty()").args.is_empty());
+        let c = ok("not is_open(drawer,)");
+        assert!(c.negated);
+        assert_eq!(c.args[0].value, "drawer");
+        let c = ok("is_in_hand(`peeler:potato_1`)");
+        assert_eq!(c.args[0].value, "peeler:potato_1");
+        let c = ok("human_is_holding(\u{2019}spoon\u{2019})");
+        assert_eq!(c.args[0].value, "spoon");
+        assert_eq!(c.typographic.len(), 2);
+        assert_eq!(c.straight(), "human_is_holding('spoon')");
+        assert_eq!(ok("f('it\\'s')").args[0].value, "it's");
+    }
+
+    #[test]
+    fn errors_are_exact() {
+        let (m, t, h) = err("is_on((`tap_1`)");
+        assert_eq!(t, "(");
+        assert!(
+            m.starts_with("unbalanced parentheses: 2 `(` and 1 `)`"),
+            "{m}"
+        );
+        assert_eq!(h.as_deref(), Some("did you mean `is_on(`tap_1`)`?"));
+        let (m, t, _) = err("is_open('drawer'");
+        assert_eq!(t, "(");
+        assert!(m.contains("expected `)`"), "{m}");
+        let (m, t, _) = err("is_open('drawer'))");
+        assert_eq!(
+            (m.as_str(), t.as_str()),
+            ("unbalanced parentheses: 1 `(` and 2 `)`", ")")
+        );
+        let (m, t, _) = err("human is holding spoon");
+        assert_eq!(t, "human is holding spoon");
+        assert!(m.contains("must be a call"), "{m}");
+        let (_, t, h) = err("hand_is_empty");
+        assert_eq!(t, "hand_is_empty");
+        assert!(h.unwrap().contains("hand_is_empty()"));
+        let (m, t, _) = err("is_open('drawer)");
+        assert_eq!(t, "'drawer)");
+        assert!(m.starts_with("unterminated"), "{m}");
+        let (_, t, _) = err("f(a b)");
+        assert_eq!(t, "b");
+        let (_, t, _) = err("f(a,,b)");
+        assert_eq!(t, ",");
+        let (_, t, _) = err("f(g(a))");
+        assert_eq!(t, "(");
+        let (_, t, _) = err("f(a) and g(b)");
+        assert_eq!(t, "and g(b)");
+        let (_, t, _) = err("and(a)");
+        assert_eq!(t, "and");
+        let (_, t, _) = err("f('')");
+        assert_eq!(t, "''");
+        assert_eq!(err("   ").1, "   ");
+    }
+
+    #[test]
+    fn sniffs_by_content() {
+        assert!(looks_like_video2demo("[{\"start_states\": []}]"));
+        assert!(looks_like_video2demo("[{\"reason\": \"\", \"act\": {}}]"));
+        assert!(looks_like_video2demo(
+            "{\"timestep\": 1, \"states\": [], \"action\": \"\"}"
+        ));
+        assert!(!looks_like_video2demo(
+            "[Scenario 1]\nState 2:\n'a' has moved"
+        ));
+        assert!(!looks_like_video2demo(
+            "{\"object_list\": [], \"action_sequences\": []}"
+        ));
+        assert!(!looks_like_video2demo("demo { }"));
+    }
+}
