@@ -29,7 +29,9 @@ struct TaskResult {
 }
 
 fn json_files(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
     entries.sort();
     for p in entries {
         if p.is_dir() {
@@ -57,12 +59,17 @@ fn pairs(pred: &Path, reference: &Path) -> Result<Vec<(PathBuf, PathBuf)>, Strin
         (true, true) => {
             let mut ps = Vec::new();
             let mut rs = Vec::new();
-            json_files(pred, &mut ps).map_err(|e| format!("cannot read `{}`: {e}", pred.display()))?;
-            json_files(reference, &mut rs).map_err(|e| format!("cannot read `{}`: {e}", reference.display()))?;
+            json_files(pred, &mut ps)
+                .map_err(|e| format!("cannot read `{}`: {e}", pred.display()))?;
+            json_files(reference, &mut rs)
+                .map_err(|e| format!("cannot read `{}`: {e}", reference.display()))?;
             let mut by_id: BTreeMap<String, PathBuf> = BTreeMap::new();
             let mut by_stem: BTreeMap<String, PathBuf> = BTreeMap::new();
             for r in &rs {
-                if let Some(id) = std::fs::read_to_string(r).ok().and_then(|t| field(&t, "id")) {
+                if let Some(id) = std::fs::read_to_string(r)
+                    .ok()
+                    .and_then(|t| field(&t, "id"))
+                {
                     by_id.insert(id, r.clone());
                 }
                 if let Some(stem) = r.file_stem().and_then(|s| s.to_str()) {
@@ -72,7 +79,9 @@ fn pairs(pred: &Path, reference: &Path) -> Result<Vec<(PathBuf, PathBuf)>, Strin
             let mut out = Vec::new();
             for p in ps {
                 // Agent logs, keyframe lists and the like are not programs.
-                let Ok(text) = std::fs::read_to_string(&p) else { continue };
+                let Ok(text) = std::fs::read_to_string(&p) else {
+                    continue;
+                };
                 if !looks_like_prediction(&text) && !looks_like_longvil(&text) {
                     continue;
                 }
@@ -105,7 +114,9 @@ fn code_lines(out: &Output) -> Vec<String> {
         lines.extend(
             text.lines()
                 .map(str::trim)
-                .filter(|l| !l.is_empty() && *l != "}" && !l.starts_with("step ") && !l.starts_with("code"))
+                .filter(|l| {
+                    !l.is_empty() && *l != "}" && !l.starts_with("step ") && !l.starts_with("code")
+                })
                 .map(str::to_string),
         );
     }
@@ -120,7 +131,9 @@ fn describe_step(out: &Output, i: usize) -> String {
                 .args
                 .iter()
                 .map(|a| match a {
-                    grasp_compiler::ir::Arg::Object(o) => format!("`{}`", out.program.object_name(*o)),
+                    grasp_compiler::ir::Arg::Object(o) => {
+                        format!("`{}`", out.program.object_name(*o))
+                    }
                     grasp_compiler::ir::Arg::Relation(r) => r.clone(),
                 })
                 .collect();
@@ -130,7 +143,9 @@ fn describe_step(out: &Output, i: usize) -> String {
 }
 
 fn score_pair(pred: &Path, reference: &Path) -> Result<TaskResult, String> {
-    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read `{}`: {e}", p.display()));
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).map_err(|e| format!("cannot read `{}`: {e}", p.display()))
+    };
     let (ptext, rtext) = (read(pred)?, read(reference)?);
     let mut session = Session::new();
     let rfile = session.add_file(reference.display().to_string(), rtext.clone());
@@ -159,8 +174,11 @@ fn score_pair(pred: &Path, reference: &Path) -> Result<TaskResult, String> {
         ));
     }
     let s = score(&p.program, &code_lines(&p), &r.program, &code_lines(&r));
-    let level = field(&rtext, "level").unwrap_or_else(|| level_of(r.program.plan.len()).to_string());
-    let deviation = s.first_deviation.map(|i| (describe_step(&p, i), describe_step(&r, i)));
+    let level =
+        field(&rtext, "level").unwrap_or_else(|| level_of(r.program.plan.len()).to_string());
+    let deviation = s
+        .first_deviation
+        .map(|i| (describe_step(&p, i), describe_step(&r, i)));
     Ok(TaskResult {
         name: field(&rtext, "id").unwrap_or_else(|| reference.display().to_string()),
         level,
@@ -210,13 +228,18 @@ impl Row {
 pub fn run(pred: &Path, reference: &Path, json: bool, explain: bool) -> ExitCode {
     for p in [pred, reference] {
         if !p.exists() {
-            errln!("error: cannot read `{}`: no such file or directory", p.display());
+            errln!(
+                "error: cannot read `{}`: no such file or directory",
+                p.display()
+            );
             return ExitCode::from(2);
         }
     }
     let pairs = match pairs(pred, reference) {
         Ok(p) if p.is_empty() => {
-            errln!("error: no prediction could be matched to a reference (by `id` or by file name)");
+            errln!(
+                "error: no prediction could be matched to a reference (by `id` or by file name)"
+            );
             return ExitCode::from(1);
         }
         Ok(p) => p,
@@ -251,9 +274,21 @@ pub fn run(pred: &Path, reference: &Path, json: bool, explain: bool) -> ExitCode
         }
         outln!("{v}");
     } else {
-        outln!("{:<8} {:>5} {:>7} {:>7} {:>7} {:>7}", "level", "n", "EMA", "EMA-IR", "FSA", "SMS");
+        outln!(
+            "{:<8} {:>5} {:>7} {:>7} {:>7} {:>7}",
+            "level",
+            "n",
+            "EMA",
+            "EMA-IR",
+            "FSA",
+            "SMS"
+        );
         let fmt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
-        for (k, r) in levels.iter().map(|(k, r)| (k.as_str(), r)).chain([("total", &total)]) {
+        for (k, r) in levels
+            .iter()
+            .map(|(k, r)| (k.as_str(), r))
+            .chain([("total", &total)])
+        {
             outln!(
                 "{:<8} {:>5} {:>7} {:>7} {:>7} {:>7}",
                 k,
@@ -273,7 +308,10 @@ pub fn run(pred: &Path, reference: &Path, json: bool, explain: bool) -> ExitCode
                 None => errln!("  the plans agree on all {} steps", t.score.ref_steps),
                 Some((pv, rv)) => {
                     let i = t.score.first_deviation.unwrap_or(0);
-                    errln!("  first deviation at step {}:\n    predicted: {pv}\n    reference: {rv}", i + 1);
+                    errln!(
+                        "  first deviation at step {}:\n    predicted: {pv}\n    reference: {rv}",
+                        i + 1
+                    );
                 }
             }
             match (&t.score.fsa, &t.score.fsa_reason) {

@@ -24,8 +24,15 @@ pub fn format_of(path: &Path, from: Option<InputFormat>) -> Result<InputFormat, 
     match path.extension().and_then(|e| e.to_str()) {
         Some("grasp") => Ok(InputFormat::Grasp),
         Some("json") => Ok(InputFormat::LongVil),
+        // Demo2Code writes its traces as text.
+        Some("txt")
+            if std::fs::read_to_string(path)
+                .is_ok_and(|t| grasp_compiler::import::demo2code::looks_like_demo2code(&t)) =>
+        {
+            Ok(InputFormat::Demo2Code)
+        }
         _ => Err(format!(
-            "cannot tell the format of `{}` from its name; pass `--from grasp` or `--from longvil`",
+            "cannot tell the format of `{}` from its name; pass `--from grasp|longvil|video2demo|demo2code|gpt4v`",
             path.display()
         )),
     }

@@ -36,10 +36,12 @@ use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::verify::solver::SolverOptions;
-use grasp_compiler::import::prediction::{import_prediction, import_prediction_with_task, looks_like_prediction};
+use grasp_compiler::import::prediction::{
+    import_prediction, import_prediction_with_task, looks_like_prediction,
+};
 use grasp_compiler::source::FileId;
 use grasp_compiler::syntax::Parsed;
+use grasp_compiler::verify::solver::SolverOptions;
 use grasp_compiler::{InputFormat, Output, Session};
 use input::Loaded;
 use std::io::{IsTerminal, Write};
@@ -190,8 +192,15 @@ enum OutputFormat {
 enum FromFormat {
     /// grasp source.
     Grasp,
-    /// LongVIL task JSON.
+    /// JSON model output: a LongVIL task or prediction, GPT-4V or
+    /// Video2Demo, told apart by content.
     Longvil,
+    /// Video2Demo state–action sequences (JSON).
+    Video2demo,
+    /// Demo2Code traces (`State N:` blocks of predicates).
+    Demo2code,
+    /// GPT-4V robotics task JSON (read leniently).
+    Gpt4v,
 }
 
 impl From<FromFormat> for InputFormat {
@@ -199,6 +208,9 @@ impl From<FromFormat> for InputFormat {
         match f {
             FromFormat::Grasp => InputFormat::Grasp,
             FromFormat::Longvil => InputFormat::LongVil,
+            FromFormat::Video2demo => InputFormat::Video2Demo,
+            FromFormat::Demo2code => InputFormat::Demo2Code,
+            FromFormat::Gpt4v => InputFormat::Gpt4v,
         }
     }
 }
@@ -241,7 +253,14 @@ fn run(cli: Cli) -> ExitCode {
                     dump_smt: dump_smt.is_some(),
                 },
             };
-            check(&files, format, from, opts, dump_smt.as_deref(), task.as_deref())
+            check(
+                &files,
+                format,
+                from,
+                opts,
+                dump_smt.as_deref(),
+                task.as_deref(),
+            )
         }
         Command::Fmt {
             files,
@@ -320,7 +339,12 @@ fn summary(out: &Output) -> String {
 
 /// Parse or import a loaded file: a LongVIL prediction (plans in English)
 /// is imported with its task, when one is given.
-fn parse_input(session: &Session, file: FileId, format: InputFormat, task: Option<FileId>) -> Parsed {
+fn parse_input(
+    session: &Session,
+    file: FileId,
+    format: InputFormat,
+    task: Option<FileId>,
+) -> Parsed {
     let text = session.sources.text(file);
     if format == InputFormat::LongVil && looks_like_prediction(text) {
         return match task {
@@ -332,7 +356,10 @@ fn parse_input(session: &Session, file: FileId, format: InputFormat, task: Optio
 }
 
 /// Load the `--task` file into the session.
-fn load_task(session: &mut Session, task: Option<&std::path::Path>) -> Result<Option<FileId>, ExitCode> {
+fn load_task(
+    session: &mut Session,
+    task: Option<&std::path::Path>,
+) -> Result<Option<FileId>, ExitCode> {
     let Some(path) = task else { return Ok(None) };
     match input::load(session, path, Some(InputFormat::LongVil)) {
         Ok(Loaded::Source { file, .. }) => Ok(Some(file)),
@@ -443,7 +470,13 @@ fn exit_code(any_error: bool, io_error: bool) -> ExitCode {
     }
 }
 
-fn fmt(files: &[PathBuf], check: bool, write: bool, from: Option<FromFormat>, task: Option<&std::path::Path>) -> ExitCode {
+fn fmt(
+    files: &[PathBuf],
+    check: bool,
+    write: bool,
+    from: Option<FromFormat>,
+    task: Option<&std::path::Path>,
+) -> ExitCode {
     let mut session = Session::new();
     let task = match load_task(&mut session, task) {
         Ok(t) => t,
@@ -545,7 +578,10 @@ fn run_program(
             return ExitCode::from(2);
         }
     };
-    let out = session.compile_parsed(parse_input(&session, file, input_format, task), CompileOptions::default());
+    let out = session.compile_parsed(
+        parse_input(&session, file, input_format, task),
+        CompileOptions::default(),
+    );
     let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
         .diagnostics
         .iter()

@@ -731,7 +731,11 @@ fn check_a_ten_megabyte_plan_with_the_verifier() {
     );
     assert_no_panic(&r, "10 MB plan, verified");
     assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert!(r.stderr.contains("U0001") && r.stderr.contains("too large to verify"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("U0001") && r.stderr.contains("too large to verify"),
+        "{}",
+        r.stderr
+    );
 }
 
 // ------------------------------------------------------------------ explain

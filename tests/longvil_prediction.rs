@@ -4,14 +4,20 @@
 //! spelled differently are resolved with warnings, and its last placement
 //! lands on top of `blue hexagonalprism` in every configuration — a warning,
 //! since auto-stacking is `place()`'s defined behaviour.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
 
 use grasp_compiler::diagnostic::{render_human, to_json};
 use grasp_compiler::import::prediction::import_prediction_with_task;
 use grasp_compiler::Session;
 use std::path::Path;
 
-const RESULT: &str = "../shared/corpus/longvil/output/data/example/example/example_clean/gpt-4o-gpt-4o/Result.json";
+const RESULT: &str =
+    "../shared/corpus/longvil/output/data/example/example/example_clean/gpt-4o-gpt-4o/Result.json";
 const TASK: &str = "../shared/corpus/longvil/data/example/example/example.json";
 
 #[test]
@@ -30,13 +36,21 @@ fn the_gpt4o_prediction_checks_with_warnings_only() {
     let parsed = import_prediction_with_task(r, &result, t, &task);
     let out = s.compile_parsed(parsed, Default::default());
     let codes: Vec<&str> = out.diagnostics.iter().map(|d| d.code.as_str()).collect();
-    assert!(!out.has_errors(), "{}", render_human(&s.sources, &out.diagnostics, false, 100));
+    assert!(
+        !out.has_errors(),
+        "{}",
+        render_human(&s.sources, &out.diagnostics, false, 100)
+    );
     let stacked = out
         .diagnostics
         .iter()
         .find(|d| d.code.as_str() == "W0401")
         .unwrap_or_else(|| panic!("no W0401 in {codes:?}"));
-    assert!(stacked.message.contains("`blue hexagonalprism`"), "{}", stacked.message);
+    assert!(
+        stacked.message.contains("`blue hexagonalprism`"),
+        "{}",
+        stacked.message
+    );
     assert!(stacked.message.contains("step 6"), "{}", stacked.message);
     let names: Vec<&str> = out
         .diagnostics
@@ -44,9 +58,18 @@ fn the_gpt4o_prediction_checks_with_warnings_only() {
         .filter(|d| d.message.contains("taken as"))
         .map(|d| d.message.as_str())
         .collect();
-    assert!(names.iter().any(|m| m.contains("`blue hexagonal prism` taken as `blue hexagonalprism`")), "{names:?}");
+    assert!(
+        names
+            .iter()
+            .any(|m| m.contains("`blue hexagonal prism` taken as `blue hexagonalprism`")),
+        "{names:?}"
+    );
     assert_eq!(out.program.plan.len(), 6);
-    let json: Vec<String> = out.diagnostics.iter().map(|d| to_json(&s.sources, d).to_string()).collect();
+    let json: Vec<String> = out
+        .diagnostics
+        .iter()
+        .map(|d| to_json(&s.sources, d).to_string())
+        .collect();
     insta::assert_snapshot!(format!(
         "{}\n──── json ────\n{}\n",
         render_human(&s.sources, &out.diagnostics, false, 100).trim_end(),

@@ -1,7 +1,12 @@
 //! For every verifier code, a near miss: a program one change away from the
 //! failing example in `examples/errors/` that must check with no diagnostic
 //! at all (the verifier neither misses the error nor cries wolf).
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
 
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::{InputFormat, Session};
@@ -10,17 +15,31 @@ use std::path::Path;
 #[test]
 fn near_misses_check_clean() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/near_miss");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
-    assert!(files.len() >= 14, "expected a near miss per verifier code, found {}", files.len());
+    assert!(
+        files.len() >= 14,
+        "expected a near miss per verifier code, found {}",
+        files.len()
+    );
     let mut problems = Vec::new();
     for path in &files {
         // Each near miss has the failing example of the same name.
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-        let failing = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/errors/{stem}.grasp"));
-        assert!(failing.exists(), "{stem}: no failing example beside the near miss");
+        let failing =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/errors/{stem}.grasp"));
+        assert!(
+            failing.exists(),
+            "{stem}: no failing example beside the near miss"
+        );
         let mut s = Session::new();
-        let f = s.add_file(path.display().to_string(), std::fs::read_to_string(path).unwrap());
+        let f = s.add_file(
+            path.display().to_string(),
+            std::fs::read_to_string(path).unwrap(),
+        );
         let out = s.compile(f, InputFormat::Grasp);
         if !out.diagnostics.is_empty() {
             problems.push(render_human(&s.sources, &out.diagnostics, false, 100));

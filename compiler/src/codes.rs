@@ -379,6 +379,12 @@ resolved to the only candidate that matches when case, spacing, hyphens and
 articles are ignored, or by a unique prefix or suffix (\"box\" for \"blue box\").
 The warning names the choice; an ambiguous or unknown name is an error that
 lists the candidates.";
+
+    NoTask = "W0103", Warning, "prediction without its task",
+"A model's prediction was checked without the task file it belongs to, so
+grasp knows the objects only by the names the prediction uses, and not where
+they stand: kinds come from the names, and checks that need positions (the
+file's own scene) are skipped. Give the task with `--task TASK.json`.";
 }
 
 #[cfg(test)]

@@ -117,7 +117,10 @@ fn json_label(sources: &SourceMap, span: Span, message: &str, primary: Span) -> 
     });
     if span.file != primary.file {
         if let Some(m) = v.as_object_mut() {
-            m.insert("file".into(), serde_json::Value::String(sources.name(span.file).to_string()));
+            m.insert(
+                "file".into(),
+                serde_json::Value::String(sources.name(span.file).to_string()),
+            );
         }
     }
     v

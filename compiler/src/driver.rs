@@ -17,8 +17,16 @@ use std::sync::OnceLock;
 pub enum InputFormat {
     /// grasp source.
     Grasp,
-    /// A LongVIL task JSON file.
+    /// A JSON file of model output: a LongVIL task or prediction, a GPT-4V
+    /// task plan or a Video2Demo state–action sequence, told apart by
+    /// content.
     LongVil,
+    /// Video2Demo state–action sequences (JSON).
+    Video2Demo,
+    /// Demo2Code traces (`State N:` blocks).
+    Demo2Code,
+    /// GPT-4V robotics task JSON, read leniently.
+    Gpt4v,
 }
 
 /// What `compile` does beyond typechecking.
@@ -175,7 +183,21 @@ impl Session {
         let text = self.sources.text(file);
         match format {
             InputFormat::Grasp => syntax::parse(file, text),
-            InputFormat::LongVil => crate::import::longvil::import_longvil(file, text),
+            InputFormat::LongVil => {
+                // `.json` is several formats; tell them apart by content.
+                if crate::import::prediction::looks_like_prediction(text) {
+                    crate::import::prediction::import_prediction(file, text, None)
+                } else if crate::import::gpt4v::looks_like_gpt4v(text) {
+                    crate::import::gpt4v::import_gpt4v(file, text)
+                } else if crate::import::video2demo::looks_like_video2demo(text) {
+                    crate::import::video2demo::import_video2demo(file, text)
+                } else {
+                    crate::import::longvil::import_longvil(file, text)
+                }
+            }
+            InputFormat::Video2Demo => crate::import::video2demo::import_video2demo(file, text),
+            InputFormat::Demo2Code => crate::import::demo2code::import_demo2code(file, text),
+            InputFormat::Gpt4v => crate::import::gpt4v::import_gpt4v(file, text),
         }
     }
 

@@ -181,6 +181,39 @@ fn assert_spans_inside(text: &str, f: FileId, p: &Parsed) {
 
 // ====================================================================== Video2Demo
 
+/// Every atom, predicate and name span of a Video2Demo import lies inside
+/// the text of one JSON string of the file.
+fn assert_inside_json_strings(text: &str, f: FileId, p: &Parsed) {
+    use grasp_compiler::import::json::{self, JsonKind, JsonValue};
+    fn strings(v: &JsonValue, out: &mut Vec<Span>) {
+        match &v.kind {
+            JsonKind::String(s) => out.push(s.content_span()),
+            JsonKind::Array(xs) => xs.iter().for_each(|x| strings(x, out)),
+            JsonKind::Object(ms) => ms.iter().for_each(|(_, x)| strings(x, out)),
+            _ => {}
+        }
+    }
+    let mut contents = Vec::new();
+    if let Some(v) = json::parse(f, text, Default::default()).value {
+        strings(&v, &mut contents);
+    }
+    for d in demos(p) {
+        for t in &d.steps {
+            for a in t.start.iter().chain(&t.action).chain(&t.end) {
+                let mut spans = vec![a.span, a.predicate.span];
+                spans.extend(a.args.iter().map(|n| n.span));
+                let within = contents
+                    .iter()
+                    .find(|c| c.start <= a.span.start && a.span.end <= c.end)
+                    .unwrap_or_else(|| panic!("{a:?} is not inside a JSON string"));
+                for s in spans {
+                    assert!(within.start <= s.start && s.end <= within.end, "{s:?}");
+                }
+            }
+        }
+    }
+}
+
 /// Fetching a spoon from a drawer, as Video2Demo's model describes it.
 const SPOON: &str = r#"[
   {"timestep": 1,
@@ -276,6 +309,7 @@ fn video2demo_replies_merge_into_timesteps() {
     assert!(looks_like_video2demo(text));
     let r = v2d(text);
     r.clean();
+    assert_inside_json_strings(text, r.f, &r.parsed);
     let d = r.demo();
     let summary: Vec<(u32, usize, Option<String>, usize)> = d
         .steps
@@ -391,7 +425,7 @@ fn video2demo_typographic_quotes_are_warnings_with_every_span() {
         .collect();
     assert_eq!(quotes[0], ["\u{2019}", "\u{2019}"]);
     assert_eq!(quotes[1], ["\u{2018}", "\u{2019}", "\u{201c}", "\u{201d}"]);
-    assert_eq!(warnings[2].code, Code::BadAction);
+    assert_eq!(warnings[2].code, Code::Normalised);
     assert_eq!(quotes[2].len(), 4);
     // Written as JSON escapes: the span is the escape.
     assert_eq!(quotes[3], ["\\u2019", "\\u2019"]);
@@ -753,7 +787,7 @@ is_clean(`fork_1`)
     assert_eq!(
         short,
         [
-            (Code::CodeSyntax, Severity::Warning, "'spoon_1'"),
+            (Code::Normalised, Severity::Warning, "'spoon_1'"),
             (Code::CodeSyntax, Severity::Error, "("),
             (Code::CodeSyntax, Severity::Error, "("),
             (Code::CodeSyntax, Severity::Warning, "State 3"),
@@ -1133,12 +1167,14 @@ proptest! {
         // `Run::new` checks every span of the tree and the diagnostics, and
         // runs the checker and the demo checks on the result.
         let _ = Run::new("p.txt", &text, import_demo2code);
-        let _ = Run::new("p.json", &text, import_video2demo);
+        let r = Run::new("p.json", &text, import_video2demo);
+        assert_inside_json_strings(&text, r.f, &r.parsed);
     }
 
     #[test]
     fn broken_video2demo_json_never_panics(text in json_mutants()) {
-        let _ = Run::new("m.json", &text, import_video2demo);
+        let r = Run::new("m.json", &text, import_video2demo);
+        assert_inside_json_strings(&text, r.f, &r.parsed);
         let _ = Run::new("m.txt", &text, import_demo2code);
     }
 }

@@ -379,7 +379,7 @@ fn recovers(text: &str, expected: &[(&str, &str)]) -> Parsed {
         .map(|d| {
             assert_eq!(
                 (d.code, d.severity),
-                (Code::JsonSyntax, Severity::Warning),
+                (Code::Normalised, Severity::Warning),
                 "{d:#?}"
             );
             (d.message.clone(), text[d.span.range()].to_string())

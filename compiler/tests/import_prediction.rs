@@ -1038,12 +1038,32 @@ fn truncated_json() {
     assert_eq!(ds[0].0, Code::JsonSyntax);
     // The task's scene is kept.
     assert!(matches!(im.parsed.file.items.get(1), Some(Item::Scene(_))));
+    // Cut inside a string: an error. Cut after the last string: the lenient
+    // reader closes the lists and objects, with a warning saying so.
+    let text = prediction(
+        &["A hand picks up the banana and then places it into the white box."],
+        &[&pick_place("banana", "into", "white box")],
+    );
+    let cut = &text[..text.len() - 2];
+    let im = import_in_session(Some(SMALL_TASK), cut);
+    assert!(im.errors().is_empty(), "{:#?}", im.diags());
+    assert!(
+        im.warnings()
+            .iter()
+            .any(|d| d.message.contains("assumed") && d.span.start as usize == cut.len()),
+        "{:#?}",
+        im.diags()
+    );
+    assert_eq!(im.steps().len(), 2);
     if let Some((pred, task)) = real() {
-        for cut in [pred.len() / 3, pred.len() / 2, pred.len() - 2] {
+        for cut in [pred.len() / 3, pred.len() / 2] {
             let im = import_in_session(Some(&task), &pred[..cut]);
             let ds = im.diags();
             assert!(ds.iter().any(|d| d.0 == Code::JsonSyntax), "{cut}: {ds:#?}");
         }
+        let im = import_in_session(Some(&task), &pred[..pred.len() - 2]);
+        assert!(im.errors().is_empty(), "{:#?}", im.diags());
+        assert_eq!(im.steps().len(), 6);
     }
 }
 
@@ -1156,10 +1176,16 @@ fn pathological_inputs_stay_linear() {
         .collect();
     let refs: Vec<&str> = sentences.iter().map(String::as_str).collect();
     let im = import_in_session(None, &prediction(&refs, &[]));
-    let ambiguous = im.errors();
-    assert_eq!(ambiguous.len(), 20_000);
-    let label = ambiguous[1].primary_label.as_deref().unwrap();
-    assert!(label.ends_with("or 2 more"), "{label}");
+    let ambiguous: Vec<&Diagnostic> = im
+        .errors()
+        .into_iter()
+        .filter(|d| d.code == Code::UnknownName)
+        .collect();
+    // The first `the cube` is the first object's name cut short (a warning);
+    // every later one could be several.
+    assert_eq!(ambiguous.len(), 19_999);
+    let label = ambiguous.last().unwrap().primary_label.as_deref().unwrap();
+    assert!(label.ends_with("`cube 7` or 19992 more"), "{label}");
     // One code string with many lines.
     let code = "moveto(getpos('banana'))\npick()\n".repeat(5_000);
     let im = import_in_session(None, &prediction(&[], &[&code]));

@@ -59,8 +59,11 @@ impl Checked {
     }
 }
 
+/// One diagnostic as plain data: code, message, span, help, labels.
+type Said = (Code, String, (u32, u32), Option<String>, Vec<String>);
+
 /// What a report says, to compare two runs.
-fn summary(r: &DemoReport) -> Vec<(Code, String, (u32, u32), Option<String>, Vec<String>)> {
+fn summary(r: &DemoReport) -> Vec<Said> {
     r.diagnostics
         .iter()
         .map(|d| {

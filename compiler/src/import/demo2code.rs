@@ -43,6 +43,10 @@
 //!   file import as demos too. `"""` only ends a state block. Other lines
 //!   outside state blocks (the instruction, `objects=[…]`, object lists)
 //!   are prose and are not read; inside a block every line is a predicate.
+//! - Names: `scenario_N`, `example_K_scenario_N` or `example_K`; a file
+//!   with several trajectories names the others `demo_K` (K counts the
+//!   file's trajectories); a single unlabelled trajectory has no name.
+//!   Repeated names get `_2`, `_3`, ….
 //!
 //! # Timesteps
 //!
@@ -508,7 +512,7 @@ impl Importer {
         if let Some((first, rest)) = straight.split_first() {
             let q = first.quote.unwrap_or('\'');
             let mut d = Diagnostic::new(
-                code,
+                Code::Normalised,
                 locate(first.literal.clone()),
                 format!(
                     "`{}` is quoted with `{q}`; Demo2Code quotes names with backticks",

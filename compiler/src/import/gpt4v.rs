@@ -149,7 +149,7 @@ pub fn import_gpt4v(file: FileId, text: &str) -> Parsed {
     let masked = match fenced_block(text) {
         Some((fence, body)) => {
             let mut d = Diagnostic::new(
-                DiagCode::JsonSyntax,
+                DiagCode::Normalised,
                 Span::new(file, fence.start, fence.end),
                 "the task is read from this fenced block; the text around it is ignored",
             )
@@ -1131,7 +1131,9 @@ mod tests {
     fn containers_come_from_the_stdlib() {
         assert!(is_container("box"));
         assert!(is_container("drawer"));
+        // Things go on a tray (GPT-4V's `on(<tray>)`), not into it.
         assert!(!is_container("tray"));
+        assert!(!is_container("cube"));
         assert!(tabletop().action(ActionSpace::Plan, "open").is_some());
     }
 }

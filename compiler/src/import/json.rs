@@ -415,7 +415,7 @@ impl Parser<'_> {
 
     /// Record a tolerated deviation (lenient mode): a warning.
     fn tolerate(&mut self, span: Span, message: String, label: &str, fix: &str) {
-        let mut d = Diagnostic::new(Code::JsonSyntax, span, message)
+        let mut d = Diagnostic::new(Code::Normalised, span, message)
             .with_label(label.to_string())
             .with_help(format!(
                 "accepted because the file is read leniently; {fix}"
@@ -847,7 +847,7 @@ impl Parser<'_> {
                 char::from(c)
             ),
         };
-        let mut d = Diagnostic::new(Code::JsonSyntax, Span::point(self.file, last_end), message)
+        let mut d = Diagnostic::new(Code::Normalised, Span::point(self.file, last_end), message)
             .with_label(format!("`{closers}` assumed here"))
             .with_help(format!(
                 "accepted because the file is read leniently; close with `{closers}`"
@@ -1560,7 +1560,7 @@ mod tests {
         assert!(
             p.diagnostics
                 .iter()
-                .all(|d| d.severity == Severity::Warning && d.code == Code::JsonSyntax),
+                .all(|d| d.severity == Severity::Warning && d.code == Code::Normalised),
             "{:#?}",
             p.diagnostics
         );

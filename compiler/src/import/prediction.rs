@@ -123,13 +123,13 @@ use std::sync::OnceLock;
 
 /// Placeholder for the proposed `W0101` "input normalised" (fences, markers,
 /// typographic quotes, odd spaces, ignored remarks). Emitted as a warning.
-pub const CODE_NORMALISED: DiagCode = DiagCode::JsonShape;
+pub const CODE_NORMALISED: DiagCode = DiagCode::Normalised;
 /// Placeholder for the proposed `W0102` "name resolved approximately".
 /// Emitted as a warning.
-pub const CODE_APPROXIMATE: DiagCode = DiagCode::UnknownName;
+pub const CODE_APPROXIMATE: DiagCode = DiagCode::ApproximateName;
 /// Placeholder for the proposed `W0103` "no task: objects taken from the
 /// prediction, positions unknown". Emitted as a warning.
-pub const CODE_NO_TASK: DiagCode = DiagCode::JsonShape;
+pub const CODE_NO_TASK: DiagCode = DiagCode::NoTask;
 
 /// The primitives after whose call a code step ends.
 const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
@@ -1346,7 +1346,7 @@ impl Importer {
                 let failed = !parsed.diagnostics.is_empty();
                 self.diagnostics.extend(parsed.diagnostics);
                 for st in &parsed.stmts {
-                    let stmt = self.code_stmt(st, s);
+                    let stmt = self.code_stmt(st);
                     let ends = ends_step(&stmt);
                     steps.push(stmt);
                     if ends {
@@ -1392,7 +1392,7 @@ impl Importer {
             .is_some_and(|ds| ds.iter().any(Diagnostic::is_error))
     }
 
-    fn code_stmt(&mut self, st: &PyStmt, s: &JsonString) -> Stmt {
+    fn code_stmt(&mut self, st: &PyStmt) -> Stmt {
         match st {
             PyStmt::Assign {
                 target,
@@ -1403,14 +1403,14 @@ impl Importer {
                     name: target.name.clone(),
                     span: target.span,
                 },
-                value: self.code_expr(value, ArgRole::Plain, s),
+                value: self.code_expr(value, ArgRole::Plain),
                 span: *span,
             },
-            PyStmt::Expr(e) => Stmt::Expr(self.code_expr(e, ArgRole::Plain, s)),
+            PyStmt::Expr(e) => Stmt::Expr(self.code_expr(e, ArgRole::Plain)),
         }
     }
 
-    fn code_expr(&mut self, e: &PyExpr, role: ArgRole, s: &JsonString) -> CodeExpr {
+    fn code_expr(&mut self, e: &PyExpr, role: ArgRole) -> CodeExpr {
         match e {
             PyExpr::Call { callee, args, span } => {
                 let name = callee.name.as_str();
@@ -1425,7 +1425,7 @@ impl Importer {
                             (true, _, 1) => ArgRole::Relation,
                             _ => ArgRole::Plain,
                         };
-                        self.code_expr(a, role, s)
+                        self.code_expr(a, role)
                     })
                     .collect();
                 CodeExpr::Call {

@@ -532,14 +532,14 @@ fn finish(p: Pending, out: &mut Vec<Timestep>) {
 /// predicate, a label on each quote), or `None`.
 pub(crate) fn typographic_warning(
     call: &CallText,
-    code: Code,
+    _context: Code,
     text: &str,
     locate: &dyn Fn(Range<usize>) -> Span,
 ) -> Option<Diagnostic> {
     let (first, rest) = call.typographic.split_first()?;
     let shown = text.get(call.range.clone()).unwrap_or("");
     let mut d = Diagnostic::new(
-        code,
+        Code::Normalised,
         locate(first.clone()),
         format!("typographic quotes in `{shown}`; read as straight quotes"),
     )

@@ -1116,7 +1116,9 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     // The file's own scene, when it meets every assumption
                     // so far, witnesses that they are consistent: no solver.
                     let witnessed = scene_meets_all
-                        && scene.as_ref().is_some_and(|sc| holds_at(sc, &candidate.term));
+                        && scene
+                            .as_ref()
+                            .is_some_and(|sc| holds_at(sc, &candidate.term));
                     if witnessed {
                         free.push(candidate);
                     } else {
@@ -1257,7 +1259,9 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     if !queries.is_empty() {
         let together = Query {
             name: "every precondition and every code step, at once".into(),
-            assertions: vec![t::or(queries.iter().map(|q| t::or(q.assertions.iter().cloned())))],
+            assertions: vec![t::or(
+                queries.iter().map(|q| t::or(q.assertions.iter().cloned())),
+            )],
             tracked: free.clone(),
         };
         let out = solve_all(&base, std::slice::from_ref(&together), opts);
@@ -1360,16 +1364,31 @@ fn never_free_diag(
     let what = st.object(0).map_or("the object", |o| ctx.name(o.0));
     // Who stands on the target, in the file's scene.
     let occupants: Vec<usize> = scene
-        .map(|sc| blockers.iter().filter(|(_, free_q)| !holds_at(sc, free_q)).map(|(q, _)| *q).collect())
+        .map(|sc| {
+            blockers
+                .iter()
+                .filter(|(_, free_q)| !holds_at(sc, free_q))
+                .map(|(q, _)| *q)
+                .collect()
+        })
         .unwrap_or_default();
     let cannot_carry: Vec<usize> = occupants
         .iter()
         .copied()
         .filter(|q| !ctx.flag(*q, "stackable") && !ctx.flag(*q, "container"))
         .collect();
-    let names = |qs: &[usize]| qs.iter().map(|q| format!("`{}`", ctx.name(*q))).collect::<Vec<_>>().join(", ");
+    let names = |qs: &[usize]| {
+        qs.iter()
+            .map(|q| format!("`{}`", ctx.name(*q)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let mut d = if cannot_carry.is_empty() {
-        let on = if occupants.is_empty() { "what an earlier step put there".to_string() } else { names(&occupants) };
+        let on = if occupants.is_empty() {
+            "what an earlier step put there".to_string()
+        } else {
+            names(&occupants)
+        };
         Diagnostic::new(
             Code::OccupiedTarget,
             st.span,
@@ -1398,8 +1417,14 @@ fn never_free_diag(
             .rev()
             .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
         d = match placed {
-            Some(s) => d.with_secondary(s.span, format!("step {} puts `{}` there", s.number, ctx.name(*q))),
-            None => d.with_secondary(p.objects[*q].span, format!("`{}` stands there", ctx.name(*q))),
+            Some(s) => d.with_secondary(
+                s.span,
+                format!("step {} puts `{}` there", s.number, ctx.name(*q)),
+            ),
+            None => d.with_secondary(
+                p.objects[*q].span,
+                format!("`{}` stands there", ctx.name(*q)),
+            ),
         };
     }
     if occupants.is_empty() {
@@ -1568,10 +1593,7 @@ fn interpret(
     let p = ctx.p;
     let step_of = |k: usize| &p.plan[k];
     match (&outcome.verdict, pend) {
-        (
-            Verdict::Unknown { reason },
-            Pending::Pre { step, .. } | Pending::Code { step, .. },
-        ) => {
+        (Verdict::Unknown { reason }, Pending::Pre { step, .. } | Pending::Code { step, .. }) => {
             let st = step_of(*step);
             report.diagnostics.push(
                 Diagnostic::new(Code::SolverUnknown, st.span, format!("step {}: the solver could not decide: {}", st.number, q.name))

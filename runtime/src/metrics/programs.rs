@@ -55,16 +55,27 @@ fn step_key(p: &Program, s: &PlanStep) -> (String, Vec<String>) {
 /// The code as a list of operations with objects by name and registers
 /// renumbered in order of definition (the IR already numbers them so).
 fn ir_key(p: &Program) -> Vec<String> {
-    let name = |o: grasp_compiler::ir::ObjectId| p.object(o).map(|x| x.key.clone()).unwrap_or_default();
+    let name =
+        |o: grasp_compiler::ir::ObjectId| p.object(o).map(|x| x.key.clone()).unwrap_or_default();
     p.code
         .iter()
         .flat_map(|c| c.ops.iter())
         .map(|op| match op {
             Op::Getpos {
-                dst, object, relation, ..
-            } => format!("r{} = getpos({}, {})", dst.0, name(*object), relation.as_deref().unwrap_or("-")),
+                dst,
+                object,
+                relation,
+                ..
+            } => format!(
+                "r{} = getpos({}, {})",
+                dst.0,
+                name(*object),
+                relation.as_deref().unwrap_or("-")
+            ),
             Op::Moveto { pos, .. } => format!("moveto(r{})", pos.0),
-            Op::Call { primitive, args, .. } => {
+            Op::Call {
+                primitive, args, ..
+            } => {
                 let a: Vec<String> = args
                     .iter()
                     .map(|a| match a {
@@ -96,30 +107,56 @@ fn with_reference_positions(pred: &Program, reference: &Program) -> Program {
 fn stack_facts(p: &Program, w: &World) -> Vec<String> {
     facts(p, w)
         .into_iter()
-        .filter(|f| f.starts_with("on_top_of(") || f.starts_with("into(") || f.starts_with("holding(") || f.starts_with("closed("))
+        .filter(|f| {
+            f.starts_with("on_top_of(")
+                || f.starts_with("into(")
+                || f.starts_with("holding(")
+                || f.starts_with("closed(")
+        })
         .collect()
 }
 
 /// Compare final states; `Err` says how they differ.
-fn same_final_state(pred: &Program, pw: &World, reference: &Program, rw: &World) -> Result<(), String> {
+fn same_final_state(
+    pred: &Program,
+    pw: &World,
+    reference: &Program,
+    rw: &World,
+) -> Result<(), String> {
     let pf = stack_facts(pred, pw);
     let rf = stack_facts(reference, rw);
     if pf != rf {
         let missing: Vec<&String> = rf.iter().filter(|f| !pf.contains(f)).collect();
         let extra: Vec<&String> = pf.iter().filter(|f| !rf.contains(f)).collect();
-        return Err(format!("facts differ: missing {missing:?}, extra {extra:?}"));
+        return Err(format!(
+            "facts differ: missing {missing:?}, extra {extra:?}"
+        ));
     }
     for (ro, rs) in reference.objects.iter().zip(&rw.objects) {
-        let Some((i, _)) = pred.objects.iter().enumerate().find(|(_, o)| o.key == ro.key) else {
+        let Some((i, _)) = pred
+            .objects
+            .iter()
+            .enumerate()
+            .find(|(_, o)| o.key == ro.key)
+        else {
             return Err(format!("`{}` is not in the prediction", ro.name));
         };
-        let Some(ps) = pw.objects.get(i) else { continue };
+        let Some(ps) = pw.objects.get(i) else {
+            continue;
+        };
         let d = (0..3)
-            .map(|k| (ps.position.get(k).copied().unwrap_or(0.0) - rs.position.get(k).copied().unwrap_or(0.0)).powi(2))
+            .map(|k| {
+                (ps.position.get(k).copied().unwrap_or(0.0)
+                    - rs.position.get(k).copied().unwrap_or(0.0))
+                .powi(2)
+            })
             .sum::<f64>()
             .sqrt();
         if d > FSA_TOLERANCE {
-            return Err(format!("`{}` ends {d:.3} m from its reference position", ro.name));
+            return Err(format!(
+                "`{}` ends {d:.3} m from its reference position",
+                ro.name
+            ));
         }
     }
     Ok(())
@@ -128,9 +165,18 @@ fn same_final_state(pred: &Program, pw: &World, reference: &Program, rw: &World)
 /// Score a prediction against its reference. `pred_lines` and `ref_lines`
 /// are the programs' code statements in canonical form (see the module
 /// doc), in order.
-pub fn score(pred: &Program, pred_lines: &[String], reference: &Program, ref_lines: &[String]) -> ProgramScore {
+pub fn score(
+    pred: &Program,
+    pred_lines: &[String],
+    reference: &Program,
+    ref_lines: &[String],
+) -> ProgramScore {
     let ps: Vec<_> = pred.plan.iter().map(|s| step_key(pred, s)).collect();
-    let rs: Vec<_> = reference.plan.iter().map(|s| step_key(reference, s)).collect();
+    let rs: Vec<_> = reference
+        .plan
+        .iter()
+        .map(|s| step_key(reference, s))
+        .collect();
     let prefix = ps.iter().zip(&rs).take_while(|(a, b)| a == b).count();
     let first_deviation = (prefix < ps.len().max(rs.len())).then_some(prefix);
     let sms = if rs.is_empty() {
@@ -145,11 +191,17 @@ pub fn score(pred: &Program, pred_lines: &[String], reference: &Program, ref_lin
     let ema = pred_lines == ref_lines;
     let ema_ir = ir_key(pred) == ir_key(reference);
     let (fsa, fsa_reason) = match run(reference) {
-        Err(f) => (None, Some(format!("the reference does not run: {}", f.error.message))),
+        Err(f) => (
+            None,
+            Some(format!("the reference does not run: {}", f.error.message)),
+        ),
         Ok(rt) => {
             let p = with_reference_positions(pred, reference);
             match run(&p) {
-                Err(f) => (Some(false), Some(format!("the prediction does not run: {}", f.error.message))),
+                Err(f) => (
+                    Some(false),
+                    Some(format!("the prediction does not run: {}", f.error.message)),
+                ),
                 Ok(pt) => match same_final_state(&p, &pt.final_world, reference, &rt.final_world) {
                     Ok(()) => (Some(true), None),
                     Err(why) => (Some(false), Some(why)),
