@@ -12,7 +12,7 @@ use std::collections::BTreeSet;
 /// are an implementation detail.
 fn describe(rule: Rule) -> Option<&'static str> {
     Some(match rule {
-        Rule::ident => "a name",
+        Rule::ident | Rule::expr_ident => "a name",
         Rule::name => "a name",
         Rule::string => "a quoted name",
         Rule::number | Rule::signed_number | Rule::number_lit => "a number",

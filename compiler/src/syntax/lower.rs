@@ -742,7 +742,7 @@ impl<'c> Lowerer<'c> {
             Rule::kw_true => Expr::Bool(true, span),
             Rule::kw_false => Expr::Bool(false, span),
             Rule::string => Expr::Str(self.string(p)),
-            Rule::ident => Expr::Var(self.ident(p)),
+            Rule::ident | Rule::expr_ident => Expr::Var(self.ident(p)),
             Rule::expr_call => {
                 let mut it = p.into_inner();
                 let callee = it.next().map(|x| self.ident(x)).unwrap_or(Ident {
