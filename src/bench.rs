@@ -9,11 +9,73 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// Import + check (and verify) every input file under a directory, as the
+/// corpus test does; report files per second.
+fn run_dir(dir: &Path, iterations: usize, opts: CompileOptions) -> ExitCode {
+    fn walk(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        let mut entries: Vec<_> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(&p, out);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    let mut paths = Vec::new();
+    walk(dir, &mut paths);
+    let inputs: Vec<(String, String, InputFormat)> = paths
+        .iter()
+        .filter_map(|p| {
+            let text = std::fs::read_to_string(p).ok()?;
+            let name = p.display().to_string();
+            let format = grasp_compiler::import::detect(&name, &text)?;
+            Some((name, text, format))
+        })
+        .collect();
+    if inputs.is_empty() {
+        errln!("error: no input files under `{}`", dir.display());
+        return ExitCode::from(2);
+    }
+    let bytes: usize = inputs.iter().map(|(_, t, _)| t.len()).sum();
+    let rounds = iterations.clamp(1, 50);
+    let start = Instant::now();
+    for _ in 0..rounds {
+        for (name, text, format) in &inputs {
+            let mut session = Session::new();
+            let f = session.add_file(name.clone(), text.clone());
+            std::hint::black_box(session.compile_with(f, *format, opts));
+        }
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let files = (inputs.len() * rounds) as f64;
+    outln!(
+        "{}: {} input files ({:.1} MB), {rounds} rounds of import + check{}",
+        dir.display(),
+        inputs.len(),
+        bytes as f64 / 1e6,
+        if opts.verify { " + verify" } else { "" }
+    );
+    outln!(
+        "{:.0} files/s on one core; {:.2} ms per file",
+        files / secs,
+        1000.0 * secs / files
+    );
+    ExitCode::SUCCESS
+}
+
 pub fn run(path: &Path, iterations: usize, from: Option<InputFormat>, verify: bool) -> ExitCode {
     let opts = CompileOptions {
         verify,
         ..CompileOptions::default()
     };
+    if path.is_dir() {
+        return run_dir(path, iterations, opts);
+    }
     let mut session = Session::new();
     let (file, format) = match input::load(&mut session, path, from) {
         Ok(Loaded::Source { file, format }) => (file, format),

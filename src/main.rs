@@ -31,6 +31,7 @@ mod bench;
 mod eval;
 mod eval_programs;
 mod input;
+mod schema;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
@@ -158,9 +159,10 @@ enum Command {
         /// A code such as `E0201`.
         code: String,
     },
-    /// Measure the throughput of `check` on one file, on one core.
+    /// Measure the throughput of `check` on one file (or on every input
+    /// file under a directory), on one core.
     Bench {
-        /// The file to compile repeatedly.
+        /// The file to compile repeatedly, or a directory of model output.
         file: PathBuf,
         /// How many compilations to time.
         #[arg(long, default_value_t = 2_000)]
@@ -174,6 +176,11 @@ enum Command {
     /// Score a policy's trajectories and actions against a reference (D_DTW, TCP-PI, TCP-VI, action similarity).
     #[command(subcommand)]
     Eval(eval::EvalCommand),
+    /// Print the JSON Schema of a structured output a model should be asked for.
+    Schema {
+        #[arg(value_enum)]
+        kind: schema::SchemaKind,
+    },
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -286,6 +293,7 @@ fn run(cli: Cli) -> ExitCode {
             from,
         } => bench::run(&file, iterations, from.map(Into::into), !no_verify),
         Command::Eval(c) => eval::run(c),
+        Command::Schema { kind } => schema::run(kind),
     }
 }
 

@@ -34,3 +34,48 @@ pub use prediction::{
     import_prediction, import_prediction_with_task, looks_like_prediction, task_context,
     TaskContext,
 };
+
+/// Which importer reads a file of model output, told by its name and
+/// content; `None` for files that are not an input format (prompts, agent
+/// logs, keyframe lists, scores).
+pub fn detect(path_name: &str, text: &str) -> Option<crate::InputFormat> {
+    use crate::InputFormat;
+    if path_name.ends_with(".grasp") {
+        return Some(InputFormat::Grasp);
+    }
+    if path_name.ends_with(".json") {
+        let known = prediction::looks_like_prediction(text)
+            || gpt4v::looks_like_gpt4v(text)
+            || video2demo::looks_like_video2demo(text)
+            || longvil::looks_like_longvil(text);
+        return known.then_some(InputFormat::LongVil);
+    }
+    // Demo2Code writes traces as text, and its prompts (YAML) carry example
+    // traces; GPT-4V's prompt examples are fenced JSON inside prose.
+    if path_name.ends_with(".txt") || path_name.ends_with(".yaml") {
+        if demo2code::looks_like_demo2code(text) {
+            return Some(InputFormat::Demo2Code);
+        }
+        if gpt4v::looks_like_gpt4v(text) {
+            return Some(InputFormat::Gpt4v);
+        }
+    }
+    None
+}
+
+/// The name of the importer `Session::parse` uses for this text, for
+/// summaries ("longvil task", "prediction", "gpt4v", "video2demo",
+/// "demo2code", "grasp").
+pub fn format_name(format: crate::InputFormat, text: &str) -> &'static str {
+    use crate::InputFormat;
+    match format {
+        InputFormat::Grasp => "grasp",
+        InputFormat::Demo2Code => "demo2code",
+        InputFormat::Video2Demo => "video2demo",
+        InputFormat::Gpt4v => "gpt4v",
+        InputFormat::LongVil if prediction::looks_like_prediction(text) => "longvil prediction",
+        InputFormat::LongVil if gpt4v::looks_like_gpt4v(text) => "gpt4v",
+        InputFormat::LongVil if video2demo::looks_like_video2demo(text) => "video2demo",
+        InputFormat::LongVil => "longvil task",
+    }
+}

@@ -1,0 +1,128 @@
+//! Every file of `../shared/corpus/` that is an input format (prompts, agent
+//! logs, keyframe lists and scores are not) is imported and checked: no
+//! panic, and either a program or diagnostics whose spans lie inside the
+//! files. The summary — files per format, clean, diagnosed, by code — is a
+//! snapshot. Skipped when `../shared` is absent.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
+use grasp_compiler::import::{detect, format_name};
+use grasp_compiler::Session;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            walk(&p, out);
+        } else {
+            out.push(p);
+        }
+    }
+}
+
+#[derive(Default)]
+struct Row {
+    files: usize,
+    clean: usize,
+    diagnosed: usize,
+    codes: BTreeMap<String, usize>,
+}
+
+#[test]
+fn every_corpus_input_imports_and_checks() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
+    if !corpus.exists() {
+        println!("skipped: ../shared is absent");
+        return;
+    }
+    let mut files = Vec::new();
+    walk(&corpus, &mut files);
+    let mut rows: BTreeMap<&str, Row> = BTreeMap::new();
+    let mut skipped = 0;
+    let mut problems = Vec::new();
+    for path in &files {
+        let Ok(text) = std::fs::read_to_string(path) else {
+            skipped += 1;
+            continue;
+        };
+        let name = path.display().to_string();
+        let Some(format) = detect(&name, &text) else {
+            skipped += 1;
+            continue;
+        };
+        let fname = format_name(format, &text);
+        let result = std::panic::catch_unwind(|| {
+            let mut s = Session::new();
+            let f = s.add_file(name.clone(), text.clone());
+            let out = s.compile(f, format);
+            let mut bad_spans = Vec::new();
+            for d in &out.diagnostics {
+                for sp in std::iter::once(d.span).chain(d.labels.iter().map(|l| l.span)) {
+                    let len = s.sources.text(sp.file).len();
+                    if sp.end as usize > len || sp.start > sp.end {
+                        bad_spans.push(format!(
+                            "{}: span {:?} outside its file",
+                            d.code.as_str(),
+                            sp
+                        ));
+                    }
+                }
+            }
+            (
+                out.has_errors(),
+                out.diagnostics
+                    .iter()
+                    .map(|d| format!("{} {}", d.code.as_str(), d.severity.as_str()))
+                    .collect::<Vec<_>>(),
+                bad_spans,
+            )
+        });
+        let row = rows.entry(fname).or_default();
+        row.files += 1;
+        match result {
+            Err(_) => problems.push(format!("{name}: panicked")),
+            Ok((errors, codes, bad)) => {
+                problems.extend(bad.into_iter().map(|b| format!("{name}: {b}")));
+                if errors {
+                    row.diagnosed += 1;
+                } else {
+                    row.clean += 1;
+                }
+                for c in codes {
+                    *row.codes.entry(c).or_default() += 1;
+                }
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    let mut table = format!(
+        "{:<20} {:>6} {:>6} {:>9}  codes\n",
+        "format", "files", "clean", "diagnosed"
+    );
+    for (f, r) in &rows {
+        let codes: Vec<String> = r.codes.iter().map(|(c, n)| format!("{c} ×{n}")).collect();
+        table.push_str(&format!(
+            "{:<20} {:>6} {:>6} {:>9}  {}\n",
+            f,
+            r.files,
+            r.clean,
+            r.diagnosed,
+            codes.join(", ")
+        ));
+    }
+    table.push_str(&format!("not an input format: {skipped} files\n"));
+    println!("{table}");
+    let total: usize = rows.values().map(|r| r.files).sum();
+    assert!(total >= 785, "only {total} input files were found");
+    insta::assert_snapshot!(table);
+}
