@@ -1365,6 +1365,16 @@ fn short(s: &str) -> String {
     }
 }
 
+/// Cheap content sniffing: `"key"` followed by `:` somewhere in the text
+/// (no parse; the importers use it to tell formats apart).
+pub fn has_key(text: &str, key: &str) -> bool {
+    let quoted = format!("\"{key}\"");
+    text.match_indices(&quoted).any(|(i, _)| {
+        text.get(i + quoted.len()..)
+            .is_some_and(|rest| rest.trim_start().starts_with(':'))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -34,7 +34,7 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
-use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue};
 use super::python::{self, PyExpr, PyStmt};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
@@ -59,14 +59,6 @@ const TASK_FIELDS: &str = "a LongVIL task has `id`, `object_list`, `positions` (
 pub fn looks_like_longvil(text: &str) -> bool {
     let t = text.trim_start_matches('\u{feff}').trim_start();
     t.starts_with('{') && (has_key(t, "object_list") || has_key(t, "action_sequences"))
-}
-
-fn has_key(text: &str, key: &str) -> bool {
-    let quoted = format!("\"{key}\"");
-    text.match_indices(&quoted).any(|(i, _)| {
-        text.get(i + quoted.len()..)
-            .is_some_and(|rest| rest.trim_start().starts_with(':'))
-    })
 }
 
 /// Import a LongVIL task file.

@@ -53,7 +53,7 @@
 //!
 //! [`ast::Demo`]: crate::syntax::ast::Demo
 
-use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue};
 use crate::codes::Code;
 use crate::diagnostic::{sort_diagnostics, Diagnostic, Severity};
 use crate::source::{FileId, Span};
@@ -88,14 +88,6 @@ pub fn looks_like_video2demo(text: &str) -> bool {
         || has_key(t, "end_states")
         || (has_key(t, "act") && has_key(t, "reason"))
         || (has_key(t, "states") && has_key(t, "action"))
-}
-
-fn has_key(text: &str, key: &str) -> bool {
-    let quoted = format!("\"{key}\"");
-    text.match_indices(&quoted).any(|(i, _)| {
-        text.get(i + quoted.len()..)
-            .is_some_and(|rest| rest.trim_start().starts_with(':'))
-    })
 }
 
 /// Import a Video2Demo state–action sequence.
