@@ -334,9 +334,14 @@ demo kitchen {
         );
         let codes: Vec<_> = p.diagnostics.iter().map(|d| d.code).collect();
         assert_eq!(codes, vec![Code::Syntax, Code::Syntax]);
-        for d in &p.diagnostics {
-            eprintln!("{}", d.message);
-        }
+        let messages: Vec<&str> = p.diagnostics.iter().map(|d| d.message.as_str()).collect();
+        assert_eq!(
+            messages,
+            [
+                "expected `:`, found `pick`",
+                "expected `)`, a name, a number or a quoted name, found `}`"
+            ]
+        );
         assert_eq!(
             p.file.items.len(),
             1,
