@@ -19,6 +19,28 @@ const MAX_INPUT: u64 = 256 << 20;
 
 #[derive(clap::Subcommand, Debug)]
 pub enum EvalCommand {
+    /// Score a predicted demonstration against a reference: action accuracy and state
+    /// recall (Video2Demo).
+    ///
+    /// Timesteps are matched by position. Facts match when their predicates and
+    /// arguments are equal after normalisation (case, spacing, quotes), or equivalent
+    /// by the vocabulary's axioms: converse relations (`is_left_of(a, b)` ≡
+    /// `is_right_of(b, a)`) and synonyms. Action accuracy: the share of reference
+    /// actions the prediction matches. State recall: the share of reference facts the
+    /// prediction states too (recall, not precision, as in the paper). Inputs: grasp
+    /// `demo` blocks, Video2Demo JSON or Demo2Code traces.
+    Demos {
+        #[arg(long, value_name = "FILE")]
+        pred: PathBuf,
+        #[arg(long = "ref", value_name = "FILE")]
+        reference: PathBuf,
+        /// `json`: {"timesteps", "action_accuracy", "state_recall", "per_step"}.
+        #[arg(long, value_enum, default_value_t = Format::Human)]
+        format: Format,
+        /// Per timestep, whether the action matches and which facts were missed.
+        #[arg(long)]
+        explain: bool,
+    },
     /// Score predicted programs against reference tasks: EMA, FSA and SMS (LongVIL).
     ///
     /// EMA: the code lines are equal in canonical form (LongVIL-compatible; spacing,
@@ -146,6 +168,12 @@ fn parse_weight(s: &str) -> Result<f64, String> {
 
 pub fn run(cmd: EvalCommand) -> ExitCode {
     let result = match cmd {
+        EvalCommand::Demos {
+            pred,
+            reference,
+            format,
+            explain,
+        } => return crate::eval_demos::run(&pred, &reference, format == Format::Json, explain),
         EvalCommand::Programs {
             pred,
             reference,

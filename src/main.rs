@@ -29,6 +29,7 @@ macro_rules! errln {
 
 mod bench;
 mod eval;
+mod eval_demos;
 mod eval_programs;
 mod input;
 mod schema;

@@ -6,7 +6,8 @@
 //! * [`action_similarity`]: the paper's action similarity S̄ of 6-D actions;
 //! * [`tcp_pi`], [`tcp_vi`], [`tcp_ai`], [`tcp_pi_windowed_episode`]: the TCP smoothness
 //!   metrics of Valle et al. 2025;
-//! * [`programs`]: LongVIL's program metrics EMA, FSA and SMS.
+//! * [`programs`]: LongVIL's program metrics EMA, FSA and SMS;
+//! * [`demos`]: Video2Demo's action accuracy and state recall.
 //!
 //! Conventions: positions in metres, quaternions `[x, y, z, w]` (normalised by the metrics;
 //! `q` and `−q` are the same rotation), weights w_t = 1, w_r = 0.25 by default
@@ -17,6 +18,7 @@
 //! NaN result.
 
 mod action;
+pub mod demos;
 mod dtw;
 mod error;
 mod pose;
