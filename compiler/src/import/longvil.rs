@@ -48,7 +48,7 @@ use std::collections::HashMap;
 use std::ops::Range;
 
 /// The primitives after whose call a code step ends.
-const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
+pub(super) const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
 
 const ACTION_FORMS: &str = "LongVIL actions are `pick('object')`, `place('reference', 'direction')` (it places the object picked last), `open('object')` and `close('object')`";
 
@@ -635,25 +635,28 @@ fn is_str(v: &JsonValue) -> bool {
     v.as_string().is_some()
 }
 
-/// Collects statements into numbered steps.
+/// Collects statements into numbered steps (shared with the prediction
+/// importer).
 #[derive(Default)]
-struct StepBuilder {
-    steps: Vec<CodeStep>,
+pub(super) struct StepBuilder {
+    pub(super) steps: Vec<CodeStep>,
     body: Vec<Stmt>,
     span: Option<Span>,
+    /// The first step of the current run (see [`StepBuilder::finish`]).
+    run_start: usize,
 }
 
 impl StepBuilder {
-    fn extend_span(&mut self, s: Span) {
+    pub(super) fn extend_span(&mut self, s: Span) {
         self.span = Some(self.span.map_or(s, |a| a.to(s)));
     }
 
-    fn push(&mut self, stmt: Stmt) {
+    pub(super) fn push(&mut self, stmt: Stmt) {
         self.extend_span(stmt.span());
         self.body.push(stmt);
     }
 
-    fn close(&mut self) {
+    pub(super) fn close(&mut self) {
         let Some(span) = self.span.take() else { return };
         let value = u32::try_from(self.steps.len() + 1).unwrap_or(u32::MAX);
         self.steps.push(CodeStep {
@@ -662,9 +665,24 @@ impl StepBuilder {
             span,
         });
     }
+
+    /// End a run of code: open statements join the last step of the run
+    /// (it starts at `run_start`), or form one when the run has none.
+    pub(super) fn finish(&mut self) {
+        if self.steps.len() > self.run_start {
+            if let (Some(span), Some(last)) = (self.span.take(), self.steps.last_mut()) {
+                last.span = last.span.to(span);
+                last.number.span = last.span;
+                last.body.append(&mut self.body);
+            }
+        } else {
+            self.close();
+        }
+        self.run_start = self.steps.len();
+    }
 }
 
-fn ends_step(s: &Stmt) -> bool {
+pub(super) fn ends_step(s: &Stmt) -> bool {
     let e = match s {
         Stmt::Let { value, .. } => value,
         Stmt::Expr(e) => e,
@@ -673,7 +691,7 @@ fn ends_step(s: &Stmt) -> bool {
 }
 
 /// `pick(` … at the start of a line (used only for lines that failed).
-fn starts_with_action(line: &str) -> bool {
+pub(super) fn starts_with_action(line: &str) -> bool {
     let t = line.trim_start();
     ACTION_PRIMITIVES.iter().any(|p| {
         t.strip_prefix(p)

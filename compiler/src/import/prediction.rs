@@ -113,8 +113,8 @@ use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
-    name_key, Attr, Code, CodeExpr, CodeStep, File, Frames, Ident, Item, Name, Number, ObjectDecl,
-    Plan, PlanStep, Scene, SceneEntry, StepNo, Stmt, UseDecl, Value,
+    name_key, Attr, Code, CodeExpr, File, Frames, Ident, Item, Name, Number, ObjectDecl, Plan,
+    PlanStep, Scene, SceneEntry, StepNo, Stmt, UseDecl, Value,
 };
 use crate::syntax::Parsed;
 use std::collections::HashMap;
@@ -132,7 +132,7 @@ pub const CODE_APPROXIMATE: DiagCode = DiagCode::ApproximateName;
 pub const CODE_NO_TASK: DiagCode = DiagCode::NoTask;
 
 /// The primitives after whose call a code step ends.
-const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
+use super::longvil::{ends_step, starts_with_action, StepBuilder, ACTION_PRIMITIVES};
 
 /// At most this many places are labelled in one approximate-name warning.
 const MAX_LABELS: usize = 6;
@@ -1882,68 +1882,6 @@ fn push_char(out: &mut Cleaned, at: usize, c: char, straight: char) {
 }
 
 // ====================================================================== code steps
-
-/// Collects statements into numbered steps.
-#[derive(Default)]
-struct StepBuilder {
-    steps: Vec<CodeStep>,
-    body: Vec<Stmt>,
-    span: Option<Span>,
-    /// The first step of the current run (see [`StepBuilder::finish`]).
-    run_start: usize,
-}
-
-impl StepBuilder {
-    fn extend_span(&mut self, s: Span) {
-        self.span = Some(self.span.map_or(s, |a| a.to(s)));
-    }
-
-    fn push(&mut self, stmt: Stmt) {
-        self.extend_span(stmt.span());
-        self.body.push(stmt);
-    }
-
-    fn close(&mut self) {
-        let Some(span) = self.span.take() else { return };
-        let value = u32::try_from(self.steps.len() + 1).unwrap_or(u32::MAX);
-        self.steps.push(CodeStep {
-            number: StepNo { value, span },
-            body: std::mem::take(&mut self.body),
-            span,
-        });
-    }
-
-    /// End a run of code: open statements join the last step of the run
-    /// (it starts at `run_start`), or form one when the run has none.
-    fn finish(&mut self) {
-        if self.steps.len() > self.run_start {
-            if let (Some(span), Some(last)) = (self.span.take(), self.steps.last_mut()) {
-                last.span = last.span.to(span);
-                last.number.span = last.span;
-                last.body.append(&mut self.body);
-            }
-        } else {
-            self.close();
-        }
-        self.run_start = self.steps.len();
-    }
-}
-
-fn ends_step(s: &Stmt) -> bool {
-    let e = match s {
-        Stmt::Let { value, .. } => value,
-        Stmt::Expr(e) => e,
-    };
-    matches!(e, CodeExpr::Call { callee, .. } if ACTION_PRIMITIVES.contains(&callee.name.as_str()))
-}
-
-fn starts_with_action(line: &str) -> bool {
-    let t = line.trim_start();
-    ACTION_PRIMITIVES.iter().any(|p| {
-        t.strip_prefix(p)
-            .is_some_and(|rest| rest.trim_start().starts_with('('))
-    })
-}
 
 // ====================================================================== sentences
 
