@@ -103,7 +103,7 @@ fn pairs(pred: &Path, reference: &Path) -> Result<Vec<(PathBuf, PathBuf)>, Strin
 
 /// The code statements in canonical form: what "normalised code lines"
 /// means for the LongVIL-compatible EMA.
-fn code_lines(out: &Output) -> Vec<String> {
+pub(crate) fn code_lines(out: &Output) -> Vec<String> {
     let mut lines = Vec::new();
     for item in &out.parsed.file.items {
         let Item::Code(code) = item else { continue };

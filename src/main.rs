@@ -32,7 +32,9 @@ mod eval;
 mod eval_demos;
 mod eval_programs;
 mod input;
+mod repair;
 mod schema;
+mod suite;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
@@ -177,11 +179,25 @@ enum Command {
     /// Score a policy's trajectories and actions against a reference (D_DTW, TCP-PI, TCP-VI, action similarity).
     #[command(subcommand)]
     Eval(eval::EvalCommand),
+    /// Generate a LongVILBench-shaped suite with injected VLM errors, or
+    /// run the verifier over one and print its detection table.
+    #[command(subcommand, name = "bench-suite")]
+    BenchSuite(suite::SuiteCommand),
     /// Print the JSON Schema of a structured output a model should be asked for.
     Schema {
         #[arg(value_enum)]
         kind: schema::SchemaKind,
     },
+    /// Repair a LongVIL task's code with a model: send the diagnostics to an
+    /// OpenAI-compatible endpoint, splice the corrected code in, re-check,
+    /// until it checks or the rounds run out.
+    ///
+    /// Exits 0 when the result checks, 1 when errors remain after the last
+    /// round, 2 for usage, configuration and endpoint problems.
+    Repair(repair::RepairArgs),
+    /// Ask a model for the code of a plan (objects and positions from a
+    /// task file), then repair it like `grasp repair`.
+    Generate(repair::GenerateArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -295,6 +311,9 @@ fn run(cli: Cli) -> ExitCode {
         } => bench::run(&file, iterations, from.map(Into::into), !no_verify),
         Command::Eval(c) => eval::run(c),
         Command::Schema { kind } => schema::run(kind),
+        Command::Repair(args) => repair::run_repair(args),
+        Command::Generate(args) => repair::run_generate(args),
+        Command::BenchSuite(c) => suite::run(c),
     }
 }
 

@@ -57,7 +57,8 @@ const ACTION_DESCRIPTION: &str =
     (on top of the reference) or into (inside a container); `open('object')` and \
     `close('object')` open or close an openable object (a drawer, a box) while the hand is empty.";
 
-const CODE_DESCRIPTION: &str = "Robot primitive code, one line per statement, of the forms \
+pub(crate) const CODE_DESCRIPTION: &str =
+    "Robot primitive code, one line per statement, of the forms \
     `name = getpos('object')` (the grasp point of an object), \
     `name = getpos('object', 'direction')` (the target of placing next to, on top of or into the \
     object; direction one of left, right, front, behind, top, into), `moveto(name)` (move the \

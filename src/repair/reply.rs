@@ -1,0 +1,407 @@
+//! Reading a model's reply into new code for some or all plan steps.
+//!
+//! Accepted, in this order (real models often ignore schemas):
+//! 1. JSON, bare or in a ```json fence or amid prose (the outermost
+//!    `{…}`):
+//!    - `{"code": [s1, …, sN]}` — the `grasp schema code` shape, one string
+//!      per plan step: replaces every step;
+//!    - `{"code": [a, b]}` with exactly as many entries as failing steps
+//!      (and fewer than the plan has): replaces the failing steps, in order;
+//!    - `{"code": {"4": "…"}}` or `{"4": "…"}` (keys may read `step 4`):
+//!      replaces the steps named;
+//!    - `{"code": "…"}`: a whole program as one string;
+//! 2. plain code for the whole program, fenced or not: it is cut into steps
+//!    after each action primitive; when it has exactly as many steps as are
+//!    failing (and fewer than the plan has), it replaces the failing steps.
+//!
+//! Code fences, `<begin_code>`/`<end_code>` markers and typographic quotes
+//! inside code are removed or straightened, each with a note. Anything
+//! else is an error in words, which the next round shows the model.
+
+use super::task::split_program;
+use grasp_compiler::import::python;
+use grasp_compiler::source::{FileId, Span};
+use serde_json::Value;
+
+/// New code read from a reply.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Proposal {
+    /// Code for every step, in order (possibly not as many as the plan has:
+    /// the checker then says so).
+    All(Vec<String>),
+    /// Code for some steps: (step number from 1, code).
+    Steps(Vec<(usize, String)>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ReadReply {
+    pub proposal: Proposal,
+    /// How the reply was written: `json`, `json-steps`, `code`.
+    pub form: &'static str,
+    /// What was normalised.
+    pub notes: Vec<String>,
+}
+
+impl ReadReply {
+    /// The step numbers this reply changes (all of `1..=total` for
+    /// [`Proposal::All`]).
+    pub(crate) fn changed(&self, total: usize) -> Vec<usize> {
+        match &self.proposal {
+            Proposal::All(s) => (1..=s.len().max(total)).collect(),
+            Proposal::Steps(s) => s.iter().map(|(n, _)| *n).collect(),
+        }
+    }
+
+    /// Apply to the current steps.
+    pub(crate) fn apply(&self, current: &[String]) -> Vec<String> {
+        match &self.proposal {
+            Proposal::All(s) => s.clone(),
+            Proposal::Steps(changes) => {
+                let mut out = current.to_vec();
+                for (n, code) in changes {
+                    if let Some(slot) = n.checked_sub(1).and_then(|i| out.get_mut(i)) {
+                        *slot = code.clone();
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    pub(crate) fn to_json(&self) -> Value {
+        let steps = match &self.proposal {
+            Proposal::All(s) => s
+                .iter()
+                .enumerate()
+                .map(|(i, c)| ((i + 1).to_string(), Value::String(c.clone())))
+                .collect(),
+            Proposal::Steps(s) => s
+                .iter()
+                .map(|(n, c)| (n.to_string(), Value::String(c.clone())))
+                .collect::<serde_json::Map<_, _>>(),
+        };
+        serde_json::json!({
+            "form": self.form,
+            "replaces": match self.proposal { Proposal::All(_) => "all steps", Proposal::Steps(_) => "some steps" },
+            "steps": steps,
+            "notes": self.notes,
+        })
+    }
+}
+
+/// Read `text`; `total` is the number of plan steps, `failing` the steps
+/// the model was asked to correct.
+pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadReply, String> {
+    let mut notes = Vec::new();
+    let text = text.trim_start_matches('\u{feff}').trim();
+    // Reasoning models may think aloud before the answer.
+    let text = match (text.find("<think>"), text.find("</think>")) {
+        (Some(a), Some(b)) if a < b => {
+            push_note(&mut notes, "skipped the model's <think> section");
+            text.get(b + "</think>".len()..).unwrap_or("").trim()
+        }
+        _ => text,
+    };
+    if text.is_empty() {
+        return Err("the reply is empty".into());
+    }
+    if let Some(v) = json_candidate(text) {
+        return match v {
+            Ok(v) => from_json(&v, total, failing, &mut notes).map(|(proposal, form)| ReadReply {
+                proposal,
+                form,
+                notes,
+            }),
+            Err(e) => Err(format!("the reply looks like JSON but does not parse: {e}")),
+        };
+    }
+    let code = normalise(text, &mut notes);
+    if !looks_like_code(&code) {
+        return Err(format!(
+            "the reply is neither JSON in the `grasp schema code` shape nor robot code: `{}`",
+            super::client::excerpt(text)
+        ));
+    }
+    let steps = split_program(&code);
+    let proposal = if steps.len() == failing.len() && steps.len() < total && !failing.is_empty() {
+        Proposal::Steps(failing.iter().copied().zip(steps).collect())
+    } else {
+        Proposal::All(steps)
+    };
+    Ok(ReadReply {
+        proposal,
+        form: "code",
+        notes,
+    })
+}
+
+/// The JSON in the reply: `None` when the reply does not look like JSON at
+/// all, `Some(Err)` when it does but does not parse.
+fn json_candidate(text: &str) -> Option<Result<Value, String>> {
+    let mut candidates: Vec<&str> = vec![text];
+    if let Some(inner) = fenced(text) {
+        candidates.push(inner);
+    }
+    if let (Some(a), Some(b)) = (text.find('{'), text.rfind('}')) {
+        if a < b {
+            if let Some(s) = text.get(a..=b) {
+                candidates.push(s);
+            }
+        }
+    }
+    for c in &candidates {
+        if let Ok(v) = serde_json::from_str::<Value>(c.trim()) {
+            if v.is_object() || v.is_array() {
+                return Some(Ok(v));
+            }
+        }
+    }
+    // JSON-looking text that failed: report the parser's reason for the
+    // most likely candidate.
+    let main = fenced(text).unwrap_or(text).trim();
+    if main.starts_with('{') || (main.starts_with('[') && !main.starts_with("[[")) {
+        let e = serde_json::from_str::<Value>(main).err()?;
+        let what = if e.is_eof() {
+            format!("it ends early ({e}): the reply was cut off")
+        } else {
+            e.to_string()
+        };
+        return Some(Err(what));
+    }
+    None
+}
+
+/// The body of the first ``` fence.
+fn fenced(text: &str) -> Option<&str> {
+    let start = text.find("```")?;
+    let after = text.get(start + 3..)?;
+    let body_start = after.find('\n')? + 1;
+    let body = after.get(body_start..)?;
+    let end = body.find("```").unwrap_or(body.len());
+    body.get(..end)
+}
+
+fn from_json(
+    v: &Value,
+    total: usize,
+    failing: &[usize],
+    notes: &mut Vec<String>,
+) -> Result<(Proposal, &'static str), String> {
+    let code = match v {
+        Value::Object(m) => match m.get("code") {
+            Some(c) => c,
+            None if !m.is_empty() && m.keys().all(|k| step_number(k).is_some()) => v,
+            None => {
+                let keys: Vec<String> = m.keys().map(|k| format!("`{k}`")).collect();
+                return Err(format!(
+                    "the reply is JSON of the wrong shape: expected {{\"code\": [one string per plan step]}}, found an object with {}",
+                    if keys.is_empty() { "no keys".to_string() } else { format!("the keys {}", keys.join(", ")) }
+                ));
+            }
+        },
+        Value::Array(_) => v,
+        _ => return Err("the reply is JSON of the wrong shape: expected an object".into()),
+    };
+    match code {
+        Value::Array(entries) => {
+            let mut steps = Vec::new();
+            for (i, e) in entries.iter().enumerate() {
+                let Some(s) = e.as_str() else {
+                    return Err(format!(
+                        "the reply is JSON of the wrong shape: entry {} of `code` is {}, not a string",
+                        i + 1,
+                        describe(e)
+                    ));
+                };
+                steps.push(normalise(s, notes));
+            }
+            if steps.len() == total {
+                Ok((Proposal::All(steps), "json"))
+            } else if steps.len() == failing.len() && !failing.is_empty() && steps.len() < total {
+                Ok((
+                    Proposal::Steps(failing.iter().copied().zip(steps).collect()),
+                    "json-steps",
+                ))
+            } else {
+                Err(format!(
+                    "the reply's `code` has {} entries, but the plan has {total} steps (one string per plan step)",
+                    steps.len()
+                ))
+            }
+        }
+        Value::Object(m) => {
+            let mut steps = Vec::new();
+            for (k, e) in m {
+                let Some(n) = step_number(k).filter(|n| (1..=total).contains(n)) else {
+                    return Err(format!(
+                        "the reply names the step `{k}`, but the plan's steps are 1 to {total}"
+                    ));
+                };
+                let Some(s) = e.as_str() else {
+                    return Err(format!(
+                        "the reply is JSON of the wrong shape: the code of step {n} is {}, not a string",
+                        describe(e)
+                    ));
+                };
+                steps.push((n, normalise(s, notes)));
+            }
+            steps.sort_by_key(|(n, _)| *n);
+            Ok((Proposal::Steps(steps), "json-steps"))
+        }
+        Value::String(s) => Ok((Proposal::All(split_program(&normalise(s, notes))), "json")),
+        other => Err(format!(
+            "the reply is JSON of the wrong shape: `code` is {}, expected a list of strings",
+            describe(other)
+        )),
+    }
+}
+
+/// `4`, `"step 4"`, `"Step 4"`.
+fn step_number(key: &str) -> Option<usize> {
+    let k = key.trim();
+    let k = k
+        .strip_prefix("step")
+        .or_else(|| k.strip_prefix("Step"))
+        .unwrap_or(k);
+    k.trim().parse().ok()
+}
+
+fn describe(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "`null`",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "a list",
+        Value::Object(_) => "an object",
+    }
+}
+
+const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
+
+/// Remove code fences and markers; straighten typographic quotes.
+fn normalise(code: &str, notes: &mut Vec<String>) -> String {
+    let mut out = Vec::new();
+    for line in code.lines() {
+        let t = line.trim();
+        if t.starts_with("```") {
+            push_note(notes, "removed a code fence");
+            continue;
+        }
+        let mut l = line.to_string();
+        for m in MARKERS {
+            if l.contains(m) {
+                l = l.replace(m, "");
+                push_note(notes, &format!("removed the marker `{m}`"));
+            }
+        }
+        if l.contains(['\u{2018}', '\u{2019}', '\u{201c}', '\u{201d}']) {
+            l = l
+                .replace(['\u{2018}', '\u{2019}'], "'")
+                .replace(['\u{201c}', '\u{201d}'], "\"");
+            push_note(notes, "read typographic quotes as straight ones");
+        }
+        if !l.trim().is_empty() {
+            out.push(l.trim().to_string());
+        }
+    }
+    out.join("\n")
+}
+
+fn push_note(notes: &mut Vec<String>, note: &str) {
+    if !notes.iter().any(|n| n == note) {
+        notes.push(note.to_string());
+    }
+}
+
+/// At least one line is a statement of the primitive-code subset.
+fn looks_like_code(text: &str) -> bool {
+    let locate = |r: std::ops::Range<usize>| Span::new(FileId(0), r.start, r.end);
+    text.lines().any(|l| {
+        let p = python::parse_line(l, &locate);
+        !p.stmts.is_empty() && p.diagnostics.is_empty()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const STEP4: &str = "p=getpos('blue hexagonalprism','left')\nmoveto(p)\nplace()";
+
+    #[test]
+    fn reads_the_schema_shape() {
+        let all: Vec<String> = (0..6).map(|i| format!("pick() # {i}")).collect();
+        let r = read(&serde_json::json!({ "code": all }).to_string(), 6, &[4]).unwrap();
+        assert_eq!(r.form, "json");
+        assert!(matches!(r.proposal, Proposal::All(ref s) if s.len() == 6));
+        let r = read(&serde_json::json!({ "code": [STEP4] }).to_string(), 6, &[4]).unwrap();
+        assert_eq!(r.proposal, Proposal::Steps(vec![(4, STEP4.to_string())]));
+        let r = read(&serde_json::json!({ "step 4": STEP4 }).to_string(), 6, &[4]).unwrap();
+        assert_eq!(r.changed(6), [4]);
+    }
+
+    #[test]
+    fn reads_fenced_json_and_code() {
+        let r = read(
+            &format!(
+                "Here you go:\n```json\n{}\n```",
+                serde_json::json!({ "4": STEP4 })
+            ),
+            6,
+            &[4],
+        )
+        .unwrap();
+        assert_eq!(r.changed(6), [4]);
+        let r = read(&format!("```python\n{STEP4}\n```"), 6, &[4]).unwrap();
+        assert_eq!(r.form, "code");
+        assert_eq!(r.proposal, Proposal::Steps(vec![(4, STEP4.to_string())]));
+        assert_eq!(r.notes, ["removed a code fence"]);
+        let r = read("p=getpos(\u{2018}a\u{2019})\nmoveto(p)\npick()", 6, &[1, 2]).unwrap();
+        assert_eq!(
+            r.proposal,
+            Proposal::All(vec!["p=getpos('a')\nmoveto(p)\npick()".into()])
+        );
+    }
+
+    #[test]
+    fn skips_thinking() {
+        let r = read(
+            &format!(
+                "<think>step 2 uses {{the wrong}} object</think>\n{}",
+                serde_json::json!({ "2": STEP4 })
+            ),
+            6,
+            &[2],
+        )
+        .unwrap();
+        assert_eq!(r.changed(6), [2]);
+        assert_eq!(r.notes, ["skipped the model's <think> section"]);
+        assert!(read("<think>hmm</think>", 6, &[2])
+            .unwrap_err()
+            .contains("empty"));
+    }
+
+    #[test]
+    fn says_what_is_wrong() {
+        assert!(read("", 6, &[4]).unwrap_err().contains("empty"));
+        assert!(read("I cannot help with that.", 6, &[4])
+            .unwrap_err()
+            .contains("neither JSON"));
+        assert!(read("{\"code\": [\"pick()\", \"pla", 6, &[4])
+            .unwrap_err()
+            .contains("cut off"));
+        assert!(read("{\"steps\": []}", 6, &[4])
+            .unwrap_err()
+            .contains("wrong shape"));
+        assert!(read("{\"code\": [1]}", 6, &[4])
+            .unwrap_err()
+            .contains("not a string"));
+        assert!(read("{\"code\": [\"a\", \"b\"]}", 6, &[4])
+            .unwrap_err()
+            .contains("2 entries"));
+        assert!(read("{\"9\": \"pick()\"}", 6, &[4])
+            .unwrap_err()
+            .contains("1 to 6"));
+    }
+}

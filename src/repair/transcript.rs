@@ -1,0 +1,111 @@
+//! The run's transcript (`--transcript FILE.jsonl`): one JSON object per
+//! line, appended and flushed as each round ends, so an interrupted run
+//! still leaves its audit trail. Lines have an `event`: `round` (the
+//! request's messages, the reply text, what was read from it, the
+//! diagnostics after the round, tokens, time) or `summary` (the outcome
+//! and the totals).
+//!
+//! INVARIANT: the API key never reaches the file. Requests are recorded
+//! from the body grasp builds (the key travels only in a header), and every
+//! line passes through [`Redactor`] in case a server echoes the key back.
+
+use serde_json::Value;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Replaces the API key, wherever it appears, by `[redacted]`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Redactor {
+    secret: Option<String>,
+}
+
+pub(crate) const REDACTED: &str = "[redacted]";
+
+impl Redactor {
+    pub(crate) fn new(secret: Option<&str>) -> Redactor {
+        Redactor {
+            // A very short key would redact ordinary text; such a key is
+            // not a real secret anyway.
+            secret: secret
+                .map(str::trim)
+                .filter(|s| s.len() >= 4)
+                .map(str::to_string),
+        }
+    }
+
+    pub(crate) fn redact(&self, text: &str) -> String {
+        match &self.secret {
+            Some(s) if text.contains(s.as_str()) => text.replace(s.as_str(), REDACTED),
+            _ => text.to_string(),
+        }
+    }
+
+    /// Redact every string in a JSON value.
+    pub(crate) fn redact_value(&self, v: &Value) -> Value {
+        if self.secret.is_none() {
+            return v.clone();
+        }
+        match v {
+            Value::String(s) => Value::String(self.redact(s)),
+            Value::Array(a) => Value::Array(a.iter().map(|x| self.redact_value(x)).collect()),
+            Value::Object(m) => Value::Object(
+                m.iter()
+                    .map(|(k, x)| (self.redact(k), self.redact_value(x)))
+                    .collect(),
+            ),
+            other => other.clone(),
+        }
+    }
+}
+
+/// An open transcript, or none.
+pub(crate) struct Transcript {
+    file: Option<(PathBuf, std::fs::File)>,
+    redactor: Redactor,
+}
+
+impl Transcript {
+    /// Open `path` for appending (created when missing).
+    pub(crate) fn open(path: Option<&Path>, redactor: Redactor) -> Result<Transcript, String> {
+        let file = match path {
+            None => None,
+            Some(p) => {
+                let f = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(p)
+                    .map_err(|e| format!("cannot open the transcript `{}`: {e}", p.display()))?;
+                Some((p.to_path_buf(), f))
+            }
+        };
+        Ok(Transcript { file, redactor })
+    }
+
+    /// Append one line; an error is returned in words (the run goes on:
+    /// the caller reports it once).
+    pub(crate) fn append(&mut self, line: &Value) -> Result<(), String> {
+        let Some((path, f)) = &mut self.file else {
+            return Ok(());
+        };
+        let text = serde_json::to_string(&self.redactor.redact_value(line))
+            .map_err(|e| format!("cannot encode a transcript line: {e}"))?;
+        writeln!(f, "{text}")
+            .and_then(|()| f.flush())
+            .map_err(|e| format!("cannot write the transcript `{}`: {e}", path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn redacts_everywhere() {
+        let r = Redactor::new(Some("sk-secret"));
+        assert_eq!(r.redact("Bearer sk-secret!"), "Bearer [redacted]!");
+        let v = serde_json::json!({"a": ["x sk-secret"], "sk-secret": 1});
+        let s = r.redact_value(&v).to_string();
+        assert!(!s.contains("sk-secret"), "{s}");
+        assert_eq!(Redactor::new(Some("ab")).redact("ab"), "ab");
+    }
+}

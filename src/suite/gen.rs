@@ -1,0 +1,708 @@
+//! The generator of a LongVILBench-shaped suite: tasks in the real task-JSON
+//! schema (`id`, `object_list`, `level`, `action_sequences`, `class`,
+//! `positions`, `code`, `task_horizon`), three categories, three levels.
+//!
+//! Tasks are feasible by construction: the generator keeps the world as the
+//! symbolic executor would (stacks, piles in containers, the drawer's
+//! state) and only draws actions whose preconditions hold and whose targets
+//! are free. Every task is then checked by the verifier; one it flags (which
+//! would be a disagreement between this model and the verifier) is drawn
+//! again from the same stream, so the suite stays a function of the seed.
+//! Object geometry (sizes, interiors, flags) is read from the stdlib, never
+//! repeated here.
+
+use super::rng::Rng;
+use grasp_compiler::driver::CompileOptions;
+use grasp_compiler::{InputFormat, Session};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A LongVILBench task category.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Category {
+    Blocks,
+    Cleanup,
+    Vegetables,
+}
+
+impl Category {
+    pub const ALL: [Category; 3] = [Category::Blocks, Category::Cleanup, Category::Vegetables];
+
+    /// The `class` field, as LongVILBench spells it.
+    pub fn class(self) -> &'static str {
+        match self {
+            Category::Blocks => "blockmanipulation",
+            Category::Cleanup => "tabletopcleanup",
+            Category::Vegetables => "vegetablesorting",
+        }
+    }
+}
+
+const BLOCK_KINDS: &[&str] = &[
+    "cube",
+    "cuboid",
+    "cylinder",
+    "hexagonalprism",
+    "triangularprism",
+];
+const PRODUCE_KINDS: &[&str] = &[
+    "banana", "carrot", "chili", "corn", "eggplant", "potato", "tomato",
+];
+/// Every kind a suite uses: five blocks, seven vegetables, a box and a drawer.
+pub const KINDS: [&str; 14] = [
+    "cube",
+    "cuboid",
+    "cylinder",
+    "hexagonalprism",
+    "triangularprism",
+    "banana",
+    "carrot",
+    "chili",
+    "corn",
+    "eggplant",
+    "potato",
+    "tomato",
+    "box",
+    "drawer",
+];
+const BLOCK_COLORS: &[&str] = &[
+    "red", "green", "blue", "yellow", "purple", "orange", "pink", "white",
+];
+const PRODUCE_COLORS: &[&str] = &["yellow", "orange", "red", "green", "purple", "brown"];
+
+/// The table region objects start in, in LongVIL's frame (the example task's
+/// positions lie in it): x ∈ [-0.30, 0.20], y ∈ [-0.75, -0.20].
+const REGION: ([f64; 2], [f64; 2]) = ([-0.30, -0.75], [0.20, -0.20]);
+/// How far outside the start region a placement may land.
+const REGION_SLACK: f64 = 0.06;
+/// The gap kept between footprints, at the start and at every placement.
+const GAP: f64 = 0.015;
+
+/// The geometry of a kind, from the stdlib.
+#[derive(Clone, Debug)]
+pub struct KindGeo {
+    pub size: [f64; 3],
+    pub interior: Option<[f64; 3]>,
+    pub graspable: bool,
+    pub stackable: bool,
+    pub container: bool,
+    pub openable: bool,
+}
+
+/// The stdlib's geometry of [`KINDS`].
+pub struct Catalog {
+    kinds: BTreeMap<String, KindGeo>,
+}
+
+impl Catalog {
+    /// Compile a scene with one object of every kind and read their
+    /// geometry back: the stdlib stays the only place sizes are written.
+    pub fn from_stdlib() -> Result<Catalog, String> {
+        let mut src = String::from("use std::tabletop\nscene catalog {\n");
+        for (i, k) in KINDS.iter().enumerate() {
+            src.push_str(&format!("  o{i}: {k} {{ at: ({}, 0, 0.1) }}\n", i as f64));
+        }
+        src.push_str("}\n");
+        let mut session = Session::new();
+        let file = session.add_file("<suite catalog>", src);
+        let out = session.compile_with(
+            file,
+            InputFormat::Grasp,
+            CompileOptions {
+                verify: false,
+                ..CompileOptions::default()
+            },
+        );
+        if out.has_errors() {
+            return Err("the stdlib does not declare the suite's kinds".into());
+        }
+        let kinds = out
+            .program
+            .objects
+            .iter()
+            .map(|o| {
+                let flag = |f: &str| o.flags.contains(f);
+                (
+                    o.kind.clone(),
+                    KindGeo {
+                        size: o.size,
+                        interior: o.interior,
+                        graspable: flag("graspable"),
+                        stackable: flag("stackable"),
+                        container: flag("container"),
+                        openable: flag("openable"),
+                    },
+                )
+            })
+            .collect();
+        Ok(Catalog { kinds })
+    }
+
+    pub fn get(&self, kind: &str) -> Option<&KindGeo> {
+        self.kinds.get(kind)
+    }
+}
+
+/// A planar or vertical relation of a `place`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rel {
+    Left,
+    Right,
+    Front,
+    Behind,
+    Top,
+    Into,
+}
+
+impl Rel {
+    pub const PLANAR: [Rel; 4] = [Rel::Left, Rel::Right, Rel::Front, Rel::Behind];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Rel::Left => "left",
+            Rel::Right => "right",
+            Rel::Front => "front",
+            Rel::Behind => "behind",
+            Rel::Top => "top",
+            Rel::Into => "into",
+        }
+    }
+
+    /// The opposite direction of a planar relation.
+    pub fn opposite(self) -> Rel {
+        match self {
+            Rel::Left => Rel::Right,
+            Rel::Right => Rel::Left,
+            Rel::Front => Rel::Behind,
+            Rel::Behind => Rel::Front,
+            other => other,
+        }
+    }
+}
+
+/// One object of a task.
+#[derive(Clone, Debug)]
+pub struct Obj {
+    pub name: String,
+    pub geo: KindGeo,
+    /// Centre of the bounding box.
+    pub pos: [f64; 3],
+}
+
+impl Obj {
+    /// The name as a Python identifier, for code variables.
+    pub fn var(&self) -> String {
+        self.name.replace(' ', "_")
+    }
+}
+
+/// One plan action over object indices.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    Pick(usize),
+    /// Place the held object `obj` relative to `reference`.
+    Place {
+        obj: usize,
+        rel: Rel,
+        reference: usize,
+    },
+    Open(usize),
+    Close(usize),
+}
+
+/// A plan step with the code LongVIL's prompts ask for.
+#[derive(Clone, Debug)]
+pub struct Step {
+    pub action: Action,
+    pub code: Vec<String>,
+}
+
+/// A generated task.
+#[derive(Clone, Debug)]
+pub struct Task {
+    pub id: String,
+    pub level: u8,
+    pub category: Category,
+    pub objects: Vec<Obj>,
+    pub steps: Vec<Step>,
+}
+
+/// The label a mutant carries in its file (LongVIL's importer ignores
+/// fields it does not know).
+#[derive(Clone, Debug, Serialize)]
+pub struct MutationLabel {
+    /// `temporal.swap`, `spatial.reference`, `plan_code.object`, ...
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The plan step (1-based) the mutation touches.
+    pub step: usize,
+    pub description: String,
+}
+
+#[derive(Serialize)]
+struct Xyz {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+/// The task-JSON schema of LongVILBench, field for field, plus `mutation`.
+#[derive(Serialize)]
+struct TaskJson<'a> {
+    id: &'a str,
+    object_list: Vec<&'a str>,
+    level: String,
+    action_sequences: Vec<String>,
+    class: &'static str,
+    positions: BTreeMap<&'a str, Xyz>,
+    pre_action_sequences: Option<()>,
+    code: Vec<&'a str>,
+    task_horizon: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mutation: Option<&'a MutationLabel>,
+}
+
+fn round4(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+impl Task {
+    /// The plan action in LongVIL's form: `pick('red cube')`,
+    /// `place('blue box','into')` (the placed object is implicit).
+    pub fn action_text(&self, a: &Action) -> String {
+        let name = |i: usize| self.objects.get(i).map_or("?", |o| o.name.as_str());
+        match a {
+            Action::Pick(o) => format!("pick('{}')", name(*o)),
+            Action::Place { rel, reference, .. } => {
+                format!("place('{}','{}')", name(*reference), rel.as_str())
+            }
+            Action::Open(o) => format!("open('{}')", name(*o)),
+            Action::Close(o) => format!("close('{}')", name(*o)),
+        }
+    }
+
+    /// The code of an action, as LongVIL's prompts write it.
+    pub fn code_for(&self, a: &Action) -> Vec<String> {
+        let obj = |i: usize| self.objects.get(i);
+        let grasp = |i: usize, call: &str| match obj(i) {
+            Some(o) => vec![
+                format!("{}_pos=getpos('{}')", o.var(), o.name),
+                format!("moveto({}_pos)", o.var()),
+                format!("{call}()"),
+            ],
+            None => Vec::new(),
+        };
+        match a {
+            Action::Pick(o) => grasp(*o, "pick"),
+            Action::Open(o) => grasp(*o, "open"),
+            Action::Close(o) => grasp(*o, "close"),
+            Action::Place { rel, reference, .. } => match obj(*reference) {
+                Some(r) => {
+                    let v = format!("{}_{}", r.var(), rel.as_str());
+                    vec![
+                        format!("{v}=getpos('{}','{}')", r.name, rel.as_str()),
+                        format!("moveto({v})"),
+                        "place()".to_string(),
+                    ]
+                }
+                None => Vec::new(),
+            },
+        }
+    }
+
+    /// The task file, with a mutation label when it is a mutant.
+    pub fn to_json(&self, label: Option<&MutationLabel>) -> String {
+        let task = TaskJson {
+            id: &self.id,
+            object_list: self.objects.iter().map(|o| o.name.as_str()).collect(),
+            level: self.level.to_string(),
+            action_sequences: self
+                .steps
+                .iter()
+                .map(|s| self.action_text(&s.action))
+                .collect(),
+            class: self.category.class(),
+            positions: self
+                .objects
+                .iter()
+                .map(|o| {
+                    (
+                        o.name.as_str(),
+                        Xyz {
+                            x: round4(o.pos[0]),
+                            y: round4(o.pos[1]),
+                            z: round4(o.pos[2]),
+                        },
+                    )
+                })
+                .collect(),
+            pre_action_sequences: None,
+            code: self
+                .steps
+                .iter()
+                .flat_map(|s| s.code.iter().map(String::as_str))
+                .collect(),
+            task_horizon: self.steps.len(),
+            mutation: label,
+        };
+        serde_json::to_string_pretty(&task).unwrap_or_default() + "\n"
+    }
+}
+
+/// The state of one object while a plan is drawn.
+#[derive(Clone)]
+struct St {
+    geo: KindGeo,
+    pos: [f64; 3],
+    /// The object it stands on (None: the table).
+    on: Option<usize>,
+    /// The container it lies in.
+    inside: Option<usize>,
+    closed: bool,
+    held: bool,
+}
+
+/// The world while a plan is drawn: one [`St`] per object of the task, in
+/// order.
+#[derive(Clone)]
+struct World {
+    st: Vec<St>,
+}
+
+fn overlaps(a: [f64; 2], asz: [f64; 3], b: [f64; 2], bsz: [f64; 3], gap: f64) -> bool {
+    (a[0] - b[0]).abs() < (asz[0] + bsz[0]) / 2.0 + gap
+        && (a[1] - b[1]).abs() < (asz[1] + bsz[1]) / 2.0 + gap
+}
+
+impl World {
+    fn new(objs: &[Obj]) -> World {
+        World {
+            st: objs
+                .iter()
+                .map(|o| St {
+                    geo: o.geo.clone(),
+                    pos: o.pos,
+                    on: None,
+                    inside: None,
+                    // Openable objects start shut.
+                    closed: o.geo.openable,
+                    held: false,
+                })
+                .collect(),
+        }
+    }
+
+    /// Nothing stands on `o`.
+    fn clear(&self, o: usize) -> bool {
+        self.st.iter().all(|s| s.on != Some(o))
+    }
+
+    /// How many objects high the stack whose top is `o` is.
+    fn height(&self, o: usize) -> usize {
+        let mut height = 1;
+        let mut below = self.st.get(o).and_then(|s| s.on);
+        while let Some(b) = below {
+            height += 1;
+            below = self.st.get(b).and_then(|s| s.on);
+        }
+        height
+    }
+
+    /// A footprint of `size` at `at` lies in the region and clear of every
+    /// object but the held one.
+    fn free_spot(&self, at: [f64; 2], size: [f64; 3]) -> bool {
+        let ([x0, y0], [x1, y1]) = REGION;
+        let inside_region = at[0] - size[0] / 2.0 >= x0 - REGION_SLACK
+            && at[0] + size[0] / 2.0 <= x1 + REGION_SLACK
+            && at[1] - size[1] / 2.0 >= y0 - REGION_SLACK
+            && at[1] + size[1] / 2.0 <= y1 + REGION_SLACK;
+        inside_region
+            && self
+                .st
+                .iter()
+                .all(|s| s.held || !overlaps(at, size, [s.pos[0], s.pos[1]], s.geo.size, GAP))
+    }
+}
+
+/// The suite's levels: LongVIL's bands of 1–4, 5–8 and 9–18 actions.
+pub fn level_band(level: u8) -> (usize, usize) {
+    match level {
+        1 => (1, 4),
+        2 => (5, 8),
+        _ => (9, 18),
+    }
+}
+
+/// Draw the objects of a task and their start positions.
+fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Option<Vec<Obj>> {
+    let mut kinds: Vec<(String, String)> = Vec::new(); // (color, kind)
+    let pool_size = match level {
+        1 => rng.between(2, 4),
+        2 => rng.between(3, 5),
+        _ => rng.between(4, 6),
+    };
+    let (kind_pool, colors) = match category {
+        Category::Blocks => (BLOCK_KINDS, BLOCK_COLORS),
+        Category::Cleanup => (BLOCK_KINDS, BLOCK_COLORS),
+        Category::Vegetables => (PRODUCE_KINDS, PRODUCE_COLORS),
+    };
+    // Containers first: they are the largest and placed before the rest.
+    match category {
+        Category::Blocks => {}
+        Category::Cleanup => {
+            if rng.chance(0.5) {
+                kinds.push(("white".into(), "drawer".into()));
+            }
+            kinds.push(("brown".into(), "box".into()));
+        }
+        Category::Vegetables => kinds.push(("brown".into(), "box".into())),
+    }
+    let target = kinds.len() + pool_size;
+    let mut guard = 0;
+    while kinds.len() < target && guard < 100 {
+        guard += 1;
+        let kind = rng.pick(kind_pool)?.to_string();
+        let color = rng.pick(colors)?.to_string();
+        if kinds.iter().any(|(c, k)| *c == color && *k == kind) {
+            continue;
+        }
+        kinds.push((color, kind));
+    }
+    let ([x0, y0], [x1, y1]) = REGION;
+    let mut objs: Vec<Obj> = Vec::new();
+    for (color, kind) in kinds {
+        let geo = cat.get(&kind)?.clone();
+        let mut placed = None;
+        for _ in 0..200 {
+            let x = rng.range(x0 + geo.size[0] / 2.0, x1 - geo.size[0] / 2.0);
+            let y = rng.range(y0 + geo.size[1] / 2.0, y1 - geo.size[1] / 2.0);
+            // Start positions keep room for the 0.1 m placement grid
+            // between objects.
+            if objs
+                .iter()
+                .all(|o| !overlaps([x, y], geo.size, [o.pos[0], o.pos[1]], o.geo.size, 0.04))
+            {
+                placed = Some([x, y, geo.size[2] / 2.0]);
+                break;
+            }
+        }
+        objs.push(Obj {
+            name: format!("{color} {kind}"),
+            geo,
+            pos: placed?,
+        });
+    }
+    Some(objs)
+}
+
+/// The planar target of `rel` next to a reference of size `rsize` at
+/// `rpos`, as the stdlib's relations define it: 0.1 m, or half the
+/// reference's extent plus 0.07 m.
+fn planar_target(rsize: [f64; 3], rpos: [f64; 3], rel: Rel) -> [f64; 2] {
+    let dx = (rsize[0] / 2.0 + 0.07).max(0.1);
+    let dy = (rsize[1] / 2.0 + 0.07).max(0.1);
+    match rel {
+        Rel::Left => [rpos[0], rpos[1] + dy],
+        Rel::Right => [rpos[0], rpos[1] - dy],
+        Rel::Front => [rpos[0] - dx, rpos[1]],
+        _ => [rpos[0] + dx, rpos[1]],
+    }
+}
+
+/// Every placement of the held object (of size `hs`) that is feasible now,
+/// with the position it lands at.
+fn placements(w: &World, hs: [f64; 3]) -> Vec<(Rel, usize, [f64; 3])> {
+    let mut out = Vec::new();
+    for (r, ref_st) in w.st.iter().enumerate() {
+        if ref_st.held {
+            continue;
+        }
+        let (rpos, rsize) = (ref_st.pos, ref_st.geo.size);
+        // Next to an object standing on the table.
+        if ref_st.on.is_none() && ref_st.inside.is_none() {
+            for rel in Rel::PLANAR {
+                let t = planar_target(rsize, rpos, rel);
+                let d = [(t[0] - rpos[0]).abs(), (t[1] - rpos[1]).abs()];
+                let holds = match rel {
+                    Rel::Left | Rel::Right => d[1] >= (hs[1] + rsize[1]) / 2.0 + 0.01,
+                    _ => d[0] >= (hs[0] + rsize[0]) / 2.0 + 0.01,
+                };
+                if holds && w.free_spot(t, hs) {
+                    out.push((rel, r, [t[0], t[1], hs[2] / 2.0]));
+                }
+            }
+        }
+        // On top of a clear, stackable object (towers of at most three).
+        if ref_st.geo.stackable
+            && !ref_st.geo.container
+            && ref_st.inside.is_none()
+            && w.clear(r)
+            && w.height(r) < 3
+        {
+            let z = rpos[2] + rsize[2] / 2.0 + hs[2] / 2.0;
+            out.push((Rel::Top, r, [rpos[0], rpos[1], z]));
+        }
+        // Into an open container it fits, while the pile stays below the rim.
+        if let (true, false, Some(int)) = (ref_st.geo.container, ref_st.closed, ref_st.geo.interior)
+        {
+            let floor = rpos[2] - rsize[2] / 2.0 + (rsize[2] - int[2]);
+            let pile =
+                w.st.iter()
+                    .filter(|s| s.inside == Some(r))
+                    .map(|s| s.pos[2] + s.geo.size[2] / 2.0)
+                    .fold(floor, f64::max);
+            let rim = rpos[2] + rsize[2] / 2.0;
+            if hs[0] <= int[0] && hs[1] <= int[1] && pile + 0.01 < rim {
+                out.push((Rel::Into, r, [rpos[0], rpos[1], pile + hs[2] / 2.0]));
+            }
+        }
+    }
+    out
+}
+
+/// Draw the plan of a task: `n` actions (a pick and its place are two).
+fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Option<Vec<Action>> {
+    let mut w = World::new(objs);
+    let mut plan = Vec::new();
+    let mut budget = n;
+    // A task with a drawer opens it first and, when the budget is odd after
+    // that, shuts it at the end.
+    let drawer = objs.iter().position(|o| o.geo.openable).filter(|_| n >= 3);
+    let mut shut_at_end = false;
+    if let Some(d) = drawer {
+        plan.push(Action::Open(d));
+        w.st.get_mut(d)?.closed = false;
+        budget -= 1;
+        shut_at_end = budget % 2 == 1;
+    }
+    let pairs = (budget - usize::from(shut_at_end)) / 2;
+    let mut last_moved = None;
+    let favour_into = match category {
+        Category::Blocks => 0.0,
+        Category::Cleanup => 0.6,
+        Category::Vegetables => 0.75,
+    };
+    for _ in 0..pairs {
+        let mut order: Vec<usize> = (0..w.st.len())
+            .filter(|&i| {
+                w.st.get(i)
+                    .is_some_and(|s| s.geo.graspable && s.inside.is_none())
+                    && w.clear(i)
+                    && Some(i) != last_moved
+            })
+            .collect();
+        rng.shuffle(&mut order);
+        let mut done = false;
+        for h in order {
+            let hs = w.st.get(h)?.geo.size;
+            w.st.get_mut(h)?.held = true;
+            let mut options = placements(&w, hs);
+            if options.is_empty() {
+                w.st.get_mut(h)?.held = false;
+                continue;
+            }
+            // Containers are what cleanup and sorting are about.
+            let into: Vec<_> = options
+                .iter()
+                .filter(|o| o.0 == Rel::Into)
+                .cloned()
+                .collect();
+            if !into.is_empty() && rng.chance(favour_into) {
+                options = into;
+            }
+            let (rel, r, at) = *options.get(rng.below(options.len()))?;
+            plan.push(Action::Pick(h));
+            plan.push(Action::Place {
+                obj: h,
+                rel,
+                reference: r,
+            });
+            let s = w.st.get_mut(h)?;
+            s.pos = at;
+            s.on = (rel == Rel::Top).then_some(r);
+            s.inside = (rel == Rel::Into).then_some(r);
+            s.held = false;
+            last_moved = Some(h);
+            done = true;
+            break;
+        }
+        if !done {
+            return None;
+        }
+    }
+    if shut_at_end {
+        plan.push(Action::Close(drawer?));
+    }
+    Some(plan)
+}
+
+/// Whether a task checks with no diagnostic at all.
+pub fn verifies(text: &str) -> bool {
+    let mut session = Session::new();
+    let file = session.add_file("<generated>", text.to_string());
+    let out = session.compile_with(file, InputFormat::LongVil, CompileOptions::default());
+    out.diagnostics.is_empty()
+}
+
+/// Draw one task; `None` when the stream could not give one in its tries.
+fn draw_task(
+    rng: &mut Rng,
+    cat: &Catalog,
+    category: Category,
+    level: u8,
+    index: usize,
+) -> Option<Task> {
+    let (lo, hi) = level_band(level);
+    for _ in 0..50 {
+        let Some(objs) = draw_scene(rng, cat, category, level) else {
+            continue;
+        };
+        // Without a drawer to shut, a plan is pick–place pairs.
+        let n = if objs.iter().any(|o| o.geo.openable) {
+            rng.between(lo.max(2), hi)
+        } else {
+            2 * rng.between(lo.div_ceil(2), hi / 2)
+        };
+        let Some(plan) = draw_plan(rng, &objs, category, n) else {
+            continue;
+        };
+        let mut task = Task {
+            id: format!("level{level}_{}_{}_{index}", plan.len(), category.class()),
+            level,
+            category,
+            objects: objs,
+            steps: Vec::new(),
+        };
+        task.steps = plan
+            .into_iter()
+            .map(|a| Step {
+                code: task.code_for(&a),
+                action: a,
+            })
+            .collect();
+        if verifies(&task.to_json(None)) {
+            return Some(task);
+        }
+    }
+    None
+}
+
+/// The suite of a seed: `per_level` tasks for each of the three levels,
+/// the three categories in turn.
+pub fn generate(seed: u64, per_level: usize) -> Result<Vec<Task>, String> {
+    let cat = Catalog::from_stdlib()?;
+    let mut tasks = Vec::new();
+    for level in 1..=3u8 {
+        for i in 0..per_level {
+            // The categories in turn over the whole suite: 50 each of 150.
+            let n = usize::from(level - 1) * per_level + i;
+            let category = *Category::ALL.get(n % 3).unwrap_or(&Category::Blocks);
+            let mut rng = Rng::derive(seed, &format!("task/{level}/{i}"));
+            let task = draw_task(&mut rng, &cat, category, level, i).ok_or_else(|| {
+                format!("could not draw task {i} of level {level} for seed {seed}")
+            })?;
+            tasks.push(task);
+        }
+    }
+    Ok(tasks)
+}

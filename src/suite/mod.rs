@@ -1,0 +1,209 @@
+//! `grasp bench-suite`: a LongVILBench-shaped benchmark with injected VLM
+//! errors, and the detection table of the verifier on it.
+//!
+//! `generate --seed N OUT/` writes `OUT/suite.json` (the manifest) and, per
+//! task, `OUT/level<L>/<id>/task.json` with its mutants beside it in
+//! `OUT/level<L>/<id>/mutants/<error type>.json`. `run OUT/` checks every
+//! file and prints, per error type, how many mutants were caught and by
+//! which group of codes, how many correct tasks were flagged, and the time
+//! taken.
+
+mod gen;
+mod mutate;
+mod rng;
+mod run;
+
+use clap::Subcommand;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+pub use gen::{generate, Task};
+pub use mutate::{mutate, ErrorType};
+
+#[derive(Subcommand, Debug)]
+pub enum SuiteCommand {
+    /// Write a LongVILBench-shaped suite: 3 levels × N tasks (block
+    /// manipulation, tabletop cleanup, vegetable sorting in turn) in the
+    /// real task-JSON schema, each with its mutants beside it.
+    Generate {
+        /// The seed: the same seed writes the same suite.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Tasks per level (LongVILBench has 50).
+        #[arg(long, default_value_t = 50, value_name = "N")]
+        per_level: usize,
+        /// The directory to write; it must be empty or not exist.
+        out: PathBuf,
+    },
+    /// Check every task and mutant of a suite and print the detection table.
+    Run {
+        /// A directory written by `bench-suite generate`.
+        dir: PathBuf,
+        /// `human`: the table on stdout; `json`: one JSON object.
+        #[arg(long, value_enum, default_value_t = run::Format::Human)]
+        format: run::Format,
+        /// List every mutant that was not caught, with its description.
+        #[arg(long)]
+        explain: bool,
+        /// No progress bar on stderr (it is shown only on a terminal).
+        #[arg(long)]
+        no_progress: bool,
+        /// Threads checking tasks at once (default: the machine's cores).
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+    },
+}
+
+pub fn run(cmd: SuiteCommand) -> ExitCode {
+    match cmd {
+        SuiteCommand::Generate {
+            seed,
+            per_level,
+            out,
+        } => match write_suite(seed, per_level, &out) {
+            Ok(summary) => {
+                outln!("{summary}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                errln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        SuiteCommand::Run {
+            dir,
+            format,
+            explain,
+            no_progress,
+            jobs,
+        } => {
+            let jobs = jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+            });
+            run::run(&dir, format, explain, !no_progress, jobs)
+        }
+    }
+}
+
+/// The manifest entry of one file.
+#[derive(serde::Serialize, serde::Deserialize, Debug, Clone)]
+pub struct FileEntry {
+    pub file: String,
+    /// The error type of a mutant; absent for the correct task.
+    #[serde(rename = "type", skip_serializing_if = "Option::is_none", default)]
+    pub kind: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub step: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub description: Option<String>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize, Debug)]
+pub struct TaskEntry {
+    pub id: String,
+    pub level: u8,
+    pub class: String,
+    pub actions: usize,
+    pub task: FileEntry,
+    pub mutants: Vec<FileEntry>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize, Debug)]
+pub struct Manifest {
+    pub format: String,
+    pub seed: u64,
+    pub tasks: Vec<TaskEntry>,
+}
+
+pub const MANIFEST_FORMAT: &str = "grasp bench-suite 1";
+
+/// A correct task and its labelled mutants.
+pub type Suite = Vec<(Task, Vec<(Task, gen::MutationLabel)>)>;
+
+/// Generate the suite of `seed` in memory: the tasks with their mutants.
+pub fn build(seed: u64, per_level: usize) -> Result<Suite, String> {
+    let tasks = generate(seed, per_level)?;
+    Ok(tasks
+        .into_iter()
+        .map(|t| {
+            let mutants = ErrorType::ALL
+                .into_iter()
+                .filter_map(|e| {
+                    let mut r = rng::Rng::derive(seed, &format!("mutant/{}/{}", t.id, e.id()));
+                    mutate(&t, e, &mut r)
+                })
+                .collect();
+            (t, mutants)
+        })
+        .collect())
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| format!("cannot create `{}`: {e}", parent.display()))?;
+    }
+    std::fs::write(path, text).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+}
+
+fn write_suite(seed: u64, per_level: usize, out: &Path) -> Result<String, String> {
+    if per_level == 0 {
+        return Err("`--per-level` must be at least 1".into());
+    }
+    if out.exists() {
+        let mut entries =
+            std::fs::read_dir(out).map_err(|e| format!("cannot read `{}`: {e}", out.display()))?;
+        if entries.next().is_some() {
+            return Err(format!(
+                "`{}` is not empty; give a new directory (a suite is never written over another)",
+                out.display()
+            ));
+        }
+    }
+    let suite = build(seed, per_level)?;
+    let mut manifest = Manifest {
+        format: MANIFEST_FORMAT.into(),
+        seed,
+        tasks: Vec::new(),
+    };
+    let mut files = 0;
+    for (task, mutants) in &suite {
+        let dir = format!("level{}/{}", task.level, task.id);
+        let task_file = format!("{dir}/task.json");
+        write(&out.join(&task_file), &task.to_json(None))?;
+        files += 1;
+        let mut entries = Vec::new();
+        for (m, label) in mutants {
+            let file = format!("{dir}/mutants/{}.json", label.kind);
+            write(&out.join(&file), &m.to_json(Some(label)))?;
+            files += 1;
+            entries.push(FileEntry {
+                file,
+                kind: Some(label.kind.clone()),
+                step: Some(label.step),
+                description: Some(label.description.clone()),
+            });
+        }
+        manifest.tasks.push(TaskEntry {
+            id: task.id.clone(),
+            level: task.level,
+            class: task.category.class().into(),
+            actions: task.steps.len(),
+            task: FileEntry {
+                file: task_file,
+                kind: None,
+                step: None,
+                description: None,
+            },
+            mutants: entries,
+        });
+    }
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n";
+    write(&out.join("suite.json"), &text)?;
+    Ok(format!(
+        "wrote {} tasks and {} mutants ({files} files) to {} (seed {seed})",
+        suite.len(),
+        files - suite.len(),
+        out.display()
+    ))
+}

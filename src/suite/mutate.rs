@@ -1,0 +1,414 @@
+//! The mutation engine: VLM-like wrong versions of a correct task, each
+//! labelled with the error type of LongVIL's Table VIII it imitates.
+//!
+//! - temporal: the plan and its code in a wrong order — two neighbouring
+//!   steps swapped, a step dropped, a step done twice;
+//! - spatial: the plan and its code agree, but on a wrong relation or a
+//!   wrong reference object (what a model that misread the video writes);
+//! - plan–code: the plan is right and the code is not — it grasps another
+//!   object, places in another direction, or leaves out a primitive;
+//! - precondition: the plan asks for something the world does not allow
+//!   (stacking on an object that carries nothing, placing into something
+//!   that is not a container, placing into a drawer after shutting it).
+//!
+//! Spatial and some temporal mutants are plans a demonstration would tell
+//! apart but that are possible in the scene: a verifier without the
+//! demonstration cannot flag them, and the detection table says so.
+
+use super::gen::{Action, MutationLabel, Rel, Step, Task};
+use super::rng::Rng;
+
+/// An error type of LongVIL's Table VIII (plus precondition errors).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ErrorType {
+    TemporalSwap,
+    TemporalDrop,
+    TemporalDuplicate,
+    SpatialRelation,
+    SpatialReference,
+    PlanCodeObject,
+    PlanCodeDirection,
+    PlanCodeMissing,
+    Precondition,
+}
+
+impl ErrorType {
+    pub const ALL: [ErrorType; 9] = [
+        ErrorType::TemporalSwap,
+        ErrorType::TemporalDrop,
+        ErrorType::TemporalDuplicate,
+        ErrorType::SpatialRelation,
+        ErrorType::SpatialReference,
+        ErrorType::PlanCodeObject,
+        ErrorType::PlanCodeDirection,
+        ErrorType::PlanCodeMissing,
+        ErrorType::Precondition,
+    ];
+
+    /// The label written into a mutant (`temporal.swap`, ...).
+    pub fn id(self) -> &'static str {
+        match self {
+            ErrorType::TemporalSwap => "temporal.swap",
+            ErrorType::TemporalDrop => "temporal.drop",
+            ErrorType::TemporalDuplicate => "temporal.duplicate",
+            ErrorType::SpatialRelation => "spatial.relation",
+            ErrorType::SpatialReference => "spatial.reference",
+            ErrorType::PlanCodeObject => "plan_code.object",
+            ErrorType::PlanCodeDirection => "plan_code.direction",
+            ErrorType::PlanCodeMissing => "plan_code.missing_primitive",
+            ErrorType::Precondition => "precondition",
+        }
+    }
+}
+
+fn name(task: &Task, i: usize) -> String {
+    task.objects
+        .get(i)
+        .map_or_else(|| "?".to_string(), |o| format!("`{}`", o.name))
+}
+
+fn place_steps(task: &Task, filter: impl Fn(Rel) -> bool) -> Vec<usize> {
+    task.steps
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| matches!(s.action, Action::Place { rel, .. } if filter(rel)))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// The indices of the objects for which `keep(index, object)` holds.
+fn objects_where(task: &Task, keep: impl Fn(usize, &super::gen::Obj) -> bool) -> Vec<usize> {
+    task.objects
+        .iter()
+        .enumerate()
+        .filter(|(i, o)| keep(*i, o))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn set_action(task: &mut Task, i: usize, action: Action) {
+    let code = task.code_for(&action);
+    if let Some(s) = task.steps.get_mut(i) {
+        *s = Step { action, code };
+    }
+}
+
+/// A mutant of `task` of error type `t`, or `None` when the task has no
+/// step the mutation applies to.
+pub fn mutate(task: &Task, t: ErrorType, rng: &mut Rng) -> Option<(Task, MutationLabel)> {
+    let mut m = task.clone();
+    let n = m.steps.len();
+    let label = |step: usize, description: String| MutationLabel {
+        kind: t.id().to_string(),
+        step: step + 1,
+        description,
+    };
+    match t {
+        ErrorType::TemporalSwap => {
+            if n < 2 {
+                return None;
+            }
+            let i = rng.below(n - 1);
+            m.steps.swap(i, i + 1);
+            Some((
+                m,
+                label(i, format!("steps {} and {} swapped", i + 1, i + 2)),
+            ))
+        }
+        ErrorType::TemporalDrop => {
+            if n < 2 {
+                return None;
+            }
+            let i = rng.below(n);
+            let s = m.steps.remove(i);
+            let what = task.action_text(&s.action);
+            Some((m, label(i, format!("step {} `{what}` left out", i + 1))))
+        }
+        ErrorType::TemporalDuplicate => {
+            let i = rng.below(n);
+            let s = m.steps.get(i)?.clone();
+            let what = task.action_text(&s.action);
+            m.steps.insert(i + 1, s);
+            Some((m, label(i, format!("step {} `{what}` done twice", i + 1))))
+        }
+        ErrorType::SpatialRelation => {
+            let steps = place_steps(&m, |r| Rel::PLANAR.contains(&r));
+            let i = *rng.pick(&steps)?;
+            let Action::Place {
+                obj,
+                rel,
+                reference,
+            } = m.steps.get(i)?.action.clone()
+            else {
+                return None;
+            };
+            let others: Vec<Rel> = Rel::PLANAR.into_iter().filter(|r| *r != rel).collect();
+            let new = *rng.pick(&others)?;
+            set_action(
+                &mut m,
+                i,
+                Action::Place {
+                    obj,
+                    rel: new,
+                    reference,
+                },
+            );
+            Some((
+                m,
+                label(
+                    i,
+                    format!(
+                        "plan and code place {} {} instead of {}",
+                        name(task, obj),
+                        new.as_str(),
+                        rel.as_str()
+                    ),
+                ),
+            ))
+        }
+        ErrorType::SpatialReference => {
+            let steps = place_steps(&m, |_| true);
+            let i = *rng.pick(&steps)?;
+            let Action::Place {
+                obj,
+                rel,
+                reference,
+            } = m.steps.get(i)?.action.clone()
+            else {
+                return None;
+            };
+            let others = objects_where(&m, |o, x| {
+                o != obj
+                    && o != reference
+                    && match rel {
+                        Rel::Into => x.geo.container,
+                        Rel::Top => x.geo.stackable && !x.geo.container,
+                        _ => true,
+                    }
+            });
+            let new = *rng.pick(&others)?;
+            set_action(
+                &mut m,
+                i,
+                Action::Place {
+                    obj,
+                    rel,
+                    reference: new,
+                },
+            );
+            Some((
+                m,
+                label(
+                    i,
+                    format!(
+                        "plan and code place {} relative to {} instead of {}",
+                        name(task, obj),
+                        name(task, new),
+                        name(task, reference)
+                    ),
+                ),
+            ))
+        }
+        ErrorType::PlanCodeObject => {
+            let picks: Vec<usize> = m
+                .steps
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| matches!(s.action, Action::Pick(_)))
+                .map(|(i, _)| i)
+                .collect();
+            let i = *rng.pick(&picks)?;
+            let Action::Pick(o) = m.steps.get(i)?.action.clone() else {
+                return None;
+            };
+            let others = objects_where(&m, |x, xo| x != o && xo.geo.graspable);
+            let other = *rng.pick(&others)?;
+            let code = m.code_for(&Action::Pick(other));
+            m.steps.get_mut(i)?.code = code;
+            Some((
+                m,
+                label(
+                    i,
+                    format!(
+                        "the code of step {} grasps {} where the plan picks {}",
+                        i + 1,
+                        name(task, other),
+                        name(task, o)
+                    ),
+                ),
+            ))
+        }
+        ErrorType::PlanCodeDirection => {
+            let steps = place_steps(&m, |_| true);
+            let i = *rng.pick(&steps)?;
+            let Action::Place {
+                obj,
+                rel,
+                reference,
+            } = m.steps.get(i)?.action.clone()
+            else {
+                return None;
+            };
+            // The confusions a model makes: the mirror image of a planar
+            // direction; beside the reference for on or in it. ("on" for
+            // "in" is no error: `place()` drops at the end-effector's (x, y),
+            // so both land inside the container.)
+            let wrong = match rel {
+                Rel::Into | Rel::Top => *rng.pick(&Rel::PLANAR)?,
+                planar => planar.opposite(),
+            };
+            let code = m.code_for(&Action::Place {
+                obj,
+                rel: wrong,
+                reference,
+            });
+            m.steps.get_mut(i)?.code = code;
+            Some((
+                m,
+                label(
+                    i,
+                    format!(
+                        "the code of step {} places {} where the plan says {}",
+                        i + 1,
+                        wrong.as_str(),
+                        rel.as_str()
+                    ),
+                ),
+            ))
+        }
+        ErrorType::PlanCodeMissing => {
+            let i = rng.below(n);
+            let step = m.steps.get_mut(i)?;
+            // Leave out the motion or the gripper command (the `getpos`
+            // line alone would leave an unused variable, a different error).
+            let line = if rng.chance(0.5) { 1 } else { 2 };
+            if line >= step.code.len() {
+                return None;
+            }
+            let removed = step.code.remove(line);
+            Some((
+                m,
+                label(
+                    i,
+                    format!("`{removed}` missing from the code of step {}", i + 1),
+                ),
+            ))
+        }
+        ErrorType::Precondition => precondition(task, m, rng),
+    }
+}
+
+/// A precondition error: the first that applies of a shuffled list of
+/// three kinds.
+fn precondition(task: &Task, mut m: Task, rng: &mut Rng) -> Option<(Task, MutationLabel)> {
+    let mk = |step: usize, description: String| MutationLabel {
+        kind: ErrorType::Precondition.id().to_string(),
+        step: step + 1,
+        description,
+    };
+    let mut kinds = [0u8, 1, 2];
+    rng.shuffle(&mut kinds);
+    for k in kinds {
+        match k {
+            // Shut the drawer before the last placement into it.
+            0 => {
+                let Some(close) = m
+                    .steps
+                    .iter()
+                    .position(|s| matches!(s.action, Action::Close(_)))
+                else {
+                    continue;
+                };
+                let Some(Action::Close(d)) = m.steps.get(close).map(|s| s.action.clone()) else {
+                    continue;
+                };
+                let Some(last_into) = m.steps.iter().rposition(
+                    |s| matches!(s.action, Action::Place { rel: Rel::Into, reference, .. } if reference == d),
+                ) else {
+                    continue;
+                };
+                let s = m.steps.remove(close);
+                m.steps.insert(last_into, s);
+                return Some((
+                    m,
+                    mk(
+                        last_into,
+                        format!(
+                            "{} shut before step {} places into it",
+                            name(task, d),
+                            last_into + 2
+                        ),
+                    ),
+                ));
+            }
+            // Stack on an object that carries nothing.
+            1 => {
+                let steps = place_steps(&m, |_| true);
+                let Some(&i) = rng.pick(&steps) else { continue };
+                let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone())
+                else {
+                    continue;
+                };
+                let fragile =
+                    objects_where(&m, |o, x| o != obj && !x.geo.stackable && !x.geo.container);
+                let Some(&r) = rng.pick(&fragile) else {
+                    continue;
+                };
+                set_action(
+                    &mut m,
+                    i,
+                    Action::Place {
+                        obj,
+                        rel: Rel::Top,
+                        reference: r,
+                    },
+                );
+                return Some((
+                    m,
+                    mk(
+                        i,
+                        format!(
+                            "step {} stacks {} on {}, which carries nothing",
+                            i + 1,
+                            name(task, obj),
+                            name(task, r)
+                        ),
+                    ),
+                ));
+            }
+            // Place into an object that is not a container.
+            _ => {
+                let steps = place_steps(&m, |_| true);
+                let Some(&i) = rng.pick(&steps) else { continue };
+                let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone())
+                else {
+                    continue;
+                };
+                let solid = objects_where(&m, |o, x| o != obj && !x.geo.container);
+                let Some(&r) = rng.pick(&solid) else { continue };
+                set_action(
+                    &mut m,
+                    i,
+                    Action::Place {
+                        obj,
+                        rel: Rel::Into,
+                        reference: r,
+                    },
+                );
+                return Some((
+                    m,
+                    mk(
+                        i,
+                        format!(
+                            "step {} places {} into {}, which is not a container",
+                            i + 1,
+                            name(task, obj),
+                            name(task, r)
+                        ),
+                    ),
+                ));
+            }
+        }
+    }
+    None
+}

@@ -1,0 +1,406 @@
+//! `grasp bench-suite run`: check every file of a suite and tabulate what
+//! the verifier caught.
+
+use super::{FileEntry, Manifest, MANIFEST_FORMAT};
+use grasp_compiler::diagnostic::Severity;
+use grasp_compiler::driver::CompileOptions;
+use grasp_compiler::{InputFormat, Output, Session};
+use grasp_runtime::metrics::programs::score;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum, PartialEq, Eq)]
+pub enum Format {
+    Human,
+    Json,
+}
+
+/// The code groups of the table, in column order.
+const GROUPS: [(&str, &str); 6] = [
+    ("E01-E02", "syntax, names, types"),
+    ("E03", "preconditions"),
+    ("E04", "spatial consistency"),
+    ("E05", "plan-code consistency"),
+    ("E06", "demonstrations"),
+    ("U", "not verified"),
+];
+
+fn group_of(code: &str) -> &'static str {
+    match code.get(..3) {
+        Some("E01" | "E02") => "E01-E02",
+        Some("E03") => "E03",
+        Some("E04") => "E04",
+        Some("E05") => "E05",
+        Some("E06") => "E06",
+        _ => "U",
+    }
+}
+
+#[derive(Default, Debug, serde::Serialize)]
+struct Row {
+    n: usize,
+    /// At least one error.
+    caught: usize,
+    /// Warnings but no error.
+    warned: usize,
+    /// Mutants with an error in the group, per group.
+    groups: BTreeMap<&'static str, usize>,
+    /// The final state differs from the correct task's (FSA = 0): what the
+    /// reference-based metrics see.
+    fsa_differs: usize,
+    #[serde(skip)]
+    missed: Vec<String>,
+}
+
+struct Checked {
+    errors: Vec<String>,
+    warnings: usize,
+    output: Output,
+}
+
+fn check(session: &mut Session, dir: &Path, entry: &FileEntry) -> Result<Checked, String> {
+    let path = dir.join(&entry.file);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let file = session.add_file(entry.file.clone(), text);
+    let output = session.compile_with(file, InputFormat::LongVil, CompileOptions::default());
+    let errors = output
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == Severity::Error)
+        .map(|d| d.code.as_str().to_string())
+        .collect();
+    let warnings = output
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == Severity::Warning)
+        .count();
+    Ok(Checked {
+        errors,
+        warnings,
+        output,
+    })
+}
+
+struct MutantOutcome {
+    errors: Vec<String>,
+    warnings: usize,
+    /// FSA against the correct task is 1.
+    same_final_state: bool,
+}
+
+struct TaskOutcome {
+    errors: Vec<String>,
+    warnings: usize,
+    /// Wall time of checking the correct task.
+    seconds: f64,
+    mutants: Vec<MutantOutcome>,
+}
+
+/// Check a task and its mutants, and run FSA of every mutant against it.
+fn check_task(dir: &Path, task: &super::TaskEntry, bar: &Progress) -> Result<TaskOutcome, String> {
+    let mut session = Session::new();
+    let t0 = Instant::now();
+    let reference = check(&mut session, dir, &task.task)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    bar.tick();
+    let ref_lines = crate::eval_programs::code_lines(&reference.output);
+    let mut mutants = Vec::new();
+    for m in &task.mutants {
+        let c = check(&mut session, dir, m)?;
+        bar.tick();
+        let s = score(
+            &c.output.program,
+            &crate::eval_programs::code_lines(&c.output),
+            &reference.output.program,
+            &ref_lines,
+        );
+        mutants.push(MutantOutcome {
+            errors: c.errors,
+            warnings: c.warnings,
+            same_final_state: s.fsa == Some(true),
+        });
+    }
+    Ok(TaskOutcome {
+        errors: reference.errors,
+        warnings: reference.warnings,
+        seconds,
+        mutants,
+    })
+}
+
+struct Progress {
+    on: bool,
+    total: usize,
+    start: Instant,
+    done: AtomicUsize,
+}
+
+impl Progress {
+    fn tick(&self) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if !self.on || (done % 16 != 0 && done != self.total) {
+            return;
+        }
+        let width = 30;
+        let filled = (done * width).checked_div(self.total).unwrap_or(width);
+        let rate = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let mut err = std::io::stderr().lock();
+        use std::io::Write as _;
+        let _ = write!(
+            err,
+            "\r[{}{}] {done}/{} files  {rate:.0} files/s ",
+            "=".repeat(filled),
+            " ".repeat(width - filled),
+            self.total
+        );
+        let _ = err.flush();
+    }
+
+    fn finish(&self) {
+        if self.on {
+            errln!("\r{}\r", " ".repeat(70));
+        }
+    }
+}
+
+pub fn run(dir: &Path, format: Format, explain: bool, progress: bool, jobs: usize) -> ExitCode {
+    let path = dir.join("suite.json");
+    let manifest: Manifest = match std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read `{}`: {e} (is it a directory written by `grasp bench-suite generate`?)", path.display()))
+        .and_then(|t| {
+            serde_json::from_str(&t).map_err(|e| format!("`{}` is not a suite manifest: {e}", path.display()))
+        }) {
+        Ok(m) => m,
+        Err(e) => {
+            errln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if manifest.format != MANIFEST_FORMAT {
+        errln!(
+            "error: `{}` is a manifest of format `{}`; this grasp reads `{MANIFEST_FORMAT}`",
+            path.display(),
+            manifest.format
+        );
+        return ExitCode::from(2);
+    }
+    let total: usize = manifest.tasks.iter().map(|t| 1 + t.mutants.len()).sum();
+    let bar = Progress {
+        on: progress && std::io::stderr().is_terminal(),
+        total,
+        start: Instant::now(),
+        done: AtomicUsize::new(0),
+    };
+    let jobs = jobs.max(1).min(manifest.tasks.len().max(1));
+    let start = Instant::now();
+    // Tasks are independent (a session and a z3 context each): `jobs`
+    // threads take them in turn; the results are tabulated in suite order.
+    let next = AtomicUsize::new(0);
+    let mut outcomes: Vec<Option<Result<TaskOutcome, String>>> = Vec::new();
+    outcomes.resize_with(manifest.tasks.len(), || None);
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(task) = manifest.tasks.get(i) else {
+                            break;
+                        };
+                        mine.push((i, check_task(dir, task, &bar)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        for w in workers {
+            if let Ok(results) = w.join() {
+                for (i, r) in results {
+                    if let Some(slot) = outcomes.get_mut(i) {
+                        *slot = Some(r);
+                    }
+                }
+            }
+        }
+    });
+    let mut correct = Row::default();
+    let mut correct_time = 0.0;
+    let mut rows: BTreeMap<String, Row> = BTreeMap::new();
+    let mut flagged = Vec::new();
+    for (task, outcome) in manifest.tasks.iter().zip(outcomes) {
+        let outcome = match outcome {
+            Some(Ok(o)) => o,
+            Some(Err(e)) => {
+                bar.finish();
+                errln!("error: {e}");
+                return ExitCode::from(2);
+            }
+            None => {
+                bar.finish();
+                errln!("error: internal error: task `{}` was not checked", task.id);
+                return ExitCode::from(2);
+            }
+        };
+        correct_time += outcome.seconds;
+        correct.n += 1;
+        if !outcome.errors.is_empty() {
+            correct.caught += 1;
+            flagged.push(format!("{}: {}", task.task.file, outcome.errors.join(", ")));
+        } else if outcome.warnings > 0 {
+            correct.warned += 1;
+            flagged.push(format!("{}: warnings only", task.task.file));
+        }
+        for (m, c) in task.mutants.iter().zip(outcome.mutants) {
+            let row = rows.entry(m.kind.clone().unwrap_or_default()).or_default();
+            row.n += 1;
+            if c.errors.is_empty() {
+                if c.warnings > 0 {
+                    row.warned += 1;
+                }
+                let equivalent = if c.same_final_state {
+                    " (same final state as the task: an equivalent program)"
+                } else {
+                    ""
+                };
+                row.missed.push(format!(
+                    "{}: {}{equivalent}",
+                    m.file,
+                    m.description.as_deref().unwrap_or("")
+                ));
+            } else {
+                row.caught += 1;
+                let mut groups: Vec<&'static str> = c.errors.iter().map(|e| group_of(e)).collect();
+                groups.sort_unstable();
+                groups.dedup();
+                for g in groups {
+                    *row.groups.entry(g).or_default() += 1;
+                }
+            }
+            if !c.same_final_state {
+                row.fsa_differs += 1;
+            }
+        }
+    }
+    bar.finish();
+    let seconds = start.elapsed().as_secs_f64();
+    let mutants: usize = rows.values().map(|r| r.n).sum();
+    let files = correct.n + mutants;
+    match format {
+        Format::Json => {
+            let json = serde_json::json!({
+                "seed": manifest.seed,
+                "files": files,
+                "seconds": seconds,
+                "jobs": jobs,
+                "files_per_second": files as f64 / seconds.max(1e-9),
+                "correct": {
+                    "n": correct.n,
+                    "flagged": correct.caught,
+                    "warned": correct.warned,
+                    "seconds": correct_time,
+                    "tasks_per_second": correct.n as f64 / correct_time.max(1e-9),
+                },
+                "mutants": rows,
+            });
+            outln!(
+                "{}",
+                serde_json::to_string_pretty(&json).unwrap_or_default()
+            );
+        }
+        Format::Human => {
+            outln!("{}", table(&correct, &rows));
+            outln!(
+                "{files} files ({} tasks, {mutants} mutants) in {seconds:.2} s on {jobs} thread{}: {:.0} files/s; the {} correct tasks alone {:.0} tasks/s per thread (parse → verify)",
+                correct.n,
+                if jobs == 1 { "" } else { "s" },
+                files as f64 / seconds.max(1e-9),
+                correct.n,
+                correct.n as f64 / correct_time.max(1e-9)
+            );
+            if explain {
+                for (kind, row) in &rows {
+                    for m in &row.missed {
+                        outln!("not caught ({kind}): {m}");
+                    }
+                }
+            }
+        }
+    }
+    for f in &flagged {
+        errln!("false alarm: {f}");
+    }
+    if correct.caught > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn pct(a: usize, n: usize) -> String {
+    if n == 0 {
+        "-".into()
+    } else {
+        format!("{:.0}%", 100.0 * a as f64 / n as f64)
+    }
+}
+
+/// The detection table.
+fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
+    let mut out = String::new();
+    let head: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
+    out.push_str(&format!(
+        "{:<28} {:>5} {:>7} {:>5} {}  {:>7} {:>8}\n",
+        "error type",
+        "n",
+        "caught",
+        "",
+        head.iter().map(|h| format!("{h:>7}")).collect::<String>(),
+        "warned",
+        "FSA=0"
+    ));
+    for (kind, r) in rows {
+        let cells: String = GROUPS
+            .iter()
+            .map(|(g, _)| format!("{:>7}", r.groups.get(g).copied().unwrap_or(0)))
+            .collect();
+        out.push_str(&format!(
+            "{kind:<28} {:>5} {:>7} {:>5} {cells}  {:>7} {:>8}\n",
+            r.n,
+            r.caught,
+            pct(r.caught, r.n),
+            r.warned,
+            r.fsa_differs
+        ));
+    }
+    let n: usize = rows.values().map(|r| r.n).sum();
+    let caught: usize = rows.values().map(|r| r.caught).sum();
+    out.push_str(&format!(
+        "{:<28} {n:>5} {caught:>7} {:>5}\n",
+        "all mutants",
+        pct(caught, n)
+    ));
+    out.push_str(&format!(
+        "{:<28} {:>5} {:>7} {:>5}  (false alarms: correct tasks with an error; {} with warnings only)\n",
+        "correct tasks flagged",
+        correct.n,
+        correct.caught,
+        pct(correct.caught, correct.n),
+        correct.warned
+    ));
+    out.push_str("groups: ");
+    out.push_str(
+        &GROUPS
+            .iter()
+            .map(|(g, d)| format!("{g} {d}"))
+            .collect::<Vec<_>>()
+            .join("; "),
+    );
+    out.push_str(". FSA=0: the final state differs from the correct task's.");
+    out
+}
