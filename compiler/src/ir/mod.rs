@@ -117,6 +117,8 @@ pub struct CodeStep {
     pub number: u32,
     pub ops: Vec<Op>,
     pub span: Span,
+    /// `step N` in grasp source, the first statement of imported code.
+    pub head: Span,
 }
 
 #[derive(Debug, Clone, PartialEq)]

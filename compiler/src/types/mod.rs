@@ -857,10 +857,23 @@ impl<'e> Checker<'e> {
                     },
                 }
             }
+            // What a diagnostic points at for the step as a whole: `step N`
+            // in grasp source; the first statement of imported code, whose
+            // steps have no head of their own (their number spans the step).
+            let number = step.number.span;
+            let head = if (number.start, number.end) == (step.span.start, step.span.end) {
+                step.body.first().map_or(step.span, |s| s.span())
+            } else {
+                Span {
+                    end: number.end,
+                    ..step.span
+                }
+            };
             out.code.push(ir::CodeStep {
                 number: step.number.value,
                 ops,
                 span: step.span,
+                head,
             });
         }
         for (name, v) in &vars {

@@ -1738,15 +1738,9 @@ fn interpret(
                     .with_label(where_)
                 }
             };
-            let code_span = p
-                .code
-                .iter()
-                .find(|c| c.number == st.number)
-                .map(|c| c.span);
-            if let Some(cs) = code_span {
-                // The `step N` head, not the whole block.
-                let head = Span::new(cs.file, cs.start as usize, cs.start as usize + "step".len());
-                d = d.with_secondary(head, "the code of this step");
+            if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
+                // The head, not the whole block.
+                d = d.with_secondary(c.head, "the code of this step");
             }
             d = d.with_help(format!("counterexample: {config}"));
             d.counterexample = Some(data);
