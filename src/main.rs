@@ -34,6 +34,7 @@ mod eval_programs;
 mod input;
 mod repair;
 mod schema;
+mod sim_cli;
 mod suite;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -140,7 +141,8 @@ enum Command {
     /// do not verify are refused unless `--unchecked` is given.
     Run {
         file: PathBuf,
-        /// Where to run: `symbolic`, the state-transition executor.
+        /// Where to run: `symbolic`, the state-transition executor, or
+        /// `sim`, the physics simulation checked against it.
         #[arg(long, value_enum, default_value_t = Backend::Symbolic)]
         backend: Backend,
         /// `human`: the step-by-step trace and the final facts; `json`: the
@@ -156,11 +158,46 @@ enum Command {
         /// The task file of a LongVIL prediction.
         #[arg(long, value_name = "TASK")]
         task: Option<PathBuf>,
+        /// With `--backend sim`: write the end-effector poses as
+        /// `{"poses": [{"t", "position", "quaternion"}]}`.
+        #[arg(long, value_name = "OUT.json")]
+        trajectory: Option<PathBuf>,
+        /// With `--backend sim`: draw a top view of the run (objects at the
+        /// start and the end, the end-effector's path, step numbers).
+        #[arg(long, value_name = "OUT.svg")]
+        svg: Option<PathBuf>,
+        /// With `--backend sim`: time N runs (default 5) and print simulated
+        /// seconds, physics steps, wall ms per program, steps/s and the
+        /// real-time factor.
+        #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "5")]
+        bench: Option<usize>,
     },
     /// Print the long explanation of a diagnostic code, with an example.
     Explain {
         /// A code such as `E0201`.
         code: String,
+    },
+    /// Replay 7-D VLA action vectors (`dx,dy,dz,droll,dpitch,dyaw,gripper`,
+    /// a JSON list of lists or CSV rows) on the simulated arm in a scene and
+    /// write its end-effector trajectory.
+    Replay {
+        /// The actions: a JSON list of 7-number lists, or CSV rows.
+        actions: PathBuf,
+        /// A grasp file whose scene the arm works in.
+        #[arg(long, value_name = "FILE")]
+        scene: PathBuf,
+        /// Skip an action equal to the previous one (∞-norm < 1e-6), as
+        /// the VLA paper's executor does.
+        #[arg(long)]
+        skip_repeated: bool,
+        /// Write the end-effector poses, one per action.
+        #[arg(long, value_name = "OUT.json")]
+        trajectory: Option<PathBuf>,
+        /// Score the trajectory against this reference trajectory (D_DTW).
+        #[arg(long = "ref", value_name = "REF.json")]
+        reference: Option<PathBuf>,
+        #[arg(long, value_enum, default_value_t = OutputFormat::Human)]
+        format: OutputFormat,
     },
     /// Measure the throughput of `check` on one file (or on every input
     /// file under a directory), on one core.
@@ -204,6 +241,9 @@ enum Command {
 enum Backend {
     /// The symbolic state-transition executor.
     Symbolic,
+    /// The physics simulation: a UR5e on a rapier3d tabletop, compared
+    /// step by step with the symbolic executor.
+    Sim,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -302,7 +342,37 @@ fn run(cli: Cli) -> ExitCode {
             unchecked,
             from,
             task,
-        } => run_program(&file, backend, format, unchecked, from, task.as_deref()),
+            trajectory,
+            svg,
+            bench,
+        } => run_program(
+            &file,
+            backend,
+            format,
+            unchecked,
+            from,
+            task.as_deref(),
+            sim_cli::SimArgs {
+                trajectory,
+                svg,
+                bench,
+            },
+        ),
+        Command::Replay {
+            actions,
+            scene,
+            skip_repeated,
+            trajectory,
+            reference,
+            format,
+        } => sim_cli::replay_cmd(&sim_cli::ReplayArgs {
+            actions,
+            scene,
+            skip_repeated,
+            trajectory,
+            reference,
+            format,
+        }),
         Command::Bench {
             file,
             iterations,
@@ -588,8 +658,14 @@ fn run_program(
     unchecked: bool,
     from: Option<FromFormat>,
     task: Option<&std::path::Path>,
+    sim_args: sim_cli::SimArgs,
 ) -> ExitCode {
-    let Backend::Symbolic = backend;
+    if backend != Backend::Sim
+        && (sim_args.trajectory.is_some() || sim_args.svg.is_some() || sim_args.bench.is_some())
+    {
+        errln!("error: `--trajectory`, `--svg` and `--bench` need `--backend sim`");
+        return ExitCode::from(2);
+    }
     let mut session = Session::new();
     let task = match load_task(&mut session, task) {
         Ok(t) => t,
@@ -627,6 +703,9 @@ fn run_program(
         return ExitCode::from(1);
     }
     let program = &out.program;
+    if backend == Backend::Sim {
+        return sim_cli::run(&session, program, format, &sim_args);
+    }
     match grasp_runtime::exec::run(program) {
         Ok(trace) => {
             if format == OutputFormat::Json {

@@ -1,0 +1,288 @@
+//! A top view of a simulated run as SVG text: the table, every object at
+//! its start (dashed outline) and at the end (filled, in its colour when the
+//! scene names one), the end-effector's path, the step numbers where each
+//! step began, a legend and a 10 cm scale bar.
+//!
+//! The picture is drawn as the robot sees the table from above: x (away
+//! from the robot) points up, y (the robot's left) points left. Every
+//! number is printed with one decimal, so the same run gives the same text.
+
+use super::kinematics::BASE_X;
+use super::SimRun;
+use crate::exec::World;
+use grasp_compiler::ir::Program;
+use std::fmt::Write as _;
+
+/// Pixels per metre.
+const SCALE: f64 = 600.0;
+const MARGIN: f64 = 30.0;
+const LEGEND_H: f64 = 70.0;
+
+/// CSS colour keywords a scene's `color:` may use as they are.
+const COLOURS: &[(&str, &str)] = &[
+    ("black", "#222222"),
+    ("blue", "#2f6fd0"),
+    ("brown", "#8b5a2b"),
+    ("cyan", "#20b8c8"),
+    ("gray", "#888888"),
+    ("green", "#2e9e44"),
+    ("grey", "#888888"),
+    ("orange", "#f08a24"),
+    ("pink", "#f08cb4"),
+    ("purple", "#8a4fc0"),
+    ("red", "#d83a32"),
+    ("white", "#f4f4f4"),
+    ("yellow", "#e8c62a"),
+];
+
+fn colour(name: Option<&str>) -> &'static str {
+    name.and_then(|n| {
+        COLOURS
+            .iter()
+            .find(|(k, _)| k.eq_ignore_ascii_case(n))
+            .map(|(_, v)| *v)
+    })
+    .unwrap_or("#9a9a9a")
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The picture's extent in the table frame: x and y ranges.
+struct View {
+    x_lo: f64,
+    x_hi: f64,
+    y_lo: f64,
+    y_hi: f64,
+}
+
+impl View {
+    /// Picture coordinates of table point (x, y).
+    fn px(&self, x: f64, y: f64) -> (f64, f64) {
+        (
+            MARGIN + (self.y_hi - y) * SCALE,
+            MARGIN + (self.x_hi - x) * SCALE,
+        )
+    }
+    fn width(&self) -> f64 {
+        2.0 * MARGIN + (self.y_hi - self.y_lo) * SCALE
+    }
+    fn height(&self) -> f64 {
+        2.0 * MARGIN + (self.x_hi - self.x_lo) * SCALE
+    }
+}
+
+fn view(program: &Program, run: &SimRun) -> View {
+    let mut v = View {
+        x_lo: BASE_X.min(0.1),
+        x_hi: 0.85,
+        y_lo: -0.5,
+        y_hi: 0.5,
+    };
+    let worlds = [&run.initial, &run.final_world];
+    for w in worlds {
+        for (o, s) in program.objects.iter().zip(&w.objects) {
+            let [x, y, _] = s.position;
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            v.x_lo = v.x_lo.min(x - o.size[0] / 2.0 - 0.02);
+            v.x_hi = v.x_hi.max(x + o.size[0] / 2.0 + 0.02);
+            v.y_lo = v.y_lo.min(y - o.size[1] / 2.0 - 0.02);
+            v.y_hi = v.y_hi.max(y + o.size[1] / 2.0 + 0.02);
+        }
+    }
+    for p in &run.trajectory.poses {
+        let [x, y, _] = p.position;
+        if x.is_finite() && y.is_finite() {
+            v.x_lo = v.x_lo.min(x - 0.02);
+            v.x_hi = v.x_hi.max(x + 0.02);
+            v.y_lo = v.y_lo.min(y - 0.02);
+            v.y_hi = v.y_hi.max(y + 0.02);
+        }
+    }
+    // At most 3 m a side, so a runaway object cannot make a huge picture.
+    v.x_lo = v.x_lo.max(v.x_hi - 3.0);
+    v.y_lo = v.y_lo.max(v.y_hi - 3.0);
+    v
+}
+
+fn objects(out: &mut String, program: &Program, v: &View, w: &World, filled: bool) {
+    // Labels of objects at the same spot (a tower) go one under the other.
+    let mut labelled: Vec<[f64; 2]> = Vec::new();
+    for (o, s) in program.objects.iter().zip(&w.objects) {
+        let [x, y, _] = s.position;
+        if !(x.is_finite() && y.is_finite()) {
+            continue;
+        }
+        // Top left corner: the largest x and the largest y.
+        let (left, top) = v.px(x + o.size[0] / 2.0, y + o.size[1] / 2.0);
+        let (wd, ht) = (o.size[1] * SCALE, o.size[0] * SCALE);
+        let c = colour(o.color.as_deref());
+        if filled {
+            let _ = writeln!(
+                out,
+                r##"  <rect x="{left:.1}" y="{top:.1}" width="{wd:.1}" height="{ht:.1}" fill="{c}" fill-opacity="0.85" stroke="#333333" stroke-width="1"><title>{} (end)</title></rect>"##,
+                esc(&o.name)
+            );
+            let (cx, cy) = v.px(x, y);
+            let below = labelled
+                .iter()
+                .filter(|[lx, ly]| (lx - x).abs() < 0.02 && (ly - y).abs() < 0.02)
+                .count();
+            labelled.push([x, y]);
+            let _ = writeln!(
+                out,
+                r##"  <text x="{cx:.1}" y="{:.1}" font-size="10" text-anchor="middle" fill="#111111">{}</text>"##,
+                cy + ht / 2.0 + 11.0 + 11.0 * below as f64,
+                esc(&o.name)
+            );
+        } else {
+            let _ = writeln!(
+                out,
+                r##"  <rect x="{left:.1}" y="{top:.1}" width="{wd:.1}" height="{ht:.1}" fill="none" stroke="{c}" stroke-width="2" stroke-dasharray="4 3"><title>{} (start)</title></rect>"##,
+                esc(&o.name)
+            );
+        }
+    }
+}
+
+/// The SVG text of `run` of `program`.
+pub fn render(program: &Program, run: &SimRun) -> String {
+    let v = view(program, run);
+    let (w, h) = (v.width(), v.height() + LEGEND_H);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.1}" height="{h:.1}" viewBox="0 0 {w:.1} {h:.1}" font-family="sans-serif">"#
+    );
+    let title = program.name.as_deref().unwrap_or("program");
+    let verdict = match run.diverged_at {
+        None => "agrees with the symbolic executor".to_string(),
+        Some(s) => format!("diverges from the symbolic executor at step {s}"),
+    };
+    let _ = writeln!(out, "  <title>{}: {verdict}</title>", esc(title));
+    let _ = writeln!(
+        out,
+        r##"  <rect x="0" y="0" width="{w:.1}" height="{h:.1}" fill="#ffffff"/>"##
+    );
+    let (tl, tt) = v.px(v.x_hi, v.y_hi);
+    let _ = writeln!(
+        out,
+        r##"  <rect x="{tl:.1}" y="{tt:.1}" width="{:.1}" height="{:.1}" fill="#eadcc4" stroke="#b8a27e" stroke-width="1"/>"##,
+        (v.y_hi - v.y_lo) * SCALE,
+        (v.x_hi - v.x_lo) * SCALE
+    );
+    // The robot's base.
+    let (bx, by) = v.px(BASE_X, 0.0);
+    let _ = writeln!(
+        out,
+        r##"  <circle cx="{bx:.1}" cy="{by:.1}" r="{:.1}" fill="#5a6270"/>"##,
+        0.075 * SCALE
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{bx:.1}" y="{:.1}" font-size="11" text-anchor="middle" fill="#ffffff">robot</text>"##,
+        by + 4.0
+    );
+    objects(&mut out, program, &v, &run.initial, false);
+    objects(&mut out, program, &v, &run.final_world, true);
+    // The end-effector path.
+    let mut pts = String::new();
+    let mut last = String::new();
+    for p in &run.trajectory.poses {
+        let [x, y, _] = p.position;
+        if x.is_finite() && y.is_finite() {
+            let (a, b) = v.px(x, y);
+            let point = format!("{a:.1},{b:.1}");
+            // Vertical moves and pauses repeat a point of the top view.
+            if point == last {
+                continue;
+            }
+            if !pts.is_empty() {
+                pts.push(' ');
+            }
+            pts.push_str(&point);
+            last = point;
+        }
+    }
+    let _ = writeln!(
+        out,
+        r##"  <polyline points="{pts}" fill="none" stroke="#1b3a8a" stroke-width="1.5" stroke-opacity="0.8"/>"##
+    );
+    for m in &run.marks {
+        let (a, b) = v.px(m.start[0], m.start[1]);
+        let _ = writeln!(
+            out,
+            r##"  <circle cx="{a:.1}" cy="{b:.1}" r="7.0" fill="#1b3a8a"/>"##
+        );
+        let _ = writeln!(
+            out,
+            r##"  <text x="{a:.1}" y="{:.1}" font-size="9" text-anchor="middle" fill="#ffffff">{}</text>"##,
+            b + 3.0,
+            m.number
+        );
+    }
+    // Legend and scale.
+    let ly = v.height() + 10.0;
+    let _ = writeln!(
+        out,
+        r##"  <rect x="{MARGIN:.1}" y="{ly:.1}" width="14.0" height="10.0" fill="none" stroke="#555555" stroke-width="2" stroke-dasharray="4 3"/>"##
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{:.1}" y="{:.1}" font-size="11">start</text>"##,
+        MARGIN + 20.0,
+        ly + 9.0
+    );
+    let _ = writeln!(
+        out,
+        r##"  <rect x="{:.1}" y="{ly:.1}" width="14.0" height="10.0" fill="#9a9a9a" stroke="#333333"/>"##,
+        MARGIN + 60.0
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{:.1}" y="{:.1}" font-size="11">end</text>"##,
+        MARGIN + 80.0,
+        ly + 9.0
+    );
+    let _ = writeln!(
+        out,
+        r##"  <line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#1b3a8a" stroke-width="1.5"/>"##,
+        MARGIN + 115.0,
+        ly + 5.0,
+        MARGIN + 135.0,
+        ly + 5.0
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{:.1}" y="{:.1}" font-size="11">end-effector path (numbers: where each step starts)</text>"##,
+        MARGIN + 140.0,
+        ly + 9.0
+    );
+    let sy = ly + 30.0;
+    let _ = writeln!(
+        out,
+        r##"  <line x1="{MARGIN:.1}" y1="{sy:.1}" x2="{:.1}" y2="{sy:.1}" stroke="#111111" stroke-width="2"/>"##,
+        MARGIN + 0.1 * SCALE
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{:.1}" y="{:.1}" font-size="11">10 cm · x up (away from the robot), y left</text>"##,
+        MARGIN + 0.1 * SCALE + 8.0,
+        sy + 4.0
+    );
+    let _ = writeln!(
+        out,
+        r##"  <text x="{MARGIN:.1}" y="{:.1}" font-size="11">{}: {}</text>"##,
+        sy + 22.0,
+        esc(title),
+        esc(&verdict)
+    );
+    out.push_str("</svg>\n");
+    out
+}

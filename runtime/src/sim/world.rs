@@ -1,0 +1,868 @@
+//! The physical tabletop: rapier3d bodies for the scene, the kinematic UR5e
+//! that moves through them, and the primitive motions.
+//!
+//! Physics runs in f32 (rapier3d's default); the arm's kinematics in f64.
+//! The arm's links are not physical colliders: they are capsules posed by
+//! forward kinematics every [`COLLISION_EVERY`] ticks and tested against the
+//! scene's colliders, so an arm that sweeps through an object is reported
+//! (a finding naming the step and the object) instead of silently shoving
+//! it. The gripper holds an object by a fixed joint between a kinematic
+//! "hand" body at the TCP and the object, created at `pick` and removed at
+//! `place`, as PyBullet users do; the carried object is dynamic and collides
+//! with everything.
+
+use super::kinematics::{tool_down, Arm, Joints};
+use super::{Finding, FindingKind, SimError, SimErrorKind, SimOptions};
+use crate::exec::{ObjectState, World};
+use crate::metrics::TimedPose;
+use grasp_compiler::ir::{Object, ObjectId, Program};
+use grasp_compiler::source::Span;
+use nalgebra::Isometry3;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
+use rapier3d::parry::query;
+use rapier3d::parry::shape::Capsule;
+use rapier3d::parry::shape::Shape as _;
+use rapier3d::prelude::*;
+use std::collections::BTreeSet;
+
+/// Friction of every collider (the PyBullet reference uses 0.8).
+pub const FRICTION: f32 = 0.8;
+/// The arm's link capsules are tested against the scene every this many
+/// ticks.
+pub const COLLISION_EVERY: u64 = 4;
+/// Radius of the arm link capsules (the UR5e's links are 45–60 mm
+/// thick; a slim 40 mm keeps close-by objects from being reported).
+pub const LINK_RADIUS: f64 = 0.04;
+/// Radius of the gripper capsule, from 1 cm above the TCP to the flange.
+pub const GRIPPER_RADIUS: f64 = 0.025;
+/// Gap between a carried object's bottom and the surface under it where the
+/// gripper stops before releasing (as the reference releases 0.5 mm above
+/// the support; 3 mm keeps a carried object off a slightly tilted support).
+pub const RELEASE_GAP: f64 = 0.003;
+/// Height above everything on the table at which the arm travels
+/// horizontally (plus the carried object's height).
+pub const TRAVEL_CLEARANCE: f64 = 0.04;
+/// Largest joint change in one control tick before the motion is called a
+/// jump through a singularity (radians).
+pub const MAX_JOINT_STEP: f64 = 0.3;
+/// Thickness of a drawer's sliding top panel, metres.
+pub const LID_THICKNESS: f64 = 0.008;
+
+fn v3(p: [f64; 3]) -> Vector {
+    Vector::new(p[0] as f32, p[1] as f32, p[2] as f32)
+}
+
+fn a3(v: Vector) -> [f64; 3] {
+    [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
+}
+
+fn to_pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
+    )
+}
+
+/// A drawer's sliding top panel on its prismatic joint.
+#[derive(Debug, Clone, Copy)]
+pub struct Lid {
+    pub body: RigidBodyHandle,
+    pub joint: ImpulseJointHandle,
+    /// How far the panel slides away from the robot (+x) to open: far
+    /// enough to uncover the whole interior.
+    pub travel: f64,
+    /// The panel's x when closed.
+    pub x0: f64,
+}
+
+/// One scene object in the physics world.
+#[derive(Debug, Clone)]
+pub struct SimObject {
+    pub body: RigidBodyHandle,
+    pub colliders: Vec<ColliderHandle>,
+    pub lid: Option<Lid>,
+    pub size: [f64; 3],
+}
+
+/// What the carried object is attached by.
+#[derive(Debug, Clone, Copy)]
+pub struct Carry {
+    pub object: ObjectId,
+    pub joint: ImpulseJointHandle,
+}
+
+/// The physics world, the arm and the bookkeeping of a run.
+pub struct Scene<'p> {
+    pub program: &'p Program,
+    pub opts: SimOptions,
+    pub pw: PhysicsWorld,
+    pub objects: Vec<SimObject>,
+    pub table: ColliderHandle,
+    pub hand: RigidBodyHandle,
+    pub arm: Arm,
+    pub q: Joints,
+    pub carry: Option<Carry>,
+    /// Physics steps taken.
+    pub ticks: u64,
+    pub samples: Vec<TimedPose>,
+    pub findings: Vec<Finding>,
+    /// (step, object) pairs already reported as arm collisions.
+    reported: BTreeSet<(u32, usize)>,
+    /// The code step and operation span being executed (for messages).
+    pub step: u32,
+    pub span: Span,
+    /// What `step` counts in messages: "step", or "line" in a replay.
+    pub label: &'static str,
+    sample_every: u64,
+}
+
+fn xyz(p: [f64; 3]) -> String {
+    format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2])
+}
+
+impl<'p> Scene<'p> {
+    /// Build the table, the objects and the arm at its start pose.
+    pub fn new(program: &'p Program, opts: SimOptions) -> Result<Scene<'p>, Box<SimError>> {
+        let mut pw = PhysicsWorld::new();
+        pw.gravity = Vector::new(0.0, 0.0, -9.81);
+        pw.integration_parameters.dt = opts.dt as f32;
+        let table_body = pw.insert_body(RigidBodyBuilder::fixed());
+        let table = pw.insert_collider(
+            ColliderBuilder::cuboid(1.5, 1.5, 0.05)
+                .translation(Vector::new(0.0, 0.0, -0.05))
+                .friction(FRICTION),
+            Some(table_body),
+        );
+        let mut objects = Vec::with_capacity(program.objects.len());
+        for o in &program.objects {
+            objects.push(build_object(&mut pw, o)?);
+        }
+        let hand = pw.insert_body(RigidBodyBuilder::kinematic_position_based());
+        let arm = Arm::ur5e();
+        let start = tool_down(opts.start);
+        let Some(q) = arm.ik(&start, &super::kinematics::HOME) else {
+            return Err(Box::new(SimError {
+                step: 0,
+                span: Span::default(),
+                message: format!("the arm's start pose {} is out of reach", xyz(opts.start)),
+                kind: SimErrorKind::Unreachable,
+            }));
+        };
+        if let Some(b) = pw.bodies.get_mut(hand) {
+            b.set_position(to_pose(&arm.fk(&q)), true);
+        }
+        let sample_every = ((1.0 / opts.sample_hz) / opts.dt).round().max(1.0) as u64;
+        let mut scene = Scene {
+            program,
+            opts,
+            pw,
+            objects,
+            table,
+            hand,
+            arm,
+            q,
+            carry: None,
+            ticks: 0,
+            samples: Vec::new(),
+            findings: Vec::new(),
+            reported: BTreeSet::new(),
+            step: 0,
+            span: Span::default(),
+            label: "step",
+            sample_every,
+        };
+        scene.check_interpenetration()?;
+        scene.sample();
+        Ok(scene)
+    }
+
+    fn name(&self, o: usize) -> &'p str {
+        self.program.object_name(ObjectId(o))
+    }
+
+    /// Objects that start inside each other (or inside the table) by more
+    /// than 1 mm.
+    fn check_interpenetration(&self) -> Result<(), Box<SimError>> {
+        let mut all: Vec<(Option<usize>, ColliderHandle)> = vec![(None, self.table)];
+        for (i, o) in self.objects.iter().enumerate() {
+            all.extend(o.colliders.iter().map(|c| (Some(i), *c)));
+        }
+        for (k, (oa, ca)) in all.iter().enumerate() {
+            for (ob, cb) in all.iter().skip(k + 1) {
+                if oa == ob {
+                    continue;
+                }
+                let (Some(a), Some(b)) = (self.pw.colliders.get(*ca), self.pw.colliders.get(*cb))
+                else {
+                    continue;
+                };
+                let depth =
+                    match query::contact(a.position(), a.shape(), b.position(), b.shape(), 0.0) {
+                        Ok(Some(c)) => -c.dist,
+                        _ => 0.0,
+                    };
+                if depth > 0.001 {
+                    let name = |o: &Option<usize>| match o {
+                        Some(i) => format!("`{}`", self.name(*i)),
+                        None => "the table".to_string(),
+                    };
+                    let span = oa
+                        .or(*ob)
+                        .and_then(|i| self.program.objects.get(i))
+                        .map_or(Span::default(), |o| o.span);
+                    return Err(Box::new(SimError {
+                        step: 0,
+                        span,
+                        message: format!(
+                            "{} and {} start interpenetrating (by {:.1} mm): move them apart in the scene",
+                            name(oa),
+                            name(ob),
+                            f64::from(depth) * 1000.0
+                        ),
+                        kind: SimErrorKind::Interpenetrating,
+                    }));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The TCP position.
+    pub fn tcp(&self) -> [f64; 3] {
+        let t = self.arm.fk(&self.q).translation.vector;
+        [t.x, t.y, t.z]
+    }
+
+    /// Simulated seconds so far.
+    pub fn time(&self) -> f64 {
+        self.ticks as f64 * self.opts.dt
+    }
+
+    fn sample(&mut self) {
+        let tcp = self.arm.fk(&self.q);
+        let t = tcp.translation.vector;
+        let q = tcp.rotation.coords;
+        let r6 = |v: f64| (v * 1e6).round() / 1e6 + 0.0;
+        self.samples.push(TimedPose {
+            t: r6(self.time()),
+            position: [r6(t.x), r6(t.y), r6(t.z)],
+            quaternion: [r6(q.x), r6(q.y), r6(q.z), r6(q.w)],
+        });
+    }
+
+    /// One physics step with the hand at the current TCP.
+    pub fn tick(&mut self) -> Result<(), Box<SimError>> {
+        if self.ticks >= self.opts.step_budget {
+            return Err(Box::new(SimError {
+                step: self.step,
+                span: self.span,
+                message: format!(
+                    "the simulation ran out of its step budget ({} steps, {:.1} simulated seconds) at {} {}",
+                    self.opts.step_budget,
+                    self.time(),
+                    self.label,
+                    self.step
+                ),
+                kind: SimErrorKind::StepBudget,
+            }));
+        }
+        let pose = to_pose(&self.arm.fk(&self.q));
+        if let Some(b) = self.pw.bodies.get_mut(self.hand) {
+            b.set_next_kinematic_position(pose);
+        }
+        self.pw.step();
+        self.ticks += 1;
+        if self.ticks % self.sample_every == 0 {
+            self.sample();
+        }
+        if self.ticks % COLLISION_EVERY == 0 {
+            self.check_arm_collisions(None);
+        }
+        Ok(())
+    }
+
+    /// Record a final sample (when the last tick did not).
+    pub fn finish_samples(&mut self) {
+        if self.ticks % self.sample_every != 0 {
+            self.sample();
+        }
+    }
+
+    /// Arm link capsules against every object collider but the carried
+    /// object's (and `except`'s).
+    fn check_arm_collisions(&mut self, except: Option<usize>) {
+        let f = self.arm.frames(&self.q);
+        let pts: Vec<[f64; 3]> = f
+            .iter()
+            .map(|i| {
+                let t = i.translation.vector;
+                [t.x, t.y, t.z]
+            })
+            .collect();
+        let mut capsules: Vec<Capsule> = Vec::new();
+        // Shoulder to wrist 3 (frames 1..=6); the base column is on the table.
+        for w in pts.windows(2).skip(1).take(5) {
+            if let [a, b] = w {
+                capsules.push(Capsule::new(v3(*a), v3(*b), LINK_RADIUS as f32));
+            }
+        }
+        // The gripper: from 1 cm above the TCP up to the flange.
+        let tcp = self.arm.fk(&self.q);
+        let up = tcp.rotation * nalgebra::Vector3::new(0.0, 0.0, -1.0);
+        let lo = tcp.translation.vector + up * (0.01 + GRIPPER_RADIUS);
+        let hi = tcp.translation.vector + up * self.arm.tool_length;
+        capsules.push(Capsule::new(
+            v3([lo.x, lo.y, lo.z]),
+            v3([hi.x, hi.y, hi.z]),
+            GRIPPER_RADIUS as f32,
+        ));
+        let capsules: Vec<(Capsule, Aabb)> = capsules
+            .into_iter()
+            .map(|c| {
+                let bb = c.compute_aabb(&Pose::IDENTITY);
+                (c, bb)
+            })
+            .collect();
+        let carried = self.carry.map(|c| c.object.0);
+        let mut hits = Vec::new();
+        for (i, o) in self.objects.iter().enumerate() {
+            if Some(i) == carried || Some(i) == except || self.reported.contains(&(self.step, i)) {
+                continue;
+            }
+            let mut handles = o.colliders.clone();
+            if let Some(l) = o.lid {
+                if let Some(b) = self.pw.bodies.get(l.body) {
+                    handles.extend(b.colliders().iter().copied());
+                }
+            }
+            'object: for c in handles {
+                let Some(col) = self.pw.colliders.get(c) else {
+                    continue;
+                };
+                let bb = col.compute_aabb();
+                for (cap, cap_bb) in &capsules {
+                    if !bb.intersects(cap_bb) {
+                        continue;
+                    }
+                    if let Ok(Some(ct)) =
+                        query::contact(&Pose::IDENTITY, cap, col.position(), col.shape(), 0.0)
+                    {
+                        if ct.dist < -0.002 {
+                            hits.push(i);
+                            break 'object;
+                        }
+                    }
+                }
+            }
+        }
+        for i in hits {
+            self.reported.insert((self.step, i));
+            let message = format!(
+                "at {} {} the arm hits `{}` (the gripper is at {})",
+                self.label,
+                self.step,
+                self.name(i),
+                xyz(self.tcp())
+            );
+            self.findings.push(Finding {
+                step: self.step,
+                span: self.span,
+                message,
+                kind: FindingKind::ArmCollision,
+            });
+        }
+    }
+
+    fn unreachable(&self, p: [f64; 3], what: &str) -> Box<SimError> {
+        Box::new(SimError {
+            step: self.step,
+            span: self.span,
+            message: format!(
+                "`{what}` at step {}: the arm cannot reach {} with the gripper pointing down (inverse kinematics finds no solution within the joint limits)",
+                self.step,
+                xyz(p)
+            ),
+            kind: SimErrorKind::Unreachable,
+        })
+    }
+
+    /// A straight line of the TCP to `p` at the bounded speed, IK every
+    /// tick; `during` runs before each tick with the fraction done.
+    fn line(
+        &mut self,
+        p: [f64; 3],
+        what: &str,
+        mut during: impl FnMut(&mut Scene<'p>, f64),
+    ) -> Result<(), Box<SimError>> {
+        let a = self.tcp();
+        let d = ((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2) + (p[2] - a[2]).powi(2)).sqrt();
+        let per_tick = self.opts.speed * self.opts.dt;
+        let n = (d / per_tick).ceil().max(1.0) as u64;
+        for k in 1..=n {
+            let s = k as f64 / n as f64;
+            let x = [
+                a[0] + (p[0] - a[0]) * s,
+                a[1] + (p[1] - a[1]) * s,
+                a[2] + (p[2] - a[2]) * s,
+            ];
+            let target = tool_down(x);
+            let q = self
+                .arm
+                .ik_from(&target, &self.q, 30)
+                .or_else(|| self.arm.ik(&target, &self.q))
+                .ok_or_else(|| self.unreachable(x, what))?;
+            let jump = q
+                .iter()
+                .zip(&self.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if jump > MAX_JOINT_STEP {
+                return Err(Box::new(SimError {
+                    step: self.step,
+                    span: self.span,
+                    message: format!(
+                        "`{what}` at step {}: the straight path passes through a singularity near {} (a joint would turn by {:.2} rad in one tick)",
+                        self.step,
+                        xyz(x),
+                        jump
+                    ),
+                    kind: SimErrorKind::Unreachable,
+                }));
+            }
+            self.q = q;
+            during(self, s);
+            self.tick()?;
+        }
+        Ok(())
+    }
+
+    /// Stand still for `seconds`.
+    pub fn dwell(&mut self, seconds: f64) -> Result<(), Box<SimError>> {
+        let n = (seconds / self.opts.dt).round() as u64;
+        for _ in 0..n {
+            self.tick()?;
+        }
+        Ok(())
+    }
+
+    /// Step until every dynamic body is at rest (12 ticks in a row under
+    /// 5 mm/s and 0.05 rad/s), at least `min` and at most `max` seconds.
+    pub fn settle(&mut self, min: f64, max: f64) -> Result<(), Box<SimError>> {
+        let (nmin, nmax) = (
+            (min / self.opts.dt).round() as u64,
+            (max / self.opts.dt).round() as u64,
+        );
+        let mut calm = 0;
+        for k in 0..nmax {
+            self.tick()?;
+            let moving = self.pw.bodies.iter().any(|(_, b)| {
+                b.is_dynamic() && (b.linvel().length() > 0.005 || b.angvel().length() > 0.05)
+            });
+            calm = if moving { 0 } else { calm + 1 };
+            if k + 1 >= nmin && calm >= 12 {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// The AABB (min, max) of every collider of the scene but those of
+    /// `skip`, with the object each belongs to.
+    fn aabbs(&self, skip: Option<usize>) -> Vec<(usize, [f64; 3], [f64; 3])> {
+        let mut out = Vec::new();
+        for (i, o) in self.objects.iter().enumerate() {
+            if Some(i) == skip {
+                continue;
+            }
+            let mut handles = o.colliders.clone();
+            if let Some(l) = o.lid {
+                if let Some(b) = self.pw.bodies.get(l.body) {
+                    handles.extend(b.colliders().iter().copied());
+                }
+            }
+            for c in handles {
+                if let Some(col) = self.pw.colliders.get(c) {
+                    let bb = col.compute_aabb();
+                    out.push((i, a3(bb.mins), a3(bb.maxs)));
+                }
+            }
+        }
+        out
+    }
+
+    /// The highest collider top under the footprint of half extents
+    /// `(hx, hy)` centred at (x, y), or the table (0).
+    fn surface_below(&self, x: f64, y: f64, hx: f64, hy: f64, skip: Option<usize>) -> f64 {
+        self.aabbs(skip)
+            .into_iter()
+            .filter(|(_, lo, hi)| {
+                x + hx > lo[0] && x - hx < hi[0] && y + hy > lo[1] && y - hy < hi[1]
+            })
+            .map(|(_, _, hi)| hi[2])
+            .fold(0.0, f64::max)
+    }
+
+    /// `moveto(p)`: up to the travel height, across, and down (a straight
+    /// line when the target is right above or below). The TCP never goes
+    /// below the surface under it (a carried object stops [`RELEASE_GAP`]
+    /// above it), where the symbolic executor lets a target lie inside the
+    /// support (`getpos(b, left)` is at the table top).
+    pub fn moveto(&mut self, p: [f64; 3]) -> Result<(), Box<SimError>> {
+        let carried = self.carry.map(|c| c.object.0);
+        let (hx, hy, hz) = carried
+            .and_then(|c| self.objects.get(c))
+            .map_or((0.002, 0.002, 0.0), |o| {
+                (o.size[0] / 2.0, o.size[1] / 2.0, o.size[2])
+            });
+        let floor = self.surface_below(p[0], p[1], hx, hy, carried);
+        let gap = if carried.is_some() { RELEASE_GAP } else { 0.0 };
+        let target = [p[0], p[1], p[2].max(floor + hz + gap)];
+        if self.arm.ik(&tool_down(target), &self.q).is_none() {
+            return Err(self.unreachable(target, "moveto"));
+        }
+        let a = self.tcp();
+        let horizontal = ((target[0] - a[0]).powi(2) + (target[1] - a[1]).powi(2)).sqrt();
+        if horizontal > 0.005 {
+            let top = self
+                .aabbs(carried)
+                .into_iter()
+                .map(|(_, _, hi)| hi[2])
+                .fold(0.0, f64::max);
+            let zs = a[2].max(target[2]).max(top + hz + TRAVEL_CLEARANCE);
+            if zs - a[2] > 1e-4 {
+                self.line([a[0], a[1], zs], "moveto", |_, _| ())?;
+            }
+            self.line([target[0], target[1], zs], "moveto", |_, _| ())?;
+        }
+        self.line(target, "moveto", |_, _| ())?;
+        self.dwell(self.opts.dwell)
+    }
+
+    /// The topmost object whose footprint (from its simulated position)
+    /// contains (x, y), as the symbolic `pick` chooses.
+    pub fn topmost_at(&self, x: f64, y: f64, openable_only: bool) -> Option<usize> {
+        let world = self.world();
+        let mut best: Option<(usize, f64)> = None;
+        for (i, (o, s)) in self.program.objects.iter().zip(&world.objects).enumerate() {
+            if s.held || (openable_only && !o.flags.contains("openable")) {
+                continue;
+            }
+            let [px, py, pz] = s.position;
+            if (x - px).abs() <= o.size[0] / 2.0 && (y - py).abs() <= o.size[1] / 2.0 {
+                let top = pz + o.size[2] / 2.0;
+                if best.is_none_or(|(_, t)| top > t) {
+                    best = Some((i, top));
+                }
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// Attach object `o` to the hand where it is.
+    pub fn attach(&mut self, o: usize) {
+        let Some(obj) = self.objects.get(o) else {
+            return;
+        };
+        let (Some(hand), Some(body)) =
+            (self.pw.bodies.get(self.hand), self.pw.bodies.get(obj.body))
+        else {
+            return;
+        };
+        let rel = body.position().inv_mul(hand.position());
+        let joint = FixedJointBuilder::new()
+            .local_frame1(Pose::IDENTITY)
+            .local_frame2(rel)
+            .contacts_enabled(false);
+        let body = obj.body;
+        let handle = self.pw.impulse_joints.insert(self.hand, body, joint, true);
+        self.carry = Some(Carry {
+            object: ObjectId(o),
+            joint: handle,
+        });
+    }
+
+    /// Release the carried object.
+    pub fn release(&mut self) {
+        if let Some(c) = self.carry.take() {
+            self.pw.impulse_joints.remove(c.joint, true);
+        }
+    }
+
+    /// Slide object `o`'s lid open (away from the robot) or closed: first
+    /// to the lid's handle (the centre of its top), then along x while the
+    /// joint's motor follows the gripper. Something in the panel's way is an
+    /// error.
+    pub fn slide_lid(&mut self, o: usize, open: bool) -> Result<(), Box<SimError>> {
+        let what = if open { "open" } else { "close" };
+        let Some(lid) = self.objects.get(o).and_then(|s| s.lid) else {
+            return Ok(());
+        };
+        let size = self.objects.get(o).map_or([0.0; 3], |s| s.size);
+        let Some(lb) = self.pw.bodies.get(lid.body) else {
+            return Ok(());
+        };
+        let lp = a3(lb.translation());
+        let from = lp[0] - lid.x0;
+        let to = if open { lid.travel } else { 0.0 };
+        // The panel's swept volume must be free of other objects.
+        let (x_lo, x_hi) = if open {
+            (lid.x0 + size[0] / 2.0, lid.x0 + size[0] / 2.0 + lid.travel)
+        } else {
+            (lid.x0 - size[0] / 2.0, lid.x0 + size[0] / 2.0)
+        };
+        let (y_lo, y_hi) = (lp[1] - size[1] / 2.0, lp[1] + size[1] / 2.0);
+        let (z_lo, z_hi) = (lp[2] - LID_THICKNESS / 2.0, lp[2] + LID_THICKNESS / 2.0);
+        for (i, lo, hi) in self.aabbs(Some(o)) {
+            if Some(i) == self.carry.map(|c| c.object.0) {
+                continue;
+            }
+            if lo[0] < x_hi
+                && hi[0] > x_lo
+                && lo[1] < y_hi
+                && hi[1] > y_lo
+                && lo[2] < z_hi - 0.001
+                && hi[2] > z_lo + 0.001
+            {
+                return Err(Box::new(SimError {
+                    step: self.step,
+                    span: self.span,
+                    message: format!(
+                        "`{what}()` at step {}: no room to {what} `{}`: `{}` is in the way of its sliding panel",
+                        self.step,
+                        self.name(o),
+                        self.name(i)
+                    ),
+                    kind: SimErrorKind::NoRoomToOpen,
+                }));
+            }
+        }
+        let handle = [lp[0], lp[1], lp[2] + LID_THICKNESS / 2.0];
+        let tcp = self.tcp();
+        if ((tcp[0] - handle[0]).powi(2) + (tcp[1] - handle[1]).powi(2)).sqrt() > 0.005 {
+            self.moveto(handle)?;
+        } else {
+            self.line(handle, what, |_, _| ())?;
+        }
+        let end = [lid.x0 + to, handle[1], handle[2]];
+        let joint = lid.joint;
+        self.line(end, what, move |s, frac| {
+            let target = from + (to - from) * frac;
+            if let Some(j) = s.pw.impulse_joints.get_mut(joint, true) {
+                j.data
+                    .set_motor_position(JointAxis::LinX, target as f32, 2000.0, 100.0);
+            }
+        })?;
+        self.dwell(self.opts.dwell)
+    }
+
+    /// Whether object `o`'s lid is shut (more than half-way closed).
+    fn lid_closed(&self, o: &SimObject) -> Option<bool> {
+        let lid = o.lid?;
+        let b = self.pw.bodies.get(lid.body)?;
+        Some(f64::from(b.translation().x) - lid.x0 < lid.travel / 2.0)
+    }
+
+    /// The world as the executor sees it, read from the simulated poses:
+    /// every object's body centre, the drawer's state from its panel, the
+    /// hand, the TCP.
+    pub fn world(&self) -> World {
+        let objects = self
+            .objects
+            .iter()
+            .zip(&self.program.objects)
+            .enumerate()
+            .map(|(i, (s, o))| ObjectState {
+                position: self
+                    .pw
+                    .bodies
+                    .get(s.body)
+                    .map_or(o.at.unwrap_or([0.0; 3]), |b| a3(b.translation())),
+                closed: self.lid_closed(s).unwrap_or(o.closed),
+                held: self.carry.is_some_and(|c| c.object.0 == i),
+            })
+            .collect();
+        World {
+            objects,
+            ee: Some(self.tcp()),
+            holding: self.carry.map(|c| c.object),
+        }
+    }
+
+    /// The tilt of object `o` from upright, radians.
+    pub fn tilt(&self, o: usize) -> f64 {
+        self.objects
+            .get(o)
+            .and_then(|s| self.pw.bodies.get(s.body))
+            .map_or(0.0, |b| {
+                let z = *b.rotation() * Vector::new(0.0, 0.0, 1.0);
+                f64::from(z.z.clamp(-1.0, 1.0)).acos()
+            })
+    }
+}
+
+/// An object's body and colliders: a container with an interior is a floor
+/// and four walls; an openable object also gets a top panel on a prismatic
+/// joint (its drawer); a `cylinder` is a cylinder, a `hexagonalprism` and a
+/// `triangularprism` their convex hulls, anything else (blocks, produce,
+/// cans) a cuboid of its size. Objects without mass are fixed; containers that are
+/// openable are fixed furniture.
+fn build_object(pw: &mut PhysicsWorld, o: &Object) -> Result<SimObject, Box<SimError>> {
+    let at = o.at.unwrap_or([0.0; 3]);
+    let [sx, sy, sz] = o.size;
+    let bad = |what: &str| {
+        Box::new(SimError {
+            step: 0,
+            span: o.span,
+            message: format!("object `{}` {what}", o.name),
+            kind: SimErrorKind::BadScene,
+        })
+    };
+    if !(sx > 0.0 && sy > 0.0 && sz > 0.0) || o.size.iter().chain(&at).any(|v| !v.is_finite()) {
+        return Err(bad("has no positive, finite size and position"));
+    }
+    let openable = o.flags.contains("openable");
+    let fixed = o.mass <= 0.0 || openable;
+    let builder = if fixed {
+        RigidBodyBuilder::fixed()
+    } else {
+        RigidBodyBuilder::dynamic().can_sleep(false)
+    };
+    let body = pw.insert_body(builder.translation(v3(at)));
+    let mass = o.mass.max(0.0);
+    let mut colliders = Vec::new();
+    // (half extents, centre offset) of each part.
+    let mut parts: Vec<([f64; 3], [f64; 3])> = Vec::new();
+    let container = o.flags.contains("container");
+    let lid_t = if openable {
+        LID_THICKNESS.min(sz / 4.0)
+    } else {
+        0.0
+    };
+    match o.interior {
+        Some([ix, iy, iz]) if container && ix < sx && iy < sy && iz <= sz => {
+            let (wx, wy, floor) = ((sx - ix) / 2.0, (sy - iy) / 2.0, (sz - iz).max(0.002));
+            let wall_h = sz - floor - lid_t;
+            let wall_z = -sz / 2.0 + floor + wall_h / 2.0;
+            parts.push((
+                [sx / 2.0, sy / 2.0, floor / 2.0],
+                [0.0, 0.0, -sz / 2.0 + floor / 2.0],
+            ));
+            if wall_h > 0.0 {
+                for s in [-1.0, 1.0] {
+                    parts.push((
+                        [wx / 2.0, sy / 2.0, wall_h / 2.0],
+                        [s * (sx - wx) / 2.0, 0.0, wall_z],
+                    ));
+                    parts.push((
+                        [ix / 2.0, wy / 2.0, wall_h / 2.0],
+                        [0.0, s * (sy - wy) / 2.0, wall_z],
+                    ));
+                }
+            }
+        }
+        _ => parts.push((
+            [sx / 2.0, sy / 2.0, (sz - lid_t) / 2.0],
+            [0.0, 0.0, -lid_t / 2.0],
+        )),
+    }
+    let volume: f64 = parts.iter().map(|(h, _)| 8.0 * h[0] * h[1] * h[2]).sum();
+    let is = |k: &str| o.kinds.iter().any(|x| x == k) && !container;
+    for (h, c) in &parts {
+        let part_mass = if volume > 0.0 {
+            mass * 8.0 * h[0] * h[1] * h[2] / volume
+        } else {
+            0.0
+        };
+        let cuboid = ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32);
+        let (hx, hy, hz) = (h[0] as f32, h[1] as f32, h[2] as f32);
+        let shape = if is("cylinder") {
+            ColliderBuilder::cylinder(hz, hx.min(hy)).rotation(Vector::new(
+                std::f32::consts::FRAC_PI_2,
+                0.0,
+                0.0,
+            ))
+        } else if is("hexagonalprism") {
+            // A hexagon of circumradius half the x extent, flat faces up
+            // and down.
+            let r = hx.min(hy / (3f32.sqrt() / 2.0));
+            let pts: Vec<Vector> = (0..6)
+                .flat_map(|k| {
+                    let a = k as f32 * std::f32::consts::FRAC_PI_3;
+                    [-hz, hz].map(|z| Vector::new(r * a.cos(), r * a.sin(), z))
+                })
+                .collect();
+            ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
+        } else if is("triangularprism") {
+            // Resting on a face, its ridge along y on top.
+            let pts: Vec<Vector> = [-hy, hy]
+                .into_iter()
+                .flat_map(|y| {
+                    [
+                        Vector::new(-hx, y, -hz),
+                        Vector::new(hx, y, -hz),
+                        Vector::new(0.0, y, hz),
+                    ]
+                })
+                .collect();
+            ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
+        } else {
+            cuboid
+        };
+        let mut cb = shape.translation(v3(*c)).friction(FRICTION);
+        if !fixed {
+            cb = cb.mass(part_mass.max(1e-3) as f32);
+        }
+        colliders.push(pw.insert_collider(cb, Some(body)));
+    }
+    let lid = if openable {
+        let z = at[2] + sz / 2.0 - lid_t / 2.0;
+        let lid_body = pw.insert_body(
+            RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .translation(v3([at[0], at[1], z])),
+        );
+        pw.insert_collider(
+            ColliderBuilder::cuboid((sx / 2.0) as f32, (sy / 2.0) as f32, (lid_t / 2.0) as f32)
+                // The panel touches nothing: its sweep is checked for room
+                // before it moves, nothing may be placed on a drawer, and a
+                // closed panel keeps the gripper out through the height of
+                // the surface under it. (As a contact it would drag what
+                // lies in the drawer along by friction.)
+                .collision_groups(InteractionGroups::none())
+                .friction(FRICTION)
+                .mass((mass * 0.1).max(0.05) as f32),
+            Some(lid_body),
+        );
+        let ix = o.interior.map_or(sx, |i| i[0].min(sx));
+        let travel = (sx + ix) / 2.0;
+        let start = if o.closed { 0.0 } else { travel };
+        if !o.closed {
+            if let Some(b) = pw.bodies.get_mut(lid_body) {
+                b.set_translation(v3([at[0] + travel, at[1], z]), true);
+            }
+        }
+        let joint = PrismaticJointBuilder::new(Vector::X)
+            .local_anchor1(Vector::new(0.0, 0.0, (sz / 2.0 - lid_t / 2.0) as f32))
+            .local_anchor2(Vector::ZERO)
+            .limits([-0.001, travel as f32 + 0.001])
+            .motor_position(start as f32, 2000.0, 100.0)
+            .contacts_enabled(false);
+        let jh = pw.impulse_joints.insert(body, lid_body, joint, true);
+        Some(Lid {
+            body: lid_body,
+            joint: jh,
+            travel,
+            x0: at[0],
+        })
+    } else {
+        None
+    };
+    Ok(SimObject {
+        body,
+        colliders,
+        lid,
+        size: o.size,
+    })
+}

@@ -1,0 +1,510 @@
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+//! The physics backend (`grasp_runtime::sim`): every example agrees with the
+//! symbolic executor, an unstable tower is caught, IK round trips, replayed
+//! actions reproduce a square, and bad scenes give clear errors.
+
+use grasp_compiler::ir::Program;
+use grasp_compiler::{InputFormat, Session};
+use grasp_runtime::sim::kinematics::{tool_down, Arm, HOME};
+use grasp_runtime::sim::replay::{replay, ReplayOptions};
+use grasp_runtime::sim::{self, FindingKind, SimErrorKind, SimFailure, SimOptions};
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+
+fn compile(name: &str, src: &str) -> Program {
+    let mut s = Session::new();
+    let f = s.add_file(name, src);
+    let out = s.compile(f, InputFormat::Grasp);
+    let front: Vec<_> = out
+        .diagnostics
+        .iter()
+        .filter(|d| {
+            d.is_error()
+                && (d.code.as_str().starts_with("E01") || d.code.as_str().starts_with("E02"))
+        })
+        .collect();
+    assert!(front.is_empty(), "{name} does not compile: {front:#?}");
+    out.program
+}
+
+fn examples_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples")
+}
+
+fn example(name: &str) -> Program {
+    let text = std::fs::read_to_string(examples_dir().join(name)).unwrap();
+    compile(name, &text)
+}
+
+fn run_example(name: &str) {
+    let p = example(name);
+    let r = sim::run(&p, &SimOptions::default())
+        .unwrap_or_else(|e| panic!("{name} does not run in sim: {e}"));
+    assert!(
+        r.findings.is_empty(),
+        "{name} has findings in sim: {:#?}",
+        r.findings
+    );
+    assert!(r.agrees(), "{name} does not agree");
+    let sym = grasp_runtime::exec::run(&p).unwrap();
+    assert_eq!(
+        grasp_runtime::exec::facts(&p, &r.final_world),
+        grasp_runtime::exec::facts(&p, &sym.final_world),
+        "{name}: final facts differ"
+    );
+    assert!(!r.trajectory.poses.is_empty());
+}
+
+#[test]
+fn example_blocks() {
+    run_example("blocks.grasp");
+}
+#[test]
+fn example_cleanup() {
+    run_example("cleanup.grasp");
+}
+#[test]
+fn example_vegetables() {
+    run_example("vegetables.grasp");
+}
+#[test]
+fn example_drawer() {
+    run_example("drawer.grasp");
+}
+#[test]
+fn example_tower() {
+    run_example("tower.grasp");
+}
+#[test]
+fn example_long_horizon() {
+    run_example("long_horizon.grasp");
+}
+#[test]
+fn example_custom_kinds() {
+    run_example("custom_kinds.grasp");
+}
+#[test]
+fn example_kitchen_demo() {
+    run_example("kitchen_demo.grasp");
+}
+#[test]
+fn example_demo_drawer() {
+    run_example("demo_drawer.grasp");
+}
+
+/// Every `.grasp` file in `examples/` has a test above.
+#[test]
+fn every_example_is_covered() {
+    let covered = [
+        "blocks",
+        "cleanup",
+        "vegetables",
+        "drawer",
+        "tower",
+        "long_horizon",
+        "custom_kinds",
+        "kitchen_demo",
+        "demo_drawer",
+    ];
+    for e in std::fs::read_dir(examples_dir()).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_some_and(|x| x == "grasp") {
+            let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
+            assert!(covered.contains(&stem.as_str()), "no sim test for {stem}");
+        }
+    }
+}
+
+/// A cube released 60% of a cube's width off its support's centre: the
+/// symbolic executor puts it on top (its footprint overlaps), the physics
+/// lets it fall.
+#[test]
+fn unstable_tower_is_detected() {
+    // The target: 3.6 cm (60% of 6 cm) off the base's centre in y, on top of
+    // the base. `getpos(base, top)` is its centre; a custom relation gives
+    // the offset.
+    let src = r#"
+use std::tabletop
+relation offset_top(a, b) {
+  target: (x(b), y(b) + 0.036, top(b))
+  holds: abs(x(a) - x(b)) < (size_x(a) + size_x(b)) / 2 and abs(bottom(a) - top(b)) <= 0.01
+}
+scene unstable {
+  frame robot
+  base: cube { color: red, at: (0.5, 0, 0.03) }
+  upper: cube { color: blue, at: (0.35, 0.2, 0.03) }
+}
+code unstable {
+  step 1 {
+    moveto(getpos(upper))
+    pick()
+  }
+  step 2 {
+    moveto(getpos(base, offset_top))
+    place()
+  }
+}
+"#;
+    let p = compile("unstable.grasp", src);
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    assert!(!r.agrees(), "the falling cube was not detected");
+    assert_eq!(r.diverged_at, Some(2));
+    let f = r
+        .findings
+        .iter()
+        .find(|f| f.kind == FindingKind::Diverged)
+        .unwrap();
+    assert!(f.message.contains("`upper`"), "{}", f.message);
+}
+
+/// The same scene placed centred is stable (the near miss of the test
+/// above).
+#[test]
+fn centred_tower_is_stable() {
+    let src = r#"
+use std::tabletop
+scene stable {
+  frame robot
+  base: cube { color: red, at: (0.5, 0, 0.03) }
+  upper: cube { color: blue, at: (0.35, 0.2, 0.03) }
+}
+code stable {
+  step 1 {
+    moveto(getpos(upper))
+    pick()
+  }
+  step 2 {
+    moveto(getpos(base, top))
+    place()
+  }
+}
+"#;
+    let p = compile("stable.grasp", src);
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    assert!(r.agrees(), "{:#?}", r.findings);
+}
+
+/// Two fixed poles 5 mm beside a cube: going down to the cube, the wrist
+/// link above the flange (4 cm thick) sweeps through them. The links
+/// are not physical, so the poles stay and the states agree; the collision
+/// is a finding naming the pole and the step.
+#[test]
+fn arm_hitting_an_object_is_a_finding() {
+    let src = r#"
+use std::tabletop
+kind pole { size: (0.02, 0.02, 0.5) }
+scene poles {
+  frame robot
+  cube: cube { at: (0.6, 0, 0.03) }
+  "left pole": pole { at: (0.6, 0.045, 0.25) }
+  "right pole": pole { at: (0.6, -0.045, 0.25) }
+}
+code poles {
+  step 1 {
+    moveto(getpos(cube))
+    pick()
+  }
+}
+"#;
+    let p = compile("poles.grasp", src);
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    let hits: Vec<_> = r
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::ArmCollision)
+        .collect();
+    assert!(!hits.is_empty(), "no collision found: {:#?}", r.findings);
+    assert!(hits.iter().all(|f| f.step == 1));
+    assert!(
+        hits.iter().all(|f| f.message.contains("pole`")),
+        "{hits:#?}"
+    );
+    assert!(r.agrees());
+}
+
+#[test]
+fn unreachable_target_is_an_ik_error() {
+    let src = r#"
+use std::tabletop
+scene far {
+  frame robot
+  a: cube { at: (1.6, 0, 0.03) }
+}
+code far {
+  step 1 {
+    moveto(getpos(a))
+    pick()
+  }
+}
+"#;
+    let p = compile("far.grasp", src);
+    match sim::run(&p, &SimOptions::default()) {
+        Err(SimFailure::Sim(e)) => {
+            assert_eq!(e.kind, SimErrorKind::Unreachable);
+            assert_eq!(e.step, 1);
+            assert!(e.message.contains("step 1"), "{}", e.message);
+            assert!(e.message.contains("cannot reach"), "{}", e.message);
+        }
+        other => panic!("expected an IK error, got {other:?}"),
+    }
+}
+
+#[test]
+fn interpenetrating_start_is_an_error() {
+    let src = r#"
+use std::tabletop
+scene overlap {
+  frame robot
+  first: cube { at: (0.5, 0, 0.03) }
+  second: cube { at: (0.53, 0, 0.03) }
+}
+"#;
+    let p = compile("overlap.grasp", src);
+    match sim::run(&p, &SimOptions::default()) {
+        Err(SimFailure::Sim(e)) => {
+            assert_eq!(e.kind, SimErrorKind::Interpenetrating);
+            assert!(e.message.contains("`first`"), "{}", e.message);
+            assert!(e.message.contains("`second`"), "{}", e.message);
+        }
+        other => panic!("expected an interpenetration error, got {other:?}"),
+    }
+}
+
+#[test]
+fn no_room_to_open_a_drawer() {
+    let src = r#"
+use std::tabletop
+scene blocked {
+  frame robot
+  drawer: drawer { at: (0.6, 0, 0.06), closed }
+  can: can { at: (0.75, 0, 0.06) }
+}
+code blocked {
+  step 1 {
+    moveto(getpos(drawer))
+    open()
+  }
+}
+"#;
+    let p = compile("blocked.grasp", src);
+    match sim::run(&p, &SimOptions::default()) {
+        Err(SimFailure::Sim(e)) => {
+            assert_eq!(e.kind, SimErrorKind::NoRoomToOpen);
+            assert!(e.message.contains("`can`"), "{}", e.message);
+            assert_eq!(e.step, 1);
+        }
+        other => panic!("expected no room to open, got {other:?}"),
+    }
+}
+
+#[test]
+fn step_budget_is_a_clear_error() {
+    let p = example("tower.grasp");
+    let opts = SimOptions {
+        step_budget: 500,
+        ..SimOptions::default()
+    };
+    match sim::run(&p, &opts) {
+        Err(SimFailure::Sim(e)) => {
+            assert_eq!(e.kind, SimErrorKind::StepBudget);
+            assert!(e.message.contains("step budget"), "{}", e.message);
+        }
+        other => panic!("expected the step budget error, got {other:?}"),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// FK(IK(p)) = p over the tabletop workspace, gripper down.
+    #[test]
+    fn ik_round_trip(x in 0.3f64..0.8, y in -0.4f64..0.4, z in 0.0f64..0.4) {
+        let arm = Arm::ur5e();
+        let target = tool_down([x, y, z]);
+        let q = arm.ik(&target, &HOME);
+        prop_assert!(q.is_some(), "no IK solution for ({x}, {y}, {z})");
+        let got = arm.fk(&q.unwrap());
+        let dp = (got.translation.vector - target.translation.vector).norm();
+        let dr = got.rotation.angle_to(&target.rotation);
+        prop_assert!(dp < 1e-4, "position off by {dp}");
+        prop_assert!(dr < 1e-3, "rotation off by {dr}");
+    }
+}
+
+const EMPTY_SCENE: &str = r#"
+use std::tabletop
+scene empty {
+  frame robot
+  far: cube { at: (0.75, -0.35, 0.03) }
+}
+"#;
+
+/// A 10 cm square in the tool frame: the tool points down, so tool x is
+/// world x and tool y is world −y.
+#[test]
+fn replaying_a_square_reproduces_it() {
+    let p = compile("empty.grasp", EMPTY_SCENE);
+    let mut csv = String::from("dx,dy,dz,droll,dpitch,dyaw,gripper\n");
+    for (dx, dy) in [(0.01, 0.0), (0.0, 0.01), (-0.01, 0.0), (0.0, -0.01)] {
+        for _ in 0..10 {
+            csv.push_str(&format!("{dx},{dy},0,0,0,0,1\n"));
+        }
+    }
+    let opts = ReplayOptions::default();
+    let r = replay(&p, csv.as_bytes(), &opts).unwrap();
+    assert_eq!(r.actions, 40);
+    assert_eq!(r.trajectory.poses.len(), 41);
+    let [x0, y0, z0] = opts.sim.start;
+    let corners = [
+        (0, [x0, y0]),
+        (10, [x0 + 0.1, y0]),
+        (20, [x0 + 0.1, y0 - 0.1]),
+        (30, [x0, y0 - 0.1]),
+        (40, [x0, y0]),
+    ];
+    for (i, [x, y]) in corners {
+        let pos = r.trajectory.poses[i].position;
+        assert!(
+            (pos[0] - x).abs() < 1e-6 && (pos[1] - y).abs() < 1e-6 && (pos[2] - z0).abs() < 1e-6,
+            "pose {i} is {pos:?}, expected ({x}, {y}, {z0})"
+        );
+    }
+    // The same square as JSON, with repeats skipped: the skipped rows keep
+    // the pose, so the path stops at the first step of each side.
+    let json = format!(
+        "[\n{}\n]",
+        (0..4)
+            .map(|_| "[0.01, 0, 0, 0, 0, 0, 1]")
+            .collect::<Vec<_>>()
+            .join(",\n")
+    );
+    let opts = ReplayOptions {
+        skip_repeated: true,
+        ..ReplayOptions::default()
+    };
+    let r = replay(&p, json.as_bytes(), &opts).unwrap();
+    assert_eq!((r.actions, r.skipped), (4, 3));
+    let last = r.trajectory.poses.last().unwrap().position;
+    assert!((last[0] - (x0 + 0.01)).abs() < 1e-6, "{last:?}");
+}
+
+/// Down 24 cm onto a cube (the tool's z points down), close the gripper,
+/// lift 10 cm: the cube comes along; open: it drops back onto the table.
+#[test]
+fn replay_grasps_and_releases() {
+    let p = compile(
+        "one.grasp",
+        "use std::tabletop\nscene one {\n  frame robot\n  cube: cube { at: (0.4, 0, 0.03) }\n}\n",
+    );
+    let mut csv = String::new();
+    for _ in 0..24 {
+        csv.push_str("0,0,0.01,0,0,0,1\n");
+    }
+    csv.push_str("0,0,0,0,0,0,0\n");
+    for _ in 0..10 {
+        csv.push_str("0,0,-0.01,0,0,0,0\n");
+    }
+    let opts = ReplayOptions::default();
+    let r = replay(&p, csv.as_bytes(), &opts).unwrap();
+    assert_eq!(r.final_world.holding.map(|o| o.0), Some(0));
+    let z = r.final_world.objects[0].position[2];
+    assert!((z - 0.13).abs() < 0.01, "the cube is at z = {z}");
+    csv.push_str("0,0,0,0,0,0,1\n");
+    for _ in 0..10 {
+        csv.push_str("0,0,0,0,0,0,1\n");
+    }
+    let r = replay(&p, csv.as_bytes(), &opts).unwrap();
+    assert_eq!(r.final_world.holding, None);
+    let z = r.final_world.objects[0].position[2];
+    assert!((z - 0.03).abs() < 0.005, "the cube is at z = {z}");
+}
+
+#[test]
+fn replay_rotation_composes_on_the_right() {
+    let p = compile("empty.grasp", EMPTY_SCENE);
+    // Yaw by 90° about the tool's z, then move 5 cm along the tool's x:
+    // with the tool pointing down the tool's new x is world y... the yaw
+    // turns x towards the tool's y, which is world −y.
+    let csv = "0,0,0,0,0,1.5707963267948966,1\n0.05,0,0,0,0,0,1\n";
+    let opts = ReplayOptions::default();
+    let r = replay(&p, csv.as_bytes(), &opts).unwrap();
+    let [x0, y0, z0] = opts.sim.start;
+    let last = r.trajectory.poses.last().unwrap().position;
+    assert!(
+        (last[0] - x0).abs() < 1e-6
+            && (last[1] - (y0 - 0.05)).abs() < 1e-6
+            && (last[2] - z0).abs() < 1e-6,
+        "{last:?}"
+    );
+}
+
+#[test]
+fn replay_errors_name_the_line() {
+    let p = compile("empty.grasp", EMPTY_SCENE);
+    let opts = ReplayOptions::default();
+    let e = replay(&p, "0,0,0,0,0,0,1\n0,0,NaN,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
+    assert_eq!(e.line, 2);
+    assert!(e.message.contains("line 2"), "{}", e.message);
+    let e = replay(&p, "0,0,0,0,0,0,1\n\n0,0,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
+    assert_eq!(e.line, 3);
+    assert!(e.message.contains("6"), "{}", e.message);
+    let e = replay(
+        &p,
+        "[[0,0,0,0,0,0,1],\n [0,0,0,0,0,0,1,3]]".as_bytes(),
+        &opts,
+    )
+    .unwrap_err();
+    assert_eq!(e.line, 2);
+    let e = replay(
+        &p,
+        "[[0,0,0,0,0,0,1],\n [0,0,NaN,0,0,0,1]]".as_bytes(),
+        &opts,
+    )
+    .unwrap_err();
+    assert_eq!(e.line, 2);
+    // Out of reach: 2 m away.
+    let e = replay(&p, "0,0,0,0,0,0,1\n2,0,0,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
+    assert_eq!(e.line, 2);
+    assert!(e.message.contains("cannot reach"), "{}", e.message);
+}
+
+/// A million-line action file ends with the step budget's error, naming the
+/// line, instead of running for hours; with repeats skipped it streams
+/// through in seconds.
+#[test]
+fn a_million_lines_do_not_hang() {
+    let p = compile("empty.grasp", EMPTY_SCENE);
+    let mut csv = String::with_capacity(16 * 1_000_000);
+    for _ in 0..1_000_000 {
+        csv.push_str("0,0,0,0,0,0,1\n");
+    }
+    let opts = ReplayOptions {
+        sim: SimOptions {
+            step_budget: 2_400,
+            ..ReplayOptions::default().sim
+        },
+        ..ReplayOptions::default()
+    };
+    let t = std::time::Instant::now();
+    let e = replay(&p, csv.as_bytes(), &opts).unwrap_err();
+    assert!(e.message.contains("step budget"), "{}", e.message);
+    assert_eq!(e.line, 101);
+    let skip = ReplayOptions {
+        skip_repeated: true,
+        ..opts
+    };
+    let r = replay(&p, csv.as_bytes(), &skip).unwrap();
+    assert_eq!((r.actions, r.skipped), (1_000_000, 999_999));
+    assert!(t.elapsed().as_secs() < 120);
+}
+
+#[test]
+fn svg_snapshot() {
+    let p = example("tower.grasp");
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    insta::assert_snapshot!("sim_tower_svg", sim::svg::render(&p, &r));
+}
