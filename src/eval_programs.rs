@@ -135,6 +135,9 @@ fn describe_step(out: &Output, i: usize) -> String {
                         format!("`{}`", out.program.object_name(*o))
                     }
                     grasp_compiler::ir::Arg::Relation(r) => r.clone(),
+                    grasp_compiler::ir::Arg::Feature(f) => {
+                        format!("`{}`", out.program.feature_name(*f))
+                    }
                 })
                 .collect();
             format!("{} {}", s.action, args.join(" "))

@@ -320,8 +320,23 @@ Example:
 (centre `at`, extents `size`) intersect. Move one of them.";
 
     OutsideWorkspace = "E0403", Error, "outside the workspace",
-"An object of the scene, or a point the code moves to, lies outside the
+"An object of the scene, a point the code moves to, or a point of a feature
+that `follow` takes the camera over (0.2 m above the table) lies outside the
 scene's `workspace`.";
+
+    OutOfReach = "E0404", Error, "out of the arm's reach",
+"A point of a feature lies farther from the arm's shoulder than the arm
+reaches with the camera pointing straight down, so `follow` cannot take the
+camera over it. The shoulder stands 0.1625 m above the base at (0.15, 0, 0);
+the reach (0.85 m) is counted from there to the camera 0.2 m above the
+table. A point within 0.15 m of the base's vertical axis is out of reach
+too: the arm cannot fold back over its own base.
+
+Example:
+
+    feature cord { path: [(0.4, 0, 0), (1.2, 0, 0)] }   // 1.05 m away
+
+Fix: move the feature closer to the robot.";
 
     OccupiedTarget = "W0401", Warning, "placement lands on another object",
 "In the file's own scene, the spot a placement releases the object over is
@@ -333,7 +348,8 @@ rarely what a plan that says `left`, `front` or the like meant.";
 "The code of a `pick` step moves the gripper somewhere else than the object
 the plan picks: to the wrong object, to a placement target, or not at all (a
 missing `moveto`), so `pick()` closes on another object. The help gives a
-configuration of the scene in which it happens.";
+configuration of the scene in which it happens. Likewise the code of a
+`follow` step that follows another feature than the plan's.";
 
     WrongPlacement = "E0502", Error, "the code does not establish the plan's relation",
 "After the code of a `place` step the relation the plan names does not hold:
@@ -343,8 +359,8 @@ the object ends up.";
 
     WrongPrimitives = "E0503", Error, "the code's primitives do not match the plan step",
 "A plan step's code calls the wrong action primitives: a `pick` step without
-`pick()`, a `place` step without `place()`, or a primitive the step does not
-call for (a `place()` in a `pick` step, two `pick()`s).";
+`pick()`, a `place` step without `place()`, a `follow` step without
+`follow(feature)`, or a primitive the step does not call for (a `place()` in a `pick` step, two `pick()`s).";
 
     PrimitiveFails = "E0504", Error, "a primitive fails",
 "A primitive of the code cannot run: `pick()` with nothing under the

@@ -208,6 +208,7 @@ fn value(v: &Value) -> String {
         Value::Number(n) => number(n.value),
         Value::Vector(ns, _) => format!("({})", join(ns, |n| number(n.value))),
         Value::Name(n) => name(n),
+        Value::List(vs, _) => format!("[{}]", join(vs, value)),
     }
 }
 
@@ -782,6 +783,16 @@ impl<'a> Printer<'a> {
                     );
                 }
                 SceneEntry::Object(o) => self.object(o),
+                SceneEntry::Feature(f) => self.leaf(
+                    1,
+                    f.span.start,
+                    f.span.end,
+                    if f.attrs.is_empty() {
+                        format!("feature {} {{}}", name(&f.name))
+                    } else {
+                        format!("feature {}{}", name(&f.name), attr_block(&f.attrs))
+                    },
+                ),
             }
         }
         self.close(0, s.span.end, open);

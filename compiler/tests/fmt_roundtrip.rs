@@ -37,7 +37,7 @@ fn ident_str() -> impl Strategy<Value = String> {
         1 => select(&[
             "t", "step", "start", "end", "action", "frame", "workspace", "from", "to", "alias",
             "scene", "plan", "code", "demo", "kind", "use", "relation", "primitive", "predicate",
-            "axiom", "notx", "and_", "forall1", "e", "E1", "_",
+            "axiom", "feature", "notx", "and_", "forall1", "e", "E1", "_",
         ][..])
         .prop_map(String::from),
     ]
@@ -224,10 +224,16 @@ fn clauses() -> impl Strategy<Value = Vec<Clause>> {
 // ---------------------------------------------------------------- items
 
 fn attr() -> impl Strategy<Value = Attr> {
+    let item = || {
+        prop_oneof![
+            number().prop_map(Value::Number),
+            vec(number(), 1..4).prop_map(|ns| Value::Vector(ns, sp())),
+            name().prop_map(Value::Name),
+        ]
+    };
     let value = prop_oneof![
-        number().prop_map(Value::Number),
-        vec(number(), 1..4).prop_map(|ns| Value::Vector(ns, sp())),
-        name().prop_map(Value::Name),
+        3 => item(),
+        1 => vec(item(), 0..4).prop_map(|vs| Value::List(vs, sp())),
     ];
     (ident(), option::of(value)).prop_map(|(name, value)| Attr {
         name,
@@ -252,6 +258,13 @@ fn scene() -> impl Strategy<Value = Scene> {
             SceneEntry::Object(ObjectDecl {
                 name,
                 kind,
+                attrs,
+                span: sp(),
+            })
+        }),
+        (name(), vec(attr(), 0..3)).prop_map(|(name, attrs)| {
+            SceneEntry::Feature(FeatureDecl {
+                name,
                 attrs,
                 span: sp(),
             })
@@ -727,23 +740,36 @@ impl Noisy {
         if attrs.is_empty() && !self.chance(30) {
             return;
         }
+        self.attr_block(attrs);
+    }
+
+    fn attr_block(&mut self, attrs: &[Attr]) {
         self.tok("{");
         self.list(attrs, true, |w, a| {
             w.ident(&a.name);
             if let Some(v) = &a.value {
                 w.tok(":");
-                match v {
-                    Value::Number(n) => w.signed(n.value),
-                    Value::Vector(ns, _) => {
-                        w.tok("(");
-                        w.list(ns, true, |w, n| w.signed(n.value));
-                        w.tok(")");
-                    }
-                    Value::Name(n) => w.name(n),
-                }
+                w.value(v);
             }
         });
         self.tok("}");
+    }
+
+    fn value(&mut self, v: &Value) {
+        match v {
+            Value::Number(n) => self.signed(n.value),
+            Value::Vector(ns, _) => {
+                self.tok("(");
+                self.list(ns, true, |w, n| w.signed(n.value));
+                self.tok(")");
+            }
+            Value::Name(n) => self.name(n),
+            Value::List(vs, _) => {
+                self.tok("[");
+                self.list(vs, true, Noisy::value);
+                self.tok("]");
+            }
+        }
     }
 
     // ------------------------------------------------------------ expressions
@@ -928,6 +954,11 @@ impl Noisy {
                             self.tok(":");
                             self.ident(&o.kind);
                             self.attrs(&o.attrs);
+                        }
+                        SceneEntry::Feature(f) => {
+                            self.tok("feature");
+                            self.name(&f.name);
+                            self.attr_block(&f.attrs);
                         }
                     }
                 }
@@ -1343,4 +1374,23 @@ proptest! {
             );
         }
     }
+}
+
+/// A feature's canonical form: one line, the path as a bracketed list; an
+/// object named `feature` is still an object.
+#[test]
+fn features_have_a_canonical_form() {
+    let text = "scene {\n  feature   \"red cord\"{path:[(0.40,0.1,0),(0.5,0.1,0.0),],\n color:red}\n  feature: cube\n}\n";
+    let out = format_source(text).unwrap();
+    assert_eq!(
+        out,
+        "scene {\n  feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)], color: red }\n  feature: cube\n}\n"
+    );
+    assert_eq!(format_source(&out).unwrap(), out);
+    let parsed = parse(FileId(0), &out);
+    let Some(Item::Scene(s)) = parsed.file.items.first() else {
+        panic!("no scene")
+    };
+    assert!(matches!(&s.entries[0], SceneEntry::Feature(f) if f.name.value == "red cord"));
+    assert!(matches!(&s.entries[1], SceneEntry::Object(o) if o.name.value == "feature"));
 }

@@ -207,6 +207,7 @@ fn render(text: &str, f: &File) -> String {
                                     .join(", ")
                             ),
                             Some(Value::Number(n)) => format!("{}: {}", a.name.name, n.value),
+                            Some(Value::List(..)) => format!("{}: [..]", a.name.name),
                             None => a.name.name.clone(),
                         })
                         .collect();

@@ -12,8 +12,9 @@
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{
-    self, eval_bool, eval_num, facts, final_state_json, relation_holds, render_failure,
-    render_trace, run, run_from, ErrorKind, Event, ExecFailure, Support, Trace, Value, World,
+    self, arm, eval_bool, eval_num, facts, final_state_json, follow_waypoints, relation_holds,
+    render_failure, render_trace, run, run_from, ErrorKind, Event, ExecFailure, Support, Trace,
+    Value, World,
 };
 use std::path::{Path, PathBuf};
 
@@ -67,6 +68,18 @@ fn check_plan_effects(name: &str, p: &Program, trace: &Trace) -> Result<(), Stri
             return Err(format!("{name}: plan step {} has no code step", ps.number));
         };
         let w = &st.world_after;
+        if let Some(f) = ps.feature(0) {
+            // `follow`: nothing held, the camera over the feature's end.
+            let last = p.feature(f).unwrap().path.last().unwrap();
+            let ee = w.ee.unwrap();
+            if w.holding.is_some() || (ee[0], ee[1], ee[2]) != (last[0], last[1], 0.2) {
+                return Err(format!(
+                    "{name}: step {} does not end over the end of the feature",
+                    ps.number
+                ));
+            }
+            continue;
+        }
         let o = ps.object(0).unwrap();
         let ok = match ps.action.as_str() {
             "pick" => w.holding == Some(o),
@@ -77,7 +90,7 @@ fn check_plan_effects(name: &str, p: &Program, trace: &Trace) -> Result<(), Stri
                     .iter()
                     .filter_map(|a| match a {
                         Arg::Object(o) => Some(*o),
-                        Arg::Relation(_) => None,
+                        Arg::Relation(_) | Arg::Feature(_) => None,
                     })
                     .nth(1)
                     .unwrap();
@@ -846,4 +859,114 @@ fn the_public_paths_agree() {
     let def = p.env.predicates["clear"].definition.as_ref().unwrap();
     let v = exec::eval(&p, &w, def, &[("b", Value::Object(ObjectId(0)))]).unwrap();
     assert_eq!(v, Value::Bool(true));
+}
+
+// ---------------------------------------------------------------- follow
+
+/// The waypoints of `follow`: 2 cm apart along each segment, the corners
+/// and the end kept, all at 0.2 m whatever the path's z.
+#[test]
+fn follow_waypoints_are_2cm_apart_at_camera_height() {
+    // Segments of 10 cm and 5 cm (z of the path ignored).
+    let path = [[0.4, 0.1, 0.0], [0.48, 0.16, 0.05], [0.48, 0.11, 0.0]];
+    let w = follow_waypoints(&path);
+    let expect = [
+        [0.4, 0.1],
+        [0.416, 0.112],
+        [0.432, 0.124],
+        [0.448, 0.136],
+        [0.464, 0.148],
+        [0.48, 0.16],
+        [0.48, 0.14],
+        [0.48, 0.12],
+        [0.48, 0.11],
+    ];
+    assert_eq!(w.len(), expect.len(), "{w:?}");
+    for (p, e) in w.iter().zip(&expect) {
+        assert!(
+            (p[0] - e[0]).abs() < 1e-12 && (p[1] - e[1]).abs() < 1e-12,
+            "{p:?} != {e:?}"
+        );
+        assert_eq!(p[2], arm::FOLLOW_HEIGHT);
+    }
+    for pair in w.windows(2) {
+        let d = ((pair[1][0] - pair[0][0]).powi(2) + (pair[1][1] - pair[0][1]).powi(2)).sqrt();
+        assert!(d <= arm::FOLLOW_STEP + 1e-12 && d > 1e-3, "a gap of {d}");
+    }
+    // A segment without length, and a path of one repeated point.
+    assert_eq!(
+        follow_waypoints(&[[0.4, 0.0, 0.0], [0.4, 0.0, 0.0], [0.44, 0.0, 0.0]]).len(),
+        3
+    );
+    assert_eq!(
+        follow_waypoints(&[[0.4, 0.0, 0.0], [0.4, 0.0, 0.0]]).len(),
+        1
+    );
+}
+
+const CORD: &str = r#"use std::tabletop
+scene {
+  workspace from (0.2, -0.4, 0) to (0.8, 0.4, 0.5)
+  feature cord { color: red, path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }
+  feature long_cord { path: [(0.4, 0.1, 0), (0.7, 0.5, 0)] }
+  a: cube { at: (0.4, -0.2, 0.03) }
+}
+"#;
+
+#[test]
+fn follow_moves_the_end_effector_and_nothing_else() {
+    let (_, p) = compile(
+        "follow.grasp",
+        &format!("{CORD}plan {{ 1: follow cord }}\ncode {{ step 1 {{ follow(cord) }} }}"),
+    );
+    let t = run(&p).unwrap();
+    let st = t.step(1).unwrap();
+    let Event::Follow { feature, waypoints } = &st.ops[0].event else {
+        panic!("{:?}", st.ops[0].event)
+    };
+    assert_eq!(p.feature_name(*feature), "cord");
+    assert_eq!(waypoints.len(), 6);
+    assert_eq!(st.world_after.ee, Some([0.5, 0.1, 0.2]));
+    assert_eq!(st.world_after.objects, World::initial(&p).unwrap().objects);
+    assert_eq!(st.ops[0].headline(&p).as_deref(), Some("follow `cord`"));
+}
+
+#[test]
+fn follow_with_something_in_the_hand_fails() {
+    let (f, text) = fail(&format!(
+        "{CORD}plan {{ 1: pick a\n2: follow cord }}\ncode {{ step 1 {{ moveto(getpos(a))\n pick() }}\nstep 2 {{ follow(cord) }} }}"
+    ));
+    assert_eq!(
+        (f.error.kind, f.error.step, text.as_str()),
+        (ErrorKind::HandNotEmpty, 2, "follow(cord)")
+    );
+    assert_eq!(
+        f.error.message,
+        "`follow` at step 2 needs an empty hand (the camera end-effector carries nothing), but it holds `a`"
+    );
+}
+
+#[test]
+fn follow_outside_the_workspace_fails_before_moving() {
+    let (f, text) = fail(&format!(
+        "{CORD}plan {{ 1: follow long_cord }}\ncode {{ step 1 {{ follow(long_cord) }} }}"
+    ));
+    assert_eq!(
+        (f.error.kind, f.error.step, text.as_str()),
+        (ErrorKind::OutsideWorkspace, 1, "follow(long_cord)")
+    );
+    assert!(
+        f.error
+            .message
+            .starts_with("`follow` at step 1 leaves the workspace along `long_cord`: ")
+            && f.error.message.ends_with("has y = 0.4040 > 0.4000"),
+        "{}",
+        f.error.message
+    );
+    assert_eq!(f.trace.final_world.ee, None);
+}
+
+#[test]
+fn follow_final_state() {
+    insta::assert_snapshot!(state_snapshot("follow.grasp"));
 }

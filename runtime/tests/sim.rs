@@ -9,8 +9,9 @@
 //! actions reproduce a square, and bad scenes give clear errors.
 
 use grasp_compiler::ir::Program;
+use grasp_compiler::verify::arm;
 use grasp_compiler::{InputFormat, Session};
-use grasp_runtime::sim::kinematics::{tool_down, Arm, HOME};
+use grasp_runtime::sim::kinematics::{tool_down, Arm, BASE_X, DH, HOME};
 use grasp_runtime::sim::replay::{replay, ReplayOptions};
 use grasp_runtime::sim::{self, FindingKind, SimErrorKind, SimFailure, SimOptions};
 use proptest::prelude::*;
@@ -96,6 +97,10 @@ fn example_kitchen_demo() {
 fn example_demo_drawer() {
     run_example("demo_drawer.grasp");
 }
+#[test]
+fn example_follow() {
+    run_example("follow.grasp");
+}
 
 /// Every `.grasp` file in `examples/` has a test above.
 #[test]
@@ -110,6 +115,7 @@ fn every_example_is_covered() {
         "custom_kinds",
         "kitchen_demo",
         "demo_drawer",
+        "follow",
     ];
     for e in std::fs::read_dir(examples_dir()).unwrap() {
         let path = e.unwrap().path();
@@ -507,4 +513,140 @@ fn svg_snapshot() {
     let p = example("tower.grasp");
     let r = sim::run(&p, &SimOptions::default()).unwrap();
     insta::assert_snapshot!("sim_tower_svg", sim::svg::render(&p, &r));
+}
+
+/// The distance in the table plane from (x, y) to the polyline `path`.
+fn to_polyline(path: &[[f64; 3]], x: f64, y: f64) -> f64 {
+    path.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let s = if len2 == 0.0 {
+                0.0
+            } else {
+                (((x - a[0]) * dx + (y - a[1]) * dy) / len2).clamp(0.0, 1.0)
+            };
+            ((x - a[0] - s * dx).powi(2) + (y - a[1] - s * dy).powi(2)).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// `follow`: once down at the camera height the TCP stays on the cord
+/// (within 1 cm, at 0.2 m), the camera looks straight down, and it passes
+/// over every corner of the cord, ending over the end marker.
+#[test]
+fn follow_moves_along_the_cord_at_camera_height() {
+    let src = r#"
+use std::tabletop
+scene {
+  feature cord { color: red, path: [(0.4, 0.1, 0), (0.5, 0.2, 0), (0.6, 0.05, 0), (0.45, -0.2, 0)] }
+  a: cube { at: (0.3, -0.3, 0.03) }
+}
+plan { 1: follow cord }
+code { step 1 { follow(cord) } }
+"#;
+    let p = compile("follow.grasp", src);
+    let path = p.features[0].path.clone();
+    let opts = SimOptions {
+        sample_hz: 240.0,
+        ..SimOptions::default()
+    };
+    let r = sim::run(&p, &opts).unwrap();
+    assert!(r.findings.is_empty(), "{:#?}", r.findings);
+    assert!(r.agrees());
+    let poses = &r.trajectory.poses;
+    // From the first time it is down at the camera height to the end.
+    let first = poses
+        .iter()
+        .position(|q| (q.position[2] - 0.2).abs() < 1e-3)
+        .expect("the TCP never gets down to 0.2 m");
+    let along = &poses[first..];
+    assert!(
+        along.len() > 100,
+        "only {} samples along the cord",
+        along.len()
+    );
+    for q in along {
+        let [x, y, z] = q.position;
+        assert!((z - 0.2).abs() < 1e-3, "z = {z} at ({x}, {y})");
+        let d = to_polyline(&path, x, y);
+        assert!(d < 0.01, "({x:.4}, {y:.4}) is {d:.4} m off the cord");
+        // The optical axis (the tool's z) along world −z.
+        let [qx, qy, _, _] = q.quaternion;
+        let axis_z = 1.0 - 2.0 * (qx * qx + qy * qy);
+        assert!(
+            axis_z < -0.999,
+            "the camera looks along z = {axis_z}, not straight down"
+        );
+    }
+    for c in &path {
+        let nearest = along
+            .iter()
+            .map(|q| ((q.position[0] - c[0]).powi(2) + (q.position[1] - c[1]).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            nearest < 0.005,
+            "the camera passes {nearest:.4} m from corner {c:?}"
+        );
+    }
+    let end = along.last().unwrap().position;
+    assert!(
+        (end[0] - 0.45).abs() < 1e-3 && (end[1] + 0.2).abs() < 1e-3,
+        "ends at {end:?}"
+    );
+}
+
+/// The verifier's model of the arm is the simulated UR5e's: the same
+/// shoulder, and every point it accepts at the follow height (just inside
+/// the reach, all around the base) is reachable with the tool down.
+#[test]
+fn the_verifiers_reach_is_the_simulated_arms() {
+    assert_eq!(arm::SHOULDER, [BASE_X, 0.0, DH[0].0]);
+    let a = Arm::ur5e();
+    let dz = arm::FOLLOW_HEIGHT - arm::SHOULDER[2];
+    let r = (arm::REACH.powi(2) - dz * dz).sqrt() - 1e-3;
+    for deg in (-180..180).step_by(10) {
+        let th = f64::from(deg).to_radians();
+        let p = [BASE_X + r * th.cos(), r * th.sin(), arm::FOLLOW_HEIGHT];
+        assert!(arm::reaches(p));
+        assert!(
+            a.ik(&tool_down(p), &HOME).is_some(),
+            "the verifier accepts {p:?}, which the arm cannot reach"
+        );
+        // And everything between the inner and the outer limit.
+        let mut h = arm::INNER_REACH + 1e-3;
+        while h < r {
+            let p = [BASE_X + h * th.cos(), h * th.sin(), arm::FOLLOW_HEIGHT];
+            assert!(arm::reaches(p), "{p:?}");
+            assert!(
+                a.ik(&tool_down(p), &HOME).is_some(),
+                "the verifier accepts {p:?}, which the arm cannot reach"
+            );
+            h += 0.05;
+        }
+    }
+    // Just outside either limit is out of reach for the verifier.
+    assert!(!arm::reaches([BASE_X + r + 2e-3, 0.0, arm::FOLLOW_HEIGHT]));
+    assert!(!arm::reaches([
+        BASE_X + arm::INNER_REACH - 1e-3,
+        0.0,
+        arm::FOLLOW_HEIGHT
+    ]));
+}
+
+/// The top view draws a feature: its polyline in its colour, a ring at the
+/// start marker, a square at the end marker.
+#[test]
+fn svg_draws_the_feature_with_its_markers() {
+    let p = example("follow.grasp");
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    let svg = sim::svg::render(&p, &r);
+    assert!(
+        svg.contains(r##"stroke="#d83a32" stroke-width="4""##),
+        "no red polyline:\n{svg}"
+    );
+    assert!(svg.contains(r##"fill="#ffffff" stroke="#d83a32" stroke-width="3""##));
+    assert!(svg.contains("red cord (start)"));
+    assert!(svg.contains(r##"width="10.0" height="10.0" fill="#d83a32""##));
 }

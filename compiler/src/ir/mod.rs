@@ -5,7 +5,8 @@
 //! definition, so `let p = getpos(a); moveto(p)` and `moveto(getpos(a))`
 //! lower to the same IR — the "semantic" exact match compares this).
 //!
-//! INVARIANT: every `ObjectId` indexes `Program::objects`, every `Reg` is
+//! INVARIANT: every `ObjectId` indexes `Program::objects`, every
+//! `FeatureId` indexes `Program::features` (each with two or more points), every `Reg` is
 //! defined by an earlier `Op::Getpos` of the same program, every relation
 //! name is a canonical key of `Program::env.relations`.
 
@@ -15,6 +16,28 @@ use std::collections::BTreeSet;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct ObjectId(pub usize);
+
+/// A feature of the scene: an index into `Program::features`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FeatureId(pub usize);
+
+/// A polyline on the table (`feature "red cord" { path: [...] }`): not an
+/// object — it has no extent, is never picked and stands in no relation.
+/// The first point is its start marker, the last its end marker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feature {
+    /// The name as the source writes it.
+    pub name: String,
+    /// The identity used for lookups (as for objects).
+    pub key: String,
+    pub color: Option<String>,
+    /// At least two points.
+    pub path: Vec<[f64; 3]>,
+    /// The feature's name in the source.
+    pub span: Span,
+    /// One span per point of `path`.
+    pub point_spans: Vec<Span>,
+}
 
 /// A register holding a position computed by `getpos`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -46,6 +69,7 @@ pub struct Object {
 pub enum Arg {
     Object(ObjectId),
     Relation(String),
+    Feature(FeatureId),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -65,10 +89,18 @@ impl PlanStep {
         }
     }
 
+    /// The feature argument at `i`, if that argument is a feature.
+    pub fn feature(&self, i: usize) -> Option<FeatureId> {
+        match self.args.get(i) {
+            Some(Arg::Feature(f)) => Some(*f),
+            _ => None,
+        }
+    }
+
     pub fn relation(&self) -> Option<&str> {
         self.args.iter().find_map(|a| match a {
             Arg::Relation(r) => Some(r.as_str()),
-            Arg::Object(_) => None,
+            Arg::Object(_) | Arg::Feature(_) => None,
         })
     }
 }
@@ -87,8 +119,8 @@ pub enum Op {
         pos: Reg,
         span: Span,
     },
-    /// A primitive without arguments or results: `pick`, `place`, `open`,
-    /// `close`, or one the user declared.
+    /// A primitive without a position result: `pick`, `place`, `open`,
+    /// `close`, `follow(feature)`, or one the user declared.
     Call {
         primitive: String,
         args: Vec<CallArg>,
@@ -101,6 +133,7 @@ pub enum CallArg {
     Object(ObjectId),
     Relation(String),
     Pos(Reg),
+    Feature(FeatureId),
     Number(f64),
 }
 
@@ -151,6 +184,8 @@ pub struct Demo {
 pub struct Program {
     pub name: Option<String>,
     pub objects: Vec<Object>,
+    /// Polyline features of the scene (`follow(f)` moves along one).
+    pub features: Vec<Feature>,
     pub workspace: Option<([f64; 3], [f64; 3])>,
     pub plan: Vec<PlanStep>,
     pub code: Vec<CodeStep>,
@@ -169,6 +204,14 @@ impl Program {
 
     pub fn object_name(&self, id: ObjectId) -> &str {
         self.object(id).map(|o| o.name.as_str()).unwrap_or("?")
+    }
+
+    pub fn feature(&self, id: FeatureId) -> Option<&Feature> {
+        self.features.get(id.0)
+    }
+
+    pub fn feature_name(&self, id: FeatureId) -> &str {
+        self.feature(id).map(|f| f.name.as_str()).unwrap_or("?")
     }
 
     pub fn find_object(&self, key: &str) -> Option<ObjectId> {

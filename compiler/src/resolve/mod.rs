@@ -51,6 +51,8 @@ pub enum Ty {
     Object(Option<String>),
     Pos,
     Relation,
+    /// A polyline feature of the scene (`feature "red cord" { … }`).
+    Feature,
     Number,
     Bool,
 }
@@ -62,6 +64,7 @@ impl Ty {
             Ty::Object(Some(k)) => format!("an object of kind `{k}`"),
             Ty::Pos => "a position".into(),
             Ty::Relation => "a relation".into(),
+            Ty::Feature => "a feature".into(),
             Ty::Number => "a number".into(),
             Ty::Bool => "a truth value".into(),
         }
@@ -401,6 +404,7 @@ impl EnvBuilder {
                 None | Some("object") => Ty::Object(None),
                 Some("pos") => Ty::Pos,
                 Some("relation") => Ty::Relation,
+                Some("feature") => Ty::Feature,
                 Some("number") => Ty::Number,
                 Some("bool") => Ty::Bool,
                 // A kind; checked once all kinds are known.

@@ -122,6 +122,7 @@ pub enum SceneEntry {
         span: Span,
     },
     Object(ObjectDecl),
+    Feature(FeatureDecl),
 }
 
 impl SceneEntry {
@@ -130,6 +131,7 @@ impl SceneEntry {
             SceneEntry::Frame(i) => i.span,
             SceneEntry::Workspace { span, .. } => *span,
             SceneEntry::Object(o) => o.span,
+            SceneEntry::Feature(f) => f.span,
         }
     }
 }
@@ -139,6 +141,15 @@ impl SceneEntry {
 pub struct ObjectDecl {
     pub name: Name,
     pub kind: Ident,
+    pub attrs: Vec<Attr>,
+    pub span: Span,
+}
+
+/// `feature "red cord" { color: red, path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`:
+/// a polyline on the table, not an object (no extent, never picked).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureDecl {
+    pub name: Name,
     pub attrs: Vec<Attr>,
     pub span: Span,
 }
@@ -156,13 +167,15 @@ pub enum Value {
     Number(Number),
     Vector(Vec<Number>, Span),
     Name(Name),
+    /// `[(0.4, 0.1, 0), (0.5, 0.1, 0)]`: items are never lists.
+    List(Vec<Value>, Span),
 }
 
 impl Value {
     pub fn span(&self) -> Span {
         match self {
             Value::Number(n) => n.span,
-            Value::Vector(_, s) => *s,
+            Value::Vector(_, s) | Value::List(_, s) => *s,
             Value::Name(n) => n.span,
         }
     }

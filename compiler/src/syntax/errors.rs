@@ -30,12 +30,16 @@ fn describe(rule: Rule) -> Option<&'static str> {
         | Rule::axiom_decl
         | Rule::one_item => "an item (`scene`, `plan`, `code`, `demo`, `use` or a declaration)",
         Rule::object_decl => "an object such as `red_block: block { at: (0.4, 0, 0.03) }`",
+        Rule::feature_decl => {
+            "a feature such as `feature cord { path: [(0.4, 0, 0), (0.5, 0, 0)] }`"
+        }
         Rule::frame_decl => "`frame`",
         Rule::workspace_decl => "`workspace`",
         Rule::attr_block => "`{` with attributes",
         Rule::attr => "an attribute",
         Rule::value => "a value",
         Rule::vec | Rule::vec3 => "a vector such as `(0.4, 0.0, 0.03)`",
+        Rule::list => "a list such as `[(0.4, 0, 0), (0.5, 0, 0)]`",
         Rule::plan_step => "a plan step such as `1: pick red_block`",
         Rule::frames => "`@frames(…)`",
         Rule::code_step => "a code step such as `step 1 { … }`",

@@ -229,6 +229,7 @@ impl<'c> Lowerer<'c> {
                     }
                 }
                 Rule::object_decl => entries.push(SceneEntry::Object(self.object_decl(q))),
+                Rule::feature_decl => entries.push(SceneEntry::Feature(self.feature_decl(q))),
                 _ => {}
             }
         }
@@ -268,6 +269,27 @@ impl<'c> Lowerer<'c> {
         }
     }
 
+    fn feature_decl(&mut self, p: P<'_>) -> FeatureDecl {
+        let span = self.span(&p);
+        let mut name = None;
+        let mut attrs = Vec::new();
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::name => name = Some(self.name(q)),
+                Rule::attr_block => attrs = self.attr_block(q),
+                _ => {}
+            }
+        }
+        FeatureDecl {
+            name: name.unwrap_or(Name {
+                value: String::new(),
+                span,
+            }),
+            attrs,
+            span,
+        }
+    }
+
     fn attr_block(&mut self, p: P<'_>) -> Vec<Attr> {
         p.into_inner()
             .filter(|q| q.as_rule() == Rule::attr)
@@ -288,14 +310,24 @@ impl<'c> Lowerer<'c> {
 
     fn value(&mut self, p: P<'_>) -> Option<Value> {
         let q = p.into_inner().next()?;
-        Some(match q.as_rule() {
+        if q.as_rule() == Rule::list {
+            let span = self.span(&q);
+            let items = q.into_inner().map(|i| self.item_value(i)).collect();
+            return Some(Value::List(items, span));
+        }
+        Some(self.item_value(q))
+    }
+
+    /// A value that is not a list (the grammar does not nest lists).
+    fn item_value(&mut self, q: P<'_>) -> Value {
+        match q.as_rule() {
             Rule::vec => {
                 let span = self.span(&q);
                 Value::Vector(q.into_inner().map(|n| self.number(n)).collect(), span)
             }
             Rule::signed_number => Value::Number(self.number(q)),
             _ => Value::Name(self.name(q)),
-        })
+        }
     }
 
     fn plan(&mut self, p: P<'_>) -> Plan {

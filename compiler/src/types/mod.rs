@@ -7,7 +7,7 @@
 
 use crate::codes::Code;
 use crate::diagnostic::{did_you_mean, Diagnostic};
-use crate::ir::{self, Arg, CallArg, ObjectId, Op, Reg};
+use crate::ir::{self, Arg, CallArg, FeatureId, ObjectId, Op, Reg};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, ParamInfo, Ty, INTRINSICS};
 use crate::source::Span;
 use crate::syntax::ast::{self, name_key, BinOp, CodeExpr, Expr, Item, Stmt, UnOp, Value};
@@ -40,6 +40,7 @@ enum Val {
     Pos(Reg),
     Object(ObjectId),
     Relation(String),
+    Feature(FeatureId),
     Number(f64),
 }
 
@@ -49,6 +50,7 @@ impl Val {
             Val::Pos(_) => Ty::Pos,
             Val::Object(_) => Ty::Object(None),
             Val::Relation(_) => Ty::Relation,
+            Val::Feature(_) => Ty::Feature,
             Val::Number(_) => Ty::Number,
         }
     }
@@ -111,7 +113,7 @@ impl<'e> Checker<'e> {
                         )
                         .with_label("not a type or kind");
                         let mut cands: Vec<&str> = env.kinds.keys().map(String::as_str).collect();
-                        cands.extend(["object", "pos", "relation", "number", "bool"]);
+                        cands.extend(["object", "pos", "relation", "feature", "number", "bool"]);
                         if let Some(h) = did_you_mean(k, cands) {
                             d = d.with_help(h);
                         }
@@ -460,6 +462,33 @@ impl<'e> Checker<'e> {
                     let obj = self.object(o, key);
                     out.objects.push(obj);
                 }
+                ast::SceneEntry::Feature(f) => {
+                    let key = f.name.key();
+                    if key.is_empty() {
+                        self.push(
+                            Diagnostic::new(
+                                Code::UnknownName,
+                                f.name.span,
+                                "a feature needs a name",
+                            )
+                            .with_label("empty name"),
+                        );
+                        continue;
+                    }
+                    if let Some(first) = seen.get(&key) {
+                        self.push(
+                            Diagnostic::new(Code::Duplicate, f.name.span, format!("`{}` is declared twice", f.name.value))
+                                .with_label("declared again here")
+                                .with_secondary(*first, "first declared here")
+                                .with_help("objects and features share one namespace, with spaces and underscores alike; rename one of them"),
+                        );
+                        continue;
+                    }
+                    seen.insert(key.clone(), f.name.span);
+                    if let Some(feature) = self.feature(f, key) {
+                        out.features.push(feature);
+                    }
+                }
             }
         }
     }
@@ -584,6 +613,173 @@ impl<'e> Checker<'e> {
             obj.closed = true;
         }
         obj
+    }
+
+    /// A feature of the scene, or None after reporting what is wrong with
+    /// it: it takes `color: name` and `path: [(x, y, z), (x, y, z), …]`
+    /// (two or more points), nothing else.
+    fn feature(&mut self, f: &ast::FeatureDecl, key: String) -> Option<ir::Feature> {
+        let mut color = None;
+        let mut path: Option<(Vec<[f64; 3]>, Vec<Span>)> = None;
+        let mut path_span: Option<Span> = None;
+        let mut ok = true;
+        for a in &f.attrs {
+            match (a.name.name.as_str(), &a.value) {
+                ("color", Some(Value::Name(n))) => color = Some(n.value.clone()),
+                ("path", Some(v)) => {
+                    if let Some(first) = path_span {
+                        self.push(
+                            Diagnostic::new(Code::BadAttribute, a.span, "the path is given twice")
+                                .with_label("given again here")
+                                .with_secondary(first, "first given here"),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    path_span = Some(a.span);
+                    path = self.feature_path(v);
+                    ok &= path.is_some();
+                }
+                (name @ ("color" | "path"), _) => {
+                    let span = a.value.as_ref().map_or(a.span, Value::span);
+                    let form = if name == "color" {
+                        "a name such as `red`"
+                    } else {
+                        "a list of points `[(x, y, z), (x, y, z)]`"
+                    };
+                    self.push(
+                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
+                            .with_label("this value"),
+                    );
+                    ok = false;
+                }
+                (other, _) => {
+                    let mut d = Diagnostic::new(
+                        Code::BadAttribute,
+                        a.name.span,
+                        format!("features have no attribute `{other}`"),
+                    )
+                    .with_label("unknown attribute");
+                    d = match did_you_mean(other, ["color", "path"]) {
+                        Some(h) => d.with_help(h),
+                        None => d.with_help(
+                            "a feature is a polyline, not an object: it takes `color` and `path`",
+                        ),
+                    };
+                    self.push(d);
+                    ok = false;
+                }
+            }
+        }
+        if path_span.is_none() {
+            self.push(
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    f.name.span,
+                    format!("feature `{}` has no path", f.name.value),
+                )
+                .with_label("no `path`")
+                .with_help(
+                    "give it its points from start to end: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`",
+                ),
+            );
+            ok = false;
+        }
+        let (path, point_spans) = path?;
+        ok.then(|| ir::Feature {
+            name: f.name.value.clone(),
+            key,
+            color,
+            path,
+            span: f.name.span,
+            point_spans,
+        })
+    }
+
+    /// The points of a feature's `path:`: a list of two or more 3-vectors.
+    fn feature_path(&mut self, v: &Value) -> Option<(Vec<[f64; 3]>, Vec<Span>)> {
+        let Value::List(items, span) = v else {
+            self.push(
+                Diagnostic::new(Code::BadAttribute, v.span(), "`path` takes a list of points")
+                    .with_label("not a list")
+                    .with_help("write the points from start to end in brackets: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`"),
+            );
+            return None;
+        };
+        let mut points = Vec::new();
+        let mut spans = Vec::new();
+        let mut ok = true;
+        for item in items {
+            match item {
+                Value::Vector(ns, s) if ns.len() == 3 => {
+                    points.push([
+                        ns.first().map_or(0.0, |n| n.value),
+                        ns.get(1).map_or(0.0, |n| n.value),
+                        ns.get(2).map_or(0.0, |n| n.value),
+                    ]);
+                    spans.push(*s);
+                }
+                other => {
+                    self.push(
+                        Diagnostic::new(
+                            Code::BadAttribute,
+                            other.span(),
+                            "a point of a path takes three numbers",
+                        )
+                        .with_label("expected `(x, y, z)`"),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        if ok && points.len() < 2 {
+            self.push(
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    *span,
+                    format!("a path needs at least two points, found {}", points.len()),
+                )
+                .with_label("this path")
+                .with_help(
+                    "the first point is the feature's start marker and the last its end marker",
+                ),
+            );
+            ok = false;
+        }
+        ok.then_some((points, spans))
+    }
+
+    fn find_feature(&self, out: &ir::Program, value: &str) -> Option<FeatureId> {
+        let key = name_key(value);
+        out.features
+            .iter()
+            .position(|f| f.key == key)
+            .map(FeatureId)
+    }
+
+    fn unknown_feature(&mut self, out: &ir::Program, value: &str, span: Span) {
+        let mut d = Diagnostic::new(
+            Code::UnknownName,
+            span,
+            format!("unknown feature `{value}`"),
+        )
+        .with_label("not a feature of the scene");
+        let cands: Vec<&str> = out.features.iter().map(|f| f.name.as_str()).collect();
+        d = match did_you_mean(value, cands.iter().copied()) {
+            Some(h) => d.with_help(h),
+            None if cands.is_empty() => d.with_help(
+                "declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`",
+            ),
+            None => d.with_help(format!(
+                "the scene's features are {}",
+                cands
+                    .iter()
+                    .map(|c| format!("`{c}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+        };
+        self.push(d);
     }
 
     fn find_object(&self, out: &ir::Program, value: &str) -> Option<ObjectId> {
@@ -768,11 +964,15 @@ impl<'e> Checker<'e> {
                         }
                         None => self.unknown_object(out, &a.value, a.span),
                     },
+                    Ty::Feature => match self.find_feature(out, &a.value) {
+                        Some(id) => args.push(Arg::Feature(id)),
+                        None => self.unknown_feature(out, &a.value, a.span),
+                    },
                     other => self.push(Diagnostic::new(
                         Code::TypeMismatch,
                         a.span,
                         format!(
-                            "plan steps name objects and relations; `{}` takes {}",
+                            "plan steps name objects, relations and features; `{}` takes {}",
                             action.name,
                             other.describe()
                         ),
@@ -912,6 +1112,9 @@ impl<'e> Checker<'e> {
                     .env
                     .relation_key(&n.value)
                     .map(|k| Val::Relation(k.to_string())),
+                None if self.find_feature(out, &n.value).is_some() => {
+                    self.find_feature(out, &n.value).map(Val::Feature)
+                }
                 None => {
                     self.unknown_object(out, &n.value, n.span);
                     None
@@ -928,14 +1131,18 @@ impl<'e> Checker<'e> {
                 if let Some(k) = self.env.relation_key(&i.name) {
                     return Some(Val::Relation(k.to_string()));
                 }
+                if let Some(f) = self.find_feature(out, &i.name) {
+                    return Some(Val::Feature(f));
+                }
                 let mut d = Diagnostic::new(
                     Code::UnknownName,
                     i.span,
                     format!("unknown name `{}`", i.name),
                 )
-                .with_label("not a variable, object or relation");
+                .with_label("not a variable, object, relation or feature");
                 let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
                 cands.extend(out.objects.iter().map(|o| o.key.as_str()));
+                cands.extend(out.features.iter().map(|f| f.key.as_str()));
                 cands.extend(self.env.relation_names.keys().map(String::as_str));
                 if let Some(h) = did_you_mean(&i.name, cands) {
                     d = d.with_help(h);
@@ -1082,6 +1289,7 @@ impl<'e> Checker<'e> {
                             Val::Pos(r) => CallArg::Pos(*r),
                             Val::Object(o) => CallArg::Object(*o),
                             Val::Relation(r) => CallArg::Relation(r.clone()),
+                            Val::Feature(f) => CallArg::Feature(*f),
                             Val::Number(n) => CallArg::Number(*n),
                         })
                         .collect(),
@@ -1241,6 +1449,7 @@ pub fn check_items(env: Env, items: &[Item], opts: CheckOptions) -> (ir::Program
     let mut out = ir::Program {
         name: None,
         objects: Vec::new(),
+        features: Vec::new(),
         workspace: None,
         plan: Vec::new(),
         code: Vec::new(),

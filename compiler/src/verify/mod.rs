@@ -1,9 +1,11 @@
 //! The verifier: properties of a checked program as solver queries.
 //!
-//! `term` is the typed term language, `solver` the only code that talks to
+//! `term` is the typed term language, `arm` the arm's reach and the
+//! geometry of `follow`, `solver` the only code that talks to
 //! z3. Every property is a query whose assertions are unsatisfiable exactly
 //! when the property holds.
 
+pub mod arm;
 pub mod demo;
 pub mod plan;
 pub mod solver;

@@ -28,11 +28,12 @@
     reason = "object indices are `ir::ObjectId`s, which index `Program::objects` (the IR's invariant), and every per-object vector here has one entry per object"
 )]
 
+use super::arm;
 use super::solver::{solve_all, Outcome, Query, SolverOptions, Tracked, Verdict};
 use super::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
-use crate::ir::{Op, PlanStep, Program};
+use crate::ir::{CallArg, FeatureId, Op, PlanStep, Program};
 use crate::resolve::ActionSpace;
 use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
@@ -85,6 +86,8 @@ struct Run {
     landings: Landings,
     /// Action primitives called, in order.
     actions: Vec<(String, Span)>,
+    /// The features `follow` moved along, in order.
+    follows: Vec<(FeatureId, Span)>,
 }
 
 #[derive(Debug, Clone)]
@@ -742,12 +745,42 @@ impl<'p> Ctx<'p> {
         run.world = nw;
     }
 
+    /// Where `follow(f)` leaves the end-effector: over the feature's last
+    /// point at the follow height. (Its waypoints are constants; whether
+    /// they are in the workspace and in reach is checked once per feature,
+    /// see [`feature_checks`].)
+    fn follow_end(&self, f: FeatureId) -> Option<[R; 3]> {
+        let last = self.p.feature(f)?.path.last()?;
+        Some([
+            t::real(last[0]),
+            t::real(last[1]),
+            t::real(arm::FOLLOW_HEIGHT),
+        ])
+    }
+
+    /// `follow(f)`: the camera end-effector carries nothing.
+    fn follow(&self, run: &mut Run, f: FeatureId, span: Span) {
+        run.failures.push(Failure {
+            when: self.any_held(&run.world),
+            what: format!(
+                "`follow` moves the camera along `{}` while the gripper holds something",
+                self.p.feature_name(f)
+            ),
+            span,
+        });
+        if let Some(end) = self.follow_end(f) {
+            run.world.ee = Some(end);
+        }
+        run.follows.push((f, span));
+    }
+
     fn run_ops(&self, start: &World, ops: &[Op]) -> Result<Run, String> {
         let mut run = Run {
             world: start.clone(),
             failures: Vec::new(),
             landings: Vec::new(),
             actions: Vec::new(),
+            follows: Vec::new(),
         };
         let mut regs: BTreeMap<usize, [R; 3]> = BTreeMap::new();
         for op in ops {
@@ -782,16 +815,24 @@ impl<'p> Ctx<'p> {
                     self.moveto(&mut run.world, p);
                 }
                 Op::Call {
-                    primitive, span, ..
+                    primitive,
+                    span,
+                    args,
                 } => {
-                    match primitive.as_str() {
-                        "pick" => self.pick(&mut run, *span),
-                        "place" => self.place(&mut run, *span),
-                        "open" => self.open_close(&mut run, *span, true),
-                        "close" => self.open_close(&mut run, *span, false),
+                    match (primitive.as_str(), args.as_slice()) {
+                        ("pick", _) => self.pick(&mut run, *span),
+                        ("place", _) => self.place(&mut run, *span),
+                        ("open", _) => self.open_close(&mut run, *span, true),
+                        ("close", _) => self.open_close(&mut run, *span, false),
+                        ("follow", [CallArg::Feature(f)]) => {
+                            self.follow(&mut run, *f, *span);
+                        }
                         _ => {}
                     }
-                    if matches!(primitive.as_str(), "pick" | "place" | "open" | "close") {
+                    if matches!(
+                        primitive.as_str(),
+                        "pick" | "place" | "open" | "close" | "follow"
+                    ) {
                         run.actions.push((primitive.clone(), *span));
                     }
                 }
@@ -820,6 +861,7 @@ impl<'p> Ctx<'p> {
                     failures: Vec::new(),
                     landings: Vec::new(),
                     actions: Vec::new(),
+                    follows: Vec::new(),
                 };
                 // Only `o` is held in the plan's state before a place.
                 for (i, obj) in run.world.objs.iter_mut().enumerate() {
@@ -834,9 +876,13 @@ impl<'p> Ctx<'p> {
                 nw.objs[o].closed = t::bool_const(step.action == "close");
                 nw.ee = Some(self.getpos(w, o, None)?);
             }
+            "follow" => {
+                let f = step.feature(0).ok_or("follow needs a feature")?;
+                nw.ee = Some(self.follow_end(f).ok_or("follow needs a feature")?);
+            }
             other => {
                 return Err(format!(
-                    "`{other}` is declared in the file; the verifier models `pick`, `place`, `open` and `close`, so this step and the ones after it are not verified"
+                    "`{other}` is declared in the file; the verifier models `pick`, `place`, `open`, `close` and `follow`, so this step and the ones after it are not verified"
                 ))
             }
         }
@@ -949,7 +995,11 @@ enum Pending {
 /// Verify the plan, the code against it, and the scene.
 pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut report = PlanReport::default();
-    if p.plan.is_empty() || p.objects.is_empty() {
+    if p.plan.is_empty() {
+        return report;
+    }
+    feature_checks(p, &mut report);
+    if p.objects.is_empty() {
         return report;
     }
     // The queries grow with steps × objects²; far beyond any benchmark task
@@ -1176,6 +1226,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 "place" => &["place"],
                 "open" => &["open"],
                 "close" => &["close"],
+                "follow" => &["follow"],
                 _ => &[],
             };
             match ctx.run_ops(&s, &code.ops) {
@@ -1189,6 +1240,10 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 ),
                 Ok(run) => {
                     let called: Vec<&str> = run.actions.iter().map(|(a, _)| a.as_str()).collect();
+                    let wrong_feature = match (step.feature(0), run.follows.first()) {
+                        (Some(want), Some((got, span))) if *got != want => Some((*got, *span)),
+                        _ => None,
+                    };
                     if called != wanted {
                         static_diags.push(primitive_mismatch(
                             step,
@@ -1196,6 +1251,23 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                             &run.actions,
                             wanted,
                         ));
+                    } else if let (Some((got, span)), Some(want)) = (wrong_feature, step.feature(0))
+                    {
+                        static_diags.push(
+                            Diagnostic::new(
+                                Code::WrongObject,
+                                span,
+                                format!(
+                                    "step {}: the code follows `{}`, but the plan follows `{}`",
+                                    step.number,
+                                    p.feature_name(got),
+                                    p.feature_name(want)
+                                ),
+                            )
+                            .with_label(format!("follows `{}`", p.feature_name(got)))
+                            .with_secondary(step.span, "the plan step")
+                            .with_help(format!("write `follow(\"{}\")`", p.feature_name(want))),
+                        );
                     } else {
                         let ideal_next = ctx.ideal(&s, step).ok();
                         let effect = effect_of(&ctx, step, &s, &run.world, ideal_next.as_ref());
@@ -1489,12 +1561,15 @@ fn primitive_mismatch(
         .map(|w| format!("`{w}()`"))
         .collect::<Vec<_>>()
         .join(", ");
+    let help = if step.action == "follow" {
+        format!("the code of a {plan} calls `follow(feature)` once, with the plan's feature")
+    } else {
+        format!("the code of a {plan} moves to the right place and calls {want} once")
+    };
     Diagnostic::new(Code::WrongPrimitives, span, message)
         .with_label(label)
         .with_secondary(step.span, "the plan step")
-        .with_help(format!(
-            "the code of a {plan} moves to the right place and calls {want} once"
-        ))
+        .with_help(help)
 }
 
 /// The plan step's declared effect, on the code's world `c`, plus the frame:
@@ -1515,7 +1590,7 @@ fn effect_of(
         .iter()
         .filter_map(|a| match a {
             crate::ir::Arg::Object(o) => Some(o.0),
-            crate::ir::Arg::Relation(_) => None,
+            crate::ir::Arg::Relation(_) | crate::ir::Arg::Feature(_) => None,
         })
         .collect();
     let mut parts = Vec::new();
@@ -1542,6 +1617,13 @@ fn effect_of(
             parts.push(ctx.relation(c, r, o, rf, 0)?);
             if let Some(ideal) = ideal {
                 parts.push(t::eq(c.objs[o].z.clone(), ideal.objs[o].z.clone()));
+            }
+        }
+        "follow" => {
+            // The camera moves; the world does not.
+            for q in 0..n {
+                parts.push(t::iff(c.objs[q].held.clone(), s.objs[q].held.clone()));
+                parts.push(t::iff(c.objs[q].closed.clone(), s.objs[q].closed.clone()));
             }
         }
         "open" | "close" => {
@@ -1796,6 +1878,11 @@ fn preconditions(ctx: &Ctx<'_>, step: &PlanStep, w: &World) -> (Vec<(String, B)>
                 env.insert(param.name.clone(), Bound::Rel(r.clone()));
                 subst.insert(param.name.clone(), r.clone());
             }
+            // A feature has no value in a formula (the type checker
+            // rejects its use there); the message shows its name.
+            crate::ir::Arg::Feature(f) => {
+                subst.insert(param.name.clone(), p.feature_name(*f).to_string());
+            }
         }
     }
     for pre in &action.pre {
@@ -1891,6 +1978,79 @@ fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
                     .with_help(
                         "their boxes (centre `at`, extents `size`) intersect; move one of them",
                     ),
+                );
+            }
+        }
+    }
+}
+
+/// Every point of every feature, where `follow` takes the camera over it
+/// (at the follow height), lies in the workspace and in the arm's reach.
+/// Both are convex (a box, a ball), so the points between two in-bounds
+/// points are in bounds too: the corners of the polyline are all there is
+/// to check, and its constants need no solver.
+fn feature_checks(p: &Program, report: &mut PlanReport) {
+    for f in &p.features {
+        for (i, (pt, span)) in f.path.iter().zip(&f.point_spans).enumerate() {
+            let w = [pt[0], pt[1], arm::FOLLOW_HEIGHT];
+            let which = match i {
+                0 => "the start of".to_string(),
+                i if i + 1 == f.path.len() => "the end of".to_string(),
+                i => format!("point {} of", i + 1),
+            };
+            if let Some((lo, hi)) = p.workspace {
+                if (0..3).any(|k| w[k] < lo[k] || w[k] > hi[k]) {
+                    report.diagnostics.push(
+                        Diagnostic::new(
+                            Code::OutsideWorkspace,
+                            *span,
+                            format!("{which} feature `{}` lies outside the workspace", f.name),
+                        )
+                        .with_label(format!(
+                            "`follow` takes the camera to ({:.3}, {:.3}, {:.3})",
+                            w[0], w[1], w[2]
+                        ))
+                        .with_help(format!(
+                            "the workspace spans x {:.3} to {:.3}, y {:.3} to {:.3} and z {:.3} to {:.3}; `follow` moves {:.1} m above the table",
+                            lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], arm::FOLLOW_HEIGHT
+                        )),
+                    );
+                }
+            }
+            if arm::from_base_axis(w) < arm::INNER_REACH {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::OutOfReach,
+                        *span,
+                        format!("{which} feature `{}` is too close to the robot's base", f.name),
+                    )
+                    .with_label(format!(
+                        "{:.3} m from the base's axis, {:.2} m at least",
+                        arm::from_base_axis(w),
+                        arm::INNER_REACH
+                    ))
+                    .with_help("with the camera pointing down the arm cannot fold back over its own base; move the feature away from the robot"),
+                );
+            } else if !arm::reaches(w) {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::OutOfReach,
+                        *span,
+                        format!("{which} feature `{}` is out of the arm's reach", f.name),
+                    )
+                    .with_label(format!(
+                        "{:.3} m from the shoulder, {:.3} m at most",
+                        arm::from_shoulder(w),
+                        arm::REACH
+                    ))
+                    .with_help(format!(
+                        "with the camera pointing down at {:.1} m the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}); bring the feature closer to the robot",
+                        arm::FOLLOW_HEIGHT,
+                        arm::REACH,
+                        arm::SHOULDER[0],
+                        arm::SHOULDER[1],
+                        arm::SHOULDER[2]
+                    )),
                 );
             }
         }

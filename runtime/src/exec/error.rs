@@ -13,13 +13,13 @@ pub enum ErrorKind {
     MissingPosition,
     /// `pick`, `place`, `open` or `close` before any `moveto`.
     NoEndEffector,
-    /// `moveto` to a point outside the scene's `workspace`.
+    /// `moveto`, or a waypoint of `follow`, outside the scene's `workspace`.
     OutsideWorkspace,
     /// `pick` with something in the hand.
     HandFull,
     /// `place` with nothing in the hand.
     HandEmpty,
-    /// `open` or `close` with something in the hand.
+    /// `open`, `close` or `follow` with something in the hand.
     HandNotEmpty,
     /// `pick` finds no object under the end-effector.
     NothingToPick,
@@ -37,6 +37,8 @@ pub enum ErrorKind {
     AlreadyOpen,
     /// `close` on a closed object.
     AlreadyClosed,
+    /// `follow` without a feature of the scene.
+    NoFeature,
     /// `getpos(o, rel)` where `rel` has no usable `target:`.
     BadTarget,
     /// A position that comes from a primitive the executor cannot compute.

@@ -7,16 +7,51 @@ use super::error::{ErrorKind, ExecError};
 use super::eval::{Evaluator, Scratch, Value};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Support};
-use grasp_compiler::ir::{ObjectId, Op, Program};
+use grasp_compiler::ir::{CallArg, FeatureId, ObjectId, Op, Program};
 use grasp_compiler::resolve::Ty;
 use grasp_compiler::source::Span;
 use grasp_compiler::syntax::ast::Expr;
+use grasp_compiler::verify::arm::{FOLLOW_HEIGHT, FOLLOW_STEP};
 
 /// Tolerance of the support test of `place` (footprints must overlap by
 /// more than this).
 pub const OVERLAP_EPS: f64 = 0.0;
 /// Slack of the "fits the interior" test of `place`, as in `into`.
 pub const FIT_SLACK: f64 = 0.005;
+
+/// The waypoints of `follow` along `path`: on each segment the points
+/// [`FOLLOW_STEP`] apart from its start, then the path's last point; all at
+/// z = [`FOLLOW_HEIGHT`]. A segment's start is always a waypoint, so the
+/// path's corners are kept; a point closer than 1 mm to the segment's end
+/// is left out, so that no two waypoints coincide.
+pub fn follow_waypoints(path: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let mut out = Vec::new();
+    for seg in path.windows(2) {
+        let [a, b] = seg else { continue };
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = (dx * dx + dy * dy).sqrt();
+        let mut k = 0u32;
+        loop {
+            let d = f64::from(k) * FOLLOW_STEP;
+            if k > 0 && d > len - 1e-3 {
+                break;
+            }
+            if len <= 1e-3 {
+                // A segment without length: its start, once.
+                out.push([a[0], a[1], FOLLOW_HEIGHT]);
+                break;
+            }
+            let s = d / len;
+            out.push([a[0] + dx * s, a[1] + dy * s, FOLLOW_HEIGHT]);
+            k += 1;
+        }
+    }
+    if let Some(last) = path.last() {
+        out.push([last[0], last[1], FOLLOW_HEIGHT]);
+    }
+    out.dedup();
+    out
+}
 
 /// A register's content.
 #[derive(Debug, Clone, Copy)]
@@ -161,6 +196,13 @@ impl<'a> Machine<'a> {
                 "place" => self.place(step, op.span()),
                 "open" => self.open_close(true, step, op.span()),
                 "close" => self.open_close(false, step, op.span()),
+                "follow" => match args.as_slice() {
+                    [CallArg::Feature(f)] => self.follow(*f, step, op.span()),
+                    _ => Err(err(
+                        ErrorKind::NoFeature,
+                        format!("`follow` at step {step} needs a feature of the scene"),
+                    )),
+                },
                 other => {
                     let returns_pos = self.program.env.primitives.iter().any(|((n, a), p)| {
                         n == other && *a == args.len() && p.ret == Some(Ty::Pos)
@@ -427,6 +469,59 @@ impl<'a> Machine<'a> {
             object: hid,
             support,
             position,
+        })
+    }
+
+    fn follow(&mut self, f: FeatureId, step: u32, span: Span) -> Result<Event, ExecError> {
+        let err = |kind, message| ExecError {
+            step,
+            span,
+            message,
+            kind,
+        };
+        let Some(feature) = self.program.feature(f) else {
+            return Err(err(
+                ErrorKind::NoFeature,
+                format!("`follow` at step {step} names a feature that is not in the scene"),
+            ));
+        };
+        if let Some(h) = self.world.holding {
+            return Err(err(
+                ErrorKind::HandNotEmpty,
+                format!(
+                    "`follow` at step {step} needs an empty hand (the camera end-effector carries nothing), but it holds `{}`",
+                    self.name(h)
+                ),
+            ));
+        }
+        let waypoints = follow_waypoints(&feature.path);
+        if let Some((lo, hi)) = self.program.workspace {
+            for p in &waypoints {
+                for (axis, ((v, l), h)) in ["x", "y", "z"].iter().zip(p.iter().zip(&lo).zip(&hi)) {
+                    if v < l || v > h {
+                        let bound = if v < l {
+                            format!("< {l:.4}")
+                        } else {
+                            format!("> {h:.4}")
+                        };
+                        return Err(err(
+                            ErrorKind::OutsideWorkspace,
+                            format!(
+                                "`follow` at step {step} leaves the workspace along `{}`: {} has {axis} = {v:.4} {bound}",
+                                feature.name,
+                                xyz(*p)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        if let Some(last) = waypoints.last() {
+            self.world.ee = Some(*last);
+        }
+        Ok(Event::Follow {
+            feature: f,
+            waypoints,
         })
     }
 

@@ -67,6 +67,19 @@
 //!   contains ee's (x, y); the topmost (ties → lowest index); none → error;
 //!   `open` on an already open one or `close` on a closed one → error; else
 //!   flip `closed`.
+//! * `follow(f)`: error if holding something (the camera end-effector
+//!   carries nothing). The waypoints ([`follow_waypoints`]): for each
+//!   segment (a, b) of f's path, with u the unit vector from a to b in the
+//!   table plane, the points a, a + 0.02·u, a + 0.04·u, … (2 cm,
+//!   [`arm::FOLLOW_STEP`]) that lie more than 1 mm short of b (a segment
+//!   shorter than 1 mm gives a alone); then the last point of the path;
+//!   consecutive equal waypoints are merged. So every corner of the path
+//!   is a waypoint and no two are more than 2 cm apart. Every waypoint's z
+//!   is 0.2 m ([`arm::FOLLOW_HEIGHT`]), whatever the path's z. If the
+//!   scene has a `workspace`, a waypoint outside it (as for `moveto`) →
+//!   error, before anything changes. Then ee := (last.x, last.y, 0.2);
+//!   objects do not move. (The verifier checks statically that the path's
+//!   points, at 0.2 m, lie in the workspace and in the arm's reach.)
 //! * Any other primitive (user-declared, e.g. `wipe()`): no state change; it
 //!   is recorded in the trace. A position it returns is opaque: a `moveto`
 //!   to it is an error.
@@ -103,7 +116,8 @@ mod trace;
 
 pub use error::{ErrorKind, ExecError, ExecFailure};
 pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
-pub use machine::{FIT_SLACK, OVERLAP_EPS};
+pub use grasp_compiler::verify::arm;
+pub use machine::{follow_waypoints, FIT_SLACK, OVERLAP_EPS};
 pub use state::{ObjectState, World};
 pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
 

@@ -2,7 +2,7 @@
 //! operation, in words on demand ([`OpTrace::describe`]).
 
 use super::state::World;
-use grasp_compiler::ir::{ObjectId, Program, Reg};
+use grasp_compiler::ir::{FeatureId, ObjectId, Program, Reg};
 use grasp_compiler::source::Span;
 use std::fmt::Write as _;
 
@@ -57,6 +57,13 @@ pub enum Event {
     Close {
         object: ObjectId,
     },
+    /// The camera end-effector moved along `feature` through `waypoints`
+    /// (at the follow height, 2 cm apart along each segment, the
+    /// feature's corners included) and stopped at the last.
+    Follow {
+        feature: FeatureId,
+        waypoints: Vec<[f64; 3]>,
+    },
     /// A primitive without semantics here (`wipe()`): no state change.
     Other {
         primitive: String,
@@ -109,6 +116,12 @@ impl OpTrace {
             }
             Event::Open { object } => format!("open opens `{}`", name(*object)),
             Event::Close { object } => format!("close closes `{}`", name(*object)),
+            Event::Follow { feature, waypoints } => format!(
+                "follow `{}` through {} waypoints to {}",
+                program.feature_name(*feature),
+                waypoints.len(),
+                waypoints.last().map_or_else(|| "?".to_string(), |p| p3(*p))
+            ),
             Event::Other { primitive } => format!("{primitive}() changes nothing"),
         }
     }
@@ -129,6 +142,9 @@ impl OpTrace {
             },
             Event::Open { object } => format!("open `{}`", name(*object)),
             Event::Close { object } => format!("close `{}`", name(*object)),
+            Event::Follow { feature, .. } => {
+                format!("follow `{}`", program.feature_name(*feature))
+            }
             Event::Other { primitive } => format!("{primitive}()"),
         })
     }

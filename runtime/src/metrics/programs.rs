@@ -47,6 +47,7 @@ fn step_key(p: &Program, s: &PlanStep) -> (String, Vec<String>) {
         .map(|a| match a {
             Arg::Object(o) => p.object(*o).map(|x| x.key.clone()).unwrap_or_default(),
             Arg::Relation(r) => r.clone(),
+            Arg::Feature(f) => p.feature(*f).map(|x| x.key.clone()).unwrap_or_default(),
         })
         .collect();
     (s.action.clone(), args)
@@ -82,6 +83,9 @@ fn ir_key(p: &Program) -> Vec<String> {
                         CallArg::Object(o) => name(*o),
                         CallArg::Relation(r) => r.clone(),
                         CallArg::Pos(r) => format!("r{}", r.0),
+                        CallArg::Feature(f) => {
+                            p.feature(*f).map(|x| x.key.clone()).unwrap_or_default()
+                        }
                         CallArg::Number(n) => format!("{n}"),
                     })
                     .collect();

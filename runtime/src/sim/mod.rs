@@ -21,6 +21,11 @@
 //!   attached to the hand by a fixed joint.
 //! * `place()`: the joint is removed, the object drops the release gap and
 //!   settles (until at rest, at most 1 s).
+//! * `follow(f)`: the TCP goes to the first waypoint as `moveto` does (up,
+//!   across, down to 0.2 m), then along the symbolic executor's waypoints
+//!   ([`crate::exec::follow_waypoints`]) in straight lines at the same
+//!   bounded speed, the tool — the camera's optical axis — pointing
+//!   straight down throughout, and dwells at the last.
 //! * `open()` / `close()`: a drawer is a fixed carcass (floor and walls from
 //!   its size and interior) with a top panel on a prismatic joint along x;
 //!   the gripper goes to the panel's handle and pushes it away from the
@@ -464,6 +469,7 @@ fn simulate(
                 }
                 Event::Open { object } => scene.slide_lid(object.0, true)?,
                 Event::Close { object } => scene.slide_lid(object.0, false)?,
+                Event::Follow { waypoints, .. } => scene.follow(waypoints)?,
             }
         }
         check(

@@ -96,8 +96,9 @@ fn view(program: &Program, run: &SimRun) -> View {
             v.y_hi = v.y_hi.max(y + o.size[1] / 2.0 + 0.02);
         }
     }
-    for p in &run.trajectory.poses {
-        let [x, y, _] = p.position;
+    let feature_points = program.features.iter().flat_map(|f| f.path.iter());
+    for p in feature_points.chain(run.trajectory.poses.iter().map(|p| &p.position)) {
+        let [x, y, _] = *p;
         if x.is_finite() && y.is_finite() {
             v.x_lo = v.x_lo.min(x - 0.02);
             v.x_hi = v.x_hi.max(x + 0.02);
@@ -152,6 +153,57 @@ fn objects(out: &mut String, program: &Program, v: &View, w: &World, filled: boo
 }
 
 /// The SVG text of `run` of `program`.
+/// Each feature as a polyline in its colour, a ring at its start marker, a
+/// filled square at its end marker, and its name by the start.
+fn features(out: &mut String, program: &Program, v: &View) {
+    for f in &program.features {
+        let c = colour(f.color.as_deref());
+        let pts: Vec<String> = f
+            .path
+            .iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .map(|p| {
+                let (a, b) = v.px(p[0], p[1]);
+                format!("{a:.1},{b:.1}")
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            r##"  <polyline points="{}" fill="none" stroke="{c}" stroke-width="4" stroke-linecap="round" stroke-linejoin="round"/>"##,
+            pts.join(" ")
+        );
+        if let Some(s) = f.path.first() {
+            let (a, b) = v.px(s[0], s[1]);
+            let _ = writeln!(
+                out,
+                r##"  <circle cx="{a:.1}" cy="{b:.1}" r="6.0" fill="#ffffff" stroke="{c}" stroke-width="3"/>"##
+            );
+            let _ = writeln!(
+                out,
+                r##"  <text x="{:.1}" y="{:.1}" font-size="10" fill="#333333">{} (start)</text>"##,
+                a + 9.0,
+                b + 4.0,
+                esc(&f.name)
+            );
+        }
+        if let Some(e) = f.path.last() {
+            let (a, b) = v.px(e[0], e[1]);
+            let _ = writeln!(
+                out,
+                r##"  <rect x="{:.1}" y="{:.1}" width="10.0" height="10.0" fill="{c}" stroke="#333333"/>"##,
+                a - 5.0,
+                b - 5.0
+            );
+            let _ = writeln!(
+                out,
+                r##"  <text x="{:.1}" y="{:.1}" font-size="10" fill="#333333">end</text>"##,
+                a + 8.0,
+                b + 4.0
+            );
+        }
+    }
+}
+
 pub fn render(program: &Program, run: &SimRun) -> String {
     let v = view(program, run);
     let (w, h) = (v.width(), v.height() + LEGEND_H);
@@ -189,6 +241,7 @@ pub fn render(program: &Program, run: &SimRun) -> String {
         r##"  <text x="{bx:.1}" y="{:.1}" font-size="11" text-anchor="middle" fill="#ffffff">robot</text>"##,
         by + 4.0
     );
+    features(&mut out, program, &v);
     objects(&mut out, program, &v, &run.initial, false);
     objects(&mut out, program, &v, &run.final_world, true);
     // The end-effector path.

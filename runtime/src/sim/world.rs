@@ -510,6 +510,25 @@ impl<'p> Scene<'p> {
     /// above it), where the symbolic executor lets a target lie inside the
     /// support (`getpos(b, left)` is at the table top).
     pub fn moveto(&mut self, p: [f64; 3]) -> Result<(), Box<SimError>> {
+        self.approach(p, "moveto")?;
+        self.dwell(self.opts.dwell)
+    }
+
+    /// `follow(f)`: to the first waypoint as `moveto` goes, then from
+    /// waypoint to waypoint in straight lines, tool (camera) down.
+    pub fn follow(&mut self, waypoints: &[[f64; 3]]) -> Result<(), Box<SimError>> {
+        let Some((first, rest)) = waypoints.split_first() else {
+            return Ok(());
+        };
+        self.approach(*first, "follow")?;
+        for w in rest {
+            self.line(*w, "follow", |_, _| ())?;
+        }
+        self.dwell(self.opts.dwell)
+    }
+
+    /// Up to the travel height, across and down to `p` (see `moveto`).
+    fn approach(&mut self, p: [f64; 3], what: &str) -> Result<(), Box<SimError>> {
         let carried = self.carry.map(|c| c.object.0);
         let (hx, hy, hz) = carried
             .and_then(|c| self.objects.get(c))
@@ -520,7 +539,7 @@ impl<'p> Scene<'p> {
         let gap = if carried.is_some() { RELEASE_GAP } else { 0.0 };
         let target = [p[0], p[1], p[2].max(floor + hz + gap)];
         if self.arm.ik(&tool_down(target), &self.q).is_none() {
-            return Err(self.unreachable(target, "moveto"));
+            return Err(self.unreachable(target, what));
         }
         let a = self.tcp();
         let horizontal = ((target[0] - a[0]).powi(2) + (target[1] - a[1]).powi(2)).sqrt();
@@ -532,12 +551,11 @@ impl<'p> Scene<'p> {
                 .fold(0.0, f64::max);
             let zs = a[2].max(target[2]).max(top + hz + TRAVEL_CLEARANCE);
             if zs - a[2] > 1e-4 {
-                self.line([a[0], a[1], zs], "moveto", |_, _| ())?;
+                self.line([a[0], a[1], zs], what, |_, _| ())?;
             }
-            self.line([target[0], target[1], zs], "moveto", |_, _| ())?;
+            self.line([target[0], target[1], zs], what, |_, _| ())?;
         }
-        self.line(target, "moveto", |_, _| ())?;
-        self.dwell(self.opts.dwell)
+        self.line(target, what, |_, _| ())
     }
 
     /// The topmost object whose footprint (from its simulated position)
