@@ -11,7 +11,7 @@
 //! `place`, as PyBullet users do; the carried object is dynamic and collides
 //! with everything.
 
-use super::kinematics::{tool_down, Arm, Joints};
+use super::kinematics::{tool_down, Arm, Joints, BASE_X};
 use super::{Finding, FindingKind, SimError, SimErrorKind, SimOptions};
 use crate::exec::{ObjectState, World};
 use crate::metrics::TimedPose;
@@ -45,6 +45,12 @@ pub const TRAVEL_CLEARANCE: f64 = 0.04;
 /// Largest joint change in one control tick before the motion is called a
 /// jump through a singularity (radians).
 pub const MAX_JOINT_STEP: f64 = 0.3;
+/// A straight TCP path that would pass closer than this to the base's
+/// vertical axis goes round it instead (interpolated in polar coordinates
+/// about the axis): with the gripper pointing down the UR5e cannot reach
+/// the cylinder around its own axis (its shoulder offset is 0.13 m), and
+/// tasks whose objects lie on both sides of the base would cross it.
+pub const AXIS_CLEARANCE: f64 = 0.25;
 /// Thickness of a drawer's sliding top panel, metres.
 pub const LID_THICKNESS: f64 = 0.008;
 
@@ -394,19 +400,32 @@ impl<'p> Scene<'p> {
         &mut self,
         p: [f64; 3],
         what: &str,
+        during: impl FnMut(&mut Scene<'p>, f64),
+    ) -> Result<(), Box<SimError>> {
+        let path = Path::straight(self.tcp(), p);
+        self.along(path, what, during)
+    }
+
+    /// The travel of `moveto` across the table to `p`: a straight line, or
+    /// an arc round the base's axis when the line would pass too near it
+    /// (see [`Path::new`]).
+    fn travel(&mut self, p: [f64; 3], what: &str) -> Result<(), Box<SimError>> {
+        let path = Path::new(self.tcp(), p);
+        self.along(path, what, |_, _| ())
+    }
+
+    /// Move the TCP along `path` at the bounded speed, IK every tick.
+    fn along(
+        &mut self,
+        path: Path,
+        what: &str,
         mut during: impl FnMut(&mut Scene<'p>, f64),
     ) -> Result<(), Box<SimError>> {
-        let a = self.tcp();
-        let d = ((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2) + (p[2] - a[2]).powi(2)).sqrt();
         let per_tick = self.opts.speed * self.opts.dt;
-        let n = (d / per_tick).ceil().max(1.0) as u64;
+        let n = (path.length() / per_tick).ceil().max(1.0) as u64;
         for k in 1..=n {
             let s = k as f64 / n as f64;
-            let x = [
-                a[0] + (p[0] - a[0]) * s,
-                a[1] + (p[1] - a[1]) * s,
-                a[2] + (p[2] - a[2]) * s,
-            ];
+            let x = path.at(s);
             let target = tool_down(x);
             let q = self
                 .arm
@@ -553,7 +572,7 @@ impl<'p> Scene<'p> {
             if zs - a[2] > 1e-4 {
                 self.line([a[0], a[1], zs], what, |_, _| ())?;
             }
-            self.line([target[0], target[1], zs], what, |_, _| ())?;
+            self.travel([target[0], target[1], zs], what)?;
         }
         self.line(target, what, |_, _| ())
     }
@@ -883,4 +902,78 @@ fn build_object(pw: &mut PhysicsWorld, o: &Object) -> Result<SimObject, Box<SimE
         lid,
         size: o.size,
     })
+}
+
+/// The TCP's path between two points: a straight line, or — when the line
+/// would pass within [`AXIS_CLEARANCE`] of the base's axis — an arc round
+/// it, radius and angle about the axis interpolated linearly (so the path
+/// stays at least as far from the axis as its farther-in end).
+struct Path {
+    a: [f64; 3],
+    b: [f64; 3],
+    /// (radius, angle) of both ends about the base axis, when going round.
+    polar: Option<([f64; 2], [f64; 2])>,
+}
+
+impl Path {
+    fn new(a: [f64; 3], b: [f64; 3]) -> Path {
+        let rel = |p: [f64; 3]| [p[0] - BASE_X, p[1]];
+        let (ra, rb) = (rel(a), rel(b));
+        let d = [rb[0] - ra[0], rb[1] - ra[1]];
+        let len2 = d[0] * d[0] + d[1] * d[1];
+        // The point of the segment nearest the axis.
+        let t = if len2 > 1e-12 {
+            (-(ra[0] * d[0] + ra[1] * d[1]) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let near = (ra[0] + d[0] * t).hypot(ra[1] + d[1] * t);
+        let radius = |p: [f64; 2]| p[0].hypot(p[1]);
+        let polar =
+            (near < AXIS_CLEARANCE && radius(ra).min(radius(rb)) > near + 1e-6 && len2 > 1e-6)
+                .then(|| {
+                    let (ta, mut tb) = (ra[1].atan2(ra[0]), rb[1].atan2(rb[0]));
+                    let pi = std::f64::consts::PI;
+                    while tb - ta > pi {
+                        tb -= 2.0 * pi;
+                    }
+                    while tb - ta < -pi {
+                        tb += 2.0 * pi;
+                    }
+                    ([radius(ra), ta], [radius(rb), tb])
+                });
+        Path { a, b, polar }
+    }
+
+    fn straight(a: [f64; 3], b: [f64; 3]) -> Path {
+        Path { a, b, polar: None }
+    }
+
+    fn at(&self, s: f64) -> [f64; 3] {
+        let z = self.a[2] + (self.b[2] - self.a[2]) * s;
+        match self.polar {
+            None => [
+                self.a[0] + (self.b[0] - self.a[0]) * s,
+                self.a[1] + (self.b[1] - self.a[1]) * s,
+                z,
+            ],
+            Some(([r0, t0], [r1, t1])) => {
+                let (r, t) = (r0 + (r1 - r0) * s, t0 + (t1 - t0) * s);
+                [BASE_X + r * t.cos(), r * t.sin(), z]
+            }
+        }
+    }
+
+    /// The length of the path (of the arc: summed over 64 chords).
+    fn length(&self) -> f64 {
+        let dist = |p: [f64; 3], q: [f64; 3]| {
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        };
+        match self.polar {
+            None => dist(self.a, self.b),
+            Some(_) => (1..=64)
+                .map(|k| dist(self.at((k - 1) as f64 / 64.0), self.at(k as f64 / 64.0)))
+                .sum(),
+        }
+    }
 }
