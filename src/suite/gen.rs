@@ -77,6 +77,8 @@ const REGION: ([f64; 2], [f64; 2]) = ([-0.30, -0.75], [0.20, -0.20]);
 const REGION_SLACK: f64 = 0.06;
 /// The gap kept between footprints, at the start and at every placement.
 const GAP: f64 = 0.015;
+/// The play an object needs in a container's interior to go in.
+const INTO_PLAY: f64 = 0.01;
 
 /// The geometry of a kind, from the stdlib.
 #[derive(Clone, Debug)]
@@ -369,6 +371,30 @@ struct World {
     st: Vec<St>,
 }
 
+/// The room an object takes on the table: its footprint, and for an
+/// openable object also the space its lid slides into when opened (away
+/// from the robot, +x, by the mean of its extent and interior — the
+/// simulated drawer's travel), so that a drawer always has room to open.
+fn room(geo: &KindGeo, pos: [f64; 3]) -> ([f64; 2], [f64; 3]) {
+    match (geo.openable, geo.interior) {
+        (true, Some(int)) => {
+            let travel = (geo.size[0] + int[0]) / 2.0;
+            (
+                [pos[0] + travel / 2.0, pos[1]],
+                [geo.size[0] + travel, geo.size[1], geo.size[2]],
+            )
+        }
+        _ => ([pos[0], pos[1]], geo.size),
+    }
+}
+
+/// Whether footprint a (centre, size) and the room `b` of an object come
+/// closer than `gap`.
+fn clashes(a: [f64; 2], asz: [f64; 3], b: (&KindGeo, [f64; 3]), gap: f64) -> bool {
+    let (bc, bsz) = room(b.0, b.1);
+    overlaps(a, asz, bc, bsz, gap)
+}
+
 fn overlaps(a: [f64; 2], asz: [f64; 3], b: [f64; 2], bsz: [f64; 3], gap: f64) -> bool {
     (a[0] - b[0]).abs() < (asz[0] + bsz[0]) / 2.0 + gap
         && (a[1] - b[1]).abs() < (asz[1] + bsz[1]) / 2.0 + gap
@@ -420,7 +446,7 @@ impl World {
             && self
                 .st
                 .iter()
-                .all(|s| s.held || !overlaps(at, size, [s.pos[0], s.pos[1]], s.geo.size, GAP))
+                .all(|s| s.held || !clashes(at, size, (&s.geo, s.pos), GAP))
     }
 }
 
@@ -478,9 +504,11 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
             let y = rng.range(y0 + geo.size[1] / 2.0, y1 - geo.size[1] / 2.0);
             // Start positions keep room for the 0.1 m placement grid
             // between objects.
-            if objs
-                .iter()
-                .all(|o| !overlaps([x, y], geo.size, [o.pos[0], o.pos[1]], o.geo.size, 0.04))
+            let (c, size) = room(&geo, [x, y, 0.0]);
+            if c[0] + size[0] / 2.0 <= x1
+                && objs
+                    .iter()
+                    .all(|o| !clashes(c, size, (&o.geo, o.pos), 0.04))
             {
                 placed = Some([x, y, geo.size[2] / 2.0]);
                 break;
@@ -546,13 +574,18 @@ fn placements(w: &World, hs: [f64; 3]) -> Vec<(Rel, usize, [f64; 3])> {
         if let (true, false, Some(int)) = (ref_st.geo.container, ref_st.closed, ref_st.geo.interior)
         {
             let floor = rpos[2] - rsize[2] / 2.0 + (rsize[2] - int[2]);
-            let pile =
+            // The pile in it: its height, and whether its top carries
+            // (the symbolic world piles anything on anything in a bin; a
+            // real object slides off a prism's ridge).
+            let (pile, carries) =
                 w.st.iter()
                     .filter(|s| s.inside == Some(r))
-                    .map(|s| s.pos[2] + s.geo.size[2] / 2.0)
-                    .fold(floor, f64::max);
+                    .map(|s| (s.pos[2] + s.geo.size[2] / 2.0, s.geo.stackable))
+                    .fold((floor, true), |a, b| if b.0 > a.0 { b } else { a });
             let rim = rpos[2] + rsize[2] / 2.0;
-            if hs[0] <= int[0] && hs[1] <= int[1] && pile + 0.01 < rim {
+            // A centimetre of play: what fits exactly lands on the rim.
+            let fits = hs[0] + INTO_PLAY <= int[0] && hs[1] + INTO_PLAY <= int[1];
+            if fits && carries && pile + 0.01 < rim {
                 out.push((Rel::Into, r, [rpos[0], rpos[1], pile + hs[2] / 2.0]));
             }
         }
