@@ -977,3 +977,43 @@ impl Path {
         }
     }
 }
+
+#[cfg(test)]
+mod path_tests {
+    use super::*;
+
+    fn axis_distance(p: [f64; 3]) -> f64 {
+        (p[0] - BASE_X).hypot(p[1])
+    }
+
+    #[test]
+    fn a_line_far_from_the_base_stays_straight() {
+        let p = Path::new([0.4, 0.3, 0.2], [0.7, -0.2, 0.2]);
+        assert!(p.polar.is_none());
+        let mid = p.at(0.5);
+        assert!((mid[0] - 0.55).abs() < 1e-12 && (mid[1] - 0.05).abs() < 1e-12);
+        assert!((p.length() - 0.3f64.hypot(0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_line_across_the_base_goes_round_it() {
+        // From in front of the base to behind it: the straight line passes
+        // 0.05 m from the axis; the arc keeps at least the ends' radius.
+        let (a, b) = ([0.45, 0.05, 0.3], [-0.15, -0.05, 0.3]);
+        let p = Path::new(a, b);
+        assert!(p.polar.is_some());
+        for k in 0..=100 {
+            let x = p.at(k as f64 / 100.0);
+            assert!(axis_distance(x) >= 0.29, "{x:?}");
+            assert!((x[2] - 0.3).abs() < 1e-12);
+        }
+        let (s, e) = (p.at(0.0), p.at(1.0));
+        for (q, r) in [(s, a), (e, b)] {
+            assert!((q[0] - r[0]).abs() < 1e-9 && (q[1] - r[1]).abs() < 1e-9);
+        }
+        assert!(p.length() > 0.6);
+        // A vertical line over a point near the axis is never an arc.
+        assert!(Path::new([0.3, 0.0, 0.1], [0.3, 0.0, 0.4]).polar.is_none());
+        assert!(Path::straight(a, b).polar.is_none());
+    }
+}
