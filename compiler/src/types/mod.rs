@@ -437,60 +437,64 @@ impl<'e> Checker<'e> {
                     }
                 }
                 ast::SceneEntry::Object(o) => {
-                    let key = o.name.key();
-                    if key.is_empty() {
-                        self.push(
-                            Diagnostic::new(
-                                Code::UnknownName,
-                                o.name.span,
-                                "an object needs a name",
-                            )
-                            .with_label("empty name"),
-                        );
+                    let Some(key) = self.claim(
+                        &mut seen,
+                        &o.name,
+                        "an object needs a name",
+                        format!("object `{}` is declared twice", o.name.value),
+                        "object names are compared with spaces and underscores alike; rename one of them",
+                    ) else {
                         continue;
-                    }
-                    if let Some(first) = seen.get(&key) {
-                        self.push(
-                            Diagnostic::new(Code::Duplicate, o.name.span, format!("object `{}` is declared twice", o.name.value))
-                                .with_label("declared again here")
-                                .with_secondary(*first, "first declared here")
-                                .with_help("object names are compared with spaces and underscores alike; rename one of them"),
-                        );
-                        continue;
-                    }
-                    seen.insert(key.clone(), o.name.span);
+                    };
                     let obj = self.object(o, key);
                     out.objects.push(obj);
                 }
                 ast::SceneEntry::Feature(f) => {
-                    let key = f.name.key();
-                    if key.is_empty() {
-                        self.push(
-                            Diagnostic::new(
-                                Code::UnknownName,
-                                f.name.span,
-                                "a feature needs a name",
-                            )
-                            .with_label("empty name"),
-                        );
+                    let Some(key) = self.claim(
+                        &mut seen,
+                        &f.name,
+                        "a feature needs a name",
+                        format!("`{}` is declared twice", f.name.value),
+                        "objects and features share one namespace, with spaces and underscores alike; rename one of them",
+                    ) else {
                         continue;
-                    }
-                    if let Some(first) = seen.get(&key) {
-                        self.push(
-                            Diagnostic::new(Code::Duplicate, f.name.span, format!("`{}` is declared twice", f.name.value))
-                                .with_label("declared again here")
-                                .with_secondary(*first, "first declared here")
-                                .with_help("objects and features share one namespace, with spaces and underscores alike; rename one of them"),
-                        );
-                        continue;
-                    }
-                    seen.insert(key.clone(), f.name.span);
+                    };
                     if let Some(feature) = self.feature(f, key) {
                         out.features.push(feature);
                     }
                 }
             }
         }
+    }
+
+    /// The key of a scene entry's name, recorded in `seen`; `None`, with a
+    /// diagnostic, when the name is empty or already taken.
+    fn claim(
+        &mut self,
+        seen: &mut BTreeMap<String, Span>,
+        name: &ast::Name,
+        empty: &str,
+        twice: String,
+        help: &str,
+    ) -> Option<String> {
+        let key = name.key();
+        if key.is_empty() {
+            self.push(
+                Diagnostic::new(Code::UnknownName, name.span, empty).with_label("empty name"),
+            );
+            return None;
+        }
+        if let Some(first) = seen.get(&key) {
+            self.push(
+                Diagnostic::new(Code::Duplicate, name.span, twice)
+                    .with_label("declared again here")
+                    .with_secondary(*first, "first declared here")
+                    .with_help(help),
+            );
+            return None;
+        }
+        seen.insert(key.clone(), name.span);
+        Some(key)
     }
 
     fn object(&mut self, o: &ast::ObjectDecl, key: String) -> ir::Object {
