@@ -468,8 +468,7 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
         _ => rng.between(4, 6),
     };
     let (kind_pool, colors) = match category {
-        Category::Blocks => (BLOCK_KINDS, BLOCK_COLORS),
-        Category::Cleanup => (BLOCK_KINDS, BLOCK_COLORS),
+        Category::Blocks | Category::Cleanup => (BLOCK_KINDS, BLOCK_COLORS),
         Category::Vegetables => (PRODUCE_KINDS, PRODUCE_COLORS),
     };
     // Containers first: they are the largest and placed before the rest.

@@ -71,6 +71,29 @@ fn arg_list(params: &[ParamInfo]) -> String {
     }
 }
 
+/// The help of an unknown name: the close match `suggestion` when there is
+/// one, else `when_none` when there are no candidates at all, else the
+/// candidates, each quoted, after `intro`.
+fn candidates_help(
+    suggestion: Option<String>,
+    cands: &[&str],
+    when_none: Option<&str>,
+    intro: &str,
+) -> String {
+    match (suggestion, when_none) {
+        (Some(h), _) => h,
+        (None, Some(none)) if cands.is_empty() => none.to_string(),
+        (None, _) => format!(
+            "{intro} {}",
+            cands
+                .iter()
+                .map(|c| format!("`{c}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 fn plural(n: usize, one: &str) -> String {
     if n == 1 {
         format!("1 {one}")
@@ -769,20 +792,12 @@ impl<'e> Checker<'e> {
         )
         .with_label("not a feature of the scene");
         let cands: Vec<&str> = out.features.iter().map(|f| f.name.as_str()).collect();
-        d = match did_you_mean(value, cands.iter().copied()) {
-            Some(h) => d.with_help(h),
-            None if cands.is_empty() => d.with_help(
-                "declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`",
-            ),
-            None => d.with_help(format!(
-                "the scene's features are {}",
-                cands
-                    .iter()
-                    .map(|c| format!("`{c}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )),
-        };
+        d = d.with_help(candidates_help(
+            did_you_mean(value, cands.iter().copied()),
+            &cands,
+            Some("declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`"),
+            "the scene's features are",
+        ));
         self.push(d);
     }
 
@@ -796,20 +811,13 @@ impl<'e> Checker<'e> {
             .with_label("not in the scene");
         let cands: Vec<&str> = out.objects.iter().map(|o| o.name.as_str()).collect();
         let keys: Vec<&str> = out.objects.iter().map(|o| o.key.as_str()).collect();
-        d = match did_you_mean(value, cands.iter().copied())
-            .or_else(|| did_you_mean(&name_key(value), keys))
-        {
-            Some(h) => d.with_help(h),
-            None if out.objects.is_empty() => d.with_help("declare the objects in a `scene { … }`"),
-            None => d.with_help(format!(
-                "the scene has {}",
-                cands
-                    .iter()
-                    .map(|c| format!("`{c}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )),
-        };
+        d = d.with_help(candidates_help(
+            did_you_mean(value, cands.iter().copied())
+                .or_else(|| did_you_mean(&name_key(value), keys)),
+            &cands,
+            Some("declare the objects in a `scene { … }`"),
+            "the scene has",
+        ));
         self.push(d);
     }
 
@@ -823,18 +831,13 @@ impl<'e> Checker<'e> {
                     format!("unknown relation `{value}`"),
                 )
                 .with_label("not a declared relation");
-                d = match did_you_mean(value, self.env.relation_names.keys().map(String::as_str)) {
-                    Some(h) => d.with_help(h),
-                    None => d.with_help(format!(
-                        "the relations are {}",
-                        self.env
-                            .relation_names
-                            .keys()
-                            .map(|c| format!("`{c}`"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )),
-                };
+                let names: Vec<&str> = self.env.relation_names.keys().map(String::as_str).collect();
+                d = d.with_help(candidates_help(
+                    did_you_mean(value, names.iter().copied()),
+                    &names,
+                    None,
+                    "the relations are",
+                ));
                 self.push(d);
                 None
             }
@@ -907,20 +910,12 @@ impl<'e> Checker<'e> {
                 )
                 .with_label("not a plan action");
                 let names = self.env.action_names(ActionSpace::Plan);
-                d = match did_you_mean(&s.action.name, names.iter().copied()) {
-                    Some(h) => d.with_help(h),
-                    None if names.is_empty() => d.with_help(
-                        "add `use std::tabletop` for `pick`, `place`, `open` and `close`",
-                    ),
-                    None => d.with_help(format!(
-                        "the plan actions are {}",
-                        names
-                            .iter()
-                            .map(|c| format!("`{c}`"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )),
-                };
+                d = d.with_help(candidates_help(
+                    did_you_mean(&s.action.name, names.iter().copied()),
+                    &names,
+                    Some("add `use std::tabletop` for `pick`, `place`, `open` and `close`"),
+                    "the plan actions are",
+                ));
                 self.push(d);
                 continue;
             };
@@ -1172,14 +1167,12 @@ impl<'e> Checker<'e> {
                             format!("unknown primitive `{name}`"),
                         )
                         .with_label("not a declared primitive");
-                        d = match did_you_mean(name, names.iter().copied()) {
-                            Some(h) => d.with_help(h),
-                            None if names.is_empty() => d.with_help("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
-                            None => d.with_help(format!(
-                                "the primitives are {}",
-                                names.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
-                            )),
-                        };
+                        d = d.with_help(candidates_help(
+                            did_you_mean(name, names.iter().copied()),
+                            &names,
+                            Some("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
+                            "the primitives are",
+                        ));
                         self.push(d);
                     } else {
                         let forms: Vec<String> = arities

@@ -159,25 +159,11 @@ impl<'a> Machine<'a> {
                         ))
                     }
                 };
-                if let Some((lo, hi)) = self.program.workspace {
-                    for (axis, ((v, l), h)) in
-                        ["x", "y", "z"].iter().zip(p.iter().zip(&lo).zip(&hi))
-                    {
-                        if v < l || v > h {
-                            let bound = if v < l {
-                                format!("< {l:.4}")
-                            } else {
-                                format!("> {h:.4}")
-                            };
-                            return Err(err(
-                                ErrorKind::OutsideWorkspace,
-                                format!(
-                                    "`moveto` at step {step} leaves the workspace: {} has {axis} = {v:.4} {bound}",
-                                    xyz(p)
-                                ),
-                            ));
-                        }
-                    }
+                if let Some(why) = self.outside_workspace(p) {
+                    return Err(err(
+                        ErrorKind::OutsideWorkspace,
+                        format!("`moveto` at step {step} leaves the workspace: {why}"),
+                    ));
                 }
                 self.world.ee = Some(p);
                 let carrying = self.world.holding;
@@ -495,26 +481,14 @@ impl<'a> Machine<'a> {
             ));
         }
         let waypoints = follow_waypoints(&feature.path);
-        if let Some((lo, hi)) = self.program.workspace {
-            for p in &waypoints {
-                for (axis, ((v, l), h)) in ["x", "y", "z"].iter().zip(p.iter().zip(&lo).zip(&hi)) {
-                    if v < l || v > h {
-                        let bound = if v < l {
-                            format!("< {l:.4}")
-                        } else {
-                            format!("> {h:.4}")
-                        };
-                        return Err(err(
-                            ErrorKind::OutsideWorkspace,
-                            format!(
-                                "`follow` at step {step} leaves the workspace along `{}`: {} has {axis} = {v:.4} {bound}",
-                                feature.name,
-                                xyz(*p)
-                            ),
-                        ));
-                    }
-                }
-            }
+        if let Some(why) = waypoints.iter().find_map(|p| self.outside_workspace(*p)) {
+            return Err(err(
+                ErrorKind::OutsideWorkspace,
+                format!(
+                    "`follow` at step {step} leaves the workspace along `{}`: {why}",
+                    feature.name
+                ),
+            ));
         }
         if let Some(last) = waypoints.last() {
             self.world.ee = Some(*last);
@@ -523,6 +497,25 @@ impl<'a> Machine<'a> {
             feature: f,
             waypoints,
         })
+    }
+
+    /// Why `p` lies outside the scene's workspace (`(x, y, z) has x = v > hi`),
+    /// or `None` when it is inside or there is none. The bounds are inside.
+    fn outside_workspace(&self, p: [f64; 3]) -> Option<String> {
+        let (lo, hi) = self.program.workspace?;
+        ["x", "y", "z"]
+            .iter()
+            .zip(p.iter().zip(&lo).zip(&hi))
+            .find_map(|(axis, ((v, l), h))| {
+                let bound = if v < l {
+                    format!("< {l:.4}")
+                } else if v > h {
+                    format!("> {h:.4}")
+                } else {
+                    return None;
+                };
+                Some(format!("{} has {axis} = {v:.4} {bound}", xyz(p)))
+            })
     }
 
     fn open_close(&mut self, open: bool, step: u32, span: Span) -> Result<Event, ExecError> {
