@@ -273,4 +273,13 @@ fn bad_directories_are_usage_errors() {
         "/nonexistent-dir-x/y",
     ]);
     assert_eq!(o.status.code(), Some(2));
+    let o = grasp(&[
+        "bench-suite",
+        "generate",
+        "--per-level",
+        "1000000",
+        "/nonexistent-dir-x/y",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("between 1 and 1000"));
 }

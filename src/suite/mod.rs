@@ -117,6 +117,10 @@ pub struct Manifest {
 
 pub const MANIFEST_FORMAT: &str = "grasp bench-suite 1";
 
+/// The most tasks per level a suite may have: each is drawn and verified,
+/// so 1 000 already takes about a minute; more is a typo, not a benchmark.
+pub const MAX_PER_LEVEL: usize = 1000;
+
 /// A correct task and its labelled mutants.
 pub type Suite = Vec<(Task, Vec<(Task, gen::MutationLabel)>)>;
 
@@ -147,8 +151,10 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
 }
 
 fn write_suite(seed: u64, per_level: usize, out: &Path) -> Result<String, String> {
-    if per_level == 0 {
-        return Err("`--per-level` must be at least 1".into());
+    if per_level == 0 || per_level > MAX_PER_LEVEL {
+        return Err(format!(
+            "`--per-level` must be between 1 and {MAX_PER_LEVEL} (LongVILBench has 50)"
+        ));
     }
     if out.exists() {
         let mut entries =
