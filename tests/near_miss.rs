@@ -47,3 +47,27 @@ fn near_misses_check_clean() {
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
+
+/// The other side of W0502: the same plan in a scene where the precondition
+/// fails is an error, E0301 ("this fails here"), and no warning.
+#[test]
+fn a_precondition_that_fails_in_the_scene_is_an_error() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("examples/errors/fragile_precondition.grasp"))
+        .unwrap()
+        .replace(
+            "b: cube { at: (0.5, 0, 0.03) }",
+            "b: cube { at: (0.7, 0, 0.03) }",
+        );
+    assert!(text.contains("(0.7, 0, 0.03)"));
+    let mut s = Session::new();
+    let f = s.add_file("moved.grasp".to_string(), text);
+    let out = s.compile(f, InputFormat::Grasp);
+    let codes: Vec<&str> = out.diagnostics.iter().map(|d| d.code.as_str()).collect();
+    assert_eq!(
+        codes,
+        ["E0301"],
+        "{}",
+        render_human(&s.sources, &out.diagnostics, false, 100)
+    );
+}

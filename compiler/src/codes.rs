@@ -351,11 +351,17 @@ missing `moveto`), so `pick()` closes on another object. The help gives a
 configuration of the scene in which it happens. Likewise the code of a
 `follow` step that follows another feature than the plan's.";
 
-    WrongPlacement = "E0502", Error, "the code does not establish the plan's relation",
-"After the code of a `place` step the relation the plan names does not hold:
-the code used another direction, another reference object, or no `moveto`
-before `place()`. The help gives a configuration in which it fails and where
-the object ends up.";
+    WrongPlacement = "E0502", Error, "the code does not place the object where the plan does",
+"After the code of a `place` step the object is not where the plan's own step
+puts it (the relation's target, landing on the highest surface there), within
+0.01 m in x and in y: the code used another direction, another reference
+object, or no `moveto` before `place()`, so `place()` released the object
+somewhere else. This holds even when the relation happens to hold there (a
+placement measured from another object that still lies in the relation's
+cone): the final state differs from the plan's, which is what final-state
+accuracy compares. The label gives where the object ends up and the help
+where the plan puts it, with the distance and a configuration in which it
+happens.";
 
     WrongPrimitives = "E0503", Error, "the code's primitives do not match the plan step",
 "A plan step's code calls the wrong action primitives: a `pick` step without
@@ -373,6 +379,19 @@ with nothing openable there.";
 configuration the plan allows: it relies on where the objects happen to be
 (for example it grasps at the position of one object to pick another that
 stands at the same spot). The help gives a configuration in which it fails.";
+
+    FragilePrecondition = "W0502", Warning, "a precondition holds only in this scene",
+"A precondition of a plan step holds in the file's own scene, but not in
+another configuration the plan allows: the plan works where the objects
+stand now and would fail if they stood elsewhere. An error (E0301) means the
+precondition fails in this scene; this warning gives the configuration in
+which it fails elsewhere, so that a program reused in another scene is
+checked again.
+
+Example:
+
+    relation near(a, b) { … requires: x(b) <= 0.6 }   // b is at x = 0.5 here
+    2: place a near b                                   // fails when b is at 0.7";
 
     SolverUnknown = "U0001", Error, "not verified",
 "The verifier could not decide a property: z3 returned `unknown` (a timeout,

@@ -771,3 +771,37 @@ proptest! {
         prop_assert!(check_spans(&text, &p).is_ok(), "{:?}", check_spans(&text, &p));
     }
 }
+
+// ------------------------------------------------------------------ model noise
+
+/// Fences, markers and typographic quotes in a task's `code` are read past
+/// as in predictions: one W0101 per kind, every place labelled, and the
+/// task checks as its clean twin does.
+#[test]
+fn model_noise_in_task_code_is_a_warning_and_changes_nothing() {
+    let noisy = SMALL_TASK.replace(
+        r#""code": ["p = getpos('red block')\nmoveto(p)\npick()", "q = getpos('blue box', 'into')\nmoveto(q)\nplace()"]"#,
+        "\"code\": [\"```python\\np = getpos(\u{2019}red block\u{2019})\\nmoveto(p)\\npick()\\n```\", \"<begin_code>q = getpos(\u{2018}blue box\u{2019}, 'into')\\nmoveto(q)\\nplace()<end_code>\"]",
+    );
+    assert_ne!(noisy, SMALL_TASK);
+    let clean = import(SMALL_TASK);
+    let p = import(&noisy);
+    let errors: Vec<&Diagnostic> = p.diagnostics.iter().filter(|d| d.is_error()).collect();
+    assert!(errors.is_empty(), "{errors:#?}");
+    let warnings: Vec<(&str, &str, usize)> = p
+        .diagnostics
+        .iter()
+        .map(|d| (d.code.as_str(), &noisy[d.span.range()], d.labels.len() + 1))
+        .collect();
+    assert_eq!(
+        warnings,
+        [("W0101", "```python", 4), ("W0101", "\u{2019}", 4),]
+    );
+    // The same program, spans aside: the formatter prints both alike.
+    let show = |f: &File| grasp_compiler::fmt::format_file(f, &[]);
+    assert_eq!(show(&p.file), show(&clean.file));
+    // Every span of the noisy import lies inside the file.
+    for s in tree_spans(&p.file) {
+        assert!(s.range().end <= noisy.len(), "{s:?}");
+    }
+}

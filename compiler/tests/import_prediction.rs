@@ -700,36 +700,24 @@ fn code_fences_and_markers_are_removed() {
     );
     let im = import_in_session(Some(SMALL_TASK), &text);
     assert!(im.errors().is_empty(), "{:#?}", im.diags());
-    let fences: Vec<(&str, &str, &str)> = im
-        .warnings()
-        .iter()
-        .map(|d| {
-            (
-                d.message.as_str(),
-                im.slice(d.span),
-                d.primary_label.as_deref().unwrap(),
-            )
-        })
-        .collect();
+    // One warning for the file, every fence and marker labelled.
+    let warnings = im.warnings();
+    assert_eq!(warnings.len(), 1, "{warnings:#?}");
+    let d = warnings[0];
+    assert_eq!(d.message, "code fences and markers removed (4)");
+    let mut labelled = vec![(im.slice(d.span), d.primary_label.as_deref().unwrap())];
+    labelled.extend(
+        d.labels
+            .iter()
+            .map(|l| (im.slice(l.span), l.message.as_str())),
+    );
     assert_eq!(
-        fences,
+        labelled,
         [
-            (
-                "code fence removed",
-                "```python",
-                "a fence for `python` is not code"
-            ),
-            ("code fence removed", "```", "a fence is not code"),
-            (
-                "code fence removed",
-                "<begin_code>",
-                "`<begin_code>` is not code"
-            ),
-            (
-                "code fence removed",
-                "<end_code>",
-                "`<end_code>` is not code"
-            ),
+            ("```python", "a fence for `python` is not code"),
+            ("```", "a fence is not code"),
+            ("<begin_code>", "`<begin_code>` is not code"),
+            ("<end_code>", "`<end_code>` is not code"),
         ]
     );
     assert_eq!(im.code_steps(), 4);

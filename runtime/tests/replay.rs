@@ -14,8 +14,9 @@
 )]
 
 use grasp_compiler::diagnostic::Diagnostic;
-use grasp_compiler::ir::{Arg, Program};
+use grasp_compiler::ir::{Arg, CodeStep, Op, Program, Reg};
 use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Stmt};
+use grasp_compiler::verify::plan::PLACE_TOLERANCE;
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_runtime::exec::{relation_holds, run_from, World};
 use std::path::{Path, PathBuf};
@@ -42,6 +43,8 @@ fn first_failing_step(p: &Program, positions: &[(String, [f64; 3])]) -> Option<u
         }
     }
     let world = World::initial(&p).ok()?;
+    // The plan's own placements: its canonical code run in the executor.
+    let planned = run_from(&canonical(&p), world.clone()).ok();
     let trace = match run_from(&p, world) {
         Ok(t) => t,
         Err(f) => return Some(f.error.step),
@@ -55,10 +58,25 @@ fn first_failing_step(p: &Program, positions: &[(String, [f64; 3])]) -> Option<u
             "pick" => step.object(0).is_some_and(|o| w.holding == Some(o)),
             "place" => {
                 let (o, r, rf) = (step.object(0), step.relation(), step.object(2));
+                // Where the plan's step puts the object, when its canonical
+                // code runs that far.
+                let there = |o: grasp_compiler::ir::ObjectId| {
+                    let want = planned
+                        .as_ref()
+                        .and_then(|t| t.step(step.number))
+                        .and_then(|s| s.world_after.object(o).map(|s| s.position));
+                    match (want, w.object(o).map(|s| s.position)) {
+                        (Some(want), Some(got)) => {
+                            (want[0] - got[0]).abs() <= PLACE_TOLERANCE + 1e-9
+                                && (want[1] - got[1]).abs() <= PLACE_TOLERANCE + 1e-9
+                        }
+                        _ => true,
+                    }
+                };
                 w.holding.is_none()
                     && match (o, r, rf) {
                         (Some(o), Some(r), Some(rf)) => {
-                            relation_holds(&p, w, r, o, rf).unwrap_or(false)
+                            relation_holds(&p, w, r, o, rf).unwrap_or(false) && there(o)
                         }
                         _ => false,
                     }
@@ -75,6 +93,46 @@ fn first_failing_step(p: &Program, positions: &[(String, [f64; 3])]) -> Option<u
         }
     }
     None
+}
+
+/// The program with each step's code replaced by the plan's own:
+/// `moveto(getpos(o)); pick()`, `moveto(getpos(ref, r)); place()`,
+/// `moveto(getpos(o)); open()` / `close()`.
+fn canonical(p: &Program) -> Program {
+    let mut q = p.clone();
+    let mut reg = 0;
+    let mut code = Vec::new();
+    for step in &p.plan {
+        let span = step.span;
+        let target = match (step.action.as_str(), step.object(0), step.object(2)) {
+            ("place", _, Some(rf)) => (rf, step.relation().map(str::to_string)),
+            (_, Some(o), _) => (o, None),
+            _ => continue,
+        };
+        let dst = Reg(reg);
+        reg += 1;
+        code.push(CodeStep {
+            number: step.number,
+            ops: vec![
+                Op::Getpos {
+                    dst,
+                    object: target.0,
+                    relation: target.1,
+                    span,
+                },
+                Op::Moveto { pos: dst, span },
+                Op::Call {
+                    primitive: step.action.clone(),
+                    args: vec![],
+                    span,
+                },
+            ],
+            span,
+            head: span,
+        });
+    }
+    q.code = code;
+    q
 }
 
 fn step_of(p: &Program, d: &Diagnostic) -> Option<u32> {

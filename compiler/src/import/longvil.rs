@@ -15,7 +15,9 @@
 //! - LongVIL's `place('REF', 'DIR')` leaves the held object implicit; it
 //!   becomes `place HELD DIR REF` with HELD the object of the most recent
 //!   `pick` before it (its name spans that pick's argument);
-//! - code lines are read with [`super::python`] (never executed); a step
+//! - code lines are read with [`super::python`] (never executed), after the
+//!   model noise of [`super::noise`] (fences, markers, typographic quotes) is
+//!   read past with a W0101 warning for each kind; a step
 //!   ends after each call of an action primitive (`pick`, `place`, `open`,
 //!   `close`), and lines after the last one form one more step; the second
 //!   argument of `getpos` is a relation, so a string there becomes an
@@ -35,6 +37,7 @@
 //! [`ast::File`]: crate::syntax::ast::File
 
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::noise;
 use super::python::{self, PyExpr, PyStmt};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
@@ -595,9 +598,14 @@ impl Importer {
             }
         };
         let mut steps = StepBuilder::default();
+        let mut noise = noise::Noise::default();
         for s in strings {
-            for (at, line) in python::split_lines(&s.value) {
-                let locate = |r: Range<usize>| s.source_span(at + r.start..at + r.end);
+            // The same leniency as for predictions: fences, markers and
+            // typographic quotes are warnings, read past.
+            let cleaned = noise.clean(s);
+            for (at, line) in python::split_lines(&cleaned.text) {
+                let locate =
+                    |r: Range<usize>| s.source_span(cleaned.original(at + r.start..at + r.end));
                 let parsed = python::parse_line(line, &locate);
                 let failed = !parsed.diagnostics.is_empty();
                 self.diagnostics.extend(parsed.diagnostics);
@@ -619,6 +627,7 @@ impl Importer {
                 }
             }
         }
+        noise.report(&mut self.diagnostics);
         steps.close();
         Some(Code {
             name: id,

@@ -24,6 +24,7 @@ pub mod demo2code;
 pub mod gpt4v;
 pub mod json;
 pub mod longvil;
+pub(crate) mod noise;
 pub mod prediction;
 pub mod python;
 pub mod video2demo;

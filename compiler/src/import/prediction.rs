@@ -108,6 +108,7 @@
 
 use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
 use super::longvil::import_longvil;
+use super::noise;
 use super::python::{self, PyExpr, PyStmt};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
@@ -1333,10 +1334,11 @@ impl Importer {
         };
         let mut steps = StepBuilder::default();
         let mut entries = Vec::new();
+        let mut noise = noise::Noise::default();
         for s in strings {
             let before = steps.steps.len();
             let mark = self.mark();
-            let cleaned = self.clean_code(s);
+            let cleaned = noise.clean(s);
             for (at, line) in python::split_lines(&cleaned.text) {
                 let locate = |r: Range<usize>| {
                     let o = cleaned.original(at + r.start..at + r.end);
@@ -1369,6 +1371,7 @@ impl Importer {
                 span: s.span,
             });
         }
+        noise.report(&mut self.diagnostics);
         steps.finish();
         Some((
             Code {
@@ -1461,45 +1464,6 @@ impl Importer {
                 span: n.span,
             }),
         }
-    }
-
-    /// Remove fences and markers, straighten typographic quotes and odd
-    /// spaces, with a warning for each kind of change.
-    fn clean_code(&mut self, s: &JsonString) -> Cleaned {
-        let cleaned = clean(&s.value);
-        let span = |r: &Range<usize>| s.source_span(r.clone());
-        for (r, marker) in &cleaned.markers {
-            self.diagnostics.push(
-                warning(CODE_NORMALISED, span(r), "code fence removed")
-                    .with_label(format!("{} is not code", marker_words(marker))),
-            );
-        }
-        if let Some((first, rest)) = cleaned.quotes.split_first() {
-            let mut d = warning(
-                CODE_NORMALISED,
-                span(&first.0),
-                "typographic quotes read as straight quotes",
-            )
-            .with_label(format!("read as `{}`", first.1));
-            for (r, q) in rest {
-                d = d.with_secondary(span(r), format!("read as `{q}`"));
-            }
-            self.diagnostics
-                .push(d.with_help("strings in code use straight quotes: 'green cuboid'"));
-        }
-        if let Some((first, rest)) = cleaned.spaces.split_first() {
-            let mut d = warning(
-                CODE_NORMALISED,
-                span(first),
-                "unusual space characters read as spaces",
-            )
-            .with_label("read as a space");
-            for r in rest.iter().take(MAX_LABELS) {
-                d = d.with_secondary(span(r), "here too");
-            }
-            self.diagnostics.push(d);
-        }
-        cleaned
     }
 
     // -------------------------------------------------------------- alignment
@@ -1715,172 +1679,6 @@ fn masked_task(text: &str, task: &JsonValue) -> String {
     out
 }
 
-// ====================================================================== code cleaning
-
-/// Code text after cleaning, with the map back to the original string.
-struct Cleaned {
-    text: String,
-    /// (cleaned start, cleaned len, original start, original len), in order.
-    edits: Vec<(usize, usize, usize, usize)>,
-    /// Removed fences and markers: original range, the marker as written.
-    markers: Vec<(Range<usize>, String)>,
-    /// Replaced typographic quotes: original range, the replacement.
-    quotes: Vec<(Range<usize>, char)>,
-    /// Replaced or removed unusual spaces: original ranges.
-    spaces: Vec<Range<usize>>,
-}
-
-impl Cleaned {
-    /// The original offset of cleaned offset `x`. At a removal, a start
-    /// maps after the removed text and an end before it.
-    fn offset(&self, x: usize, end: bool) -> usize {
-        let k = self.edits.partition_point(|&(cs, cl, _, _)| {
-            if cl == 0 && cs == x {
-                !end
-            } else {
-                cs + cl <= x
-            }
-        });
-        match k.checked_sub(1).and_then(|i| self.edits.get(i)) {
-            Some(&(cs, cl, os, ol)) => os + ol + (x - (cs + cl)),
-            None => x,
-        }
-    }
-
-    /// The original range of a cleaned range (widened over replacements).
-    fn original(&self, r: Range<usize>) -> Range<usize> {
-        let a = self.offset(r.start, false);
-        let b = self.offset(r.end, true).max(a);
-        a..b
-    }
-}
-
-const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
-
-/// A marker for a label: in backticks, or in words when it has backticks.
-fn marker_words(marker: &str) -> String {
-    if marker.contains('`') {
-        match marker.trim_start_matches('`') {
-            "" => "a fence".to_string(),
-            lang => format!("a fence for `{lang}`"),
-        }
-    } else {
-        format!("`{marker}`")
-    }
-}
-
-fn clean(src: &str) -> Cleaned {
-    let mut out = Cleaned {
-        text: String::with_capacity(src.len()),
-        edits: Vec::new(),
-        markers: Vec::new(),
-        quotes: Vec::new(),
-        spaces: Vec::new(),
-    };
-    let mut i = 0;
-    // The open string's quote class: '\'' or '"'.
-    let mut open: Option<char> = None;
-    let mut comment = false;
-    while let Some(c) = src.get(i..).and_then(|t| t.chars().next()) {
-        let len = c.len_utf8();
-        let rest = src.get(i..).unwrap_or("");
-        if c == '\n' {
-            open = None;
-            comment = false;
-            out.text.push(c);
-            i += len;
-            continue;
-        }
-        if open.is_none() && !comment {
-            if let Some(m) = MARKERS.iter().find(|m| rest.starts_with(**m)) {
-                out.edits.push((out.text.len(), 0, i, m.len()));
-                out.markers.push((i..i + m.len(), (*m).to_string()));
-                i += m.len();
-                continue;
-            }
-            if rest.starts_with("```") {
-                let lang: usize = rest
-                    .get(3..)
-                    .unwrap_or("")
-                    .chars()
-                    .take_while(char::is_ascii_alphanumeric)
-                    .map(char::len_utf8)
-                    .sum();
-                let n = 3 + lang;
-                out.edits.push((out.text.len(), 0, i, n));
-                out.markers
-                    .push((i..i + n, rest.get(..n).unwrap_or("```").to_string()));
-                i += n;
-                continue;
-            }
-        }
-        let class = match c {
-            '\'' | '\u{2018}' | '\u{2019}' => Some('\''),
-            '"' | '\u{201c}' | '\u{201d}' => Some('"'),
-            _ => None,
-        };
-        if comment {
-            out.text.push(c);
-            i += len;
-            continue;
-        }
-        match (open, class) {
-            (None, Some(q)) => {
-                open = Some(q);
-                push_char(&mut out, i, c, q);
-            }
-            (Some(o), Some(q)) if o == q => {
-                open = None;
-                push_char(&mut out, i, c, q);
-            }
-            (Some(_), _) if c == '\\' => {
-                out.text.push(c);
-                i += len;
-                if let Some(n) = src.get(i..).and_then(|t| t.chars().next()) {
-                    if n != '\n' {
-                        out.text.push(n);
-                        i += n.len_utf8();
-                    }
-                }
-                continue;
-            }
-            (None, None) if c == '#' => {
-                comment = true;
-                out.text.push(c);
-            }
-            (None, None) if !c.is_ascii() && (c.is_whitespace() || is_invisible(c)) => {
-                if c.is_whitespace() {
-                    out.edits.push((out.text.len(), 1, i, len));
-                    out.text.push(' ');
-                } else {
-                    out.edits.push((out.text.len(), 0, i, len));
-                }
-                out.spaces.push(i..i + len);
-            }
-            _ => out.text.push(c),
-        }
-        i += len;
-    }
-    out
-}
-
-fn is_invisible(c: char) -> bool {
-    matches!(
-        c,
-        '\u{200b}' | '\u{200c}' | '\u{200d}' | '\u{2060}' | '\u{feff}'
-    )
-}
-
-fn push_char(out: &mut Cleaned, at: usize, c: char, straight: char) {
-    if c == straight {
-        out.text.push(c);
-        return;
-    }
-    out.edits.push((out.text.len(), 1, at, c.len_utf8()));
-    out.quotes.push((at..at + c.len_utf8(), straight));
-    out.text.push(straight);
-}
-
 // ====================================================================== code steps
 
 // ====================================================================== sentences
@@ -1928,7 +1726,7 @@ fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
             lower: String::new(),
         };
         match c {
-            _ if c.is_whitespace() || is_invisible(c) => k += 1,
+            _ if c.is_whitespace() || noise::is_invisible(c) => k += 1,
             ',' => {
                 toks.push(simple(TokKind::Comma));
                 k += 1;
@@ -1980,7 +1778,7 @@ fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
                         && chars.get(j - 1).is_some_and(|p| p.1.is_ascii_digit())
                         && chars.get(j + 1).is_some_and(|n| n.1.is_ascii_digit());
                     let stops = d.is_whitespace()
-                        || is_invisible(d)
+                        || noise::is_invisible(d)
                         || matches!(
                             d,
                             ',' | ';' | '!' | '?' | ':' | '(' | ')' | '[' | ']' | '{' | '}'
@@ -2701,24 +2499,6 @@ mod tests {
         assert_eq!(r("lid"), "box lid PartOfName");
         assert_eq!(r("big red cylinder"), "red cylinder NameInside");
         assert_eq!(r("cylinder"), "red cylinder PartOfName");
-    }
-
-    #[test]
-    fn cleaning_maps_back() {
-        let src = "<begin_code>\nx = getpos(\u{2018}box\u{2019}, 'into')\u{a0}\n```\n<end_code>";
-        let c = clean(src);
-        assert_eq!(c.text, "\nx = getpos('box', 'into') \n\n");
-        assert_eq!(c.markers.len(), 3);
-        assert_eq!(c.quotes.len(), 2);
-        let i = c.text.find("box").unwrap();
-        assert_eq!(&src[c.original(i..i + 3)], "box");
-        assert_eq!(&src[c.original(i - 1..i + 4)], "\u{2018}box\u{2019}");
-        let j = c.text.find("'into'").unwrap();
-        assert_eq!(&src[c.original(j..j + 6)], "'into'");
-        // A typographic apostrophe inside a straight-quoted string stays.
-        let c = clean("f(\"it\u{2019}s\")");
-        assert_eq!(c.text, "f(\"it\u{2019}s\")");
-        assert!(c.quotes.is_empty());
     }
 
     #[test]

@@ -45,6 +45,9 @@ use std::collections::BTreeMap;
 const DEFAULT_REACH: ([f64; 3], [f64; 3]) = ([-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]);
 /// How much room an interior leaves for a fit; matches the stdlib `into`.
 const FIT_SLACK: f64 = 0.005;
+/// How far (in x and in y, metres) the code may release an object from where
+/// the plan's step puts it: the FSA tolerance of `grasp eval programs`.
+pub const PLACE_TOLERANCE: f64 = 0.01;
 /// Size limits of the verifier (see `verify_plan`).
 pub const MAX_STEPS: usize = 200;
 pub const MAX_OBJECTS: usize = 40;
@@ -58,6 +61,15 @@ struct SObj {
     z: R,
     held: B,
     closed: B,
+}
+
+/// An object's x (axis 0), y (1) or z (2).
+fn coord(o: &SObj, axis: usize) -> &R {
+    match axis {
+        0 => &o.x,
+        1 => &o.y,
+        _ => &o.z,
+    }
 }
 
 #[derive(Clone)]
@@ -1614,10 +1626,24 @@ fn effect_of(
             for q in 0..n {
                 parts.push(t::not(c.objs[q].held.clone()));
             }
-            parts.push(ctx.relation(c, r, o, rf, 0)?);
+            // Where the plan's own step puts the object: the relation's
+            // target (landing on the highest surface there). The code must
+            // release it there, not merely somewhere the relation happens to
+            // hold: that is the final state LongVIL's FSA compares.
             if let Some(ideal) = ideal {
+                for axis in [0, 1] {
+                    let (got, want) = (coord(&c.objs[o], axis), coord(&ideal.objs[o], axis));
+                    parts.push(t::le(
+                        t::abs(t::sub(got.clone(), want.clone())),
+                        t::real(PLACE_TOLERANCE),
+                    ));
+                }
                 parts.push(t::eq(c.objs[o].z.clone(), ideal.objs[o].z.clone()));
             }
+            // And the relation must hold there: when the code does what the
+            // plan's step does, this fails only if the plan's own placement
+            // misses its relation (a full bin, a spot that is taken).
+            parts.push(ctx.relation(c, r, o, rf, 0)?);
         }
         "follow" => {
             // The camera moves; the world does not.
@@ -1695,9 +1721,41 @@ fn interpret(
             if first_pre_failure.is_some() {
                 return;
             }
-            *first_pre_failure = Some(*step);
             let st = step_of(*step);
+            let holds_here = scene.map(|sc| holds_at(sc, pre));
+            // Failing in the file's own scene, the scene is the
+            // configuration to show.
+            let model = match scene {
+                Some(sc) if holds_here == Some(false) => sc,
+                _ => model,
+            };
             let (config, data) = configuration(p, model);
+            // An error means "this fails here": a precondition that holds in
+            // the file's own scene and fails only elsewhere is a warning
+            // with that configuration. It stops nothing after it: the code
+            // of later steps is still checked.
+            if holds_here == Some(true) {
+                let mut d = Diagnostic::new(
+                    Code::FragilePrecondition,
+                    st.span,
+                    format!(
+                        "step {}: `{formula}` holds in this scene, but not in every configuration",
+                        st.number
+                    ),
+                )
+                .with_label(format!("`{}` needs `{formula}`", st.action))
+                .with_help(format!("it fails when {config}"));
+                if let Some(j) = provenance(ctx, *step, *index, states, model) {
+                    d = d.with_secondary(
+                        step_of(j).span,
+                        format!("there, step {} makes it false", step_of(j).number),
+                    );
+                }
+                d.counterexample = Some(data);
+                report.diagnostics.push(d);
+                return;
+            }
+            *first_pre_failure = Some(*step);
             let mut d = Diagnostic::new(
                 Code::Precondition,
                 st.span,
@@ -1715,11 +1773,13 @@ fn interpret(
                     format!("step {} makes `{formula}` false", step_of(j).number),
                 );
             }
-            let holds_in_scene = scene.is_some_and(|sc| holds_at(sc, pre));
-            d = d.with_help(if holds_in_scene {
-                format!("it fails in this configuration: {config}")
+            d = d.with_help(if scene.is_some() {
+                "it fails in this scene; reorder the steps, or add the step that makes it true"
+                    .to_string()
             } else {
-                "reorder the steps, or add the step that makes it true".to_string()
+                format!(
+                    "reorder the steps, or add the step that makes it true; it fails when {config}"
+                )
             });
             d.counterexample = Some(data);
             report.diagnostics.push(d);
@@ -1739,9 +1799,20 @@ fn interpret(
                 return;
             }
             let st = step_of(*step);
+            let in_scene = scene.map(|sc| holds_at(sc, effect));
+            // When the code fails in the file's own scene, that scene is the
+            // configuration to show: "this fails here".
+            let (model, here) = match scene {
+                Some(sc) if in_scene == Some(false) => (sc, true),
+                _ => (model, false),
+            };
             let (config, data) = configuration(p, model);
             let mut ev = Evaluator::new(model, 1e-9);
-            let in_scene = scene.map(|sc| holds_at(sc, effect));
+            let when = if here {
+                "in this scene".to_string()
+            } else {
+                format!("when {config}")
+            };
             if in_scene == Some(true) {
                 let mut d = Diagnostic::new(
                     Code::Fragile,
@@ -1758,7 +1829,7 @@ fn interpret(
                 return;
             }
             // Say what really happens in the counterexample.
-            if let Some(f) = run_failures.iter().find(|f| ev.bool(&f.when)) {
+            if let Some(f) = run_failures.iter().find(|f| holds_at(model, &f.when)) {
                 let mut d = Diagnostic::new(
                     Code::PrimitiveFails,
                     f.span,
@@ -1766,7 +1837,7 @@ fn interpret(
                 )
                 .with_label("fails here")
                 .with_secondary(st.span, "the plan step")
-                .with_help(format!("it happens when {config}"));
+                .with_help(format!("it happens {when}"));
                 d.counterexample = Some(data);
                 report.diagnostics.push(d);
                 return;
@@ -1788,15 +1859,21 @@ fn interpret(
                 }
                 _ => {
                     let o = st.object(0).map(|o| o.0);
+                    let at = |w: &World, o: usize, ev: &mut Evaluator<'_>| {
+                        [
+                            ev.real(&w.objs[o].x),
+                            ev.real(&w.objs[o].y),
+                            ev.real(&w.objs[o].z),
+                        ]
+                    };
+                    let show_at = |v: [f64; 3]| format!("({:.3}, {:.3}, {:.3})", v[0], v[1], v[2]);
                     let where_ = o
                         .map(|o| {
                             let rels = describe_position(ctx, code_world, o, &mut ev);
                             format!(
-                                "`{}` ends up at ({:.3}, {:.3}, {:.3}){}",
+                                "`{}` ends up at {}{}",
                                 ctx.name(o),
-                                ev.real(&code_world.objs[o].x),
-                                ev.real(&code_world.objs[o].y),
-                                ev.real(&code_world.objs[o].z),
+                                show_at(at(code_world, o, &mut ev)),
                                 rels
                             )
                         })
@@ -1807,29 +1884,128 @@ fn interpret(
                         o.map_or("?", |o| ctx.name(o)),
                         st.object(2).map_or("?", |r| ctx.name(r.0))
                     );
+                    // Where the plan's own step puts the object (the state
+                    // after the step), and how far the code's release is.
+                    let planned = match (o, states.get(*step + 1), st.action.as_str()) {
+                        (Some(o), Some(ideal), "place") => {
+                            let (got, want) = (at(code_world, o, &mut ev), at(ideal, o, &mut ev));
+                            let dist =
+                                ((got[0] - want[0]).powi(2) + (got[1] - want[1]).powi(2)).sqrt();
+                            let relation_holds = st
+                                .relation()
+                                .zip(st.object(2))
+                                .and_then(|(r, rf)| ctx.relation(code_world, r, o, rf.0, 0).ok())
+                                .is_some_and(|b| ev.bool(&b));
+                            Some((want, got, dist, relation_holds))
+                        }
+                        _ => None,
+                    };
                     let code = if st.action == "place" {
                         Code::WrongPlacement
                     } else {
                         Code::WrongPrimitives
                     };
-                    Diagnostic::new(
-                        code,
-                        st.span,
-                        format!("step {}: the code does not establish `{want}`", st.number),
-                    )
-                    .with_label(where_)
+                    // The plan's placement itself misses its relation: a
+                    // spatial finding, whatever the code does.
+                    let mut spatial = false;
+                    let message = match (&planned, o) {
+                        (Some((_, _, dist, true)), Some(o)) if *dist > PLACE_TOLERANCE => format!(
+                            "step {}: `{want}` holds, but the code releases `{}` {dist:.3} m from where the plan puts it",
+                            st.number,
+                            ctx.name(o)
+                        ),
+                        (Some((_, _, dist, false)), _) if *dist > PLACE_TOLERANCE => {
+                            format!("step {}: the code does not establish `{want}`", st.number)
+                        }
+                        // Released over the plan's spot, but it lands
+                        // elsewhere: on another surface.
+                        (Some((want_at, got, _, _)), Some(o)) if (want_at[2] - got[2]).abs() > 1e-6 => format!(
+                            "step {}: the code releases `{}` over the plan's spot, but it lands at z = {:.3} instead of {:.3}",
+                            st.number,
+                            ctx.name(o),
+                            got[2],
+                            want_at[2]
+                        ),
+                        (Some((_, got, _, false)), Some(o)) => {
+                            spatial = true;
+                            format!(
+                                "step {}: the plan's own placement does not establish `{want}`: `{}` lands at ({:.3}, {:.3}, {:.3})",
+                                st.number,
+                                ctx.name(o),
+                                got[0],
+                                got[1],
+                                got[2]
+                            )
+                        }
+                        (Some(_), Some(o)) => {
+                            let others = disturbed(ctx, &states[*step], code_world, o, &mut ev);
+                            format!(
+                                "step {}: the code places `{}` where the plan does, but {}",
+                                st.number,
+                                ctx.name(o),
+                                if others.is_empty() { "its state differs from the plan step's".to_string() } else { others.join(", ") }
+                            )
+                        }
+                        _ => format!("step {}: the code does not establish `{want}`", st.number),
+                    };
+                    let code = if spatial { Code::SpatialConflict } else { code };
+                    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
+                    if spatial {
+                        // The code is not to blame: no distance to report.
+                        d.help = Some(format!(
+                            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
+                            if here { "in this scene " } else { "" }
+                        ));
+                    } else if let Some((want_at, _, dist, _)) = planned {
+                        d.help = Some(format!(
+                            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
+                            if here { "in this scene " } else { "" },
+                            show_at(want_at)
+                        ));
+                    }
+                    d
                 }
             };
             if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
                 // The head, not the whole block.
                 d = d.with_secondary(c.head, "the code of this step");
             }
-            d = d.with_help(format!("counterexample: {config}"));
+            d.help = Some(match (d.help.take(), here) {
+                (Some(h), true) => h,
+                (Some(h), false) => format!("{h}; counterexample: {config}"),
+                (None, true) => "it fails in this scene".to_string(),
+                (None, false) => format!("counterexample: {config}"),
+            });
             d.counterexample = Some(data);
             report.diagnostics.push(d);
         }
         _ => {}
     }
+}
+
+/// What the code changed besides the placed object `o`, in words: other
+/// objects moved or held (the frame condition of a step).
+fn disturbed(
+    ctx: &Ctx<'_>,
+    before: &World,
+    after: &World,
+    o: usize,
+    ev: &mut Evaluator<'_>,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    for q in (0..ctx.n()).filter(|q| *q != o) {
+        let (b, a) = (&before.objs[q], &after.objs[q]);
+        let moved = [(&b.x, &a.x), (&b.y, &a.y), (&b.z, &a.z)]
+            .into_iter()
+            .any(|(u, v)| (ev.real(u) - ev.real(v)).abs() > 1e-9);
+        if moved {
+            out.push(format!("`{}` moves", ctx.name(q)));
+        }
+        if ev.bool(&a.held) {
+            out.push(format!("`{}` is held", ctx.name(q)));
+        }
+    }
+    out
 }
 
 /// ", left of `b`" style list of the relations the object is in with the
