@@ -48,7 +48,9 @@ pub enum EvalCommand {
     /// IR is equal (variable names do not count either). FSA: both programs run in the
     /// symbolic executor from the reference's initial positions and end in the same
     /// state (held object, open/closed, stacking and containment, positions within
-    /// 1 cm). SMS: the matching prefix of plan steps over the reference's length.
+    /// 1 cm); a prediction that does not import or resolve (E01xx, E02xx) has FSA 0.
+    /// SMS-steps (`sms_steps`): the matching prefix of plan steps over the
+    /// reference's length — not LongVIL's SMS, which counts code lines (see --compat).
     /// Rows per level (LongVIL's `level`, else 1–4 / 5–8 / 9–18 actions) and in total.
     ///
     /// --pred and --ref are two files (one task) or two directories of `.json` files
@@ -62,13 +64,23 @@ pub enum EvalCommand {
         /// The reference task(s): a file or a directory.
         #[arg(long = "ref", value_name = "PATH")]
         reference: PathBuf,
-        /// `json`: {"n", "ema", "ema_ir", "fsa", "sms", "levels": {…}}.
+        /// `json`: {"n", "ema", "ema_ir", "fsa", "sms_steps", "levels": {…}}, and
+        /// with `--compat longvil` also "longvil": {"n", "ema", "sms", "fsa",
+        /// "dropped", "unreproduced"} at the top and in each level.
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
         /// Per task, print the first deviating step (both versions) and why the
-        /// final states differ.
+        /// final states differ; with `--compat longvil`, also where LongVIL's
+        /// figures differ from grasp's and why, and why a pair was dropped.
         #[arg(long)]
         explain: bool,
+        /// Also score every pair exactly as LongVIL's own `evaluate.py` does (its
+        /// normalised code lines for EMA, matching code lines for SMS, its 0.1 m
+        /// grid executor for FSA) in a second table. Pairs it raises on (unknown
+        /// object, empty hand, closed drawer, unparsable getpos, …) or never
+        /// finishes are dropped from its means, as its batch mode does, and named.
+        #[arg(long, value_enum, value_name = "DEFINITION")]
+        compat: Option<Compat>,
     },
     /// Compare a predicted pose trajectory with a reference: D_DTW, TCP-PI and TCP-VI.
     ///
@@ -151,6 +163,13 @@ pub enum EvalCommand {
     },
 }
 
+/// Another evaluator's definitions, reproduced beside grasp's.
+#[derive(Clone, Copy, Debug, clap::ValueEnum, PartialEq, Eq)]
+pub enum Compat {
+    /// LongVIL's `evaluate.py` (`evaluate_pair`), quirks included.
+    Longvil,
+}
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum, PartialEq, Eq)]
 pub enum Format {
     Human,
@@ -179,7 +198,16 @@ pub fn run(cmd: EvalCommand) -> ExitCode {
             reference,
             format,
             explain,
-        } => return crate::eval_programs::run(&pred, &reference, format == Format::Json, explain),
+            compat,
+        } => {
+            return crate::eval_programs::run(
+                &pred,
+                &reference,
+                format == Format::Json,
+                explain,
+                compat == Some(Compat::Longvil),
+            )
+        }
         EvalCommand::Trajectory {
             pred,
             reference,

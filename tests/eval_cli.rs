@@ -658,3 +658,57 @@ fn invalid_weights_are_usage_errors() {
         assert_eq!(out.status.code(), Some(2), "--w-r {w}: {}", stderr(&out));
     }
 }
+
+const LONGVIL_TASK: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/corpus/longvil/data/example/example/example.json"
+);
+
+#[test]
+fn programs_json_names_the_plan_step_score_sms_steps() {
+    let task = Path::new(LONGVIL_TASK);
+    if !task.exists() {
+        println!("skipped: ../shared/corpus is absent");
+        return;
+    }
+    let v = eval_json("programs", task, task, &[]);
+    assert_eq!(
+        keys(&v),
+        ["ema", "ema_ir", "fsa", "levels", "n", "sms_steps"]
+    );
+    assert_eq!(f(&v, "sms_steps"), 1.0);
+    let v = eval_json("programs", task, task, &["--compat", "longvil"]);
+    assert_eq!(
+        v["longvil"],
+        json!({"n": 1, "ema": 1.0, "sms": 1.0, "fsa": 1.0, "dropped": 0, "unreproduced": 0})
+    );
+}
+
+#[test]
+fn programs_an_unresolved_prediction_has_fsa_zero_with_the_error_as_reason() {
+    let task = Path::new(LONGVIL_TASK);
+    let Ok(text) = std::fs::read_to_string(task) else {
+        println!("skipped: ../shared/corpus is absent");
+        return;
+    };
+    let dir = temp_dir("programs-unresolved");
+    let mut pred: Value = serde_json::from_str(&text).unwrap();
+    pred["code"][0] = json!("green_cuboid_pos=getpos('purple cube')");
+    let pred = write(&dir, "pred.json", &pred);
+    let v = eval_json("programs", &pred, task, &[]);
+    assert_eq!(f(&v, "fsa"), 0.0, "{v}");
+    let out = grasp(&[
+        "eval",
+        "programs",
+        "--pred",
+        pred.to_str().unwrap(),
+        "--ref",
+        LONGVIL_TASK,
+        "--explain",
+    ]);
+    let err = stderr(&out);
+    assert!(
+        err.contains("final states: the prediction does not import or resolve (E0201): unknown object `purple cube`"),
+        "{err}"
+    );
+}

@@ -7,6 +7,7 @@
 //! * [`tcp_pi`], [`tcp_vi`], [`tcp_ai`], [`tcp_pi_windowed_episode`]: the TCP smoothness
 //!   metrics of Valle et al. 2025;
 //! * [`programs`]: LongVIL's program metrics EMA, FSA and SMS;
+//! * [`longvil`]: the same metrics exactly as LongVIL's own `evaluate.py` computes them;
 //! * [`demos`]: Video2Demo's action accuracy and state recall.
 //!
 //! Conventions: positions in metres, quaternions `[x, y, z, w]` (normalised by the metrics;
@@ -21,6 +22,7 @@ mod action;
 pub mod demos;
 mod dtw;
 mod error;
+pub mod longvil;
 mod pose;
 pub mod programs;
 mod smoothness;
