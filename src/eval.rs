@@ -123,7 +123,7 @@ pub enum EvalCommand {
         w_r: f64,
         /// Restrict the warping path to a Sakoe–Chiba band of N samples around the
         /// diagonal (|i − j| ≤ N on the m × m grid); 0 is the diagonal only. By default
-        /// the full grid, as in the paper.
+        /// the full grid, as in the paper, for up to 10 000 samples (more need a band).
         #[arg(long, value_name = "N")]
         window: Option<usize>,
         /// `human`: a table with a line on each figure; `json`: one object
@@ -327,6 +327,11 @@ fn optional(r: Result<f64, MetricError>, path: &Path) -> Result<Option<f64>, Fai
     }
 }
 
+/// The most samples `eval trajectory` compares over the full DTW grid
+/// (m² cells; 10⁸ take about a second). Longer trajectories need
+/// `--window`, which makes the work m × (2N + 1).
+const MAX_FULL_GRID: usize = 10_000;
+
 /// The JSON output of `eval trajectory`, in this key order.
 #[derive(Serialize)]
 struct TrajectoryScores {
@@ -346,6 +351,19 @@ fn trajectory(
     format: Format,
 ) -> Result<(), Failure> {
     let (pred, reference) = load_pair(pred_path, ref_path, Trajectory::from_json_str)?;
+    let m = pred.poses.len().min(reference.poses.len());
+    if window.is_none() && m > MAX_FULL_GRID {
+        return Err(Failure::content(format!(
+            "`{}` and `{}` have {} and {} poses: D_DTW over the full grid would compare {m} × {m} samples; \
+             without `--window` grasp compares at most {MAX_FULL_GRID} samples. Pass `--window N` \
+             (a Sakoe–Chiba band, e.g. `--window {}`; the work is m × (2N + 1))",
+            pred_path.display(),
+            ref_path.display(),
+            pred.poses.len(),
+            reference.poses.len(),
+            (m / 20).max(1),
+        )));
+    }
     let dtw =
         d_dtw_windowed(&pred.to_poses(), &reference.to_poses(), weights, window).map_err(|e| {
             let name = match &e {

@@ -92,6 +92,11 @@ enum Command {
         /// runs out is reported as U0001, never as verified.
         #[arg(long, default_value_t = 2000, value_name = "MS")]
         timeout_ms: u64,
+        /// Time limit of the whole verification of one file (encoding and
+        /// every query), in milliseconds; what it leaves unverified is
+        /// U0001, never verified.
+        #[arg(long, default_value_t = grasp_compiler::verify::solver::DEFAULT_BUDGET_MS, value_name = "MS")]
+        budget_ms: u64,
         /// Write every solver query as SMT-LIB into DIR, so a verdict can be
         /// reproduced with the `z3` command.
         #[arg(long, value_name = "DIR")]
@@ -305,6 +310,7 @@ fn run(cli: Cli) -> ExitCode {
             from,
             no_verify,
             timeout_ms,
+            budget_ms,
             dump_smt,
             strict,
             task,
@@ -315,6 +321,8 @@ fn run(cli: Cli) -> ExitCode {
                 solver: SolverOptions {
                     timeout_ms,
                     dump_smt: dump_smt.is_some(),
+                    budget_ms,
+                    deadline: None,
                 },
             };
             check(
@@ -716,6 +724,25 @@ fn run_program(
                 );
             } else {
                 out!("{}", grasp_runtime::exec::render_trace(program, &trace));
+            }
+            // A clean run that does not end where its plan does is a
+            // finding, never a success.
+            let deviations: Vec<Diagnostic> = grasp_runtime::exec::plan_deviations(program, &trace)
+                .into_iter()
+                .map(|d| {
+                    let code = match d.action.as_str() {
+                        "pick" => Code::WrongObject,
+                        "place" => Code::WrongPlacement,
+                        _ => Code::WrongPrimitives,
+                    };
+                    Diagnostic::new(code, d.span, d.message)
+                        .with_label("the plan step's effect does not hold")
+                        .with_help("the run ended in another state than the plan describes")
+                })
+                .collect();
+            if !deviations.is_empty() {
+                emit(&session, &deviations, format);
+                return ExitCode::from(1);
             }
             ExitCode::SUCCESS
         }

@@ -326,6 +326,11 @@ pub fn replay_cmd(args: &ReplayArgs) -> ExitCode {
     let program = &out.program;
     let run = match replay::replay(program, std::io::BufReader::new(file), &opts) {
         Ok(r) => r,
+        // Line 0: not about an action row but about the scene itself.
+        Err(e) if e.line == 0 => {
+            errln!("error: {}: {}", args.scene.display(), e.message);
+            return ExitCode::from(1);
+        }
         Err(e) => {
             errln!("error: {}: {}", args.actions.display(), e.message);
             return ExitCode::from(1);

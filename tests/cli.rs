@@ -1088,3 +1088,335 @@ fn the_longvil_example_checks_and_formats() {
     let v: Value = serde_json::from_str(&r.stdout).unwrap();
     assert_eq!(v["objects"].as_object().unwrap().len(), 4);
 }
+
+// ---------------------------------------------------------- issue 12 (fuzzing)
+
+/// A diagnostic past column 65 535 panicked in the human renderer (miette
+/// pads to the column). It renders in a window of the line, and the JSON
+/// form gives the real column.
+#[test]
+fn a_diagnostic_past_column_65535_renders_in_both_forms() {
+    let dir = TempDir::new("long-line");
+    let f = dir.write("spaces.grasp", format!("{}@", " ".repeat(70_000)));
+    let r = grasp(&["check", &f]);
+    r.expect(1, "check 70 000 spaces then `@`");
+    assert!(r.stderr.contains("E0101"), "stderr: {}", r.stderr);
+    assert!(
+        r.stderr.contains("spaces.grasp:1:70001"),
+        "stderr: {}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("line 1 is 70001 characters long"),
+        "stderr: {}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.len() < 4_000,
+        "the snippet is a window: {} bytes",
+        r.stderr.len()
+    );
+    let r = grasp(&["check", "--format", "json", &f]);
+    r.expect(1, "check --format json");
+    let v: Value = serde_json::from_str(r.stdout.lines().next().unwrap()).unwrap();
+    assert_eq!(
+        (v["code"].as_str(), v["column"].as_u64()),
+        (Some("E0101"), Some(70_001))
+    );
+    // A one-line 70 KB task JSON with an error near its end.
+    let names: Vec<String> = (0..5000).map(|i| format!("\"n{i:05} cube\"")).collect();
+    let task = format!(
+        "{{\"object_list\": [{}], \"positions\": 7}}",
+        names.join(", ")
+    );
+    assert!(task.len() > 70_000);
+    let j = dir.write("minified.json", task);
+    let r = grasp(&["check", &j]);
+    r.expect(1, "check a minified task");
+    assert!(r.stderr.contains("E0111"), "stderr: {}", r.stderr);
+    assert!(r.stderr.contains("characters long"), "stderr: {}", r.stderr);
+}
+
+/// E0102's span is the bad bytes, inside the file; a truncated sequence is
+/// called one.
+#[test]
+fn invalid_utf8_spans_the_bad_bytes_inside_the_file() {
+    let dir = TempDir::new("utf8-span");
+    for (name, bytes, offset, length, says) in [
+        (
+            "ff.grasp",
+            &b"scene {}\n\xff"[..],
+            9,
+            1,
+            "never occurs in UTF-8",
+        ),
+        (
+            "cut.grasp",
+            &b"scene {}\n\xe2\x82"[..],
+            9,
+            2,
+            "the file ends before it is complete",
+        ),
+        (
+            "latin1.grasp",
+            &b"scene { caf\xe9: cube }\n"[..],
+            11,
+            1,
+            "does not continue",
+        ),
+    ] {
+        let f = dir.write(name, bytes);
+        let r = grasp(&["check", "--format", "json", &f]);
+        r.expect(1, name);
+        let v: Value = serde_json::from_str(r.stdout.lines().next().unwrap()).unwrap();
+        assert_eq!(v["code"], "E0102", "{name}");
+        assert_eq!(
+            (v["offset"].as_u64(), v["length"].as_u64()),
+            (Some(offset), Some(length)),
+            "{name}"
+        );
+        assert!(
+            offset + length <= bytes.len() as u64,
+            "{name}: inside the file"
+        );
+        let label = v["labels"][0]["message"].as_str().unwrap_or("");
+        assert!(label.contains(says), "{name}: {label}");
+        let r = grasp(&["check", &f]);
+        r.expect(1, name);
+        assert!(r.stderr.contains(says), "{name}: {}", r.stderr);
+    }
+}
+
+/// Kind chains and cycles cost linear time: 10 000 kinds in a chain check,
+/// each kind of a 5 000-kind cycle is reported once.
+#[test]
+fn long_kind_chains_and_cycles_check_at_once() {
+    let dir = TempDir::new("kind-chain");
+    let mut chain = String::from("use std::tabletop\nkind k0: block {}\n");
+    for i in 1..10_000 {
+        chain.push_str(&format!("kind k{i}: k{} {{}}\n", i - 1));
+    }
+    chain.push_str("scene { a: k9999 { at: (0.4, 0.0, 0.03) } }\n");
+    let f = dir.write("chain.grasp", chain);
+    let r = grasp(&["check", "--format", "json", &f]);
+    assert_no_panic(&r, "a chain of 10 000 kinds");
+    assert!(
+        !codes_of_json_lines(&r.stdout).iter().any(|c| c == "E0214"),
+        "no cycle in a chain: {}",
+        r.stdout
+    );
+    let n = 5_000;
+    let mut cycle = String::from("use std::tabletop\n");
+    for i in 0..n {
+        cycle.push_str(&format!("kind k{i}: k{} {{}}\n", (i + 1) % n));
+    }
+    let f = dir.write("cycle.grasp", cycle);
+    let r = grasp(&["check", "--format", "json", &f]);
+    r.expect(1, "a cycle of 5 000 kinds");
+    let codes = codes_of_json_lines(&r.stdout);
+    assert_eq!(
+        codes.iter().filter(|c| *c == "E0214").count(),
+        n,
+        "one E0214 per kind"
+    );
+}
+
+/// A diagnostic per timestep of a one-line Video2Demo file rendered in time
+/// quadratic in the file (each rendering read the whole file, each column
+/// counted the line); both forms are linear now.
+#[test]
+fn a_diagnostic_per_timestep_of_a_minified_demo_renders() {
+    let dir = TempDir::new("v2d-many");
+    let steps: Vec<String> = (0..20_000)
+        .map(|i| {
+            format!(
+                "{{\"timestep\": {}, \"start_states\": [\"hand_is_empty()\"], \"action\": \"pick_up('mug')\", \"end_states\": [\"human_is_holding('mug')\"]}}",
+                i / 2 + 1
+            )
+        })
+        .collect();
+    let f = dir.write("demo.json", format!("[{}]", steps.join(", ")));
+    let r = grasp(&["check", "--from", "video2demo", "--format", "json", &f]);
+    r.expect(1, "20 000 timesteps, numbers repeated");
+    assert!(
+        codes_of_json_lines(&r.stdout)
+            .iter()
+            .filter(|c| *c == "E0210")
+            .count()
+            >= 9_000
+    );
+    let r = grasp(&["check", "--from", "video2demo", &f]);
+    r.expect(1, "the same, human");
+    assert!(r.stderr.contains("E0210"));
+}
+
+/// A file whose lines end in a lone CR is lines, not one comment.
+#[test]
+fn a_file_of_cr_line_ends_is_read_as_lines() {
+    let dir = TempDir::new("cr-only");
+    let f = dir.write(
+        "cr.grasp",
+        "use std::tabletop\r// a comment\rscene { a: cube { at: (0.4, 0, 0.03) } }\rbogus\r",
+    );
+    let r = grasp(&["check", "--format", "json", &f]);
+    r.expect(1, "check a CR-only file");
+    let v: Value = serde_json::from_str(r.stdout.lines().next().unwrap()).unwrap();
+    assert_eq!(
+        (v["code"].as_str(), v["line"].as_u64()),
+        (Some("E0101"), Some(4)),
+        "{v}"
+    );
+    let r = grasp(&["check", &f]);
+    assert!(r.stderr.contains("cr.grasp:4:1"), "stderr: {}", r.stderr);
+    assert!(!r.stderr.contains(" 0 │"), "stderr: {}", r.stderr);
+}
+
+/// More than 256 operands: E0104 alone, no mismatch made up by the checker.
+#[test]
+fn too_many_operands_is_one_diagnostic() {
+    let dir = TempDir::new("operands");
+    let f = dir.write(
+        "ops.grasp",
+        format!(
+            "use std::tabletop\npredicate p(a: object) = x(a) {}> 0\n",
+            "+ x(a) ".repeat(300)
+        ),
+    );
+    let r = grasp(&["check", "--format", "json", &f]);
+    r.expect(1, "300 operands");
+    assert_eq!(codes_of_json_lines(&r.stdout), ["E0104"]);
+}
+
+/// The codes of every JSON diagnostic line.
+fn codes_of(r: &Run) -> Vec<String> {
+    r.stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter_map(|v| v["code"].as_str().map(str::to_string))
+        .collect()
+}
+
+/// Absurd coordinates are errors at the number (they used to verify: at
+/// 1e17 a `front` placement landed on its reference, 1e17 - 0.1 == 1e17).
+#[test]
+fn absurd_coordinates_are_errors_at_the_number() {
+    let dir = TempDir::new("absurd");
+    for (x, want) in [
+        ("1000", "E0211"),
+        ("1e17", "E0211"),
+        ("1e308", "E0211"),
+        ("1.4", "E0404"),
+    ] {
+        let task = format!(
+            r#"{{"id": "t", "object_list": ["red cube", "blue cube"],
+               "positions": {{"red cube": {{"x": {x}, "y": 0.1, "z": 0.03}}, "blue cube": {{"x": 0.4, "y": -0.1, "z": 0.03}}}},
+               "action_sequences": ["pick('red cube')", "place('blue cube','front')"],
+               "code": ["p = getpos('red cube')", "moveto(p)", "pick()", "q = getpos('blue cube','front')", "moveto(q)", "place()"]}}"#
+        );
+        let f = dir.write(&format!("task-{x}.json"), &task);
+        let r = grasp(&["check", "--format", "json", &f]);
+        r.expect(1, &format!("x = {x}"));
+        assert_eq!(codes_of(&r), [want], "x = {x}: {}", r.stdout);
+        if want == "E0211" {
+            let v: Value = serde_json::from_str(r.stdout.lines().next().unwrap()).unwrap();
+            let at = v["offset"].as_u64().unwrap() as usize;
+            assert_eq!(&task[at..at + x.len()], x, "the span is the number");
+        }
+        // And `run` refuses it instead of printing a state that contradicts
+        // the plan.
+        grasp(&["run", &f]).expect(1, &format!("run with x = {x}"));
+    }
+}
+
+/// The verification of one file has a total budget: spent, it says from
+/// which step nothing is verified (exit 1), never "ok".
+#[test]
+fn the_verification_budget_is_for_the_whole_file() {
+    let f = Path::new(ROOT).join("examples/long_horizon.grasp");
+    let f = f.to_str().unwrap();
+    let r = grasp(&["check", "--budget-ms", "0", "--format", "json", f]);
+    r.expect(1, "a spent budget");
+    let lines: Vec<Value> = r
+        .stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 1, "{}", r.stdout);
+    assert_eq!(lines[0]["code"], "U0001");
+    assert!(
+        lines[0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("not verified from step 1 on: the verification budget"),
+        "{}",
+        lines[0]
+    );
+    grasp(&["check", f]).expect(0, "the default budget");
+}
+
+/// Files that used to check "ok" in silence: nothing to check is a warning,
+/// and a scene is checked without a plan.
+#[test]
+fn nothing_to_check_warns_and_a_scene_alone_is_checked() {
+    let dir = TempDir::new("silent");
+    let cases: &[(&str, &str, i32, &[&str])] = &[
+        ("use.grasp", "use std::tabletop\n", 0, &["W0203"]),
+        ("plan.grasp", "use std::tabletop\nplan {}\n", 0, &["W0203"]),
+        ("demo.grasp", "use std::video2demo\ndemo { t 1 { } }\n", 0, &["W0203"]),
+        (
+            "empty.json",
+            r#"{"id": "e", "object_list": [], "positions": {}, "action_sequences": [], "code": []}"#,
+            0,
+            &["W0203"],
+        ),
+        (
+            "same_place.grasp",
+            "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 0.03) }\n  b: cube { at: (0.4, 0, 0.03) }\n}\n",
+            1,
+            &["W0203", "E0402"],
+        ),
+        (
+            "floating.grasp",
+            "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 5) }\n  b: cube { at: (0.4, 0.2, -1) }\n}\n",
+            1,
+            &["W0203", "E0405", "E0405"],
+        ),
+        (
+            "interior.grasp",
+            "use std::tabletop\nscene {\n  b: box { at: (0.4, 0, 0.06), interior: (0.3, 0.1, 0.1) }\n}\n",
+            1,
+            &["E0211"],
+        ),
+    ];
+    for (name, text, code, want) in cases {
+        let f = dir.write(name, text);
+        let r = grasp(&["check", "--format", "json", &f]);
+        r.expect(*code, name);
+        assert_eq!(codes_of(&r), *want, "{name}: {}", r.stdout);
+    }
+}
+
+/// `run --unchecked` on a program that ends where its plan does not is a
+/// finding (exit 1), not a clean run.
+#[test]
+fn a_run_that_misses_its_plan_is_not_a_success() {
+    let f = Path::new(ROOT).join("examples/errors/wrong_placement.grasp");
+    let r = grasp(&[
+        "run",
+        "--unchecked",
+        "--format",
+        "json",
+        f.to_str().unwrap(),
+    ]);
+    r.expect(1, "run --unchecked wrong_placement");
+    assert!(
+        r.stdout.contains("\"code\":\"E0502\"")
+            && r.stdout
+                .contains("step 2: after its code `left(a, b)` does not hold"),
+        "{}",
+        r.stdout
+    );
+    // A program that does what its plan says still runs cleanly.
+    let ok = Path::new(ROOT).join("examples/blocks.grasp");
+    grasp(&["run", ok.to_str().unwrap()]).expect(0, "run blocks");
+}

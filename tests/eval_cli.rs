@@ -712,3 +712,30 @@ fn programs_an_unresolved_prediction_has_fsa_zero_with_the_error_as_reason() {
         "{err}"
     );
 }
+
+/// Issue 12: the full DTW grid is m²; beyond 10 000 samples `eval
+/// trajectory` without `--window` answers at once with exit 1 and a message
+/// asking for `--window`; with a band it scores.
+#[test]
+fn a_long_trajectory_without_a_window_asks_for_one() {
+    let dir = temp_dir("dtw-limit");
+    let n = 10_001;
+    let positions: Vec<[f64; 3]> = (0..n).map(|i| [0.3 + 1e-5 * i as f64, 0.1, 0.2]).collect();
+    let quats = vec![about_z(0.0); n];
+    let a = write(&dir.0, "a.json", &trajectory(&positions, &quats));
+    let b = write(&dir.0, "b.json", &trajectory(&positions, &quats));
+    let out = grasp(&[
+        "eval",
+        "trajectory",
+        "--pred",
+        a.to_str().unwrap(),
+        "--ref",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("--window"), "{err}");
+    assert!(err.contains("10000"), "{err}");
+    let v = eval_json("trajectory", &a, &b, &["--window", "5"]);
+    assert_eq!(f(&v, "d_dtw"), 0.0);
+}

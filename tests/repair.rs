@@ -586,7 +586,7 @@ fn repairs_in_two_rounds_when_the_first_reply_is_still_wrong() {
     );
     assert!(
         r.stderr
-            .contains("round 1: still 1 error (E0504 in step 2)"),
+            .contains("round 1: still 1 error (E0502 in step 2)"),
         "{}",
         r.stderr
     );

@@ -239,3 +239,29 @@ code unstable {
     );
     assert!(stderr.contains("E0504"), "{stderr}");
 }
+
+/// A scene the simulator cannot build is reported against the scene file,
+/// not as "line 0" of the actions.
+#[test]
+fn replay_scene_errors_name_the_scene_not_a_line() {
+    let scene = tmp("drawer_at_zero.grasp");
+    std::fs::write(
+        &scene,
+        "use std::tabletop\nscene {\n  d: drawer { at: (0.5, 0.2, 0) }\n  a: cube { at: (0.4, -0.2, 0.03) }\n}\n",
+    )
+    .unwrap();
+    let actions = tmp("still.csv");
+    std::fs::write(&actions, "0,0,0,0,0,0,1\n").unwrap();
+    let (code, _, stderr) = grasp(&[
+        "replay",
+        actions.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("error: {}:", scene.display())),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("line 0"), "{stderr}");
+}

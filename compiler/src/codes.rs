@@ -250,6 +250,19 @@ Example:
 
     step 2 { let target = getpos(b, top); moveto(getpos(b, left)); place() }";
 
+    NothingToCheck = "W0203", Warning, "nothing to check",
+"The file checks, but there is nothing in it to verify or run: no plan step,
+no code step and no demonstration timestep that says anything (only `use`
+lines, declarations or a scene — or an empty `plan {}`, a task file with
+empty lists). A scene on its own is still checked for overlaps, the
+workspace and the table. A file of declarations meant as a library is used
+from another file.
+
+Example:
+
+    use std::tabletop
+    plan {}";
+
     Unplanned = "W0202", Warning, "code without a plan",
 "The file has code but no plan (or a plan but no code). The checker can only
 compare the two when both are present.";
@@ -325,9 +338,9 @@ that `follow` takes the camera over (0.2 m above the table) lies outside the
 scene's `workspace`.";
 
     OutOfReach = "E0404", Error, "out of the arm's reach",
-"A point of a feature lies farther from the arm's shoulder than the arm
-reaches with the camera pointing straight down, so `follow` cannot take the
-camera over it. The shoulder stands 0.1625 m above the base at (0.15, 0, 0);
+"An object the plan uses, or a point of a feature, lies farther from the
+arm's shoulder than the arm reaches with the tool pointing straight down, so
+the gripper cannot grasp it or `follow` cannot take the camera over it. The shoulder stands 0.1625 m above the base at (0.15, 0, 0);
 the reach (0.85 m) is counted from there to the camera 0.2 m above the
 table. A point within 0.15 m of the base's vertical axis is out of reach
 too: the arm cannot fold back over its own base.
@@ -337,6 +350,17 @@ Example:
     feature cord { path: [(0.4, 0, 0), (1.2, 0, 0)] }   // 1.05 m away
 
 Fix: move the feature closer to the robot.";
+
+    NotOnTable = "E0405", Error, "object not on the table",
+"An object of the scene does not start on the table: its `at` puts it below
+the table top (z < 0) or floating above it. Objects start on the table, and
+`at` is the centre of the object's box: z is half its height (0.03 for a
+6 cm cube). A z of 0 is accepted too: LongVIL's task files give the base of
+the model there (its loader puts boxes and the drawer at z = 0).
+
+Example:
+
+    a: cube { at: (0.4, 0, 5) }   // five metres above the table";
 
     OccupiedTarget = "W0401", Warning, "placement lands on another object",
 "In the file's own scene, the spot a placement releases the object over is

@@ -5,7 +5,7 @@
 //! no internal names. Detail goes into labels and help.
 
 use crate::codes::Code;
-use crate::source::{SourceMap, Span};
+use crate::source::{floor_char_boundary, SourceFile, SourceMap, Span};
 use std::fmt::Write as _;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -44,6 +44,9 @@ pub struct Diagnostic {
     /// For verifier findings: the configuration of the scene in which the
     /// property fails (object name, initial centre), for replay.
     pub counterexample: Option<Vec<(String, [f64; 3])>>,
+    /// The counterexample is the file's own scene: the finding fails
+    /// there, not only in another configuration.
+    pub in_scene: bool,
 }
 
 impl Diagnostic {
@@ -58,6 +61,7 @@ impl Diagnostic {
             labels: Vec::new(),
             help: None,
             counterexample: None,
+            in_scene: false,
         }
     }
 
@@ -165,7 +169,7 @@ pub fn to_json(sources: &SourceMap, d: &Diagnostic) -> serde_json::Value {
 /// report).
 struct MietteView<'a> {
     d: &'a Diagnostic,
-    source: miette::NamedSource<String>,
+    source: Excerpts,
     labels: Vec<miette::LabeledSpan>,
     notes: String,
 }
@@ -215,9 +219,262 @@ impl miette::Diagnostic for MietteView<'_> {
     }
 }
 
+/// Lines longer than this (in bytes) are not shown whole: the snippet is a
+/// window of the line around the primary span. (miette pads to the column
+/// of a label, and a column past 65 535 is out of range for `format!`.)
+const LONG_LINE: usize = 1000;
+/// Bytes shown on each side of the primary span on a long line.
+const WINDOW_CONTEXT: usize = 60;
+/// At most this many bytes of the primary span are underlined on a long
+/// line.
+const WINDOW_SPAN: usize = 160;
+/// Lines of context an excerpt keeps around its labels (miette shows one).
+const EXCERPT_PAD: usize = 3;
+/// Labels this many lines apart or closer share one excerpt.
+const EXCERPT_MERGE: usize = 200;
+
+/// A piece of a source file: whole lines, or a window of one long line.
+struct Segment {
+    /// Byte offset of `text` in the file.
+    start: usize,
+    /// The text, with each lone `\r` shown as a line break (same length).
+    text: String,
+    /// 0-based line of `start`.
+    line: usize,
+    /// Characters between the start of that line and `start`.
+    column: usize,
+}
+
+/// The parts of a file a diagnostic's snippets show: miette reads only
+/// these, so rendering costs the size of the snippets, not of the file
+/// (a file with thousands of diagnostics renders in linear time). Offsets
+/// stay the file's.
+struct Excerpts {
+    name: String,
+    segments: Vec<Segment>,
+}
+
+impl Excerpts {
+    fn segment(&mut self, file: &SourceFile, start: usize, end: usize, column: usize) {
+        let start = floor_char_boundary(&file.text, start);
+        let end = ceil_char_boundary(&file.text, end.max(start));
+        let text = file.text.get(start..end).unwrap_or("");
+        let text = if text.contains('\r') {
+            lone_cr_as_lf(text)
+        } else {
+            text.to_string()
+        };
+        self.segments.push(Segment {
+            start,
+            text,
+            line: file.line_index(start),
+            column,
+        });
+    }
+
+    fn contains(&self, span: Span) -> bool {
+        self.segments
+            .iter()
+            .any(|s| s.start <= span.start as usize && span.end as usize <= s.start + s.text.len())
+    }
+}
+
+/// `\r` not followed by `\n` becomes `\n` (one byte for one, so offsets
+/// are kept): miette, like [`SourceFile`], then sees the line break.
+fn lone_cr_as_lf(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\r' && chars.peek() != Some(&'\n') {
+            out.push('\n');
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Smallest char boundary in `text` at or above `offset`.
+fn ceil_char_boundary(text: &str, offset: usize) -> usize {
+    let mut o = offset.min(text.len());
+    while o < text.len() && !text.is_char_boundary(o) {
+        o += 1;
+    }
+    o
+}
+
+impl miette::SourceCode for Excerpts {
+    fn read_span<'a>(
+        &'a self,
+        span: &miette::SourceSpan,
+        context_lines_before: usize,
+        context_lines_after: usize,
+    ) -> Result<Box<dyn miette::SpanContents<'a> + 'a>, miette::MietteError> {
+        let (offset, len) = (span.offset(), span.len());
+        let seg = self
+            .segments
+            .iter()
+            .find(|s| s.start <= offset && offset + len <= s.start + s.text.len())
+            .ok_or(miette::MietteError::OutOfBounds)?;
+        let local = miette::SourceSpan::new((offset - seg.start).into(), len);
+        let c = seg
+            .text
+            .as_str()
+            .read_span(&local, context_lines_before, context_lines_after)?;
+        let column = if c.line() == 0 && context_lines_before == 0 {
+            c.column() + seg.column
+        } else {
+            c.column()
+        };
+        Ok(Box::new(miette::MietteSpanContents::new_named(
+            self.name.clone(),
+            c.data(),
+            miette::SourceSpan::new((c.span().offset() + seg.start).into(), c.span().len()),
+            c.line() + seg.line,
+            column,
+            c.line_count() + seg.line,
+        )))
+    }
+}
+
+/// Length in bytes of the line holding `offset`, without its line break.
+fn line_len(file: &SourceFile, offset: usize) -> usize {
+    let (start, end) = line_bounds(file, offset);
+    end - start
+}
+
+/// Byte range of the line holding `offset`, without its line break.
+fn line_bounds(file: &SourceFile, offset: usize) -> (usize, usize) {
+    let line = file.line_index(offset);
+    let start = file.line_start(line);
+    let next = file.line_start(line + 1).max(start);
+    let text = file.text.get(start..next).unwrap_or("");
+    (start, start + text.trim_end_matches(['\n', '\r']).len())
+}
+
+/// `text` cut to at most `max` characters, with `…` when cut.
+fn shorten(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", text.get(..i).unwrap_or("")),
+        None => text.to_string(),
+    }
+}
+
+/// The excerpts and labels of one diagnostic in `file`, and the notes for
+/// labels that are not shown in them.
+fn view_of<'a>(sources: &SourceMap, file: &SourceFile, d: &'a Diagnostic) -> MietteView<'a> {
+    let mut excerpts = Excerpts {
+        name: file.name.clone(),
+        segments: Vec::new(),
+    };
+    let mut notes = String::new();
+    let same_file: Vec<&Label> = d
+        .labels
+        .iter()
+        .filter(|l| l.span.file == d.span.file)
+        .collect();
+    let long = std::iter::once(d.span)
+        .chain(same_file.iter().map(|l| l.span))
+        .any(|s| {
+            line_len(file, s.start as usize) > LONG_LINE
+                || line_len(file, s.end as usize) > LONG_LINE
+        });
+    let mut primary = d.span;
+    if long {
+        // One window of the primary span's line.
+        let p = d.span.start as usize;
+        let (ls, le) = line_bounds(file, p);
+        let shown_end = (d.span.end as usize).min(p + WINDOW_SPAN).min(le).max(p);
+        let s0 = floor_char_boundary(&file.text, p.saturating_sub(WINDOW_CONTEXT).max(ls));
+        let s1 = ceil_char_boundary(&file.text, (shown_end + WINDOW_CONTEXT).min(le).max(p));
+        let shown_end = ceil_char_boundary(&file.text, shown_end);
+        primary = Span::new(d.span.file, p, shown_end);
+        let column = file.line_col(s0).1 - 1;
+        excerpts.segment(file, s0, s1, column);
+        let (line, _) = file.line_col(p);
+        let last = file.line_col(s1).1 - 1;
+        let _ = writeln!(
+            notes,
+            "note: line {line} is {} characters long; the snippet shows characters {}–{} of it",
+            file.line_col(le).1 - 1,
+            column + 1,
+            last.max(column + 1),
+        );
+    } else {
+        // Whole lines around the labels, close ones in one excerpt.
+        let mut ranges: Vec<(usize, usize)> = std::iter::once(d.span)
+            .chain(same_file.iter().map(|l| l.span))
+            .map(|s| {
+                (
+                    file.line_index(s.start as usize),
+                    file.line_index(s.end as usize),
+                )
+            })
+            .collect();
+        ranges.sort_unstable();
+        let mut merged: Vec<(usize, usize)> = Vec::new();
+        for (a, b) in ranges {
+            match merged.last_mut() {
+                Some(last) if a <= last.1 + EXCERPT_MERGE => last.1 = last.1.max(b),
+                _ => merged.push((a, b)),
+            }
+        }
+        for (a, b) in merged {
+            let start = file.line_start(a.saturating_sub(EXCERPT_PAD));
+            let end = file.line_start(b + EXCERPT_PAD + 1);
+            excerpts.segment(file, start, end, 0);
+        }
+    }
+    let mut labels = vec![miette::LabeledSpan::new_primary_with_span(
+        d.primary_label.clone(),
+        miette::SourceSpan::new((primary.start as usize).into(), primary.len()),
+    )];
+    for l in &d.labels {
+        if l.span.file == d.span.file && excerpts.contains(l.span) {
+            labels.push(miette::LabeledSpan::new_with_span(
+                Some(l.message.clone()),
+                miette::SourceSpan::new((l.span.start as usize).into(), l.span.len()),
+            ));
+        } else {
+            let (line, col) = sources.line_col(l.span);
+            let _ = writeln!(
+                notes,
+                "note: {} ({}:{}:{}: `{}`)",
+                l.message,
+                sources.name(l.span.file),
+                line,
+                col,
+                shorten(sources.slice(l.span), 60)
+            );
+        }
+    }
+    MietteView {
+        d,
+        source: excerpts,
+        labels,
+        notes,
+    }
+}
+
+/// The plain form of a diagnostic, when no snippet can be drawn.
+fn render_plain(sources: &SourceMap, d: &Diagnostic, buf: &mut String) {
+    let (line, col) = sources.line_col(d.span);
+    let _ = write!(
+        buf,
+        "{}[{}]: {} at {}:{}:{}",
+        d.severity.as_str(),
+        d.code.as_str(),
+        d.message,
+        sources.name(d.span.file),
+        line,
+        col
+    );
+}
+
 /// Render diagnostics for a terminal. `width` fixes the line width (tests use
 /// a fixed width so snapshots do not depend on the terminal); `color` turns
-/// on ANSI colours.
+/// on ANSI colours. Every diagnostic renders, whatever its position: a label
+/// on a very long line is shown in a window of that line.
 pub fn render_human(
     sources: &SourceMap,
     diags: &[Diagnostic],
@@ -234,51 +491,16 @@ pub fn render_human(
         .with_links(false);
     let mut out = String::new();
     for d in diags {
-        let file = d.span.file;
-        let source = miette::NamedSource::new(sources.name(file), sources.text(file).to_string());
-        let mut labels = vec![miette::LabeledSpan::new_primary_with_span(
-            d.primary_label.clone(),
-            miette::SourceSpan::new((d.span.start as usize).into(), d.span.len()),
-        )];
-        let mut notes = String::new();
-        for l in &d.labels {
-            if l.span.file == file {
-                labels.push(miette::LabeledSpan::new_with_span(
-                    Some(l.message.clone()),
-                    miette::SourceSpan::new((l.span.start as usize).into(), l.span.len()),
-                ));
-            } else {
-                let (line, col) = sources.line_col(l.span);
-                let _ = writeln!(
-                    notes,
-                    "note: {} ({}:{}:{}: `{}`)",
-                    l.message,
-                    sources.name(l.span.file),
-                    line,
-                    col,
-                    sources.slice(l.span)
-                );
-            }
-        }
-        let view = MietteView {
-            d,
-            source,
-            labels,
-            notes,
-        };
         let mut buf = String::new();
-        if handler.render_report(&mut buf, &view).is_err() {
-            let (line, col) = sources.line_col(d.span);
-            let _ = write!(
-                buf,
-                "{}[{}]: {} at {}:{}:{}",
-                d.severity.as_str(),
-                d.code.as_str(),
-                d.message,
-                sources.name(file),
-                line,
-                col
-            );
+        match sources.get(d.span.file) {
+            Some(file) => {
+                let view = view_of(sources, file, d);
+                if handler.render_report(&mut buf, &view).is_err() {
+                    buf.clear();
+                    render_plain(sources, d, &mut buf);
+                }
+            }
+            None => render_plain(sources, d, &mut buf),
         }
         out.push_str(&buf);
         if !out.ends_with('\n') {

@@ -158,20 +158,26 @@ impl Session {
         match String::from_utf8(bytes) {
             Ok(text) => (self.add_file(name, text), None),
             Err(e) => {
-                let at = e.utf8_error().valid_up_to();
-                let bad = e.as_bytes().get(at).copied().unwrap_or(0);
-                // The valid prefix is unchanged by the lossy conversion, so
-                // `at` still points at the replacement character (3 bytes).
-                let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+                let err = e.utf8_error();
+                let at = err.valid_up_to();
+                let bytes = e.into_bytes();
+                // `None`: the file ends inside a character.
+                let len = err
+                    .error_len()
+                    .unwrap_or(bytes.len().saturating_sub(at))
+                    .max(1);
+                let bad = bytes.get(at..at + len).unwrap_or(&[]);
+                let label = invalid_utf8_label(bad, at, err.error_len().is_none());
+                // Every bad byte becomes one `?`, so the text keeps the
+                // file's length and offsets: the span is the bad bytes.
+                let text = replace_invalid_utf8(&bytes);
                 let file = self.add_file(name, text);
                 let d = Diagnostic::new(
                     Code::InvalidUtf8,
-                    Span::new(file, at, at + 3),
+                    Span::new(file, at, at + bad.len()),
                     "the file is not valid UTF-8",
                 )
-                .with_label(format!(
-                    "byte 0x{bad:02x} at offset {at} does not start a UTF-8 character"
-                ))
+                .with_label(label)
                 .with_help("save the file as UTF-8 text");
                 (file, Some(d))
             }
@@ -221,7 +227,9 @@ impl Session {
         out
     }
 
-    fn verify(&self, out: &mut Output, opts: CompileOptions) {
+    fn verify(&self, out: &mut Output, mut opts: CompileOptions) {
+        // One budget for the whole file: the plan and the demos.
+        opts.solver = opts.solver.started();
         let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
         out.diagnostics.extend(report.diagnostics);
         out.smt2.extend(report.smt2);
@@ -294,6 +302,9 @@ impl Session {
         };
         let (program, check_diags) = check_items(env, &parsed.file.items, opts);
         diagnostics.extend(check_diags);
+        if !check_stdlib && !diagnostics.iter().any(Diagnostic::is_error) {
+            diagnostics.extend(nothing_to_check(&parsed, &program));
+        }
         sort_diagnostics(&mut diagnostics);
         Output {
             program,
@@ -301,6 +312,87 @@ impl Session {
             diagnostics,
             smt2: Vec::new(),
             stats: VerifyStats::default(),
+        }
+    }
+}
+
+/// W0203 for a file with nothing to verify or run: no plan step, no code
+/// step, no demonstration timestep with a fact or an action. (A single empty
+/// timestep is no finding: Demo2Code traces list only what changed, and an
+/// empty state means nothing did.)
+fn nothing_to_check(parsed: &Parsed, program: &crate::ir::Program) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    let says_nothing =
+        |s: &crate::ir::DemoStep| s.start.is_empty() && s.action.is_none() && s.end.is_empty();
+    let empty = program.plan.is_empty()
+        && program.code.iter().all(|c| c.ops.is_empty())
+        && program
+            .demos
+            .iter()
+            .flat_map(|d| &d.steps)
+            .all(says_nothing);
+    if empty {
+        // The first item that could have held something, else the first.
+        let items = &parsed.file.items;
+        let at = items
+            .iter()
+            .find(|i| matches!(i, Item::Plan(_) | Item::Code(_) | Item::Demo(_)))
+            .or_else(|| items.iter().find(|i| matches!(i, Item::Scene(_))))
+            .or(items.first());
+        if let Some(item) = at {
+            out.push(
+                Diagnostic::new(
+                    Code::NothingToCheck,
+                    item.span(),
+                    "nothing to check: no plan, code or demonstration",
+                )
+                .with_label("the file holds only this and declarations")
+                .with_help("a task has a `plan { 1: … }` and its `code`, or a `demo`; a file of declarations is used from another file"),
+            );
+        }
+    }
+    out
+}
+
+/// What the first bad bytes of a file that is not UTF-8 are, in words.
+/// `truncated`: the file ends before the character they start is complete.
+fn invalid_utf8_label(bad: &[u8], at: usize, truncated: bool) -> String {
+    let hex: Vec<String> = bad.iter().map(|b| format!("0x{b:02x}")).collect();
+    let (what, start, them) = match hex.as_slice() {
+        [one] => (format!("byte {one}"), "starts", "it"),
+        _ => (format!("bytes {}", hex.join(" ")), "start", "them"),
+    };
+    let lead = bad.first().copied().unwrap_or(0);
+    if (0xc2..=0xf4).contains(&lead) {
+        if truncated {
+            format!("{what} at offset {at} {start} a UTF-8 character, but the file ends before it is complete")
+        } else {
+            format!("{what} at offset {at} {start} a UTF-8 character that the byte after {them} does not continue")
+        }
+    } else if (0x80..=0xbf).contains(&lead) {
+        format!("byte 0x{lead:02x} at offset {at} continues a UTF-8 character, but none starts before it")
+    } else {
+        format!("byte 0x{lead:02x} at offset {at} never occurs in UTF-8 text")
+    }
+}
+
+/// The bytes as text, each byte of an invalid sequence replaced by `?` (one
+/// byte for one, so offsets into the text are offsets into the file).
+fn replace_invalid_utf8(mut bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len());
+    loop {
+        match std::str::from_utf8(bytes) {
+            Ok(s) => {
+                out.push_str(s);
+                return out;
+            }
+            Err(e) => {
+                let (good, rest) = bytes.split_at(e.valid_up_to());
+                out.push_str(std::str::from_utf8(good).unwrap_or(""));
+                let n = e.error_len().unwrap_or(rest.len()).max(1).min(rest.len());
+                out.extend(std::iter::repeat_n('?', n));
+                bytes = rest.get(n..).unwrap_or(&[]);
+            }
         }
     }
 }

@@ -86,35 +86,91 @@ impl fmt::Debug for Span {
 pub struct SourceFile {
     pub name: String,
     pub text: String,
-    /// Byte offset of the start of every line.
+    /// Byte offset of the start of every line. A line ends at `\n`, at
+    /// `\r\n`, or at a `\r` alone (old Mac files).
     line_starts: Vec<usize>,
+    /// Number of characters in `text[..k * CHAR_CHUNK]`, so that a column is
+    /// found in constant time even on a line of megabytes (a minified task
+    /// file with a diagnostic per entry).
+    chars_before: Vec<usize>,
+}
+
+/// Granularity of [`SourceFile::chars_before`], in bytes.
+const CHAR_CHUNK: usize = 1024;
+
+/// Number of characters in `bytes` (UTF-8): the bytes that do not continue
+/// a character.
+fn count_chars(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| (b & 0xC0) != 0x80).count()
 }
 
 impl SourceFile {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
-        let text = text.into();
+        let text: String = text.into();
+        let bytes = text.as_bytes();
         let mut line_starts = vec![0];
-        line_starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        for (i, &b) in bytes.iter().enumerate() {
+            let lone_cr = b == b'\r' && bytes.get(i + 1) != Some(&b'\n');
+            if b == b'\n' || lone_cr {
+                line_starts.push(i + 1);
+            }
+        }
+        let mut chars_before = vec![0];
+        let mut total = 0;
+        for chunk in bytes.chunks(CHAR_CHUNK) {
+            total += count_chars(chunk);
+            chars_before.push(total);
+        }
         SourceFile {
             name: name.into(),
             text,
             line_starts,
+            chars_before,
+        }
+    }
+
+    /// Number of characters before byte `offset` (a char boundary).
+    fn chars_upto(&self, offset: usize) -> usize {
+        let offset = offset.min(self.text.len());
+        let k = offset / CHAR_CHUNK;
+        let base = self.chars_before.get(k).copied().unwrap_or(0);
+        base + count_chars(
+            self.text
+                .as_bytes()
+                .get(k * CHAR_CHUNK..offset)
+                .unwrap_or(&[]),
+        )
+    }
+
+    /// Number of lines (a final line without a line break counts).
+    pub fn line_count(&self) -> usize {
+        self.line_starts.len()
+    }
+
+    /// Byte offset of the start of 0-based line `line` (the end of the text
+    /// past the last line).
+    pub fn line_start(&self, line: usize) -> usize {
+        self.line_starts
+            .get(line)
+            .copied()
+            .unwrap_or(self.text.len())
+    }
+
+    /// 0-based line of a byte offset.
+    pub fn line_index(&self, offset: usize) -> usize {
+        let offset = offset.min(self.text.len());
+        match self.line_starts.binary_search(&offset) {
+            Ok(i) => i,
+            Err(i) => i.saturating_sub(1),
         }
     }
 
     /// 1-based line and 1-based column (in characters) of a byte offset.
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
-        let offset = offset.min(self.text.len());
-        let line = match self.line_starts.binary_search(&offset) {
-            Ok(i) => i,
-            Err(i) => i.saturating_sub(1),
-        };
-        let start = self.line_starts.get(line).copied().unwrap_or(0);
-        let col = self
-            .text
-            .get(start..offset)
-            .map(|s| s.chars().count())
-            .unwrap_or(0);
+        let offset = floor_char_boundary(&self.text, offset);
+        let line = self.line_index(offset);
+        let start = self.line_starts.get(line).copied().unwrap_or(0).min(offset);
+        let col = self.chars_upto(offset) - self.chars_upto(start);
         (line + 1, col + 1)
     }
 
@@ -192,6 +248,24 @@ mod tests {
         // 'é' is two bytes; the space after it is the third character.
         assert_eq!(f.line_col(6), (2, 3));
         assert_eq!(f.line_col(100), (3, 1));
+    }
+
+    #[test]
+    fn a_lone_carriage_return_ends_a_line() {
+        let f = SourceFile::new("t", "a\rb\r\nc\nd");
+        assert_eq!(f.line_col(2), (2, 1));
+        assert_eq!(f.line_col(5), (3, 1));
+        assert_eq!(f.line_col(7), (4, 1));
+        assert_eq!(f.line_count(), 4);
+    }
+
+    #[test]
+    fn columns_on_a_long_line_count_characters() {
+        let text = format!("{}é{}x", "a".repeat(5000), "b".repeat(3000));
+        let f = SourceFile::new("t", text.as_str());
+        let x = text.len() - 1;
+        assert_eq!(f.line_col(x), (1, 8002));
+        assert_eq!(f.line_col(5002), (1, 5002));
     }
 
     #[test]

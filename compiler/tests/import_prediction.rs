@@ -1295,3 +1295,35 @@ proptest! {
         prop_assert!(r.is_ok(), "{:?}", r);
     }
 }
+
+/// Issue 12: a sentence that repeats a word ("the blue blue … blue cube",
+/// 125 KB) made the name index copy every word prefix and suffix (gigabytes).
+/// A name beyond 200 characters is an E0201 at the name, and the import
+/// stays small.
+#[test]
+fn a_run_on_name_is_reported_not_indexed() {
+    let sentence = format!(
+        "A hand picks up the {}cube and then places it on top of the red cylinder.",
+        "blue ".repeat(25_000)
+    );
+    let text = prediction(&[&sentence], &["pick()"]);
+    let p = import_prediction(FileId(0), &text, None);
+    let long: Vec<&Diagnostic> = p
+        .diagnostics
+        .iter()
+        .filter(|d| d.code == Code::UnknownName && d.message.contains("characters"))
+        .collect();
+    assert_eq!(long.len(), 1, "{:#?}", p.diagnostics);
+    let d = long[0];
+    assert!(
+        d.message.len() < 200,
+        "the message quotes a prefix: {}",
+        d.message
+    );
+    assert!(text
+        .get(d.span.range())
+        .is_some_and(|s| s.starts_with("blue blue")));
+    assert!(text
+        .get(d.span.range())
+        .is_some_and(|s| s.ends_with("cube")));
+}

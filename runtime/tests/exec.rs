@@ -970,3 +970,36 @@ fn follow_outside_the_workspace_fails_before_moving() {
 fn follow_final_state() {
     insta::assert_snapshot!(state_snapshot("follow.grasp"));
 }
+
+/// Issue 12: a feature ending at x = 1e9 (no workspace, as under
+/// `run --unchecked`) needed 5·10¹⁰ waypoints, allocated without bound. The
+/// executor refuses a path of more than `MAX_WAYPOINTS` at the `follow`
+/// (here 2.2 km of zigzag between x = ±99 m, each point within what the
+/// checker accepts), and `follow_waypoints` never makes more.
+#[test]
+fn follow_along_an_absurdly_long_feature_is_an_error() {
+    let zigzag: Vec<String> = (0..12)
+        .map(|i| format!("({}, 0.1, 0)", if i % 2 == 0 { -99 } else { 99 }))
+        .collect();
+    let src = format!(
+        "use std::tabletop\nscene {{\n  feature cord {{ path: [{}] }}\n}}\n\
+         plan {{\n  1: follow cord\n}}\ncode {{\n  step 1 {{\n    follow(cord)\n  }}\n}}\n",
+        zigzag.join(", ")
+    );
+    let (f, text) = fail(&src);
+    assert_eq!(
+        (f.error.kind, f.error.step, text.as_str()),
+        (ErrorKind::TooManyWaypoints, 1, "follow(cord)")
+    );
+    assert!(
+        f.error.message.contains("at most 100000"),
+        "{}",
+        f.error.message
+    );
+    // The waypoints themselves are bounded, whatever the path.
+    assert!(follow_waypoints(&[[0.0, 0.0, 0.0], [1e9, 0.0, 0.0]]).len() <= arm_max_waypoints());
+}
+
+fn arm_max_waypoints() -> usize {
+    grasp_runtime::exec::MAX_WAYPOINTS + 1
+}

@@ -193,7 +193,10 @@ pub(crate) fn diagnostic_for_model(
     }
     put("help", j.get("help").cloned().unwrap_or(Value::Null));
     if let Some(cx) = &d.counterexample {
-        put("counterexample", Value::String(counterexample_words(cx)));
+        put(
+            "counterexample",
+            Value::String(counterexample_words(cx, d.in_scene)),
+        );
     }
     Value::Object(out)
 }
@@ -263,17 +266,25 @@ fn snippet(sources: &SourceMap, span: Span) -> Value {
     })
 }
 
-/// The counterexample scene in words.
-pub(crate) fn counterexample_words(cx: &[(String, [f64; 3])]) -> String {
+/// The counterexample scene in words: the task's own scene, or another
+/// configuration the code must be right in too.
+pub(crate) fn counterexample_words(cx: &[(String, [f64; 3])], in_scene: bool) -> String {
     let objects: Vec<String> = cx
         .iter()
         .map(|(name, [x, y, z])| format!("`{name}` at ({x:.3}, {y:.3}, {z:.3})"))
         .collect();
-    format!(
-        "it fails when the objects start here (not necessarily the task's scene: the code must \
-         be right wherever the objects are): {}",
-        objects.join(", ")
-    )
+    if in_scene {
+        format!(
+            "it fails in the task's own scene, where the objects start: {}",
+            objects.join(", ")
+        )
+    } else {
+        format!(
+            "it fails when the objects start here (not necessarily the task's scene: the code must \
+             be right wherever the objects are): {}",
+            objects.join(", ")
+        )
+    }
 }
 
 /// The plan step a diagnostic is about: the code step its primary span (or

@@ -408,9 +408,20 @@ fn normalise(s: &str) -> (String, Vec<usize>) {
     (norm, starts)
 }
 
-/// Word-aligned proper prefixes and suffixes of a normalised name.
+/// Names longer than this many characters are not object names: a
+/// sentence that runs on ("the blue blue … blue cube") is reported rather
+/// than indexed (its prefixes and suffixes would take memory quadratic in
+/// its length).
+const MAX_NAME_CHARS: usize = 200;
+
+/// Word-aligned proper prefixes and suffixes of a normalised name (none for
+/// a name longer than [`MAX_NAME_CHARS`], so the parts of one name take
+/// bounded memory).
 fn parts(norm: &str, starts: &[usize]) -> Vec<String> {
     let mut out = Vec::new();
+    if norm.len() > 4 * MAX_NAME_CHARS {
+        return out;
+    }
     for &b in starts.iter().skip(1) {
         if let (Some(p), Some(s)) = (norm.get(..b), norm.get(b..)) {
             out.push(p.to_string());
@@ -714,7 +725,30 @@ impl Importer {
         exact_only: bool,
     ) -> Name {
         let written_trim = written.trim();
-        match self.objects.resolve(written_trim, exact_only) {
+        let chars = written_trim.chars().count();
+        let too_long = chars > MAX_NAME_CHARS;
+        let resolved = self.objects.resolve(written_trim, exact_only || too_long);
+        if too_long && !matches!(resolved, Resolved::Found(..)) {
+            let shown: String = written_trim.chars().take(40).collect();
+            self.diagnostics.push(
+                Diagnostic::new(
+                    DiagCode::UnknownName,
+                    span,
+                    format!("unknown object `{shown}…`: a name of {chars} characters"),
+                )
+                .with_label(format!(
+                    "object names are at most {MAX_NAME_CHARS} characters"
+                ))
+                .with_help(
+                    "the sentence names no object of the task; write the object's name once",
+                ),
+            );
+            return Name {
+                value: written_trim.to_string(),
+                span,
+            };
+        }
+        match resolved {
             Resolved::Found(i, rule) => {
                 if rule != Rule::Exact {
                     self.note_approx(written_trim, i, rule, span);

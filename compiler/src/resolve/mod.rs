@@ -15,6 +15,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 /// The embedded standard library: module path and source.
+/// The largest coordinate or extent a scene may give, in metres: far beyond
+/// any table, well within what the geometry computes exactly.
+pub const MAX_METRES: f64 = 100.0;
+
 pub const STDLIB: &[(&str, &str)] = &[
     (
         "std::tabletop",
@@ -364,24 +368,48 @@ impl EnvBuilder {
                     self.diagnostics.push(d);
                 }
             }
-            let mut seen = BTreeSet::new();
-            let mut cur = Some(k.name.clone());
+        }
+        // Each kind has at most one parent: walk every chain once, marking
+        // the kinds it passes; a walk that comes back to a kind of its own
+        // walk found a cycle (linear in the number of kinds, however long
+        // the chains).
+        #[derive(Clone, Copy, PartialEq)]
+        enum Mark {
+            OnWalk,
+            Done,
+        }
+        let mut mark: BTreeMap<&str, Mark> = BTreeMap::new();
+        let mut cyclic: BTreeSet<&str> = BTreeSet::new();
+        for k in &kinds {
+            let mut walk: Vec<&str> = Vec::new();
+            let mut cur = self.env.kinds.get(&k.name);
             while let Some(c) = cur {
-                if !seen.insert(c.clone()) {
-                    if c == k.name {
-                        self.diagnostics.push(
-                            Diagnostic::new(
-                                Code::KindCycle,
-                                k.span,
-                                format!("kind `{}` inherits from itself", k.name),
-                            )
-                            .with_help("break the cycle of parents"),
-                        );
+                match mark.get(c.name.as_str()) {
+                    Some(Mark::Done) => break,
+                    Some(Mark::OnWalk) => {
+                        let from = walk.iter().position(|n| *n == c.name).unwrap_or(0);
+                        cyclic.extend(walk.get(from..).unwrap_or(&[]).iter().copied());
+                        break;
                     }
-                    break;
+                    None => {}
                 }
-                cur = self.env.kinds.get(&c).and_then(|x| x.parent.clone());
+                mark.insert(c.name.as_str(), Mark::OnWalk);
+                walk.push(c.name.as_str());
+                cur = c.parent.as_deref().and_then(|p| self.env.kinds.get(p));
             }
+            for n in walk {
+                mark.insert(n, Mark::Done);
+            }
+        }
+        for k in kinds.iter().filter(|k| cyclic.contains(k.name.as_str())) {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    Code::KindCycle,
+                    k.span,
+                    format!("kind `{}` inherits from itself", k.name),
+                )
+                .with_help("break the cycle of parents"),
+            );
         }
         (self.env, self.diagnostics)
     }
@@ -460,6 +488,24 @@ impl EnvBuilder {
         match v {
             Value::Vector(ns, _) if ns.len() == 3 => {
                 let a = [ns.first()?.value, ns.get(1)?.value, ns.get(2)?.value];
+                // Metres on a tabletop: a non-finite or absurd magnitude is
+                // a mistake, and would make the geometry meaningless
+                // (1e17 - 0.1 == 1e17).
+                if let Some(n) = ns
+                    .iter()
+                    .find(|n| !n.value.is_finite() || n.value.abs() > MAX_METRES)
+                {
+                    self.diagnostics.push(
+                        Diagnostic::new(
+                            Code::BadAttribute,
+                            n.span,
+                            format!("`{what}` is {} m here, beyond {MAX_METRES} m", n.value),
+                        )
+                        .with_label("not a length on a table")
+                        .with_help("positions and sizes are in metres, in the robot's frame"),
+                    );
+                    return None;
+                }
                 if positive && a.iter().any(|x| *x <= 0.0) {
                     self.diagnostics.push(
                         Diagnostic::new(

@@ -830,7 +830,17 @@ impl<'c> Lowerer<'c> {
                             )
                             .with_help("split the formula into named predicates"),
                         );
-                        return Expr::Bool(true, span);
+                        // A stand-in of the chain's type, so that the
+                        // checker adds no mismatch of its own.
+                        let arithmetic = matches!(
+                            ops.last(),
+                            Some(BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div)
+                        );
+                        return if arithmetic {
+                            Expr::Number(Number { value: 0.0, span })
+                        } else {
+                            Expr::Bool(true, span)
+                        };
                     }
                     operands.push(self.expr(q));
                 }

@@ -131,7 +131,11 @@ fn skip_trivia(text: &str, mut offset: usize) -> usize {
             offset += 1;
         }
         if bytes.get(offset) == Some(&b'/') && bytes.get(offset + 1) == Some(&b'/') {
-            while bytes.get(offset).is_some_and(|b| *b != b'\n') {
+            // To the line's end: `\n` or a lone `\r`.
+            while bytes
+                .get(offset)
+                .is_some_and(|b| *b != b'\n' && *b != b'\r')
+            {
                 offset += 1;
             }
         } else {
@@ -144,7 +148,8 @@ fn skip_trivia(text: &str, mut offset: usize) -> usize {
 /// an item keyword.
 fn resume_point(text: &str, from: usize) -> Option<usize> {
     let mut pos = 0usize;
-    for line in text.split_inclusive('\n') {
+    // Lines end at `\n` or a lone `\r` (old Mac files).
+    for line in text.split_inclusive(['\n', '\r']) {
         let start = pos;
         pos += line.len();
         if start < from {
@@ -180,9 +185,11 @@ fn collect_comments(file: FileId, text: &str) -> Vec<Comment> {
         if b == b'"' {
             in_string = true;
         } else if b == b'/' && bytes.get(i + 1) == Some(&b'/') {
+            // A comment ends at the line's end: `\n`, or a lone `\r` (old
+            // Mac files), as in the grammar and `SourceFile`.
             let end = text
                 .get(i..)
-                .and_then(|s| s.find('\n'))
+                .and_then(|s| s.find(['\n', '\r']))
                 .map_or(text.len(), |n| i + n);
             let body = text.get(i + 2..end).unwrap_or("");
             out.push(Comment {
@@ -218,7 +225,7 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
                 }
             }
             b'/' if bytes.get(i + 1) == Some(&b'/') => {
-                while bytes.get(i).is_some_and(|c| *c != b'\n') {
+                while bytes.get(i).is_some_and(|c| *c != b'\n' && *c != b'\r') {
                     i += 1;
                 }
                 continue;

@@ -450,7 +450,13 @@ impl<'e> Checker<'e> {
                 ast::SceneEntry::Workspace { min, max, span } => {
                     let lo = [min[0].value, min[1].value, min[2].value];
                     let hi = [max[0].value, max[1].value, max[2].value];
-                    if lo.iter().zip(&hi).any(|(a, b)| a >= b) {
+                    // Each corner is a length on a table (an error said
+                    // where, if not).
+                    let in_range = self.within_metres(min, "the workspace")
+                        && self.within_metres(max, "the workspace");
+                    if !in_range {
+                        // Already reported.
+                    } else if lo.iter().zip(&hi).any(|(a, b)| a >= b) {
                         self.push(
                             Diagnostic::new(Code::BadAttribute, *span, "the workspace is empty")
                                 .with_help("`from` is the lower corner and `to` the upper corner: every coordinate of `from` is smaller"),
@@ -636,6 +642,25 @@ impl<'e> Checker<'e> {
                 .with_help("give the object `size: (x, y, z)` or its kind one"),
             );
         }
+        if let Some(inner) = obj.interior {
+            if inner.iter().zip(obj.size).any(|(i, s)| *i > s) {
+                self.push(
+                    Diagnostic::new(
+                        Code::BadAttribute,
+                        o.name.span,
+                        format!(
+                            "the interior of `{}` is larger than the object",
+                            o.name.value
+                        ),
+                    )
+                    .with_label(format!(
+                        "interior ({:.3}, {:.3}, {:.3}) in a size of ({:.3}, {:.3}, {:.3})",
+                        inner[0], inner[1], inner[2], obj.size[0], obj.size[1], obj.size[2]
+                    ))
+                    .with_help("a container's `interior` fits inside its `size` in every axis"),
+                );
+            }
+        }
         if obj.flags.contains("openable") && state.is_none() {
             obj.closed = true;
         }
@@ -724,6 +749,31 @@ impl<'e> Checker<'e> {
     }
 
     /// The points of a feature's `path:`: a list of two or more 3-vectors.
+    /// Whether every number is a length on a table (finite, at most
+    /// [`MAX_METRES`](crate::resolve::MAX_METRES)); an error at the first
+    /// that is not.
+    fn within_metres(&mut self, ns: &[ast::Number], what: &str) -> bool {
+        let max = crate::resolve::MAX_METRES;
+        match ns
+            .iter()
+            .find(|n| !n.value.is_finite() || n.value.abs() > max)
+        {
+            None => true,
+            Some(n) => {
+                self.push(
+                    Diagnostic::new(
+                        Code::BadAttribute,
+                        n.span,
+                        format!("{what} is {} m here, beyond {max} m", n.value),
+                    )
+                    .with_label("not a length on a table")
+                    .with_help("positions and sizes are in metres, in the robot's frame"),
+                );
+                false
+            }
+        }
+    }
+
     fn feature_path(&mut self, v: &Value) -> Option<(Vec<[f64; 3]>, Vec<Span>)> {
         let Value::List(items, span) = v else {
             self.push(
@@ -739,6 +789,10 @@ impl<'e> Checker<'e> {
         for item in items {
             match item {
                 Value::Vector(ns, s) if ns.len() == 3 => {
+                    if !self.within_metres(ns, "a point of a path") {
+                        ok = false;
+                        continue;
+                    }
                     points.push([
                         ns.first().map_or(0.0, |n| n.value),
                         ns.get(1).map_or(0.0, |n| n.value),

@@ -43,6 +43,9 @@ use std::collections::BTreeMap;
 /// 2 m square around the robot's base (beyond any arm's reach), so that
 /// counterexamples stay on a table.
 const DEFAULT_REACH: ([f64; 3], [f64; 3]) = ([-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]);
+/// How far above its centre height an object may be given and still stand
+/// on the table, metres.
+const TABLE_SLACK: f64 = 0.01;
 /// How much room an interior leaves for a fit; matches the stdlib `into`.
 const FIT_SLACK: f64 = 0.005;
 /// How far (in x and in y, metres) the code may release an object from where
@@ -1007,6 +1010,17 @@ enum Pending {
 /// Verify the plan, the code against it, and the scene.
 pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut report = PlanReport::default();
+    let ctx = Ctx {
+        p,
+        size: p.objects.iter().map(|o| o.size).collect(),
+        interior: p
+            .objects
+            .iter()
+            .map(|o| o.interior.unwrap_or(o.size))
+            .collect(),
+    };
+    // The scene is checked on its own too, plan or no plan.
+    scene_checks(&ctx, &mut report);
     if p.plan.is_empty() {
         return report;
     }
@@ -1036,16 +1050,6 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         );
         return report;
     }
-    let ctx = Ctx {
-        p,
-        size: p.objects.iter().map(|o| o.size).collect(),
-        interior: p
-            .objects
-            .iter()
-            .map(|o| o.interior.unwrap_or(o.size))
-            .collect(),
-    };
-    scene_checks(&ctx, &mut report);
     let n = ctx.n();
     let init = ctx.initial();
 
@@ -1095,6 +1099,12 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut landings_by_step: Vec<(usize, Landings)> = Vec::new();
     let mut s = init;
     for (k, step) in p.plan.iter().enumerate() {
+        if opts.spent() {
+            report
+                .diagnostics
+                .push(budget_spent(p, step.span, step.number, opts));
+            return report;
+        }
         if p.env.action(ActionSpace::Plan, &step.action).is_none() {
             continue;
         }
@@ -1214,6 +1224,12 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                                     conflict_steps.push(k);
                                 }
                                 report.diagnostics.push(d);
+                            }
+                            Some(Verdict::Unknown { .. }) if opts.spent() => {
+                                report
+                                    .diagnostics
+                                    .push(budget_spent(p, step.span, step.number, opts));
+                                return report;
                             }
                             Some(Verdict::Unknown { reason }) => report.diagnostics.push(
                                 Diagnostic::new(
@@ -1351,15 +1367,33 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         let out = solve_all(&base, std::slice::from_ref(&together), opts);
         record(&mut report, std::slice::from_ref(&together), &out);
         let all_hold = matches!(out.first().map(|o| &o.verdict), Some(Verdict::Holds { .. }));
+        if !all_hold && opts.spent() {
+            let first = p.plan.first();
+            report.diagnostics.push(budget_spent(
+                p,
+                first.map_or(Span::default(), |s| s.span),
+                first.map_or(1, |s| s.number),
+                opts,
+            ));
+            return report;
+        }
         if !all_hold {
             let outcomes = solve_all(&base, &queries, opts);
             record(&mut report, &queries, &outcomes);
             let mut first_pre_failure = None;
+            let spent = opts.spent_reason();
+            let mut unverified_from: Option<usize> = None;
             for ((q, outcome), pend) in queries.iter().zip(&outcomes).zip(&pending) {
+                let (Pending::Pre { step, .. } | Pending::Code { step, .. }) = pend;
                 if let Pending::Code { step, .. } = pend {
                     if conflict_steps.contains(step) {
                         continue;
                     }
+                }
+                // What the budget left undecided is said once, below.
+                if matches!(&outcome.verdict, Verdict::Unknown { reason } if *reason == spent) {
+                    unverified_from = Some(unverified_from.map_or(*step, |f| f.min(*step)));
+                    continue;
                 }
                 interpret(
                     &ctx,
@@ -1371,6 +1405,12 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     &mut report,
                     &mut first_pre_failure,
                 );
+            }
+            if let Some(k) = unverified_from {
+                let st = &p.plan[k];
+                report
+                    .diagnostics
+                    .push(budget_spent(p, st.span, st.number, opts));
             }
         }
     }
@@ -1429,6 +1469,25 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         }
     }
     report
+}
+
+/// U0001 for what the file's verification budget left unverified, from
+/// plan step `number` on.
+fn budget_spent(p: &Program, span: Span, number: u32, opts: SolverOptions) -> Diagnostic {
+    Diagnostic::new(
+        Code::SolverUnknown,
+        span,
+        format!(
+            "not verified from step {number} on: {}",
+            opts.spent_reason()
+        ),
+    )
+    .with_label("not verified")
+    .with_help(format!(
+        "{} steps and {} objects; raise `--budget-ms`, or split the task; nothing after this point is reported as verified",
+        p.plan.len(),
+        p.objects.len()
+    ))
 }
 
 /// A placement whose target is taken in every configuration the plan
@@ -1782,6 +1841,7 @@ fn interpret(
                 )
             });
             d.counterexample = Some(data);
+            d.in_scene = holds_here == Some(false);
             report.diagnostics.push(d);
         }
         (
@@ -1825,6 +1885,7 @@ fn interpret(
                 .with_label("depends on where the objects happen to be")
                 .with_help(format!("it fails when {config}"));
                 d.counterexample = Some(data);
+                d.in_scene = here;
                 report.diagnostics.push(d);
                 return;
             }
@@ -1839,6 +1900,7 @@ fn interpret(
                 .with_secondary(st.span, "the plan step")
                 .with_help(format!("it happens {when}"));
                 d.counterexample = Some(data);
+                d.in_scene = here;
                 report.diagnostics.push(d);
                 return;
             }
@@ -1977,6 +2039,7 @@ fn interpret(
                 (None, false) => format!("counterexample: {config}"),
             });
             d.counterexample = Some(data);
+            d.in_scene = here;
             report.diagnostics.push(d);
         }
         _ => {}
@@ -2117,8 +2180,78 @@ fn provenance(
 /// at the start, objects outside the workspace.
 fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
     let p = ctx.p;
+    // Objects the plan picks, places or places relative to.
+    let touched: std::collections::BTreeSet<usize> = p
+        .plan
+        .iter()
+        .flat_map(|s| s.args.iter())
+        .filter_map(|a| match a {
+            crate::ir::Arg::Object(o) => Some(o.0),
+            _ => None,
+        })
+        .collect();
     for (a, oa) in p.objects.iter().enumerate() {
         let Some(pa) = oa.at else { continue };
+        let (half, top) = (ctx.size[a][2] / 2.0, pa[2] + ctx.size[a][2] / 2.0);
+        // Objects start on the table: `at` is the centre (z = half the
+        // height), or the base of the model as LongVIL writes it (z = 0).
+        let off_table = pa[2] < -1e-6 || pa[2] > half + TABLE_SLACK;
+        if off_table {
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::NotOnTable,
+                    oa.span,
+                    if pa[2] < 0.0 {
+                        format!("`{}` starts below the table", oa.name)
+                    } else {
+                        format!("`{}` does not stand on the table", oa.name)
+                    },
+                )
+                .with_label(format!("at z = {:.3}", pa[2]))
+                .with_help(format!(
+                    "objects start on the table (z = 0 is its top): `at` is the centre of the box, z = {half:.3} for this {} ({:.3} m high)",
+                    oa.kind,
+                    ctx.size[a][2]
+                )),
+            );
+        }
+        let grasp = [pa[0], pa[1], top.max(ctx.size[a][2])];
+        if !off_table && touched.contains(&a) && !arm::reaches(grasp) {
+            let near = arm::from_base_axis(grasp) < arm::INNER_REACH;
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::OutOfReach,
+                    oa.span,
+                    format!(
+                        "`{}` is {} the arm's reach",
+                        oa.name,
+                        if near { "too close to the base for" } else { "out of" }
+                    ),
+                )
+                .with_label(if near {
+                    format!(
+                        "{:.3} m from the base's axis, {:.2} m at least",
+                        arm::from_base_axis(grasp),
+                        arm::INNER_REACH
+                    )
+                } else {
+                    format!(
+                        "{:.3} m from the shoulder, {:.2} m at most",
+                        arm::from_shoulder(grasp),
+                        arm::REACH
+                    )
+                })
+                .with_help(format!(
+                    "the plan uses `{}`; with the gripper pointing down the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}) and no nearer than {:.2} m to its base's axis",
+                    oa.name,
+                    arm::REACH,
+                    arm::SHOULDER[0],
+                    arm::SHOULDER[1],
+                    arm::SHOULDER[2],
+                    arm::INNER_REACH
+                )),
+            );
+        }
         if let Some((lo, hi)) = p.workspace {
             if (0..2).any(|i| pa[i] < lo[i] || pa[i] > hi[i]) {
                 report.diagnostics.push(
@@ -2135,28 +2268,49 @@ fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
                 );
             }
         }
-        for (b, ob) in p.objects.iter().enumerate().skip(a + 1) {
-            let Some(pb) = ob.at else { continue };
+    }
+    // Overlaps: a sweep along x, so a scene of many objects takes
+    // n log n, not n² (two boxes can only meet within the widest extent).
+    let mut placed: Vec<(usize, [f64; 3])> = p
+        .objects
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| o.at.map(|at| (i, at)))
+        .collect();
+    placed.sort_by(|u, v| u.1[0].total_cmp(&v.1[0]).then(u.0.cmp(&v.0)));
+    let widest = ctx.size.iter().map(|s| s[0]).fold(0.0, f64::max);
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    for (k, (a, pa)) in placed.iter().enumerate() {
+        for (b, pb) in placed.iter().skip(k + 1) {
+            if pb[0] - pa[0] >= widest {
+                break;
+            }
             let overlap = (0..3)
-                .all(|i| (pa[i] - pb[i]).abs() < (ctx.size[a][i] + ctx.size[b][i]) / 2.0 - 1e-6);
+                .all(|i| (pa[i] - pb[i]).abs() < (ctx.size[*a][i] + ctx.size[*b][i]) / 2.0 - 1e-6);
             if overlap {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::Overlap,
-                        ob.span,
-                        format!("`{}` and `{}` overlap in the scene", oa.name, ob.name),
-                    )
-                    .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
-                    .with_secondary(
-                        oa.span,
-                        format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]),
-                    )
-                    .with_help(
-                        "their boxes (centre `at`, extents `size`) intersect; move one of them",
-                    ),
-                );
+                pairs.push(((*a).min(*b), (*a).max(*b)));
             }
         }
+    }
+    pairs.sort_unstable();
+    for (a, b) in pairs {
+        let (oa, ob) = (&p.objects[a], &p.objects[b]);
+        let (Some(pa), Some(pb)) = (oa.at, ob.at) else {
+            continue;
+        };
+        report.diagnostics.push(
+            Diagnostic::new(
+                Code::Overlap,
+                ob.span,
+                format!("`{}` and `{}` overlap in the scene", oa.name, ob.name),
+            )
+            .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
+            .with_secondary(
+                oa.span,
+                format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]),
+            )
+            .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
+        );
     }
 }
 

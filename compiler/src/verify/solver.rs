@@ -47,16 +47,51 @@ pub struct Outcome {
 
 #[derive(Debug, Clone, Copy)]
 pub struct SolverOptions {
+    /// Time limit of one query.
     pub timeout_ms: u64,
     pub dump_smt: bool,
+    /// Time limit of the whole verification of one file (encoding and every
+    /// query); what is left unverified when it runs out is U0001.
+    pub budget_ms: u64,
+    /// When the budget runs out: set by the driver when a file's
+    /// verification starts ([`SolverOptions::started`]).
+    pub deadline: Option<Instant>,
 }
+
+/// The default total verification budget of one file, in milliseconds.
+pub const DEFAULT_BUDGET_MS: u64 = 20_000;
 
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
             timeout_ms: 2000,
             dump_smt: false,
+            budget_ms: DEFAULT_BUDGET_MS,
+            deadline: None,
         }
+    }
+}
+
+impl SolverOptions {
+    /// The options with the budget's clock started now.
+    pub fn started(self) -> SolverOptions {
+        SolverOptions {
+            deadline: Instant::now().checked_add(Duration::from_millis(self.budget_ms)),
+            ..self
+        }
+    }
+
+    /// Whether the file's budget is spent.
+    pub fn spent(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+
+    /// The reason given for what the budget left unverified.
+    pub fn spent_reason(&self) -> String {
+        format!(
+            "the verification budget of this file ({} ms, `--budget-ms`) is spent",
+            self.budget_ms
+        )
     }
 }
 
@@ -239,6 +274,28 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
         let mut out = Vec::with_capacity(queries.len());
         for q in queries {
             let start = Instant::now();
+            // Within the file's budget: each query gets what is left, at
+            // most its own limit; none once it is spent.
+            if let Some(deadline) = opts.deadline {
+                let left = deadline.saturating_duration_since(start);
+                if left.is_zero() {
+                    out.push(Outcome {
+                        verdict: Verdict::Unknown {
+                            reason: opts.spent_reason(),
+                        },
+                        smt2: None,
+                        elapsed: Duration::ZERO,
+                    });
+                    continue;
+                }
+                let ms = u64::try_from(left.as_millis()).unwrap_or(u64::MAX).max(1);
+                let mut p = z3::Params::new();
+                p.set_u32(
+                    "timeout",
+                    u32::try_from(ms.min(opts.timeout_ms)).unwrap_or(u32::MAX),
+                );
+                solver.set_params(&p);
+            }
             solver.push();
             let mut qlabels = labels.clone();
             for (i, t) in q.tracked.iter().enumerate() {
@@ -302,6 +359,10 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
                     None => Verdict::Unknown {
                         reason: "the solver reported a counterexample but gave no model".into(),
                     },
+                },
+                // Cut short by the file's budget rather than its own limit.
+                z3::SatResult::Unknown if opts.spent() => Verdict::Unknown {
+                    reason: opts.spent_reason(),
                 },
                 z3::SatResult::Unknown => Verdict::Unknown {
                     reason: solver

@@ -39,6 +39,9 @@ pub enum ErrorKind {
     AlreadyClosed,
     /// `follow` without a feature of the scene.
     NoFeature,
+    /// `follow` along a feature so long that it needs more than
+    /// [`crate::exec::MAX_WAYPOINTS`] waypoints.
+    TooManyWaypoints,
     /// `getpos(o, rel)` where `rel` has no usable `target:`.
     BadTarget,
     /// A position that comes from a primitive the executor cannot compute.

@@ -24,9 +24,15 @@ pub const FIT_SLACK: f64 = 0.005;
 /// z = [`FOLLOW_HEIGHT`]. A segment's start is always a waypoint, so the
 /// path's corners are kept; a point closer than 1 mm to the segment's end
 /// is left out, so that no two waypoints coincide.
+///
+/// At most [`MAX_WAYPOINTS`] points are made (the executor refuses longer
+/// paths first, with [`follow_waypoint_count`]).
 pub fn follow_waypoints(path: &[[f64; 3]]) -> Vec<[f64; 3]> {
     let mut out = Vec::new();
     for seg in path.windows(2) {
+        if out.len() >= MAX_WAYPOINTS {
+            break;
+        }
         let [a, b] = seg else { continue };
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len = (dx * dx + dy * dy).sqrt();
@@ -41,9 +47,12 @@ pub fn follow_waypoints(path: &[[f64; 3]]) -> Vec<[f64; 3]> {
                 out.push([a[0], a[1], FOLLOW_HEIGHT]);
                 break;
             }
+            if out.len() >= MAX_WAYPOINTS || !len.is_finite() {
+                break;
+            }
             let s = d / len;
             out.push([a[0] + dx * s, a[1] + dy * s, FOLLOW_HEIGHT]);
-            k += 1;
+            k = k.saturating_add(1);
         }
     }
     if let Some(last) = path.last() {
@@ -51,6 +60,28 @@ pub fn follow_waypoints(path: &[[f64; 3]]) -> Vec<[f64; 3]> {
     }
     out.dedup();
     out
+}
+
+/// The most waypoints a `follow` may have: 2 km of path at
+/// [`FOLLOW_STEP`]. A longer feature is an error, not an allocation
+/// without bound.
+pub const MAX_WAYPOINTS: usize = 100_000;
+
+/// How many waypoints [`follow_waypoints`] would make along `path` (at
+/// least; an upper estimate is not needed), as a float so that a path of
+/// absurd length does not overflow; infinite when a coordinate is not
+/// finite.
+pub fn follow_waypoint_count(path: &[[f64; 3]]) -> f64 {
+    let mut n = 1.0;
+    for seg in path.windows(2) {
+        let [a, b] = seg else { continue };
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if !len.is_finite() {
+            return f64::INFINITY;
+        }
+        n += (len / FOLLOW_STEP).ceil().max(1.0);
+    }
+    n
 }
 
 /// A register's content.
@@ -477,6 +508,25 @@ impl<'a> Machine<'a> {
                 format!(
                     "`follow` at step {step} needs an empty hand (the camera end-effector carries nothing), but it holds `{}`",
                     self.name(h)
+                ),
+            ));
+        }
+        let count = follow_waypoint_count(&feature.path);
+        if count > MAX_WAYPOINTS as f64 {
+            let length: f64 = feature
+                .path
+                .windows(2)
+                .filter_map(|s| match s {
+                    [a, b] => Some((b[0] - a[0]).hypot(b[1] - a[1])),
+                    _ => None,
+                })
+                .sum();
+            return Err(err(
+                ErrorKind::TooManyWaypoints,
+                format!(
+                    "`follow` at step {step} along `{}` needs {} waypoints (a path of {length:.4e} m at one waypoint per {FOLLOW_STEP} m); `follow` takes at most {MAX_WAYPOINTS} (2 km of path)",
+                    feature.name,
+                    if count.is_finite() { format!("{count:.0}") } else { "infinitely many".to_string() },
                 ),
             ));
         }

@@ -117,7 +117,7 @@ mod trace;
 pub use error::{ErrorKind, ExecError, ExecFailure};
 pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
 pub use grasp_compiler::verify::arm;
-pub use machine::{follow_waypoints, FIT_SLACK, OVERLAP_EPS};
+pub use machine::{follow_waypoint_count, follow_waypoints, FIT_SLACK, MAX_WAYPOINTS, OVERLAP_EPS};
 pub use state::{ObjectState, World};
 pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
 
@@ -201,6 +201,79 @@ pub fn run_from(program: &Program, world: World) -> Result<Trace, Box<ExecFailur
         steps,
         final_world: m.world,
     })
+}
+
+/// A plan step whose effect the run did not bring about.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanDeviation {
+    pub step: u32,
+    /// The plan action: `pick`, `place`, `open` or `close`.
+    pub action: String,
+    pub span: grasp_compiler::source::Span,
+    pub message: String,
+}
+
+/// The plan steps whose effect does not hold after their code ran: a `pick`
+/// that does not hold its object, a `place` that leaves the object held or
+/// not in the plan's relation, an `open`/`close` that leaves the state. A
+/// run that exits cleanly but ends where the plan does not is a finding,
+/// not a success (`grasp run --unchecked` on a program that fails
+/// verification).
+pub fn plan_deviations(program: &Program, trace: &Trace) -> Vec<PlanDeviation> {
+    let mut out = Vec::new();
+    let name = |o: ObjectId| program.object_name(o).to_string();
+    for step in &program.plan {
+        let Some(st) = trace.step(step.number) else {
+            continue;
+        };
+        let w = &st.world_after;
+        let problem = match step.action.as_str() {
+            "pick" => step
+                .object(0)
+                .filter(|o| w.holding != Some(*o))
+                .map(|o| format!("after its code the hand does not hold `{}`", name(o))),
+            "place" => match (step.object(0), step.relation(), step.object(2)) {
+                (Some(o), _, _) if w.holding == Some(o) => {
+                    Some(format!("after its code the hand still holds `{}`", name(o)))
+                }
+                (Some(o), Some(r), Some(rf)) => match relation_holds(program, w, r, o, rf) {
+                    Ok(true) => None,
+                    Ok(false) => Some(format!(
+                        "after its code `{r}({}, {})` does not hold",
+                        name(o),
+                        name(rf)
+                    )),
+                    Err(e) => Some(format!(
+                        "after its code `{r}({}, {})` cannot be evaluated: {}",
+                        name(o),
+                        name(rf),
+                        e.message
+                    )),
+                },
+                _ => None,
+            },
+            "open" | "close" => step
+                .object(0)
+                .filter(|o| w.is_closed(*o) != (step.action == "close"))
+                .map(|o| {
+                    format!(
+                        "after its code `{}` is {}",
+                        name(o),
+                        if w.is_closed(o) { "closed" } else { "open" }
+                    )
+                }),
+            _ => None,
+        };
+        if let Some(message) = problem {
+            out.push(PlanDeviation {
+                step: step.number,
+                action: step.action.clone(),
+                span: step.span,
+                message: format!("step {}: {message}", step.number),
+            });
+        }
+    }
+    out
 }
 
 /// The facts of `world`, sorted: every relation (canonical names, not

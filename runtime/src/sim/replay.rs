@@ -257,7 +257,8 @@ pub fn replay<R: BufRead>(
     input: R,
     opts: &ReplayOptions,
 ) -> Result<ReplayRun, ReplayError> {
-    let mut scene = Scene::new(program, opts.sim).map_err(|e| sim_err(0, &e))?;
+    // Not about a line of the actions: about the scene they run in.
+    let mut scene = Scene::new(program, opts.sim).map_err(|e| at_line(0, e.message.clone()))?;
     scene.label = "line";
     let ticks = ((1.0 / opts.action_hz) / opts.sim.dt).round().max(1.0) as u64;
     let mut pose: Isometry3<f64> = scene.arm.fk(&scene.q);
