@@ -622,6 +622,19 @@ fn fmt(
             any_error = true;
             continue;
         }
+        // What the import assumed (typographic quotes read as straight
+        // ones, states connected across a gap in their numbering, a name
+        // matched approximately) is said on stderr: the program printed
+        // no longer shows it.
+        let warnings: Vec<Diagnostic> = parsed
+            .diagnostics
+            .iter()
+            .filter(|d| !d.is_error())
+            .cloned()
+            .collect();
+        if !warnings.is_empty() {
+            emit(&session, &warnings, OutputFormat::Human);
+        }
         let original = session.sources.text(file);
         let text = if format == InputFormat::Grasp {
             grasp_compiler::fmt::format_file_with_source(&parsed.file, &parsed.comments, original)

@@ -1420,3 +1420,25 @@ fn a_run_that_misses_its_plan_is_not_a_success() {
     let ok = Path::new(ROOT).join("examples/blocks.grasp");
     grasp(&["run", ok.to_str().unwrap()]).expect(0, "run blocks");
 }
+
+/// What an import assumed is said where the input still shows it: `grasp
+/// import` prints the program on stdout and the importer's warnings (here a
+/// gap in a Demo2Code trace's state numbering) on stderr.
+#[test]
+fn import_says_what_it_assumed() {
+    let dir = TempDir::new("import-warns");
+    let f = dir.write(
+        "gap.txt",
+        "State 1:\nis_empty(`hand_1`)\n\nState 3:\nis_in_hand(`sponge_1`)\n",
+    );
+    let r = grasp(&["import", &f]);
+    r.expect(0, "import a trace with a gap");
+    assert!(r.stdout.starts_with("use std::video2demo"), "{}", r.stdout);
+    assert!(
+        r.stderr.contains("E0210")
+            && r.stderr
+                .contains("state 3 follows state 1: state 2 is missing"),
+        "{}",
+        r.stderr
+    );
+}

@@ -302,6 +302,7 @@ impl Session {
         };
         let (program, check_diags) = check_items(env, &parsed.file.items, opts);
         diagnostics.extend(check_diags);
+        merge_repeats(&mut diagnostics);
         if !check_stdlib && !diagnostics.iter().any(Diagnostic::is_error) {
             diagnostics.extend(nothing_to_check(&parsed, &program));
         }
@@ -314,6 +315,42 @@ impl Session {
             stats: VerifyStats::default(),
         }
     }
+}
+
+/// One diagnostic per fact: the same unknown object, or the same arity
+/// clash, met at several places is reported once, at its first place, with
+/// the others as labels. (So a program and the grasp source it is printed
+/// as — where an implicit use becomes a written one — say the same.)
+fn merge_repeats(diagnostics: &mut Vec<Diagnostic>) {
+    const MERGED: [Code; 3] = [Code::UnknownName, Code::ArityConflict, Code::Arity];
+    let mut out: Vec<Diagnostic> = Vec::with_capacity(diagnostics.len());
+    let mut first: std::collections::HashMap<(Code, String), usize> =
+        std::collections::HashMap::new();
+    let mut sorted = std::mem::take(diagnostics);
+    sort_diagnostics(&mut sorted);
+    for d in sorted {
+        if !MERGED.contains(&d.code) {
+            out.push(d);
+            continue;
+        }
+        match first.get(&(d.code, d.message.clone())) {
+            Some(&i) => {
+                if let Some(kept) = out.get_mut(i) {
+                    if kept.labels.len() < 6 && kept.span != d.span {
+                        kept.labels.push(crate::diagnostic::Label {
+                            span: d.span,
+                            message: "and here".to_string(),
+                        });
+                    }
+                }
+            }
+            None => {
+                first.insert((d.code, d.message.clone()), out.len());
+                out.push(d);
+            }
+        }
+    }
+    *diagnostics = out;
 }
 
 /// W0203 for a file with nothing to verify or run: no plan step, no code

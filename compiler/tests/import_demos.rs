@@ -1178,3 +1178,33 @@ proptest! {
         let _ = Run::new("m.txt", &text, import_demo2code);
     }
 }
+
+/// A Demo2Code trace and the grasp program it imports as say the same: a
+/// middle state is the end of one timestep and the start of the next in
+/// the program, and its arity error (E0207: `is_empty` takes one argument)
+/// is still one, not two.
+#[test]
+fn a_trace_and_its_imported_program_give_the_same_codes() {
+    let trace = "State 1:\nis_empty(`hand_1`)\n\nState 2:\nis_in_hand(`sponge_1`)\nis_empty(`hand_1`, `sink_1`)\n\nState 3:\nis_in_hand(`bowl_1`)\n";
+    let codes_of = |format: grasp_compiler::InputFormat, text: &str| {
+        let mut s = Session::new();
+        let f = s.add_file("t", text.to_string());
+        let out = s.check_parsed(s.parse(f, format));
+        let mut c: Vec<String> = out
+            .diagnostics
+            .iter()
+            .map(|d| d.code.as_str().to_string())
+            .collect();
+        c.sort();
+        c
+    };
+    let p = import_demo2code(FileId(0), trace);
+    let program = grasp_compiler::fmt::format_file(&p.file, &p.comments);
+    let direct = codes_of(grasp_compiler::InputFormat::Demo2Code, trace);
+    assert_eq!(direct, ["E0207"]);
+    assert_eq!(
+        codes_of(grasp_compiler::InputFormat::Grasp, &program),
+        direct,
+        "{program}"
+    );
+}

@@ -805,3 +805,32 @@ fn model_noise_in_task_code_is_a_warning_and_changes_nothing() {
         assert!(s.range().end <= noisy.len(), "{s:?}");
     }
 }
+
+/// A task and the grasp program it imports as say the same: one E0201 for
+/// an unknown object the plan picks (and, implicitly, places), not one in
+/// the task and two in its program.
+#[test]
+fn a_task_and_its_imported_program_give_the_same_codes() {
+    let task = SMALL_TASK.replace("pick('red block')", "pick('green block')");
+    let codes_of = |format: grasp_compiler::InputFormat, text: &str| {
+        let mut s = grasp_compiler::Session::new();
+        let f = s.add_file("t", text.to_string());
+        let out = s.check_parsed(s.parse(f, format));
+        let mut c: Vec<String> = out
+            .diagnostics
+            .iter()
+            .map(|d| d.code.as_str().to_string())
+            .collect();
+        c.sort();
+        c
+    };
+    let p = import(&task);
+    let program = grasp_compiler::fmt::format_file(&p.file, &p.comments);
+    let direct = codes_of(grasp_compiler::InputFormat::LongVil, &task);
+    assert_eq!(direct, ["E0201"], "{program}");
+    assert_eq!(
+        codes_of(grasp_compiler::InputFormat::Grasp, &program),
+        direct,
+        "{program}"
+    );
+}
