@@ -336,6 +336,7 @@ fn command(args: &[&str]) -> Command {
         "GRASP_MODEL",
         "GRASP_API_KEY",
         "OPENAI_API_KEY",
+        "OPENAI_BASE_URL",
         "HTTP_PROXY",
         "HTTPS_PROXY",
         "ALL_PROXY",
@@ -739,21 +740,46 @@ fn retries_server_errors_and_cut_bodies_then_succeeds() {
     r.expect(0, "retries then success");
     assert_eq!(r.stdout, read(FIXED));
     let e = &r.stderr;
+    // A 5xx to the first structured request may be the schema: asked again
+    // without it at once, not as a retry.
     assert!(
-        e.contains("HTTP 500 from") && e.contains("CUDA out of memory"),
+        e.contains("with HTTP 500 (CUDA out of memory); asking again without `response_format`"),
         "{e}"
     );
     assert!(e.contains("was cut off"), "{e}");
-    assert!(e.contains("HTTP 502"), "{e}");
-    assert!(e.contains("retry 3 of 3"), "{e}");
+    assert!(e.contains("HTTP 502 from"), "{e}");
+    assert!(e.contains("retry 2 of 3"), "{e}");
+    assert!(!e.contains("retry 3 of 3"), "{e}");
     assert!(e.contains("in 4 requests"), "{e}");
-    assert_eq!(server.requests().len(), 4);
+    let reqs = server.requests();
+    assert_eq!(reqs.len(), 4);
+    assert!(reqs[0].body.get("response_format").is_some());
+    assert!(reqs[1..]
+        .iter()
+        .all(|r| r.body.get("response_format").is_none()));
+
+    // Once a structured request was answered, a 5xx is retried as it is.
+    let server = Server::start(vec![
+        Reply::Content(still_wrong_reply()),
+        Reply::Status(500, "{}".into(), vec![]),
+        Reply::Content(fixed_reply()),
+    ]);
+    let r = run(repair(&server, WRONG, &[]), "a later 500");
+    r.expect(0, "a later 500");
+    assert!(!r.stderr.contains("asking again without"), "{}", r.stderr);
+    assert!(server
+        .requests()
+        .iter()
+        .all(|r| r.body.get("response_format").is_some()));
 }
 
 #[test]
 fn retries_run_out_on_persistent_server_errors() {
     let server = Server::start(vec![Reply::Status(503, "{}".into(), vec![])]);
-    let r = run(repair(&server, WRONG, &["--retries", "1"]), "repair");
+    let r = run(
+        repair(&server, WRONG, &["--retries", "1", "--no-structured"]),
+        "repair",
+    );
     r.expect(2, "persistent 503");
     assert!(
         r.stderr.contains("HTTP 503") && r.stderr.contains("gave up after 2 attempts"),
@@ -846,8 +872,9 @@ fn falls_back_to_json_in_text_when_structured_output_is_refused() {
     );
     r.expect(0, "fallback");
     assert!(
-        r.stderr
-            .contains("note: the endpoint does not accept structured output"),
+        r.stderr.contains(
+            "note: the endpoint answered the first request with structured output with HTTP 400"
+        ),
         "{}",
         r.stderr
     );
@@ -1074,6 +1101,7 @@ fn no_endpoint_says_how_to_configure_one() {
             "no model endpoint configured",
             "--endpoint",
             "GRASP_ENDPOINT",
+            "OPENAI_BASE_URL",
             "vLLM",
             "http://127.0.0.1:8000/v1",
             "Ollama",
@@ -1272,4 +1300,453 @@ fn generate_refuses_a_plan_it_cannot_read() {
     r.expect(1, "unknown action");
     assert!(r.stderr.contains("E0114"), "{}", r.stderr);
     assert!(server.requests().is_empty());
+}
+
+// ------------------------------------------------------------ real replies
+
+/// The fixed task's code, one line per entry (the task file's layout).
+fn fixed_lines() -> Vec<String> {
+    let v: Value = serde_json::from_str(&read(FIXED)).unwrap();
+    v["code"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// A 200 whose body is `choice` as the only choice.
+fn choice_body(choice: Value) -> Reply {
+    Reply::Status(
+        200,
+        json!({"id": "x", "object": "chat.completion", "choices": [choice]}).to_string(),
+        vec![],
+    )
+}
+
+#[test]
+fn repairs_in_one_round_from_fenced_code_wrapped_in_prose() {
+    let code = fixed_lines().join("\n");
+    let reply = format!(
+        "Here is the corrected code:\n\n```python\n{code}\n```\n\nI changed the reference of step 2 \
+         to the blue hexagonal prism, as the plan says (place it in front of it)."
+    );
+    let dir = TempDir::new("prose");
+    let transcript = dir.path("t.jsonl");
+    let server = Server::start(vec![Reply::Content(reply.clone())]);
+    let r = run(
+        repair(&server, WRONG, &["--transcript", &transcript]),
+        "repair from prose",
+    );
+    r.expect(0, "prose around the fence");
+    assert_eq!(r.stdout, read(FIXED));
+    assert_eq!(server.requests().len(), 1, "one round");
+    assert!(r.stderr.contains("checks after 1 round"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("round 1: reply: plain code with code for all 6 steps (changes step 2); removed a code fence, ignored the prose before the code fence, ignored the text after the code fence"),
+        "{}",
+        r.stderr
+    );
+    let lines = transcript_lines(&transcript);
+    // The reply is logged as it came; what was dropped is noted.
+    assert_eq!(lines[0]["reply"], reply);
+    let notes = lines[0]["parsed"]["notes"].to_string();
+    assert!(
+        notes.contains("ignored the prose before the code fence"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("ignored the text after the code fence"),
+        "{notes}"
+    );
+}
+
+#[test]
+fn reads_replies_as_real_servers_write_them() {
+    let code = fixed_lines().join("\n");
+    let think = format!(
+        "<think>\nThe verifier says step 2 places left of {{the wrong object}}.\n```python\npick()\n```\n</think>\n\n```python\n{code}\n```"
+    );
+    let sse = {
+        let mut s = String::new();
+        for piece in fixed_reply().as_bytes().chunks(40) {
+            let piece = String::from_utf8(piece.to_vec()).unwrap();
+            s.push_str(&format!(
+                "data: {}\n\n",
+                json!({"choices": [{"index": 0, "delta": {"content": piece}}]})
+            ));
+        }
+        s.push_str("data: {\"choices\": [{\"index\": 0, \"delta\": {}, \"finish_reason\": \"stop\"}]}\n\ndata: [DONE]\n\n");
+        s
+    };
+    let cases: Vec<(&str, Reply, &str)> = vec![
+        (
+            "a <think> block before the fence",
+            Reply::Content(think),
+            "skipped the model's <think> section",
+        ),
+        (
+            "the task file's flat layout of lines",
+            Reply::Content(json!({ "code": fixed_lines() }).to_string()),
+            "read the 18 entries of `code` as lines and cut them into 6 steps after each action",
+        ),
+        (
+            "legacy choices[].text",
+            choice_body(json!({"index": 0, "text": fixed_reply(), "finish_reason": "stop"})),
+            "legacy `choices[].text`",
+        ),
+        (
+            "the answer only in reasoning_content",
+            choice_body(
+                json!({"index": 0, "message": {"role": "assistant", "content": "", "reasoning_content": fixed_reply()}, "finish_reason": "stop"}),
+            ),
+            "reading the reply from the model's `reasoning_content`",
+        ),
+        (
+            "an SSE stream nobody asked for",
+            Reply::Status(200, sse, vec![]),
+            "streamed the reply as server-sent events",
+        ),
+    ];
+    for (what, reply, note) in cases {
+        let server = Server::start(vec![reply]);
+        let r = run(repair(&server, WRONG, &[]), what);
+        r.expect(0, what);
+        assert_eq!(r.stdout, read(FIXED), "{what}");
+        assert_eq!(server.requests().len(), 1, "{what}: one request");
+        assert!(
+            r.stderr.contains(note),
+            "{what}: want {note:?} in\n{}",
+            r.stderr
+        );
+    }
+}
+
+#[test]
+fn refusals_tool_calls_and_unreadable_streams_stop_without_retries() {
+    let cases: Vec<(&str, Reply, i32, &str, &str)> = vec![
+        (
+            "a refusal",
+            choice_body(
+                json!({"index": 0, "message": {"role": "assistant", "content": null, "refusal": "I can't help with controlling robots."}, "finish_reason": "stop"}),
+            ),
+            1,
+            "the model refused to answer: \"I can't help with controlling robots.\"",
+            "model_refused",
+        ),
+        (
+            "a tool call",
+            choice_body(
+                json!({"index": 0, "message": {"role": "assistant", "content": null, "tool_calls": [{"id": "c1", "type": "function", "function": {"name": "run_code", "arguments": "{}"}}]}, "finish_reason": "tool_calls"}),
+            ),
+            2,
+            "the model answered with a tool call (`run_code`) instead of a message",
+            "tool_call",
+        ),
+        (
+            "a broken stream",
+            Reply::Status(200, "data: {\"choices\": [{\"delta\n\n".into(), vec![]),
+            2,
+            "a stream of server-sent events, which grasp did not ask for, and it could not be read",
+            "endpoint_error",
+        ),
+    ];
+    for (what, reply, code, want, status) in cases {
+        let server = Server::start(vec![reply, Reply::Content(fixed_reply())]);
+        let r = run(
+            repair(&server, WRONG, &["--format", "json", "--retries", "3"]),
+            what,
+        );
+        r.expect(code, what);
+        assert!(
+            r.stderr.contains(want),
+            "{what}: want {want:?} in\n{}",
+            r.stderr
+        );
+        assert!(!r.stderr.contains("retrying"), "{what}: {}", r.stderr);
+        assert_eq!(
+            server.requests().len(),
+            1,
+            "{what}: no retry, no second round"
+        );
+        let v: Value = serde_json::from_str(r.stdout.trim()).unwrap();
+        assert_eq!(v["status"], status, "{what}");
+        assert!(v.get("result").is_none(), "{what}");
+    }
+}
+
+// ------------------------------------------------------------ redaction
+
+#[test]
+fn a_key_that_is_a_word_of_the_task_changes_nothing() {
+    // `pick` is a primitive; `cylinder` (8 characters) is in an object name.
+    for key in ["pick", "green", "cylinder"] {
+        for format in ["human", "json"] {
+            let server = Server::start(vec![Reply::Content(fixed_reply())]);
+            let mut c = repair(&server, WRONG, &["--format", format]);
+            c.env("GRASP_API_KEY", key);
+            let r = run(c, "repair with a word as key");
+            r.expect(0, key);
+            let result = if format == "human" {
+                r.stdout.clone()
+            } else {
+                let v: Value = serde_json::from_str(r.stdout.trim()).unwrap();
+                v["result"].as_str().unwrap().to_string()
+            };
+            assert_eq!(
+                result,
+                read(FIXED),
+                "key {key:?}, {format}: the task is intact"
+            );
+            if key.len() < 8 {
+                assert!(!r.stderr.contains("[redacted]"), "{key}: {}", r.stderr);
+                assert!(!r.stdout.contains("[redacted]"), "{key}: {}", r.stdout);
+            }
+            assert_eq!(
+                server.requests()[0].authorization.as_deref(),
+                Some(&*format!("Bearer {key}"))
+            );
+        }
+    }
+}
+
+// ------------------------------------------------------------ request options
+
+#[test]
+fn request_options_are_sent_as_asked() {
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    run(
+        repair(&server, WRONG, &["--temperature", "0.7", "--seed", "42"]),
+        "temperature and seed",
+    )
+    .expect(0, "temperature and seed");
+    let body = &server.requests()[0].body;
+    assert_eq!(body["temperature"], 0.7);
+    assert_eq!(body["seed"], 42);
+    assert!(body.get("max_tokens").is_none());
+
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    run(
+        repair(&server, WRONG, &["--temperature", "none"]),
+        "no temperature",
+    )
+    .expect(0, "no temperature");
+    let body = &server.requests()[0].body;
+    assert!(body.get("temperature").is_none(), "{body}");
+    assert!(body.get("seed").is_none(), "{body}");
+
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let r = run(
+        repair(&server, WRONG, &["--temperature", "hot"]),
+        "bad temperature",
+    );
+    r.expect(2, "bad temperature");
+    assert!(r.stderr.contains("`none` to send none"), "{}", r.stderr);
+    assert!(server.requests().is_empty());
+}
+
+#[test]
+fn max_tokens_moves_to_max_completion_tokens_when_the_server_asks() {
+    let server = Server::start(vec![
+        Reply::Status(
+            400,
+            json!({"error": {"message": "Unsupported parameter: 'max_tokens' is not supported with this model. Use 'max_completion_tokens' instead.", "param": "max_tokens"}}).to_string(),
+            vec![],
+        ),
+        Reply::Content(fixed_reply()),
+    ]);
+    let r = run(
+        repair(&server, WRONG, &["--max-tokens", "900"]),
+        "max_completion_tokens",
+    );
+    r.expect(0, "max_completion_tokens");
+    assert!(
+        r.stderr
+            .contains("the endpoint wants `max_completion_tokens` instead of `max_tokens`"),
+        "{}",
+        r.stderr
+    );
+    let reqs = server.requests();
+    assert_eq!(reqs.len(), 2);
+    assert_eq!(reqs[0].body["max_tokens"], 900);
+    assert_eq!(reqs[1].body["max_completion_tokens"], 900);
+    assert!(reqs[1].body.get("max_tokens").is_none());
+    // Still structured: the 400 was about the token field.
+    assert!(reqs[1].body.get("response_format").is_some());
+}
+
+#[test]
+fn the_endpoint_defaults_to_grasp_endpoint_then_openai_base_url() {
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let mut c = command(&["repair", WRONG, "--model", "m", "--timeout-s", "30"]);
+    c.env("OPENAI_BASE_URL", server.endpoint());
+    run(c, "OPENAI_BASE_URL").expect(0, "OPENAI_BASE_URL");
+    assert_eq!(server.requests().len(), 1);
+
+    let other = Server::start(vec![Reply::Content(fixed_reply())]);
+    let mut c = command(&["repair", WRONG, "--model", "m", "--timeout-s", "30"]);
+    c.env("OPENAI_BASE_URL", other.endpoint())
+        .env("GRASP_ENDPOINT", server.endpoint());
+    run(c, "GRASP_ENDPOINT wins").expect(0, "GRASP_ENDPOINT wins");
+    assert_eq!(server.requests().len(), 2);
+    assert!(other.requests().is_empty());
+}
+
+// ------------------------------------------------------------ time and hints
+
+#[test]
+fn one_deadline_bounds_the_whole_run() {
+    let server = Server::start(vec![Reply::Hang(Duration::from_secs(120))]);
+    let start = Instant::now();
+    let r = run(
+        repair(
+            &server,
+            WRONG,
+            &[
+                "--timeout-s",
+                "60",
+                "--retries",
+                "5",
+                "--max-rounds",
+                "3",
+                "--deadline-s",
+                "1.5",
+            ],
+        ),
+        "repair with a deadline",
+    );
+    r.expect(2, "deadline");
+    let took = start.elapsed();
+    assert!(took < Duration::from_secs(20), "took {took:?}");
+    assert!(
+        r.stderr
+            .contains("s: the run's deadline (`--deadline-s 1.5`) was reached"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(server.requests().len(), 1, "no retry past the deadline");
+
+    // A wait the deadline has no room for is not begun.
+    let server = Server::start(vec![
+        Reply::Status(429, "{}".into(), vec![("Retry-After", "5".into())]),
+        Reply::Content(fixed_reply()),
+    ]);
+    let start = Instant::now();
+    let r = run(
+        repair(&server, WRONG, &["--retries", "3", "--deadline-s", "2"]),
+        "a wait past the deadline",
+    );
+    r.expect(2, "wait past the deadline");
+    assert!(start.elapsed() < Duration::from_secs(20));
+    assert!(
+        r.stderr.contains("too little to wait 5.0 s and try again"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(server.requests().len(), 1);
+}
+
+#[test]
+fn a_404_without_v1_suggests_it() {
+    let server = Server::start(vec![Reply::Status(
+        404,
+        "404 page not found".into(),
+        vec![],
+    )]);
+    let bare = format!("http://{}", server.addr);
+    let r = run(
+        command(&["repair", WRONG, "--endpoint", &bare, "--model", "m"]),
+        "no /v1",
+    );
+    r.expect(2, "404");
+    assert!(
+        r.stderr.contains(&format!("try `--endpoint {bare}/v1`")),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(server.requests()[0].path, "/chat/completions");
+}
+
+#[test]
+fn a_cut_reply_suggests_more_tokens() {
+    let server = Server::start(vec![
+        Reply::Finish(
+            "{\"code\": [\"green_cuboid_pos=getpos('green".into(),
+            "length",
+        ),
+        Reply::Content(fixed_reply()),
+    ]);
+    let r = run(
+        repair(&server, WRONG, &["--max-tokens", "16"]),
+        "cut at the token limit",
+    );
+    r.expect(0, "cut reply");
+    assert!(
+        r.stderr.contains("round 1: note: the reply was cut off at the token limit (finish_reason `length`); raise `--max-tokens` (now 16)"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn retry_after_dates_are_read_and_long_waits_are_not_waited() {
+    for (value, want) in [
+        ("3600", "asks to wait 60 min"),
+        (
+            "Fri, 01 Jan 2100 00:00:00 GMT",
+            "min before trying again (Retry-After)",
+        ),
+    ] {
+        let server = Server::start(vec![
+            Reply::Status(
+                429,
+                json!({"error": {"message": "quota"}}).to_string(),
+                vec![("Retry-After", value.into())],
+            ),
+            Reply::Content(fixed_reply()),
+        ]);
+        let start = Instant::now();
+        let r = run(repair(&server, WRONG, &["--retries", "3"]), "Retry-After");
+        r.expect(2, value);
+        assert!(start.elapsed() < Duration::from_secs(20));
+        assert!(r.stderr.contains(want), "{value}: {}", r.stderr);
+        assert!(
+            r.stderr
+                .contains("longer than grasp waits (30 s): try again later"),
+            "{}",
+            r.stderr
+        );
+        assert_eq!(
+            server.requests().len(),
+            1,
+            "{value}: no retry into a certain failure"
+        );
+    }
+}
+
+// ------------------------------------------------------------ --write
+
+/// `text` with every line's leading spaces halved and CRLF line endings.
+fn two_spaces_crlf(text: &str) -> String {
+    text.lines()
+        .map(|l| {
+            let n = l.len() - l.trim_start_matches(' ').len();
+            format!("{}{}", " ".repeat(n / 2), l.trim_start_matches(' '))
+        })
+        .collect::<Vec<_>>()
+        .join("\r\n")
+        + if text.ends_with('\n') { "\r\n" } else { "" }
+}
+
+#[test]
+fn write_keeps_the_files_indentation_and_line_endings() {
+    let dir = TempDir::new("layout");
+    let task = dir.path("crlf.json");
+    std::fs::write(&task, two_spaces_crlf(&read(WRONG))).unwrap();
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let r = run(repair(&server, &task, &["--write"]), "repair a CRLF file");
+    r.expect(0, "CRLF --write");
+    let written = std::fs::read_to_string(&task).unwrap();
+    assert_eq!(written, two_spaces_crlf(&read(FIXED)));
+    assert!(!written.replace("\r\n", "").contains('\n'), "no lone LF");
 }

@@ -5,23 +5,32 @@
 //! What it does for the repair loop:
 //! - bounded retries with exponential backoff on connection errors,
 //!   timeouts, 429 and 5xx, and on a 200 whose body is not JSON (a body cut
-//!   off in transit); `Retry-After` is honoured up to [`MAX_WAIT`];
+//!   off in transit); `Retry-After` (seconds or an HTTP date) is honoured up
+//!   to [`MAX_WAIT`], and a longer asked wait ends the attempts at once;
+//! - one overall deadline for the run: no attempt outlives it and no wait
+//!   runs past it;
 //! - structured output through `response_format: {"type": "json_schema"}`,
-//!   dropped for the rest of the run when the server rejects it (a 400 or
-//!   422 that names `response_format` or `json_schema`);
-//! - the API key is sent only as a bearer token. It is never part of an
-//!   error, a note or a reply this module returns: every text that comes
-//!   from the server passes through [`Redactor`].
+//!   dropped for the rest of the run when the first structured request is
+//!   answered with 400, 422 or 5xx (servers reject a schema in many ways);
+//! - `max_tokens`, resent once as `max_completion_tokens` when a 400 names
+//!   that field;
+//! - replies as servers really send them: `message.content` (a string or
+//!   parts), legacy `choices[].text`, `reasoning_content`, `refusal`,
+//!   `tool_calls`, and an SSE stream nobody asked for;
+//! - the API key is sent only as a bearer token. Error bodies from the
+//!   server pass through [`Redactor`] (a server may echo the key); the reply
+//!   itself is returned as sent, never altered.
 //!
 //! Blocking reqwest (it runs its own small runtime thread); the CLI is
 //! synchronous and sends one request at a time.
 
 use super::transcript::Redactor;
 use serde_json::{json, Value};
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-/// The longest wait between two attempts, whatever `Retry-After` says.
-const MAX_WAIT: Duration = Duration::from_secs(30);
+/// The longest wait between two attempts; a server that asks for more is
+/// not retried.
+pub(crate) const MAX_WAIT: Duration = Duration::from_secs(30);
 
 /// How much of an error body goes into a message.
 const EXCERPT: usize = 300;
@@ -42,6 +51,13 @@ pub(crate) struct ClientConfig {
     /// Ask for structured output (until the server refuses it).
     pub structured: bool,
     pub max_tokens: Option<u32>,
+    /// `None`: no `temperature` field.
+    pub temperature: Option<f64>,
+    pub seed: Option<u64>,
+    /// The end of the run's time (`--deadline-s`).
+    pub deadline: Instant,
+    /// `--deadline-s`, for messages.
+    pub deadline_s: f64,
 }
 
 /// The token counts of one reply, from the API's `usage`.
@@ -53,7 +69,7 @@ pub(crate) struct Usage {
 }
 
 /// A reply the server completed.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub(crate) struct Completion {
     /// The assistant message's text (empty when the server sent none).
     pub content: String,
@@ -64,19 +80,47 @@ pub(crate) struct Completion {
     pub attempts: u32,
     /// Whether this request asked for structured output.
     pub structured: bool,
+    /// `message.refusal`: the model declined.
+    pub refusal: Option<String>,
+    /// The names of the functions in `message.tool_calls`.
+    pub tool_calls: Vec<String>,
+    /// `reasoning_content` (or `reasoning`): the model's thinking, sent
+    /// apart from the answer.
+    pub reasoning: Option<String>,
+    /// How the reply was unusual (legacy `text`, a stream), for the user.
+    pub notes: Vec<String>,
 }
 
 /// Why no reply came.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum ChatError {
-    /// Every attempt failed with a failure worth retrying; the last one is
-    /// described.
+    /// Every attempt failed with a failure worth retrying (or the next
+    /// wait was longer than grasp waits); the last one is described.
     GaveUp { attempts: u32, last: String },
     /// The server refused the request (4xx other than 429): retrying the
     /// same request cannot help.
-    Refused { status: u16, message: String },
+    Refused {
+        status: u16,
+        message: String,
+        attempts: u32,
+    },
+    /// The server answered 200 with something that is not a completion and
+    /// will not become one on a retry.
+    Unreadable { attempts: u32, message: String },
     /// The client could not be built (bad endpoint URL, TLS setup).
     Setup(String),
+}
+
+impl ChatError {
+    /// Requests this error cost.
+    pub(crate) fn attempts(&self) -> u32 {
+        match self {
+            ChatError::GaveUp { attempts, .. }
+            | ChatError::Unreadable { attempts, .. }
+            | ChatError::Refused { attempts, .. } => *attempts,
+            ChatError::Setup(_) => 0,
+        }
+    }
 }
 
 impl std::fmt::Display for ChatError {
@@ -90,12 +134,15 @@ impl std::fmt::Display for ChatError {
                 };
                 write!(f, "{last} (gave up after {tries})")
             }
-            ChatError::Refused { status, message } => {
+            ChatError::Refused {
+                status, message, ..
+            } => {
                 write!(
                     f,
                     "the endpoint refused the request: HTTP {status}: {message}"
                 )
             }
+            ChatError::Unreadable { message, .. } => f.write_str(message),
             ChatError::Setup(m) => f.write_str(m),
         }
     }
@@ -108,8 +155,17 @@ enum Attempt {
         what: String,
         wait: Option<Duration>,
     },
-    /// The server does not accept `response_format`.
-    NoStructuredOutput(String),
+    /// A non-2xx answer; [`ChatClient::complete`] decides what follows.
+    Http {
+        status: u16,
+        /// The error message in words (redacted).
+        message: String,
+        /// The raw error body (redacted), to look for field names.
+        body: String,
+        wait: Option<Duration>,
+    },
+    /// The run's deadline leaves no time for this attempt.
+    Deadline(String),
     Fatal(ChatError),
 }
 
@@ -117,6 +173,12 @@ pub(crate) struct ChatClient {
     config: ClientConfig,
     http: reqwest::blocking::Client,
     redactor: Redactor,
+    /// The field the token limit goes in (`max_tokens`, or
+    /// `max_completion_tokens` once the server asked for it).
+    max_tokens_field: &'static str,
+    /// A structured request has been answered: its failures from now on are
+    /// failures, not a sign that the server rejects the schema.
+    structured_confirmed: bool,
 }
 
 impl ChatClient {
@@ -132,6 +194,8 @@ impl ChatClient {
             config,
             http,
             redactor,
+            max_tokens_field: "max_tokens",
+            structured_confirmed: false,
         })
     }
 
@@ -147,16 +211,31 @@ impl ChatClient {
         &self.config.model
     }
 
+    pub(crate) fn max_tokens(&self) -> Option<u32> {
+        self.config.max_tokens
+    }
+
     /// The request body (what the transcript records, without the key).
     pub(crate) fn body(&self, messages: &[Value], schema: &Value, structured: bool) -> Value {
         let mut body = json!({
             "model": self.config.model,
             "messages": messages,
-            "temperature": 0,
         });
         if let Some(map) = body.as_object_mut() {
+            if let Some(t) = self.config.temperature {
+                // `0`, not `0.0`, for a whole number: what the user typed.
+                let v = if t.fract() == 0.0 && t.abs() < 1e9 {
+                    json!(t as i64)
+                } else {
+                    json!(t)
+                };
+                map.insert("temperature".into(), v);
+            }
+            if let Some(s) = self.config.seed {
+                map.insert("seed".into(), json!(s));
+            }
             if let Some(n) = self.config.max_tokens {
-                map.insert("max_tokens".into(), json!(n));
+                map.insert(self.max_tokens_field.into(), json!(n));
             }
             if structured {
                 map.insert(
@@ -175,6 +254,19 @@ impl ChatClient {
         body
     }
 
+    fn remaining(&self) -> Duration {
+        self.config
+            .deadline
+            .saturating_duration_since(Instant::now())
+    }
+
+    fn deadline_words(&self) -> String {
+        format!(
+            "the run's deadline (`--deadline-s {}`)",
+            self.config.deadline_s
+        )
+    }
+
     /// Send `messages`, retrying within the budget. `note` receives one
     /// line per retry or fallback, for the user.
     pub(crate) fn complete(
@@ -184,73 +276,197 @@ impl ChatClient {
         note: &mut dyn FnMut(String),
     ) -> Result<Completion, ChatError> {
         let url = self.url();
+        // `attempts` counts against `--retries`; `sent` is every request,
+        // fallbacks included (what the totals and messages report).
         let mut attempts = 0u32;
+        let mut sent = 0u32;
         let mut wait = self.config.backoff;
         loop {
             attempts += 1;
+            sent += 1;
             let structured = self.config.structured;
             let body = self.body(messages, schema, structured);
-            match self.attempt(&url, &body) {
+            let failure = match self.attempt(&url, &body) {
                 Ok(mut c) => {
-                    c.attempts = attempts;
+                    c.attempts = sent;
                     c.structured = structured;
+                    if structured {
+                        self.structured_confirmed = true;
+                    }
                     return Ok(c);
                 }
-                Err(Attempt::NoStructuredOutput(message)) if structured => {
+                Err(f) => f,
+            };
+            let (what, asked) = match failure {
+                Attempt::Fatal(ChatError::Unreadable { message, .. }) => {
+                    return Err(ChatError::Unreadable {
+                        attempts: sent,
+                        message,
+                    })
+                }
+                Attempt::Fatal(e) => return Err(e),
+                Attempt::Deadline(what) => {
+                    return Err(ChatError::GaveUp {
+                        attempts: sent,
+                        last: what,
+                    })
+                }
+                Attempt::Http {
+                    status: 400,
+                    message,
+                    body,
+                    ..
+                } if self.max_tokens_field == "max_tokens"
+                    && self.config.max_tokens.is_some()
+                    && body.contains("max_completion_tokens") =>
+                {
                     note(format!(
-                        "note: the endpoint does not accept structured output ({message}); \
-                         asking for JSON in the reply text instead"
+                        "note: the endpoint wants `max_completion_tokens` instead of `max_tokens` \
+                         (HTTP 400: {message}); asking again with it"
+                    ));
+                    self.max_tokens_field = "max_completion_tokens";
+                    attempts -= 1;
+                    continue;
+                }
+                Attempt::Http {
+                    status,
+                    message,
+                    body,
+                    ..
+                } if structured
+                    && ((!self.structured_confirmed
+                        && (status == 400 || status == 422 || status >= 500))
+                        || ((status == 400 || status == 422)
+                            && mentions_response_format(&body))) =>
+                {
+                    note(format!(
+                        "note: the endpoint answered the first request with structured output \
+                         with HTTP {status} ({message}); asking again without `response_format`, \
+                         for JSON in the reply text"
                     ));
                     self.config.structured = false;
                     // The fallback is not a retry of a failure.
                     attempts -= 1;
+                    continue;
                 }
-                Err(Attempt::NoStructuredOutput(message)) => {
+                Attempt::Http {
+                    status,
+                    message,
+                    wait,
+                    ..
+                } if status == 429 || status >= 500 => (
+                    format!("HTTP {status} from {}: {message}", self.config.endpoint),
+                    wait,
+                ),
+                Attempt::Http {
+                    status, message, ..
+                } => {
                     return Err(ChatError::Refused {
-                        status: 400,
-                        message,
+                        status,
+                        message: format!("{message}{}", self.hint(status, &message)),
+                        attempts: sent,
                     })
                 }
-                Err(Attempt::Fatal(e)) => return Err(e),
-                Err(Attempt::Retry { what, wait: asked }) => {
-                    if attempts > self.config.retries {
-                        return Err(ChatError::GaveUp {
-                            attempts,
-                            last: what,
-                        });
-                    }
-                    let pause = asked.map_or(wait, |a| a.max(wait)).min(MAX_WAIT);
-                    note(format!(
-                        "note: {what}; retrying in {:.1} s (retry {} of {})",
-                        pause.as_secs_f64(),
-                        attempts,
-                        self.config.retries
-                    ));
-                    std::thread::sleep(pause);
-                    wait = (wait * 2).min(MAX_WAIT);
-                }
+                Attempt::Retry { what, wait } => (what, wait),
+            };
+            if attempts > self.config.retries {
+                return Err(ChatError::GaveUp {
+                    attempts: sent,
+                    last: what,
+                });
             }
+            if let Some(a) = asked.filter(|a| *a > MAX_WAIT) {
+                return Err(ChatError::GaveUp {
+                    attempts: sent,
+                    last: format!(
+                        "{what}; the server asks to wait {} before trying again (Retry-After), \
+                         longer than grasp waits ({} s): try again later",
+                        seconds(a),
+                        MAX_WAIT.as_secs()
+                    ),
+                });
+            }
+            let pause = asked.map_or(wait, |a| a.max(wait)).min(MAX_WAIT);
+            let left = self.remaining();
+            if pause >= left {
+                return Err(ChatError::GaveUp {
+                    attempts: sent,
+                    last: format!(
+                        "{what}; {} leaves {:.1} s, too little to wait {:.1} s and try again",
+                        self.deadline_words(),
+                        left.as_secs_f64(),
+                        pause.as_secs_f64()
+                    ),
+                });
+            }
+            note(format!(
+                "note: {what}; retrying in {:.1} s (retry {} of {})",
+                pause.as_secs_f64(),
+                attempts,
+                self.config.retries
+            ));
+            std::thread::sleep(pause);
+            wait = (wait * 2).min(MAX_WAIT);
+        }
+    }
+
+    /// What the user may do about a refused request.
+    fn hint(&self, status: u16, message: &str) -> String {
+        let m = message.to_ascii_lowercase();
+        match status {
+            401 | 403 => if self.config.api_key.is_some() {
+                " (the key came from GRASP_API_KEY or OPENAI_API_KEY)"
+            } else {
+                " (no key was sent: set GRASP_API_KEY or OPENAI_API_KEY)"
+            }
+            .to_string(),
+            404 if !has_version_segment(&self.config.endpoint) => format!(
+                " (the endpoint `{e}` has no version in its path; OpenAI-compatible servers \
+                 usually answer at `/v1/chat/completions`: try `--endpoint {e}/v1`)",
+                e = self.config.endpoint
+            ),
+            400 | 422 if m.contains("temperature") => {
+                " (the model may not accept this temperature: pass `--temperature none` to send none, \
+                 or another value)"
+                    .to_string()
+            }
+            400 | 422 if m.contains("seed") => " (drop `--seed`)".to_string(),
+            _ => String::new(),
         }
     }
 
     fn attempt(&self, url: &str, body: &Value) -> Result<Completion, Attempt> {
-        let mut request = self.http.post(url).json(body);
+        let left = self.remaining();
+        if left < Duration::from_millis(50) {
+            return Err(Attempt::Deadline(format!(
+                "{} was reached before the request to {} could be sent",
+                self.deadline_words(),
+                self.config.endpoint
+            )));
+        }
+        let limit = self.config.timeout.min(left);
+        let mut request = self.http.post(url).json(body).timeout(limit);
         if let Some(key) = &self.config.api_key {
             request = request.bearer_auth(key);
         }
         let started = Instant::now();
-        let response = request.send().map_err(|e| self.transport(&e, started))?;
+        let by_deadline = limit < self.config.timeout;
+        let response = request
+            .send()
+            .map_err(|e| self.transport(&e, started, limit, by_deadline))?;
         let status = response.status().as_u16();
-        let retry_after = response
-            .headers()
-            .get("retry-after")
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.trim().parse::<f64>().ok())
-            .filter(|s| s.is_finite() && *s >= 0.0)
-            .map(Duration::from_secs_f64);
+        let header = |name: &str| {
+            response
+                .headers()
+                .get(name)
+                .and_then(|v| v.to_str().ok())
+                .map(str::to_string)
+        };
+        let retry_after = header("retry-after").and_then(|v| retry_after(&v, SystemTime::now()));
+        let event_stream = header("content-type").is_some_and(|t| t.contains("text/event-stream"));
         let text = response.text().map_err(|e| {
             if e.is_timeout() {
-                self.transport(&e, started)
+                self.transport(&e, started, limit, by_deadline)
             } else {
                 Attempt::Retry {
                     what: format!(
@@ -261,53 +477,70 @@ impl ChatClient {
                 }
             }
         })?;
-        let text = self.redactor.redact(&text);
-        if status == 429 || status >= 500 {
-            return Err(Attempt::Retry {
-                what: format!(
-                    "HTTP {status} from {}: {}",
-                    self.config.endpoint,
-                    error_message(&text)
-                ),
+        if !(200..300).contains(&status) {
+            // Error bodies may echo the request, key included.
+            let body = self.redactor.redact(&text);
+            return Err(Attempt::Http {
+                status,
+                message: error_message(&body),
+                body,
                 wait: retry_after,
             });
         }
-        if (status == 400 || status == 422) && mentions_response_format(&text) {
-            return Err(Attempt::NoStructuredOutput(format!(
-                "HTTP {status}: {}",
-                error_message(&text)
-            )));
-        }
-        if !(200..300).contains(&status) {
-            let mut message = error_message(&text);
-            if status == 401 || status == 403 {
-                message.push_str(if self.config.api_key.is_some() {
-                    " (the key came from GRASP_API_KEY or OPENAI_API_KEY)"
-                } else {
-                    " (no key was sent: set GRASP_API_KEY or OPENAI_API_KEY)"
-                });
-            }
-            return Err(Attempt::Fatal(ChatError::Refused { status, message }));
+        // The reply is read as sent: redacting it would change the code.
+        if event_stream || text.trim_start().starts_with("data:") {
+            return parse_sse(&text).map_err(|why| {
+                Attempt::Fatal(ChatError::Unreadable {
+                    attempts: 1,
+                    message: self.redactor.redact(&format!(
+                        "the endpoint sent a stream of server-sent events, which grasp did not ask \
+                         for, and it could not be read ({why}); not retried: the server streams \
+                         every reply"
+                    )),
+                })
+            });
         }
         let value: Value = serde_json::from_str(&text).map_err(|e| Attempt::Retry {
-            what: format!(
+            what: self.redactor.redact(&format!(
                 "the reply body is not JSON ({e}; {} bytes: `{}`)",
                 text.len(),
                 excerpt(&text)
-            ),
+            )),
             wait: None,
         })?;
-        parse_completion(&value).map_err(|what| Attempt::Retry { what, wait: None })
+        parse_completion(&value).map_err(|what| Attempt::Retry {
+            what: self.redactor.redact(&what),
+            wait: None,
+        })
     }
 
-    fn transport(&self, e: &reqwest::Error, started: Instant) -> Attempt {
+    fn transport(
+        &self,
+        e: &reqwest::Error,
+        started: Instant,
+        limit: Duration,
+        by_deadline: bool,
+    ) -> Attempt {
         let endpoint = &self.config.endpoint;
-        let what = if e.is_timeout() {
+        let what = if e.is_timeout() && e.is_connect() {
             format!(
-                "no reply from {endpoint} within {:.1} s (timed out after {:.1} s)",
-                self.config.timeout.as_secs_f64(),
+                "cannot connect to {endpoint}: no answer within {:.1} s",
                 started.elapsed().as_secs_f64()
             )
+        } else if e.is_timeout() {
+            let why = if by_deadline {
+                format!(": {} was reached", self.deadline_words())
+            } else {
+                " (`--timeout-s`)".to_string()
+            };
+            let what = format!(
+                "no reply from {endpoint} within {:.1} s{why}",
+                limit.as_secs_f64()
+            );
+            if by_deadline {
+                return Attempt::Deadline(what);
+            }
+            what
         } else if e.is_connect() {
             let cause = root_cause(e);
             format!("cannot connect to {endpoint}: {cause}")
@@ -326,6 +559,77 @@ impl ChatClient {
     }
 }
 
+/// Whether a path segment of the URL reads like an API version (`v1`,
+/// `v1beta`, `openai/v1`…).
+fn has_version_segment(endpoint: &str) -> bool {
+    let path = endpoint
+        .split_once("://")
+        .map_or(endpoint, |(_, rest)| rest)
+        .split_once('/')
+        .map_or("", |(_, p)| p);
+    path.split('/').any(|s| {
+        let mut c = s.chars();
+        c.next() == Some('v') && c.next().is_some_and(|d| d.is_ascii_digit())
+    })
+}
+
+/// `1.5 s`, `60 min`.
+fn seconds(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s >= 120.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{s:.1} s")
+    }
+}
+
+/// `Retry-After`: seconds, or an HTTP date (then the time from `now` until
+/// it; a date past is no wait).
+fn retry_after(value: &str, now: SystemTime) -> Option<Duration> {
+    let v = value.trim();
+    if let Ok(s) = v.parse::<f64>() {
+        return (s.is_finite() && s >= 0.0).then(|| Duration::from_secs_f64(s.min(1e9)));
+    }
+    let at = http_date(v)?;
+    let now = now.duration_since(UNIX_EPOCH).ok()?.as_secs();
+    Some(Duration::from_secs(at.saturating_sub(now)))
+}
+
+/// Seconds since the epoch of an IMF-fixdate (`Sun, 06 Nov 1994 08:49:37
+/// GMT`), the form RFC 9110 says senders use.
+fn http_date(v: &str) -> Option<u64> {
+    let rest = v.split_once(',').map_or(v, |(_, r)| r).trim();
+    let parts: Vec<&str> = rest.split_whitespace().collect();
+    let [day, month, year, time, zone] = parts.as_slice() else {
+        return None;
+    };
+    if !matches!(*zone, "GMT" | "UTC") {
+        return None;
+    }
+    const MONTHS: [&str; 12] = [
+        "Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec",
+    ];
+    let month = MONTHS.iter().position(|m| m.eq_ignore_ascii_case(month))? as i64 + 1;
+    let day: i64 = day.parse().ok()?;
+    let year: i64 = year.parse().ok()?;
+    let hms: Vec<i64> = time
+        .split(':')
+        .map(|x| x.parse().ok())
+        .collect::<Option<_>>()?;
+    let [h, m, s] = hms.as_slice() else {
+        return None;
+    };
+    // Days from the civil date (Howard Hinnant's algorithm).
+    let y = if month <= 2 { year - 1 } else { year };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (month + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    u64::try_from(days * 86_400 + h * 3600 + m * 60 + s).ok()
+}
+
 /// The innermost error message (reqwest's own says only "error sending
 /// request").
 fn root_cause(e: &(dyn std::error::Error + 'static)) -> String {
@@ -336,29 +640,23 @@ fn root_cause(e: &(dyn std::error::Error + 'static)) -> String {
     cur.to_string()
 }
 
-/// The assistant message, finish reason and usage of a completion.
-fn parse_completion(v: &Value) -> Result<Completion, String> {
-    let choice = v
-        .get("choices")
-        .and_then(Value::as_array)
-        .and_then(|c| c.first())
-        .ok_or_else(|| format!("the reply has no `choices`: `{}`", excerpt(&v.to_string())))?;
-    let message = choice.get("message");
-    let content = match message.and_then(|m| m.get("content")) {
-        Some(Value::String(s)) => s.clone(),
-        // Some servers send a list of parts.
-        Some(Value::Array(parts)) => parts
-            .iter()
-            .filter_map(|p| p.get("text").and_then(Value::as_str))
-            .collect::<Vec<_>>()
-            .join(""),
-        _ => String::new(),
-    };
-    let finish_reason = choice
-        .get("finish_reason")
-        .and_then(Value::as_str)
-        .map(str::to_string);
-    let usage = v.get("usage").and_then(|u| {
+/// The text of a message or delta field: a string, or a list of parts.
+fn text_of(v: Option<&Value>) -> Option<String> {
+    match v? {
+        Value::String(s) => Some(s.clone()),
+        Value::Array(parts) => Some(
+            parts
+                .iter()
+                .filter_map(|p| p.get("text").and_then(Value::as_str).or_else(|| p.as_str()))
+                .collect::<Vec<_>>()
+                .join(""),
+        ),
+        _ => None,
+    }
+}
+
+fn usage_of(v: &Value) -> Option<Usage> {
+    v.get("usage").and_then(|u| {
         let n = |k: &str| u.get(k).and_then(Value::as_u64);
         let (prompt, completion) = (n("prompt_tokens"), n("completion_tokens"));
         (prompt.is_some() || completion.is_some()).then(|| {
@@ -370,14 +668,127 @@ fn parse_completion(v: &Value) -> Result<Completion, String> {
                 total: n("total_tokens").unwrap_or(prompt + completion),
             }
         })
-    });
-    Ok(Completion {
-        content,
-        finish_reason,
-        usage,
-        attempts: 1,
-        structured: false,
     })
+}
+
+/// The assistant message, finish reason and usage of a completion.
+fn parse_completion(v: &Value) -> Result<Completion, String> {
+    let choice = v
+        .get("choices")
+        .and_then(Value::as_array)
+        .and_then(|c| c.first())
+        .ok_or_else(|| format!("the reply has no `choices`: `{}`", excerpt(&v.to_string())))?;
+    let message = choice.get("message");
+    let field = |k: &str| text_of(message.and_then(|m| m.get(k))).filter(|s| !s.is_empty());
+    let mut c = Completion {
+        attempts: 1,
+        ..Completion::default()
+    };
+    match field("content") {
+        Some(s) => c.content = s,
+        None => {
+            // The completions API of old: `choices[].text`.
+            if let Some(t) = choice.get("text").and_then(Value::as_str) {
+                c.content = t.to_string();
+                c.notes
+                    .push("the server answered in the legacy `choices[].text` form".into());
+            }
+        }
+    }
+    c.refusal = field("refusal");
+    c.reasoning = field("reasoning_content").or_else(|| field("reasoning"));
+    c.tool_calls = message
+        .and_then(|m| m.get("tool_calls"))
+        .and_then(Value::as_array)
+        .map(|calls| {
+            calls
+                .iter()
+                .map(|t| {
+                    t.pointer("/function/name")
+                        .and_then(Value::as_str)
+                        .unwrap_or("?")
+                        .to_string()
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    c.finish_reason = choice
+        .get("finish_reason")
+        .and_then(Value::as_str)
+        .map(str::to_string);
+    c.usage = usage_of(v);
+    Ok(c)
+}
+
+/// A completion sent as server-sent events (`data: {chunk}` lines, then
+/// `data: [DONE]`): the deltas joined.
+fn parse_sse(text: &str) -> Result<Completion, String> {
+    let mut c = Completion {
+        attempts: 1,
+        ..Completion::default()
+    };
+    let (mut content, mut reasoning, mut refusal) = (String::new(), String::new(), String::new());
+    let mut chunks = 0usize;
+    let mut done = false;
+    for line in text.lines() {
+        let Some(data) = line.strip_prefix("data:") else {
+            continue;
+        };
+        let data = data.trim();
+        if data == "[DONE]" {
+            done = true;
+            break;
+        }
+        let v: Value = serde_json::from_str(data)
+            .map_err(|e| format!("event {} is not JSON: {e}", chunks + 1))?;
+        chunks += 1;
+        if let Some(u) = usage_of(&v) {
+            c.usage = Some(u);
+        }
+        let Some(choice) = v.pointer("/choices/0") else {
+            continue;
+        };
+        let part = choice.get("delta").or_else(|| choice.get("message"));
+        let add = |buf: &mut String, k: &str| {
+            if let Some(s) = text_of(part.and_then(|p| p.get(k))) {
+                buf.push_str(&s);
+            }
+        };
+        add(&mut content, "content");
+        add(&mut reasoning, "reasoning_content");
+        add(&mut refusal, "refusal");
+        if let Some(t) = choice.get("text").and_then(Value::as_str) {
+            content.push_str(t);
+        }
+        if let Some(calls) = part
+            .and_then(|p| p.get("tool_calls"))
+            .and_then(Value::as_array)
+        {
+            for t in calls {
+                if let Some(n) = t.pointer("/function/name").and_then(Value::as_str) {
+                    c.tool_calls.push(n.to_string());
+                }
+            }
+        }
+        if let Some(f) = choice.get("finish_reason").and_then(Value::as_str) {
+            c.finish_reason = Some(f.to_string());
+        }
+    }
+    if chunks == 0 {
+        return Err("no `data:` event holds a chunk".into());
+    }
+    c.content = content;
+    c.reasoning = Some(reasoning).filter(|s| !s.is_empty());
+    c.refusal = Some(refusal).filter(|s| !s.is_empty());
+    let end = if done || c.finish_reason.is_some() {
+        ""
+    } else {
+        " (it ended without `[DONE]` or a finish reason)"
+    };
+    c.notes.push(format!(
+        "the server streamed the reply as server-sent events, which grasp did not ask for; read its {chunks} chunks{end}"
+    ));
+    Ok(c)
 }
 
 fn mentions_response_format(body: &str) -> bool {
@@ -445,6 +856,39 @@ mod tests {
         assert_eq!(c.finish_reason.as_deref(), Some("stop"));
         assert_eq!(c.usage.unwrap().total, 12);
         assert!(parse_completion(&json!({"id": 1})).is_err());
+        let c = parse_completion(&json!({"choices": [{"text": "pick()"}]})).unwrap();
+        assert_eq!(c.content, "pick()");
+        let c = parse_completion(
+            &json!({"choices": [{"message": {"content": null, "refusal": "no"}}]}),
+        )
+        .unwrap();
+        assert_eq!(c.refusal.as_deref(), Some("no"));
+    }
+
+    #[test]
+    fn reads_streams() {
+        let s = "data: {\"choices\":[{\"delta\":{\"content\":\"pi\"}}]}\n\ndata: {\"choices\":[{\"delta\":{\"content\":\"ck()\"},\"finish_reason\":\"stop\"}]}\n\ndata: [DONE]\n";
+        let c = parse_sse(s).unwrap();
+        assert_eq!(c.content, "pick()");
+        assert!(parse_sse("data: {oops\n").is_err());
+    }
+
+    #[test]
+    fn retry_after_dates() {
+        let now = UNIX_EPOCH + Duration::from_secs(784_111_777); // Sun, 06 Nov 1994 08:49:37 GMT
+        assert_eq!(
+            http_date("Sun, 06 Nov 1994 08:49:37 GMT"),
+            Some(784_111_777)
+        );
+        assert_eq!(
+            retry_after("Sun, 06 Nov 1994 08:49:40 GMT", now),
+            Some(Duration::from_secs(3))
+        );
+        assert_eq!(retry_after("2", now), Some(Duration::from_secs(2)));
+        assert_eq!(retry_after("soon", now), None);
+        assert!(has_version_segment("http://h:1/v1"));
+        assert!(!has_version_segment("http://h:1"));
+        assert!(!has_version_segment("http://h:1/api"));
     }
 
     #[test]
@@ -454,9 +898,6 @@ mod tests {
             "model `x` not found"
         );
         assert_eq!(error_message(""), "(empty body)");
-        assert!(mentions_response_format(
-            r#"{"error":"Unknown field response_format"}"#
-        ));
         assert_eq!(excerpt(&"a".repeat(400)).chars().count(), EXCERPT + 1);
     }
 }

@@ -15,12 +15,15 @@
 //! Exit codes: 0 the result checks; 1 it still has errors when the rounds
 //! run out (or has errors the code cannot fix: in the plan or the scene);
 //! 2 usage, configuration, file or endpoint problems (no endpoint
-//! configured, a refused connection, retries used up).
+//! configured, a refused connection, retries used up, the run's deadline
+//! passed, a tool call instead of a message). A model's refusal is 1: the
+//! task still has its errors.
 //!
 //! INVARIANTS: the task file is written only with `--write` and only with a
 //! result that checks; `--out` likewise. The API key is never printed or
-//! logged: everything this module prints or writes passes through one
-//! [`transcript::Redactor`].
+//! logged: every message and log line passes through one
+//! [`transcript::Redactor`]. The model's reply is read, and the task text
+//! printed or written, exactly as they are: never redacted.
 
 mod client;
 mod prompt;
@@ -58,7 +61,8 @@ pub(crate) enum ReportFormat {
 pub(crate) struct ModelArgs {
     /// Base URL of an OpenAI-compatible API, e.g. `http://127.0.0.1:8000/v1`
     /// (vLLM) or `http://127.0.0.1:11434/v1` (Ollama); requests go to
-    /// `URL/chat/completions`. Default: `$GRASP_ENDPOINT`.
+    /// `URL/chat/completions`. Default: `$GRASP_ENDPOINT`, else
+    /// `$OPENAI_BASE_URL`.
     #[arg(long, value_name = "URL")]
     endpoint: Option<String>,
     /// The model name the server knows. Default: `$GRASP_MODEL`.
@@ -71,6 +75,9 @@ pub(crate) struct ModelArgs {
     /// Limit of one request, in seconds.
     #[arg(long, default_value_t = 120.0, value_name = "SECONDS")]
     timeout_s: f64,
+    /// Limit of the whole run (every request, retry and wait), in seconds.
+    #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
+    deadline_s: f64,
     /// Retries of a request that failed with a timeout, a connection error,
     /// HTTP 429 or 5xx, or a cut-off body (exponential backoff).
     #[arg(long, default_value_t = 2, value_name = "N")]
@@ -82,9 +89,17 @@ pub(crate) struct ModelArgs {
     /// the reply text.
     #[arg(long)]
     no_structured: bool,
-    /// Sent as `max_tokens`.
+    /// Sent as `max_tokens` (as `max_completion_tokens` when the server asks
+    /// for that field).
     #[arg(long, value_name = "N")]
     max_tokens: Option<u32>,
+    /// Sampling temperature; `none` sends no `temperature` field (for
+    /// models that accept only their own).
+    #[arg(long, default_value = "0", value_parser = parse_temperature, value_name = "T|none")]
+    temperature: Temperature,
+    /// Sent as `seed` (servers that support it sample reproducibly).
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
     /// Append every round (request, reply, what was read, diagnostics,
     /// tokens) to FILE as JSON lines.
     #[arg(long, value_name = "FILE")]
@@ -124,13 +139,30 @@ pub(crate) struct GenerateArgs {
 
 const CONFIGURE_HINT: &str = "\
 grasp talks to a model only when told where one is. Pass `--endpoint URL --model NAME`,
-or set GRASP_ENDPOINT (and GRASP_MODEL). Any OpenAI-compatible server works; a key, when
-the server needs one, is read from GRASP_API_KEY or else OPENAI_API_KEY.
+or set GRASP_ENDPOINT (or OPENAI_BASE_URL) and GRASP_MODEL. Any OpenAI-compatible server
+works; a key, when the server needs one, is read from GRASP_API_KEY or else OPENAI_API_KEY.
 
   vLLM:    vllm serve Qwen/Qwen2.5-7B-Instruct --port 8000
            grasp repair TASK.json --endpoint http://127.0.0.1:8000/v1 --model Qwen/Qwen2.5-7B-Instruct
   Ollama:  ollama pull qwen2.5:7b
            grasp repair TASK.json --endpoint http://127.0.0.1:11434/v1 --model qwen2.5:7b";
+
+/// `--temperature`: a number, or `None` for `none`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Temperature(Option<f64>);
+
+fn parse_temperature(s: &str) -> Result<Temperature, String> {
+    let t = s.trim();
+    if t.eq_ignore_ascii_case("none") {
+        return Ok(Temperature(None));
+    }
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=2.0).contains(&v) => Ok(Temperature(Some(v))),
+        _ => Err(format!(
+            "`{s}` is not a temperature: a number from 0 to 2, or `none` to send none"
+        )),
+    }
+}
 
 /// `grasp repair`.
 pub(crate) fn run_repair(args: RepairArgs) -> ExitCode {
@@ -279,6 +311,18 @@ enum Outcome {
         rounds: u32,
         error: String,
     },
+    /// The model answered, but with something no further round changes
+    /// (a refusal, a tool call), or the run's deadline passed.
+    Stopped {
+        state: State,
+        rounds: u32,
+        /// The summary's `status`.
+        status: &'static str,
+        /// Why, for the last line (`the model refused`).
+        why: &'static str,
+        error: String,
+        exit: u8,
+    },
 }
 
 struct Finish<'a> {
@@ -301,17 +345,24 @@ struct Run {
     requests: u32,
     replies_without_usage: u32,
     started: Instant,
+    deadline_s: f64,
     model_time: Duration,
     endpoint: String,
 }
 
 impl Run {
     fn start(args: &ModelArgs, command: &'static str) -> Result<Run, ExitCode> {
+        let started = Instant::now();
         let env = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
         let key = env("GRASP_API_KEY").or_else(|| env("OPENAI_API_KEY"));
         let redactor = Redactor::new(key.as_deref());
         let say = |m: &str| errln!("{}", redactor.redact(m));
-        let Some(endpoint) = args.endpoint.clone().or_else(|| env("GRASP_ENDPOINT")) else {
+        let Some(endpoint) = args
+            .endpoint
+            .clone()
+            .or_else(|| env("GRASP_ENDPOINT"))
+            .or_else(|| env("OPENAI_BASE_URL"))
+        else {
             say(&format!(
                 "error: no model endpoint configured for `grasp {command}`\n\n{CONFIGURE_HINT}"
             ));
@@ -335,6 +386,10 @@ impl Run {
             say("error: `--timeout-s` must be a number of seconds above 0 (and at most a day)");
             return Err(ExitCode::from(2));
         }
+        if !(args.deadline_s.is_finite() && args.deadline_s > 0.0 && args.deadline_s <= 86_400.0) {
+            say("error: `--deadline-s` must be a number of seconds above 0 (and at most a day)");
+            return Err(ExitCode::from(2));
+        }
         if args.max_rounds == 0 {
             say("error: `--max-rounds` must be at least 1");
             return Err(ExitCode::from(2));
@@ -355,6 +410,10 @@ impl Run {
             backoff: Duration::from_millis(args.backoff_ms.min(60_000)),
             structured: !args.no_structured,
             max_tokens: args.max_tokens,
+            temperature: args.temperature.0,
+            seed: args.seed,
+            deadline: started + Duration::from_secs_f64(args.deadline_s),
+            deadline_s: args.deadline_s,
         };
         let client = match ChatClient::new(config, redactor.clone()) {
             Ok(c) => c,
@@ -378,7 +437,8 @@ impl Run {
             usage: Usage::default(),
             requests: 0,
             replies_without_usage: 0,
-            started: Instant::now(),
+            started,
+            deadline_s: args.deadline_s,
             model_time: Duration::ZERO,
             endpoint,
         })
@@ -440,7 +500,7 @@ impl Run {
         ));
         if self.format == ReportFormat::Json {
             let summary = self.summary("unfixable", state, 0, false, None);
-            outln!("{}", self.redactor.redact(&summary.to_string()));
+            outln!("{}", self.redacted_summary(&summary));
         }
         Err(ExitCode::from(1))
     }
@@ -450,7 +510,23 @@ impl Run {
     /// so does every request until a reply gives usable code).
     fn drive(&mut self, mut state: State, budget: u32, mut generating: bool) -> Outcome {
         let mut problem: Option<String> = None;
+        let deadline = Duration::from_secs_f64(self.deadline_s);
         for round in 1..=budget {
+            if self.started.elapsed() >= deadline {
+                let error = format!(
+                    "round {round}: not started: the run's deadline (`--deadline-s {}`) has passed",
+                    self.deadline_s
+                );
+                self.say(&error);
+                return Outcome::Stopped {
+                    state,
+                    rounds: round - 1,
+                    status: "deadline",
+                    why: "the run's deadline passed",
+                    error,
+                    exit: 2,
+                };
+            }
             let failing = state.failing();
             let steps = state.steps();
             let before = state.model_diagnostics();
@@ -514,11 +590,7 @@ impl Run {
             let completion = match result {
                 Ok(c) => c,
                 Err(e) => {
-                    self.requests += match &e {
-                        client::ChatError::GaveUp { attempts, .. } => *attempts,
-                        client::ChatError::Refused { .. } => 1,
-                        client::ChatError::Setup(_) => 0,
-                    };
+                    self.requests += e.attempts();
                     let error = format!("round {round}: {e}");
                     self.say(&error);
                     put(&mut line, "error", json!(e.to_string()));
@@ -535,8 +607,80 @@ impl Run {
             put(&mut line, "reply", json!(completion.content));
             put(&mut line, "finish_reason", json!(completion.finish_reason));
             put(&mut line, "usage", usage_json(completion.usage));
+            for n in &completion.notes {
+                self.say(&format!("round {round}: note: {n}"));
+            }
+            if let Some(r) = &completion.reasoning {
+                put(&mut line, "reasoning", json!(r));
+            }
+            if !completion.tool_calls.is_empty() {
+                put(&mut line, "tool_calls", json!(completion.tool_calls));
+            }
+            if let Some(r) = &completion.refusal {
+                put(&mut line, "refusal", json!(r));
+                let error = format!(
+                    "round {round}: the model refused to answer: \"{}\"",
+                    client::excerpt(r)
+                );
+                self.say(&error);
+                put(&mut line, "error", json!(error));
+                self.log(&line);
+                return Outcome::Stopped {
+                    state,
+                    rounds: round,
+                    status: "model_refused",
+                    why: "the model refused",
+                    error,
+                    exit: 1,
+                };
+            }
+            if completion.content.trim().is_empty() && !completion.tool_calls.is_empty() {
+                let names: Vec<String> = completion
+                    .tool_calls
+                    .iter()
+                    .map(|n| format!("`{n}`"))
+                    .collect();
+                let error = format!(
+                    "round {round}: the model answered with a tool call ({}) instead of a message; \
+                     grasp offers no tools, so the server or its chat template forces tool calls",
+                    names.join(", ")
+                );
+                self.say(&error);
+                put(&mut line, "error", json!(error));
+                self.log(&line);
+                return Outcome::Stopped {
+                    state,
+                    rounds: round,
+                    status: "tool_call",
+                    why: "the model answered with a tool call",
+                    error,
+                    exit: 2,
+                };
+            }
+            let content = match &completion.reasoning {
+                Some(r) if completion.content.trim().is_empty() => {
+                    self.say(&format!(
+                        "round {round}: note: the message is empty; reading the reply from the \
+                         model's `reasoning_content`"
+                    ));
+                    r.clone()
+                }
+                _ => completion.content.clone(),
+            };
+            let cut = completion.finish_reason.as_deref() == Some("length");
+            if cut {
+                let now = match self.client.max_tokens() {
+                    Some(n) => format!("raise `--max-tokens` (now {n})"),
+                    None => "pass a larger `--max-tokens N` (the server's default limit applied)"
+                        .to_string(),
+                };
+                self.say(&format!(
+                    "round {round}: note: the reply was cut off at the token limit \
+                     (finish_reason `length`); {now}"
+                ));
+            }
             let total = state.view.plan.len();
-            let read = reply::read(&completion.content, total, &failing);
+            let read = reply::read(&content, total, &failing);
             let tokens = completion.usage.map_or_else(
                 || "no token counts".to_string(),
                 |u| format!("{} prompt + {} completion tokens", u.prompt, u.completion),
@@ -544,7 +688,7 @@ impl Run {
             let read = match read {
                 Ok(r) => r,
                 Err(mut why) => {
-                    if completion.finish_reason.as_deref() == Some("length") {
+                    if cut {
                         why.push_str(
                             " (the reply was cut off at the token limit: finish_reason `length`)",
                         );
@@ -711,6 +855,18 @@ impl Run {
                 self.report("endpoint_error", &state, rounds, false, Some(&error));
                 ExitCode::from(2)
             }
+            Outcome::Stopped {
+                state,
+                rounds,
+                status,
+                why,
+                error,
+                exit,
+            } => {
+                self.say(&format!("{}: stopped: {why}; nothing written", state.name));
+                self.report(status, &state, rounds, false, Some(&error));
+                ExitCode::from(exit)
+            }
         }
     }
 
@@ -747,7 +903,8 @@ impl Run {
             ));
         }
         if f.print_result && self.format == ReportFormat::Human && f.status != "already_checks" {
-            out!("{}", self.redactor.redact(&f.state.text));
+            // The task as it is: redacting it would change the code.
+            out!("{}", f.state.text);
             if !f.state.text.ends_with('\n') {
                 outln!();
             }
@@ -787,11 +944,21 @@ impl Run {
                 self.started.elapsed().as_secs_f64()
             ));
         } else {
-            outln!("{}", self.redactor.redact(&summary.to_string()));
+            outln!("{}", self.redacted_summary(&summary));
         }
         let mut line = summary;
         put(&mut line, "event", json!("summary"));
         self.log(&line);
+    }
+
+    /// The summary with the key redacted from everything but the task
+    /// text it carries (`result`), which is printed as it is.
+    fn redacted_summary(&self, summary: &Value) -> String {
+        let mut v = self.redactor.redact_value(summary);
+        if let (Some(r), Some(m)) = (summary.get("result"), v.as_object_mut()) {
+            m.insert("result".into(), r.clone());
+        }
+        v.to_string()
     }
 
     fn summary(

@@ -94,14 +94,8 @@ impl ReadReply {
 pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadReply, String> {
     let mut notes = Vec::new();
     let text = text.trim_start_matches('\u{feff}').trim();
-    // Reasoning models may think aloud before the answer.
-    let text = match (text.find("<think>"), text.find("</think>")) {
-        (Some(a), Some(b)) if a < b => {
-            push_note(&mut notes, "skipped the model's <think> section");
-            text.get(b + "</think>".len()..).unwrap_or("").trim()
-        }
-        _ => text,
-    };
+    let text = skip_thinking(text, &mut notes)?;
+    let text = text.as_str();
     if text.is_empty() {
         return Err("the reply is empty".into());
     }
@@ -115,7 +109,7 @@ pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadRe
             Err(e) => Err(format!("the reply looks like JSON but does not parse: {e}")),
         };
     }
-    let code = normalise(text, &mut notes);
+    let code = normalise(&code_part(text, &mut notes), &mut notes);
     if !looks_like_code(&code) {
         return Err(format!(
             "the reply is neither JSON in the `grasp schema code` shape nor robot code: `{}`",
@@ -133,6 +127,121 @@ pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadRe
         form: "code",
         notes,
     })
+}
+
+/// The reply without the `<think>…</think>` sections reasoning models
+/// write before the answer (a lone `</think>`: everything before it; some
+/// chat templates open the section in the prompt).
+fn skip_thinking(text: &str, notes: &mut Vec<String>) -> Result<String, String> {
+    const OPEN: &str = "<think>";
+    const CLOSE: &str = "</think>";
+    let mut out = text.to_string();
+    loop {
+        match (out.find(OPEN), out.find(CLOSE)) {
+            (open, Some(b)) if open.is_none_or(|a| a < b) => {
+                push_note(notes, "skipped the model's <think> section");
+                let a = open.unwrap_or(0);
+                out = format!(
+                    "{}{}",
+                    out.get(..a).unwrap_or(""),
+                    out.get(b + CLOSE.len()..).unwrap_or("")
+                );
+            }
+            (Some(_), _) => {
+                return Err(
+                    "the reply holds only the model's reasoning (its `<think>` section is never \
+                     closed): it was cut off before the answer"
+                        .into(),
+                )
+            }
+            _ => return Ok(out.trim().to_string()),
+        }
+    }
+}
+
+/// The code of a reply that is not JSON: with code fences, only their
+/// content (the prose around them is dropped, with a note); without,
+/// the lines from the first to the last that parse as code.
+fn code_part(text: &str, notes: &mut Vec<String>) -> String {
+    let blocks = fences(text);
+    if !blocks.is_empty() {
+        let code: Vec<&(std::ops::Range<usize>, &str)> = blocks
+            .iter()
+            .filter(|(_, body)| looks_like_code(&normalise(body, &mut Vec::new())))
+            .collect();
+        let chosen: Vec<&(std::ops::Range<usize>, &str)> = if code.is_empty() {
+            blocks.iter().collect()
+        } else {
+            code
+        };
+        push_note(notes, "removed a code fence");
+        let (first, last) = match (chosen.first(), chosen.last()) {
+            (Some(f), Some(l)) => (f.0.start, l.0.end),
+            _ => (0, text.len()),
+        };
+        if !text.get(..first).unwrap_or("").trim().is_empty() {
+            push_note(notes, "ignored the prose before the code fence");
+        }
+        if !text.get(last..).unwrap_or("").trim().is_empty() {
+            push_note(notes, "ignored the text after the code fence");
+        }
+        if chosen.len() > 1 {
+            push_note(notes, &format!("joined {} code fences", chosen.len()));
+        }
+        return chosen
+            .iter()
+            .map(|(_, body)| *body)
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    let is_code = |l: &str| !l.trim().is_empty() && parses_as_code(l);
+    let Some(first) = lines.iter().position(|l| is_code(l)) else {
+        return text.to_string();
+    };
+    let last = lines.iter().rposition(|l| is_code(l)).unwrap_or(first);
+    if lines
+        .get(..first)
+        .is_some_and(|b| b.iter().any(|l| !l.trim().is_empty()))
+    {
+        push_note(notes, "ignored the prose before the code");
+    }
+    if lines
+        .get(last + 1..)
+        .is_some_and(|a| a.iter().any(|l| !l.trim().is_empty()))
+    {
+        push_note(notes, "ignored the text after the code");
+    }
+    lines.get(first..=last).unwrap_or(&[]).join("\n")
+}
+
+/// Every ``` fence: its whole range (fence lines included) and its body.
+/// A fence left open runs to the end of the text.
+fn fences(text: &str) -> Vec<(std::ops::Range<usize>, &str)> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while let Some(rel) = text.get(at..).and_then(|t| t.find("```")) {
+        let start = at + rel;
+        let Some(nl) = text.get(start..).and_then(|t| t.find('\n')) else {
+            break;
+        };
+        let body_start = start + nl + 1;
+        let rest = text.get(body_start..).unwrap_or("");
+        let (body_end, end) = match rest.find("```") {
+            Some(e) => {
+                let close = body_start + e;
+                let line_end = text
+                    .get(close..)
+                    .and_then(|t| t.find('\n'))
+                    .map_or(text.len(), |n| close + n);
+                (close, line_end)
+            }
+            None => (text.len(), text.len()),
+        };
+        out.push((start..end, text.get(body_start..body_end).unwrap_or("")));
+        at = end.max(start + 3);
+    }
+    out
 }
 
 /// The JSON in the reply: `None` when the reply does not look like JSON at
@@ -215,17 +324,40 @@ fn from_json(
                 };
                 steps.push(normalise(s, notes));
             }
-            if steps.len() == total {
+            // The task file's own layout is one line per entry: cut the
+            // lines into steps the way the task's code is cut.
+            let resplit = split_program(&steps.join("\n"));
+            let lines = steps.len();
+            let subset = |n: usize| n == failing.len() && !failing.is_empty() && n < total;
+            if lines == total {
                 Ok((Proposal::All(steps), "json"))
-            } else if steps.len() == failing.len() && !failing.is_empty() && steps.len() < total {
+            } else if lines > total && resplit.len() == total {
+                push_note(
+                    notes,
+                    &format!("read the {lines} entries of `code` as lines and cut them into {total} steps after each action"),
+                );
+                Ok((Proposal::All(resplit), "json"))
+            } else if subset(lines) {
                 Ok((
                     Proposal::Steps(failing.iter().copied().zip(steps).collect()),
                     "json-steps",
                 ))
+            } else if subset(resplit.len()) {
+                push_note(
+                    notes,
+                    &format!(
+                        "read the {lines} entries of `code` as lines and cut them into {} after each action",
+                        if resplit.len() == 1 { "1 step".to_string() } else { format!("{} steps", resplit.len()) }
+                    ),
+                );
+                Ok((
+                    Proposal::Steps(failing.iter().copied().zip(resplit).collect()),
+                    "json-steps",
+                ))
             } else {
                 Err(format!(
-                    "the reply's `code` has {} entries, but the plan has {total} steps (one string per plan step)",
-                    steps.len()
+                    "the reply's `code` has {lines} entries ({} steps when cut after each action), but the plan has {total} steps (one string per plan step)",
+                    resplit.len()
                 ))
             }
         }
@@ -323,6 +455,14 @@ fn looks_like_code(text: &str) -> bool {
     })
 }
 
+/// A line of the primitive-code subset (a statement or a comment), not
+/// prose.
+fn parses_as_code(line: &str) -> bool {
+    let locate = |r: std::ops::Range<usize>| Span::new(FileId(0), r.start, r.end);
+    let l = normalise(line, &mut Vec::new());
+    python::parse_line(&l, &locate).diagnostics.is_empty()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -383,6 +523,59 @@ mod tests {
     }
 
     #[test]
+    fn reads_code_amid_prose() {
+        let r = read(
+            &format!(
+                "Here is the corrected code:\n```python\n{STEP4}\n```\nThe reference was wrong."
+            ),
+            6,
+            &[4],
+        )
+        .unwrap();
+        assert_eq!(r.proposal, Proposal::Steps(vec![(4, STEP4.to_string())]));
+        assert_eq!(
+            r.notes,
+            [
+                "removed a code fence",
+                "ignored the prose before the code fence",
+                "ignored the text after the code fence"
+            ]
+        );
+        let r = read(&format!("Sure:\n{STEP4}\nDone, hope it helps!"), 6, &[4]).unwrap();
+        assert_eq!(r.proposal, Proposal::Steps(vec![(4, STEP4.to_string())]));
+        let r = read(&format!("thinking...</think>\n{STEP4}"), 6, &[4]).unwrap();
+        assert_eq!(r.changed(6), [4]);
+        assert!(read("<think>the object is", 6, &[4])
+            .unwrap_err()
+            .contains("never closed"));
+    }
+
+    #[test]
+    fn re_splits_a_flat_list_of_lines() {
+        let lines: Vec<String> = (0..6)
+            .flat_map(|i| {
+                [
+                    format!("p{i}=getpos('a')"),
+                    format!("moveto(p{i})"),
+                    "pick()".into(),
+                ]
+            })
+            .collect();
+        let r = read(&serde_json::json!({ "code": lines }).to_string(), 6, &[2]).unwrap();
+        assert!(
+            matches!(r.proposal, Proposal::All(ref s) if s.len() == 6 && s[1] == "p1=getpos('a')\nmoveto(p1)\npick()")
+        );
+        assert!(r.notes[0].contains("18 entries"), "{:?}", r.notes);
+        let r = read(
+            &serde_json::json!({ "code": STEP4.lines().collect::<Vec<_>>() }).to_string(),
+            6,
+            &[4],
+        )
+        .unwrap();
+        assert_eq!(r.proposal, Proposal::Steps(vec![(4, STEP4.to_string())]));
+    }
+
+    #[test]
     fn says_what_is_wrong() {
         assert!(read("", 6, &[4]).unwrap_err().contains("empty"));
         assert!(read("I cannot help with that.", 6, &[4])
@@ -397,7 +590,7 @@ mod tests {
         assert!(read("{\"code\": [1]}", 6, &[4])
             .unwrap_err()
             .contains("not a string"));
-        assert!(read("{\"code\": [\"a\", \"b\"]}", 6, &[4])
+        assert!(read("{\"code\": [\"pick()\", \"place()\"]}", 6, &[4])
             .unwrap_err()
             .contains("2 entries"));
         assert!(read("{\"9\": \"pick()\"}", 6, &[4])

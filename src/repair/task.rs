@@ -3,7 +3,10 @@
 //!
 //! Splicing is textual: only the bytes of the `code` (or `action_sequences`)
 //! value change, so the rest of the file — key order, number formatting,
-//! fields grasp does not read — stays exactly as the user wrote it.
+//! fields grasp does not read — stays exactly as the user wrote it. The new
+//! array is written in the file's own layout: its line endings (CRLF or
+//! LF), the indentation of the array's entries (or else the file's indent
+//! unit), and on one line when the old array was.
 //!
 //! Steps are cut the way the LongVIL importer cuts them
 //! (`grasp_compiler::import::longvil`): a step ends after each line that
@@ -206,12 +209,36 @@ fn with_array(text: &str, key: &str, items: &[String]) -> Result<String, String>
         return Err("the task file is not a JSON object".into());
     }
     let mut out = String::with_capacity(text.len() + 64);
+    let newline = if text.contains("\r\n") { "\r\n" } else { "\n" };
+    // The file's indent unit: the first member's indentation (the root
+    // object starts a line).
+    let unit = root
+        .as_object()
+        .and_then(|m| m.first())
+        .map(|(k, _)| indent_of(text, k.span.start as usize))
+        .filter(|u| !u.is_empty())
+        .unwrap_or_else(|| "    ".to_string());
     match root.member(key) {
         Some((k, v)) => {
             let indent = indent_of(text, k.span.start as usize);
             let r = v.span.range();
+            let old = text.get(r.clone()).unwrap_or("");
+            // The entries' own indentation, when the first starts a line.
+            let inner = v
+                .as_array()
+                .and_then(|a| a.first())
+                .map(|e| e.span.start as usize)
+                .filter(|&at| starts_line(text, at))
+                .map(|at| indent_of(text, at))
+                .unwrap_or_else(|| format!("{indent}{unit}"));
+            let layout = Layout {
+                indent: &indent,
+                inner: &inner,
+                newline,
+                one_line: !old.contains('\n') && old.trim() != "[]",
+            };
             out.push_str(text.get(..r.start).unwrap_or(""));
-            out.push_str(&array_text(items, &indent));
+            out.push_str(&array_text(items, &layout));
             out.push_str(text.get(r.end..).unwrap_or(""));
         }
         None => {
@@ -223,17 +250,24 @@ fn with_array(text: &str, key: &str, items: &[String]) -> Result<String, String>
                 || "    ".to_string(),
                 |(k, _)| indent_of(text, k.span.start as usize),
             );
+            let inner = format!("{indent}{unit}");
+            let layout = Layout {
+                indent: &indent,
+                inner: &inner,
+                newline,
+                one_line: false,
+            };
             let before = text.get(..close).unwrap_or("").trim_end();
             out.push_str(before);
             if !body.trim().is_empty() {
                 out.push(',');
             }
-            out.push('\n');
+            out.push_str(newline);
             out.push_str(&indent);
             out.push_str(&serde_json::to_string(key).unwrap_or_default());
             out.push_str(": ");
-            out.push_str(&array_text(items, &indent));
-            out.push('\n');
+            out.push_str(&array_text(items, &layout));
+            out.push_str(newline);
             out.push_str(text.get(close..).unwrap_or(""));
         }
     }
@@ -254,16 +288,37 @@ fn indent_of(text: &str, offset: usize) -> String {
         .collect()
 }
 
-fn array_text(items: &[String], indent: &str) -> String {
+/// Whether only spaces and tabs precede `offset` on its line.
+fn starts_line(text: &str, offset: usize) -> bool {
+    let before = text.get(..offset).unwrap_or("");
+    let line = before
+        .rfind('\n')
+        .map_or(before, |i| before.get(i + 1..).unwrap_or(""));
+    line.chars().all(|c| c == ' ' || c == '\t')
+}
+
+/// How to write an array: the member's indentation, the entries', the
+/// line ending, and whether on one line.
+struct Layout<'a> {
+    indent: &'a str,
+    inner: &'a str,
+    newline: &'a str,
+    one_line: bool,
+}
+
+fn array_text(items: &[String], l: &Layout<'_>) -> String {
     if items.is_empty() {
         return "[]".into();
     }
-    let inner = format!("{indent}    ");
-    let body: Vec<String> = items
+    let quoted = items
         .iter()
-        .map(|s| format!("{inner}{}", serde_json::to_string(s).unwrap_or_default()))
-        .collect();
-    format!("[\n{}\n{indent}]", body.join(",\n"))
+        .map(|s| serde_json::to_string(s).unwrap_or_default());
+    if l.one_line {
+        return format!("[{}]", quoted.collect::<Vec<_>>().join(", "));
+    }
+    let body: Vec<String> = quoted.map(|q| format!("{}{q}", l.inner)).collect();
+    let nl = l.newline;
+    format!("[{nl}{}{nl}{}]", body.join(&format!(",{nl}")), l.indent)
 }
 
 #[cfg(test)]
@@ -315,11 +370,25 @@ mod tests {
     }
 
     #[test]
+    fn keeps_the_files_layout() {
+        let crlf = TASK.replace("\n", "\r\n").replace("        \"", "\t\t\"");
+        let steps = vec!["pick()".to_string(), "place()".to_string()];
+        let t = with_code(&crlf, &steps).unwrap();
+        assert!(!t.replace("\r\n", "").contains('\n'), "{t:?}");
+        assert!(t.contains("\"code\": [\r\n\t\t\"pick()\",\r\n\t\t\"place()\"\r\n    ],"));
+        let one = "{\"id\": \"t\", \"code\": [\"a\"]}";
+        assert_eq!(
+            with_code(one, &steps).unwrap(),
+            "{\"id\": \"t\", \"code\": [\"pick()\", \"place()\"]}"
+        );
+    }
+
+    #[test]
     fn adds_code_when_missing() {
         let t = with_code("{\n  \"id\": \"t\"\n}\n", &["pick()".to_string()]).unwrap();
         assert_eq!(
             t,
-            "{\n  \"id\": \"t\",\n  \"code\": [\n      \"pick()\"\n  ]\n}\n"
+            "{\n  \"id\": \"t\",\n  \"code\": [\n    \"pick()\"\n  ]\n}\n"
         );
         let t = with_plan("{}", &["pick('a')".to_string()]).unwrap();
         assert!(serde_json::from_str::<serde_json::Value>(&t).is_ok(), "{t}");

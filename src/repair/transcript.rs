@@ -8,12 +8,15 @@
 //! INVARIANT: the API key never reaches the file. Requests are recorded
 //! from the body grasp builds (the key travels only in a header), and every
 //! line passes through [`Redactor`] in case a server echoes the key back.
+//! Redaction is for logs only (this file, stderr, error bodies): the reply
+//! is parsed and the task written exactly as they are.
 
 use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Replaces the API key, wherever it appears, by `[redacted]`.
+/// Replaces the API key, wherever it appears, by `[redacted]`; a key
+/// shorter than [`MIN_SECRET`] characters is not redacted at all.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Redactor {
     secret: Option<String>,
@@ -21,14 +24,16 @@ pub(crate) struct Redactor {
 
 pub(crate) const REDACTED: &str = "[redacted]";
 
+/// Keys shorter than this are not looked for: a key such as `pick` or
+/// `green` would redact ordinary words, and is no real secret anyway.
+pub(crate) const MIN_SECRET: usize = 8;
+
 impl Redactor {
     pub(crate) fn new(secret: Option<&str>) -> Redactor {
         Redactor {
-            // A very short key would redact ordinary text; such a key is
-            // not a real secret anyway.
             secret: secret
                 .map(str::trim)
-                .filter(|s| s.len() >= 4)
+                .filter(|s| s.chars().count() >= MIN_SECRET)
                 .map(str::to_string),
         }
     }
@@ -106,6 +111,8 @@ mod tests {
         let v = serde_json::json!({"a": ["x sk-secret"], "sk-secret": 1});
         let s = r.redact_value(&v).to_string();
         assert!(!s.contains("sk-secret"), "{s}");
-        assert_eq!(Redactor::new(Some("ab")).redact("ab"), "ab");
+        assert_eq!(Redactor::new(Some("pick")).redact("pick()"), "pick()");
+        assert_eq!(Redactor::new(Some("1234567")).redact("1234567"), "1234567");
+        assert_eq!(Redactor::new(Some("12345678")).redact("12345678"), REDACTED);
     }
 }
