@@ -1369,6 +1369,7 @@ fn nothing_to_check_warns_and_a_scene_alone_is_checked() {
             0,
             &["W0203"],
         ),
+        ("code_only.json", r#"{"code": []}"#, 0, &["W0103", "W0203"]),
         (
             "same_place.grasp",
             "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 0.03) }\n  b: cube { at: (0.4, 0, 0.03) }\n}\n",

@@ -56,9 +56,11 @@ Example:
 Fix: write `2: place red_block top blue_block`.";
 
     InvalidUtf8 = "E0102", Error, "file is not valid UTF-8",
-"grasp sources and task files are UTF-8 text. The marked byte starts a
-sequence that is not UTF-8 (a binary file, or text saved in Latin-1 or
-UTF-16). Re-save the file as UTF-8.";
+"grasp sources and task files are UTF-8 text. The marked bytes are not
+UTF-8: a byte that never occurs in UTF-8, a character the next byte does not
+continue, a stray continuation byte, or a character cut off by the end of
+the file (a binary file, or text saved in Latin-1 or UTF-16). Re-save the
+file as UTF-8.";
 
     EmptyInput = "E0103", Error, "empty input",
 "The file contains no program: it is empty or holds only whitespace and

@@ -52,6 +52,10 @@ struct Row {
     /// The final state differs from the correct task's (FSA = 0): what the
     /// reference-based metrics see.
     fsa_differs: usize,
+    /// LongVIL's own FSA (`evaluate.py`, `--compat longvil`) is 0.
+    longvil_fsa_differs: usize,
+    /// Pairs LongVIL's evaluator would drop (it raises on them).
+    longvil_dropped: usize,
     #[serde(skip)]
     missed: Vec<String>,
 }
@@ -60,13 +64,15 @@ struct Checked {
     errors: Vec<String>,
     warnings: usize,
     output: Output,
+    /// The file as read, for LongVIL's evaluator.
+    text: String,
 }
 
 fn check(session: &mut Session, dir: &Path, entry: &FileEntry) -> Result<Checked, String> {
     let path = dir.join(&entry.file);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
-    let file = session.add_file(entry.file.clone(), text);
+    let file = session.add_file(entry.file.clone(), text.clone());
     let output = session.compile_with(file, InputFormat::LongVil, CompileOptions::default());
     let errors = output
         .diagnostics
@@ -83,6 +89,7 @@ fn check(session: &mut Session, dir: &Path, entry: &FileEntry) -> Result<Checked
         errors,
         warnings,
         output,
+        text,
     })
 }
 
@@ -91,6 +98,11 @@ struct MutantOutcome {
     warnings: usize,
     /// FSA against the correct task is 1.
     same_final_state: bool,
+    /// LongVIL's FSA against the correct task, when its evaluator scores
+    /// the pair.
+    longvil_same: Option<bool>,
+    /// Its evaluator raises on the pair (and its batch mode drops it).
+    longvil_dropped: bool,
 }
 
 struct TaskOutcome {
@@ -119,10 +131,19 @@ fn check_task(dir: &Path, task: &super::TaskEntry, bar: &Progress) -> Result<Tas
             &reference.output.program,
             &ref_lines,
         );
+        use grasp_runtime::metrics::longvil::{evaluate_pair, LongvilOutcome};
+        let (longvil, dropped) = match evaluate_pair(reference.text.as_bytes(), c.text.as_bytes()) {
+            LongvilOutcome::Scored(s) => (Some(s.fsa), false),
+            LongvilOutcome::Dropped { .. } => (None, true),
+            // Neither: a form the reimplementation does not decide.
+            LongvilOutcome::Unreproduced { .. } => (None, false),
+        };
         mutants.push(MutantOutcome {
             errors: c.errors,
             warnings: c.warnings,
             same_final_state: s.fsa == Some(true),
+            longvil_same: longvil,
+            longvil_dropped: dropped,
         });
     }
     Ok(TaskOutcome {
@@ -285,6 +306,12 @@ pub fn run(dir: &Path, format: Format, explain: bool, progress: bool, jobs: usiz
             if !c.same_final_state {
                 row.fsa_differs += 1;
             }
+            if c.longvil_same == Some(false) {
+                row.longvil_fsa_differs += 1;
+            }
+            if c.longvil_dropped {
+                row.longvil_dropped += 1;
+            }
         }
     }
     bar.finish();
@@ -355,14 +382,16 @@ fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
     let mut out = String::new();
     let head: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     out.push_str(&format!(
-        "{:<28} {:>5} {:>7} {:>5} {}  {:>7} {:>8}\n",
+        "{:<28} {:>5} {:>7} {:>5} {}  {:>7} {:>8} {:>8} {:>8}\n",
         "error type",
         "n",
         "caught",
         "",
         head.iter().map(|h| format!("{h:>7}")).collect::<String>(),
         "warned",
-        "FSA=0"
+        "FSA=0",
+        "LV-FSA=0",
+        "LV-drop"
     ));
     for (kind, r) in rows {
         let cells: String = GROUPS
@@ -370,12 +399,14 @@ fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
             .map(|(g, _)| format!("{:>7}", r.groups.get(g).copied().unwrap_or(0)))
             .collect();
         out.push_str(&format!(
-            "{kind:<28} {:>5} {:>7} {:>5} {cells}  {:>7} {:>8}\n",
+            "{kind:<28} {:>5} {:>7} {:>5} {cells}  {:>7} {:>8} {:>8} {:>8}\n",
             r.n,
             r.caught,
             pct(r.caught, r.n),
             r.warned,
-            r.fsa_differs
+            r.fsa_differs,
+            r.longvil_fsa_differs,
+            r.longvil_dropped
         ));
     }
     let n: usize = rows.values().map(|r| r.n).sum();
@@ -401,6 +432,6 @@ fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
             .collect::<Vec<_>>()
             .join("; "),
     );
-    out.push_str(". FSA=0: the final state differs from the correct task's.");
+    out.push_str(". FSA=0: the final state differs from the correct task's; LV-FSA=0: LongVIL's evaluate.py says so (`eval programs --compat longvil`); LV-drop: it raises on the pair and its batch mode drops it.");
     out
 }
