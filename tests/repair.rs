@@ -57,6 +57,8 @@ enum Reply {
 struct Recorded {
     path: String,
     authorization: Option<String>,
+    /// Every header, the name in lower case.
+    headers: Vec<(String, String)>,
     body: Value,
 }
 
@@ -135,6 +137,7 @@ fn serve(
     }
     let mut length = 0usize;
     let mut authorization = None;
+    let mut headers = Vec::new();
     loop {
         let mut line = String::new();
         if reader.read_line(&mut line).is_err() {
@@ -145,6 +148,7 @@ fn serve(
             break;
         }
         if let Some((k, v)) = line.split_once(':') {
+            headers.push((k.trim().to_ascii_lowercase(), v.trim().to_string()));
             match k.trim().to_ascii_lowercase().as_str() {
                 "content-length" => length = v.trim().parse().unwrap_or(0),
                 "authorization" => authorization = Some(v.trim().to_string()),
@@ -165,6 +169,7 @@ fn serve(
     requests.lock().unwrap().push(Recorded {
         path,
         authorization: authorization.clone(),
+        headers,
         body: body.clone(),
     });
     let i = next.fetch_add(1, Ordering::SeqCst);
@@ -1749,4 +1754,276 @@ fn write_keeps_the_files_indentation_and_line_endings() {
     let written = std::fs::read_to_string(&task).unwrap();
     assert_eq!(written, two_spaces_crlf(&read(FIXED)));
     assert!(!written.replace("\r\n", "").contains('\n'), "no lone LF");
+}
+
+// ------------------------------------------------------------ headers, proxies, TLS, inline plans
+
+impl Recorded {
+    fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+#[test]
+fn extra_headers_are_sent_on_every_request_and_credentials_never_logged() {
+    const SECRET: &str = "hdr-secret-7f3a9c21e5";
+    let dir = TempDir::new("headers");
+    let transcript = dir.path("headers.jsonl");
+    let server = Server::start(vec![
+        Reply::Content(still_wrong_reply()),
+        Reply::Content(fixed_reply()),
+    ]);
+    let secret_header = format!("X-Api-Key: {SECRET}");
+    let r = run(
+        repair(
+            &server,
+            WRONG,
+            &[
+                "--header",
+                "X-Org: team-a",
+                "--header",
+                &secret_header,
+                "--transcript",
+                &transcript,
+            ],
+        ),
+        "repair with extra headers",
+    );
+    r.expect(0, "headers");
+    let reqs = server.requests();
+    assert_eq!(reqs.len(), 2);
+    for q in &reqs {
+        assert_eq!(q.header("x-org"), Some("team-a"));
+        assert_eq!(q.header("x-api-key"), Some(SECRET));
+        assert_eq!(q.header("content-type"), Some("application/json"));
+    }
+    let log = std::fs::read_to_string(&transcript).unwrap();
+    assert!(!log.contains(SECRET), "{log}");
+    let lines = transcript_lines(&transcript);
+    assert_eq!(lines[0]["headers"]["x-org"], "team-a");
+    assert_eq!(lines[0]["headers"]["x-api-key"], "[redacted]");
+    assert!(!r.stderr.contains(SECRET) && !r.stdout.contains(SECRET));
+
+    // A server that echoes a credential header has it redacted in messages.
+    let server = Server::start(vec![Reply::Status(
+        401,
+        json!({"error": {"message": format!("bad key {SECRET}")}}).to_string(),
+        vec![],
+    )]);
+    let auth = format!("Authorization: Bearer {SECRET}");
+    let r = run(
+        repair(&server, WRONG, &["--header", &auth]),
+        "a credential header echoed back",
+    );
+    r.expect(2, "401");
+    assert!(!r.stderr.contains(SECRET), "{}", r.stderr);
+    assert!(r.stderr.contains("bad key [redacted]"), "{}", r.stderr);
+    assert_eq!(
+        server.requests()[0].authorization.as_deref(),
+        Some(&*format!("Bearer {SECRET}"))
+    );
+
+    // A malformed header is a usage error that does not echo it.
+    let r = run(
+        repair(&server, WRONG, &["--header", SECRET]),
+        "a header without a colon",
+    );
+    r.expect(2, "bad header");
+    assert!(r.stderr.contains("`--header` takes"), "{}", r.stderr);
+    assert!(!r.stderr.contains(SECRET), "{}", r.stderr);
+    let r = run(
+        repair(&server, WRONG, &["--header", "Bad Name: x"]),
+        "a header with a bad name",
+    );
+    r.expect(2, "bad header name");
+    assert!(r.stderr.contains("is not a header name"), "{}", r.stderr);
+}
+
+/// A port nobody listens on: bind, then close.
+fn dead_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn loopback_never_goes_through_a_proxy_and_a_dead_proxy_is_named() {
+    let proxy = format!("http://127.0.0.1:{}", dead_port());
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let mut c = repair(&server, WRONG, &[]);
+    for k in ["HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY", "http_proxy"] {
+        c.env(k, &proxy);
+    }
+    let r = run(c, "repair on loopback with a dead proxy set");
+    r.expect(0, "loopback bypasses the proxy");
+    assert_eq!(r.stdout, read(FIXED));
+    assert_eq!(server.requests().len(), 1);
+
+    // `localhost` too.
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let endpoint = format!("http://localhost:{}/v1", server.addr.port());
+    let mut c = command(&[
+        "repair",
+        WRONG,
+        "--endpoint",
+        &endpoint,
+        "--model",
+        "m",
+        "--retries",
+        "0",
+    ]);
+    c.env("HTTP_PROXY", &proxy);
+    run(c, "repair on localhost with a dead proxy").expect(0, "localhost");
+
+    // Another host goes through the proxy, and the failure says so (the
+    // proxy is on 127.0.0.1: no network is used).
+    let mut c = command(&[
+        "repair",
+        WRONG,
+        "--endpoint",
+        "http://model.example.invalid/v1",
+        "--model",
+        "m",
+        "--retries",
+        "0",
+    ]);
+    c.env("HTTP_PROXY", &proxy);
+    let r = run(c, "repair through a dead proxy");
+    r.expect(2, "dead proxy");
+    assert!(
+        r.stderr.contains(&format!(
+            "cannot connect to http://model.example.invalid/v1 through the proxy {proxy}, set by HTTP_PROXY"
+        )),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn a_tls_failure_is_said_in_words_and_not_retried() {
+    // A server that answers a TLS handshake in plain HTTP.
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let connections = Arc::new(AtomicUsize::new(0));
+    {
+        let connections = connections.clone();
+        std::thread::spawn(move || {
+            for stream in listener.incoming() {
+                let Ok(mut s) = stream else { continue };
+                connections.fetch_add(1, Ordering::SeqCst);
+                let _ = s.write_all(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n");
+                let _ = s.flush();
+            }
+        });
+    }
+    let endpoint = format!("https://127.0.0.1:{port}/v1");
+    let r = run(
+        command(&[
+            "repair",
+            WRONG,
+            "--endpoint",
+            &endpoint,
+            "--model",
+            "m",
+            "--retries",
+            "3",
+            "--backoff-ms",
+            "20",
+        ]),
+        "repair against plain HTTP over https",
+    );
+    r.expect(2, "tls");
+    assert!(
+        r.stderr
+            .contains("TLS handshake with 127.0.0.1 failed: the server did not answer in TLS"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("use an `http://` endpoint"),
+        "{}",
+        r.stderr
+    );
+    assert!(r.stderr.contains("(not retried)"), "{}", r.stderr);
+    assert!(!r.stderr.contains("retrying"), "{}", r.stderr);
+    assert!(!r.stderr.contains("InvalidContentType"), "{}", r.stderr);
+    assert_eq!(connections.load(Ordering::SeqCst), 1);
+}
+
+#[test]
+fn generate_with_an_inline_plan_names_it_and_hints_in_its_terms() {
+    // A plan error: the task file on disk is not where it is.
+    let server = Server::start(vec![Reply::Content(fixed_reply())]);
+    let endpoint = server.endpoint();
+    let r = run(
+        command(&[
+            "generate",
+            "--plan",
+            "pick('green cuboid')\nthrow('orange cylinder')",
+            "--task",
+            WRONG,
+            "--endpoint",
+            &endpoint,
+            "--model",
+            "m",
+        ]),
+        "generate with an unknown action",
+    );
+    r.expect(1, "unknown action");
+    assert!(
+        r.stderr.contains(&format!("╭─[<inline plan on {WRONG}>:")),
+        "{}",
+        r.stderr
+    );
+    assert!(!r.stderr.contains(&format!("[{WRONG}:")), "{}", r.stderr);
+    let words = r.stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        words.contains("this is action 2 of the inline plan: `throw('orange cylinder')`"),
+        "{}",
+        r.stderr
+    );
+
+    // No usable reply: the steps without code are named by the plan's
+    // actions, not with grasp source.
+    let server = Server::start(vec![Reply::Content("I cannot help with that.".into())]);
+    let endpoint = server.endpoint();
+    let r = run(
+        command(&[
+            "generate",
+            "--plan",
+            "pick('green cuboid')\nplace('blue hexagonalprism','front')",
+            "--task",
+            WRONG,
+            "--endpoint",
+            &endpoint,
+            "--model",
+            "m",
+            "--max-rounds",
+            "1",
+        ]),
+        "generate with useless replies",
+    );
+    r.expect(1, "out of rounds");
+    assert!(r.stderr.contains("E0209"), "{}", r.stderr);
+    assert!(!r.stderr.contains("add `step"), "{}", r.stderr);
+    // The help is wrapped to the terminal's width.
+    let words = r.stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        words.contains(
+            "help: no code was written for action 2 of the inline plan, `place('blue hexagonalprism','front')`: no reply gave code for it"
+        ),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr
+            .contains(&format!("<inline plan on {WRONG}>: still 2 errors")),
+        "{}",
+        r.stderr
+    );
 }

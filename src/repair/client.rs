@@ -17,7 +17,13 @@
 //! - replies as servers really send them: `message.content` (a string or
 //!   parts), legacy `choices[].text`, `reasoning_content`, `refusal`,
 //!   `tool_calls`, and an SSE stream nobody asked for;
-//! - the API key is sent only as a bearer token. Error bodies from the
+//! - extra headers (`--header`) on every request; the values of those whose
+//!   name reads like a credential are redacted like the key;
+//! - proxies from `HTTPS_PROXY`/`HTTP_PROXY`/`ALL_PROXY` (and `NO_PROXY`),
+//!   never for a loopback endpoint, and named in connection errors;
+//! - TLS and certificate failures in words, with what to do, never retried;
+//! - the API key is sent only as a bearer token (unless `--header` sets
+//!   `Authorization` itself). Error bodies from the
 //!   server pass through [`Redactor`] (a server may echo the key); the reply
 //!   itself is returned as sent, never altered.
 //!
@@ -58,6 +64,8 @@ pub(crate) struct ClientConfig {
     pub deadline: Instant,
     /// `--deadline-s`, for messages.
     pub deadline_s: f64,
+    /// `--header`, sent on every request.
+    pub headers: reqwest::header::HeaderMap,
 }
 
 /// The token counts of one reply, from the API's `usage`.
@@ -107,6 +115,9 @@ pub(crate) enum ChatError {
     /// The server answered 200 with something that is not a completion and
     /// will not become one on a retry.
     Unreadable { attempts: u32, message: String },
+    /// A failure no retry can fix (a TLS handshake or a certificate
+    /// refused).
+    NoRetry { attempts: u32, message: String },
     /// The client could not be built (bad endpoint URL, TLS setup).
     Setup(String),
 }
@@ -117,7 +128,8 @@ impl ChatError {
         match self {
             ChatError::GaveUp { attempts, .. }
             | ChatError::Unreadable { attempts, .. }
-            | ChatError::Refused { attempts, .. } => *attempts,
+            | ChatError::Refused { attempts, .. }
+            | ChatError::NoRetry { attempts, .. } => *attempts,
             ChatError::Setup(_) => 0,
         }
     }
@@ -143,6 +155,7 @@ impl std::fmt::Display for ChatError {
                 )
             }
             ChatError::Unreadable { message, .. } => f.write_str(message),
+            ChatError::NoRetry { message, .. } => write!(f, "{message} (not retried)"),
             ChatError::Setup(m) => f.write_str(m),
         }
     }
@@ -179,15 +192,30 @@ pub(crate) struct ChatClient {
     /// A structured request has been answered: its failures from now on are
     /// failures, not a sign that the server rejects the schema.
     structured_confirmed: bool,
+    /// The proxy requests go through, and the variable that set it.
+    proxy: Option<(String, &'static str)>,
 }
 
 impl ChatClient {
     pub(crate) fn new(config: ClientConfig, redactor: Redactor) -> Result<ChatClient, ChatError> {
         install_crypto_provider();
-        let http = reqwest::blocking::Client::builder()
+        let proxy = proxy_for(&config.endpoint, &|k| std::env::var(k).ok());
+        let mut builder = reqwest::blocking::Client::builder()
             .timeout(config.timeout)
             .connect_timeout(config.timeout.min(Duration::from_secs(10)))
-            .user_agent(concat!("grasp/", env!("CARGO_PKG_VERSION")))
+            .user_agent(concat!("grasp/", env!("CARGO_PKG_VERSION")));
+        // The proxy is chosen here, not by reqwest, so that loopback never
+        // goes through one and messages can name it.
+        builder = match &proxy {
+            Some((url, var)) => builder.proxy(reqwest::Proxy::all(url.as_str()).map_err(|e| {
+                ChatError::Setup(format!(
+                    "the proxy `{url}` (set by {var}) is not a usable proxy URL: {}",
+                    root_cause(&e)
+                ))
+            })?),
+            None => builder.no_proxy(),
+        };
+        let http = builder
             .build()
             .map_err(|e| ChatError::Setup(format!("cannot set up the HTTP client: {e}")))?;
         Ok(ChatClient {
@@ -196,6 +224,7 @@ impl ChatClient {
             redactor,
             max_tokens_field: "max_tokens",
             structured_confirmed: false,
+            proxy,
         })
     }
 
@@ -300,6 +329,12 @@ impl ChatClient {
             let (what, asked) = match failure {
                 Attempt::Fatal(ChatError::Unreadable { message, .. }) => {
                     return Err(ChatError::Unreadable {
+                        attempts: sent,
+                        message,
+                    })
+                }
+                Attempt::Fatal(ChatError::NoRetry { message, .. }) => {
+                    return Err(ChatError::NoRetry {
                         attempts: sent,
                         message,
                     })
@@ -445,9 +480,20 @@ impl ChatClient {
             )));
         }
         let limit = self.config.timeout.min(left);
-        let mut request = self.http.post(url).json(body).timeout(limit);
+        let mut request = self
+            .http
+            .post(url)
+            .json(body)
+            .timeout(limit)
+            .headers(self.config.headers.clone());
         if let Some(key) = &self.config.api_key {
-            request = request.bearer_auth(key);
+            if !self
+                .config
+                .headers
+                .contains_key(reqwest::header::AUTHORIZATION)
+            {
+                request = request.bearer_auth(key);
+            }
         }
         let started = Instant::now();
         let by_deadline = limit < self.config.timeout;
@@ -522,9 +568,19 @@ impl ChatClient {
         by_deadline: bool,
     ) -> Attempt {
         let endpoint = &self.config.endpoint;
+        if let Some(words) = tls_failure(e, &host_of(endpoint)) {
+            return Attempt::Fatal(ChatError::NoRetry {
+                attempts: 1,
+                message: self.redactor.redact(&words),
+            });
+        }
+        let via = match &self.proxy {
+            Some((url, var)) => format!(" through the proxy {url}, set by {var}"),
+            None => String::new(),
+        };
         let what = if e.is_timeout() && e.is_connect() {
             format!(
-                "cannot connect to {endpoint}: no answer within {:.1} s",
+                "cannot connect to {endpoint}{via}: no answer within {:.1} s",
                 started.elapsed().as_secs_f64()
             )
         } else if e.is_timeout() {
@@ -543,14 +599,14 @@ impl ChatClient {
             what
         } else if e.is_connect() {
             let cause = root_cause(e);
-            format!("cannot connect to {endpoint}: {cause}")
+            format!("cannot connect to {endpoint}{via}: {cause}")
         } else if e.is_builder() {
             return Attempt::Fatal(ChatError::Setup(format!(
                 "`{endpoint}` is not a usable endpoint URL: {}",
                 root_cause(e)
             )));
         } else {
-            format!("the request to {endpoint} failed: {}", root_cause(e))
+            format!("the request to {endpoint}{via} failed: {}", root_cause(e))
         };
         Attempt::Retry {
             what: self.redactor.redact(&what),
@@ -571,6 +627,171 @@ fn has_version_segment(endpoint: &str) -> bool {
         let mut c = s.chars();
         c.next() == Some('v') && c.next().is_some_and(|d| d.is_ascii_digit())
     })
+}
+
+/// The host of an endpoint URL, without port or brackets
+/// (`http://[::1]:8000/v1` → `::1`).
+fn host_of(endpoint: &str) -> String {
+    let rest = endpoint.split_once("://").map_or(endpoint, |(_, r)| r);
+    let authority = rest.split(['/', '?', '#']).next().unwrap_or("");
+    let authority = authority.rsplit_once('@').map_or(authority, |(_, h)| h);
+    if let Some(v6) = authority.strip_prefix('[') {
+        return v6.split(']').next().unwrap_or("").to_string();
+    }
+    authority
+        .split(':')
+        .next()
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Whether a host is this machine (`localhost`, 127.0.0.0/8, `::1`).
+fn is_loopback(host: &str) -> bool {
+    let h = host.trim_end_matches('.');
+    h.eq_ignore_ascii_case("localhost")
+        || h.to_ascii_lowercase().ends_with(".localhost")
+        || h.parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The proxy a request to `endpoint` goes through, from the environment
+/// as curl reads it: `HTTPS_PROXY` (for https) or `HTTP_PROXY` (for
+/// http), else `ALL_PROXY`, each also in lower case; none for a loopback
+/// host or one `NO_PROXY` lists (a name matches itself and its
+/// subdomains, `*` every host).
+fn proxy_for(
+    endpoint: &str,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> Option<(String, &'static str)> {
+    let host = host_of(endpoint);
+    if is_loopback(&host) {
+        return None;
+    }
+    let var = |k: &str| env(k).filter(|v| !v.trim().is_empty());
+    let no_proxy = var("NO_PROXY")
+        .or_else(|| var("no_proxy"))
+        .unwrap_or_default();
+    let listed = no_proxy.split(',').map(str::trim).any(|n| {
+        let n = n.trim_start_matches("*.").trim_start_matches('.');
+        let n = n.split(':').next().unwrap_or(n).to_ascii_lowercase();
+        n == "*" || (!n.is_empty() && (host == n || host.ends_with(&format!(".{n}"))))
+    });
+    if listed {
+        return None;
+    }
+    let names: &[&'static str] = if endpoint.starts_with("https://") {
+        &["HTTPS_PROXY", "https_proxy", "ALL_PROXY", "all_proxy"]
+    } else {
+        &["HTTP_PROXY", "http_proxy", "ALL_PROXY", "all_proxy"]
+    };
+    names.iter().find_map(|&k| {
+        var(k).map(|v| {
+            let v = v.trim();
+            let url = if v.contains("://") {
+                v.to_string()
+            } else {
+                format!("http://{v}")
+            };
+            (url, k)
+        })
+    })
+}
+
+/// A TLS or certificate failure in `e`'s chain, in words with what to do;
+/// `None` when the failure is not one.
+fn tls_failure(e: &(dyn std::error::Error + 'static), host: &str) -> Option<String> {
+    let mut cur: Option<&(dyn std::error::Error + 'static)> = Some(e);
+    let mut texts = Vec::new();
+    while let Some(err) = cur {
+        if let Some(t) = find_rustls(err) {
+            return Some(tls_words(host, t));
+        }
+        // Not the outermost text: reqwest's names the URL.
+        if !std::ptr::addr_eq(err, e) {
+            texts.push(err.to_string().to_ascii_lowercase());
+        }
+        cur = err.source();
+    }
+    let all = texts.join(" ");
+    (all.contains("certificate") || all.contains("tls handshake") || all.contains("ssl")).then(
+        || {
+            format!(
+                "TLS handshake with {host} failed: {}; if the server uses a private CA, set \
+                 SSL_CERT_FILE to a PEM file with its certificate",
+                root_cause(e)
+            )
+        },
+    )
+}
+
+/// The rustls error in one link of a chain: an `io::Error` (or several,
+/// one inside the other) wraps it without making it its source.
+fn find_rustls<'a>(e: &'a (dyn std::error::Error + 'static)) -> Option<&'a rustls::Error> {
+    let mut cur: &(dyn std::error::Error + 'static) = e;
+    loop {
+        if let Some(t) = cur.downcast_ref::<rustls::Error>() {
+            return Some(t);
+        }
+        let inner = cur.downcast_ref::<std::io::Error>()?.get_ref()?;
+        cur = inner;
+    }
+}
+
+/// `HandshakeFailure` → `handshake failure`.
+fn spaced(name: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in name.chars().enumerate() {
+        if c.is_ascii_uppercase() && i > 0 {
+            out.push(' ');
+        }
+        out.push(c.to_ascii_lowercase());
+    }
+    out
+}
+
+/// What a rustls error means for the user.
+fn tls_words(host: &str, e: &rustls::Error) -> String {
+    use rustls::CertificateError as C;
+    const CA_HINT: &str =
+        "if the server uses a private CA, set SSL_CERT_FILE to a PEM file with its certificate";
+    let cert = |why: String| format!("TLS handshake with {host} failed: {why}; {CA_HINT}");
+    match e {
+        rustls::Error::InvalidCertificate(c) => cert(match c {
+            C::UnknownIssuer => {
+                "the server's certificate is not signed by a certificate authority this machine \
+                 trusts"
+                    .to_string()
+            }
+            C::Expired | C::ExpiredContext { .. } => "the server's certificate has expired".into(),
+            C::NotValidYet | C::NotValidYetContext { .. } => {
+                "the server's certificate is not valid yet (is this machine's clock right?)".into()
+            }
+            C::NotValidForName | C::NotValidForNameContext { .. } => {
+                format!("the server's certificate is not for `{host}`")
+            }
+            C::Revoked => "the server's certificate has been revoked".into(),
+            C::BadSignature | C::BadEncoding => "the server's certificate is malformed".into(),
+            C::Other(o) if format!("{o:?}").contains("CaUsedAsEndEntity") => {
+                "the server presents a certificate authority's certificate as its own (a CA \
+                 certificate cannot identify a server; issue a server certificate from that CA)"
+                    .into()
+            }
+            other => format!(
+                "the server's certificate was refused ({})",
+                spaced(format!("{other:?}").split('(').next().unwrap_or("invalid"))
+            ),
+        }),
+        rustls::Error::InvalidMessage(_) | rustls::Error::InappropriateMessage { .. } => format!(
+            "TLS handshake with {host} failed: the server did not answer in TLS; if it serves \
+             plain HTTP, use an `http://` endpoint"
+        ),
+        rustls::Error::AlertReceived(a) => format!(
+            "TLS handshake with {host} failed: the server ended it ({}); it may want a client \
+             certificate or a TLS version grasp does not offer",
+            spaced(&format!("{a:?}"))
+        ),
+        other => cert(other.to_string()),
+    }
 }
 
 /// `1.5 s`, `60 min`.
@@ -889,6 +1110,122 @@ mod tests {
         assert!(has_version_segment("http://h:1/v1"));
         assert!(!has_version_segment("http://h:1"));
         assert!(!has_version_segment("http://h:1/api"));
+    }
+
+    #[test]
+    fn loopback_never_goes_through_a_proxy() {
+        let env = |k: &str| match k {
+            "HTTP_PROXY" => Some("127.0.0.1:9".to_string()),
+            "HTTPS_PROXY" => Some("http://proxy.corp:3128".to_string()),
+            "NO_PROXY" => Some("internal.corp, .lan".to_string()),
+            _ => None,
+        };
+        for e in [
+            "http://127.0.0.1:8000/v1",
+            "http://127.8.9.1/v1",
+            "http://localhost:11434/v1",
+            "http://[::1]:8000/v1",
+            "https://api.internal.corp/v1",
+            "http://gpu.lan:8000/v1",
+        ] {
+            assert_eq!(proxy_for(e, &env), None, "{e}");
+        }
+        assert_eq!(
+            proxy_for("http://gpu.example:8000/v1", &env),
+            Some(("http://127.0.0.1:9".to_string(), "HTTP_PROXY"))
+        );
+        assert_eq!(
+            proxy_for("https://api.example.com/v1", &env),
+            Some(("http://proxy.corp:3128".to_string(), "HTTPS_PROXY"))
+        );
+        let all = |k: &str| (k == "all_proxy").then(|| "socks5://p:1080".to_string());
+        assert_eq!(
+            proxy_for("https://api.example.com/v1", &all),
+            Some(("socks5://p:1080".to_string(), "all_proxy"))
+        );
+        assert_eq!(host_of("https://u:p@Example.COM:443/v1"), "example.com");
+    }
+
+    /// The chain reqwest builds: its error, hyper's, an `io::Error` that
+    /// wraps rustls's without making it a source.
+    #[derive(Debug)]
+    struct Outer(std::io::Error);
+
+    impl std::fmt::Display for Outer {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("error sending request for url (https://certificate.example/v1)")
+        }
+    }
+
+    impl std::error::Error for Outer {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[derive(Debug)]
+    struct CaUsedAsEndEntity;
+
+    impl std::fmt::Display for CaUsedAsEndEntity {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("CaUsedAsEndEntity")
+        }
+    }
+
+    impl std::error::Error for CaUsedAsEndEntity {}
+
+    fn tls(e: rustls::Error) -> Option<String> {
+        // As hyper-util hands it on: an `io::Error` inside another.
+        let io = std::io::Error::new(std::io::ErrorKind::InvalidData, e);
+        let io = std::io::Error::other(io);
+        tls_failure(&Outer(io), "api.example.com")
+    }
+
+    #[test]
+    fn tls_failures_in_words() {
+        use rustls::CertificateError as C;
+        let ca = tls(rustls::Error::InvalidCertificate(C::Other(
+            rustls::OtherError(std::sync::Arc::new(CaUsedAsEndEntity)),
+        )))
+        .unwrap();
+        assert!(
+            ca.starts_with("TLS handshake with api.example.com failed: the server presents a certificate authority's certificate"),
+            "{ca}"
+        );
+        assert!(
+            ca.ends_with("set SSL_CERT_FILE to a PEM file with its certificate"),
+            "{ca}"
+        );
+        assert!(!ca.contains("OtherError"), "{ca}");
+        let unknown = tls(rustls::Error::InvalidCertificate(C::UnknownIssuer)).unwrap();
+        assert!(
+            unknown.contains("not signed by a certificate authority this machine trusts"),
+            "{unknown}"
+        );
+        assert!(unknown.contains("SSL_CERT_FILE"));
+        let name = tls(rustls::Error::InvalidCertificate(C::NotValidForName)).unwrap();
+        assert!(name.contains("is not for `api.example.com`"), "{name}");
+        let expired = tls(rustls::Error::InvalidCertificate(C::Expired)).unwrap();
+        assert!(expired.contains("has expired"), "{expired}");
+        let plain = tls(rustls::Error::InvalidMessage(
+            rustls::InvalidMessage::InvalidContentType,
+        ))
+        .unwrap();
+        assert!(plain.contains("use an `http://` endpoint"), "{plain}");
+        let alert = tls(rustls::Error::AlertReceived(
+            rustls::AlertDescription::HandshakeFailure,
+        ))
+        .unwrap();
+        assert!(alert.contains("(handshake failure)"), "{alert}");
+        // Not TLS: a refused connection; the URL's words do not count.
+        let refused = std::io::Error::new(std::io::ErrorKind::ConnectionRefused, "refused");
+        assert_eq!(tls_failure(&Outer(refused), "certificate.example"), None);
+        // TLS errors are not retried.
+        let e = ChatError::NoRetry {
+            attempts: 1,
+            message: unknown,
+        };
+        assert!(e.to_string().ends_with("(not retried)"));
     }
 
     #[test]

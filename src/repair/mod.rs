@@ -100,6 +100,12 @@ pub(crate) struct ModelArgs {
     /// Sent as `seed` (servers that support it sample reproducibly).
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
+    /// An extra request header, `'Name: value'` (repeatable), sent on every
+    /// request; the value of one whose name reads like a credential
+    /// (`Authorization`, `Api-Key`, `X-Api-Key`, `Cookie`…) is never
+    /// printed or logged.
+    #[arg(long = "header", value_name = "'NAME: VALUE'")]
+    headers: Vec<String>,
     /// Append every round (request, reply, what was read, diagnostics,
     /// tokens) to FILE as JSON lines.
     #[arg(long, value_name = "FILE")]
@@ -211,14 +217,24 @@ pub(crate) fn run_generate(args: GenerateArgs) -> ExitCode {
         Ok(a) => a,
         Err(e) => return run.fail_usage(&e),
     };
-    let name = args.task.display().to_string();
+    // The text checked is the task with the plan put in: on disk under no
+    // name, so diagnostics name it by where its parts came from.
+    let plan_from = match plan_file(&args.plan) {
+        Some(p) => format!("the plan `{}`", p.display()),
+        None => "the inline plan".to_string(),
+    };
+    let name = match plan_file(&args.plan) {
+        Some(p) => format!("<{} on {}>", p.display(), args.task.display()),
+        None => format!("<inline plan on {}>", args.task.display()),
+    };
+    run.plan_from = Some(plan_from);
     let base = match read_task(&args.task) {
         Ok(t) => t,
         Err(e) => return run.fail_usage(&e),
     };
     let text = match task::with_plan(&base, &actions).and_then(|t| task::with_code(&t, &[])) {
         Ok(t) => t,
-        Err(e) => return run.fail_usage(&format!("{name}: {e}")),
+        Err(e) => return run.fail_usage(&format!("{}: {e}", args.task.display())),
     };
     let state = match run.check(&name, text) {
         Ok(s) => s,
@@ -237,6 +253,9 @@ pub(crate) fn run_generate(args: GenerateArgs) -> ExitCode {
 /// The task as the checker saw it.
 struct State {
     name: String,
+    /// `generate`: where the plan came from (`the inline plan`), for
+    /// hints in its terms.
+    plan_from: Option<String>,
     text: String,
     session: Session,
     file: FileId,
@@ -348,6 +367,11 @@ struct Run {
     deadline_s: f64,
     model_time: Duration,
     endpoint: String,
+    /// `generate`: where the plan came from.
+    plan_from: Option<String>,
+    /// The `--header`s as the transcript records them (credentials
+    /// redacted); `None` without any.
+    headers: Option<Value>,
 }
 
 impl Run {
@@ -355,7 +379,24 @@ impl Run {
         let started = Instant::now();
         let env = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
         let key = env("GRASP_API_KEY").or_else(|| env("OPENAI_API_KEY"));
-        let redactor = Redactor::new(key.as_deref());
+        let mut redactor = Redactor::new(key.as_deref());
+        let headers = match parse_headers(&args.headers) {
+            Ok(h) => h,
+            Err(m) => {
+                // The value may be a secret: the message names only the
+                // header.
+                errln!("error: {m}");
+                return Err(ExitCode::from(2));
+            }
+        };
+        for (name, value) in &headers {
+            if is_credential(name.as_str()) {
+                if let Ok(v) = value.to_str() {
+                    redactor.add(v);
+                }
+            }
+        }
+        let redactor = redactor;
         let say = |m: &str| errln!("{}", redactor.redact(m));
         let Some(endpoint) = args
             .endpoint
@@ -414,6 +455,7 @@ impl Run {
             seed: args.seed,
             deadline: started + Duration::from_secs_f64(args.deadline_s),
             deadline_s: args.deadline_s,
+            headers: headers.clone(),
         };
         let client = match ChatClient::new(config, redactor.clone()) {
             Ok(c) => c,
@@ -441,6 +483,8 @@ impl Run {
             deadline_s: args.deadline_s,
             model_time: Duration::ZERO,
             endpoint,
+            plan_from: None,
+            headers: logged_headers(&headers),
         })
     }
 
@@ -470,7 +514,7 @@ impl Run {
             ));
             return Err(ExitCode::from(2));
         }
-        Ok(check_text(name, text))
+        Ok(check_text(name, text, self.plan_from.as_deref()))
     }
 
     /// Stop early when errors lie outside the code (the plan is fixed and
@@ -587,6 +631,9 @@ impl Run {
                 "diagnostics_sent": before,
                 "elapsed_ms": elapsed.as_millis() as u64,
             });
+            if let Some(h) = &self.headers {
+                put(&mut line, "headers", h.clone());
+            }
             let completion = match result {
                 Ok(c) => c,
                 Err(e) => {
@@ -776,7 +823,7 @@ impl Run {
             }
             generating = false;
             problem = None;
-            let next = check_text(&state.name, new_text);
+            let next = check_text(&state.name, new_text, state.plan_from.as_deref());
             put(&mut line, "diagnostics", json!(next.json_diagnostics()));
             put(&mut line, "checks", json!(!next.has_errors()));
             self.log(&line);
@@ -1010,6 +1057,67 @@ impl Run {
     }
 }
 
+/// Header names whose values are secrets.
+fn is_credential(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    [
+        "authorization",
+        "api-key",
+        "apikey",
+        "api_key",
+        "cookie",
+        "token",
+        "secret",
+        "password",
+    ]
+    .iter()
+    .any(|w| n.contains(w))
+}
+
+/// `--header 'Name: value'`, checked as HTTP allows.
+fn parse_headers(raw: &[String]) -> Result<reqwest::header::HeaderMap, String> {
+    use reqwest::header::{HeaderName, HeaderValue};
+    let mut map = reqwest::header::HeaderMap::new();
+    for h in raw {
+        let Some((name, value)) = h.split_once(':') else {
+            // Not quoted: it may be a bare secret.
+            return Err("`--header` takes `'Name: value'`; one given has no `:`".to_string());
+        };
+        let name = name.trim();
+        let n = HeaderName::from_bytes(name.as_bytes())
+            .map_err(|_| format!("`--header`: `{name}` is not a header name"))?;
+        if matches!(n.as_str(), "content-type" | "content-length" | "host") {
+            return Err(format!(
+                "`--header`: grasp sets `{name}` itself; it cannot be changed"
+            ));
+        }
+        let mut v = HeaderValue::from_str(value.trim()).map_err(|_| {
+            format!("`--header`: the value of `{name}` has characters a header cannot hold")
+        })?;
+        v.set_sensitive(is_credential(name));
+        map.append(n, v);
+    }
+    Ok(map)
+}
+
+/// The headers for the transcript: names as given, credential values as
+/// `[redacted]`.
+fn logged_headers(map: &reqwest::header::HeaderMap) -> Option<Value> {
+    if map.is_empty() {
+        return None;
+    }
+    let mut out = serde_json::Map::new();
+    for (name, value) in map {
+        let v = if is_credential(name.as_str()) {
+            transcript::REDACTED.to_string()
+        } else {
+            value.to_str().unwrap_or("(not text)").to_string()
+        };
+        out.insert(name.as_str().to_string(), json!(v));
+    }
+    Some(Value::Object(out))
+}
+
 fn put(v: &mut Value, k: &str, x: Value) {
     if let Some(m) = v.as_object_mut() {
         m.insert(k.to_string(), x);
@@ -1027,7 +1135,7 @@ fn usage_json(u: Option<Usage>) -> Value {
     }
 }
 
-fn check_text(name: &str, text: String) -> State {
+fn check_text(name: &str, text: String, plan_from: Option<&str>) -> State {
     let mut session = Session::new();
     let file = session.add_file(name.to_string(), text.clone());
     let parsed = session.parse(file, InputFormat::LongVil);
@@ -1040,13 +1148,63 @@ fn check_text(name: &str, text: String) -> State {
     });
     let mut diagnostics = out.diagnostics;
     diagnostics.retain(|d| d.severity != Severity::Advice);
+    let plans = task::plan_ranges(&text);
+    for d in &mut diagnostics {
+        in_task_terms(d, file, &view, &plans, plan_from);
+    }
     State {
         name: name.to_string(),
+        plan_from: plan_from.map(str::to_string),
         text,
         session,
         file,
         diagnostics,
         view,
+    }
+}
+
+/// Hints in the terms of a task file (the checker's speak of grasp
+/// source: `add step 1 { … }`), and for `generate` in those of the plan it
+/// was given: a finding in the plan names the action there.
+fn in_task_terms(
+    d: &mut Diagnostic,
+    file: FileId,
+    view: &TaskView,
+    plans: &[std::ops::Range<usize>],
+    plan_from: Option<&str>,
+) {
+    if d.span.file != file {
+        return;
+    }
+    let at = d.span.start as usize;
+    let Some(i) = plans.iter().position(|r| r.start <= at && at < r.end) else {
+        return;
+    };
+    let action = view.plan.get(i).map_or("", String::as_str);
+    let n = i + 1;
+    if d.code == grasp_compiler::codes::Code::StepMismatch {
+        d.help = Some(match plan_from {
+            Some(from) => format!(
+                "no code was written for action {n} of {from}, `{action}`: no reply gave code \
+                 for it"
+            ),
+            None if i == 0 => format!(
+                "add the code for `{action}` at the start of the task's `code`, ending with its \
+                 action primitive"
+            ),
+            None => format!(
+                "add the code for `{action}` to the task's `code`, after the code of step {i}, \
+                 ending with its action primitive"
+            ),
+        });
+        return;
+    }
+    if let Some(from) = plan_from {
+        let note = format!("this is action {n} of {from}: `{action}`");
+        d.help = Some(match d.help.take() {
+            Some(h) => format!("{h}\n{note}"),
+            None => note,
+        });
     }
 }
 
@@ -1099,9 +1257,14 @@ fn io_words(e: &std::io::Error) -> String {
 /// The plan of `generate --plan`: a file's or the argument's text, as
 /// `{"action_sequences": [...]}`, a JSON list of actions, or one action per
 /// line.
-fn read_plan(arg: &str) -> Result<Vec<String>, String> {
+/// The file `--plan` names, or `None` when it is the plan's text.
+fn plan_file(arg: &str) -> Option<&Path> {
     let path = Path::new(arg);
-    let text = if !arg.contains('\n') && !arg.contains('(') && path.exists() {
+    (!arg.contains('\n') && !arg.contains('(') && path.exists()).then_some(path)
+}
+
+fn read_plan(arg: &str) -> Result<Vec<String>, String> {
+    let text = if let Some(path) = plan_file(arg) {
         read_task(path)?
     } else if arg.ends_with(".json") || arg.ends_with(".txt") {
         return Err(format!("cannot read the plan `{arg}`: no such file"));

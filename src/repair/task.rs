@@ -195,6 +195,19 @@ pub(crate) fn with_code(text: &str, steps: &[String]) -> Result<String, String> 
     with_array(text, "code", &lines)
 }
 
+/// The byte ranges of the plan's actions (`action_sequences` entries), in
+/// plan order.
+pub(crate) fn plan_ranges(text: &str) -> Vec<Range<usize>> {
+    let parsed = json::parse(FileId(0), text, JsonOptions::default());
+    parsed
+        .value
+        .as_ref()
+        .and_then(|root| root.get("action_sequences"))
+        .and_then(JsonValue::as_array)
+        .map(|a| a.iter().map(|e| e.span.range()).collect())
+        .unwrap_or_default()
+}
+
 /// The task text with its `action_sequences` replaced by `actions`.
 pub(crate) fn with_plan(text: &str, actions: &[String]) -> Result<String, String> {
     with_array(text, "action_sequences", actions)

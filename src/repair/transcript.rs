@@ -15,11 +15,12 @@ use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Replaces the API key, wherever it appears, by `[redacted]`; a key
-/// shorter than [`MIN_SECRET`] characters is not redacted at all.
+/// Replaces the API key (and the values of credential headers), wherever
+/// they appear, by `[redacted]`; a secret shorter than [`MIN_SECRET`]
+/// characters is not redacted at all.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Redactor {
-    secret: Option<String>,
+    secrets: Vec<String>,
 }
 
 pub(crate) const REDACTED: &str = "[redacted]";
@@ -30,24 +31,43 @@ pub(crate) const MIN_SECRET: usize = 8;
 
 impl Redactor {
     pub(crate) fn new(secret: Option<&str>) -> Redactor {
-        Redactor {
-            secret: secret
-                .map(str::trim)
-                .filter(|s| s.chars().count() >= MIN_SECRET)
-                .map(str::to_string),
+        let mut r = Redactor::default();
+        if let Some(s) = secret {
+            r.add(s);
         }
+        r
+    }
+
+    /// Redact `secret` too (a credential header's value; with a scheme
+    /// such as `Bearer x`, also the part after it).
+    pub(crate) fn add(&mut self, secret: &str) {
+        let s = secret.trim();
+        let mut parts = vec![s];
+        if let Some((_, rest)) = s.split_once(' ') {
+            parts.push(rest.trim());
+        }
+        for p in parts {
+            if p.chars().count() >= MIN_SECRET && !self.secrets.iter().any(|x| x == p) {
+                self.secrets.push(p.to_string());
+            }
+        }
+        // The longest first, so a secret inside another goes with it.
+        self.secrets.sort_by_key(|x| std::cmp::Reverse(x.len()));
     }
 
     pub(crate) fn redact(&self, text: &str) -> String {
-        match &self.secret {
-            Some(s) if text.contains(s.as_str()) => text.replace(s.as_str(), REDACTED),
-            _ => text.to_string(),
+        let mut out = text.to_string();
+        for s in &self.secrets {
+            if out.contains(s.as_str()) {
+                out = out.replace(s.as_str(), REDACTED);
+            }
         }
+        out
     }
 
     /// Redact every string in a JSON value.
     pub(crate) fn redact_value(&self, v: &Value) -> Value {
-        if self.secret.is_none() {
+        if self.secrets.is_empty() {
             return v.clone();
         }
         match v {
@@ -114,5 +134,11 @@ mod tests {
         assert_eq!(Redactor::new(Some("pick")).redact("pick()"), "pick()");
         assert_eq!(Redactor::new(Some("1234567")).redact("1234567"), "1234567");
         assert_eq!(Redactor::new(Some("12345678")).redact("12345678"), REDACTED);
+        let mut r = Redactor::new(Some("sk-secret"));
+        r.add("Bearer hdr-token-123");
+        assert_eq!(
+            r.redact("sk-secret hdr-token-123 Bearer hdr-token-123"),
+            "[redacted] [redacted] [redacted]"
+        );
     }
 }
