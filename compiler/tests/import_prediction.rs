@@ -846,12 +846,12 @@ fn ambiguous_name_lists_the_candidates() {
         Some("could be `blue box` or `white box`")
     );
     // The checker's own report of the same names is merged with these (it
-    // adds only that the variable `t` was never bound).
+    // adds only that the variable `t` was never bound), and the two places
+    // of the one unknown name are one diagnostic.
     let checked: Vec<String> = im.check_errors();
     assert_eq!(
         checked,
         [
-            "E0201 unknown object `box` `box`",
             "E0201 unknown object `box` `box`",
             "E0201 unknown name `t` `t`"
         ]
@@ -876,11 +876,10 @@ fn unknown_name_lists_the_objects() {
         "{help}"
     );
     // The place's implicit object points at the unknown name too, so the
-    // checker's reports merge with the importer's.
+    // checker's reports merge with the importer's, into one per name.
     assert_eq!(
         im.check_errors(),
         [
-            "E0201 unknown object `yellow star` `yellow star`",
             "E0201 unknown object `yellow star` `yellow star`",
             "E0201 unknown name `p` `p`"
         ]
