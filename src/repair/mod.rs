@@ -498,6 +498,14 @@ impl Run {
         ExitCode::from(2)
     }
 
+    /// A round that ends the run: the error on stderr and in the round's
+    /// transcript line.
+    fn end_round(&mut self, line: &mut Value, error: &str) {
+        self.say(error);
+        put(line, "error", json!(error));
+        self.log(line);
+    }
+
     fn log(&mut self, line: &Value) {
         if let Err(e) = self.transcript.append(line) {
             self.say(&format!("warning: {e}"));
@@ -669,9 +677,7 @@ impl Run {
                     "round {round}: the model refused to answer: \"{}\"",
                     client::excerpt(r)
                 );
-                self.say(&error);
-                put(&mut line, "error", json!(error));
-                self.log(&line);
+                self.end_round(&mut line, &error);
                 return Outcome::Stopped {
                     state,
                     rounds: round,
@@ -692,9 +698,7 @@ impl Run {
                      grasp offers no tools, so the server or its chat template forces tool calls",
                     names.join(", ")
                 );
-                self.say(&error);
-                put(&mut line, "error", json!(error));
-                self.log(&line);
+                self.end_round(&mut line, &error);
                 return Outcome::Stopped {
                     state,
                     rounds: round,
@@ -759,9 +763,7 @@ impl Run {
                     // the task is not an object, which `check` refused.
                     let error =
                         format!("round {round}: cannot splice the reply into the task: {e}");
-                    self.say(&error);
-                    put(&mut line, "error", json!(error));
-                    self.log(&line);
+                    self.end_round(&mut line, &error);
                     return Outcome::EndpointFailed {
                         state,
                         rounds: round,

@@ -19,6 +19,23 @@ use std::sync::Arc;
 /// any table, well within what the geometry computes exactly.
 pub const MAX_METRES: f64 = 100.0;
 
+/// E0211 at the first number that is not a length on a table (not finite,
+/// or beyond [`MAX_METRES`]); `what` names the value in the message.
+pub(crate) fn beyond_metres(ns: &[ast::Number], what: &str) -> Option<Diagnostic> {
+    let n = ns
+        .iter()
+        .find(|n| !n.value.is_finite() || n.value.abs() > MAX_METRES)?;
+    Some(
+        Diagnostic::new(
+            Code::BadAttribute,
+            n.span,
+            format!("{what} is {} m here, beyond {MAX_METRES} m", n.value),
+        )
+        .with_label("not a length on a table")
+        .with_help("positions and sizes are in metres, in the robot's frame"),
+    )
+}
+
 pub const STDLIB: &[(&str, &str)] = &[
     (
         "std::tabletop",
@@ -491,19 +508,8 @@ impl EnvBuilder {
                 // Metres on a tabletop: a non-finite or absurd magnitude is
                 // a mistake, and would make the geometry meaningless
                 // (1e17 - 0.1 == 1e17).
-                if let Some(n) = ns
-                    .iter()
-                    .find(|n| !n.value.is_finite() || n.value.abs() > MAX_METRES)
-                {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::BadAttribute,
-                            n.span,
-                            format!("`{what}` is {} m here, beyond {MAX_METRES} m", n.value),
-                        )
-                        .with_label("not a length on a table")
-                        .with_help("positions and sizes are in metres, in the robot's frame"),
-                    );
+                if let Some(d) = beyond_metres(ns, &format!("`{what}`")) {
+                    self.diagnostics.push(d);
                     return None;
                 }
                 if positive && a.iter().any(|x| *x <= 0.0) {

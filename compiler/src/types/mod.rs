@@ -753,22 +753,10 @@ impl<'e> Checker<'e> {
     /// [`MAX_METRES`](crate::resolve::MAX_METRES)); an error at the first
     /// that is not.
     fn within_metres(&mut self, ns: &[ast::Number], what: &str) -> bool {
-        let max = crate::resolve::MAX_METRES;
-        match ns
-            .iter()
-            .find(|n| !n.value.is_finite() || n.value.abs() > max)
-        {
+        match crate::resolve::beyond_metres(ns, what) {
             None => true,
-            Some(n) => {
-                self.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        n.span,
-                        format!("{what} is {} m here, beyond {max} m", n.value),
-                    )
-                    .with_label("not a length on a table")
-                    .with_help("positions and sizes are in metres, in the robot's frame"),
-                );
+            Some(d) => {
+                self.push(d);
                 false
             }
         }
