@@ -543,6 +543,23 @@ end-effector or with a full hand, `place()` with an empty hand, a release
 onto an object that carries nothing or into a closed container, `open()`
 with nothing openable there.";
 
+    MissingEffect = "E0505", Error, "the code does not have the action's declared effect",
+"The plan step's action is declared in the file or a world (`action
+turn_on(o) { effect: is_on(o) }`), and after the step's code the state is not
+the one the action's `effect:` gives: a fact is left false that the effect
+makes true (or the other way round), an object is not where the effect puts
+it, or the code changes what the effect does not mention (the frame). The code
+reaches the effect through primitives that declare theirs (`primitive
+switch_on(o: object) { effect: is_on(o) }`). The message names the first fact
+that differs, with a configuration in which it does.
+
+Example:
+
+    action turn_on(o: object) { effect: is_on(o) }
+    primitive press(o: object)                      // declares no effect
+    plan { 1: turn_on tap }
+    code { step 1 { press(tap) } }                  // is_on(tap) stays false";
+
     Fragile = "W0501", Warning, "the code is right only in this scene",
 "The code does what the plan says in the file's own scene, but not in another
 configuration the plan allows: it relies on where the objects happen to be
@@ -564,11 +581,38 @@ Example:
 
     SolverUnknown = "U0001", Error, "not verified",
 "The verifier could not decide a property: z3 returned `unknown` (a timeout,
-or a model that failed its re-check), or the property uses something the
-verifier cannot encode yet (a plan action declared in the file, whose effects
-it does not model). grasp never reports this as verified. Raise the timeout
+or a model that failed its re-check), the file's verification budget ran
+out, or the step uses an action whose declared effect is outside what the
+verifier models. grasp never reports this as verified. Raise the timeout
 with `--timeout-ms`, or reproduce the query with `--dump-smt DIR` and run
-`z3` on it.";
+`z3` on it.
+
+Declared effects. An action's or a primitive's `effect:` is a list of
+
+    p(x, …)  /  not p(x, …)   p a state predicate (declared without a
+                              definition, `predicate is_on(o: object)`) or
+                              `closed`; the arguments are parameters
+    r(a, b)                   r a relation with a `target:` (or a relation
+                              parameter): `a` is put at r's target from `b`,
+                              landing as `place()` releases there
+    condition -> effect       when `condition` holds before the step
+    effect and effect         both
+
+A predicate defined as another one (`human_is_holding(o) = holding(o)`)
+stands for it. Effects read the state before the step; deletions apply
+before additions; what an effect does not mention stays. A state predicate
+is false at the start unless the scene names it on the object (`tap:
+faucet { is_off }`). Outside the fragment: `holding` (the hand changes
+only through `pick()` and `place()`), kind flags, predicates defined by a
+formula, `not r(a, b)`, `or`, quantifiers, conditional placements.
+
+A new skill, end to end:
+
+    predicate wiped(o: object)
+    action wipe(o: object) { pre: hand_empty(), not wiped(o)  effect: wiped(o) }
+    primitive wipe(o: object) { pre: hand_empty()  effect: wiped(o) }
+    plan { 1: wipe table_top }
+    code { step 1 { wipe(table_top) } }";
 
     Normalised = "W0101", Warning, "input normalised",
 "Imported model output was read leniently, and the warning says exactly what

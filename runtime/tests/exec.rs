@@ -12,9 +12,9 @@
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{
-    self, arm, eval_bool, eval_num, facts, final_state_json, follow_waypoints, relation_holds,
-    render_failure, render_trace, run, run_from, ErrorKind, Event, ExecFailure, Support, Trace,
-    Value, World,
+    self, arm, eval_bool, eval_num, facts, final_state_json, follow_waypoints, plan_deviations,
+    relation_holds, render_failure, render_trace, run, run_from, ErrorKind, Event, ExecFailure,
+    Support, Trace, Value, World,
 };
 use std::path::{Path, PathBuf};
 
@@ -95,7 +95,14 @@ fn check_plan_effects(name: &str, p: &Program, trace: &Trace) -> Result<(), Stri
             }
             "open" => !w.objects[o.0].closed,
             "close" => w.objects[o.0].closed,
-            other => return Err(format!("{name}: unknown plan action `{other}`")),
+            // A declared action: its effects, as the executor reads them.
+            _ => match plan_deviations(p, trace)
+                .iter()
+                .find(|d| d.step == ps.number)
+            {
+                Some(d) => return Err(format!("{name}: {}", d.message)),
+                None => true,
+            },
         };
         if !ok {
             return Err(format!(

@@ -18,7 +18,7 @@ use grasp_compiler::ir::{Arg, CodeStep, Op, Program, Reg};
 use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Stmt};
 use grasp_compiler::verify::plan::PLACE_TOLERANCE;
 use grasp_compiler::{InputFormat, Output, Session};
-use grasp_runtime::exec::{relation_holds, run_from, World};
+use grasp_runtime::exec::{plan_deviations, relation_holds, run_from, World};
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -86,7 +86,10 @@ fn first_failing_step(p: &Program, positions: &[(String, [f64; 3])]) -> Option<u
                     .get(o.0)
                     .is_some_and(|s| s.closed == (step.action == "close"))
             }),
-            _ => true,
+            // A declared action: the executor's own reading of its effects.
+            _ => !plan_deviations(&p, &trace)
+                .iter()
+                .any(|d| d.step == step.number),
         };
         if !ok {
             return Some(step.number);

@@ -114,6 +114,50 @@ fn example_follow() {
     run_example("follow.grasp");
 }
 
+/// Declared primitives run in sim: their discrete facts are the symbolic
+/// executor's and the run says so, step by step; nothing is a finding.
+#[test]
+fn example_kitchen() {
+    run_example("kitchen.grasp");
+    let p = example("kitchen.grasp");
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    let said: Vec<(u32, &str)> = r
+        .symbolic_only
+        .iter()
+        .map(|(s, _, m)| (*s, m.as_str()))
+        .collect();
+    assert_eq!(said.len(), 4, "{said:#?}");
+    assert!(
+        said.iter().any(|(s, m)| *s == 2
+            && m.contains("`switch_on(tap)`")
+            && m.contains("`is_on(tap)`")
+            && m.contains("no body in the simulation")),
+        "{said:#?}"
+    );
+    let facts = grasp_runtime::exec::facts(&p, &r.final_world);
+    assert!(facts.contains(&"filled(bowl)".to_string()), "{facts:?}");
+    assert!(facts.contains(&"is_off(tap)".to_string()), "{facts:?}");
+}
+
+/// A declared geometric effect: the sim sets the pushed object's pose to
+/// the symbolic executor's (and says the arm did not move it), then the
+/// arm stacks on it physically.
+#[test]
+fn example_push() {
+    run_example("push.grasp");
+    let p = example("push.grasp");
+    let r = sim::run(&p, &SimOptions::default()).unwrap();
+    assert_eq!(r.symbolic_only.len(), 1, "{:#?}", r.symbolic_only);
+    assert!(r.symbolic_only[0]
+        .2
+        .contains("puts `cube` where the symbolic executor does"));
+}
+
+#[test]
+fn example_wipe() {
+    run_example("wipe.grasp");
+}
+
 /// Every `.grasp` file in `examples/` has a test above.
 #[test]
 fn every_example_is_covered() {
@@ -128,6 +172,9 @@ fn every_example_is_covered() {
         "kitchen_demo",
         "demo_drawer",
         "follow",
+        "kitchen",
+        "push",
+        "wipe",
     ];
     for e in std::fs::read_dir(examples_dir()).unwrap() {
         let path = e.unwrap().path();

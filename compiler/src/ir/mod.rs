@@ -10,6 +10,7 @@
 //! defined by an earlier `Op::Getpos` of the same program, every relation
 //! name is a canonical key of `Program::env.relations`.
 
+pub mod effects;
 pub mod facts;
 
 use crate::resolve::Env;
@@ -64,6 +65,9 @@ pub struct Object {
     pub at: Option<[f64; 3]>,
     /// Initial state of an openable object.
     pub closed: bool,
+    /// The unary state predicates (declared without a definition) true of
+    /// the object at the start: the scene names them (`tap: faucet { is_off }`).
+    pub state: BTreeSet<String>,
     pub span: Span,
 }
 

@@ -302,8 +302,13 @@ impl Env {
         self.actions
             .iter()
             .filter(|a| a.name == name && visible(space, a.module))
-            // The user's own declaration wins over the library's.
-            .max_by_key(|a| a.module == Module::User)
+            // The user's own declaration wins over the library's, and in a
+            // plan a world's (`open`) over the demonstration vocabulary's.
+            .max_by_key(|a| match a.module {
+                Module::User => 2,
+                Module::Video2Demo => 0,
+                _ => 1,
+            })
             .map(|a| &**a)
     }
 
@@ -369,7 +374,9 @@ fn and_list(names: &[&str]) -> String {
 
 fn visible(space: ActionSpace, module: Module) -> bool {
     match space {
-        ActionSpace::Plan => module != Module::Video2Demo,
+        // A plan may use the demonstration vocabulary's actions
+        // (`turn_on`) when the file uses `std::video2demo`.
+        ActionSpace::Plan => true,
         ActionSpace::Demo => !matches!(module, Module::Tabletop | Module::Longvil),
     }
 }

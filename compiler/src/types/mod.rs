@@ -556,6 +556,7 @@ impl<'e> Checker<'e> {
             color: None,
             at: None,
             closed: false,
+            state: BTreeSet::new(),
             span: o.name.span,
         };
         let has_size = chain.iter().any(|k| k.size.is_some());
@@ -603,6 +604,16 @@ impl<'e> Checker<'e> {
                 }
                 (flag, None) if env.is_flag(flag) => {
                     obj.flags.insert(flag.to_string());
+                }
+                // A unary state predicate true of the object at the start.
+                (fact, None)
+                    if crate::ir::effects::is_state_predicate(env, fact)
+                        && env
+                            .predicates
+                            .get(fact)
+                            .is_some_and(|p| p.params.len() == 1) =>
+                {
+                    obj.state.insert(fact.to_string());
                 }
                 (name @ ("at" | "size" | "interior" | "color" | "mass"), _) => {
                     let span = a.value.as_ref().map_or(a.span, Value::span);

@@ -34,7 +34,8 @@ use super::solver::{solve_all, solve_verdicts, Outcome, Query, SolverOptions, Tr
 use super::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
-use crate::ir::{CallArg, FeatureId, Op, PlanStep, Program};
+use crate::ir::effects::{self, show, Clause, Effect, BUILTIN_ACTIONS, BUILTIN_PRIMITIVES};
+use crate::ir::{Arg, CallArg, FeatureId, Op, PlanStep, Program};
 use crate::resolve::ActionSpace;
 use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
@@ -76,10 +77,16 @@ fn coord(o: &SObj, axis: usize) -> &R {
     }
 }
 
+/// A ground fact of a state predicate: the predicate and its objects.
+type FactKey = (String, Vec<usize>);
+
 #[derive(Clone)]
 struct World {
     objs: Vec<SObj>,
     ee: Option<[R; 3]>,
+    /// The state predicates' facts an effect has set; a fact not here has
+    /// its value in the scene (see [`Ctx::fact`]).
+    facts: BTreeMap<FactKey, B>,
 }
 
 /// What can go wrong when a primitive runs, with the condition under which
@@ -104,6 +111,80 @@ struct Run {
     actions: Vec<(String, Span)>,
     /// The features `follow` moved along, in order.
     follows: Vec<(FeatureId, Span)>,
+}
+
+impl Run {
+    fn new(world: World) -> Run {
+        Run {
+            world,
+            failures: Vec::new(),
+            landings: Vec::new(),
+            actions: Vec::new(),
+            follows: Vec::new(),
+        }
+    }
+}
+
+/// A plan step's arguments bound to its action's parameters, and the
+/// names they show in messages.
+fn step_env(
+    ctx: &Ctx<'_>,
+    params: &[crate::resolve::ParamInfo],
+    args: &[Arg],
+) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
+    let mut env = BTreeMap::new();
+    let mut subst = BTreeMap::new();
+    for (param, arg) in params.iter().zip(args) {
+        match arg {
+            Arg::Object(o) => {
+                env.insert(param.name.clone(), Bound::Obj(o.0));
+                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
+            }
+            Arg::Relation(r) => {
+                env.insert(param.name.clone(), Bound::Rel(r.clone()));
+                subst.insert(param.name.clone(), r.clone());
+            }
+            // A feature has no value in a formula (the type checker
+            // rejects its use there); the message shows its name.
+            Arg::Feature(f) => {
+                subst.insert(param.name.clone(), ctx.p.feature_name(*f).to_string());
+            }
+        }
+    }
+    (env, subst)
+}
+
+/// A primitive call's arguments bound to its parameters (objects and
+/// relations; positions and numbers have no value in a formula).
+fn call_env(
+    ctx: &Ctx<'_>,
+    params: &[crate::resolve::ParamInfo],
+    args: &[CallArg],
+) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
+    let mut env = BTreeMap::new();
+    let mut subst = BTreeMap::new();
+    for (param, arg) in params.iter().zip(args) {
+        match arg {
+            CallArg::Object(o) => {
+                env.insert(param.name.clone(), Bound::Obj(o.0));
+                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
+            }
+            CallArg::Relation(r) => {
+                env.insert(param.name.clone(), Bound::Rel(r.clone()));
+                subst.insert(param.name.clone(), r.clone());
+            }
+            CallArg::Feature(f) => {
+                subst.insert(param.name.clone(), ctx.p.feature_name(*f).to_string());
+            }
+            CallArg::Pos(_) => {
+                subst.insert(param.name.clone(), "a position".into());
+            }
+            CallArg::Number(n) => {
+                subst.insert(param.name.clone(), n.to_string());
+            }
+        }
+    }
+    (env, subst)
 }
 
 #[derive(Debug, Clone)]
@@ -153,6 +234,35 @@ impl<'p> Ctx<'p> {
         self.p.objects.len()
     }
 
+    /// The value of a state predicate's fact in `w`: what an effect set, or
+    /// the scene's (true when the scene names a unary one on the object).
+    fn fact(&self, w: &World, predicate: &str, args: &[usize]) -> B {
+        if predicate == "closed" {
+            if let [o] = args {
+                return w.objs[*o].closed.clone();
+            }
+        }
+        let key = (predicate.to_string(), args.to_vec());
+        match w.facts.get(&key) {
+            Some(b) => b.clone(),
+            None => t::bool_const(match args {
+                [o] => self.p.objects[*o].state.contains(predicate),
+                _ => false,
+            }),
+        }
+    }
+
+    fn set_fact(&self, w: &mut World, predicate: &str, args: &[usize], value: B) {
+        if predicate == "closed" {
+            if let [o] = args {
+                w.objs[*o].closed = value;
+                return;
+            }
+        }
+        w.facts
+            .insert((predicate.to_string(), args.to_vec()), value);
+    }
+
     fn top(&self, w: &World, o: usize) -> R {
         t::add([w.objs[o].z.clone(), t::real(self.size[o][2] / 2.0)])
     }
@@ -182,7 +292,11 @@ impl<'p> Ctx<'p> {
                 closed: t::bool_const(o.closed),
             })
             .collect();
-        World { objs, ee: None }
+        World {
+            objs,
+            ee: None,
+            facts: BTreeMap::new(),
+        }
     }
 
     /// |a.x − b.x| within `hx` and |a.y − b.y| within `hy` (closed).
@@ -376,9 +490,11 @@ impl<'p> Ctx<'p> {
         }
         if let Some(pred) = self.p.env.predicates.get(name) {
             let Some(def) = &pred.definition else {
-                return Err(format!(
-                    "predicate `{name}` has no definition the verifier can use"
-                ));
+                // A state predicate: its value is the state's.
+                let objs: Result<Vec<usize>, String> = (0..args.len())
+                    .map(|i| self.arg_obj(args, i, env))
+                    .collect();
+                return Ok(self.fact(w, name, &objs?));
             };
             let mut inner = BTreeMap::new();
             for (p, a) in pred.params.iter().zip(args) {
@@ -828,14 +944,144 @@ impl<'p> Ctx<'p> {
         run.follows.push((f, span));
     }
 
-    fn run_ops(&self, start: &World, ops: &[Op]) -> Result<Run, String> {
-        let mut run = Run {
-            world: start.clone(),
-            failures: Vec::new(),
-            landings: Vec::new(),
-            actions: Vec::new(),
-            follows: Vec::new(),
+    /// Apply declared effects (the fragment of [`effects`]), read in
+    /// `before`, to `run.world`: deletions, then additions, then
+    /// placements. `who` names the step or call in failures.
+    fn apply(
+        &self,
+        before: &World,
+        run: &mut Run,
+        clauses: &[Clause],
+        env: &BTreeMap<String, Bound>,
+        who: &str,
+        span: Span,
+    ) -> Result<(), String> {
+        let obj = |name: &str| match env.get(name) {
+            Some(Bound::Obj(o)) => Ok(*o),
+            _ => Err(format!("`{name}` is not bound to an object")),
         };
+        for value in [false, true] {
+            for c in clauses {
+                let Effect::Fact {
+                    predicate,
+                    args,
+                    value: v,
+                } = &c.effect
+                else {
+                    continue;
+                };
+                if *v != value {
+                    continue;
+                }
+                let objs: Result<Vec<usize>, String> = args.iter().map(|a| obj(a)).collect();
+                let objs = objs?;
+                let when: Result<Vec<B>, String> = c
+                    .when
+                    .iter()
+                    .map(|w| self.enc_b(before, w, env, 0))
+                    .collect();
+                let old = self.fact(&run.world, predicate, &objs);
+                let new = t::ite_b(t::and(when?), t::bool_const(value), old);
+                self.set_fact(&mut run.world, predicate, &objs, new);
+            }
+        }
+        for c in clauses {
+            let Effect::Place {
+                relation,
+                subject,
+                reference,
+            } = &c.effect
+            else {
+                continue;
+            };
+            let rel = match env.get(relation) {
+                Some(Bound::Rel(r)) => r.clone(),
+                _ => relation.clone(),
+            };
+            self.put(run, obj(subject)?, &rel, obj(reference)?, who, span)?;
+        }
+        Ok(())
+    }
+
+    /// Put `a` at the target of `rel` from `b`, landing as `place()`
+    /// releases an object there; the hand and the end-effector stay.
+    fn put(
+        &self,
+        run: &mut Run,
+        a: usize,
+        rel: &str,
+        b: usize,
+        who: &str,
+        span: Span,
+    ) -> Result<(), String> {
+        run.failures.push(Failure {
+            when: run.world.objs[a].held.clone(),
+            what: format!("`{who}` moves `{}`, which the gripper holds", self.name(a)),
+            span,
+        });
+        let held: Vec<B> = run.world.objs.iter().map(|o| o.held.clone()).collect();
+        let ee = run.world.ee.clone();
+        for (i, o) in run.world.objs.iter_mut().enumerate() {
+            o.held = t::bool_const(i == a);
+        }
+        let target = self.getpos(&run.world, b, Some(rel))?;
+        self.moveto(&mut run.world, target);
+        let landings = run.landings.len();
+        self.place(run, span);
+        run.landings.truncate(landings);
+        for (i, o) in run.world.objs.iter_mut().enumerate() {
+            if i != a {
+                o.held = held[i].clone();
+            }
+        }
+        run.world.ee = ee;
+        Ok(())
+    }
+
+    /// A primitive the file (or a world) declares with `pre:` or `effect:`:
+    /// each precondition is a failure when false, then the effects apply.
+    fn declared_primitive(
+        &self,
+        run: &mut Run,
+        name: &str,
+        args: &[CallArg],
+        span: Span,
+    ) -> Result<(), String> {
+        let Some(info) = self.p.env.primitives.get(&(name.to_string(), args.len())) else {
+            return Ok(());
+        };
+        let (env, subst) = call_env(self, &info.params, args);
+        let shown = format!(
+            "{name}({})",
+            info.params
+                .iter()
+                .map(|p| subst.get(&p.name).cloned().unwrap_or_default())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        for pre in &info.pre {
+            let b = self.enc_b(&run.world, pre, &env, 0)?;
+            run.failures.push(Failure {
+                when: t::not(b),
+                what: format!(
+                    "`{shown}` needs `{}`, which does not hold",
+                    show(pre, &subst)
+                ),
+                span,
+            });
+        }
+        let clauses = effects::clauses(&self.p.env, &info.params, &info.effect).map_err(|o| {
+            format!(
+                "an effect of primitive `{name}` is outside what the verifier models: {}",
+                o.reason
+            )
+        })?;
+        let before = run.world.clone();
+        self.apply(&before, run, &clauses, &env, &shown, span)
+    }
+
+    fn run_ops(&self, start: &World, ops: &[Op]) -> Result<Run, String> {
+        let mut run = Run::new(start.clone());
         let mut regs: BTreeMap<usize, [R; 3]> = BTreeMap::new();
         for op in ops {
             match op {
@@ -881,6 +1127,9 @@ impl<'p> Ctx<'p> {
                         ("follow", [CallArg::Feature(f)]) => {
                             self.follow(&mut run, *f, *span);
                         }
+                        (name, _) if !BUILTIN_PRIMITIVES.contains(&name) => {
+                            self.declared_primitive(&mut run, name, args, *span)?;
+                        }
                         _ => {}
                     }
                     if matches!(
@@ -910,13 +1159,7 @@ impl<'p> Ctx<'p> {
                 let r = step.relation().ok_or("place needs a relation")?;
                 let reference = step.object(2).ok_or("place needs a reference")?.0;
                 let target = self.getpos(w, reference, Some(r))?;
-                let mut run = Run {
-                    world: w.clone(),
-                    failures: Vec::new(),
-                    landings: Vec::new(),
-                    actions: Vec::new(),
-                    follows: Vec::new(),
-                };
+                let mut run = Run::new(w.clone());
                 // Only `o` is held in the plan's state before a place.
                 for (i, obj) in run.world.objs.iter_mut().enumerate() {
                     obj.held = t::bool_const(i == o);
@@ -935,50 +1178,20 @@ impl<'p> Ctx<'p> {
                 nw.ee = Some(self.follow_end(f).ok_or("follow needs a feature")?);
             }
             other => {
-                return Err(format!(
-                    "`{other}` is declared in the file; the verifier models `pick`, `place`, `open`, `close` and `follow`, so this step and the ones after it are not verified"
-                ))
+                let action = self
+                    .p
+                    .env
+                    .action(ActionSpace::Plan, other)
+                    .ok_or_else(|| format!("`{other}` is not a plan action"))?;
+                let clauses = effects::clauses(&self.p.env, &action.params, &action.effect)
+                    .map_err(|o| o.reason)?;
+                let (env, _) = step_env(self, &action.params, &step.args);
+                let mut run = Run::new(w.clone());
+                self.apply(w, &mut run, &clauses, &env, other, step.span)?;
+                nw = run.world;
             }
         }
         Ok(nw)
-    }
-}
-
-/// A formula with its parameters replaced by object names, for messages.
-fn show(e: &Expr, subst: &BTreeMap<String, String>) -> String {
-    match e {
-        Expr::Number(n) => format!("{}", n.value),
-        Expr::Bool(v, _) => v.to_string(),
-        Expr::Var(v) => subst
-            .get(&v.name)
-            .cloned()
-            .unwrap_or_else(|| v.name.clone()),
-        Expr::Str(s) => format!("{:?}", s.value),
-        Expr::Call { callee, args, .. } => {
-            let a: Vec<String> = args.iter().map(|x| show(x, subst)).collect();
-            let f = subst
-                .get(&callee.name)
-                .cloned()
-                .unwrap_or_else(|| callee.name.clone());
-            format!("{f}({})", a.join(", "))
-        }
-        Expr::Unary {
-            op: UnOp::Not,
-            operand,
-            ..
-        } => format!("not {}", show(operand, subst)),
-        Expr::Unary { operand, .. } => format!("-{}", show(operand, subst)),
-        Expr::Binary { op, lhs, rhs, .. } => {
-            format!("{} {} {}", show(lhs, subst), op.symbol(), show(rhs, subst))
-        }
-        Expr::Tuple(xs, _) => format!(
-            "({})",
-            xs.iter()
-                .map(|x| show(x, subst))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        Expr::Quant { body, .. } => show(body, subst),
     }
 }
 
@@ -1139,8 +1352,32 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 .push(budget_spent(p, step.span, step.number, opts));
             return report;
         }
-        if p.env.action(ActionSpace::Plan, &step.action).is_none() {
+        let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else {
             continue;
+        };
+        // A declared action whose effect is outside the fragment: this step
+        // and the ones after it are not verified, and the help says why.
+        let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
+        if declared {
+            if let Err(outside) = effects::clauses(&p.env, &action.params, &action.effect) {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::SolverUnknown,
+                        step.span,
+                        format!(
+                            "step {}: the effect of `{}` is outside what the verifier models",
+                            step.number, step.action
+                        ),
+                    )
+                    .with_label("this step and the ones after it are not verified")
+                    .with_secondary(outside.span, "this effect")
+                    .with_help(format!(
+                        "{}; see `grasp explain U0001` for the effects an action may declare",
+                        outside.reason
+                    )),
+                );
+                break;
+            }
         }
         let (pres, encode_error) = preconditions(&ctx, step, &s);
         if let Some(e) = encode_error {
@@ -1174,8 +1411,24 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         // The placement's target must be free and in the workspace (an
         // assumption of the plan): no other object stands there above the
         // target's surface, except, for `into`, what is already inside.
-        if step.action == "place" {
-            if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2))
+        // (A declared action's effect that puts an object somewhere makes
+        // the same assumption for its target.)
+        let targets: Vec<(usize, String, usize)> = match (
+            step.action.as_str(),
+            step.relation(),
+            step.object(0),
+            step.object(2),
+        ) {
+            ("place", Some(r), Some(o), Some(rf)) => vec![(o.0, r.to_string(), rf.0)],
+            _ if declared => placed_by(&ctx, step),
+            _ => Vec::new(),
+        };
+        for (o, r, rf) in &targets {
+            let (o, r, rf) = (
+                crate::ir::ObjectId(*o),
+                r.as_str(),
+                crate::ir::ObjectId(*rf),
+            );
             {
                 if let Ok(target) = ctx.getpos(&s, rf.0, Some(r)) {
                     let into = p.env.relation_key(r) == Some("into");
@@ -1321,14 +1574,15 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                         (Some(want), Some((got, span))) if *got != want => Some((*got, *span)),
                         _ => None,
                     };
-                    if called != wanted {
+                    if !declared && called != wanted {
                         static_diags.push(primitive_mismatch(
                             step,
                             code.span,
                             &run.actions,
                             wanted,
                         ));
-                    } else if let (Some((got, span)), Some(want)) = (wrong_feature, step.feature(0))
+                    } else if let (false, Some((got, span)), Some(want)) =
+                        (declared, wrong_feature, step.feature(0))
                     {
                         static_diags.push(
                             Diagnostic::new(
@@ -1891,7 +2145,7 @@ fn effect_of(
                 }
             }
         }
-        _ => {}
+        _ => return declared_effect(ctx, step, s, c, ideal),
     }
     let moved = named.first().copied();
     for q in 0..n {
@@ -1903,6 +2157,261 @@ fn effect_of(
         parts.push(t::eq(c.objs[q].z.clone(), s.objs[q].z.clone()));
     }
     Ok(t::and(parts))
+}
+
+/// The keys of every state fact any of the worlds has set.
+fn fact_keys<'w>(worlds: &[&'w World]) -> std::collections::BTreeSet<&'w FactKey> {
+    worlds.iter().flat_map(|w| w.facts.keys()).collect()
+}
+
+/// The objects a declared action's effects put somewhere.
+fn placed_by(ctx: &Ctx<'_>, step: &PlanStep) -> Vec<(usize, String, usize)> {
+    let Some(action) = ctx.p.env.action(ActionSpace::Plan, &step.action) else {
+        return Vec::new();
+    };
+    let Ok(clauses) = effects::clauses(&ctx.p.env, &action.params, &action.effect) else {
+        return Vec::new();
+    };
+    let (env, _) = step_env(ctx, &action.params, &step.args);
+    let obj = |n: &str| match env.get(n) {
+        Some(Bound::Obj(o)) => Some(*o),
+        _ => None,
+    };
+    clauses
+        .iter()
+        .filter_map(|c| match &c.effect {
+            Effect::Place {
+                relation,
+                subject,
+                reference,
+            } => {
+                let rel = match env.get(relation) {
+                    Some(Bound::Rel(r)) => r.clone(),
+                    _ => relation.clone(),
+                };
+                Some((obj(subject)?, rel, obj(reference)?))
+            }
+            Effect::Fact { .. } => None,
+        })
+        .collect()
+}
+
+/// A declared action's effect on the code's world `c`: every state fact,
+/// the hand and every open/closed state as the plan's own step leaves them
+/// (`ideal`, which applies the declared effects to `s`); an object the
+/// effect puts somewhere lands within the placement tolerance of where the
+/// plan's step puts it, in its relation; every other object stays.
+fn declared_effect(
+    ctx: &Ctx<'_>,
+    step: &PlanStep,
+    s: &World,
+    c: &World,
+    ideal: Option<&World>,
+) -> Result<B, String> {
+    let ideal = ideal.ok_or("the plan's own step has no meaning the verifier can compute")?;
+    let mut parts = Vec::new();
+    for (predicate, args) in fact_keys(&[s, c, ideal]) {
+        parts.push(t::iff(
+            ctx.fact(c, predicate, args),
+            ctx.fact(ideal, predicate, args),
+        ));
+    }
+    for q in 0..ctx.n() {
+        parts.push(t::iff(c.objs[q].held.clone(), ideal.objs[q].held.clone()));
+        parts.push(t::iff(
+            c.objs[q].closed.clone(),
+            ideal.objs[q].closed.clone(),
+        ));
+    }
+    let placed = placed_by(ctx, step);
+    for (o, rel, reference) in &placed {
+        for axis in [0, 1] {
+            let (got, want) = (coord(&c.objs[*o], axis), coord(&ideal.objs[*o], axis));
+            parts.push(t::le(
+                t::abs(t::sub(got.clone(), want.clone())),
+                t::real(PLACE_TOLERANCE),
+            ));
+        }
+        parts.push(t::eq(c.objs[*o].z.clone(), ideal.objs[*o].z.clone()));
+        parts.push(ctx.relation(c, rel, *o, *reference, 0)?);
+    }
+    // Every other object stays where it was, unless it is in the hand (a
+    // held object follows the gripper, wherever the code moves it).
+    for q in (0..ctx.n()).filter(|q| !placed.iter().any(|(o, _, _)| o == q)) {
+        let stays = t::and((0..3).map(|axis| {
+            t::eq(
+                coord(&c.objs[q], axis).clone(),
+                coord(&s.objs[q], axis).clone(),
+            )
+        }));
+        parts.push(t::or([s.objs[q].held.clone(), stays]));
+    }
+    Ok(t::and(parts))
+}
+
+/// What the code of a declared action's step leaves otherwise than the
+/// plan's step, in the model: the first fact that differs, in words.
+fn declared_difference(
+    ctx: &Ctx<'_>,
+    step: &PlanStep,
+    before: &World,
+    c: &World,
+    ideal: &World,
+    ev: &mut Evaluator<'_>,
+) -> Option<(String, Option<String>)> {
+    let shown = |predicate: &str, args: &[usize]| {
+        format!(
+            "{predicate}({})",
+            args.iter()
+                .map(|o| ctx.name(*o))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let verb = |v: bool| if v { "true" } else { "false" };
+    // What the action makes true first: that is what the code missed.
+    let keys = fact_keys(&[before, c, ideal]);
+    let mut differing: Vec<(&FactKey, bool, bool)> = Vec::new();
+    for key in keys {
+        let (predicate, args) = key;
+        let (got, want) = (
+            ev.bool(&ctx.fact(c, predicate, args)),
+            ev.bool(&ctx.fact(ideal, predicate, args)),
+        );
+        if got != want {
+            differing.push((key, got, want));
+        }
+    }
+    differing.sort_by_key(|(_, _, want)| !*want);
+    if let Some(((predicate, args), got, want)) = differing.first() {
+        let was = ev.bool(&ctx.fact(before, predicate, args));
+        let by = if *want == was {
+            format!("`{}` leaves it {}", step.action, verb(*want))
+        } else {
+            format!("`{}` makes it {}", step.action, verb(*want))
+        };
+        let fact = shown(predicate, args);
+        let message = format!("after its code `{fact}` is {}, but {by}", verb(*got));
+        let declaring = primitives_declaring(ctx, predicate, *want);
+        let help = if declaring.is_empty() {
+            format!(
+                "no primitive in scope declares `{}{predicate}(…)`; declare one with that effect (`primitive NAME(…) {{ effect: {}{predicate}(…) }}`) and call it in this step",
+                if *want { "" } else { "not " },
+                if *want { "" } else { "not " }
+            )
+        } else {
+            format!(
+                "{} {} `{}{predicate}(…)`: call it in this step",
+                declaring
+                    .iter()
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if declaring.len() == 1 {
+                    "declares"
+                } else {
+                    "declare"
+                },
+                if *want { "" } else { "not " }
+            )
+        };
+        return Some((message, Some(help)));
+    }
+    for q in 0..ctx.n() {
+        let (got, want) = (ev.bool(&c.objs[q].closed), ev.bool(&ideal.objs[q].closed));
+        if got != want {
+            let message = format!(
+                "after its code `{}` is {}, but `{}` leaves it {}",
+                ctx.name(q),
+                if got { "closed" } else { "open" },
+                step.action,
+                if want { "closed" } else { "open" }
+            );
+            return Some((message, None));
+        }
+        if ev.bool(&c.objs[q].held) != ev.bool(&ideal.objs[q].held) {
+            let message = format!(
+                "after its code the gripper {} `{}`, but not after `{}`",
+                if ev.bool(&c.objs[q].held) {
+                    "holds"
+                } else {
+                    "does not hold"
+                },
+                ctx.name(q),
+                step.action
+            );
+            return Some((message, None));
+        }
+    }
+    let placed = placed_by(ctx, step);
+    for (o, rel, reference) in &placed {
+        let at = |w: &World, ev: &mut Evaluator<'_>| {
+            [
+                ev.real(&w.objs[*o].x),
+                ev.real(&w.objs[*o].y),
+                ev.real(&w.objs[*o].z),
+            ]
+        };
+        let (got, want) = (at(c, ev), at(ideal, ev));
+        let dist = (got[0] - want[0]).hypot(got[1] - want[1]);
+        if dist > PLACE_TOLERANCE || (got[2] - want[2]).abs() > 1e-9 {
+            return Some((format!(
+                "after its code `{}` is at ({:.3}, {:.3}, {:.3}), {dist:.3} m from where `{}` puts it ({rel} `{}`, at ({:.3}, {:.3}, {:.3}))",
+                ctx.name(*o),
+                got[0],
+                got[1],
+                got[2],
+                step.action,
+                ctx.name(*reference),
+                want[0],
+                want[1],
+                want[2]
+            ), None));
+        }
+    }
+    let mut moved = Vec::new();
+    for q in 0..ctx.n() {
+        if placed.iter().any(|(o, _, _)| *o == q) || ev.bool(&before.objs[q].held) {
+            continue;
+        }
+        let differs = (0..3).any(|axis| {
+            (ev.real(coord(&before.objs[q], axis)) - ev.real(coord(&c.objs[q], axis))).abs() > 1e-9
+        });
+        if differs {
+            moved.push(format!("`{}` moves", ctx.name(q)));
+        }
+    }
+    if !moved.is_empty() {
+        let message = format!(
+            "its code changes what `{}` does not: {}",
+            step.action,
+            moved.join(", ")
+        );
+        return Some((message, None));
+    }
+    None
+}
+
+/// The primitives (not built in) whose declared effects set `predicate`
+/// to `value`, by name.
+fn primitives_declaring(ctx: &Ctx<'_>, predicate: &str, value: bool) -> Vec<String> {
+    let mut out: Vec<String> = ctx
+        .p
+        .env
+        .primitives
+        .values()
+        .filter(|info| !BUILTIN_PRIMITIVES.contains(&info.name.as_str()))
+        .filter(|info| {
+            effects::clauses(&ctx.p.env, &info.params, &info.effect).is_ok_and(|cs| {
+                cs.iter().any(|c| {
+                    matches!(&c.effect, Effect::Fact { predicate: p, value: v, .. } if p == predicate && *v == value)
+                })
+            })
+        })
+        .map(|info| info.name.clone())
+        .collect();
+    out.dedup();
+    out
 }
 
 #[expect(
@@ -2067,7 +2576,26 @@ fn interpret(
                 return;
             }
             let n = ctx.n();
+            let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
             let mut d = match st.action.as_str() {
+                _ if declared => {
+                    let ideal = states.get(*step + 1).unwrap_or(code_world);
+                    let (what, help) =
+                        declared_difference(ctx, st, &states[*step], code_world, ideal, &mut ev)
+                            .unwrap_or_else(|| {
+                                ("its state differs from the plan step's".into(), None)
+                            });
+                    Diagnostic::new(
+                        Code::MissingEffect,
+                        st.span,
+                        format!("step {}: {what}", st.number),
+                    )
+                    .with_label(format!("the plan's `{}`", st.action))
+                    .with_help(help.unwrap_or_else(|| format!(
+                        "the code of a `{}` step calls primitives whose declared effects are the action's",
+                        st.action
+                    )))
+                }
                 "pick" => {
                     let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
                     let msg = match got {
@@ -2267,25 +2795,7 @@ fn preconditions(ctx: &Ctx<'_>, step: &PlanStep, w: &World) -> (Vec<(String, B)>
     let Some(action) = p.env.action(ActionSpace::Plan, &step.action) else {
         return (out, None);
     };
-    let mut env = BTreeMap::new();
-    let mut subst = BTreeMap::new();
-    for (param, arg) in action.params.iter().zip(&step.args) {
-        match arg {
-            crate::ir::Arg::Object(o) => {
-                env.insert(param.name.clone(), Bound::Obj(o.0));
-                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
-            }
-            crate::ir::Arg::Relation(r) => {
-                env.insert(param.name.clone(), Bound::Rel(r.clone()));
-                subst.insert(param.name.clone(), r.clone());
-            }
-            // A feature has no value in a formula (the type checker
-            // rejects its use there); the message shows its name.
-            crate::ir::Arg::Feature(f) => {
-                subst.insert(param.name.clone(), p.feature_name(*f).to_string());
-            }
-        }
-    }
+    let (env, subst) = step_env(ctx, &action.params, &step.args);
     for pre in &action.pre {
         match ctx.enc_b(w, pre, &env, 0) {
             Ok(b) => out.push((show(pre, &subst), b)),

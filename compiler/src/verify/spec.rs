@@ -88,6 +88,8 @@ struct Reader<'a, 'p> {
     eq: Equivalences,
     /// Object name key → index.
     objects: BTreeMap<String, usize>,
+    /// The state predicates the program models (`ir::effects::modelled_state`).
+    modelled: std::collections::BTreeSet<String>,
 }
 
 impl Reader<'_, '_> {
@@ -134,7 +136,9 @@ impl Reader<'_, '_> {
         let env = &self.p.env;
         if let Some(pred) = env.predicates.get(name) {
             return pred.params.len() == arity
-                && (pred.definition.is_some() || matches!(name, "holding" | "closed"));
+                && (pred.definition.is_some()
+                    || matches!(name, "holding" | "closed")
+                    || self.modelled.contains(name));
         }
         env.relation(name).is_some_and(|r| r.params.len() == arity)
     }
@@ -355,6 +359,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
             .enumerate()
             .map(|(i, o)| (name_key(&o.name.to_lowercase()), i))
             .collect(),
+        modelled: crate::ir::effects::modelled_state(p),
     };
     let mut ignored: Vec<(Span, String)> = Vec::new();
 

@@ -46,6 +46,12 @@ pub enum ErrorKind {
     BadTarget,
     /// A position that comes from a primitive the executor cannot compute.
     UnknownPosition,
+    /// A precondition (`pre:`) of a primitive with declared semantics does
+    /// not hold.
+    DeclaredPrecondition,
+    /// A declared effect is outside the fragment grasp models
+    /// (`grasp explain U0001`).
+    OutsideFragment,
     /// A formula cannot be evaluated (an unbound name, a predicate without a
     /// definition, recursion deeper than 64, a division by zero, ...).
     Eval,

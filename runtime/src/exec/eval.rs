@@ -453,8 +453,8 @@ impl<'a, 's> Evaluator<'a, 's> {
         self.relation(rel, a, b, span).map(Value::Bool)
     }
 
-    /// `holding(o)` and `closed(o)`: predicates without a definition whose
-    /// value is the world's state.
+    /// Predicates without a definition: `holding(o)`, `closed(o)` and the
+    /// state predicates, whose value is the world's state.
     fn state_predicate(
         &mut self,
         name: &str,
@@ -472,10 +472,14 @@ impl<'a, 's> Evaluator<'a, 's> {
                     self.world.is_closed(o)
                 }))
             }
-            _ => Err(EvalError::new(
-                span,
-                format!("predicate `{name}` has no definition, so the executor cannot evaluate it"),
-            )),
+            _ => {
+                // A state predicate: the world's fact.
+                let mut objs = Vec::with_capacity(args.len());
+                for a in args {
+                    objs.push(self.obj(a, base)?);
+                }
+                Ok(Value::Bool(self.world.fact(name, &objs)))
+            }
         }
     }
 

@@ -7,6 +7,7 @@ use super::error::{ErrorKind, ExecError};
 use super::eval::{Evaluator, Scratch, Value};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Support};
+use grasp_compiler::ir::effects::{self, Clause, Effect, BUILTIN_PRIMITIVES};
 use grasp_compiler::ir::{CallArg, FeatureId, ObjectId, Op, Program};
 use grasp_compiler::resolve::Ty;
 use grasp_compiler::source::Span;
@@ -220,6 +221,9 @@ impl<'a> Machine<'a> {
                         format!("`follow` at step {step} needs a feature of the scene"),
                     )),
                 },
+                other if self.declares_semantics(other, args.len()) => {
+                    self.declared(other, args, step, op.span())
+                }
                 other => {
                     let returns_pos = self.program.env.primitives.iter().any(|((n, a), p)| {
                         n == other && *a == args.len() && p.ret == Some(Ty::Pos)
@@ -232,6 +236,251 @@ impl<'a> Machine<'a> {
                     })
                 }
             },
+        }
+    }
+
+    /// Whether `name` (of `arity` arguments) is a primitive with declared
+    /// semantics: not built in, and with a `pre:` or an `effect:`.
+    fn declares_semantics(&self, name: &str, arity: usize) -> bool {
+        !BUILTIN_PRIMITIVES.contains(&name)
+            && self
+                .program
+                .env
+                .primitives
+                .get(&(name.to_string(), arity))
+                .is_some_and(|p| !p.pre.is_empty() || !p.effect.is_empty())
+    }
+
+    /// A primitive with declared semantics: every `pre:` must hold, then
+    /// the effects apply (the fragment of `ir::effects`: deletions, then
+    /// additions, then placements, all read in the world before the call).
+    fn declared(
+        &mut self,
+        name: &str,
+        args: &'a [CallArg],
+        step: u32,
+        span: Span,
+    ) -> Result<Event, ExecError> {
+        let program = self.program;
+        let err = |kind, message| ExecError {
+            step,
+            span,
+            message,
+            kind,
+        };
+        let Some(info) = program.env.primitives.get(&(name.to_string(), args.len())) else {
+            return Ok(Event::Other {
+                primitive: name.to_string(),
+            });
+        };
+        let mut binds: Vec<(&'a str, Value<'a>)> = Vec::new();
+        let mut shown = Vec::new();
+        for (param, arg) in info.params.iter().zip(args) {
+            match arg {
+                CallArg::Object(o) => {
+                    binds.push((param.name.as_str(), Value::Object(*o)));
+                    shown.push(self.name(*o).to_string());
+                }
+                CallArg::Relation(r) => {
+                    binds.push((param.name.as_str(), Value::Relation(r.as_str())));
+                    shown.push(r.clone());
+                }
+                CallArg::Number(n) => {
+                    binds.push((param.name.as_str(), Value::Number(*n)));
+                    shown.push(n.to_string());
+                }
+                CallArg::Feature(f) => shown.push(program.feature_name(*f).to_string()),
+                CallArg::Pos(_) => shown.push("a position".into()),
+            }
+        }
+        let call = format!("{name}({})", shown.join(", "));
+        let subst: std::collections::BTreeMap<String, String> = info
+            .params
+            .iter()
+            .map(|p| p.name.clone())
+            .zip(shown.iter().cloned())
+            .collect();
+        let eval_err = |e: ExecError| {
+            err(
+                ErrorKind::Eval,
+                format!("`{call}` at step {step}: {}", e.message),
+            )
+        };
+        for pre in &info.pre {
+            if !super::eval::eval_bool(program, &self.world, pre, &binds).map_err(eval_err)? {
+                return Err(err(
+                    ErrorKind::DeclaredPrecondition,
+                    format!(
+                        "`{call}` at step {step} needs `{}`, which does not hold",
+                        effects::show(pre, &subst)
+                    ),
+                ));
+            }
+        }
+        let clauses = effects::clauses(&program.env, &info.params, &info.effect).map_err(|o| {
+            err(
+                ErrorKind::OutsideFragment,
+                format!(
+                    "an effect of primitive `{name}` is outside what grasp models: {}",
+                    o.reason
+                ),
+            )
+        })?;
+        let before = self.world.clone();
+        match self.apply(&before, &clauses, &binds, &call, step, span) {
+            Ok((changes, moved)) => Ok(Event::Declared {
+                call,
+                changes,
+                moved,
+            }),
+            Err(e) => {
+                // A failing operation leaves the world as it was.
+                self.world = before;
+                Err(e)
+            }
+        }
+    }
+
+    /// Apply declared effects, read in `before`, to the world; what changed
+    /// in words and the objects put somewhere.
+    fn apply(
+        &mut self,
+        before: &World,
+        clauses: &[Clause],
+        binds: &[(&'a str, Value<'a>)],
+        call: &str,
+        step: u32,
+        span: Span,
+    ) -> Result<(Vec<String>, Vec<ObjectId>), ExecError> {
+        let program = self.program;
+        let err = |message: String| ExecError {
+            step,
+            span,
+            message,
+            kind: ErrorKind::Eval,
+        };
+        let lookup = |name: &str| binds.iter().find(|(n, _)| *n == name).map(|(_, v)| *v);
+        let obj = |name: &str| match lookup(name) {
+            Some(Value::Object(o)) => Ok(o),
+            _ => Err(err(format!("`{call}`: `{name}` is not an object"))),
+        };
+        let mut changes = Vec::new();
+        for value in [false, true] {
+            for c in clauses {
+                let Effect::Fact {
+                    predicate,
+                    args,
+                    value: v,
+                } = &c.effect
+                else {
+                    continue;
+                };
+                if *v != value {
+                    continue;
+                }
+                let mut objs = Vec::with_capacity(args.len());
+                for a in args {
+                    objs.push(obj(a)?);
+                }
+                let mut applies = true;
+                for w in &c.when {
+                    applies &= super::eval::eval_bool(program, before, w, binds)
+                        .map_err(|e| err(format!("`{call}`: {}", e.message)))?;
+                }
+                if !applies {
+                    continue;
+                }
+                let shown = format!(
+                    "{}{predicate}({})",
+                    if value { "" } else { "not " },
+                    objs.iter()
+                        .map(|o| self.name(*o))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                if predicate == "closed" {
+                    if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {
+                        if let Some(s) = self.world.object_mut(*o) {
+                            s.closed = value;
+                        }
+                    }
+                } else if value {
+                    self.world.facts.insert((predicate.clone(), objs));
+                } else {
+                    self.world.facts.remove(&(predicate.clone(), objs));
+                }
+                changes.push(shown);
+            }
+        }
+        let mut moved = Vec::new();
+        for c in clauses {
+            let Effect::Place {
+                relation,
+                subject,
+                reference,
+            } = &c.effect
+            else {
+                continue;
+            };
+            let named = match lookup(relation) {
+                Some(Value::Relation(r)) => r,
+                _ => relation.as_str(),
+            };
+            let Some(rel) = program.env.relation_key(named) else {
+                return Err(err(format!("`{call}`: `{named}` is not a relation")));
+            };
+            let (a, b) = (obj(subject)?, obj(reference)?);
+            let at = self.put(a, rel, b, call, step, span)?;
+            changes.push(format!(
+                "`{}` {rel} `{}` at {}",
+                self.name(a),
+                self.name(b),
+                xyz(at)
+            ));
+            moved.push(a);
+        }
+        Ok((changes, moved))
+    }
+
+    /// Put `a` at the target of `rel` from `b`, landing as `place()`
+    /// releases an object there; the hand and the end-effector stay.
+    fn put(
+        &mut self,
+        a: ObjectId,
+        rel: &'a str,
+        b: ObjectId,
+        call: &str,
+        step: u32,
+        span: Span,
+    ) -> Result<[f64; 3], ExecError> {
+        if self.world.is_held(a) {
+            return Err(ExecError {
+                step,
+                span,
+                message: format!(
+                    "`{call}` at step {step} moves `{}`, which the gripper holds",
+                    self.name(a)
+                ),
+                kind: ErrorKind::HandNotEmpty,
+            });
+        }
+        let (holding, ee) = (self.world.holding, self.world.ee);
+        self.world.holding = Some(a);
+        if let Some(s) = self.world.object_mut(a) {
+            s.held = true;
+        }
+        let placed = self.target(rel, b, step, span).and_then(|t| {
+            self.world.ee = Some(t);
+            self.place(step, span)
+        });
+        self.world.holding = holding;
+        self.world.ee = ee;
+        if let Some(s) = self.world.object_mut(a) {
+            s.held = false;
+        }
+        match placed? {
+            Event::Place { position, .. } => Ok(position),
+            _ => Ok(self.world.object(a).map_or([0.0; 3], |s| s.position)),
         }
     }
 

@@ -118,11 +118,13 @@ pub use error::{ErrorKind, ExecError, ExecFailure};
 pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
 pub use grasp_compiler::verify::arm;
 pub use machine::{follow_waypoint_count, follow_waypoints, FIT_SLACK, MAX_WAYPOINTS, OVERLAP_EPS};
-pub use state::{ObjectState, World};
+pub use state::{initial_facts, ObjectState, World};
 pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
 
 use eval::{Evaluator, Scratch};
-use grasp_compiler::ir::{ObjectId, Program};
+use grasp_compiler::ir::effects::{self, Effect, BUILTIN_ACTIONS};
+use grasp_compiler::ir::{Arg, ObjectId, Program};
+use grasp_compiler::resolve::ActionSpace;
 use machine::Machine;
 use serde_json::{json, Map, Value as Json};
 use std::fmt::Write as _;
@@ -146,6 +148,7 @@ pub fn run(program: &Program) -> Result<Trace, Box<ExecFailure>> {
                     .collect(),
                 ee: None,
                 holding: None,
+                facts: state::initial_facts(program),
             };
             Err(Box::new(ExecFailure {
                 trace: Trace {
@@ -222,12 +225,24 @@ pub struct PlanDeviation {
 pub fn plan_deviations(program: &Program, trace: &Trace) -> Vec<PlanDeviation> {
     let mut out = Vec::new();
     let name = |o: ObjectId| program.object_name(o).to_string();
+    let initial = World::initial(program).ok();
     for step in &program.plan {
         let Some(st) = trace.step(step.number) else {
             continue;
         };
         let w = &st.world_after;
+        // The world before the step's code: the previous code step's.
+        let before = trace
+            .steps
+            .iter()
+            .take_while(|s| s.number != step.number)
+            .last()
+            .map(|s| &s.world_after)
+            .or(initial.as_ref());
         let problem = match step.action.as_str() {
+            a if !BUILTIN_ACTIONS.contains(&a) => {
+                before.and_then(|before| declared_deviation(program, step, before, w))
+            }
             "pick" => step
                 .object(0)
                 .filter(|o| w.holding != Some(*o))
@@ -276,6 +291,145 @@ pub fn plan_deviations(program: &Program, trace: &Trace) -> Vec<PlanDeviation> {
     out
 }
 
+/// What a declared action's step leaves otherwise than its effects say:
+/// a fact its effect sets that does not hold (or the other way round), or
+/// an object it puts somewhere that is not in that relation.
+fn declared_deviation(
+    program: &Program,
+    step: &grasp_compiler::ir::PlanStep,
+    before: &World,
+    after: &World,
+) -> Option<String> {
+    let action = program.env.action(ActionSpace::Plan, &step.action)?;
+    let clauses = effects::clauses(&program.env, &action.params, &action.effect).ok()?;
+    let mut binds: Vec<(&str, Value<'_>)> = Vec::new();
+    for (param, arg) in action.params.iter().zip(&step.args) {
+        match arg {
+            Arg::Object(o) => binds.push((param.name.as_str(), Value::Object(*o))),
+            Arg::Relation(r) => binds.push((param.name.as_str(), Value::Relation(r.as_str()))),
+            Arg::Feature(_) => {}
+        }
+    }
+    let obj = |n: &str| {
+        binds.iter().find_map(|(b, v)| match v {
+            Value::Object(o) if *b == n => Some(*o),
+            _ => None,
+        })
+    };
+    let named = |p: &str, objs: &[ObjectId]| {
+        format!(
+            "{p}({})",
+            objs.iter()
+                .map(|o| program.object_name(*o))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    // The facts the effects set, deletions before additions.
+    let mut expected: Vec<(String, Vec<ObjectId>, bool)> = Vec::new();
+    for value in [false, true] {
+        for c in &clauses {
+            let Effect::Fact {
+                predicate,
+                args,
+                value: v,
+            } = &c.effect
+            else {
+                continue;
+            };
+            let applies = c
+                .when
+                .iter()
+                .all(|w| eval_bool(program, before, w, &binds).unwrap_or(false));
+            if *v != value || !applies {
+                continue;
+            }
+            let objs: Option<Vec<ObjectId>> = args.iter().map(|a| obj(a)).collect();
+            let objs = objs?;
+            expected.retain(|(p, a, _)| !(p == predicate && *a == objs));
+            expected.push((predicate.clone(), objs, value));
+        }
+    }
+    // Every fact as the effects leave it, the rest as before (the frame).
+    let mut want_facts = before.facts.clone();
+    let mut want_closed: Vec<bool> = before.objects.iter().map(|o| o.closed).collect();
+    for (predicate, objs, value) in &expected {
+        if predicate == "closed" {
+            if let Some(c) = objs.first().and_then(|o| want_closed.get_mut(o.0)) {
+                *c = *value;
+            }
+        } else if *value {
+            want_facts.insert((predicate.clone(), objs.clone()));
+        } else {
+            want_facts.remove(&(predicate.clone(), objs.clone()));
+        }
+    }
+    let verb = |(predicate, objs): &(String, Vec<ObjectId>), holds: bool| {
+        let set = expected.iter().any(|(p, a, _)| p == predicate && a == objs);
+        format!(
+            "after its code `{}` is {holds}, but `{}` {} it {}",
+            named(predicate, objs),
+            step.action,
+            if set { "makes" } else { "leaves" },
+            !holds
+        )
+    };
+    // What the action makes true first: that is what the code missed.
+    if let Some(f) = want_facts.difference(&after.facts).next() {
+        return Some(verb(f, false));
+    }
+    if let Some(f) = after.facts.difference(&want_facts).next() {
+        return Some(verb(f, true));
+    }
+    for (i, (o, want)) in after.objects.iter().zip(&want_closed).enumerate() {
+        if o.closed != *want {
+            return Some(format!(
+                "after its code `{}` is {}, but `{}` leaves it {}",
+                program.object_name(ObjectId(i)),
+                if o.closed { "closed" } else { "open" },
+                step.action,
+                if *want { "closed" } else { "open" }
+            ));
+        }
+    }
+    if after.holding != before.holding {
+        return Some(format!(
+            "after its code the gripper holds {}, but `{}` does not change the hand",
+            after.holding.map_or("nothing".to_string(), |h| format!(
+                "`{}`",
+                program.object_name(h)
+            )),
+            step.action
+        ));
+    }
+    for c in &clauses {
+        let Effect::Place {
+            relation,
+            subject,
+            reference,
+        } = &c.effect
+        else {
+            continue;
+        };
+        let rel = binds
+            .iter()
+            .find_map(|(b, v)| match v {
+                Value::Relation(r) if b == relation => Some(*r),
+                _ => None,
+            })
+            .unwrap_or(relation.as_str());
+        let (a, b) = (obj(subject)?, obj(reference)?);
+        if !relation_holds(program, after, rel, a, b).unwrap_or(false) {
+            return Some(format!(
+                "after its code `{rel}({}, {})` does not hold",
+                program.object_name(a),
+                program.object_name(b)
+            ));
+        }
+    }
+    None
+}
+
 /// The facts of `world`, sorted: every relation (canonical names, not
 /// aliases) for every ordered pair of distinct non-held objects where it
 /// holds — `on_top_of(red cylinder, blue hexagonalprism)`, with the objects'
@@ -313,6 +467,10 @@ pub fn facts(program: &Program, world: &World) -> Vec<String> {
         if s.closed {
             out.push(format!("closed({})", program.object_name(ObjectId(i))));
         }
+    }
+    for (predicate, objs) in &world.facts {
+        let names: Vec<&str> = objs.iter().map(|o| program.object_name(*o)).collect();
+        out.push(format!("{predicate}({})", names.join(", ")));
     }
     out.sort();
     out

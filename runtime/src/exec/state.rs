@@ -2,6 +2,7 @@
 
 use super::error::{ErrorKind, ExecError};
 use grasp_compiler::ir::{Object, ObjectId, Program};
+use std::collections::BTreeSet;
 
 /// The state of one scene object.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +26,9 @@ pub struct World {
     /// Where the end-effector is; `None` until the first `moveto`.
     pub ee: Option<[f64; 3]>,
     pub holding: Option<ObjectId>,
+    /// The true facts of state predicates (declared without a definition,
+    /// other than `holding` and `closed`): the predicate and its objects.
+    pub facts: BTreeSet<(String, Vec<ObjectId>)>,
 }
 
 impl World {
@@ -57,7 +61,15 @@ impl World {
             objects,
             ee: None,
             holding: None,
+            facts: initial_facts(program),
         })
+    }
+
+    /// Whether the state predicate's fact holds.
+    pub fn fact(&self, predicate: &str, args: &[ObjectId]) -> bool {
+        self.facts
+            .iter()
+            .any(|(p, a)| p == predicate && a.as_slice() == args)
     }
 
     /// The state of object `o`, if it exists.
@@ -78,6 +90,16 @@ impl World {
     pub fn is_closed(&self, o: ObjectId) -> bool {
         self.object(o).is_some_and(|s| s.closed)
     }
+}
+
+/// The facts the scene names on its objects (`tap: faucet { is_off }`).
+pub fn initial_facts(program: &Program) -> BTreeSet<(String, Vec<ObjectId>)> {
+    program
+        .objects
+        .iter()
+        .enumerate()
+        .flat_map(|(i, o)| o.state.iter().map(move |p| (p.clone(), vec![ObjectId(i)])))
+        .collect()
 }
 
 /// An object's static shape and its current position, read together.

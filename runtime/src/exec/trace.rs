@@ -64,9 +64,20 @@ pub enum Event {
         feature: FeatureId,
         waypoints: Vec<[f64; 3]>,
     },
-    /// A primitive without semantics here (`wipe()`): no state change.
+    /// A primitive that declares no `pre:` and no `effect:` (`wipe()`):
+    /// by its declaration, no state change.
     Other {
         primitive: String,
+    },
+    /// A primitive with declared semantics (`turn_on(tap)`): its
+    /// preconditions held and its effects applied. `call` is the call with
+    /// its arguments, `changes` what became true, false or moved, in words
+    /// (`is_on(tap)`, `not is_off(tap)`, "`box` to (…)"), and `moved` the
+    /// objects its effects put somewhere.
+    Declared {
+        call: String,
+        changes: Vec<String>,
+        moved: Vec<ObjectId>,
     },
 }
 
@@ -122,7 +133,13 @@ impl OpTrace {
                 waypoints.len(),
                 waypoints.last().map_or_else(|| "?".to_string(), |p| p3(*p))
             ),
-            Event::Other { primitive } => format!("{primitive}() changes nothing"),
+            Event::Other { primitive } => {
+                format!("{primitive}() declares no effect: nothing changes")
+            }
+            Event::Declared { call, changes, .. } if changes.is_empty() => {
+                format!("{call}: its effects change nothing here")
+            }
+            Event::Declared { call, changes, .. } => format!("{call} makes {}", changes.join(", ")),
         }
     }
 
@@ -146,6 +163,7 @@ impl OpTrace {
                 format!("follow `{}`", program.feature_name(*feature))
             }
             Event::Other { primitive } => format!("{primitive}()"),
+            Event::Declared { call, .. } => call.clone(),
         })
     }
 }

@@ -213,6 +213,12 @@ pub struct SimRun {
     pub sim_steps: u64,
     /// Simulated seconds.
     pub sim_time: f64,
+    /// What the simulation did not realise physically, in words, per step:
+    /// a declared primitive's discrete facts (`is_on(tap)`, which have no
+    /// body: the symbolic executor's state stands), an object its effect
+    /// puts somewhere (set to the symbolic pose, not pushed by the arm), a
+    /// primitive that declares no effect. Not a finding: the run agrees.
+    pub symbolic_only: Vec<(u32, Span, String)>,
 }
 
 impl SimRun {
@@ -396,6 +402,7 @@ fn simulate(
 ) -> Result<SimRun, Box<SimError>> {
     let mut scene = Scene::new(program, *opts)?;
     let mut diverged_at = None;
+    let mut symbolic_only = Vec::new();
     scene.settle(0.1, 0.5)?;
     let initial = scene.world();
     check(
@@ -416,7 +423,44 @@ fn simulate(
         for op in &st.ops {
             scene.span = op.span;
             match &op.event {
-                Event::Getpos { .. } | Event::Other { .. } => {}
+                Event::Getpos { .. } => {}
+                Event::Other { primitive } => symbolic_only.push((
+                    st.number,
+                    op.span,
+                    format!("`{primitive}()` declares no effect: the arm does not move and nothing changes"),
+                )),
+                Event::Declared { call, changes, moved } => {
+                    for o in moved {
+                        if let Some(s) = st.world_after.object(*o) {
+                            scene.set_pose(o.0, s.position);
+                        }
+                    }
+                    let facts: Vec<&String> = changes
+                        .iter()
+                        .filter(|c| !c.starts_with('`'))
+                        .collect();
+                    if !facts.is_empty() {
+                        symbolic_only.push((
+                            st.number,
+                            op.span,
+                            format!(
+                                "`{call}`: {} {} no body in the simulation; the symbolic executor's state stands",
+                                facts.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
+                                if facts.len() == 1 { "has" } else { "have" }
+                            ),
+                        ));
+                    }
+                    for o in moved {
+                        symbolic_only.push((
+                            st.number,
+                            op.span,
+                            format!(
+                                "`{call}` puts `{}` where the symbolic executor does by setting its pose: the arm does not move it",
+                                program.object_name(*o)
+                            ),
+                        ));
+                    }
+                }
                 Event::Moveto { pos, .. } => scene.moveto(*pos)?,
                 Event::Pick { object } => {
                     let [x, y, _] = scene.tcp();
@@ -474,6 +518,8 @@ fn simulate(
                 Event::Follow { waypoints, .. } => scene.follow(waypoints)?,
             }
         }
+        // The discrete state has no body: the symbolic executor's.
+        scene.facts = st.world_after.facts.clone();
         check(
             &mut scene,
             &mut diverged_at,
@@ -510,5 +556,6 @@ fn simulate(
         marks,
         sim_steps,
         sim_time,
+        symbolic_only,
     })
 }

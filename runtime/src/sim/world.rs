@@ -114,6 +114,9 @@ pub struct Scene<'p> {
     pub start: [f64; 3],
     pub q: Joints,
     pub carry: Option<Carry>,
+    /// The facts of state predicates (`is_on(tap)`): they have no body, so
+    /// they are the symbolic executor's after each step.
+    pub facts: BTreeSet<(String, Vec<ObjectId>)>,
     /// Physics steps taken.
     pub ticks: u64,
     pub samples: Vec<TimedPose>,
@@ -185,6 +188,7 @@ impl<'p> Scene<'p> {
             start: start_at,
             q,
             carry: None,
+            facts: crate::exec::initial_facts(program),
             ticks: 0,
             samples: Vec::new(),
             findings: Vec::new(),
@@ -635,6 +639,19 @@ impl<'p> Scene<'p> {
         });
     }
 
+    /// Set object `o`'s pose to `at` (upright, at rest): what a declared
+    /// primitive's effect puts there, which the arm does not realise.
+    pub fn set_pose(&mut self, o: usize, at: [f64; 3]) {
+        let Some(obj) = self.objects.get(o) else {
+            return;
+        };
+        if let Some(b) = self.pw.bodies.get_mut(obj.body) {
+            b.set_position(Pose::from_translation(v3(at)), true);
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
+        }
+    }
+
     /// Release the carried object.
     pub fn release(&mut self) {
         if let Some(c) = self.carry.take() {
@@ -739,6 +756,8 @@ impl<'p> Scene<'p> {
             objects,
             ee: Some(self.tcp()),
             holding: self.carry.map(|c| c.object),
+            // The discrete state has no body: the symbolic executor's.
+            facts: self.facts.clone(),
         }
     }
 
