@@ -123,6 +123,16 @@ pub fn run(session: &Session, program: &Program, format: OutputFormat, args: &Si
                 Value::Array(result.findings.iter().map(finding_json).collect()),
             );
             map.insert(
+                "symbolic_only".into(),
+                Value::Array(
+                    result
+                        .symbolic_only
+                        .iter()
+                        .map(|(step, _, message)| json!({"step": step, "message": message}))
+                        .collect(),
+                ),
+            );
+            map.insert(
                 "sim".into(),
                 json!({"steps": result.sim_steps, "seconds": (result.sim_time * 1e6).round() / 1e6}),
             );
@@ -159,6 +169,9 @@ fn render_human(program: &Program, r: &SimRun) -> String {
         let _ = writeln!(out, "step {}: {}", s.number, s.headline(program));
         for f in r.findings.iter().filter(|f| f.step == s.number) {
             let _ = writeln!(out, "    finding: {}", f.message);
+        }
+        for (_, _, m) in r.symbolic_only.iter().filter(|(n, _, _)| *n == s.number) {
+            let _ = writeln!(out, "    symbolic only: {m}");
         }
     }
     for f in r.findings.iter().filter(|f| f.step == 0) {

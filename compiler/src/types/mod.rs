@@ -631,6 +631,15 @@ impl<'e> Checker<'e> {
                     let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
                     let mut cands: Vec<&str> = known.to_vec();
                     cands.extend(env.flags());
+                    cands.extend(
+                        env.predicates
+                            .values()
+                            .filter(|p| {
+                                p.params.len() == 1
+                                    && crate::ir::effects::is_state_predicate(env, &p.name)
+                            })
+                            .map(|p| p.name.as_str()),
+                    );
                     let mut d = Diagnostic::new(
                         Code::BadAttribute,
                         a.name.span,
@@ -639,7 +648,7 @@ impl<'e> Checker<'e> {
                     .with_label("unknown attribute");
                     d = match did_you_mean(other, cands) {
                         Some(h) => d.with_help(h),
-                        None => d.with_help("object attributes are `at`, `size`, `color`, `mass`, `open`, `closed` and the flags of kinds"),
+                        None => d.with_help("object attributes are `at`, `size`, `color`, `mass`, `open`, `closed`, the flags of kinds and the state predicates true at the start"),
                     };
                     self.push(d);
                 }

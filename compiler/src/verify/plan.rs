@@ -7,11 +7,16 @@
 //! executions run over it:
 //! - the *ideal* one gives the plan's own meaning: `pick o` holds `o`,
 //!   `place o r ref` releases `o` over `r`'s target of `ref` (landing on the
-//!   highest surface there), `open`/`close` flip the state;
+//!   highest surface there), `open`/`close` flip the state, any other
+//!   action applies its declared effects (`ir::effects`; the world keeps the
+//!   facts of state predicates beside the objects);
 //! - the *code* of each step runs from the ideal state before that step,
 //!   with the primitives' semantics (`pick()` grasps the topmost object under
 //!   the end-effector, `place()` releases onto the highest surface or into a
-//!   container), so an error in one step does not cascade into the next.
+//!   container, a declared primitive fails where its `pre:` is false and
+//!   applies its `effect:`), so an error in one step does not cascade into
+//!   the next. A declared action's code must leave exactly the plan's state
+//!   (E0505).
 //!
 //! The assumptions are only those the plan makes: objects do not overlap at
 //! the start (and lie in the workspace, if one is declared), and the target

@@ -80,9 +80,25 @@
 //!   error, before anything changes. Then ee := (last.x, last.y, 0.2);
 //!   objects do not move. (The verifier checks statically that the path's
 //!   points, at 0.2 m, lie in the workspace and in the arm's reach.)
-//! * Any other primitive (user-declared, e.g. `wipe()`): no state change; it
-//!   is recorded in the trace. A position it returns is opaque: a `moveto`
-//!   to it is an error.
+//! * A primitive with declared semantics (any other primitive whose
+//!   declaration has a `pre:` or an `effect:`, e.g. `switch_on(t: faucet) {
+//!   pre: is_off(t)  effect: is_on(t), not is_off(t) }`): every `pre:` is
+//!   evaluated with the parameters bound to the call's arguments; a false
+//!   one → error. Then the effects of the fragment `ir::effects` apply, all
+//!   read in the world before the call: negated facts are removed, then
+//!   facts added (a conditional one only when its condition held before);
+//!   `closed(o)` sets the open/closed state; a placement `r(a, b)` puts `a`
+//!   at r's target from `b`, landing exactly as `place()` releases a held
+//!   object there (error if `a` is held; the hand and the end-effector do
+//!   not change). An effect outside the fragment → error. On an error the
+//!   world is as before the call.
+//! * Any other primitive (declared without `pre:` or `effect:`, e.g.
+//!   `wipe()`): no state change; the trace says it declares no effect. A
+//!   position it returns is opaque: a `moveto` to it is an error.
+//!
+//! The world's state predicates (declared without a definition, other than
+//! `holding` and `closed`) are a set of true facts ([`World::facts`]): at
+//! the start those the scene names on its objects.
 //!
 //! Every check happens before any change: a failing operation leaves the
 //! world as it was.
@@ -100,7 +116,8 @@
 //! is an error); quantifiers range over all objects, held ones included (or
 //! over the objects of a kind, `forall c: box.`); variables of type relation
 //! can be called as predicates (`r(o, ref)`). A predicate without a
-//! definition other than `holding` and `closed` has no value: an error.
+//! definition other than `holding` and `closed` is a state predicate: true
+//! exactly when its fact is in [`World::facts`].
 //!
 //! # Derived state
 //!
@@ -218,7 +235,10 @@ pub struct PlanDeviation {
 
 /// The plan steps whose effect does not hold after their code ran: a `pick`
 /// that does not hold its object, a `place` that leaves the object held or
-/// not in the plan's relation, an `open`/`close` that leaves the state. A
+/// not in the plan's relation, an `open`/`close` that leaves the state, a
+/// declared action whose effects (on the facts, open/closed states, the
+/// hand, and the relations it puts objects in) are not what its code left,
+/// or whose code changed facts its effect does not mention. A
 /// run that exits cleanly but ends where the plan does not is a finding,
 /// not a success (`grasp run --unchecked` on a program that fails
 /// verification).
