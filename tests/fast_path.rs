@@ -1,10 +1,16 @@
 //! The verifier's fast paths (`grasp_compiler::verify::fast`: verdicts the
-//! file's own scene decides, the properties that hold asked at once) against
-//! the full solver path, on every task and mutant of generated suites of
-//! several seeds and on every example and error example: the same
-//! diagnostics, field for field (code, severity, span, message, labels,
-//! help, counterexample). The fast path must also have saved queries
-//! somewhere, so that the comparison is not vacuous.
+//! file's own scene decides, the properties that hold asked at once,
+//! footprint tests the base decides folded as built) against the full
+//! solver path, on every task and mutant of generated suites of several
+//! seeds, on every example and error example, and on grid programs of up
+//! to 40 objects: the same diagnostics, field for field (code, severity,
+//! span, message, labels), except that a finding with a counterexample may
+//! come with another one (its help spells it out): the folded formulas are
+//! smaller, and the solver may pick another model of them. Those are
+//! counted; every counterexample of the error examples, found with the fast
+//! paths on, is replayed in the executor by `runtime/tests/replay.rs`. The
+//! fast path must also have saved queries somewhere, so that the comparison
+//! is not vacuous.
 //!
 //! `GRASP_FAST_PATH_PER_LEVEL` (default 4) sets the suites' tasks per level
 //! and `GRASP_FAST_PATH_SEEDS` (default `1,2,3`) their seeds; a full-size
@@ -51,9 +57,11 @@ fn inputs(dir: &Path, out: &mut Vec<PathBuf>) {
     out.sort();
 }
 
-/// The diagnostics of one file, every field, and the number of solver
-/// queries, with the fast paths on or off.
-fn check(path: &Path, fast_on: bool) -> (String, usize) {
+/// The diagnostics of one file with the fast paths on or off: every field
+/// but the model-derived ones (the counterexample and the help that spells
+/// it out, of a diagnostic that has one), those fields alone, and the
+/// number of solver queries.
+fn check(path: &Path, fast_on: bool) -> (String, String, usize) {
     fast::scoped(fast_on, || {
         let mut s = Session::new();
         let bytes = std::fs::read(path).unwrap();
@@ -64,12 +72,56 @@ fn check(path: &Path, fast_on: bool) -> (String, usize) {
             _ => InputFormat::Grasp,
         };
         let out = s.compile(file, format);
-        let mut diags = format!("{:#?}", out.diagnostics);
+        let mut models = String::new();
+        let verdicts: Vec<_> = out
+            .diagnostics
+            .iter()
+            .cloned()
+            .map(|mut d| {
+                if d.counterexample.is_some() {
+                    models.push_str(&format!("{:?} {:?}\n", d.counterexample, d.help));
+                    d.counterexample = Some(Vec::new());
+                    d.help = d.help.map(|_| "(the counterexample in words)".into());
+                }
+                d
+            })
+            .collect();
+        let mut diags = format!("{verdicts:#?}");
         if let Some(d) = bad {
             diags.push_str(&format!("{d:#?}"));
         }
-        (diags, out.stats.queries)
+        (diags, models, out.stats.queries)
     })
+}
+
+/// A grid of `objects` cubes 9 cm apart and a plan that moves `c0` from
+/// one to the next (`scripts/scaling.py` writes the same programs); with
+/// `mutate`, step 3 grasps `c5` instead of `c0`.
+fn grid_program(steps: usize, objects: usize, mutate: bool) -> String {
+    let mut out = String::from("use std::tabletop\nscene {\n");
+    for k in 0..objects {
+        let (r, c) = (k / 7, k % 7);
+        out.push_str(&format!(
+            "  c{k}: cube {{ at: ({:.2}, {:.2}, 0.03) }}\n",
+            0.35 + 0.09 * r as f64,
+            -0.27 + 0.09 * c as f64
+        ));
+    }
+    let (mut plan, mut code) = (String::from("}\nplan {\n"), String::from("}\ncode {\n"));
+    for n in 1..=steps {
+        if n % 2 == 1 {
+            plan.push_str(&format!("  {n}: pick c0\n"));
+            let o = if mutate && n == 3 { 5 } else { 0 };
+            code.push_str(&format!("  step {n} {{ moveto(getpos(c{o})) pick() }}\n"));
+        } else {
+            let t = (n / 2 - 1) % (objects - 1) + 1;
+            plan.push_str(&format!("  {n}: place c0 top c{t}\n"));
+            code.push_str(&format!(
+                "  step {n} {{ moveto(getpos(c{t}, top)) place() }}\n"
+            ));
+        }
+    }
+    format!("{out}{plan}{code}}}\n")
 }
 
 fn env_or(name: &str, default: &str) -> String {
@@ -96,6 +148,18 @@ fn fast_paths_give_the_full_paths_diagnostics() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         inputs(&dir, &mut files);
     }
+    let grids = tmp.0.join("grids");
+    std::fs::create_dir_all(&grids).unwrap();
+    for (steps, objects) in [(16, 12), (10, 24)] {
+        for mutate in [false, true] {
+            let path = grids.join(format!(
+                "s{steps}o{objects}{}.grasp",
+                if mutate { "_m" } else { "" }
+            ));
+            std::fs::write(&path, grid_program(steps, objects, mutate)).unwrap();
+            files.push(path);
+        }
+    }
     let mutants = files
         .iter()
         .filter(|p| p.components().any(|c| c.as_os_str() == "mutants"))
@@ -105,7 +169,8 @@ fn fast_paths_give_the_full_paths_diagnostics() {
     // context); the full path first.
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(4));
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<(PathBuf, String, String, usize, usize)> = std::thread::scope(|sc| {
+    type Compared = (PathBuf, String, String, bool, usize, usize);
+    let results: Vec<Compared> = std::thread::scope(|sc| {
         let handles: Vec<_> = (0..threads)
             .map(|_| {
                 sc.spawn(|| {
@@ -113,9 +178,10 @@ fn fast_paths_give_the_full_paths_diagnostics() {
                     loop {
                         let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         let Some(p) = files.get(i) else { break };
-                        let (full, qf) = check(p, false);
-                        let (quick, qq) = check(p, true);
-                        mine.push((p.clone(), full, quick, qf, qq));
+                        let (full, full_models, qf) = check(p, false);
+                        let (quick, quick_models, qq) = check(p, true);
+                        let same_models = full_models == quick_models;
+                        mine.push((p.clone(), full, quick, same_models, qf, qq));
                     }
                     mine
                 })
@@ -127,8 +193,16 @@ fn fast_paths_give_the_full_paths_diagnostics() {
             .collect()
     });
     let mut differ = Vec::new();
-    let (mut saved, mut faster) = (0, 0);
-    for (p, full, quick, qf, qq) in &results {
+    let (mut saved, mut faster, mut other_models) = (0, 0, 0);
+    for (p, full, quick, same_models, qf, qq) in &results {
+        // Another counterexample for the same finding: the fast path's
+        // formulas are smaller (footprint tests the base decides are folded),
+        // so the solver may pick another model. Each is a real one:
+        // `runtime/tests/replay.rs` replays every counterexample of the
+        // error examples, found with the fast paths on, in the executor.
+        if !same_models {
+            other_models += 1;
+        }
         if full != quick {
             differ.push(format!(
                 "{}:\n--- full path\n{full}\n--- fast path\n{quick}",
@@ -141,9 +215,9 @@ fn fast_paths_give_the_full_paths_diagnostics() {
         }
     }
     eprintln!(
-        "fast path: {} files compared ({examples} examples, {} suite tasks, {mutants} mutants; seeds {seeds}, {per_level} per level); {faster} needed fewer queries, {saved} queries saved",
+        "fast path: {} files compared ({examples} examples, {} suite tasks, {mutants} mutants; seeds {seeds}, {per_level} per level; 4 grid programs); {faster} needed fewer queries, {saved} queries saved; {other_models} with another counterexample for the same findings",
         results.len(),
-        results.len() - examples - mutants
+        results.len() - examples - mutants - 4
     );
     assert_eq!(results.len(), files.len());
     assert!(

@@ -10,6 +10,16 @@
 //!   that one is unsatisfiable each of them holds, which is what asking them
 //!   one by one would say. When it is not, the full per-property path runs,
 //!   unchanged.
+//! - Every query is asked under the base assumption that the objects start
+//!   apart, so a footprint test between two objects that have not moved
+//!   (`|dx| < w and |dy| < h` no wider than their apart bound) is false in
+//!   every model: `verify::plan` builds it as `false` (not when the file's
+//!   scene breaks the base: its findings are shown in that scene). The
+//!   formulas of a task of 40 objects shrink from quadratic in the objects
+//!   to about linear. A model of the smaller formula is a model of the
+//!   full one, but the solver may pick another: a counterexample can
+//!   differ from the full path's (the same finding, in another
+//!   configuration).
 //!
 //! Exact means in rationals ([`Exact`]): a value that is not a small
 //! rational, or a variable the scene does not give, decides nothing and the

@@ -212,6 +212,11 @@ struct Ctx<'p> {
     p: &'p Program,
     size: Vec<[f64; 3]>,
     interior: Vec<[f64; 3]>,
+    /// With the base assumption that objects start apart in force (see
+    /// [`Ctx::assume_apart`]): the identities of each object's initial x
+    /// and y terms, so that a footprint test between two objects that have
+    /// not moved folds to false instead of reaching the solver.
+    start: BTreeMap<(usize, usize), usize>,
 }
 
 impl<'p> Ctx<'p> {
@@ -224,7 +229,48 @@ impl<'p> Ctx<'p> {
                 .iter()
                 .map(|o| o.interior.unwrap_or(o.size))
                 .collect(),
+            start: BTreeMap::new(),
         }
+    }
+
+    /// From here on, every formula is asked under the assumption that the
+    /// objects of `init` start apart (the base of every query): a footprint
+    /// test that this assumption decides is `false` as built. Sound for the
+    /// queries (each model satisfies the base) and for the file's scene
+    /// when it meets the base too, which the caller checks.
+    fn assume_apart(&mut self, init: &World) {
+        self.start = init
+            .objs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ((o.x.id(), o.y.id()), i))
+            .collect();
+    }
+
+    /// The object whose initial position `(x, y)` is, as terms.
+    fn started_at(&self, x: &R, y: &R) -> Option<usize> {
+        self.start.get(&(x.id(), y.id())).copied()
+    }
+
+    /// Whether two unmoved objects' starting apart already decides that a
+    /// test of `|dx| < hx and |dy| < hy` (`strict`) or `|dx| <= hx and |dy|
+    /// <= hy` between the points `a` and `b` is false: each point is an
+    /// object's initial position, the objects differ, and the test is no
+    /// wider than their apart bound `(size_a + size_b) / 2` in either axis
+    /// (apart: `|dx| >=` that bound in x, or in y).
+    fn apart_decides(&self, a: (&R, &R), b: (&R, &R), h: [f64; 2], strict: bool) -> bool {
+        let (Some(oa), Some(ob)) = (self.started_at(a.0, a.1), self.started_at(b.0, b.1)) else {
+            return false;
+        };
+        oa != ob
+            && (0..2).all(|i| {
+                let bound = (self.size[oa][i] + self.size[ob][i]) / 2.0;
+                if strict {
+                    h[i] <= bound
+                } else {
+                    h[i] < bound
+                }
+            })
     }
 
     fn flag(&self, o: usize, f: &str) -> bool {
@@ -306,6 +352,9 @@ impl<'p> Ctx<'p> {
 
     /// |a.x − b.x| within `hx` and |a.y − b.y| within `hy` (closed).
     fn within(&self, ax: &R, ay: &R, bx: &R, by: &R, hx: f64, hy: f64) -> B {
+        if self.apart_decides((ax, ay), (bx, by), [hx, hy], false) {
+            return t::ff();
+        }
         t::and([
             t::le(t::abs(t::sub(ax.clone(), bx.clone())), t::real(hx)),
             t::le(t::abs(t::sub(ay.clone(), by.clone())), t::real(hy)),
@@ -315,6 +364,13 @@ impl<'p> Ctx<'p> {
     /// Footprints of `a` (centred at `ax, ay`) and `b` overlap: strictly, so
     /// boxes that touch do not (the stdlib's `on_top_of` uses the same test).
     fn overlap(&self, ax: &R, ay: &R, a: usize, w: &World, b: usize) -> B {
+        let (hx, hy) = (
+            (self.size[a][0] + self.size[b][0]) / 2.0,
+            (self.size[a][1] + self.size[b][1]) / 2.0,
+        );
+        if self.apart_decides((ax, ay), (&w.objs[b].x, &w.objs[b].y), [hx, hy], true) {
+            return t::ff();
+        }
         t::and([
             t::lt(
                 t::abs(t::sub(ax.clone(), w.objs[b].x.clone())),
@@ -1267,7 +1323,7 @@ enum Pending {
 /// Verify the plan, the code against it, and the scene.
 pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut report = PlanReport::default();
-    let ctx = Ctx::new(p);
+    let mut ctx = Ctx::new(p);
     // The scene is checked on its own too, plan or no plan.
     scene_checks(&ctx, &mut report);
     if p.plan.is_empty() {
@@ -1330,6 +1386,19 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let code_by_step: BTreeMap<u32, &crate::ir::CodeStep> =
         p.code.iter().map(|c| (c.number, c)).collect();
     let scene = scene_assignment(p);
+    // From here every formula is asked under the base: a footprint test
+    // between two objects that have not moved is decided by their starting
+    // apart, as built. Not when the file's scene breaks the base (its
+    // overlaps are E0402): it is a configuration the findings are shown in.
+    if fast::enabled()
+        && !opts.dump_smt
+        && scene
+            .as_ref()
+            .is_none_or(|sc| base.iter().all(|a| holds_at(sc, &a.term)))
+    {
+        ctx.assume_apart(&init);
+    }
+    let ctx = ctx;
     // Whether the file's scene meets every assumption so far: then it
     // witnesses that they are consistent, and no solver is needed for that.
     let mut never_free: Vec<usize> = Vec::new();
