@@ -63,6 +63,36 @@ pub struct Clause {
     pub span: Span,
 }
 
+/// The facts the clauses set, in the order they apply: deletions before
+/// additions (each with its clause, for the conditions).
+pub fn facts_in_order(
+    clauses: &[Clause],
+) -> impl Iterator<Item = (&Clause, &str, &[String], bool)> {
+    [false, true].into_iter().flat_map(move |value| {
+        clauses.iter().filter_map(move |c| match &c.effect {
+            Effect::Fact {
+                predicate,
+                args,
+                value: v,
+            } if *v == value => Some((c, predicate.as_str(), args.as_slice(), value)),
+            _ => None,
+        })
+    })
+}
+
+/// The placements of the clauses, in the order written (they apply after
+/// every fact): relation (or relation parameter), subject, reference.
+pub fn placements(clauses: &[Clause]) -> impl Iterator<Item = (&str, &str, &str)> {
+    clauses.iter().filter_map(|c| match &c.effect {
+        Effect::Place {
+            relation,
+            subject,
+            reference,
+        } => Some((relation.as_str(), subject.as_str(), reference.as_str())),
+        Effect::Fact { .. } => None,
+    })
+}
+
 /// An effect outside the fragment: where, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outside {

@@ -130,66 +130,57 @@ impl Run {
     }
 }
 
-/// A plan step's arguments bound to its action's parameters, and the
-/// names they show in messages.
+/// Parameters bound to values (objects and relations; the rest have no
+/// value in a formula), and the names the arguments show in messages.
+fn bind(
+    params: &[crate::resolve::ParamInfo],
+    args: impl Iterator<Item = (Option<Bound>, String)>,
+) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
+    let mut env = BTreeMap::new();
+    let mut subst = BTreeMap::new();
+    for (param, (bound, shown)) in params.iter().zip(args) {
+        if let Some(b) = bound {
+            env.insert(param.name.clone(), b);
+        }
+        subst.insert(param.name.clone(), shown);
+    }
+    (env, subst)
+}
+
+/// A plan step's arguments bound to its action's parameters. A feature has
+/// no value in a formula (the type checker rejects its use there); the
+/// message shows its name.
 fn step_env(
     ctx: &Ctx<'_>,
     params: &[crate::resolve::ParamInfo],
     args: &[Arg],
 ) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
-    let mut env = BTreeMap::new();
-    let mut subst = BTreeMap::new();
-    for (param, arg) in params.iter().zip(args) {
-        match arg {
-            Arg::Object(o) => {
-                env.insert(param.name.clone(), Bound::Obj(o.0));
-                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
-            }
-            Arg::Relation(r) => {
-                env.insert(param.name.clone(), Bound::Rel(r.clone()));
-                subst.insert(param.name.clone(), r.clone());
-            }
-            // A feature has no value in a formula (the type checker
-            // rejects its use there); the message shows its name.
-            Arg::Feature(f) => {
-                subst.insert(param.name.clone(), ctx.p.feature_name(*f).to_string());
-            }
-        }
-    }
-    (env, subst)
+    bind(
+        params,
+        args.iter().map(|arg| match arg {
+            Arg::Object(o) => (Some(Bound::Obj(o.0)), ctx.name(o.0).to_string()),
+            Arg::Relation(r) => (Some(Bound::Rel(r.clone())), r.clone()),
+            Arg::Feature(f) => (None, ctx.p.feature_name(*f).to_string()),
+        }),
+    )
 }
 
-/// A primitive call's arguments bound to its parameters (objects and
-/// relations; positions and numbers have no value in a formula).
+/// A primitive call's arguments bound to its parameters.
 fn call_env(
     ctx: &Ctx<'_>,
     params: &[crate::resolve::ParamInfo],
     args: &[CallArg],
 ) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
-    let mut env = BTreeMap::new();
-    let mut subst = BTreeMap::new();
-    for (param, arg) in params.iter().zip(args) {
-        match arg {
-            CallArg::Object(o) => {
-                env.insert(param.name.clone(), Bound::Obj(o.0));
-                subst.insert(param.name.clone(), ctx.name(o.0).to_string());
-            }
-            CallArg::Relation(r) => {
-                env.insert(param.name.clone(), Bound::Rel(r.clone()));
-                subst.insert(param.name.clone(), r.clone());
-            }
-            CallArg::Feature(f) => {
-                subst.insert(param.name.clone(), ctx.p.feature_name(*f).to_string());
-            }
-            CallArg::Pos(_) => {
-                subst.insert(param.name.clone(), "a position".into());
-            }
-            CallArg::Number(n) => {
-                subst.insert(param.name.clone(), n.to_string());
-            }
-        }
-    }
-    (env, subst)
+    bind(
+        params,
+        args.iter().map(|arg| match arg {
+            CallArg::Object(o) => (Some(Bound::Obj(o.0)), ctx.name(o.0).to_string()),
+            CallArg::Relation(r) => (Some(Bound::Rel(r.clone())), r.clone()),
+            CallArg::Feature(f) => (None, ctx.p.feature_name(*f).to_string()),
+            CallArg::Pos(_) => (None, "a position".into()),
+            CallArg::Number(n) => (None, n.to_string()),
+        }),
+    )
 }
 
 #[derive(Debug, Clone)]
@@ -1021,43 +1012,22 @@ impl<'p> Ctx<'p> {
             Some(Bound::Obj(o)) => Ok(*o),
             _ => Err(format!("`{name}` is not bound to an object")),
         };
-        for value in [false, true] {
-            for c in clauses {
-                let Effect::Fact {
-                    predicate,
-                    args,
-                    value: v,
-                } = &c.effect
-                else {
-                    continue;
-                };
-                if *v != value {
-                    continue;
-                }
-                let objs: Result<Vec<usize>, String> = args.iter().map(|a| obj(a)).collect();
-                let objs = objs?;
-                let when: Result<Vec<B>, String> = c
-                    .when
-                    .iter()
-                    .map(|w| self.enc_b(before, w, env, 0))
-                    .collect();
-                let old = self.fact(&run.world, predicate, &objs);
-                let new = t::ite_b(t::and(when?), t::bool_const(value), old);
-                self.set_fact(&mut run.world, predicate, &objs, new);
-            }
+        for (c, predicate, args, value) in effects::facts_in_order(clauses) {
+            let objs: Result<Vec<usize>, String> = args.iter().map(|a| obj(a)).collect();
+            let objs = objs?;
+            let when: Result<Vec<B>, String> = c
+                .when
+                .iter()
+                .map(|w| self.enc_b(before, w, env, 0))
+                .collect();
+            let old = self.fact(&run.world, predicate, &objs);
+            let new = t::ite_b(t::and(when?), t::bool_const(value), old);
+            self.set_fact(&mut run.world, predicate, &objs, new);
         }
-        for c in clauses {
-            let Effect::Place {
-                relation,
-                subject,
-                reference,
-            } = &c.effect
-            else {
-                continue;
-            };
+        for (relation, subject, reference) in effects::placements(clauses) {
             let rel = match env.get(relation) {
                 Some(Bound::Rel(r)) => r.clone(),
-                _ => relation.clone(),
+                _ => relation.to_string(),
             };
             self.put(run, obj(subject)?, &rel, obj(reference)?, who, span)?;
         }
@@ -2251,21 +2221,13 @@ fn placed_by(ctx: &Ctx<'_>, step: &PlanStep) -> Vec<(usize, String, usize)> {
         Some(Bound::Obj(o)) => Some(*o),
         _ => None,
     };
-    clauses
-        .iter()
-        .filter_map(|c| match &c.effect {
-            Effect::Place {
-                relation,
-                subject,
-                reference,
-            } => {
-                let rel = match env.get(relation) {
-                    Some(Bound::Rel(r)) => r.clone(),
-                    _ => relation.clone(),
-                };
-                Some((obj(subject)?, rel, obj(reference)?))
-            }
-            Effect::Fact { .. } => None,
+    effects::placements(&clauses)
+        .filter_map(|(relation, subject, reference)| {
+            let rel = match env.get(relation) {
+                Some(Bound::Rel(r)) => r.clone(),
+                _ => relation.to_string(),
+            };
+            Some((obj(subject)?, rel, obj(reference)?))
         })
         .collect()
 }

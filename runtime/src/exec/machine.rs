@@ -7,7 +7,7 @@ use super::error::{ErrorKind, ExecError};
 use super::eval::{Evaluator, Scratch, Value};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Support};
-use grasp_compiler::ir::effects::{self, Clause, Effect, BUILTIN_PRIMITIVES};
+use grasp_compiler::ir::effects::{self, Clause, BUILTIN_PRIMITIVES};
 use grasp_compiler::ir::{CallArg, FeatureId, ObjectId, Op, Program};
 use grasp_compiler::resolve::Ty;
 use grasp_compiler::source::Span;
@@ -365,66 +365,45 @@ impl<'a> Machine<'a> {
             _ => Err(err(format!("`{call}`: `{name}` is not an object"))),
         };
         let mut changes = Vec::new();
-        for value in [false, true] {
-            for c in clauses {
-                let Effect::Fact {
-                    predicate,
-                    args,
-                    value: v,
-                } = &c.effect
-                else {
-                    continue;
-                };
-                if *v != value {
-                    continue;
-                }
-                let mut objs = Vec::with_capacity(args.len());
-                for a in args {
-                    objs.push(obj(a)?);
-                }
-                let mut applies = true;
-                for w in &c.when {
-                    applies &= super::eval::eval_bool(program, before, w, binds)
-                        .map_err(|e| err(format!("`{call}`: {}", e.message)))?;
-                }
-                if !applies {
-                    continue;
-                }
-                let shown = format!(
-                    "{}{predicate}({})",
-                    if value { "" } else { "not " },
-                    objs.iter()
-                        .map(|o| self.name(*o))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-                if predicate == "closed" {
-                    if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {
-                        if let Some(s) = self.world.object_mut(*o) {
-                            s.closed = value;
-                        }
-                    }
-                } else if value {
-                    self.world.facts.insert((predicate.clone(), objs));
-                } else {
-                    self.world.facts.remove(&(predicate.clone(), objs));
-                }
-                changes.push(shown);
+        for (c, predicate, args, value) in effects::facts_in_order(clauses) {
+            let mut objs = Vec::with_capacity(args.len());
+            for a in args {
+                objs.push(obj(a)?);
             }
+            let mut applies = true;
+            for w in &c.when {
+                applies &= super::eval::eval_bool(program, before, w, binds)
+                    .map_err(|e| err(format!("`{call}`: {}", e.message)))?;
+            }
+            if !applies {
+                continue;
+            }
+            let shown = format!(
+                "{}{predicate}({})",
+                if value { "" } else { "not " },
+                objs.iter()
+                    .map(|o| self.name(*o))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            if predicate == "closed" {
+                if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {
+                    if let Some(s) = self.world.object_mut(*o) {
+                        s.closed = value;
+                    }
+                }
+            } else if value {
+                self.world.facts.insert((predicate.to_string(), objs));
+            } else {
+                self.world.facts.remove(&(predicate.to_string(), objs));
+            }
+            changes.push(shown);
         }
         let mut moved = Vec::new();
-        for c in clauses {
-            let Effect::Place {
-                relation,
-                subject,
-                reference,
-            } = &c.effect
-            else {
-                continue;
-            };
+        for (relation, subject, reference) in effects::placements(clauses) {
             let named = match lookup(relation) {
                 Some(Value::Relation(r)) => r,
-                _ => relation.as_str(),
+                _ => relation,
             };
             let Some(rel) = program.env.relation_key(named) else {
                 return Err(err(format!("`{call}`: `{named}` is not a relation")));

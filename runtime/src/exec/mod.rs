@@ -139,7 +139,7 @@ pub use state::{initial_facts, ObjectState, World};
 pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
 
 use eval::{Evaluator, Scratch};
-use grasp_compiler::ir::effects::{self, Effect, BUILTIN_ACTIONS};
+use grasp_compiler::ir::effects::{self, BUILTIN_ACTIONS};
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::resolve::ActionSpace;
 use machine::Machine;
@@ -347,28 +347,18 @@ fn declared_deviation(
     };
     // The facts the effects set, deletions before additions.
     let mut expected: Vec<(String, Vec<ObjectId>, bool)> = Vec::new();
-    for value in [false, true] {
-        for c in &clauses {
-            let Effect::Fact {
-                predicate,
-                args,
-                value: v,
-            } = &c.effect
-            else {
-                continue;
-            };
-            let applies = c
-                .when
-                .iter()
-                .all(|w| eval_bool(program, before, w, &binds).unwrap_or(false));
-            if *v != value || !applies {
-                continue;
-            }
-            let objs: Option<Vec<ObjectId>> = args.iter().map(|a| obj(a)).collect();
-            let objs = objs?;
-            expected.retain(|(p, a, _)| !(p == predicate && *a == objs));
-            expected.push((predicate.clone(), objs, value));
+    for (c, predicate, args, value) in effects::facts_in_order(&clauses) {
+        let applies = c
+            .when
+            .iter()
+            .all(|w| eval_bool(program, before, w, &binds).unwrap_or(false));
+        if !applies {
+            continue;
         }
+        let objs: Option<Vec<ObjectId>> = args.iter().map(|a| obj(a)).collect();
+        let objs = objs?;
+        expected.retain(|(p, a, _)| !(p == predicate && *a == objs));
+        expected.push((predicate.to_string(), objs, value));
     }
     // Every fact as the effects leave it, the rest as before (the frame).
     let mut want_facts = before.facts.clone();
@@ -422,22 +412,14 @@ fn declared_deviation(
             step.action
         ));
     }
-    for c in &clauses {
-        let Effect::Place {
-            relation,
-            subject,
-            reference,
-        } = &c.effect
-        else {
-            continue;
-        };
+    for (relation, subject, reference) in effects::placements(&clauses) {
         let rel = binds
             .iter()
             .find_map(|(b, v)| match v {
-                Value::Relation(r) if b == relation => Some(*r),
+                Value::Relation(r) if *b == relation => Some(*r),
                 _ => None,
             })
-            .unwrap_or(relation.as_str());
+            .unwrap_or(relation);
         let (a, b) = (obj(subject)?, obj(reference)?);
         if !relation_holds(program, after, rel, a, b).unwrap_or(false) {
             return Some(format!(
