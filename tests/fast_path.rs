@@ -23,18 +23,13 @@
     clippy::indexing_slicing
 )]
 
+mod common;
+
 use grasp_compiler::verify::fast;
 use grasp_compiler::{InputFormat, Session};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// Every input file under `dir` (`.grasp`, `.json`, `.txt`), sorted; not
 /// the suite index or the sidecars.
@@ -131,7 +126,7 @@ fn env_or(name: &str, default: &str) -> String {
 #[test]
 fn fast_paths_give_the_full_paths_diagnostics() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let tmp = TempDir(std::env::temp_dir().join(format!("grasp-fast-{}", std::process::id())));
+    let tmp = common::TempDir::new("fast", "paths");
     let per_level = env_or("GRASP_FAST_PATH_PER_LEVEL", "4");
     let mut files = Vec::new();
     inputs(&root.join("examples"), &mut files);
