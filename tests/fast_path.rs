@@ -30,7 +30,6 @@ use grasp_compiler::{InputFormat, Session};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-
 /// Every input file under `dir` (`.grasp`, `.json`, `.txt`), sorted; not
 /// the suite index or the sidecars.
 fn inputs(dir: &Path, out: &mut Vec<PathBuf>) {

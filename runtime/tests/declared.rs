@@ -297,3 +297,44 @@ fn the_generated_skills_pass_and_fail_in_every_way() {
         );
     }
 }
+
+/// A declared effect that puts an object in a relation needs what the
+/// relation requires (`on_top_of`: the reference is stackable and clear),
+/// as `place` does; and the executor puts it where the verifier does.
+#[test]
+fn a_declared_placement_needs_what_its_relation_requires() {
+    let program = |reference: &str| {
+        format!(
+            "use std::tabletop\n\
+             primitive push(o: object, d: relation, ref: object) {{ effect: d(o, ref) }}\n\
+             action slide(o: object, d: relation, ref: object) {{ pre: hand_empty() effect: d(o, ref) }}\n\
+             scene {{ a: cube {{ at: (0.4, 0.1, 0.03) }} b: {reference} }}\n\
+             plan {{ 1: slide a top b }}\n\
+             code {{ step 1 {{ push(a, top, b) }} }}\n"
+        )
+    };
+    let compile = |src: &str| {
+        let mut s = Session::new();
+        let f = s.add_file("t.grasp", src);
+        s.compile(f, InputFormat::Grasp)
+    };
+    let can = compile(&program("can { at: (0.5, -0.1, 0.06) }"));
+    let errors: Vec<_> = can
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == Severity::Error)
+        .collect();
+    assert_eq!(errors.len(), 1, "{errors:#?}");
+    assert_eq!(errors[0].code, Code::Precondition);
+    assert!(
+        errors[0].message.contains("`stackable(b)`"),
+        "{}",
+        errors[0].message
+    );
+    let block = compile(&program("block { at: (0.5, -0.1, 0.03) }"));
+    assert!(block.diagnostics.is_empty(), "{:#?}", block.diagnostics);
+    let trace = run(&block.program).unwrap();
+    let facts = grasp_runtime::exec::facts(&block.program, &trace.final_world);
+    assert!(facts.contains(&"on_top_of(a, b)".to_string()), "{facts:?}");
+    assert!(plan_deviations(&block.program, &trace).is_empty());
+}

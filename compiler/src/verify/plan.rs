@@ -2838,8 +2838,25 @@ fn preconditions(ctx: &Ctx<'_>, step: &PlanStep, w: &World) -> (Vec<(String, B)>
             Err(e) => error = Some(e),
         }
     }
-    if step.action == "place" {
-        if let (Some(r), Some(o), Some(rf)) = (step.relation(), step.object(0), step.object(2)) {
+    // What the relation a step puts an object in requires: for `place`, and
+    // for every placement a declared action's effect makes.
+    let placed: Vec<(usize, String, usize)> = match (
+        step.action.as_str(),
+        step.relation(),
+        step.object(0),
+        step.object(2),
+    ) {
+        ("place", Some(r), Some(o), Some(rf)) => vec![(o.0, r.to_string(), rf.0)],
+        (a, ..) if !BUILTIN_ACTIONS.contains(&a) => placed_by(ctx, step),
+        _ => Vec::new(),
+    };
+    for (o, r, rf) in &placed {
+        let (o, r, rf) = (
+            crate::ir::ObjectId(*o),
+            r.as_str(),
+            crate::ir::ObjectId(*rf),
+        );
+        {
             if let Some(info) = p.env.relation(r) {
                 let mut renv = BTreeMap::new();
                 let mut rsub = BTreeMap::new();
