@@ -29,18 +29,21 @@ const OBJECTS: [&str; 3] = ["a", "b", "c"];
 /// `[not] pred(o)`: predicate index and sign.
 type Lit = (usize, bool);
 
+/// An effect list: each item with the condition under which it happens.
+type Effects = Vec<(Option<Lit>, Lit)>;
+
 #[derive(Debug, Clone)]
 struct Action {
     pre: Vec<Lit>,
     /// (condition, effect): the effect happens when the condition holds.
-    effect: Vec<(Option<Lit>, Lit)>,
+    effect: Effects,
 }
 
 #[derive(Debug, Clone)]
 struct Spec {
     actions: Vec<Action>,
     /// Per action: the primitive's effect is the action's, or this one.
-    mutated: Vec<Option<Vec<(Option<Lit>, Lit)>>>,
+    mutated: Vec<Option<Effects>>,
     /// Per primitive: its own preconditions.
     prim_pre: Vec<Vec<Lit>>,
     /// Initially true facts: (predicate, object).
@@ -54,7 +57,7 @@ fn lit() -> impl Strategy<Value = Lit> {
     (0..PREDICATES.len(), any::<bool>())
 }
 
-fn effect() -> impl Strategy<Value = Vec<(Option<Lit>, Lit)>> {
+fn effect() -> impl Strategy<Value = Effects> {
     prop::collection::vec((prop::option::weighted(0.25, lit()), lit()), 1..3)
 }
 
@@ -283,7 +286,7 @@ fn the_generated_skills_pass_and_fail_in_every_way() {
     for _ in 0..300 {
         let s = spec().new_tree(&mut runner).unwrap().current();
         let mut session = Session::new();
-        let f = session.add_file("declared.grasp", &source(&s));
+        let f = session.add_file("declared.grasp", source(&s));
         let out = session.compile(f, InputFormat::Grasp);
         let verdict = executor_verdict(&out.program)
             .map_or("ok".to_string(), |(_, c)| c.as_str().to_string());

@@ -112,7 +112,7 @@ impl Default for SimOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum SimErrorKind {
-    /// The symbolic executor fails on the program ([`SimError::symbolic`]).
+    /// The symbolic executor fails on the program ([`SimFailure::Symbolic`]).
     Symbolic,
     /// A target out of the arm's reach (IK finds no solution).
     Unreachable,
