@@ -13,8 +13,12 @@
 //! trying each of its forms by the vocabulary's axioms (converses,
 //! synonyms: [`crate::ir::facts`], the definition `grasp eval demos` uses
 //! too). Entities are the scene's objects by name, as grasp compares names.
-//! A fact whose predicate has no meaning in the world, or that names an
-//! entity that is not an object, is not compared (one W0701 lists them).
+//! A state predicate (declared without a definition) has a meaning when the
+//! program models it: the scene names it on an object, or an effect of an
+//! action its plan uses or of a primitive its code calls sets it
+//! ([`crate::ir::effects::modelled_state`]). A fact whose predicate has no
+//! meaning in the world, or that names an entity that is not an object, is
+//! not compared (one W0701 lists them).
 //!
 //! **Alignment.** The demonstration's timesteps with an action are aligned
 //! with the plan's steps by edit distance. A timestep *corresponds* to a
