@@ -325,3 +325,62 @@ fn the_readme_shows_the_snapshots() {
     }
     assert!(checked >= 2, "expected the README to show error examples");
 }
+
+/// The verifier's findings about a plan step say which, as data
+/// (`Diagnostic::step`), and it is the step the finding points at: its
+/// primary span lies in that plan step or in its code. The demonstration's
+/// own findings and the scene's are about no step.
+#[test]
+fn step_findings_carry_their_step() {
+    use grasp_compiler::codes::Code;
+    let about_a_step = [
+        Code::Precondition,
+        Code::FragilePrecondition,
+        Code::SpatialConflict,
+        Code::OccupiedTarget,
+        Code::WrongObject,
+        Code::WrongPlacement,
+        Code::WrongPrimitives,
+        Code::PrimitiveFails,
+        Code::MissingEffect,
+        Code::Fragile,
+        Code::DemoActionMismatch,
+        Code::DemoStateMismatch,
+        Code::DemoStepExtra,
+    ];
+    let mut seen = 0;
+    for path in files("examples/errors", "grasp") {
+        let bytes = std::fs::read(&path).unwrap();
+        let mut s = Session::new();
+        let (file, bad) = s.add_bytes(path.display().to_string(), bytes);
+        if bad.is_some() {
+            continue;
+        }
+        let out = s.compile(file, InputFormat::Grasp);
+        for d in out
+            .diagnostics
+            .iter()
+            .filter(|d| about_a_step.contains(&d.code))
+        {
+            seen += 1;
+            let n = d
+                .step
+                .unwrap_or_else(|| panic!("{}: {} has no step", path.display(), d.code.as_str()));
+            let inside = |span: grasp_compiler::source::Span| {
+                span.start <= d.span.start && d.span.start < span.end
+            };
+            let plan = out.program.plan.iter().find(|st| st.number == n);
+            let code = out.program.code.iter().find(|c| c.number == n);
+            assert!(
+                plan.is_some_and(|st| inside(st.span)) || code.is_some_and(|c| inside(c.span)),
+                "{}: {} says step {n}, but points elsewhere",
+                path.display(),
+                d.code.as_str()
+            );
+        }
+    }
+    assert!(
+        seen >= 15,
+        "only {seen} step findings in the error examples"
+    );
+}

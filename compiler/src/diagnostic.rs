@@ -47,6 +47,11 @@ pub struct Diagnostic {
     /// The counterexample is the file's own scene: the finding fails
     /// there, not only in another configuration.
     pub in_scene: bool,
+    /// For the verifier's findings about one plan step (E03, E05, W05,
+    /// E07, a step's U0001): its number, as data, for the tools that act
+    /// on a step (repair, the suite, tests) instead of reading spans. Not
+    /// part of the human or JSON rendering.
+    pub step: Option<u32>,
 }
 
 impl Diagnostic {
@@ -62,7 +67,14 @@ impl Diagnostic {
             help: None,
             counterexample: None,
             in_scene: false,
+            step: None,
         }
+    }
+
+    /// The finding is about plan step `number` (see [`Diagnostic::step`]).
+    pub fn at_step(mut self, number: u32) -> Diagnostic {
+        self.step = Some(number);
+        self
     }
 
     pub fn with_label(mut self, message: impl Into<String>) -> Diagnostic {

@@ -216,28 +216,9 @@ fn check(s: &Spec) -> Result<(), TestCaseError> {
         "unexpected diagnostics {:?}\n{text}",
         errors
     );
-    // The plan step a diagnostic is about: its span is in the step, or in
-    // the step's code.
-    let step_of = |d: &grasp_compiler::diagnostic::Diagnostic| {
-        let inside = |span: grasp_compiler::source::Span| {
-            span.start <= d.span.start && d.span.start < span.end
-        };
-        out.program
-            .plan
-            .iter()
-            .find(|st| {
-                inside(st.span)
-                    || out
-                        .program
-                        .code
-                        .iter()
-                        .any(|c| c.number == st.number && inside(c.span))
-            })
-            .map(|st| st.number)
-    };
     let verifier = errors
         .iter()
-        .filter_map(|d| step_of(d).map(|k| (k, d.code)))
+        .filter_map(|d| d.step.map(|k| (k, d.code)))
         .min_by_key(|(k, _)| *k);
     let executor = executor_verdict(&out.program);
     match (verifier, executor) {
@@ -246,7 +227,7 @@ fn check(s: &Spec) -> Result<(), TestCaseError> {
             prop_assert_eq!(vk, ek, "first failing step\n{}\n{:?}", text, errors);
             let at_step: Vec<Code> = errors
                 .iter()
-                .filter(|d| step_of(d) == Some(vk))
+                .filter(|d| d.step == Some(vk))
                 .map(|d| d.code)
                 .collect();
             prop_assert!(

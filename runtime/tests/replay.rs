@@ -13,7 +13,6 @@
     clippy::indexing_slicing
 )]
 
-use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::ir::{Arg, CodeStep, Op, Program, Reg};
 use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Stmt};
 use grasp_compiler::verify::plan::PLACE_TOLERANCE;
@@ -138,13 +137,6 @@ fn canonical(p: &Program) -> Program {
     q
 }
 
-fn step_of(p: &Program, d: &Diagnostic) -> Option<u32> {
-    p.plan
-        .iter()
-        .find(|s| s.span.start <= d.span.start && d.span.start < s.span.end.max(s.span.start + 1))
-        .map(|s| s.number)
-}
-
 #[test]
 fn every_counterexample_fails_in_the_executor() {
     let dir = root().join("examples/errors");
@@ -173,7 +165,7 @@ fn every_counterexample_fails_in_the_executor() {
             };
             replayed += 1;
             let fails_at = first_failing_step(&out.program, cx);
-            let reported = step_of(&out.program, d);
+            let reported = d.step;
             match (fails_at, reported) {
                 (Some(f), Some(r)) if f <= r => {}
                 (Some(f), None) => {

@@ -1390,6 +1390,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut landings_by_step: Vec<(usize, Landings)> = Vec::new();
     let mut s = init;
     for (k, step) in p.plan.iter().enumerate() {
+        // What this iteration finds is about this step (see `tag_step`).
+        let mark = (report.diagnostics.len(), static_diags.len());
         if opts.spent() {
             report
                 .diagnostics
@@ -1418,7 +1420,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     .with_help(format!(
                         "{}; see `grasp explain U0001` for the effects an action may declare",
                         outside.reason
-                    )),
+                    ))
+                    .at_step(step.number),
                 );
                 break;
             }
@@ -1682,19 +1685,22 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 }
             }
         }
-        match ctx.ideal(&s, step) {
+        let ideal = ctx.ideal(&s, step);
+        if let Err(e) = &ideal {
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::SolverUnknown,
+                    step.span,
+                    format!("step {} cannot be verified", step.number),
+                )
+                .with_help(e.clone()),
+            );
+        }
+        tag_step(&mut report.diagnostics[mark.0..], step.number);
+        tag_step(&mut static_diags[mark.1..], step.number);
+        match ideal {
             Ok(next) => s = next,
-            Err(e) => {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::SolverUnknown,
-                        step.span,
-                        format!("step {} cannot be verified", step.number),
-                    )
-                    .with_help(e),
-                );
-                break;
-            }
+            Err(_) => break,
         }
         states.push(s.clone());
     }
@@ -1777,6 +1783,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     unverified_from = Some(unverified_from.map_or(*step, |f| f.min(*step)));
                     continue;
                 }
+                let mark = report.diagnostics.len();
                 interpret(
                     &ctx,
                     q,
@@ -1787,6 +1794,9 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     &mut report,
                     &mut first_pre_failure,
                 );
+                if let Some(st) = p.plan.get(*step) {
+                    tag_step(&mut report.diagnostics[mark..], st.number);
+                }
             }
             if let Some(k) = unverified_from {
                 let st = &p.plan[k];
@@ -1843,7 +1853,8 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                                 "`place()` releases onto the highest surface under the gripper, so `{what}` ends up stacked on `{}`; if the plan meant free table space, move `{}` first or choose another spot",
                                 ctx.name(o),
                                 ctx.name(o)
-                            )),
+                            ))
+                            .at_step(step.number),
                         );
                     }
                 }
@@ -1851,6 +1862,14 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         }
     }
     report
+}
+
+/// Say that `diags` are about plan step `number`, where they do not say
+/// already.
+fn tag_step(diags: &mut [Diagnostic], number: u32) {
+    for d in diags.iter_mut().filter(|d| d.step.is_none()) {
+        d.step = Some(number);
+    }
 }
 
 /// A combined query (`assertion` under `tracked`), whose only use is
@@ -1948,6 +1967,7 @@ fn budget_spent(p: &Program, span: Span, number: u32, opts: SolverOptions) -> Di
         p.plan.len(),
         p.objects.len()
     ))
+    .at_step(number)
 }
 
 /// A placement whose target is taken in every configuration the plan

@@ -419,7 +419,8 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                     ),
                 )
                 .with_label("not compared from here")
-                .with_help(why.clone()),
+                .with_help(why.clone())
+                .at_step(step.number),
             );
         }
     }
@@ -514,7 +515,8 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                             ),
                         )
                         .with_label("not what the demonstration does here")
-                        .with_secondary(act.action.span, "the demonstrated action"),
+                        .with_secondary(act.action.span, "the demonstrated action")
+                        .at_step(step.number),
                     );
                     continue;
                 }
@@ -559,7 +561,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                 {
                     d = d.with_secondary(near.action.span, "the demonstration goes on here");
                 }
-                report.diagnostics.push(d);
+                report.diagnostics.push(d.at_step(step.number));
             }
             (None, Some(j)) => {
                 let Some(act) = acts.get(*j) else { continue };
@@ -724,7 +726,7 @@ fn state_report(
             step.number
         ));
     }
-    report.diagnostics.push(d);
+    report.diagnostics.push(d.at_step(step.number));
 }
 
 /// "step 4 puts `corn` right of `carrot`; the demonstration shows it left
