@@ -608,11 +608,13 @@ formula, `not r(a, b)`, `or`, quantifiers, conditional placements.
 
 A new skill, end to end:
 
+    kind counter { size: (0.3, 0.3, 0.02), stackable }
     predicate wiped(o: object)
     action wipe(o: object) { pre: hand_empty(), not wiped(o)  effect: wiped(o) }
     primitive wipe(o: object) { pre: hand_empty()  effect: wiped(o) }
-    plan { 1: wipe table_top }
-    code { step 1 { wipe(table_top) } }";
+    scene { top: counter { at: (0.5, 0, 0.01) } }
+    plan { 1: wipe top }
+    code { step 1 { wipe(top) } }";
 
     Normalised = "W0101", Warning, "input normalised",
 "Imported model output was read leniently, and the warning says exactly what
