@@ -363,14 +363,8 @@ impl<'p> Ctx<'p> {
             return t::ff();
         }
         t::and([
-            t::lt(
-                t::abs(t::sub(ax.clone(), w.objs[b].x.clone())),
-                t::real((self.size[a][0] + self.size[b][0]) / 2.0),
-            ),
-            t::lt(
-                t::abs(t::sub(ay.clone(), w.objs[b].y.clone())),
-                t::real((self.size[a][1] + self.size[b][1]) / 2.0),
-            ),
+            t::lt(t::abs(t::sub(ax.clone(), w.objs[b].x.clone())), t::real(hx)),
+            t::lt(t::abs(t::sub(ay.clone(), w.objs[b].y.clone())), t::real(hy)),
         ])
     }
 

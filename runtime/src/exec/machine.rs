@@ -6,7 +6,7 @@
 use super::error::{ErrorKind, ExecError};
 use super::eval::{Evaluator, Scratch, Value};
 use super::state::{bodies, Body, World};
-use super::trace::{Event, Support};
+use super::trace::{Event, Moved, Support};
 use grasp_compiler::ir::effects::{self, Clause, BUILTIN_PRIMITIVES};
 use grasp_compiler::ir::{CallArg, FeatureId, ObjectId, Op, Program};
 use grasp_compiler::resolve::Ty;
@@ -328,11 +328,7 @@ impl<'a> Machine<'a> {
         })?;
         let before = self.world.clone();
         match self.apply(&before, &clauses, &binds, &call, step, span) {
-            Ok((changes, moved)) => Ok(Event::Declared {
-                call,
-                changes,
-                moved,
-            }),
+            Ok((facts, moved)) => Ok(Event::Declared { call, facts, moved }),
             Err(e) => {
                 // A failing operation leaves the world as it was.
                 self.world = before;
@@ -351,7 +347,7 @@ impl<'a> Machine<'a> {
         call: &str,
         step: u32,
         span: Span,
-    ) -> Result<(Vec<String>, Vec<ObjectId>), ExecError> {
+    ) -> Result<(Vec<String>, Vec<Moved>), ExecError> {
         let program = self.program;
         let err = |message: String| ExecError {
             step,
@@ -409,14 +405,13 @@ impl<'a> Machine<'a> {
                 return Err(err(format!("`{call}`: `{named}` is not a relation")));
             };
             let (a, b) = (obj(subject)?, obj(reference)?);
-            let at = self.put(a, rel, b, call, step, span)?;
-            changes.push(format!(
-                "`{}` {rel} `{}` at {}",
-                self.name(a),
-                self.name(b),
-                xyz(at)
-            ));
-            moved.push(a);
+            let position = self.put(a, rel, b, call, step, span)?;
+            moved.push(Moved {
+                object: a,
+                relation: rel.to_string(),
+                reference: b,
+                position,
+            });
         }
         Ok((changes, moved))
     }

@@ -136,7 +136,7 @@ pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
 pub use grasp_compiler::verify::arm;
 pub use machine::{follow_waypoint_count, follow_waypoints, FIT_SLACK, MAX_WAYPOINTS, OVERLAP_EPS};
 pub use state::{initial_facts, ObjectState, World};
-pub use trace::{Event, OpTrace, Placement, StepTrace, Support, Trace};
+pub use trace::{Event, Moved, OpTrace, Placement, StepTrace, Support, Trace};
 
 use eval::{Evaluator, Scratch};
 use grasp_compiler::ir::effects::{self, BUILTIN_ACTIONS};

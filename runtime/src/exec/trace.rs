@@ -71,14 +71,24 @@ pub enum Event {
     },
     /// A primitive with declared semantics (`turn_on(tap)`): its
     /// preconditions held and its effects applied. `call` is the call with
-    /// its arguments, `changes` what became true, false or moved, in words
-    /// (`is_on(tap)`, `not is_off(tap)`, "`box` to (…)"), and `moved` the
-    /// objects its effects put somewhere.
+    /// its arguments, `facts` the facts it set, in order (`not
+    /// is_off(tap)`, `is_on(tap)`), `moved` the objects its placements put
+    /// somewhere.
     Declared {
         call: String,
-        changes: Vec<String>,
-        moved: Vec<ObjectId>,
+        facts: Vec<String>,
+        moved: Vec<Moved>,
     },
+}
+
+/// An object a declared placement put somewhere: `object` in `relation`
+/// to `reference`, its centre now at `position`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Moved {
+    pub object: ObjectId,
+    pub relation: String,
+    pub reference: ObjectId,
+    pub position: [f64; 3],
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -136,10 +146,26 @@ impl OpTrace {
             Event::Other { primitive } => {
                 format!("{primitive}() declares no effect: nothing changes")
             }
-            Event::Declared { call, changes, .. } if changes.is_empty() => {
-                format!("{call}: its effects change nothing here")
+            Event::Declared { call, facts, moved } => {
+                let changes: Vec<String> = facts
+                    .iter()
+                    .cloned()
+                    .chain(moved.iter().map(|m| {
+                        format!(
+                            "`{}` {} `{}` at {}",
+                            name(m.object),
+                            m.relation,
+                            name(m.reference),
+                            p3(m.position)
+                        )
+                    }))
+                    .collect();
+                if changes.is_empty() {
+                    format!("{call}: its effects change nothing here")
+                } else {
+                    format!("{call} makes {}", changes.join(", "))
+                }
             }
-            Event::Declared { call, changes, .. } => format!("{call} makes {}", changes.join(", ")),
         }
     }
 

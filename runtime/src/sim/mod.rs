@@ -429,16 +429,10 @@ fn simulate(
                     op.span,
                     format!("`{primitive}()` declares no effect: the arm does not move and nothing changes"),
                 )),
-                Event::Declared { call, changes, moved } => {
-                    for o in moved {
-                        if let Some(s) = st.world_after.object(*o) {
-                            scene.set_pose(o.0, s.position);
-                        }
+                Event::Declared { call, facts, moved } => {
+                    for m in moved {
+                        scene.set_pose(m.object.0, m.position);
                     }
-                    let facts: Vec<&String> = changes
-                        .iter()
-                        .filter(|c| !c.starts_with('`'))
-                        .collect();
                     if !facts.is_empty() {
                         symbolic_only.push((
                             st.number,
@@ -450,13 +444,13 @@ fn simulate(
                             ),
                         ));
                     }
-                    for o in moved {
+                    for m in moved {
                         symbolic_only.push((
                             st.number,
                             op.span,
                             format!(
                                 "`{call}` puts `{}` where the symbolic executor does by setting its pose: the arm does not move it",
-                                program.object_name(*o)
+                                program.object_name(m.object)
                             ),
                         ));
                     }
