@@ -3,8 +3,8 @@
 //! per second, the median and p95 time per task and the share spent in z3.
 
 use crate::input::{self, Loaded};
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::{Compile, CompileOptions};
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;

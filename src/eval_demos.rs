@@ -2,10 +2,10 @@
 //! predicted demonstration against a reference, with the deterministic
 //! matcher of `grasp_runtime::metrics::demos`.
 
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::ir::{Demo, Program};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::metrics::demos::score_demo;
+use grasp_verify::{Compile, CompileOptions};
 use std::path::Path;
 use std::process::ExitCode;
 

@@ -41,14 +41,10 @@ mod suite;
 use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
-use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::import::prediction::{
-    import_prediction, import_prediction_with_task, looks_like_prediction,
-};
 use grasp_compiler::source::FileId;
-use grasp_compiler::syntax::Parsed;
-use grasp_compiler::verify::solver::SolverOptions;
 use grasp_compiler::{InputFormat, Output, Session};
+use grasp_verify::solver::SolverOptions;
+use grasp_verify::{Compile, CompileOptions};
 use input::Loaded;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -96,7 +92,7 @@ enum Command {
         /// Time limit of the whole verification of one file (encoding and
         /// every query), in milliseconds; what it leaves unverified is
         /// U0001, never verified.
-        #[arg(long, default_value_t = grasp_compiler::verify::solver::DEFAULT_BUDGET_MS, value_name = "MS")]
+        #[arg(long, default_value_t = grasp_verify::solver::DEFAULT_BUDGET_MS, value_name = "MS")]
         budget_ms: u64,
         /// Write every solver query as SMT-LIB into DIR, so a verdict can be
         /// reproduced with the `z3` command.
@@ -303,7 +299,7 @@ fn main() -> ExitCode {
     // `GRASP_NO_FAST_PATHS=1`: every verdict from the solver, none from the
     // verifier's fast paths (`verify::fast`), to compare the two.
     if std::env::var_os("GRASP_NO_FAST_PATHS").is_some_and(|v| v != "0") {
-        grasp_compiler::verify::fast::set_enabled(false);
+        grasp_verify::fast::set_enabled(false);
     }
     // Deeply nested input is rejected by the parser, but the passes over the
     // tree recurse; a large stack keeps every accepted input far from the
@@ -485,24 +481,6 @@ fn summary(out: &Output) -> String {
     parts.join(", ")
 }
 
-/// Parse or import a loaded file: a LongVIL prediction (plans in English)
-/// is imported with its task, when one is given.
-fn parse_input(
-    session: &Session,
-    file: FileId,
-    format: InputFormat,
-    task: Option<FileId>,
-) -> Parsed {
-    let text = session.sources.text(file);
-    if format == InputFormat::LongVil && looks_like_prediction(text) {
-        return match task {
-            Some(t) => import_prediction_with_task(file, text, t, session.sources.text(t)),
-            None => import_prediction(file, text, None),
-        };
-    }
-    session.parse(file, format)
-}
-
 /// Load the `--task` file into the session.
 fn load_task(
     session: &mut Session,
@@ -545,7 +523,7 @@ fn check(
         None => None,
         Some(path) => match input::load(&mut session, path, None) {
             Ok(Loaded::Source { file, format: f }) => {
-                let out = session.compile_parsed(parse_input(&session, file, f, None), opts);
+                let out = session.compile_parsed(session.import(file, f, None), opts);
                 emit(&session, &out.diagnostics, format);
                 if format == OutputFormat::Sarif {
                     sarif_diags.extend(out.diagnostics.iter().cloned());
@@ -575,7 +553,7 @@ fn check(
         let (diags, out) = match loaded {
             Loaded::Diagnosed(d) => (vec![d], None),
             Loaded::Source { file, format: f } => {
-                let mut out = session.compile_parsed(parse_input(&session, file, f, task), opts);
+                let mut out = session.compile_parsed(session.import(file, f, task), opts);
                 if let Some(d) = &demo {
                     session.check_against_demo(&mut out, d);
                 }
@@ -683,7 +661,7 @@ fn fmt(
                 continue;
             }
         };
-        let parsed = parse_input(&session, file, format, task);
+        let parsed = session.import(file, format, task);
         if parsed.has_errors() {
             let errors: Vec<Diagnostic> = parsed
                 .diagnostics
@@ -782,7 +760,7 @@ fn run_program(
         }
     };
     let out = session.compile_parsed(
-        parse_input(&session, file, input_format, task),
+        session.import(file, input_format, task),
         CompileOptions::default(),
     );
     let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out

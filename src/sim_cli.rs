@@ -3,16 +3,16 @@
 //! `grasp_runtime::sim`.
 
 use crate::input::{self, Loaded};
-use crate::{emit, parse_input, OutputFormat};
+use crate::{emit, OutputFormat};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::ir::Program;
 use grasp_compiler::Session;
 use grasp_runtime::exec::{self, final_state_json};
 use grasp_runtime::metrics::{d_dtw, Trajectory, Weights};
 use grasp_runtime::sim::replay::{self, ReplayOptions};
 use grasp_runtime::sim::{self, Finding, FindingKind, SimFailure, SimOptions, SimRun};
+use grasp_verify::{Compile, CompileOptions};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -294,7 +294,7 @@ fn compile_scene(session: &mut Session, path: &Path) -> Result<grasp_compiler::O
         verify: false,
         ..CompileOptions::default()
     };
-    let out = session.compile_parsed(parse_input(session, file, format, None), opts);
+    let out = session.compile_parsed(session.import(file, format, None), opts);
     if out.diagnostics.iter().any(|d| d.is_error()) {
         emit(session, &out.diagnostics, OutputFormat::Human);
         return Err(ExitCode::from(1));

@@ -12,6 +12,7 @@
 
 use grasp_compiler::import::{detect, format_name};
 use grasp_compiler::Session;
+use grasp_verify::Compile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

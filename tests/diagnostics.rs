@@ -15,6 +15,7 @@
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::Compile;
 use std::path::{Path, PathBuf};
 
 fn files(dir: &str, ext: &str) -> Vec<PathBuf> {

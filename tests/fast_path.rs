@@ -1,4 +1,4 @@
-//! The verifier's fast paths (`grasp_compiler::verify::fast`: verdicts the
+//! The verifier's fast paths (`grasp_verify::fast`: verdicts the
 //! file's own scene decides, the properties that hold asked at once,
 //! footprint tests the base decides folded as built) against the full
 //! solver path, on every task and mutant of generated suites of several
@@ -25,8 +25,9 @@
 
 mod common;
 
-use grasp_compiler::verify::fast;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::fast;
+use grasp_verify::Compile;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -12,6 +12,7 @@
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::fmt::{format_file, format_file_with_source};
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::Compile;
 use std::path::{Path, PathBuf};
 
 const LONGVIL_EXAMPLE: &str = concat!(

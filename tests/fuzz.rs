@@ -29,10 +29,10 @@
 )]
 
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic};
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::import::detect;
-use grasp_compiler::verify::solver::SolverOptions;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::solver::SolverOptions;
+use grasp_verify::{Compile, CompileOptions};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};

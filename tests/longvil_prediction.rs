@@ -14,6 +14,7 @@
 use grasp_compiler::diagnostic::{render_human, to_json};
 use grasp_compiler::import::prediction::import_prediction_with_task;
 use grasp_compiler::Session;
+use grasp_verify::Compile;
 use std::path::Path;
 
 const RESULT: &str =

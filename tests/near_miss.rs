@@ -10,6 +10,7 @@
 
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::Compile;
 use std::path::Path;
 
 #[test]

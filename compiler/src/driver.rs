@@ -9,7 +9,6 @@ use crate::resolve::{EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::{self, ast::Item, Parsed};
 use crate::types::{check_items, CheckOptions};
-use crate::verify::solver::SolverOptions;
 use std::sync::OnceLock;
 
 /// How to read an input file.
@@ -27,26 +26,6 @@ pub enum InputFormat {
     Demo2Code,
     /// GPT-4V robotics task JSON, read leniently.
     Gpt4v,
-}
-
-/// What `compile` does beyond typechecking.
-#[derive(Debug, Clone, Copy)]
-pub struct CompileOptions {
-    /// Run the verifier (z3) after a clean typecheck.
-    pub verify: bool,
-    /// Predicates outside the declared vocabulary are errors in demos.
-    pub strict: bool,
-    pub solver: SolverOptions,
-}
-
-impl Default for CompileOptions {
-    fn default() -> Self {
-        CompileOptions {
-            verify: true,
-            strict: false,
-            solver: SolverOptions::default(),
-        }
-    }
 }
 
 /// Figures of one verification, for `--bench` and the notes.
@@ -226,6 +205,23 @@ impl Session {
         }
     }
 
+    /// The one import every command uses: parse or import `file` in
+    /// `format`; a LongVIL prediction (plans in English) is imported with
+    /// its task file `task` when one is given (its objects and scene), else
+    /// with the task bundled in it or the names it mentions.
+    pub fn import(&self, file: FileId, format: InputFormat, task: Option<FileId>) -> Parsed {
+        use crate::import::prediction;
+        let text = self.sources.text(file);
+        match task {
+            Some(t)
+                if format == InputFormat::LongVil && prediction::looks_like_prediction(text) =>
+            {
+                prediction::import_prediction_with_task(file, text, t, self.sources.text(t))
+            }
+            _ => self.parse(file, format),
+        }
+    }
+
     /// Parse (or import) a file without checking it.
     pub fn parse(&self, file: FileId, format: InputFormat) -> Parsed {
         let text = self.sources.text(file);
@@ -249,100 +245,11 @@ impl Session {
         }
     }
 
-    /// Parse or import, resolve, typecheck, lower and verify a file.
-    pub fn compile(&self, file: FileId, format: InputFormat) -> Output {
-        self.compile_with(file, format, CompileOptions::default())
-    }
-
-    pub fn compile_with(&self, file: FileId, format: InputFormat, opts: CompileOptions) -> Output {
-        let parsed = self.parse(file, format);
-        self.compile_parsed(parsed, opts)
-    }
-
-    /// Resolve, typecheck, lower and verify an already parsed (or imported)
-    /// file.
-    pub fn compile_parsed(&self, parsed: Parsed, opts: CompileOptions) -> Output {
-        let mut out = self.check_parsed_with(parsed, opts.strict);
-        if opts.verify && !out.has_errors() {
-            self.verify(&mut out, opts);
-        }
-        out
-    }
-
-    fn verify(&self, out: &mut Output, mut opts: CompileOptions) {
-        // One budget for the whole file: the plan and the demos.
-        opts.solver = opts.solver.started();
-        let report = crate::verify::plan::verify_plan(&out.program, opts.solver);
-        out.diagnostics.extend(report.diagnostics);
-        out.smt2.extend(report.smt2);
-        out.stats.queries += report.queries;
-        out.stats.solver_time += report.solver_time;
-        if !out.program.demos.is_empty() {
-            let demos = crate::verify::demo::check_demos(&out.program, opts.solver);
-            out.diagnostics.extend(demos.diagnostics);
-            for (query, span, reason) in demos.unknown {
-                out.diagnostics.push(
-                    Diagnostic::new(Code::SolverUnknown, span, format!("not verified: {query}"))
-                        .with_label("not verified")
-                        .with_help(format!("{reason}; this is not a proof")),
-                );
-            }
-            out.smt2.extend(demos.smt2);
-            out.stats.queries += demos.queries;
-            out.stats.solver_time += demos.solver_time;
-            // A demonstration beside a plan is its specification, when it
-            // is consistent (E06 says where it is not).
-            if !out.program.plan.is_empty()
-                && !out
-                    .diagnostics
-                    .iter()
-                    .any(|d| d.is_error() && d.code.stage() == crate::codes::Stage::Demo)
-            {
-                for demo in &out.program.demos {
-                    let spec =
-                        crate::verify::spec::check_against_demo(&out.program, &out.program, demo);
-                    out.diagnostics.extend(spec.diagnostics);
-                }
-            }
-        }
-        sort_diagnostics(&mut out.diagnostics);
-    }
-
-    /// `grasp check TASK --demo DEMO`: compare the plan of `task` with the
-    /// demonstrations of `demo` (another file of this session, compiled and
-    /// verified). A demonstration with errors of its own (E06, or any error
-    /// of its file) is not used: one W0701 on the task says so.
-    pub fn check_against_demo(&self, task: &mut Output, demo: &Output) {
-        if task.program.plan.is_empty() || task.has_errors() {
-            return;
-        }
-        let plan_span = task
-            .program
-            .plan
-            .first()
-            .map_or(Span::default(), |s| s.span);
-        if demo.has_errors() || demo.program.demos.is_empty() {
-            let why = if demo.program.demos.is_empty() {
-                "the demonstration file holds no demonstration"
-            } else {
-                "the demonstration has errors of its own (above)"
-            };
-            task.diagnostics.push(
-                Diagnostic::new(
-                    Code::DemoNotCompared,
-                    plan_span,
-                    "the plan is not compared with the demonstration",
-                )
-                .with_label("not compared")
-                .with_help(why),
-            );
-            return;
-        }
-        for d in &demo.program.demos {
-            let spec = crate::verify::spec::check_against_demo(&task.program, &demo.program, d);
-            task.diagnostics.extend(spec.diagnostics);
-        }
-        sort_diagnostics(&mut task.diagnostics);
+    /// Parse or import, resolve, typecheck and lower a file: the front end
+    /// of `grasp check`, without the verifier (`grasp_verify::Compile`
+    /// adds it).
+    pub fn typecheck(&self, file: FileId, format: InputFormat) -> Output {
+        self.check_parsed(self.parse(file, format))
     }
 
     /// Resolve, typecheck and lower an already parsed file.
@@ -350,7 +257,9 @@ impl Session {
         self.check_parsed_with(parsed, false)
     }
 
-    fn check_parsed_with(&self, parsed: Parsed, strict: bool) -> Output {
+    /// [`Session::check_parsed`]; with `strict`, predicates outside the
+    /// declared vocabulary are errors in demonstrations.
+    pub fn check_parsed_with(&self, parsed: Parsed, strict: bool) -> Output {
         self.check_parsed_opts(parsed, strict, false)
     }
 
@@ -571,7 +480,7 @@ mod tests {
     }
 
     #[test]
-    fn a_small_program_checks_and_lowers() {
+    fn a_small_program_typechecks_and_lowers() {
         let mut s = Session::new();
         let f = s.add_file(
             "t.grasp",
@@ -579,7 +488,7 @@ mod tests {
              plan {\n  1: pick a\n  2: place a top b\n}\n\
              code {\n  step 1 { let p = getpos(a)\n moveto(p)\n pick() }\n  step 2 { moveto(getpos(b, top)); place() }\n}\n",
         );
-        let out = s.compile(f, InputFormat::Grasp);
+        let out = s.typecheck(f, InputFormat::Grasp);
         assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
         assert_eq!(out.program.plan.len(), 2);
         assert_eq!(out.program.code[1].ops.len(), 3);

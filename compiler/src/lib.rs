@@ -4,6 +4,10 @@
 //! `resolve` (declarations in scope), `types` (checking and lowering),
 //! `ir` (the checked program). `driver` ties them together. This crate does
 //! no IO: the command line (`grasp`) reads files and prints.
+//!
+//! It is the front end only, and does not link z3: the verifier is the
+//! `grasp-verify` crate (`compiler/verify`), whose `Compile` runs this
+//! front end and then the proofs.
 
 pub mod codes;
 pub mod diagnostic;
@@ -15,6 +19,5 @@ pub mod resolve;
 pub mod source;
 pub mod syntax;
 pub mod types;
-pub mod verify;
 
 pub use driver::{InputFormat, Output, Session};

@@ -9,7 +9,7 @@
 use crate::work::Failure;
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::import::longvil::looks_like_longvil;
-use grasp_compiler::import::prediction::{import_prediction_with_task, looks_like_prediction};
+use grasp_compiler::import::prediction::looks_like_prediction;
 use grasp_compiler::syntax::ast::Item;
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_runtime::metrics::longvil::{evaluate_pair, LongvilOutcome};
@@ -131,13 +131,11 @@ fn score_pair(pred: &Path, reference: &Path) -> Result<(String, ProgramScore), S
     let rfile = session.add_file(reference.display().to_string(), rtext.clone());
     let pfile = session.add_file(pred.display().to_string(), ptext.clone());
     let r = session.check_parsed(session.parse(rfile, InputFormat::LongVil));
-    let parsed = if looks_like_prediction(&ptext) {
-        import_prediction_with_task(pfile, &ptext, rfile, &rtext)
-    } else if pred.extension().is_some_and(|e| e == "grasp") {
-        session.parse(pfile, InputFormat::Grasp)
-    } else {
-        session.parse(pfile, InputFormat::LongVil)
-    };
+    // The one door, as `grasp check` reads the file; a file whose name
+    // tells nothing is read as JSON (a prediction or a task).
+    let format = grasp_compiler::import::sniff(&pred.display().to_string(), &ptext)
+        .unwrap_or(InputFormat::LongVil);
+    let parsed = session.import(pfile, format, Some(rfile));
     let p = session.check_parsed(parsed);
     if r.has_errors() {
         return Err(format!(

@@ -15,9 +15,9 @@ mod eval;
 mod load;
 mod work;
 
-use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::verify::solver::{SolverOptions, DEFAULT_BUDGET_MS};
 use grasp_compiler::InputFormat;
+use grasp_verify::solver::{SolverOptions, DEFAULT_BUDGET_MS};
+use grasp_verify::CompileOptions;
 use load::{Input, InputError};
 use pyo3::exceptions::{
     PyException, PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError,

@@ -10,13 +10,9 @@
 use crate::load::{load, Input, InputError, Loaded};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
-use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::import::prediction::{
-    import_prediction, import_prediction_with_task, looks_like_prediction,
-};
 use grasp_compiler::source::FileId;
-use grasp_compiler::syntax::Parsed;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::{Compile, CompileOptions};
 
 /// One input with what it needs.
 #[derive(Debug, Clone)]
@@ -75,24 +71,6 @@ fn plural(n: usize, word: &str) -> String {
     }
 }
 
-/// Parse or import a loaded file: a LongVIL prediction (plans in English)
-/// is imported with its task, when one is given (as `main.rs` does).
-fn parse_input(
-    session: &Session,
-    file: FileId,
-    format: InputFormat,
-    task: Option<FileId>,
-) -> Parsed {
-    let text = session.sources.text(file);
-    if format == InputFormat::LongVil && looks_like_prediction(text) {
-        return match task {
-            Some(t) => import_prediction_with_task(file, text, t, session.sources.text(t)),
-            None => import_prediction(file, text, None),
-        };
-    }
-    session.parse(file, format)
-}
-
 fn load_task(session: &mut Session, task: Option<&Input>) -> Result<Option<FileId>, Failure> {
     let Some(task) = task else { return Ok(None) };
     match load(session, task, Some(InputFormat::LongVil)).map_err(Failure::Input)? {
@@ -134,7 +112,7 @@ pub fn check(req: &Request, opts: CompileOptions, render: bool) -> Result<Checke
                 return Ok(checked(&session, req, diags, render));
             }
             Loaded::Source { file, format } => {
-                let out = session.compile_parsed(parse_input(&session, file, format, None), opts);
+                let out = session.compile_parsed(session.import(file, format, None), opts);
                 diags.extend(out.diagnostics.iter().cloned());
                 Some(out)
             }
@@ -143,7 +121,7 @@ pub fn check(req: &Request, opts: CompileOptions, render: bool) -> Result<Checke
     match loaded {
         Loaded::Diagnosed(d) => diags.push(d),
         Loaded::Source { file, format } => {
-            let mut out = session.compile_parsed(parse_input(&session, file, format, task), opts);
+            let mut out = session.compile_parsed(session.import(file, format, task), opts);
             if let Some(d) = &demo {
                 session.check_against_demo(&mut out, d);
             }
@@ -186,7 +164,7 @@ pub fn fmt(req: &Request) -> Result<(String, Vec<String>), Failure> {
             })
         }
     };
-    let parsed = parse_input(&session, file, format, task);
+    let parsed = session.import(file, format, task);
     let (errors, warnings): (Vec<Diagnostic>, Vec<Diagnostic>) = parsed
         .diagnostics
         .iter()
@@ -235,7 +213,7 @@ pub fn run(
             })
         }
     };
-    let out = session.compile_parsed(parse_input(&session, file, format, task), opts);
+    let out = session.compile_parsed(session.import(file, format, task), opts);
     let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
         .diagnostics
         .iter()

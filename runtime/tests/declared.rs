@@ -20,6 +20,7 @@ use grasp_compiler::ir::Program;
 use grasp_compiler::resolve::ActionSpace;
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{eval_bool, plan_deviations, run, Value};
+use grasp_verify::Compile;
 use proptest::prelude::*;
 use std::fmt::Write as _;
 

@@ -16,6 +16,7 @@ use grasp_runtime::exec::{
     relation_holds, render_failure, render_trace, run, run_from, ErrorKind, Event, ExecFailure,
     Support, Trace, Value, World,
 };
+use grasp_verify::Compile;
 use std::path::{Path, PathBuf};
 
 /// Compile grasp source; the program must parse and check without errors

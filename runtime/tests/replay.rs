@@ -15,9 +15,10 @@
 
 use grasp_compiler::ir::{Arg, CodeStep, Op, Program, Reg};
 use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Stmt};
-use grasp_compiler::verify::plan::PLACE_TOLERANCE;
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_runtime::exec::{plan_deviations, relation_holds, run_from, World};
+use grasp_verify::plan::PLACE_TOLERANCE;
+use grasp_verify::Compile;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -424,8 +425,7 @@ fn check_mutations(
             } else {
                 // `check_parsed` typechecks only; verify like `compile` does.
                 let mut v = mout.clone();
-                let r =
-                    grasp_compiler::verify::plan::verify_plan(&mout.program, Default::default());
+                let r = grasp_verify::plan::verify_plan(&mout.program, Default::default());
                 v.diagnostics.extend(r.diagnostics);
                 v
             };

@@ -8,13 +8,14 @@
 //! symbolic executor, an unstable tower is caught, IK round trips, replayed
 //! actions reproduce a square, and bad scenes give clear errors.
 
+use grasp_compiler::ir::arm;
 use grasp_compiler::ir::Program;
 use grasp_compiler::resolve::RobotInfo;
-use grasp_compiler::verify::arm;
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::sim::kinematics::{tool_down, Arm, DH, HOME};
 use grasp_runtime::sim::replay::{replay, ReplayOptions};
 use grasp_runtime::sim::{self, FindingKind, SimErrorKind, SimFailure, SimOptions};
+use grasp_verify::Compile;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 

@@ -33,10 +33,10 @@ mod transcript;
 
 use client::{ChatClient, ClientConfig, Completion, Usage};
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::import::{looks_like_longvil, looks_like_prediction};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::{Compile, CompileOptions};
 use serde_json::{json, Value};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};

@@ -29,11 +29,11 @@
 //! b)`): a model that misread one frame.
 
 use super::rng::Rng;
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::syntax::ast::{Expr, Ident};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{self, Value, World};
+use grasp_verify::{Compile, CompileOptions};
 use serde_json::json;
 
 /// The noise of a generated demonstration.

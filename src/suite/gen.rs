@@ -19,8 +19,8 @@
 //! walls, where the gripper's fingers go.
 
 use super::rng::Rng;
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::{InputFormat, Session};
+use grasp_verify::{Compile, CompileOptions};
 use serde::Serialize;
 use std::collections::BTreeMap;
 

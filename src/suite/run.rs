@@ -4,9 +4,9 @@
 use super::{FileEntry, Manifest, MANIFEST_FORMAT};
 use grasp_compiler::codes::{Code, Stage};
 use grasp_compiler::diagnostic::Severity;
-use grasp_compiler::driver::CompileOptions;
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_runtime::metrics::programs::score;
+use grasp_verify::{Compile, CompileOptions};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;

@@ -9,13 +9,11 @@
 
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
-use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::import::prediction::{
-    import_prediction, import_prediction_with_task, looks_like_prediction,
-};
+use grasp_compiler::import::prediction::looks_like_prediction;
 use grasp_compiler::resolve::STDLIB;
 use grasp_compiler::source::{FileId, Span};
 use grasp_compiler::{InputFormat, Output, Session};
+use grasp_verify::{Compile, CompileOptions};
 use lsp_types::Url;
 use std::path::{Path, PathBuf};
 
@@ -97,17 +95,7 @@ pub fn analyse(
         ..CompileOptions::default()
     };
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let text = session.sources.text(file);
-        let parsed = if is_prediction {
-            match &task {
-                Some((t, _)) => {
-                    import_prediction_with_task(file, text, *t, session.sources.text(*t))
-                }
-                None => import_prediction(file, text, None),
-            }
-        } else {
-            session.parse(file, format)
-        };
+        let parsed = session.import(file, format, task.as_ref().map(|(t, _)| *t));
         session.compile_parsed(parsed, opts)
     }));
     let output = match run {

@@ -160,7 +160,7 @@ mod tests {
             "d.grasp",
             "use std::video2demo\ndemo { t 1 { end: hand_is_empty() } }\n",
         );
-        let out = s.compile(f, InputFormat::Grasp);
+        let out = s.typecheck(f, InputFormat::Grasp);
         assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
         let eq = Equivalences::of(&out.program.env);
         let forms = eq.forms(&fact(false, "is_underneath", &["White Box", "cup"]));

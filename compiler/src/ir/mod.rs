@@ -10,6 +10,7 @@
 //! defined by an earlier `Op::Getpos` of the same program, every relation
 //! name is a canonical key of `Program::env.relations`.
 
+pub mod arm;
 pub mod effects;
 pub mod facts;
 

@@ -7,12 +7,12 @@ use super::error::{ErrorKind, ExecError};
 use super::eval::{Evaluator, Scratch, Value};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Moved, Support};
+use grasp_compiler::ir::arm::{FOLLOW_HEIGHT, FOLLOW_STEP};
 use grasp_compiler::ir::effects::{self, Clause, BUILTIN_PRIMITIVES};
 use grasp_compiler::ir::{CallArg, FeatureId, ObjectId, Op, Program};
 use grasp_compiler::resolve::Ty;
 use grasp_compiler::source::Span;
 use grasp_compiler::syntax::ast::Expr;
-use grasp_compiler::verify::arm::{FOLLOW_HEIGHT, FOLLOW_STEP};
 
 /// Tolerance of the support test of `place` (footprints must overlap by
 /// more than this).

@@ -133,7 +133,7 @@ mod trace;
 
 pub use error::{ErrorKind, ExecError, ExecFailure};
 pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
-pub use grasp_compiler::verify::arm;
+pub use grasp_compiler::ir::arm;
 pub use machine::{follow_waypoint_count, follow_waypoints, FIT_SLACK, MAX_WAYPOINTS, OVERLAP_EPS};
 pub use state::{initial_facts, ObjectState, World};
 pub use trace::{Event, Moved, OpTrace, Placement, StepTrace, Support, Trace};

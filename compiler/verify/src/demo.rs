@@ -79,14 +79,14 @@
 //! ([`MAX_INSTANCES`], [`MAX_EXISTS`]) and came out satisfiable is reported in
 //! [`DemoReport::unknown`], since an error may have been missed.
 
-use super::solver::{solve_all, Query, SolverOptions, Tracked, Verdict};
-use super::term::{self, Assignment, B};
-use crate::codes::Code;
-use crate::diagnostic::{sort_diagnostics, Diagnostic};
-use crate::ir::{Demo, DemoStep, Fact, Program};
-use crate::resolve::{ActionInfo, ActionSpace, Env, ParamInfo, Ty, INTRINSICS};
-use crate::source::Span;
-use crate::syntax::ast::{BinOp, Expr, Ident, Name, Quantifier, UnOp};
+use crate::solver::{solve_all, Query, SolverOptions, Tracked, Verdict};
+use crate::term::{self, Assignment, B};
+use grasp_compiler::codes::Code;
+use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
+use grasp_compiler::ir::{Demo, DemoStep, Fact, Program};
+use grasp_compiler::resolve::{ActionInfo, ActionSpace, Env, ParamInfo, Ty, INTRINSICS};
+use grasp_compiler::source::Span;
+use grasp_compiler::syntax::ast::{BinOp, Expr, Ident, Name, Quantifier, UnOp};
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
 use std::rc::Rc;
@@ -2001,7 +2001,7 @@ fn cannot_hold(facts: &[&Fact]) -> String {
 
 /// An entity as grasp writes it: bare when it is an identifier.
 fn show_entity(e: &str) -> String {
-    if crate::fmt::is_identifier(e) {
+    if grasp_compiler::fmt::is_identifier(e) {
         e.to_string()
     } else {
         format!("{e:?}")
@@ -2020,7 +2020,7 @@ fn show_fact(f: &Fact) -> String {
 
 /// A formula as grasp source, with parameters replaced by entities.
 fn show_expr(e: &Expr, subst: &HashMap<&str, &str>) -> String {
-    crate::fmt::expr(&substitute(e, subst))
+    grasp_compiler::fmt::expr(&substitute(e, subst))
 }
 
 fn substitute(e: &Expr, subst: &HashMap<&str, &str>) -> Expr {
@@ -2030,7 +2030,7 @@ fn substitute(e: &Expr, subst: &HashMap<&str, &str>) -> Expr {
     let sub = |x: &Expr| Box::new(substitute(x, subst));
     match e {
         Expr::Var(v) => match subst.get(v.name.as_str()) {
-            Some(x) if crate::fmt::is_identifier(x) => Expr::Var(Ident {
+            Some(x) if grasp_compiler::fmt::is_identifier(x) => Expr::Var(Ident {
                 name: (*x).to_string(),
                 span: v.span,
             }),
@@ -2084,7 +2084,8 @@ fn substitute(e: &Expr, subst: &HashMap<&str, &str>) -> Expr {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{InputFormat, Session};
+    use crate::Compile;
+    use grasp_compiler::{InputFormat, Session};
 
     fn check(src: &str) -> (Session, DemoReport) {
         let mut s = Session::new();

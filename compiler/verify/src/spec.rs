@@ -11,12 +11,12 @@
 //! carrot)`) is read through the world's definitions of the demonstration
 //! vocabulary (`std::tabletop` defines `is_left_of(a, b) = left(a, b)`, …),
 //! trying each of its forms by the vocabulary's axioms (converses,
-//! synonyms: [`crate::ir::facts`], the definition `grasp eval demos` uses
+//! synonyms: [`grasp_compiler::ir::facts`], the definition `grasp eval demos` uses
 //! too). Entities are the scene's objects by name, as grasp compares names.
 //! A state predicate (declared without a definition) has a meaning when the
 //! program models it: the scene names it on an object, or an effect of an
 //! action its plan uses or of a primitive its code calls sets it
-//! ([`crate::ir::effects::modelled_state`]). A fact whose predicate has no
+//! ([`grasp_compiler::ir::effects::modelled_state`]). A fact whose predicate has no
 //! meaning in the world, or that names an entity that is not an object, is
 //! not compared (one W0701 lists them).
 //!
@@ -50,14 +50,14 @@
 //! step — grasp cannot tell a wrong observation from a wrong plan, and says
 //! which fact disagrees so a reader can.
 
-use super::plan::SceneStates;
-use crate::codes::Code;
-use crate::diagnostic::Diagnostic;
-use crate::ir::facts::{self, Equivalences, FactKey};
-use crate::ir::{Arg, Demo, DemoStep, Fact, PlanStep, Program};
-use crate::resolve::ActionSpace;
-use crate::source::Span;
-use crate::syntax::ast::{name_key, Expr, UnOp};
+use crate::plan::SceneStates;
+use grasp_compiler::codes::Code;
+use grasp_compiler::diagnostic::Diagnostic;
+use grasp_compiler::ir::facts::{self, Equivalences, FactKey};
+use grasp_compiler::ir::{Arg, Demo, DemoStep, Fact, PlanStep, Program};
+use grasp_compiler::resolve::ActionSpace;
+use grasp_compiler::source::Span;
+use grasp_compiler::syntax::ast::{name_key, Expr, UnOp};
 use std::collections::BTreeMap;
 
 /// How far (metres) a plan's state may be from the boundary of an observed
@@ -363,7 +363,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
             .enumerate()
             .map(|(i, o)| (name_key(&o.name.to_lowercase()), i))
             .collect(),
-        modelled: crate::ir::effects::modelled_state(p),
+        modelled: grasp_compiler::ir::effects::modelled_state(p),
     };
     let mut ignored: Vec<(Span, String)> = Vec::new();
 

@@ -16,14 +16,18 @@ use grasp_compiler::import::video2demo::{import_video2demo, looks_like_video2dem
 use grasp_compiler::source::{FileId, Span};
 use grasp_compiler::syntax::ast::{Atom, Demo, Item};
 use grasp_compiler::syntax::Parsed;
-use grasp_compiler::verify::demo::{check_demos, DemoReport};
 use grasp_compiler::{Output, Session};
+use grasp_verify::demo::{check_demos, DemoReport};
+use grasp_verify::Compile;
 use proptest::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-const CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/corpus/demo2code");
+const CORPUS: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../../shared/corpus/demo2code"
+);
 
 // ====================================================================== helpers
 

@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use grasp_compiler::{InputFormat, Output, Session};
+use grasp_verify::Compile;
 
 fn check(src: &str) -> Output {
     let mut s = Session::new();

@@ -33,17 +33,19 @@
     reason = "object indices are `ir::ObjectId`s, which index `Program::objects` (the IR's invariant), and every per-object vector here has one entry per object"
 )]
 
-use super::arm;
-use super::fast;
-use super::solver::{solve_all, solve_verdicts, Outcome, Query, SolverOptions, Tracked, Verdict};
-use super::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
-use crate::codes::Code;
-use crate::diagnostic::Diagnostic;
-use crate::ir::effects::{self, show, Clause, Effect, BUILTIN_ACTIONS, BUILTIN_PRIMITIVES};
-use crate::ir::{Arg, CallArg, FeatureId, Op, PlanStep, Program};
-use crate::resolve::ActionSpace;
-use crate::source::Span;
-use crate::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
+use crate::fast;
+use crate::solver::{solve_all, solve_verdicts, Outcome, Query, SolverOptions, Tracked, Verdict};
+use crate::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
+use grasp_compiler::codes::Code;
+use grasp_compiler::diagnostic::Diagnostic;
+use grasp_compiler::ir::arm;
+use grasp_compiler::ir::effects::{
+    self, show, Clause, Effect, BUILTIN_ACTIONS, BUILTIN_PRIMITIVES,
+};
+use grasp_compiler::ir::{Arg, CallArg, FeatureId, Op, PlanStep, Program};
+use grasp_compiler::resolve::ActionSpace;
+use grasp_compiler::source::Span;
+use grasp_compiler::syntax::ast::{BinOp, Expr, Quantifier, UnOp};
 use std::collections::BTreeMap;
 
 /// Where objects may stand when the scene declares no workspace: the 2 m ×
@@ -133,7 +135,7 @@ impl Run {
 /// Parameters bound to values (objects and relations; the rest have no
 /// value in a formula), and the names the arguments show in messages.
 fn bind(
-    params: &[crate::resolve::ParamInfo],
+    params: &[grasp_compiler::resolve::ParamInfo],
     args: impl Iterator<Item = (Option<Bound>, String)>,
 ) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
     let mut env = BTreeMap::new();
@@ -152,7 +154,7 @@ fn bind(
 /// message shows its name.
 fn step_env(
     ctx: &Ctx<'_>,
-    params: &[crate::resolve::ParamInfo],
+    params: &[grasp_compiler::resolve::ParamInfo],
     args: &[Arg],
 ) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
     bind(
@@ -168,7 +170,7 @@ fn step_env(
 /// A primitive call's arguments bound to its parameters.
 fn call_env(
     ctx: &Ctx<'_>,
-    params: &[crate::resolve::ParamInfo],
+    params: &[grasp_compiler::resolve::ParamInfo],
     args: &[CallArg],
 ) -> (BTreeMap<String, Bound>, BTreeMap<String, String>) {
     bind(
@@ -1347,7 +1349,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         }
     }
 
-    let code_by_step: BTreeMap<u32, &crate::ir::CodeStep> =
+    let code_by_step: BTreeMap<u32, &grasp_compiler::ir::CodeStep> =
         p.code.iter().map(|c| (c.number, c)).collect();
     let scene = scene_assignment(p);
     // From here every formula is asked under the base: a footprint test
@@ -1466,9 +1468,9 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         };
         for (o, r, rf) in &targets {
             let (o, r, rf) = (
-                crate::ir::ObjectId(*o),
+                grasp_compiler::ir::ObjectId(*o),
                 r.as_str(),
-                crate::ir::ObjectId(*rf),
+                grasp_compiler::ir::ObjectId(*rf),
             );
             {
                 if let Ok(target) = ctx.getpos(&s, rf.0, Some(r)) {
@@ -2134,8 +2136,8 @@ fn effect_of(
         .args
         .iter()
         .filter_map(|a| match a {
-            crate::ir::Arg::Object(o) => Some(o.0),
-            crate::ir::Arg::Relation(_) | crate::ir::Arg::Feature(_) => None,
+            grasp_compiler::ir::Arg::Object(o) => Some(o.0),
+            grasp_compiler::ir::Arg::Relation(_) | grasp_compiler::ir::Arg::Feature(_) => None,
         })
         .collect();
     let mut parts = Vec::new();
@@ -2866,9 +2868,9 @@ fn preconditions(ctx: &Ctx<'_>, step: &PlanStep, w: &World) -> (Vec<(String, B)>
     };
     for (o, r, rf) in &placed {
         let (o, r, rf) = (
-            crate::ir::ObjectId(*o),
+            grasp_compiler::ir::ObjectId(*o),
             r.as_str(),
-            crate::ir::ObjectId(*rf),
+            grasp_compiler::ir::ObjectId(*rf),
         );
         {
             if let Some(info) = p.env.relation(r) {
@@ -2926,7 +2928,7 @@ fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
         .iter()
         .flat_map(|s| s.args.iter())
         .filter_map(|a| match a {
-            crate::ir::Arg::Object(o) => Some(o.0),
+            grasp_compiler::ir::Arg::Object(o) => Some(o.0),
             _ => None,
         })
         .collect();
@@ -3232,7 +3234,7 @@ impl<'p> SceneStates<'p> {
             .map(|(i, &o)| {
                 let name = format!("#{i}");
                 env.insert(name.clone(), Bound::Obj(o));
-                Expr::Var(crate::syntax::ast::Ident {
+                Expr::Var(grasp_compiler::syntax::ast::Ident {
                     name,
                     span: Span::default(),
                 })

@@ -31,8 +31,8 @@
 //! `--dump-smt` every query goes to the solver, so that the dump holds them
 //! all.
 
-use super::solver::Tracked;
-use super::term::{Assignment, Exact, B};
+use crate::solver::Tracked;
+use crate::term::{Assignment, Exact, B};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -91,8 +91,8 @@ impl<'a> SceneEval<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::term::*;
     use super::*;
+    use crate::term::*;
 
     #[test]
     fn the_scene_witnesses_only_what_it_satisfies_exactly() {

@@ -9,10 +9,10 @@
 
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
-use grasp_compiler::driver::CompileOptions;
-use grasp_compiler::verify::demo::{check_demos, DemoReport};
-use grasp_compiler::verify::solver::SolverOptions;
 use grasp_compiler::{InputFormat, Output, Session};
+use grasp_verify::demo::{check_demos, DemoReport};
+use grasp_verify::solver::SolverOptions;
+use grasp_verify::{Compile, CompileOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -521,7 +521,7 @@ fn a_partial_grounding_that_finds_no_error_is_reported_as_unknown() {
     // An `exists` over more than `MAX_EXISTS` entities is left opaque: the
     // state is consistent as far as the check goes, but not proved so.
     let mut body = String::from("  t 1 { start: is_open(box) }\n");
-    for i in 0..=grasp_compiler::verify::demo::MAX_EXISTS {
+    for i in 0..=grasp_verify::demo::MAX_EXISTS {
         body.push_str(&format!("  t {} {{ start: is_empty(cup{i}) }}\n", i + 2));
     }
     let src = format!(
@@ -581,9 +581,9 @@ fn smt_dumps_name_their_queries_and_use_instant_variables() {
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
+        .join("../..")
+        .canonicalize()
         .unwrap()
-        .to_path_buf()
 }
 
 fn grasp_files(dir: &Path) -> Vec<PathBuf> {

@@ -10,7 +10,7 @@
 //! assertions are unsatisfiable. `unknown` (a timeout, or a model that fails
 //! its re-check) is reported as such and never as success.
 
-use super::term::{Assignment, Exact, Node, Rat, B, R};
+use crate::term::{Assignment, Exact, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
 use z3::ast::{Bool, Int, Real};
@@ -468,8 +468,8 @@ fn recheck(a: Assignment, terms: &[&B]) -> Verdict {
 
 #[cfg(test)]
 mod tests {
-    use super::super::term::*;
     use super::*;
+    use crate::term::*;
 
     #[test]
     fn decimals_are_exact() {
