@@ -40,7 +40,7 @@ mod suite;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
-use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
+use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_verify::solver::SolverOptions;
@@ -455,14 +455,6 @@ fn emit(session: &Session, diags: &[Diagnostic], format: OutputFormat) {
 
 fn count(diags: &[Diagnostic], sev: Severity) -> usize {
     diags.iter().filter(|d| d.severity == sev).count()
-}
-
-fn plural(n: usize, word: &str) -> String {
-    if n == 1 {
-        format!("1 {word}")
-    } else {
-        format!("{n} {word}s")
-    }
 }
 
 fn summary(out: &Output) -> String {

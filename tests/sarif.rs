@@ -15,15 +15,12 @@ use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-const BIN: &str = env!("CARGO_BIN_EXE_grasp");
-
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn grasp(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(BIN)
-        .args(args)
+    let out = common::grasp_command(args)
         .current_dir(repo())
         .output()
         .unwrap();
@@ -143,10 +140,7 @@ fn a_log_of_several_files_is_valid_sarif() {
         .as_array()
         .unwrap();
     // Every code is a rule, with its explanation.
-    let explain = Command::new(BIN)
-        .args(["explain", "E0502"])
-        .output()
-        .unwrap();
+    let explain = common::grasp(&["explain", "E0502"]);
     let explain = String::from_utf8(explain.stdout).unwrap();
     let e0502 = rules.iter().find(|r| r["id"] == "E0502").unwrap();
     assert!(explain.contains(e0502["fullDescription"]["text"].as_str().unwrap()));

@@ -8,19 +8,18 @@
     clippy::indexing_slicing
 )]
 
+mod common;
+use common::grasp;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 const KINDS: &[&str] = &["plan", "code", "task", "demo"];
-const EXAMPLE: &str = "/work/shared/corpus/longvil/data/example/example/example.json";
-
-fn grasp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grasp"))
-        .args(args)
-        .output()
-        .expect("run grasp")
-}
+/// LongVIL's example task, from the shared corpus beside the checkout
+/// (skipped when absent).
+const EXAMPLE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/corpus/longvil/data/example/example/example.json"
+);
 
 fn schema_of(kind: &str) -> Value {
     let out = grasp(&["schema", kind]);

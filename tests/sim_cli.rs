@@ -7,11 +7,10 @@
     clippy::indexing_slicing
 )]
 
+mod common;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-const GRASP: &str = env!("CARGO_BIN_EXE_grasp");
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn tmp(name: &str) -> PathBuf {
@@ -21,7 +20,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn grasp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(GRASP).args(args).output().unwrap();
+    let out = common::grasp(args);
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),

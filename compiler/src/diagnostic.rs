@@ -597,8 +597,32 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
     get(&d, a.len(), b.len())
 }
 
+/// `n` and the word, in the plural unless `n` is 1 ("1 step", "3 steps",
+/// "2 code entries", "2 replies"): the one way every message counts.
+pub fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        return format!("1 {word}");
+    }
+    let consonant_y = word
+        .strip_suffix('y')
+        .filter(|stem| !stem.ends_with(['a', 'e', 'i', 'o', 'u']));
+    match consonant_y {
+        Some(stem) => format!("{n} {stem}ies"),
+        None => format!("{n} {word}s"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn plurals() {
+        assert_eq!(super::plural(1, "entry"), "1 entry");
+        assert_eq!(super::plural(2, "code entry"), "2 code entries");
+        assert_eq!(super::plural(3, "reply"), "3 replies");
+        assert_eq!(super::plural(0, "key"), "0 keys");
+        assert_eq!(super::plural(2, "step"), "2 steps");
+    }
+
     use super::*;
 
     #[test]

@@ -9,6 +9,8 @@
 //! on one synthetic input per tolerated JSON deviation (with exact spans),
 //! on broken input, and under random inputs.
 
+mod common;
+use common::*;
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{Diagnostic, Severity};
 use grasp_compiler::driver::Session;
@@ -16,7 +18,7 @@ use grasp_compiler::fmt::format_file;
 use grasp_compiler::import::gpt4v::{import_gpt4v, looks_like_gpt4v};
 use grasp_compiler::import::json::{self, JsonOptions, JsonValue};
 use grasp_compiler::source::{FileId, Span};
-use grasp_compiler::syntax::ast::{File, Item, PlanStep, SceneEntry};
+use grasp_compiler::syntax::ast::{Item, PlanStep, SceneEntry};
 use grasp_compiler::syntax::Parsed;
 use proptest::prelude::*;
 use std::ops::Range;
@@ -47,62 +49,6 @@ fn import(text: &str) -> Parsed {
 }
 
 // ------------------------------------------------------------------ spans
-
-/// Every span in the tree.
-fn tree_spans(f: &File) -> Vec<Span> {
-    let mut out = Vec::new();
-    for item in &f.items {
-        out.push(item.span());
-        match item {
-            Item::Use(_) => {}
-            Item::Scene(s) => {
-                for e in &s.entries {
-                    out.push(e.span());
-                    if let SceneEntry::Object(o) = e {
-                        out.extend([o.name.span, o.kind.span]);
-                        assert!(o.attrs.is_empty(), "{o:?}");
-                    }
-                }
-            }
-            Item::Plan(p) => {
-                for s in &p.steps {
-                    out.extend([s.span, s.number.span, s.action.span]);
-                    out.extend(s.args.iter().map(|a| a.span));
-                }
-            }
-            other => panic!("the importer made an unexpected item: {other:?}"),
-        }
-    }
-    out
-}
-
-fn diagnostic_spans(ds: &[Diagnostic]) -> Vec<Span> {
-    ds.iter()
-        .flat_map(|d| std::iter::once(d.span).chain(d.labels.iter().map(|l| l.span)))
-        .collect()
-}
-
-fn span_ok(text: &str, s: Span) -> Result<(), String> {
-    let (a, b) = (s.start as usize, s.end as usize);
-    if a > b || b > text.len() || !text.is_char_boundary(a) || !text.is_char_boundary(b) {
-        return Err(format!(
-            "span {a}..{b} is not inside the text (len {})",
-            text.len()
-        ));
-    }
-    Ok(())
-}
-
-/// Every span of the result lies inside `text`, on character boundaries.
-fn check_spans(text: &str, p: &Parsed) -> Result<(), String> {
-    for s in tree_spans(&p.file)
-        .into_iter()
-        .chain(diagnostic_spans(&p.diagnostics))
-    {
-        span_ok(text, s)?;
-    }
-    Ok(())
-}
 
 fn value_spans(v: &JsonValue, out: &mut Vec<Span>) {
     out.push(v.span);
@@ -1230,7 +1176,7 @@ fn lenient_json_spans_ok(text: &str) -> Result<(), String> {
         value_spans(v, &mut spans);
     }
     for s in spans {
-        span_ok(text, s)?;
+        span_inside("the text", text, s)?;
     }
     // A syntax error means no tree; a tree means no syntax error.
     let fatal = p.diagnostics.iter().any(|d| {

@@ -8,6 +8,8 @@
 //! corpus at test time, skipped when it is absent), on hand-written bad
 //! inputs, and under random inputs and mutations.
 
+mod common;
+use common::*;
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::import::{import_longvil, looks_like_longvil};
@@ -54,95 +56,6 @@ fn import(text: &str) -> Parsed {
 }
 
 // ------------------------------------------------------------------ spans
-
-fn expr_spans(e: &CodeExpr, out: &mut Vec<Span>) {
-    out.push(e.span());
-    if let CodeExpr::Call { callee, args, .. } = e {
-        out.push(callee.span);
-        for a in args {
-            expr_spans(a, out);
-        }
-    }
-}
-
-/// Every span in the tree.
-fn tree_spans(f: &File) -> Vec<Span> {
-    let mut out = Vec::new();
-    for item in &f.items {
-        out.push(item.span());
-        match item {
-            Item::Use(_) => {}
-            Item::Scene(s) => {
-                out.extend(s.name.iter().map(|n| n.span));
-                for e in &s.entries {
-                    out.push(e.span());
-                    if let SceneEntry::Object(o) = e {
-                        out.extend([o.name.span, o.kind.span]);
-                        for a in &o.attrs {
-                            out.extend([a.span, a.name.span]);
-                            match &a.value {
-                                Some(Value::Vector(ns, s)) => {
-                                    out.push(*s);
-                                    out.extend(ns.iter().map(|n| n.span));
-                                }
-                                Some(v) => out.push(v.span()),
-                                None => {}
-                            }
-                        }
-                    }
-                }
-            }
-            Item::Plan(p) => {
-                out.extend(p.name.iter().map(|n| n.span));
-                for s in &p.steps {
-                    out.extend([s.span, s.number.span, s.action.span]);
-                    out.extend(s.args.iter().map(|a| a.span));
-                }
-            }
-            Item::Code(c) => {
-                out.extend(c.name.iter().map(|n| n.span));
-                for s in &c.steps {
-                    out.extend([s.span, s.number.span]);
-                    for st in &s.body {
-                        out.push(st.span());
-                        match st {
-                            Stmt::Let { name, value, .. } => {
-                                out.push(name.span);
-                                expr_spans(value, &mut out);
-                            }
-                            Stmt::Expr(e) => expr_spans(e, &mut out),
-                        }
-                    }
-                }
-            }
-            other => panic!("the importer made an unexpected item: {other:?}"),
-        }
-    }
-    out
-}
-
-fn diagnostic_spans(ds: &[Diagnostic]) -> Vec<Span> {
-    ds.iter()
-        .flat_map(|d| std::iter::once(d.span).chain(d.labels.iter().map(|l| l.span)))
-        .collect()
-}
-
-/// Every span of the result lies inside `text`, on character boundaries.
-fn check_spans(text: &str, p: &Parsed) -> Result<(), String> {
-    for s in tree_spans(&p.file)
-        .into_iter()
-        .chain(diagnostic_spans(&p.diagnostics))
-    {
-        let (a, b) = (s.start as usize, s.end as usize);
-        if a > b || b > text.len() || !text.is_char_boundary(a) || !text.is_char_boundary(b) {
-            return Err(format!(
-                "span {a}..{b} is not inside the text (len {})",
-                text.len()
-            ));
-        }
-    }
-    Ok(())
-}
 
 // ------------------------------------------------------------------ rendering
 

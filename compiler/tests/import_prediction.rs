@@ -9,6 +9,8 @@
 //! absent), hand-written predictions for every sentence form and every
 //! tolerated or rejected deviation, scale, and random input.
 
+mod common;
+use common::*;
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{Diagnostic, Severity};
 use grasp_compiler::import::prediction::{
@@ -16,8 +18,8 @@ use grasp_compiler::import::prediction::{
     TaskContext,
 };
 use grasp_compiler::import::{import_longvil, looks_like_longvil};
-use grasp_compiler::source::{FileId, SourceMap, Span};
-use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Plan, SceneEntry, Stmt, Value};
+use grasp_compiler::source::{FileId, Span};
+use grasp_compiler::syntax::ast::{CodeExpr, Item, Plan, SceneEntry, Stmt};
 use grasp_compiler::syntax::Parsed;
 use grasp_compiler::Session;
 use proptest::prelude::*;
@@ -90,7 +92,7 @@ fn import_in_session(task: Option<&str>, prediction: &str) -> Imported {
         _ => import_prediction(pred, prediction, None),
     };
     let imported = Imported { session, parsed };
-    check_spans(&imported.session.sources, &imported.parsed).unwrap();
+    check_spans_in(&imported.session.sources, &imported.parsed).unwrap();
     imported
 }
 
@@ -209,100 +211,6 @@ impl Imported {
 }
 
 // ------------------------------------------------------------------ spans
-
-fn expr_spans(e: &CodeExpr, out: &mut Vec<Span>) {
-    out.push(e.span());
-    if let CodeExpr::Call { callee, args, .. } = e {
-        out.push(callee.span);
-        for a in args {
-            expr_spans(a, out);
-        }
-    }
-}
-
-/// Every span in the tree.
-fn tree_spans(f: &File) -> Vec<Span> {
-    let mut out = Vec::new();
-    for item in &f.items {
-        out.push(item.span());
-        match item {
-            Item::Use(_) => {}
-            Item::Scene(s) => {
-                out.extend(s.name.iter().map(|n| n.span));
-                for e in &s.entries {
-                    out.push(e.span());
-                    if let SceneEntry::Object(o) = e {
-                        out.extend([o.name.span, o.kind.span]);
-                        for a in &o.attrs {
-                            out.extend([a.span, a.name.span]);
-                            match &a.value {
-                                Some(Value::Vector(ns, s)) => {
-                                    out.push(*s);
-                                    out.extend(ns.iter().map(|n| n.span));
-                                }
-                                Some(v) => out.push(v.span()),
-                                None => {}
-                            }
-                        }
-                    }
-                }
-            }
-            Item::Plan(p) => {
-                out.extend(p.name.iter().map(|n| n.span));
-                for s in &p.steps {
-                    out.extend([s.span, s.number.span, s.action.span]);
-                    out.extend(s.args.iter().map(|a| a.span));
-                    if let Some(f) = &s.frames {
-                        out.push(f.span);
-                        out.extend(f.frames.iter().map(|n| n.span));
-                    }
-                }
-            }
-            Item::Code(c) => {
-                out.extend(c.name.iter().map(|n| n.span));
-                for s in &c.steps {
-                    out.extend([s.span, s.number.span]);
-                    for st in &s.body {
-                        out.push(st.span());
-                        match st {
-                            Stmt::Let { name, value, .. } => {
-                                out.push(name.span);
-                                expr_spans(value, &mut out);
-                            }
-                            Stmt::Expr(e) => expr_spans(e, &mut out),
-                        }
-                    }
-                }
-            }
-            other => panic!("the importer made an unexpected item: {other:?}"),
-        }
-    }
-    out
-}
-
-/// Every span of the result lies inside the file it names, on character
-/// boundaries.
-fn check_spans(sources: &SourceMap, p: &Parsed) -> Result<(), String> {
-    let diag_spans = p
-        .diagnostics
-        .iter()
-        .flat_map(|d| std::iter::once(d.span).chain(d.labels.iter().map(|l| l.span)));
-    for s in tree_spans(&p.file).into_iter().chain(diag_spans) {
-        let Some(file) = sources.get(s.file) else {
-            return Err(format!("span in unknown file {:?}", s.file));
-        };
-        let text = file.text.as_str();
-        let (a, b) = (s.start as usize, s.end as usize);
-        if a > b || b > text.len() || !text.is_char_boundary(a) || !text.is_char_boundary(b) {
-            return Err(format!(
-                "span {a}..{b} is not inside {} (len {})",
-                file.name,
-                text.len()
-            ));
-        }
-    }
-    Ok(())
-}
 
 /// A prediction JSON from sentences and code strings.
 fn prediction(sentences: &[&str], code: &[&str]) -> String {
@@ -1065,7 +973,7 @@ fn binary_garbage() {
     assert!(bad_utf8.is_some());
     let text = session.sources.text(file).to_string();
     let p = import_prediction(file, &text, None);
-    check_spans(&session.sources, &p).unwrap();
+    check_spans_in(&session.sources, &p).unwrap();
     assert!(p.has_errors());
     // Not even JSON.
     let p = import_prediction(file, "\u{0}\u{1}\u{fffd}PNG\r\n", None);
@@ -1082,7 +990,7 @@ fn binary_garbage() {
         let mut s = Session::new();
         let f = s.add_file("p.json", text);
         let p = import_prediction(f, text, None);
-        check_spans(&s.sources, &p).unwrap();
+        check_spans_in(&s.sources, &p).unwrap();
         assert!(
             p.diagnostics
                 .iter()
@@ -1252,7 +1160,7 @@ fn check_all(task: Option<&str>, text: &str) -> Result<(), String> {
         (Some(id), Some(t)) => import_prediction_with_task(file, text, id, t),
         _ => import_prediction(file, text, None),
     };
-    check_spans(&session.sources, &p)?;
+    check_spans_in(&session.sources, &p)?;
     // The checker copes with whatever was imported.
     let out = session.check_parsed(p);
     for d in &out.diagnostics {

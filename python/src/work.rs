@@ -9,7 +9,7 @@
 
 use crate::load::{load, Input, InputError, Loaded};
 use grasp_compiler::codes::Code;
-use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
+use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Session};
 use grasp_verify::{Compile, CompileOptions};
@@ -61,14 +61,6 @@ fn json_lines(session: &Session, diags: &[Diagnostic]) -> Vec<String> {
         .iter()
         .map(|d| to_json(&session.sources, d).to_string())
         .collect()
-}
-
-fn plural(n: usize, word: &str) -> String {
-    if n == 1 {
-        format!("1 {word}")
-    } else {
-        format!("{n} {word}s")
-    }
 }
 
 fn load_task(session: &mut Session, task: Option<&Input>) -> Result<Option<FileId>, Failure> {

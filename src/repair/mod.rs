@@ -32,7 +32,7 @@ mod task;
 mod transcript;
 
 use client::{ChatClient, ClientConfig, Completion, Usage};
-use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic, Severity};
+use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::import::{looks_like_longvil, looks_like_prediction};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Session};
@@ -1340,14 +1340,6 @@ fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
             let _ = std::fs::remove_file(&tmp);
             format!("cannot write `{}`: {}", path.display(), io_words(&e))
         })
-}
-
-fn plural(n: usize, word: &str) -> String {
-    match (n, word) {
-        (1, _) => format!("1 {word}"),
-        (_, "reply") => format!("{n} replies"),
-        _ => format!("{n} {word}s"),
-    }
 }
 
 #[cfg(test)]

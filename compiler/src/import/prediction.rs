@@ -111,7 +111,7 @@ use super::longvil::import_longvil;
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
 use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
+use crate::diagnostic::{did_you_mean, plural, sort_diagnostics, Diagnostic, Severity};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
     name_key, Attr, Code, CodeExpr, File, Frames, Ident, Item, Name, Number, ObjectDecl, Plan,
@@ -1568,16 +1568,6 @@ enum ArgRole {
     Plain,
     Object,
     Relation,
-}
-
-fn plural(n: usize, what: &str) -> String {
-    if n == 1 {
-        format!("1 {what}")
-    } else if let Some(stem) = what.strip_suffix('y') {
-        format!("{n} {stem}ies")
-    } else {
-        format!("{n} {what}s")
-    }
 }
 
 fn or_list(items: &[String]) -> String {

@@ -6,7 +6,7 @@
 //! ill-typed argument is reported and skipped.
 
 use crate::codes::Code;
-use crate::diagnostic::{did_you_mean, Diagnostic};
+use crate::diagnostic::{did_you_mean, plural, Diagnostic};
 use crate::ir::{self, Arg, CallArg, FeatureId, ObjectId, Op, Reg};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, KindInfo, Module, ParamInfo, Ty, INTRINSICS};
 use crate::source::Span;
@@ -91,14 +91,6 @@ fn candidates_help(
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-    }
-}
-
-fn plural(n: usize, one: &str) -> String {
-    if n == 1 {
-        format!("1 {one}")
-    } else {
-        format!("{n} {one}s")
     }
 }
 

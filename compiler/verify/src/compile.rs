@@ -144,18 +144,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_small_program_checks_lowers_and_verifies() {
+    fn a_bundled_example_checks_lowers_and_verifies() {
         let mut s = Session::new();
-        let f = s.add_file(
-            "t.grasp",
-            "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 0.03) }\n  b: cube { at: (0.4, 0.2, 0.03) }\n}\n\
-             plan {\n  1: pick a\n  2: place a top b\n}\n\
-             code {\n  step 1 { let p = getpos(a)\n moveto(p)\n pick() }\n  step 2 { moveto(getpos(b, top)); place() }\n}\n",
-        );
+        let text = include_str!("../../../examples/blocks.grasp");
+        let f = s.add_file("blocks.grasp", text);
         let out = s.compile(f, InputFormat::Grasp);
         assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
         assert!(out.stats.queries > 0, "the plan was verified");
-        assert_eq!(out.program.plan.len(), 2);
-        assert_eq!(out.program.code[1].ops.len(), 3);
+        assert!(!out.program.plan.is_empty());
+        // The front end alone finds nothing either, and asks no query.
+        let front = s.typecheck(f, InputFormat::Grasp);
+        assert!(front.diagnostics.is_empty(), "{:#?}", front.diagnostics);
+        assert_eq!(front.stats.queries, 0);
     }
 }

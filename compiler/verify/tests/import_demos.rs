@@ -9,6 +9,8 @@
 //! every demonstration of the shared corpus, read at test time and skipped
 //! when `../shared` is absent), with the E06xx demo checks run on the result.
 
+#[path = "../../tests/common/mod.rs"]
+mod common;
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{Diagnostic, Severity};
 use grasp_compiler::import::demo2code::{import_demo2code, looks_like_demo2code};
@@ -147,39 +149,12 @@ fn preds(atoms: &[Atom]) -> Vec<String> {
 /// Every span of the tree and of the diagnostics lies inside `text`, in
 /// file `f`, on character boundaries.
 fn assert_spans_inside(text: &str, f: FileId, p: &Parsed) {
-    let mut spans = Vec::new();
-    for item in &p.file.items {
-        spans.push(item.span());
-        match item {
-            Item::Use(_) => {}
-            Item::Demo(d) => {
-                spans.extend(d.name.iter().map(|n| n.span));
-                for t in &d.steps {
-                    spans.extend([t.span, t.number.span]);
-                    for a in t.start.iter().chain(&t.action).chain(&t.end) {
-                        spans.extend([a.span, a.predicate.span]);
-                        spans.extend(a.args.iter().map(|n| n.span));
-                    }
-                }
-            }
-            other => panic!("an importer made an unexpected item: {other:?}"),
-        }
-    }
-    for d in &p.diagnostics {
-        spans.push(d.span);
-        spans.extend(d.labels.iter().map(|l| l.span));
-    }
-    for s in spans {
+    common::check_spans(text, p).unwrap();
+    for s in common::tree_spans(&p.file)
+        .into_iter()
+        .chain(common::diagnostic_spans(&p.diagnostics))
+    {
         assert_eq!(s.file, f, "{s:?}");
-        assert!(
-            s.start <= s.end && s.end as usize <= text.len(),
-            "{s:?} in {}",
-            text.len()
-        );
-        assert!(
-            text.is_char_boundary(s.start as usize) && text.is_char_boundary(s.end as usize),
-            "{s:?} is not on character boundaries"
-        );
     }
 }
 
