@@ -194,7 +194,7 @@ fn check_task(
     let reference = check(&mut session, dir, &task.task, demo.as_ref())?;
     let seconds = t0.elapsed().as_secs_f64();
     bar.tick();
-    let ref_lines = crate::eval_programs::code_lines(&reference.output);
+    let ref_lines = grasp_runtime::eval::code_lines(&reference.output);
     let ref_observed = demo
         .as_ref()
         .and_then(|_| observable(&reference.output.program));
@@ -204,7 +204,7 @@ fn check_task(
         bar.tick();
         let s = score(
             &c.output.program,
-            &crate::eval_programs::code_lines(&c.output),
+            &grasp_runtime::eval::code_lines(&c.output),
             &reference.output.program,
             &ref_lines,
         );
