@@ -17,7 +17,7 @@
 //!   (`Initial Condition (State 1):`, `Initial State (State 1):`). A header
 //!   without its `:` is read, with a warning.
 //! - **Call form** (EPIC-Kitchens): `name(`arg`, …)` read by
-//!   [`read_call`](super::video2demo::read_call); predicates keep their
+//!   [`read_call`]; predicates keep their
 //!   names as written (`is_in_hand`, `in`, `at`). Names quoted with `'` or
 //!   `"` instead of backticks, and typographic quotes, are read with a
 //!   warning.

@@ -16,7 +16,7 @@
 //!   becomes `place HELD DIR REF` with HELD the object of the most recent
 //!   `pick` before it (its name spans that pick's argument);
 //! - code lines are read with [`super::python`] (never executed), after the
-//!   model noise of [`super::noise`] (fences, markers, typographic quotes) is
+//!   model noise of `import::noise` (fences, markers, typographic quotes) is
 //!   read past with a W0101 warning for each kind; a step
 //!   ends after each call of an action primitive (`pick`, `place`, `open`,
 //!   `close`), and lines after the last one form one more step; the second

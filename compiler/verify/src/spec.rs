@@ -4,7 +4,7 @@
 //!
 //! A demonstration is a record of one run, in the task's own scene. So the
 //! plan is compared with it in that scene: the plan's ideal states (as the
-//! verifier makes them, [`SceneStates`]) evaluated exactly at the scene's
+//! verifier makes them, `plan::SceneStates`) evaluated exactly at the scene's
 //! positions, no solver.
 //!
 //! **Reading a fact in the world.** A demonstration's fact (`is_left_of(corn,

@@ -1,0 +1,356 @@
+//! Checks of the file's own scene and features that need no solver, and
+//! `SceneStates`: the plan's ideal states in the file's scene, exactly
+//! (what `spec` compares a demonstration with).
+
+use super::*;
+
+/// Checks of the file's own scene that need no solver: objects overlapping
+/// at the start, objects outside the workspace.
+pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
+    let p = ctx.p;
+    let robot = p.env.robot.as_deref();
+    // Objects the plan picks, places or places relative to.
+    let touched: std::collections::BTreeSet<usize> = p
+        .plan
+        .iter()
+        .flat_map(|s| s.args.iter())
+        .filter_map(|a| match a {
+            grasp_compiler::ir::Arg::Object(o) => Some(o.0),
+            _ => None,
+        })
+        .collect();
+    for (a, oa) in p.objects.iter().enumerate() {
+        let Some(pa) = oa.at else { continue };
+        let (half, top) = (ctx.size[a][2] / 2.0, pa[2] + ctx.size[a][2] / 2.0);
+        // Objects start on the table: `at` is the centre (z = half the
+        // height), or the base of the model as LongVIL writes it (z = 0).
+        let off_table = pa[2] < -1e-6 || pa[2] > half + TABLE_SLACK;
+        if off_table {
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::NotOnTable,
+                    oa.span,
+                    if pa[2] < 0.0 {
+                        format!("`{}` starts below the table", oa.name)
+                    } else {
+                        format!("`{}` does not stand on the table", oa.name)
+                    },
+                )
+                .with_label(format!("at z = {:.3}", pa[2]))
+                .with_help(format!(
+                    "objects start on the table (z = 0 is its top): `at` is the centre of the box, z = {half:.3} for this {} ({:.3} m high)",
+                    oa.kind,
+                    ctx.size[a][2]
+                )),
+            );
+        }
+        let grasp = [pa[0], pa[1], top.max(ctx.size[a][2])];
+        if let Some(r) = robot.filter(|r| !off_table && touched.contains(&a) && !r.reaches(grasp)) {
+            let near = r.from_base_axis(grasp) < r.inner_reach;
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::OutOfReach,
+                    oa.span,
+                    format!(
+                        "`{}` is {} the arm's reach",
+                        oa.name,
+                        if near { "too close to the base for" } else { "out of" }
+                    ),
+                )
+                .with_label(if near {
+                    format!(
+                        "{:.3} m from the base's axis, {:.2} m at least",
+                        r.from_base_axis(grasp),
+                        r.inner_reach
+                    )
+                } else {
+                    format!(
+                        "{:.3} m from the shoulder, {:.2} m at most",
+                        r.from_shoulder(grasp),
+                        r.reach
+                    )
+                })
+                .with_help(format!(
+                    "the plan uses `{}`; with the gripper pointing down the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}) and no nearer than {:.2} m to its base's axis",
+                    oa.name,
+                    r.reach,
+                    r.shoulder_at()[0],
+                    r.shoulder_at()[1],
+                    r.shoulder_at()[2],
+                    r.inner_reach
+                )),
+            );
+        }
+        if let Some((lo, hi)) = p.workspace {
+            if (0..2).any(|i| pa[i] < lo[i] || pa[i] > hi[i]) {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::OutsideWorkspace,
+                        oa.span,
+                        format!("`{}` lies outside the workspace", oa.name),
+                    )
+                    .with_label(format!("at ({:.3}, {:.3})", pa[0], pa[1]))
+                    .with_help(format!(
+                        "the workspace spans x {:.3} to {:.3} and y {:.3} to {:.3}",
+                        lo[0], hi[0], lo[1], hi[1]
+                    )),
+                );
+            }
+        }
+    }
+    // Overlaps: a sweep along x, so a scene of many objects takes
+    // n log n, not n² (two boxes can only meet within the widest extent).
+    let mut placed: Vec<(usize, [f64; 3])> = p
+        .objects
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| o.at.map(|at| (i, at)))
+        .collect();
+    placed.sort_by(|u, v| u.1[0].total_cmp(&v.1[0]).then(u.0.cmp(&v.0)));
+    let widest = ctx.size.iter().map(|s| s[0]).fold(0.0, f64::max);
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    for (k, (a, pa)) in placed.iter().enumerate() {
+        for (b, pb) in placed.iter().skip(k + 1) {
+            if pb[0] - pa[0] >= widest {
+                break;
+            }
+            let overlap = (0..3)
+                .all(|i| (pa[i] - pb[i]).abs() < (ctx.size[*a][i] + ctx.size[*b][i]) / 2.0 - 1e-6);
+            if overlap {
+                pairs.push(((*a).min(*b), (*a).max(*b)));
+            }
+        }
+    }
+    pairs.sort_unstable();
+    for (a, b) in pairs {
+        let (oa, ob) = (&p.objects[a], &p.objects[b]);
+        let (Some(pa), Some(pb)) = (oa.at, ob.at) else {
+            continue;
+        };
+        report.diagnostics.push(
+            Diagnostic::new(
+                Code::Overlap,
+                ob.span,
+                format!("`{}` and `{}` overlap in the scene", oa.name, ob.name),
+            )
+            .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
+            .with_secondary(
+                oa.span,
+                format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]),
+            )
+            .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
+        );
+    }
+}
+
+/// Every point of every feature, where `follow` takes the camera over it
+/// (at the follow height), lies in the workspace and in the arm's reach.
+/// Both are convex (a box, a ball), so the points between two in-bounds
+/// points are in bounds too: the corners of the polyline are all there is
+/// to check, and its constants need no solver.
+pub(super) fn feature_checks(p: &Program, report: &mut PlanReport) {
+    let robot = p.env.robot.as_deref();
+    for f in &p.features {
+        for (i, (pt, span)) in f.path.iter().zip(&f.point_spans).enumerate() {
+            let w = [pt[0], pt[1], arm::FOLLOW_HEIGHT];
+            let which = match i {
+                0 => "the start of".to_string(),
+                i if i + 1 == f.path.len() => "the end of".to_string(),
+                i => format!("point {} of", i + 1),
+            };
+            if let Some((lo, hi)) = p.workspace {
+                if (0..3).any(|k| w[k] < lo[k] || w[k] > hi[k]) {
+                    report.diagnostics.push(
+                        Diagnostic::new(
+                            Code::OutsideWorkspace,
+                            *span,
+                            format!("{which} feature `{}` lies outside the workspace", f.name),
+                        )
+                        .with_label(format!(
+                            "`follow` takes the camera to ({:.3}, {:.3}, {:.3})",
+                            w[0], w[1], w[2]
+                        ))
+                        .with_help(format!(
+                            "the workspace spans x {:.3} to {:.3}, y {:.3} to {:.3} and z {:.3} to {:.3}; `follow` moves {:.1} m above the table",
+                            lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], arm::FOLLOW_HEIGHT
+                        )),
+                    );
+                }
+            }
+            let Some(r) = robot else { continue };
+            if r.from_base_axis(w) < r.inner_reach {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::OutOfReach,
+                        *span,
+                        format!("{which} feature `{}` is too close to the robot's base", f.name),
+                    )
+                    .with_label(format!(
+                        "{:.3} m from the base's axis, {:.2} m at least",
+                        r.from_base_axis(w),
+                        r.inner_reach
+                    ))
+                    .with_help("with the camera pointing down the arm cannot fold back over its own base; move the feature away from the robot"),
+                );
+            } else if !r.reaches(w) {
+                report.diagnostics.push(
+                    Diagnostic::new(
+                        Code::OutOfReach,
+                        *span,
+                        format!("{which} feature `{}` is out of the arm's reach", f.name),
+                    )
+                    .with_label(format!(
+                        "{:.3} m from the shoulder, {:.3} m at most",
+                        r.from_shoulder(w),
+                        r.reach
+                    ))
+                    .with_help(format!(
+                        "with the camera pointing down at {:.1} m the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}); bring the feature closer to the robot",
+                        arm::FOLLOW_HEIGHT,
+                        r.reach,
+                        r.shoulder_at()[0],
+                        r.shoulder_at()[1],
+                        r.shoulder_at()[2]
+                    )),
+                );
+            }
+        }
+    }
+}
+
+/// The plan's own states in the file's own scene: the state before the
+/// first step, then after each step, as the ideal execution of
+/// [`verify_plan`] makes them, evaluated exactly at the scene's positions
+/// (no solver). `grasp check --demo` compares them with what a
+/// demonstration shows.
+pub(crate) struct SceneStates<'p> {
+    pub(super) ctx: Ctx<'p>,
+    /// `states[k]`: after `k` steps.
+    pub(super) states: Vec<World>,
+    /// One evaluator for all questions, so that what the states share (an
+    /// object's position after a step, the landing of a placement) is
+    /// evaluated once, not once per fact asked about.
+    pub(super) exact: std::cell::RefCell<Exact<'p>>,
+    /// The same in floats, per slack.
+    pub(super) shifted: std::cell::RefCell<Vec<(f64, Evaluator<'p>)>>,
+    pub(super) scene: &'p Assignment,
+    /// The step at which the ideal execution stopped, with the reason (a
+    /// step the verifier does not model).
+    pub(super) stopped: Option<(usize, String)>,
+}
+
+impl<'p> SceneStates<'p> {
+    /// The program's own scene, for [`SceneStates::new`]: `None` when an
+    /// object has no position.
+    pub(crate) fn scene(p: &Program) -> Option<Assignment> {
+        scene_assignment(p)
+    }
+
+    /// `None` when the program has no plan.
+    pub(crate) fn new(p: &'p Program, scene: &'p Assignment) -> Option<SceneStates<'p>> {
+        if p.plan.is_empty() || p.objects.is_empty() {
+            return None;
+        }
+        let ctx = Ctx::new(p);
+        let mut states = vec![ctx.initial()];
+        let mut stopped = None;
+        for (k, step) in p.plan.iter().enumerate() {
+            let Some(last) = states.last() else { break };
+            match ctx.ideal(last, step) {
+                Ok(next) => states.push(next),
+                Err(e) => {
+                    stopped = Some((k, e));
+                    break;
+                }
+            }
+        }
+        Some(SceneStates {
+            ctx,
+            states,
+            exact: std::cell::RefCell::new(Exact::new(scene)),
+            shifted: std::cell::RefCell::new(Vec::new()),
+            scene,
+            stopped,
+        })
+    }
+
+    /// How many steps have a state after them.
+    pub(crate) fn steps(&self) -> usize {
+        self.states.len().saturating_sub(1)
+    }
+
+    /// The step (index into the plan) the execution stopped at, and why.
+    pub(crate) fn stopped(&self) -> Option<&(usize, String)> {
+        self.stopped.as_ref()
+    }
+
+    /// Whether `predicate(objects…)` (a predicate, relation or flag of the
+    /// program's world) holds after `k` steps; `Err` says why it cannot be
+    /// evaluated.
+    pub(crate) fn holds(
+        &self,
+        k: usize,
+        predicate: &str,
+        objects: &[usize],
+    ) -> Result<bool, String> {
+        self.holds_with(k, predicate, objects, None)
+    }
+
+    /// [`Self::holds`] with every comparison of the formula shifted by
+    /// `slack` metres in its favour (negative: against it), evaluated in
+    /// floats: whether the fact holds within `slack` of its boundary. (The
+    /// stdlib's relations compare only in positive positions.)
+    pub(crate) fn holds_with(
+        &self,
+        k: usize,
+        predicate: &str,
+        objects: &[usize],
+        slack: Option<f64>,
+    ) -> Result<bool, String> {
+        let w = self
+            .states
+            .get(k)
+            .ok_or_else(|| format!("no state after {k} steps"))?;
+        if objects.iter().any(|&o| o >= self.ctx.n()) {
+            return Err("not an object of the scene".into());
+        }
+        let mut env = BTreeMap::new();
+        let args: Vec<Expr> = objects
+            .iter()
+            .enumerate()
+            .map(|(i, &o)| {
+                let name = format!("#{i}");
+                env.insert(name.clone(), Bound::Obj(o));
+                Expr::Var(grasp_compiler::syntax::ast::Ident {
+                    name,
+                    span: Span::default(),
+                })
+            })
+            .collect();
+        let term = self.ctx.enc_call_b(w, predicate, &args, &env, 0)?;
+        Ok(match slack {
+            // Exactly, in rationals, or in floats where they overflow (as
+            // `holds_at`).
+            None => self
+                .exact
+                .borrow_mut()
+                .bool(&term)
+                .unwrap_or_else(|| Evaluator::new(self.scene, 0.0).bool(&term)),
+            // Every comparison shifted by `slack` (in floats).
+            Some(tol) => {
+                let mut shifted = self.shifted.borrow_mut();
+                let i = match shifted.iter().position(|(t, _)| *t == tol) {
+                    Some(i) => i,
+                    None => {
+                        shifted.push((tol, Evaluator::new(self.scene, tol)));
+                        shifted.len() - 1
+                    }
+                };
+                match shifted.get_mut(i) {
+                    Some((_, ev)) => ev.bool(&term),
+                    None => Evaluator::new(self.scene, tol).bool(&term),
+                }
+            }
+        })
+    }
+}
