@@ -10,19 +10,20 @@
 //! correct plan (Video2Demo JSON, with noise: see `demo`); `run --demo`
 //! checks every file against it too (`grasp check --demo`) and adds the
 //! "with demo" columns.
+//!
+//! The generator, the mutation engine, the demonstrations and the manifest
+//! are the library `grasp-suite` (`runtime/suite`); this module writes a
+//! suite's files and `run` checks them.
 
-mod demo;
-mod gen;
-mod mutate;
-mod rng;
 mod run;
 
 use clap::Subcommand;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-pub use gen::{generate, Task};
-pub use mutate::{mutate, ErrorType};
+use grasp_suite::{
+    build, demo, rng, FileEntry, Manifest, TaskEntry, MANIFEST_FORMAT, MAX_PER_LEVEL,
+};
 
 #[derive(Subcommand, Debug)]
 pub enum SuiteCommand {
@@ -103,69 +104,6 @@ pub fn run(cmd: SuiteCommand) -> ExitCode {
             run::run(&dir, format, explain, !no_progress, jobs, demo)
         }
     }
-}
-
-/// The manifest entry of one file.
-#[derive(serde::Serialize, serde::Deserialize, Debug, Clone)]
-pub struct FileEntry {
-    pub file: String,
-    /// The error type of a mutant; absent for the correct task.
-    #[serde(rename = "type", skip_serializing_if = "Option::is_none", default)]
-    pub kind: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub step: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub description: Option<String>,
-}
-
-#[derive(serde::Serialize, serde::Deserialize, Debug)]
-pub struct TaskEntry {
-    pub id: String,
-    pub level: u8,
-    pub class: String,
-    pub actions: usize,
-    pub task: FileEntry,
-    pub mutants: Vec<FileEntry>,
-    /// The demonstration of the correct plan (Video2Demo JSON).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub demo: Option<String>,
-    /// The wrong fact the demonstration was given (`--demo-wrong`).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub demo_wrong: Option<String>,
-}
-
-#[derive(serde::Serialize, serde::Deserialize, Debug)]
-pub struct Manifest {
-    pub format: String,
-    pub seed: u64,
-    pub tasks: Vec<TaskEntry>,
-}
-
-pub const MANIFEST_FORMAT: &str = "grasp bench-suite 1";
-
-/// The most tasks per level a suite may have: each is drawn and verified,
-/// so 1 000 already takes about a minute; more is a typo, not a benchmark.
-pub const MAX_PER_LEVEL: usize = 1000;
-
-/// A correct task and its labelled mutants.
-pub type Suite = Vec<(Task, Vec<(Task, gen::MutationLabel)>)>;
-
-/// Generate the suite of `seed` in memory: the tasks with their mutants.
-pub fn build(seed: u64, per_level: usize) -> Result<Suite, String> {
-    let tasks = generate(seed, per_level)?;
-    Ok(tasks
-        .into_iter()
-        .map(|t| {
-            let mutants = ErrorType::ALL
-                .into_iter()
-                .filter_map(|e| {
-                    let mut r = rng::Rng::derive(seed, &format!("mutant/{}/{}", t.id, e.id()));
-                    mutate(&t, e, &mut r)
-                })
-                .collect();
-            (t, mutants)
-        })
-        .collect())
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {

@@ -28,7 +28,7 @@
 //! replaced by a contradicting one (`is_left_of(a, b)` → `is_right_of(a,
 //! b)`): a model that misread one frame.
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::syntax::ast::{Expr, Ident};
 use grasp_compiler::{InputFormat, Session};

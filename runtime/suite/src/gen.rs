@@ -18,7 +18,7 @@
 //! than 0.15 m apart — and, grasp's own rule, 4 cm clear of a container's
 //! walls, where the gripper's fingers go.
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use grasp_compiler::{InputFormat, Session};
 use grasp_verify::{Compile, CompileOptions};
 use serde::Serialize;

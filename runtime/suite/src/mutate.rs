@@ -15,8 +15,8 @@
 //! apart but that are possible in the scene: a verifier without the
 //! demonstration cannot flag them, and the detection table says so.
 
-use super::gen::{Action, MutationLabel, Rel, Step, Task};
-use super::rng::Rng;
+use crate::gen::{Action, MutationLabel, Rel, Step, Task};
+use crate::rng::Rng;
 
 /// An error type of LongVIL's Table VIII (plus precondition errors).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -77,7 +77,7 @@ fn place_steps(task: &Task, filter: impl Fn(Rel) -> bool) -> Vec<usize> {
 }
 
 /// The indices of the objects for which `keep(index, object)` holds.
-fn objects_where(task: &Task, keep: impl Fn(usize, &super::gen::Obj) -> bool) -> Vec<usize> {
+fn objects_where(task: &Task, keep: impl Fn(usize, &crate::gen::Obj) -> bool) -> Vec<usize> {
     task.objects
         .iter()
         .enumerate()
