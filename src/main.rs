@@ -231,7 +231,7 @@ enum Command {
     /// Print the JSON Schema of a structured output a model should be asked for.
     Schema {
         #[arg(value_enum)]
-        kind: schema::SchemaKind,
+        kind: schema::SchemaArg,
     },
     /// Repair a LongVIL task's code with a model: send the diagnostics to an
     /// OpenAI-compatible endpoint, splice the corrected code in, re-check,

@@ -25,13 +25,12 @@
 //! [`transcript::Redactor`]. The model's reply is read, and the task text
 //! printed or written, exactly as they are: never redacted.
 
-mod client;
-mod prompt;
-mod reply;
-mod task;
-mod transcript;
+use grasp_repair::{client, prompt, reply, task, transcript};
 
-use client::{ChatClient, ClientConfig, Completion, Usage};
+use client::{
+    is_credential, logged_headers, normalise_endpoint, parse_headers, ChatClient, ClientConfig,
+    Completion, Usage,
+};
 use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::import::{looks_like_longvil, looks_like_prediction};
 use grasp_compiler::source::FileId;
@@ -464,7 +463,7 @@ impl Run {
                 return Err(ExitCode::from(2));
             }
         };
-        let mut schema = crate::schema::schema(crate::schema::SchemaKind::Code);
+        let mut schema = grasp_repair::schema::schema(grasp_repair::schema::SchemaKind::Code);
         // `$schema` is metadata; some servers reject keywords they do not know.
         if let Some(m) = schema.as_object_mut() {
             m.remove("$schema");
@@ -1057,67 +1056,6 @@ impl Run {
     }
 }
 
-/// Header names whose values are secrets.
-fn is_credential(name: &str) -> bool {
-    let n = name.to_ascii_lowercase();
-    [
-        "authorization",
-        "api-key",
-        "apikey",
-        "api_key",
-        "cookie",
-        "token",
-        "secret",
-        "password",
-    ]
-    .iter()
-    .any(|w| n.contains(w))
-}
-
-/// `--header 'Name: value'`, checked as HTTP allows.
-fn parse_headers(raw: &[String]) -> Result<reqwest::header::HeaderMap, String> {
-    use reqwest::header::{HeaderName, HeaderValue};
-    let mut map = reqwest::header::HeaderMap::new();
-    for h in raw {
-        let Some((name, value)) = h.split_once(':') else {
-            // Not quoted: it may be a bare secret.
-            return Err("`--header` takes `'Name: value'`; one given has no `:`".to_string());
-        };
-        let name = name.trim();
-        let n = HeaderName::from_bytes(name.as_bytes())
-            .map_err(|_| format!("`--header`: `{name}` is not a header name"))?;
-        if matches!(n.as_str(), "content-type" | "content-length" | "host") {
-            return Err(format!(
-                "`--header`: grasp sets `{name}` itself; it cannot be changed"
-            ));
-        }
-        let mut v = HeaderValue::from_str(value.trim()).map_err(|_| {
-            format!("`--header`: the value of `{name}` has characters a header cannot hold")
-        })?;
-        v.set_sensitive(is_credential(name));
-        map.append(n, v);
-    }
-    Ok(map)
-}
-
-/// The headers for the transcript: names as given, credential values as
-/// `[redacted]`.
-fn logged_headers(map: &reqwest::header::HeaderMap) -> Option<Value> {
-    if map.is_empty() {
-        return None;
-    }
-    let mut out = serde_json::Map::new();
-    for (name, value) in map {
-        let v = if is_credential(name.as_str()) {
-            transcript::REDACTED.to_string()
-        } else {
-            value.to_str().unwrap_or("(not text)").to_string()
-        };
-        out.insert(name.as_str().to_string(), json!(v));
-    }
-    Some(Value::Object(out))
-}
-
 fn put(v: &mut Value, k: &str, x: Value) {
     if let Some(m) = v.as_object_mut() {
         m.insert(k.to_string(), x);
@@ -1206,21 +1144,6 @@ fn in_task_terms(
             None => note,
         });
     }
-}
-
-/// `http://host:port/v1` from what the user wrote (a trailing `/` or
-/// `/chat/completions` is dropped).
-fn normalise_endpoint(raw: &str) -> Result<String, String> {
-    let mut e = raw.trim().trim_end_matches('/').to_string();
-    if let Some(base) = e.strip_suffix("/chat/completions") {
-        e = base.to_string();
-    }
-    if !(e.starts_with("http://") || e.starts_with("https://")) || e.len() <= "https://".len() {
-        return Err(format!(
-            "`{raw}` is not an endpoint URL: it starts with http:// or https://, e.g. http://127.0.0.1:8000/v1"
-        ));
-    }
-    Ok(e)
 }
 
 /// Read a task file as text (the checker reports what is wrong inside it).
@@ -1345,20 +1268,6 @@ fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn endpoints_are_normalised() {
-        assert_eq!(
-            normalise_endpoint("http://127.0.0.1:8000/v1/").unwrap(),
-            "http://127.0.0.1:8000/v1"
-        );
-        assert_eq!(
-            normalise_endpoint("http://h/v1/chat/completions").unwrap(),
-            "http://h/v1"
-        );
-        assert!(normalise_endpoint("127.0.0.1:8000").is_err());
-        assert!(normalise_endpoint("http://").is_err());
-    }
 
     #[test]
     fn plans_from_text() {

@@ -23,7 +23,7 @@ const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
 
 /// The code of one plan step, and where it is in the task file.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct StepCode {
+pub struct StepCode {
     /// The step's lines, without line breaks.
     pub lines: Vec<String>,
     /// Byte range in the task text, from the first line to the last.
@@ -31,14 +31,14 @@ pub(crate) struct StepCode {
 }
 
 impl StepCode {
-    pub(crate) fn text(&self) -> String {
+    pub fn text(&self) -> String {
         self.lines.join("\n")
     }
 }
 
 /// What the repair loop needs to know about a task file.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct TaskView {
+pub struct TaskView {
     /// The plan actions as written (`pick('green cuboid')`).
     pub plan: Vec<String>,
     pub objects: Vec<String>,
@@ -50,7 +50,7 @@ pub(crate) struct TaskView {
 
 impl TaskView {
     /// The number (from 1) of the code step whose bytes contain `offset`.
-    pub(crate) fn step_at(&self, offset: usize) -> Option<usize> {
+    pub fn step_at(&self, offset: usize) -> Option<usize> {
         self.steps
             .iter()
             .position(|s| s.range.start <= offset && offset <= s.range.end)
@@ -58,7 +58,7 @@ impl TaskView {
     }
 
     /// Whether `offset` lies in the `code` value.
-    pub(crate) fn in_code(&self, offset: usize) -> bool {
+    pub fn in_code(&self, offset: usize) -> bool {
         self.code_range
             .as_ref()
             .is_some_and(|r| r.start <= offset && offset < r.end)
@@ -67,7 +67,7 @@ impl TaskView {
 
 /// Read the parts of a task file; `Err` in words when it is not a JSON
 /// object (the checker reports the details).
-pub(crate) fn view(text: &str) -> Result<TaskView, String> {
+pub fn view(text: &str) -> Result<TaskView, String> {
     let parsed = json::parse(FileId(0), text, JsonOptions::default());
     let Some(root) = parsed.value else {
         return Err("the task file is not valid JSON".into());
@@ -142,7 +142,7 @@ impl Steps {
 
 /// Whether a line of code ends its plan step: it calls an action primitive
 /// (or, when it does not parse, starts like such a call).
-pub(crate) fn ends_step(line: &str) -> bool {
+pub fn ends_step(line: &str) -> bool {
     let locate = |r: Range<usize>| Span::new(FileId(0), r.start, r.end);
     let parsed = python::parse_line(line, &locate);
     let calls_action = |e: &PyExpr| matches!(e, PyExpr::Call { callee, .. } if ACTION_PRIMITIVES.contains(&callee.name.as_str()));
@@ -162,7 +162,7 @@ pub(crate) fn ends_step(line: &str) -> bool {
 }
 
 /// Cut a whole program (lines) into plan steps.
-pub(crate) fn split_program(text: &str) -> Vec<String> {
+pub fn split_program(text: &str) -> Vec<String> {
     let mut steps = Vec::new();
     let mut current: Vec<&str> = Vec::new();
     for line in text.lines() {
@@ -184,7 +184,7 @@ pub(crate) fn split_program(text: &str) -> Vec<String> {
 
 /// The task text with its `code` replaced by `steps` (one JSON string per
 /// line, as LongVIL writes code), or added when the task has none.
-pub(crate) fn with_code(text: &str, steps: &[String]) -> Result<String, String> {
+pub fn with_code(text: &str, steps: &[String]) -> Result<String, String> {
     let lines: Vec<String> = steps
         .iter()
         .flat_map(|s| s.lines())
@@ -197,7 +197,7 @@ pub(crate) fn with_code(text: &str, steps: &[String]) -> Result<String, String> 
 
 /// The byte ranges of the plan's actions (`action_sequences` entries), in
 /// plan order.
-pub(crate) fn plan_ranges(text: &str) -> Vec<Range<usize>> {
+pub fn plan_ranges(text: &str) -> Vec<Range<usize>> {
     let parsed = json::parse(FileId(0), text, JsonOptions::default());
     parsed
         .value
@@ -209,7 +209,7 @@ pub(crate) fn plan_ranges(text: &str) -> Vec<Range<usize>> {
 }
 
 /// The task text with its `action_sequences` replaced by `actions`.
-pub(crate) fn with_plan(text: &str, actions: &[String]) -> Result<String, String> {
+pub fn with_plan(text: &str, actions: &[String]) -> Result<String, String> {
     with_array(text, "action_sequences", actions)
 }
 

@@ -10,7 +10,7 @@
 //! Every round's request is self-contained (no chat history), so each
 //! costs about the same and a transcript line can be replayed alone.
 
-use super::task::TaskView;
+use crate::task::TaskView;
 use grasp_compiler::diagnostic::{to_json, Diagnostic};
 use grasp_compiler::source::{FileId, SourceMap, Span};
 use serde_json::{json, Value};
@@ -81,7 +81,7 @@ fn code_text(steps: &[String]) -> String {
 }
 
 /// The messages of one repair round.
-pub(crate) struct RepairPrompt<'a> {
+pub struct RepairPrompt<'a> {
     pub task_name: &'a str,
     pub task_text: &'a str,
     pub view: &'a TaskView,
@@ -94,7 +94,7 @@ pub(crate) struct RepairPrompt<'a> {
 }
 
 impl RepairPrompt<'_> {
-    pub(crate) fn messages(&self) -> Vec<Value> {
+    pub fn messages(&self) -> Vec<Value> {
         let total = self.view.plan.len().max(self.steps.len());
         let mut user = format!(
             "Task `{}`. Objects on the table (x, y, z in metres):\n{}\nPlan (verified, fixed):\n{}\nCurrent code, by plan step:\n{}\n",
@@ -138,7 +138,7 @@ impl RepairPrompt<'_> {
 }
 
 /// The messages asking for code for a plan.
-pub(crate) fn generate_messages(task_name: &str, task_text: &str, view: &TaskView) -> Vec<Value> {
+pub fn generate_messages(task_name: &str, task_text: &str, view: &TaskView) -> Vec<Value> {
     let user = format!(
         "Task `{}`. Objects on the table (x, y, z in metres):\n{}\nPlan:\n{}\n\
          Write the code of every plan step. For example, the plan steps `pick('red block')` and \
@@ -158,7 +158,7 @@ pub(crate) fn generate_messages(task_name: &str, task_text: &str, view: &TaskVie
 
 /// A diagnostic as the model sees it: the JSON form, with spans as quoted
 /// snippets, the plan step it is about, and the counterexample in words.
-pub(crate) fn diagnostic_for_model(
+pub fn diagnostic_for_model(
     sources: &SourceMap,
     d: &Diagnostic,
     view: &TaskView,
@@ -268,7 +268,7 @@ fn snippet(sources: &SourceMap, span: Span) -> Value {
 
 /// The counterexample scene in words: the task's own scene, or another
 /// configuration the code must be right in too.
-pub(crate) fn counterexample_words(cx: &[(String, [f64; 3])], in_scene: bool) -> String {
+pub fn counterexample_words(cx: &[(String, [f64; 3])], in_scene: bool) -> String {
     let objects: Vec<String> = cx
         .iter()
         .map(|(name, [x, y, z])| format!("`{name}` at ({x:.3}, {y:.3}, {z:.3})"))
@@ -289,7 +289,7 @@ pub(crate) fn counterexample_words(cx: &[(String, [f64; 3])], in_scene: bool) ->
 
 /// The plan step a diagnostic is about: the code step its primary span (or
 /// else one of its labels) lies in.
-pub(crate) fn step_of(d: &Diagnostic, view: &TaskView, file: FileId) -> Option<usize> {
+pub fn step_of(d: &Diagnostic, view: &TaskView, file: FileId) -> Option<usize> {
     std::iter::once(d.span)
         .chain(d.labels.iter().map(|l| l.span))
         .filter(|s| s.file == file)

@@ -19,18 +19,18 @@ use std::path::{Path, PathBuf};
 /// they appear, by `[redacted]`; a secret shorter than [`MIN_SECRET`]
 /// characters is not redacted at all.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct Redactor {
+pub struct Redactor {
     secrets: Vec<String>,
 }
 
-pub(crate) const REDACTED: &str = "[redacted]";
+pub const REDACTED: &str = "[redacted]";
 
 /// Keys shorter than this are not looked for: a key such as `pick` or
 /// `green` would redact ordinary words, and is no real secret anyway.
-pub(crate) const MIN_SECRET: usize = 8;
+pub const MIN_SECRET: usize = 8;
 
 impl Redactor {
-    pub(crate) fn new(secret: Option<&str>) -> Redactor {
+    pub fn new(secret: Option<&str>) -> Redactor {
         let mut r = Redactor::default();
         if let Some(s) = secret {
             r.add(s);
@@ -40,7 +40,7 @@ impl Redactor {
 
     /// Redact `secret` too (a credential header's value; with a scheme
     /// such as `Bearer x`, also the part after it).
-    pub(crate) fn add(&mut self, secret: &str) {
+    pub fn add(&mut self, secret: &str) {
         let s = secret.trim();
         let mut parts = vec![s];
         if let Some((_, rest)) = s.split_once(' ') {
@@ -55,7 +55,7 @@ impl Redactor {
         self.secrets.sort_by_key(|x| std::cmp::Reverse(x.len()));
     }
 
-    pub(crate) fn redact(&self, text: &str) -> String {
+    pub fn redact(&self, text: &str) -> String {
         let mut out = text.to_string();
         for s in &self.secrets {
             if out.contains(s.as_str()) {
@@ -66,7 +66,7 @@ impl Redactor {
     }
 
     /// Redact every string in a JSON value.
-    pub(crate) fn redact_value(&self, v: &Value) -> Value {
+    pub fn redact_value(&self, v: &Value) -> Value {
         if self.secrets.is_empty() {
             return v.clone();
         }
@@ -84,14 +84,14 @@ impl Redactor {
 }
 
 /// An open transcript, or none.
-pub(crate) struct Transcript {
+pub struct Transcript {
     file: Option<(PathBuf, std::fs::File)>,
     redactor: Redactor,
 }
 
 impl Transcript {
     /// Open `path` for appending (created when missing).
-    pub(crate) fn open(path: Option<&Path>, redactor: Redactor) -> Result<Transcript, String> {
+    pub fn open(path: Option<&Path>, redactor: Redactor) -> Result<Transcript, String> {
         let file = match path {
             None => None,
             Some(p) => {
@@ -108,7 +108,7 @@ impl Transcript {
 
     /// Append one line; an error is returned in words (the run goes on:
     /// the caller reports it once).
-    pub(crate) fn append(&mut self, line: &Value) -> Result<(), String> {
+    pub fn append(&mut self, line: &Value) -> Result<(), String> {
         let Some((path, f)) = &mut self.file else {
             return Ok(());
         };

@@ -30,20 +30,20 @@
 //! Blocking reqwest (it runs its own small runtime thread); the CLI is
 //! synchronous and sends one request at a time.
 
-use super::transcript::Redactor;
+use crate::transcript::Redactor;
 use serde_json::{json, Value};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// The longest wait between two attempts; a server that asks for more is
 /// not retried.
-pub(crate) const MAX_WAIT: Duration = Duration::from_secs(30);
+pub const MAX_WAIT: Duration = Duration::from_secs(30);
 
 /// How much of an error body goes into a message.
 const EXCERPT: usize = 300;
 
 /// Where and how to ask.
 #[derive(Debug, Clone)]
-pub(crate) struct ClientConfig {
+pub struct ClientConfig {
     /// The base URL, without a trailing `/` (`http://127.0.0.1:8000/v1`).
     pub endpoint: String,
     pub model: String,
@@ -70,7 +70,7 @@ pub(crate) struct ClientConfig {
 
 /// The token counts of one reply, from the API's `usage`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub(crate) struct Usage {
+pub struct Usage {
     pub prompt: u64,
     pub completion: u64,
     pub total: u64,
@@ -78,7 +78,7 @@ pub(crate) struct Usage {
 
 /// A reply the server completed.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct Completion {
+pub struct Completion {
     /// The assistant message's text (empty when the server sent none).
     pub content: String,
     pub finish_reason: Option<String>,
@@ -101,7 +101,7 @@ pub(crate) struct Completion {
 
 /// Why no reply came.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) enum ChatError {
+pub enum ChatError {
     /// Every attempt failed with a failure worth retrying (or the next
     /// wait was longer than grasp waits); the last one is described.
     GaveUp { attempts: u32, last: String },
@@ -124,7 +124,7 @@ pub(crate) enum ChatError {
 
 impl ChatError {
     /// Requests this error cost.
-    pub(crate) fn attempts(&self) -> u32 {
+    pub fn attempts(&self) -> u32 {
         match self {
             ChatError::GaveUp { attempts, .. }
             | ChatError::Unreadable { attempts, .. }
@@ -182,7 +182,7 @@ enum Attempt {
     Fatal(ChatError),
 }
 
-pub(crate) struct ChatClient {
+pub struct ChatClient {
     config: ClientConfig,
     http: reqwest::blocking::Client,
     redactor: Redactor,
@@ -197,7 +197,7 @@ pub(crate) struct ChatClient {
 }
 
 impl ChatClient {
-    pub(crate) fn new(config: ClientConfig, redactor: Redactor) -> Result<ChatClient, ChatError> {
+    pub fn new(config: ClientConfig, redactor: Redactor) -> Result<ChatClient, ChatError> {
         install_crypto_provider();
         let proxy = proxy_for(&config.endpoint, &|k| std::env::var(k).ok());
         let mut builder = reqwest::blocking::Client::builder()
@@ -228,24 +228,24 @@ impl ChatClient {
         })
     }
 
-    pub(crate) fn url(&self) -> String {
+    pub fn url(&self) -> String {
         format!("{}/chat/completions", self.config.endpoint)
     }
 
-    pub(crate) fn structured(&self) -> bool {
+    pub fn structured(&self) -> bool {
         self.config.structured
     }
 
-    pub(crate) fn model(&self) -> &str {
+    pub fn model(&self) -> &str {
         &self.config.model
     }
 
-    pub(crate) fn max_tokens(&self) -> Option<u32> {
+    pub fn max_tokens(&self) -> Option<u32> {
         self.config.max_tokens
     }
 
     /// The request body (what the transcript records, without the key).
-    pub(crate) fn body(&self, messages: &[Value], schema: &Value, structured: bool) -> Value {
+    pub fn body(&self, messages: &[Value], schema: &Value, structured: bool) -> Value {
         let mut body = json!({
             "model": self.config.model,
             "messages": messages,
@@ -298,7 +298,7 @@ impl ChatClient {
 
     /// Send `messages`, retrying within the budget. `note` receives one
     /// line per retry or fallback, for the user.
-    pub(crate) fn complete(
+    pub fn complete(
         &mut self,
         messages: &[Value],
         schema: &Value,
@@ -1034,7 +1034,7 @@ fn error_message(body: &str) -> String {
 }
 
 /// The first [`EXCERPT`] characters of `s`, on one line.
-pub(crate) fn excerpt(s: &str) -> String {
+pub fn excerpt(s: &str) -> String {
     let one_line: String = s
         .trim()
         .chars()
@@ -1062,9 +1062,99 @@ fn install_crypto_provider() {
     });
 }
 
+/// Header names whose values are secrets.
+pub fn is_credential(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    [
+        "authorization",
+        "api-key",
+        "apikey",
+        "api_key",
+        "cookie",
+        "token",
+        "secret",
+        "password",
+    ]
+    .iter()
+    .any(|w| n.contains(w))
+}
+
+/// `--header 'Name: value'`, checked as HTTP allows.
+pub fn parse_headers(raw: &[String]) -> Result<reqwest::header::HeaderMap, String> {
+    use reqwest::header::{HeaderName, HeaderValue};
+    let mut map = reqwest::header::HeaderMap::new();
+    for h in raw {
+        let Some((name, value)) = h.split_once(':') else {
+            // Not quoted: it may be a bare secret.
+            return Err("`--header` takes `'Name: value'`; one given has no `:`".to_string());
+        };
+        let name = name.trim();
+        let n = HeaderName::from_bytes(name.as_bytes())
+            .map_err(|_| format!("`--header`: `{name}` is not a header name"))?;
+        if matches!(n.as_str(), "content-type" | "content-length" | "host") {
+            return Err(format!(
+                "`--header`: grasp sets `{name}` itself; it cannot be changed"
+            ));
+        }
+        let mut v = HeaderValue::from_str(value.trim()).map_err(|_| {
+            format!("`--header`: the value of `{name}` has characters a header cannot hold")
+        })?;
+        v.set_sensitive(is_credential(name));
+        map.append(n, v);
+    }
+    Ok(map)
+}
+
+/// The headers for the transcript: names as given, credential values as
+/// `[redacted]`.
+pub fn logged_headers(map: &reqwest::header::HeaderMap) -> Option<Value> {
+    if map.is_empty() {
+        return None;
+    }
+    let mut out = serde_json::Map::new();
+    for (name, value) in map {
+        let v = if is_credential(name.as_str()) {
+            crate::transcript::REDACTED.to_string()
+        } else {
+            value.to_str().unwrap_or("(not text)").to_string()
+        };
+        out.insert(name.as_str().to_string(), json!(v));
+    }
+    Some(Value::Object(out))
+}
+
+/// `http://host:port/v1` from what the user wrote (a trailing `/` or
+/// `/chat/completions` is dropped).
+pub fn normalise_endpoint(raw: &str) -> Result<String, String> {
+    let mut e = raw.trim().trim_end_matches('/').to_string();
+    if let Some(base) = e.strip_suffix("/chat/completions") {
+        e = base.to_string();
+    }
+    if !(e.starts_with("http://") || e.starts_with("https://")) || e.len() <= "https://".len() {
+        return Err(format!(
+            "`{raw}` is not an endpoint URL: it starts with http:// or https://, e.g. http://127.0.0.1:8000/v1"
+        ));
+    }
+    Ok(e)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn endpoints_are_normalised() {
+        assert_eq!(
+            normalise_endpoint("http://127.0.0.1:8000/v1/").unwrap(),
+            "http://127.0.0.1:8000/v1"
+        );
+        assert_eq!(
+            normalise_endpoint("http://h/v1/chat/completions").unwrap(),
+            "http://h/v1"
+        );
+        assert!(normalise_endpoint("127.0.0.1:8000").is_err());
+        assert!(normalise_endpoint("http://").is_err());
+    }
 
     #[test]
     fn reads_completions() {

@@ -18,14 +18,14 @@
 //! inside code are removed or straightened, each with a note. Anything
 //! else is an error in words, which the next round shows the model.
 
-use super::task::split_program;
+use crate::task::split_program;
 use grasp_compiler::import::python;
 use grasp_compiler::source::{FileId, Span};
 use serde_json::Value;
 
 /// New code read from a reply.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) enum Proposal {
+pub enum Proposal {
     /// Code for every step, in order (possibly not as many as the plan has:
     /// the checker then says so).
     All(Vec<String>),
@@ -34,7 +34,7 @@ pub(crate) enum Proposal {
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct ReadReply {
+pub struct ReadReply {
     pub proposal: Proposal,
     /// How the reply was written: `json`, `json-steps`, `code`.
     pub form: &'static str,
@@ -45,7 +45,7 @@ pub(crate) struct ReadReply {
 impl ReadReply {
     /// The step numbers this reply changes (all of `1..=total` for
     /// [`Proposal::All`]).
-    pub(crate) fn changed(&self, total: usize) -> Vec<usize> {
+    pub fn changed(&self, total: usize) -> Vec<usize> {
         match &self.proposal {
             Proposal::All(s) => (1..=s.len().max(total)).collect(),
             Proposal::Steps(s) => s.iter().map(|(n, _)| *n).collect(),
@@ -53,7 +53,7 @@ impl ReadReply {
     }
 
     /// Apply to the current steps.
-    pub(crate) fn apply(&self, current: &[String]) -> Vec<String> {
+    pub fn apply(&self, current: &[String]) -> Vec<String> {
         match &self.proposal {
             Proposal::All(s) => s.clone(),
             Proposal::Steps(changes) => {
@@ -68,7 +68,7 @@ impl ReadReply {
         }
     }
 
-    pub(crate) fn to_json(&self) -> Value {
+    pub fn to_json(&self) -> Value {
         let steps = match &self.proposal {
             Proposal::All(s) => s
                 .iter()
@@ -91,7 +91,7 @@ impl ReadReply {
 
 /// Read `text`; `total` is the number of plan steps, `failing` the steps
 /// the model was asked to correct.
-pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadReply, String> {
+pub fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadReply, String> {
     let mut notes = Vec::new();
     let text = text.trim_start_matches('\u{feff}').trim();
     let text = skip_thinking(text, &mut notes)?;
@@ -113,7 +113,7 @@ pub(crate) fn read(text: &str, total: usize, failing: &[usize]) -> Result<ReadRe
     if !looks_like_code(&code) {
         return Err(format!(
             "the reply is neither JSON in the `grasp schema code` shape nor robot code: `{}`",
-            super::client::excerpt(text)
+            crate::client::excerpt(text)
         ));
     }
     let steps = split_program(&code);
