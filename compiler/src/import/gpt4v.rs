@@ -81,7 +81,8 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
-use super::json::{self, JsonOptions, JsonString, JsonValue};
+use super::json::{self, JsonOptions, JsonString, JsonValue, ShapeFindings};
+use super::text::{is_ident, short};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
@@ -281,21 +282,13 @@ struct Importer {
     diagnostics: Vec<Diagnostic>,
 }
 
+impl ShapeFindings for Importer {
+    fn findings(&mut self) -> &mut Vec<Diagnostic> {
+        &mut self.diagnostics
+    }
+}
+
 impl Importer {
-    fn shape(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::JsonShape, span, message).with_label(label.to_string()),
-        );
-    }
-
-    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
-        self.shape(
-            v.span,
-            format!("`{field}` must be {expected}, found {}", v.describe()),
-            &format!("expected {expected}"),
-        );
-    }
-
     fn missing(&mut self, at: &JsonValue, message: String, label: &str) {
         self.diagnostics.push(
             Diagnostic::new(DiagCode::JsonShape, at.opening(), message)
@@ -1041,25 +1034,6 @@ fn last_word(name: &str) -> Option<Range<usize>> {
                 .map_or(1, char::len_utf8)
         });
     (start < end).then_some(start..end)
-}
-
-/// A grasp identifier: `[A-Za-z_][A-Za-z0-9_]*`.
-fn is_ident(s: &str) -> bool {
-    let mut c = s.chars();
-    c.next()
-        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
-        && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
-}
-
-/// A string for a message: at most 40 characters.
-fn short(s: &str) -> String {
-    if s.chars().count() <= 40 {
-        s.to_string()
-    } else {
-        let mut t: String = s.chars().take(39).collect();
-        t.push('…');
-        t
-    }
 }
 
 #[cfg(test)]

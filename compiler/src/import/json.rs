@@ -45,6 +45,7 @@
 //! string or `/* comment`, a missing value (`[1,` at the end of the file,
 //! `{"a": }`), a missing `:`, a bare word where a value must be.
 
+use super::text::short;
 use crate::codes::Code;
 use crate::diagnostic::{Diagnostic, Severity};
 use crate::source::{FileId, Span};
@@ -1354,17 +1355,6 @@ impl Parser<'_> {
     }
 }
 
-/// A string for a message: at most 40 characters.
-fn short(s: &str) -> String {
-    if s.chars().count() <= 40 {
-        s.to_string()
-    } else {
-        let mut t: String = s.chars().take(39).collect();
-        t.push('…');
-        t
-    }
-}
-
 /// Cheap content sniffing: `"key"` followed by `:` somewhere in the text
 /// (no parse; the importers use it to tell formats apart).
 pub fn has_key(text: &str, key: &str) -> bool {
@@ -1373,6 +1363,38 @@ pub fn has_key(text: &str, key: &str) -> bool {
         text.get(i + quoted.len()..)
             .is_some_and(|rest| rest.trim_start().starts_with(':'))
     })
+}
+
+/// The findings of an importer about the shape of the JSON it reads
+/// (E0105: a field missing, of the wrong type, an unknown layout), worded
+/// the same way by every JSON importer.
+pub(crate) trait ShapeFindings {
+    /// Where the findings go.
+    fn findings(&mut self) -> &mut Vec<Diagnostic>;
+
+    /// What every shape finding of this format adds as help, if anything
+    /// (the layouts the format accepts).
+    fn shape_help(&self) -> Option<&'static str> {
+        None
+    }
+
+    /// E0105 at `span`.
+    fn shape(&mut self, span: Span, message: String, label: &str) {
+        let mut d = Diagnostic::new(Code::JsonShape, span, message).with_label(label.to_string());
+        if let Some(help) = self.shape_help() {
+            d = d.with_help(help);
+        }
+        self.findings().push(d);
+    }
+
+    /// E0105: `field` is not `expected`.
+    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
+        self.shape(
+            v.span,
+            format!("`{field}` must be {expected}, found {}", v.describe()),
+            &format!("expected {expected}"),
+        );
+    }
 }
 
 #[cfg(test)]

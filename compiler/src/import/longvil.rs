@@ -36,9 +36,11 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
-use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::code::{as_written, code_stmt};
+use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
+use super::text::{is_ident, words};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
 use crate::source::{FileId, Span};
@@ -89,21 +91,13 @@ struct Importer {
     diagnostics: Vec<Diagnostic>,
 }
 
+impl ShapeFindings for Importer {
+    fn findings(&mut self) -> &mut Vec<Diagnostic> {
+        &mut self.diagnostics
+    }
+}
+
 impl Importer {
-    fn shape(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::JsonShape, span, message).with_label(label.to_string()),
-        );
-    }
-
-    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
-        self.shape(
-            v.span,
-            format!("`{field}` must be {expected}, found {}", v.describe()),
-            &format!("expected {expected}"),
-        );
-    }
-
     fn task(&mut self, root: &JsonValue) -> File {
         if root.as_object().is_none() {
             self.diagnostics.push(
@@ -610,7 +604,7 @@ impl Importer {
                 let failed = !parsed.diagnostics.is_empty();
                 self.diagnostics.extend(parsed.diagnostics);
                 for st in &parsed.stmts {
-                    let stmt = code_stmt(st);
+                    let stmt = code_stmt(st, &mut as_written);
                     let ends = ends_step(&stmt);
                     steps.push(stmt);
                     if ends {
@@ -706,94 +700,6 @@ pub(super) fn starts_with_action(line: &str) -> bool {
         t.strip_prefix(p)
             .is_some_and(|rest| rest.trim_start().starts_with('('))
     })
-}
-
-fn code_stmt(s: &PyStmt) -> Stmt {
-    match s {
-        PyStmt::Assign {
-            target,
-            value,
-            span,
-        } => Stmt::Let {
-            name: Ident {
-                name: target.name.clone(),
-                span: target.span,
-            },
-            value: code_expr(value, false),
-            span: *span,
-        },
-        PyStmt::Expr(e) => Stmt::Expr(code_expr(e, false)),
-    }
-}
-
-/// `relation`: the expression is the direction argument of `getpos`.
-fn code_expr(e: &PyExpr, relation: bool) -> CodeExpr {
-    match e {
-        PyExpr::Call { callee, args, span } => {
-            let getpos = callee.name == "getpos";
-            CodeExpr::Call {
-                callee: Ident {
-                    name: callee.name.clone(),
-                    span: callee.span,
-                },
-                args: args
-                    .iter()
-                    .enumerate()
-                    .map(|(i, a)| code_expr(a, getpos && i == 1))
-                    .collect(),
-                span: *span,
-            }
-        }
-        PyExpr::Str { value, span, .. } => {
-            if relation && is_ident(value) {
-                CodeExpr::Ident(Ident {
-                    name: value.clone(),
-                    span: *span,
-                })
-            } else {
-                CodeExpr::Str(Name {
-                    value: value.clone(),
-                    span: *span,
-                })
-            }
-        }
-        PyExpr::Number { value, span } => CodeExpr::Number(Number {
-            value: *value,
-            span: *span,
-        }),
-        PyExpr::Name(n) => CodeExpr::Ident(Ident {
-            name: n.name.clone(),
-            span: n.span,
-        }),
-    }
-}
-
-/// A grasp identifier: `[A-Za-z_][A-Za-z0-9_]*`.
-fn is_ident(s: &str) -> bool {
-    let mut c = s.chars();
-    c.next()
-        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
-        && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
-}
-
-/// Byte ranges of the whitespace-separated words of `s`.
-fn words(s: &str) -> Vec<Range<usize>> {
-    let mut out = Vec::new();
-    let mut start = None;
-    for (i, c) in s.char_indices() {
-        match (c.is_whitespace(), start) {
-            (true, Some(st)) => {
-                out.push(st..i);
-                start = None;
-            }
-            (false, None) => start = Some(i),
-            _ => {}
-        }
-    }
-    if let Some(st) = start {
-        out.push(st..s.len());
-    }
-    out
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
+mod code;
 pub mod demo2code;
 pub mod gpt4v;
 pub mod json;
@@ -27,6 +28,7 @@ pub mod longvil;
 pub(crate) mod noise;
 pub mod prediction;
 pub mod python;
+mod text;
 pub mod video2demo;
 
 pub use json::{JsonKind, JsonOptions, JsonParsed, JsonString, JsonValue};

@@ -22,6 +22,7 @@
 //! limited to [`MAX_NESTING`], so neither the parser nor the lowering
 //! recurses deeply.
 
+use super::text::or_list;
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
 use crate::source::Span;
@@ -318,14 +319,6 @@ fn closer(open: char) -> char {
 }
 
 // ------------------------------------------------------------------ syntax errors
-
-fn or_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} or {}", init.join(", "), last),
-    }
-}
 
 fn found_at(line: &str, at: usize) -> (String, usize) {
     let tail = line.get(at..).unwrap_or("");

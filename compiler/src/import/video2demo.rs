@@ -53,7 +53,7 @@
 //!
 //! [`ast::Demo`]: crate::syntax::ast::Demo
 
-use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use crate::codes::Code;
 use crate::diagnostic::{sort_diagnostics, Diagnostic, Severity};
 use crate::source::{FileId, Span};
@@ -152,15 +152,17 @@ struct Importer {
     diagnostics: Vec<Diagnostic>,
 }
 
-impl Importer {
-    fn shape(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(Code::JsonShape, span, message)
-                .with_label(label.to_string())
-                .with_help(SHAPES),
-        );
+impl ShapeFindings for Importer {
+    fn findings(&mut self) -> &mut Vec<Diagnostic> {
+        &mut self.diagnostics
     }
 
+    fn shape_help(&self) -> Option<&'static str> {
+        Some(SHAPES)
+    }
+}
+
+impl Importer {
     fn root(&mut self, root: &JsonValue) -> File {
         let mut items = vec![use_video2demo(self.file, root.span.start as usize)];
         let mut name = None;

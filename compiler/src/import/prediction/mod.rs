@@ -106,16 +106,18 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
-use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue};
+use super::code::code_stmt;
+use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::longvil::import_longvil;
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
+use super::text::{or_list, words};
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, plural, sort_diagnostics, Diagnostic, Severity};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
-    name_key, Attr, Code, CodeExpr, File, Frames, Ident, Item, Name, Number, ObjectDecl, Plan,
-    PlanStep, Scene, SceneEntry, StepNo, Stmt, UseDecl, Value,
+    name_key, Attr, Code, File, Frames, Ident, Item, Name, ObjectDecl, Plan, PlanStep, Scene,
+    SceneEntry, StepNo, UseDecl, Value,
 };
 use crate::syntax::Parsed;
 use std::collections::HashMap;
@@ -133,7 +135,7 @@ pub const CODE_APPROXIMATE: DiagCode = DiagCode::ApproximateName;
 pub const CODE_NO_TASK: DiagCode = DiagCode::NoTask;
 
 /// The primitives after whose call a code step ends.
-use super::longvil::{ends_step, starts_with_action, StepBuilder, ACTION_PRIMITIVES};
+use super::longvil::{ends_step, starts_with_action, StepBuilder};
 
 mod names;
 mod sentence;
@@ -290,6 +292,16 @@ struct Importer {
     approx_index: HashMap<(String, usize), usize>,
 }
 
+impl ShapeFindings for Importer {
+    fn findings(&mut self) -> &mut Vec<Diagnostic> {
+        &mut self.diagnostics
+    }
+
+    fn shape_help(&self) -> Option<&'static str> {
+        Some(PREDICTION_FIELDS)
+    }
+}
+
 /// An object named only by the prediction.
 struct FoundObject {
     name: Name,
@@ -322,14 +334,6 @@ impl Importer {
             approx: Vec::new(),
             approx_index: HashMap::new(),
         }
-    }
-
-    fn shape(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::JsonShape, span, message)
-                .with_label(label.to_string())
-                .with_help(PREDICTION_FIELDS),
-        );
     }
 
     fn root(&mut self, text: &str, root: &JsonValue, task: Option<&TaskContext>) -> File {
@@ -1132,7 +1136,11 @@ impl Importer {
                 let failed = !parsed.diagnostics.is_empty();
                 self.diagnostics.extend(parsed.diagnostics);
                 for st in &parsed.stmts {
-                    let stmt = self.code_stmt(st);
+                    let exact_only = !self.from_task;
+                    let stmt = code_stmt(st, &mut |value, span| {
+                        let locate = sub_spans(span, value.len());
+                        self.name(value, span, &locate, exact_only)
+                    });
                     let ends = ends_step(&stmt);
                     steps.push(stmt);
                     if ends {
@@ -1177,77 +1185,6 @@ impl Importer {
         self.diagnostics
             .get(mark..)
             .is_some_and(|ds| ds.iter().any(Diagnostic::is_error))
-    }
-
-    fn code_stmt(&mut self, st: &PyStmt) -> Stmt {
-        match st {
-            PyStmt::Assign {
-                target,
-                value,
-                span,
-            } => Stmt::Let {
-                name: Ident {
-                    name: target.name.clone(),
-                    span: target.span,
-                },
-                value: self.code_expr(value, ArgRole::Plain),
-                span: *span,
-            },
-            PyStmt::Expr(e) => Stmt::Expr(self.code_expr(e, ArgRole::Plain)),
-        }
-    }
-
-    fn code_expr(&mut self, e: &PyExpr, role: ArgRole) -> CodeExpr {
-        match e {
-            PyExpr::Call { callee, args, span } => {
-                let name = callee.name.as_str();
-                let getpos = name == "getpos";
-                let action = ACTION_PRIMITIVES.contains(&name);
-                let args = args
-                    .iter()
-                    .enumerate()
-                    .map(|(i, a)| {
-                        let role = match (getpos, action, i) {
-                            (true, _, 0) | (_, true, 0) => ArgRole::Object,
-                            (true, _, 1) => ArgRole::Relation,
-                            _ => ArgRole::Plain,
-                        };
-                        self.code_expr(a, role)
-                    })
-                    .collect();
-                CodeExpr::Call {
-                    callee: Ident {
-                        name: callee.name.clone(),
-                        span: callee.span,
-                    },
-                    args,
-                    span: *span,
-                }
-            }
-            PyExpr::Str { value, span, .. } => match role {
-                ArgRole::Relation if is_ident(value) => CodeExpr::Ident(Ident {
-                    name: value.clone(),
-                    span: *span,
-                }),
-                ArgRole::Object => {
-                    let exact_only = !self.from_task;
-                    let locate = sub_spans(*span, value.len());
-                    CodeExpr::Str(self.name(value, *span, &locate, exact_only))
-                }
-                _ => CodeExpr::Str(Name {
-                    value: value.clone(),
-                    span: *span,
-                }),
-            },
-            PyExpr::Number { value, span } => CodeExpr::Number(Number {
-                value: *value,
-                span: *span,
-            }),
-            PyExpr::Name(n) => CodeExpr::Ident(Ident {
-                name: n.name.clone(),
-                span: n.span,
-            }),
-        }
     }
 
     // -------------------------------------------------------------- alignment
@@ -1313,21 +1250,6 @@ impl Importer {
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum ArgRole {
-    Plain,
-    Object,
-    Relation,
-}
-
-fn or_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} or {}", init.join(", "), last),
-    }
-}
-
 /// The trimmed byte range of `s`.
 fn trimmed(s: &str) -> (usize, usize) {
     let a = s.len() - s.trim_start().len();
@@ -1380,34 +1302,6 @@ fn found_object(written: &str, span: Span, locate: &dyn Fn(Range<usize>) -> Span
         kind,
         color,
     }
-}
-
-/// Byte ranges of the whitespace-separated words of `s`.
-fn words(s: &str) -> Vec<Range<usize>> {
-    let mut out = Vec::new();
-    let mut start = None;
-    for (i, c) in s.char_indices() {
-        match (c.is_whitespace(), start) {
-            (true, Some(st)) => {
-                out.push(st..i);
-                start = None;
-            }
-            (false, None) => start = Some(i),
-            _ => {}
-        }
-    }
-    if let Some(st) = start {
-        out.push(st..s.len());
-    }
-    out
-}
-
-/// A grasp identifier: `[A-Za-z_][A-Za-z0-9_]*`.
-fn is_ident(s: &str) -> bool {
-    let mut c = s.chars();
-    c.next()
-        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
-        && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 /// `pick('a')`: an entry written as a call rather than a sentence.
