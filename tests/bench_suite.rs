@@ -3,12 +3,7 @@
 //! 150-task suite verifies with no diagnostic, every mutant carries its
 //! label, and the detection table of a small suite is the signed snapshot.
 
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use serde_json::Value;
 use std::collections::BTreeMap;

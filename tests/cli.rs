@@ -3,12 +3,7 @@
 //! directories, bytes that are not UTF-8, empty files, deep nesting, 10 MB
 //! files, a stdout that is closed early). Every run must end with exit code
 //! 0, 1 or 2 and never print a panic.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};

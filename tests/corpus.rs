@@ -3,12 +3,7 @@
 //! panic, and either a program or diagnostics whose spans lie inside the
 //! files. The summary — files per format, clean, diagnosed, by code — is a
 //! snapshot. Skipped when `../shared` is absent.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::import::{detect, format_name};
 use grasp_compiler::Session;

@@ -5,12 +5,7 @@
 //! those codes come out, in order, and snapshots the source together with
 //! the rendered diagnostics in both formats. The bundled examples in
 //! `examples/` must check with no diagnostic at all.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic};
 use grasp_compiler::source::FileId;

@@ -2,12 +2,7 @@
 //! the output's keys, the reference fixtures of `../shared/peers/dtw_reference.json`
 //! and the error paths.
 
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use serde_json::{json, Value};
 use std::f64::consts::PI;

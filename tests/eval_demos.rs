@@ -1,11 +1,6 @@
 //! `grasp eval demos`: hand-computed action accuracy and state recall,
 //! including converse relations matched through the vocabulary's axioms.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use std::process::Command;
 

@@ -16,12 +16,7 @@
 //! and `GRASP_FAST_PATH_SEEDS` (default `1,2,3`) their seeds; a full-size
 //! run is `GRASP_FAST_PATH_PER_LEVEL=50 cargo test --release --test
 //! fast_path`.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 mod common;
 

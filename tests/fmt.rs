@@ -2,12 +2,7 @@
 //! formatter prints it unchanged), and its canonical form is snapshotted;
 //! the real LongVIL example task, imported and formatted, is a snapshot too
 //! and a grasp program that parses and checks.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::fmt::{format_file, format_file_with_source};

@@ -21,12 +21,7 @@
 //! The inputs and mutations depend on the seed only (`GRASP_FUZZ_SEED`,
 //! `GRASP_FUZZ_N` to run more). A failure prints the mutated input's seed
 //! and writes the input to the temp directory, so it can be replayed.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic};
 use grasp_compiler::import::detect;

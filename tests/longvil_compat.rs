@@ -5,12 +5,7 @@
 //! EMA, SMS and FSA must agree on every pair Python scores, and the pairs grasp
 //! drops must be exactly the ones Python raises on or never finishes.
 
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_runtime::metrics::longvil::{evaluate_pair, LongvilOutcome};
 use serde_json::{json, Value};

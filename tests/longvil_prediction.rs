@@ -4,12 +4,7 @@
 //! spelled differently are resolved with warnings, and its last placement
 //! lands on top of `blue hexagonalprism` in every configuration — a warning,
 //! since auto-stacking is `place()`'s defined behaviour.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::diagnostic::{render_human, to_json};
 use grasp_compiler::import::prediction::import_prediction_with_task;

@@ -4,12 +4,7 @@
 //! diagnostics against `grasp check --format json`; half-typed and huge
 //! documents; and Neovim, a client nobody here wrote, driven headless by
 //! `tests/nvim/check.lua` (skipped when `nvim` is absent).
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 mod common;
 use serde_json::{json, Value};

@@ -1,12 +1,7 @@
 //! For every verifier code, a near miss: a program one change away from the
 //! failing example in `examples/errors/` that must check with no diagnostic
 //! at all (the verifier neither misses the error nor cries wolf).
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::diagnostic::render_human;
 use grasp_compiler::{InputFormat, Session};

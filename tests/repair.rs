@@ -7,12 +7,7 @@
 //! characters of the request's message contents divided by 4 (rounded up),
 //! completion tokens the characters of the reply content divided by 4 — the
 //! usual rule of thumb for English and code with GPT-style tokenizers.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Read, Write};

@@ -3,12 +3,7 @@
 //! comes from and its licence) checked with Python's `jsonschema`
 //! (Draft 4, the schema's draft), and saying what `--format json` says:
 //! the same findings, regions and related locations.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 mod common;
 use serde_json::{json, Value};

@@ -1,12 +1,7 @@
 //! `grasp schema KIND`: the schemas are valid JSON Schema of the intended
 //! shape, use only the keywords structured-output engines accept, and
 //! documents that satisfy them are imported by `grasp check` without errors.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 mod common;
 use common::grasp;

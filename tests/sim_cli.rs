@@ -1,11 +1,6 @@
 //! `grasp run --backend sim` and `grasp replay` end to end: the files they
 //! write, the JSON they print, the exit codes.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 mod common;
 use serde_json::Value;

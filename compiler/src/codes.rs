@@ -3,13 +3,12 @@
 //!
 //! Groups: `E01xx` syntax and import, `E02xx` names and types, `E03xx`
 //! preconditions, `E04xx` spatial consistency and the scene, `E05xx`
-//! plan–code consistency, `E06xx` demonstrations, `E07xx` a plan against its
-//! demonstration; the same hundreds for
-//! warnings (`W01xx` input read leniently, `W02xx` names, scenes and files,
-//! `W0401` a placement that lands on another object, `W05xx` code or
-//! preconditions right only in this scene, `W0701` a demonstration not
-//! fully compared); `U0001` not
-//! verified. A code, once published, keeps its meaning; retired codes are
+//! plan–code consistency, `E06xx` demonstrations, `E07xx` a plan against
+//! its demonstration. Warnings use the same hundreds: `W01xx` input read
+//! leniently, `W02xx` names, scenes and files, `W0401` a placement that
+//! lands on another object, `W05xx` code or preconditions right only in
+//! this scene, `W0701` a demonstration not fully compared. `U0001` is "not
+//! verified". A code, once published, keeps its meaning; retired codes are
 //! not reused.
 
 use crate::diagnostic::Severity;

@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! Property tests of the canonical formatter: arbitrary trees of every item
 //! kind reparse to themselves, formatting is idempotent, comments survive in
 //! order wherever they are written, and no input makes the parser or the

@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The GPT-4V task importer on the real sample and the prompt's few-shot
 //! examples (read from the shared corpus at test time, skipped when absent),
 //! on one synthetic input per tolerated JSON deviation (with exact spans),

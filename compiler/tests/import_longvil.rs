@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The LongVIL importer on the real example task (read from the shared
 //! corpus at test time, skipped when it is absent), on hand-written bad
 //! inputs, and under random inputs and mutations.

@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The LongVIL prediction importer: the real `Result.json` of the example
 //! with its task (read from the shared corpus at test time, skipped when
 //! absent), hand-written predictions for every sentence form and every

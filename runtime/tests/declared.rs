@@ -7,12 +7,7 @@
 //! concretely before each step, the primitives' own preconditions, and the
 //! executor's reading of each step's declared effect (`plan_deviations`).
 //! The two share only the parse of the effect fragment (`ir::effects`).
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Severity;

@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The symbolic executor (`grasp_runtime::exec`): the examples run without
 //! a false alarm, hand-made wrong programs fail at the right step with the
 //! right span, placements auto-stack, and the final states of two examples

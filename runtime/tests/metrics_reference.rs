@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! Checks `grasp_runtime::metrics` against the independent reference fixtures in
 //! `../shared/peers/dtw_reference.json` (D_DTW, action similarity, TCP smoothness).
 //!

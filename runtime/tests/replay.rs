@@ -6,12 +6,7 @@
 //!   `../shared` is present) — wrong object, wrong direction, wrong
 //!   reference, missing `pick()`, missing `moveto`, steps out of order, an
 //!   extra primitive — are each caught, while the originals give nothing.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 
 use grasp_compiler::ir::{Arg, CodeStep, Op, Program, Reg};
 use grasp_compiler::syntax::ast::{CodeExpr, File, Item, Stmt};

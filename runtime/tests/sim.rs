@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The physics backend (`grasp_runtime::sim`): every example agrees with the
 //! symbolic executor, an unstable tower is caught, IK round trips, replayed
 //! actions reproduce a square, and bad scenes give clear errors.

@@ -1,7 +1,7 @@
 //! What the command-line integration tests share: a temporary directory that
 //! is removed when the test ends, and the `grasp` binary run with colour off.
 //! Each test binary includes it (`mod common;`) and uses a part of it.
-#![allow(dead_code, clippy::unwrap_used)]
+#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

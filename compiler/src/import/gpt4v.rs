@@ -84,7 +84,7 @@
 use super::json::{self, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::text::{is_ident, short};
 use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic, Severity};
+use crate::diagnostic::{did_you_mean, Diagnostic, Severity};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
@@ -172,18 +172,8 @@ pub fn import_gpt4v(file: FileId, text: &str) -> Parsed {
         },
     );
     diagnostics.extend(parsed.diagnostics);
-    let mut imp = Importer { file, diagnostics };
-    let ast = match &parsed.value {
-        Some(root) => imp.task(root),
-        None => File::default(),
-    };
-    let mut diagnostics = imp.diagnostics;
-    sort_diagnostics(&mut diagnostics);
-    Parsed {
-        file: ast,
-        comments: Vec::new(),
-        diagnostics,
-    }
+    let imp = Importer { file, diagnostics };
+    json::imported(imp, parsed.value.as_ref(), Importer::task)
 }
 
 /// When the text does not start with `{`: the first line that opens a

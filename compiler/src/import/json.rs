@@ -1397,6 +1397,24 @@ pub(crate) trait ShapeFindings {
     }
 }
 
+/// The end of every JSON import: the tree the importer `imp` read from the
+/// root (an empty file when the text is no JSON at all), with its
+/// findings, sorted.
+pub(crate) fn imported<I: ShapeFindings>(
+    mut imp: I,
+    root: Option<&JsonValue>,
+    read: impl FnOnce(&mut I, &JsonValue) -> crate::syntax::ast::File,
+) -> crate::syntax::Parsed {
+    let file = root.map_or_else(Default::default, |r| read(&mut imp, r));
+    let mut diagnostics = std::mem::take(imp.findings());
+    crate::diagnostic::sort_diagnostics(&mut diagnostics);
+    crate::syntax::Parsed {
+        file,
+        comments: Vec::new(),
+        diagnostics,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -42,7 +42,7 @@ use super::noise;
 use super::python::{self, PyExpr, PyStmt};
 use super::text::{is_ident, words};
 use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
+use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
     name_key, Attr, Code, CodeExpr, CodeStep, File, Ident, Item, Name, Number, ObjectDecl, Plan,
@@ -69,21 +69,11 @@ pub fn looks_like_longvil(text: &str) -> bool {
 /// Import a LongVIL task file.
 pub fn import_longvil(file: FileId, text: &str) -> Parsed {
     let parsed = json::parse(file, text, JsonOptions::default());
-    let mut imp = Importer {
+    let imp = Importer {
         file,
         diagnostics: parsed.diagnostics,
     };
-    let ast = match &parsed.value {
-        Some(root) => imp.task(root),
-        None => File::default(),
-    };
-    let mut diagnostics = imp.diagnostics;
-    sort_diagnostics(&mut diagnostics);
-    Parsed {
-        file: ast,
-        comments: Vec::new(),
-        diagnostics,
-    }
+    json::imported(imp, parsed.value.as_ref(), Importer::task)
 }
 
 struct Importer {

@@ -55,7 +55,7 @@
 
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use crate::codes::Code;
-use crate::diagnostic::{sort_diagnostics, Diagnostic, Severity};
+use crate::diagnostic::{Diagnostic, Severity};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{Atom, Demo, File, Ident, Item, Name, StepNo, Timestep, UseDecl};
 use crate::syntax::Parsed;
@@ -93,21 +93,11 @@ pub fn looks_like_video2demo(text: &str) -> bool {
 /// Import a Video2Demo state–action sequence.
 pub fn import_video2demo(file: FileId, text: &str) -> Parsed {
     let parsed = json::parse(file, text, JsonOptions::default());
-    let mut imp = Importer {
+    let imp = Importer {
         file,
         diagnostics: parsed.diagnostics,
     };
-    let ast = match &parsed.value {
-        Some(root) => imp.root(root),
-        None => File::default(),
-    };
-    let mut diagnostics = imp.diagnostics;
-    sort_diagnostics(&mut diagnostics);
-    Parsed {
-        file: ast,
-        comments: Vec::new(),
-        diagnostics,
-    }
+    json::imported(imp, parsed.value.as_ref(), Importer::root)
 }
 
 /// `use std::video2demo` at `at`.

@@ -2,7 +2,7 @@
 //! through `#[path]`): every span of an imported tree and of its
 //! diagnostics, and the check that each lies inside its file. Each test
 //! binary includes it (`mod common;`) and uses a part of it.
-#![allow(dead_code, clippy::panic)]
+#![allow(dead_code)]
 
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::source::{SourceMap, Span};

@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The demonstration importers: Video2Demo state–action sequences (JSON, in
 //! all three forms, written here) and Demo2Code traces (synthetic ones, and
 //! every demonstration of the shared corpus, read at test time and skipped

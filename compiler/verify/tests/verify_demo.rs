@@ -1,9 +1,4 @@
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::panic,
-    clippy::indexing_slicing
-)]
+#![cfg(test)]
 //! The demo checker (`verify::demo`): E0601–E0604 with their spans, labels
 //! and near misses, the bundled examples, and a 100 000-timestep demo.
 

@@ -1,6 +1,6 @@
 //! Worlds as data: `std::tabletop` and `std::longvil`, the `robot`
 //! declaration the reach check reads, and the kinds' position conventions.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![cfg(test)]
 
 use grasp_compiler::{InputFormat, Output, Session};
 use grasp_verify::Compile;
