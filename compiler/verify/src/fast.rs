@@ -32,7 +32,7 @@
 //! all.
 
 use crate::solver::Tracked;
-use crate::term::{Assignment, Exact, B};
+use crate::term::{Assignment, Evaluator, Exact, B};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -63,7 +63,9 @@ pub fn scoped<T>(on: bool, f: impl FnOnce() -> T) -> T {
     out
 }
 
-/// Exact truth values in one configuration, memoised across terms.
+/// Exact truth values in one configuration, memoised across terms (and,
+/// in `verify_plan`, across the whole plan: the scene does not change, and
+/// the memo keeps the terms it has seen alive, so their ids stay theirs).
 pub struct SceneEval<'a> {
     ev: Exact<'a>,
 }
@@ -73,6 +75,14 @@ impl<'a> SceneEval<'a> {
         SceneEval {
             ev: Exact::new(scene),
         }
+    }
+
+    /// The term's value in the scene: exactly, or in floats where the
+    /// rationals overflow (as `plan::holds_at`).
+    pub fn holds(&mut self, t: &B) -> bool {
+        self.ev
+            .bool(t)
+            .unwrap_or_else(|| Evaluator::new(self.ev.assignment, 0.0).bool(t))
     }
 
     /// `true` only when every term is exactly true in the scene.

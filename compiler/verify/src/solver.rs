@@ -6,9 +6,10 @@
 //! counterexample independent of what was asked before.) Queries whose only
 //! use is their verdict, never a model or a core (the combined queries of
 //! the fast paths), go to [`solve_verdicts`] instead: the thread's own
-//! context, made once per thread and reused by every call and every file. A query holds when its
-//! assertions are unsatisfiable. `unknown` (a timeout, or a model that fails
-//! its re-check) is reported as such and never as success.
+//! context, made once per thread and reused by every call and every file.
+//! A query holds when its assertions are unsatisfiable. `unknown` (a
+//! timeout, or a model that fails its re-check) is reported as such and
+//! never as success.
 
 use crate::term::{Assignment, Exact, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
@@ -299,9 +300,10 @@ pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Ve
 /// Decide queries whose verdict is all that is used (no model, no core
 /// shown): in the thread's own z3 context (`z3::Context::thread_local`),
 /// made once per thread, and with the encoder sharing constants and
-/// variables. The per-query limit is a solver parameter, set for every
-/// query. A `Fails` model here must never be shown: it depends on what the
-/// thread asked before.
+/// variables; without tracking literals (a `Holds` here has an empty core)
+/// and, for one query, without a push. The per-query limit is a solver
+/// parameter, set for every query. A `Fails` model here must never be
+/// shown: it depends on what the thread asked before.
 pub fn solve_verdicts(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Vec<Outcome> {
     solve_in_context(base, queries, opts, true)
 }
@@ -333,11 +335,20 @@ fn solve_in_context(
             cache: shared,
             ..Encoder::default()
         };
+        // Tracking literals give unsat cores; a verdict alone needs none
+        // (and a solver that asks nothing else of one query needs no
+        // push either): the same formulas, asserted plainly.
+        let track = !shared || opts.dump_smt;
+        let scoped = !shared || queries.len() > 1;
         let mut labels: HashMap<String, String> = HashMap::new();
         for (i, t) in base.iter().enumerate() {
-            let p = format!("base{i}");
-            labels.insert(p.clone(), t.label.clone());
-            solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+            if track {
+                let p = format!("base{i}");
+                labels.insert(p.clone(), t.label.clone());
+                solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+            } else {
+                solver.assert(enc.bool(&t.term));
+            }
         }
         let mut out = Vec::with_capacity(queries.len());
         for q in queries {
@@ -364,12 +375,18 @@ fn solve_in_context(
                 );
                 solver.set_params(&p);
             }
-            solver.push();
+            if scoped {
+                solver.push();
+            }
             let mut qlabels = labels.clone();
             for (i, t) in q.tracked.iter().enumerate() {
-                let p = format!("q{i}");
-                qlabels.insert(p.clone(), t.label.clone());
-                solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+                if track {
+                    let p = format!("q{i}");
+                    qlabels.insert(p.clone(), t.label.clone());
+                    solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
+                } else {
+                    solver.assert(enc.bool(&t.term));
+                }
             }
             for a in &q.assertions {
                 solver.assert(enc.bool(a));
@@ -388,6 +405,7 @@ fn solve_in_context(
                 )
             });
             let verdict = match solver.check() {
+                z3::SatResult::Unsat if !track => Verdict::Holds { core: Vec::new() },
                 z3::SatResult::Unsat => {
                     let mut core: Vec<String> = solver
                         .get_unsat_core()
@@ -438,7 +456,9 @@ fn solve_in_context(
                         .unwrap_or_else(|| "unknown".into()),
                 },
             };
-            solver.pop(1);
+            if scoped {
+                solver.pop(1);
+            }
             out.push(Outcome {
                 verdict,
                 smt2,

@@ -215,16 +215,16 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let code_by_step: BTreeMap<u32, &grasp_compiler::ir::CodeStep> =
         p.code.iter().map(|c| (c.number, c)).collect();
     let scene = scene_assignment(p);
+    // The file's scene, evaluated once for the whole plan.
+    let mut scene_ev = scene.as_ref().map(fast::SceneEval::new);
+    let base_in_scene = scene_ev
+        .as_mut()
+        .map(|ev| base.iter().all(|a| ev.holds(&a.term)));
     // From here every formula is asked under the base: a footprint test
     // between two objects that have not moved is decided by their starting
     // apart, as built. Not when the file's scene breaks the base (its
     // overlaps are E0402): it is a configuration the findings are shown in.
-    if fast::enabled()
-        && !opts.dump_smt
-        && scene
-            .as_ref()
-            .is_none_or(|sc| base.iter().all(|a| holds_at(sc, &a.term)))
-    {
+    if fast::enabled() && !opts.dump_smt && base_in_scene != Some(false) {
         ctx.assume_apart(&init);
     }
     let ctx = ctx;
@@ -237,9 +237,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     // Verdicts the file's own scene decides (see `fast`); never with
     // `--dump-smt`, whose files are every query.
     let use_fast = fast::enabled() && !opts.dump_smt;
-    let mut scene_meets_all = scene
-        .as_ref()
-        .is_some_and(|sc| base.iter().all(|a| holds_at(sc, &a.term)));
+    let mut scene_meets_all = base_in_scene == Some(true);
     let mut states = vec![init.clone()];
     let mut free: Vec<Tracked> = Vec::new();
     let mut free_spans: BTreeMap<String, (Span, String)> = BTreeMap::new();
@@ -381,20 +379,16 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     // The file's own scene, when it meets every assumption
                     // so far, witnesses that they are consistent: no solver.
                     let witnessed = scene_meets_all
-                        && scene
-                            .as_ref()
-                            .is_some_and(|sc| holds_at(sc, &candidate.term));
+                        && scene_ev
+                            .as_mut()
+                            .is_some_and(|ev| ev.holds(&candidate.term));
                     // Or the scene meets the base, every target assumed
                     // free so far and this one, exactly: then it is a model
                     // of the query below, which would say "can be free".
                     let fast_witnessed = !witnessed
                         && use_fast
-                        && scene.as_ref().is_some_and(|sc| {
-                            fast::SceneEval::new(sc).witnesses(
-                                &base,
-                                &free,
-                                std::slice::from_ref(&candidate.term),
-                            )
+                        && scene_ev.as_mut().is_some_and(|ev| {
+                            ev.witnesses(&base, &free, std::slice::from_ref(&candidate.term))
                         });
                     if witnessed {
                         free.push(candidate);
@@ -572,14 +566,11 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         // The properties the file's own scene refutes (each query's
         // assertions and assumptions all exactly true there): they fail, and
         // the combined query below would too.
-        let refuted: Vec<bool> = match (&scene, use_fast) {
-            (Some(sc), true) => {
-                let mut ev = fast::SceneEval::new(sc);
-                queries
-                    .iter()
-                    .map(|q| ev.witnesses(&base, &q.tracked, &q.assertions))
-                    .collect()
-            }
+        let refuted: Vec<bool> = match (scene_ev.as_mut(), use_fast) {
+            (Some(ev), true) => queries
+                .iter()
+                .map(|q| ev.witnesses(&base, &q.tracked, &q.assertions))
+                .collect(),
             _ => vec![false; queries.len()],
         };
         let all_hold = if refuted.contains(&true) {
