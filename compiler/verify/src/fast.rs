@@ -20,6 +20,17 @@
 //!   full one, but the solver may pick another: a counterexample can
 //!   differ from the full path's (the same finding, in another
 //!   configuration).
+//! - The combined query of every property is simplified under its own
+//!   assumptions ([`crate::term::Facts`]): what the base and the targets
+//!   assumed free decide (two objects start apart, nothing stands at a
+//!   target) is replaced by its value. Terms are shared by structure and
+//!   sums cancel as they are built (`term`), so the code of a canonical
+//!   step computes the very terms of the plan's own step, and what it could
+//!   do wrong in another configuration (land on an object at the target)
+//!   is what the assumptions exclude: the query is `false` as it stands and
+//!   no solver is asked (87 of the 150 correct tasks of `bench-suite
+//!   generate --seed 1`). Otherwise the solver gets the simplified query,
+//!   which has the same models under the same assumptions.
 //!
 //! Exact means in rationals ([`Exact`]): a value that is not a small
 //! rational, or a variable the scene does not give, decides nothing and the

@@ -5,6 +5,12 @@
 //! simplify as they go (`and(t, true) → t`, constant folding). Terms are
 //! shared DAGs (`Arc`), so a state that refers to the previous state's
 //! positions costs nothing; the encoder and the evaluator memoise by node.
+//! Equal terms are one node (hash-consing, per thread: [`Interner`]), and
+//! a sum is kept in one form — nested sums and negated sums flattened,
+//! `t` and `−t` cancelled, variables ordered by name — so `t = t`, `t − t`
+//! and `t ≤ t` fold as they are built, however `t` was reached; inside
+//! [`plain`] terms are built as written. [`Facts`] rewrites a formula with
+//! what asserted ones decide.
 //!
 //! INVARIANT: a `Node::Var` name determines its sort: a name is never used
 //! both as a Bool and as a Real variable within one query.
@@ -57,10 +63,126 @@ impl fmt::Debug for R {
 }
 
 fn b(n: Node) -> B {
-    B(Arc::new(n))
+    B(if folding() { intern(n) } else { Arc::new(n) })
 }
 fn r(n: Node) -> R {
-    R(Arc::new(n))
+    R(if folding() { intern(n) } else { Arc::new(n) })
+}
+
+thread_local! {
+    static PLAIN: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether terms are shared by structure and sums cancel (see
+/// [`Interner`]); off inside [`plain`].
+fn folding() -> bool {
+    !PLAIN.with(std::cell::Cell::get)
+}
+
+/// Build terms as written, on this thread, while `f` runs: no sharing by
+/// structure, no `t − t` cancelled. For evaluations that shift every
+/// comparison by a tolerance (`plan::SceneStates`, 1 mm at a relation's
+/// boundary): a comparison folded to a constant as it is built cannot be
+/// shifted, and an exact boundary would lose its tolerance.
+pub fn plain<T>(f: impl FnOnce() -> T) -> T {
+    let old = PLAIN.with(|p| p.replace(true));
+    let out = f();
+    PLAIN.with(|p| p.set(old));
+    out
+}
+
+// ------------------------------------------------------------------ sharing
+
+/// A node's structure with its children by identity. Children are shared
+/// already, so two nodes with the same key are the same term.
+#[derive(PartialEq, Eq, Hash)]
+enum Key {
+    BoolConst(bool),
+    RealConst(u64),
+    BoolVar(String),
+    RealVar(String),
+    Not(usize),
+    And(Vec<usize>),
+    Or(Vec<usize>),
+    Implies(usize, usize),
+    Iff(usize, usize),
+    IteB(usize, usize, usize),
+    IteR(usize, usize, usize),
+    Add(Vec<usize>),
+    Neg(usize),
+    Mul(usize, usize),
+    Div(usize, usize),
+    EqR(usize, usize),
+    Lt(usize, usize),
+    Le(usize, usize),
+}
+
+fn key(n: &Node) -> Key {
+    let ids = |xs: &[B]| xs.iter().map(B::id).collect();
+    match n {
+        Node::BoolConst(v) => Key::BoolConst(*v),
+        Node::RealConst(v) => Key::RealConst(v.to_bits()),
+        Node::BoolVar(s) => Key::BoolVar(s.clone()),
+        Node::RealVar(s) => Key::RealVar(s.clone()),
+        Node::Not(x) => Key::Not(x.id()),
+        Node::And(xs) => Key::And(ids(xs)),
+        Node::Or(xs) => Key::Or(ids(xs)),
+        Node::Implies(a, c) => Key::Implies(a.id(), c.id()),
+        Node::Iff(a, c) => Key::Iff(a.id(), c.id()),
+        Node::IteB(c, t, e) => Key::IteB(c.id(), t.id(), e.id()),
+        Node::IteR(c, t, e) => Key::IteR(c.id(), t.id(), e.id()),
+        Node::Add(xs) => Key::Add(xs.iter().map(R::id).collect()),
+        Node::Neg(x) => Key::Neg(x.id()),
+        Node::Mul(a, c) => Key::Mul(a.id(), c.id()),
+        Node::Div(a, c) => Key::Div(a.id(), c.id()),
+        Node::EqR(a, c) => Key::EqR(a.id(), c.id()),
+        Node::Lt(a, c) => Key::Lt(a.id(), c.id()),
+        Node::Le(a, c) => Key::Le(a.id(), c.id()),
+    }
+}
+
+/// The terms made on this thread, by structure (hash-consing): a term
+/// built twice — the plan's ideal placement and the code's, say — is one
+/// node, so `t = t`, `t − t` and `t ≤ t` fold as they are built. Entries
+/// are weak: a live entry's node keeps its children alive, so their
+/// identities in its key are still theirs; dead entries are swept when the
+/// table has doubled since the last sweep.
+struct Interner {
+    nodes: std::collections::HashMap<Key, std::sync::Weak<Node>>,
+    sweep_at: usize,
+}
+
+thread_local! {
+    static INTERNER: std::cell::RefCell<Interner> = std::cell::RefCell::new(Interner {
+        nodes: std::collections::HashMap::new(),
+        sweep_at: 1 << 12,
+    });
+}
+
+fn intern(n: Node) -> Arc<Node> {
+    let k = key(&n);
+    let found = INTERNER
+        .try_with(|cell| {
+            let table = cell.try_borrow().ok()?;
+            table.nodes.get(&k).and_then(std::sync::Weak::upgrade)
+        })
+        .ok()
+        .flatten();
+    if let Some(live) = found {
+        return live;
+    }
+    let node = Arc::new(n);
+    // Not shared when the thread is being torn down: the same term.
+    let _ = INTERNER.try_with(|cell| {
+        if let Ok(mut table) = cell.try_borrow_mut() {
+            table.nodes.insert(k, Arc::downgrade(&node));
+            if table.nodes.len() >= table.sweep_at {
+                table.nodes.retain(|_, w| w.strong_count() > 0);
+                table.sweep_at = (2 * table.nodes.len()).max(1 << 12);
+            }
+        }
+    });
+    node
 }
 
 impl B {
@@ -212,8 +334,9 @@ pub fn ite_r(c: B, t: R, e: R) -> R {
 }
 
 pub fn add(xs: impl IntoIterator<Item = R>) -> R {
+    let fold = folding();
     let mut konst = 0.0;
-    let mut out = Vec::new();
+    let mut out: Vec<R> = Vec::new();
     for x in xs {
         match x.node() {
             Node::RealConst(v) => konst += v,
@@ -225,8 +348,24 @@ pub fn add(xs: impl IntoIterator<Item = R>) -> R {
                     }
                 }
             }
+            // −(a + b) is −a − b (negation is exact in floats too); its
+            // constant joins the others, in floats, as a nested sum's does.
+            Node::Neg(inner) if fold && matches!(inner.node(), Node::Add(_)) => {
+                if let Node::Add(ys) = inner.node() {
+                    for y in ys {
+                        match y.constant() {
+                            Some(v) => konst -= v,
+                            None => out.push(neg(y.clone())),
+                        }
+                    }
+                }
+            }
             _ => out.push(x),
         }
+    }
+    if fold {
+        cancel(&mut out);
+        order(&mut out);
     }
     if konst != 0.0 || out.is_empty() {
         out.push(real(konst));
@@ -237,10 +376,74 @@ pub fn add(xs: impl IntoIterator<Item = R>) -> R {
     r(Node::Add(out))
 }
 
+/// What a summand adds, up to its sign: the same variable (by name) or the
+/// same shared node is the same atom.
+fn atom_of(t: &R) -> (bool, AtomKey<'_>) {
+    let (negative, atom) = match t.node() {
+        Node::Neg(inner) => (true, inner),
+        _ => (false, t),
+    };
+    let key = match atom.node() {
+        Node::RealVar(name) => AtomKey::Var(name.as_str()),
+        _ => AtomKey::Node(atom.id()),
+    };
+    (negative, key)
+}
+
+#[derive(PartialEq, Eq)]
+enum AtomKey<'a> {
+    Var(&'a str),
+    Node(usize),
+}
+
+/// Variables first, by name (a negated one right after the same name
+/// unnegated), then every other summand in the order it came: so that
+/// `a − b` is one term however it was written (`−(b − a)`, `a + (−b)`),
+/// and the order is the same in every run.
+fn order(out: &mut [R]) {
+    fn key(t: &R) -> (u8, Option<&str>, bool) {
+        match atom_of(t) {
+            (negative, AtomKey::Var(name)) => (0, Some(name), negative),
+            (_, AtomKey::Node(_)) => (1, None, false),
+        }
+    }
+    out.sort_by(|a, b| key(a).cmp(&key(b)));
+}
+
+/// Drop each pair of summands `t` and `−t` (exact: `t − t` is 0), keeping
+/// the order of the others. A sum has a few terms: the quadratic scan is
+/// cheaper than a map.
+fn cancel(out: &mut Vec<R>) {
+    let gone = {
+        let keys: Vec<(bool, AtomKey<'_>)> = out.iter().map(atom_of).collect();
+        let mut gone = vec![false; keys.len()];
+        for (i, (si, ki)) in keys.iter().enumerate() {
+            if gone.get(i).copied().unwrap_or(true) {
+                continue;
+            }
+            let partner = keys.iter().enumerate().skip(i + 1).find(|(j, (sj, kj))| {
+                !gone.get(*j).copied().unwrap_or(true) && sj != si && kj == ki
+            });
+            if let Some((j, _)) = partner {
+                for k in [i, j] {
+                    if let Some(g) = gone.get_mut(k) {
+                        *g = true;
+                    }
+                }
+            }
+        }
+        gone
+    };
+    let mut flags = gone.into_iter();
+    out.retain(|_| !flags.next().unwrap_or(false));
+}
+
 pub fn neg(x: R) -> R {
     match x.node() {
         Node::RealConst(v) => real(-v),
         Node::Neg(inner) => inner.clone(),
+        // −(a + b) is −a − b, a sum like any other (see `add`).
+        Node::Add(xs) if folding() => add(xs.iter().map(|y| neg(y.clone()))),
         _ => r(Node::Neg(x)),
     }
 }
@@ -339,10 +542,12 @@ pub fn abs(x: R) -> R {
         Some(v) => real(v.abs()),
         // Built directly (not through `ite_r`/`ge`), so that `abs_arg` can
         // recognise it.
+        // The negation as a node of its own (not `neg`, which would
+        // distribute it over a sum), for the same reason.
         None => r(Node::IteR(
             b(Node::Le(real(0.0), x.clone())),
             x.clone(),
-            neg(x),
+            r(Node::Neg(x)),
         )),
     }
 }
@@ -353,6 +558,212 @@ pub fn min(a: R, c: R) -> R {
 
 pub fn max(a: R, c: R) -> R {
     ite_r(ge(a.clone(), c.clone()), a, c)
+}
+
+// ------------------------------------------------------------------ assumptions
+
+/// What asserted formulas say of the atoms in them, read off their
+/// conjunctive structure: an asserted `a ∧ b` asserts `a` and `b`, `¬a`
+/// makes `a` false, `¬(a ∨ b)` both false, `¬(a ∧ b ∧ …)` that
+/// conjunction false. [`Facts::simplify`] rewrites a formula with them: in
+/// every model of the assertions the result has the formula's value, so
+/// the formula and the assertions are unsatisfiable together exactly when
+/// the result and the assertions are. The facts keep their nodes alive, so
+/// the ids they are keyed by stay theirs.
+#[derive(Default)]
+pub struct Facts {
+    truths: std::collections::HashMap<usize, (B, bool)>,
+    /// Conjunctions known false, by their conjuncts: a conjunction whose
+    /// conjuncts imply each of them is false too.
+    false_ands: Vec<(B, Vec<Bound>)>,
+    /// The false conjunctions with a conjunct on each key, for the lookup.
+    by_key: std::collections::HashMap<usize, Vec<usize>>,
+}
+
+/// A conjunct as [`Facts`] compares them: `e + k < c` or `e + k ≤ c` for
+/// constants `k` and `c`, as `e` against `c − k` exactly (keyed by `e`, the
+/// shared node of the sum's other summands, kept alive here); any other
+/// formula by itself.
+#[derive(Clone)]
+enum Bound {
+    Below { e: R, c: Rat, strict: bool },
+    Other(B),
+}
+
+impl Bound {
+    fn of(t: &B) -> Bound {
+        let (Node::Lt(lhs, rhs) | Node::Le(lhs, rhs)) = t.node() else {
+            return Bound::Other(t.clone());
+        };
+        let strict = matches!(t.node(), Node::Lt(..));
+        let below = || -> Option<Bound> {
+            let c = Rat::from_f64(rhs.constant()?)?;
+            // A sum's constant, if any, is its last summand (`add`).
+            let (e, c) = match lhs.node() {
+                Node::Add(xs) => match xs.split_last() {
+                    Some((last, rest)) if last.constant().is_some() => {
+                        let k = Rat::from_f64(last.constant()?)?;
+                        (add(rest.iter().cloned()), c.add(k.neg())?)
+                    }
+                    _ => (lhs.clone(), c),
+                },
+                _ => (lhs.clone(), c),
+            };
+            Some(Bound::Below { e, c, strict })
+        };
+        below().unwrap_or_else(|| Bound::Other(t.clone()))
+    }
+
+    fn key(&self) -> usize {
+        match self {
+            Bound::Below { e, .. } => e.id(),
+            Bound::Other(t) => t.id(),
+        }
+    }
+
+    /// Whether `self` implies `other`: the same formula, or the same `e`
+    /// bounded at least as tightly (`e ≤ 0.05` implies `e < 0.1`).
+    fn implies(&self, other: &Bound) -> bool {
+        match (self, other) {
+            (Bound::Other(a), Bound::Other(b)) => a.id() == b.id(),
+            (
+                Bound::Below { e, c, strict },
+                Bound::Below {
+                    e: e2,
+                    c: c2,
+                    strict: strict2,
+                },
+            ) => {
+                e.id() == e2.id()
+                    && match c2.add(c.neg()).map(Rat::cmp0) {
+                        Some(std::cmp::Ordering::Greater) => true,
+                        Some(std::cmp::Ordering::Equal) => *strict || !*strict2,
+                        _ => false,
+                    }
+            }
+            _ => false,
+        }
+    }
+}
+
+impl Facts {
+    /// Take `t` as true.
+    pub fn assert(&mut self, t: &B) {
+        match t.node() {
+            Node::BoolConst(_) => {}
+            Node::And(xs) => xs.iter().for_each(|x| self.assert(x)),
+            Node::Not(x) => match x.node() {
+                Node::BoolConst(_) => {}
+                Node::Or(ys) => ys.iter().for_each(|y| self.assert(&not(y.clone()))),
+                Node::And(ys) => {
+                    let bounds: Vec<Bound> = ys.iter().map(Bound::of).collect();
+                    let at = self.false_ands.len();
+                    for b in &bounds {
+                        let list = self.by_key.entry(b.key()).or_default();
+                        if list.last() != Some(&at) {
+                            list.push(at);
+                        }
+                    }
+                    self.false_ands.push((x.clone(), bounds));
+                }
+                _ => {
+                    self.truths.insert(x.id(), (x.clone(), false));
+                }
+            },
+            _ => {
+                self.truths.insert(t.id(), (t.clone(), true));
+            }
+        }
+    }
+
+    /// `t` with what the facts decide replaced by its value, and folded.
+    pub fn simplify(&self, t: &B) -> B {
+        let mut memo = Rewrite::default();
+        self.bool(t, &mut memo)
+    }
+
+    fn bool(&self, t: &B, m: &mut Rewrite) -> B {
+        if let Some(v) = self.truths.get(&t.id()).map(|(_, v)| *v) {
+            return bool_const(v);
+        }
+        if let Some((_, done)) = m.bools.get(&t.id()) {
+            return done.clone();
+        }
+        let out = match t.node() {
+            Node::BoolConst(_) | Node::BoolVar(_) => t.clone(),
+            Node::Not(x) => not(self.bool(x, m)),
+            Node::And(xs) => {
+                if self.refutes(xs) {
+                    ff()
+                } else {
+                    let ys: Vec<B> = xs.iter().map(|x| self.bool(x, m)).collect();
+                    and(ys)
+                }
+            }
+            Node::Or(xs) => {
+                let ys: Vec<B> = xs.iter().map(|x| self.bool(x, m)).collect();
+                or(ys)
+            }
+            Node::Implies(a, c) => implies(self.bool(a, m), self.bool(c, m)),
+            Node::Iff(a, c) => iff(self.bool(a, m), self.bool(c, m)),
+            Node::IteB(c, x, y) => ite_b(self.bool(c, m), self.bool(x, m), self.bool(y, m)),
+            Node::EqR(a, c) => eq(self.real(a, m), self.real(c, m)),
+            Node::Lt(a, c) => lt(self.real(a, m), self.real(c, m)),
+            Node::Le(a, c) => le(self.real(a, m), self.real(c, m)),
+            _ => t.clone(),
+        };
+        m.bools.insert(t.id(), (t.clone(), out.clone()));
+        out
+    }
+
+    /// Whether the conjunction of `xs` implies a conjunction known false.
+    fn refutes(&self, xs: &[B]) -> bool {
+        let mine: Vec<Bound> = xs.iter().map(Bound::of).collect();
+        let mut tried: Vec<usize> = Vec::new();
+        for b in &mine {
+            for &k in self.by_key.get(&b.key()).map_or(&[][..], Vec::as_slice) {
+                if tried.contains(&k) {
+                    continue;
+                }
+                tried.push(k);
+                let Some((_, conjuncts)) = self.false_ands.get(k) else {
+                    continue;
+                };
+                if conjuncts.iter().all(|f| mine.iter().any(|m| m.implies(f))) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    fn real(&self, t: &R, m: &mut Rewrite) -> R {
+        if let Some((_, done)) = m.reals.get(&t.id()) {
+            return done.clone();
+        }
+        let out = match t.node() {
+            Node::RealConst(_) | Node::RealVar(_) => t.clone(),
+            Node::IteR(c, x, y) => ite_r(self.bool(c, m), self.real(x, m), self.real(y, m)),
+            Node::Add(xs) => {
+                let ys: Vec<R> = xs.iter().map(|x| self.real(x, m)).collect();
+                add(ys)
+            }
+            Node::Neg(x) => neg(self.real(x, m)),
+            Node::Mul(a, c) => mul(self.real(a, m), self.real(c, m)),
+            Node::Div(a, c) => div(self.real(a, m), self.real(c, m)),
+            _ => t.clone(),
+        };
+        m.reals.insert(t.id(), (t.clone(), out.clone()));
+        out
+    }
+}
+
+/// The rewritten nodes of one [`Facts::simplify`], keyed by the original
+/// node (kept alive, so that its id stays its own).
+#[derive(Default)]
+struct Rewrite {
+    bools: std::collections::HashMap<usize, (B, B)>,
+    reals: std::collections::HashMap<usize, (R, R)>,
 }
 
 // ------------------------------------------------------------------ evaluation
@@ -642,6 +1053,76 @@ impl<'a> Exact<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn equal_terms_are_one_node_and_differences_cancel() {
+        let (x, y) = (real_var("x"), real_var("y"));
+        // Built twice, the same node.
+        let a = add([x.clone(), real(0.1)]);
+        let b = add([x.clone(), real(0.1)]);
+        assert_eq!(a.id(), b.id());
+        assert_eq!(eq(a.clone(), b.clone()).constant(), Some(true));
+        // t − t is 0, also inside a larger sum and through a negated sum.
+        assert_eq!(sub(a.clone(), b).constant(), Some(0.0));
+        assert_eq!(add([x.clone(), y.clone(), neg(x.clone())]).id(), y.id());
+        let back = add([y.clone(), neg(add([y.clone(), real(0.154)])), real(0.154)]);
+        assert_eq!(back.constant(), Some(0.0));
+        // So a tolerance check between two builds of one position holds as
+        // it is built.
+        assert_eq!(
+            le(abs(sub(a.clone(), a.clone())), real(0.01)).constant(),
+            Some(true)
+        );
+        // Other sums are left alone: x + x, x − y.
+        assert!(add([x.clone(), x.clone()]).constant().is_none());
+        assert!(sub(x.clone(), y.clone()).constant().is_none());
+    }
+
+    #[test]
+    fn facts_decide_what_they_assert() {
+        let (x, y) = (real_var("x"), real_var("y"));
+        let near = and([lt(x.clone(), real(0.1)), lt(y.clone(), real(0.1))]);
+        let high = lt(real(0.5), x.clone());
+        let mut facts = Facts::default();
+        // "not near, and high"
+        facts.assert(&and([not(near.clone()), high.clone()]));
+        // A conjunction over near's conjuncts and more is false too.
+        let more = and([near.clone(), le(y.clone(), x.clone())]);
+        assert_eq!(facts.simplify(&more).constant(), Some(false));
+        assert_eq!(facts.simplify(&high).constant(), Some(true));
+        assert_eq!(
+            facts.simplify(&or([near, not(high)])).constant(),
+            Some(false)
+        );
+        // A tighter bound on the same terms implies the false conjunction.
+        let tight = and([le(x.clone(), real(0.05)), lt(y.clone(), real(0.1))]);
+        assert_eq!(facts.simplify(&tight).constant(), Some(false));
+        let loose = and([le(x.clone(), real(0.2)), lt(y.clone(), real(0.1))]);
+        assert!(facts.simplify(&loose).constant().is_none());
+        // What they do not mention is left as it is.
+        let other = lt(y.clone(), real(0.3));
+        assert_eq!(facts.simplify(&other).id(), other.id());
+        // `not (a or b)` makes both false.
+        let mut f2 = Facts::default();
+        let (a, b2) = (lt(x.clone(), y.clone()), lt(y, x));
+        f2.assert(&not(or([a.clone(), b2.clone()])));
+        assert_eq!(f2.simplify(&a).constant(), Some(false));
+        assert_eq!(f2.simplify(&b2).constant(), Some(false));
+    }
+
+    #[test]
+    fn plain_terms_are_built_as_written() {
+        let x = real_var("x");
+        plain(|| {
+            let a = add([x.clone(), real(0.1)]);
+            let b = add([x.clone(), real(0.1)]);
+            assert_ne!(a.id(), b.id());
+            assert!(sub(a, b).constant().is_none());
+        });
+        // And sharing is back after it.
+        let a = add([x.clone(), real(0.2)]);
+        assert_eq!(a.id(), add([x, real(0.2)]).id());
+    }
 
     #[test]
     fn constructors_simplify() {

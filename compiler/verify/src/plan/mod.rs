@@ -576,11 +576,24 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
         let all_hold = if refuted.contains(&true) {
             false
         } else {
-            let together = combined(
+            let mut together = combined(
                 "every precondition and every code step, at once",
                 t::or(queries.iter().map(|q| t::or(q.assertions.iter().cloned()))),
                 free.clone(),
             );
+            // Under the plan's assumptions (objects apart, each target
+            // free) the atoms they decide take their values (see
+            // `term::Facts`): the query is the same, often `false` as it
+            // stands (canonical code: nothing lands anywhere unexpected).
+            if use_fast {
+                let mut facts = t::Facts::default();
+                for a in base.iter().chain(&free) {
+                    facts.assert(&a.term);
+                }
+                for a in &mut together.assertions {
+                    *a = facts.simplify(a);
+                }
+            }
             // `false` as built: unsatisfiable as it stands.
             let trivially = together
                 .assertions

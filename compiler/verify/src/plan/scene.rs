@@ -252,18 +252,23 @@ impl<'p> SceneStates<'p> {
             return None;
         }
         let ctx = Ctx::new(p);
-        let mut states = vec![ctx.initial()];
-        let mut stopped = None;
-        for (k, step) in p.plan.iter().enumerate() {
-            let Some(last) = states.last() else { break };
-            match ctx.ideal(last, step) {
-                Ok(next) => states.push(next),
-                Err(e) => {
-                    stopped = Some((k, e));
-                    break;
+        // Terms as written (see `term::plain`): every comparison keeps its
+        // operands, so that the 1 mm tolerance can shift it.
+        let (states, stopped) = t::plain(|| {
+            let mut states = vec![ctx.initial()];
+            let mut stopped = None;
+            for (k, step) in p.plan.iter().enumerate() {
+                let Some(last) = states.last() else { break };
+                match ctx.ideal(last, step) {
+                    Ok(next) => states.push(next),
+                    Err(e) => {
+                        stopped = Some((k, e));
+                        break;
+                    }
                 }
             }
-        }
+            (states, stopped)
+        });
         Some(SceneStates {
             ctx,
             states,
@@ -327,7 +332,7 @@ impl<'p> SceneStates<'p> {
                 })
             })
             .collect();
-        let term = self.ctx.enc_call_b(w, predicate, &args, &env, 0)?;
+        let term = t::plain(|| self.ctx.enc_call_b(w, predicate, &args, &env, 0))?;
         Ok(match slack {
             // Exactly, in rationals, or in floats where they overflow (as
             // `holds_at`).
