@@ -11,7 +11,7 @@
 //! timeout, or a model that fails its re-check) is reported as such and
 //! never as success.
 
-use crate::term::{Assignment, Exact, Node, Rat, B, R};
+use crate::term::{Assignment, Exact, FxMap, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
 use z3::ast::{Bool, Int, Real};
@@ -128,12 +128,12 @@ fn zero() -> Real {
 /// `term::Evaluator`).
 #[derive(Default)]
 struct Encoder {
-    bools: HashMap<usize, (B, Bool)>,
-    reals: HashMap<usize, (R, Real)>,
+    bools: FxMap<usize, (B, Bool)>,
+    reals: FxMap<usize, (R, Real)>,
     /// Constants by bit pattern and variables by name: the same z3 terms
     /// (z3 shares equal terms), without parsing a numeral or making a
     /// symbol again for each of the many nodes that repeat them.
-    consts: HashMap<u64, Real>,
+    consts: FxMap<u64, Real>,
     real_vars: HashMap<String, Real>,
     bool_vars: HashMap<String, Bool>,
     /// Whether to use those three (only in the shared context: elsewhere

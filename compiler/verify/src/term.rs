@@ -93,6 +93,53 @@ pub fn plain<T>(f: impl FnOnce() -> T) -> T {
 
 // ------------------------------------------------------------------ sharing
 
+/// A fast hasher for small keys (FxHash's mix): node ids and the keys of
+/// shared terms here, grounding in `demo`.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct Fx(u64);
+
+impl std::hash::Hasher for Fx {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(c);
+            self.add(u64::from_le_bytes(w));
+        }
+        for b in chunks.remainder() {
+            self.add(u64::from(*b));
+        }
+    }
+
+    fn write_u8(&mut self, i: u8) {
+        self.add(u64::from(i));
+    }
+
+    fn write_u32(&mut self, i: u32) {
+        self.add(u64::from(i));
+    }
+
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+}
+
+impl Fx {
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+pub(crate) type FxMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<Fx>>;
+
 /// A node's structure with its children by identity. Children are shared
 /// already, so two nodes with the same key are the same term.
 #[derive(PartialEq, Eq, Hash)]
@@ -148,13 +195,13 @@ fn key(n: &Node) -> Key {
 /// identities in its key are still theirs; dead entries are swept when the
 /// table has doubled since the last sweep.
 struct Interner {
-    nodes: std::collections::HashMap<Key, std::sync::Weak<Node>>,
+    nodes: FxMap<Key, std::sync::Weak<Node>>,
     sweep_at: usize,
 }
 
 thread_local! {
     static INTERNER: std::cell::RefCell<Interner> = std::cell::RefCell::new(Interner {
-        nodes: std::collections::HashMap::new(),
+        nodes: FxMap::default(),
         sweep_at: 1 << 12,
     });
 }
@@ -572,12 +619,12 @@ pub fn max(a: R, c: R) -> R {
 /// the ids they are keyed by stay theirs.
 #[derive(Default)]
 pub struct Facts {
-    truths: std::collections::HashMap<usize, (B, bool)>,
+    truths: FxMap<usize, (B, bool)>,
     /// Conjunctions known false, by their conjuncts: a conjunction whose
     /// conjuncts imply each of them is false too.
     false_ands: Vec<(B, Vec<Bound>)>,
     /// The false conjunctions with a conjunct on each key, for the lookup.
-    by_key: std::collections::HashMap<usize, Vec<usize>>,
+    by_key: FxMap<usize, Vec<usize>>,
 }
 
 /// A conjunct as [`Facts`] compares them: `e + k < c` or `e + k ≤ c` for
@@ -762,8 +809,8 @@ impl Facts {
 /// node (kept alive, so that its id stays its own).
 #[derive(Default)]
 struct Rewrite {
-    bools: std::collections::HashMap<usize, (B, B)>,
-    reals: std::collections::HashMap<usize, (R, R)>,
+    bools: FxMap<usize, (B, B)>,
+    reals: FxMap<usize, (R, R)>,
 }
 
 // ------------------------------------------------------------------ evaluation
@@ -786,8 +833,8 @@ pub struct Assignment {
 pub struct Evaluator<'a> {
     pub assignment: &'a Assignment,
     pub tol: f64,
-    bools: std::collections::HashMap<usize, (Arc<Node>, bool)>,
-    reals: std::collections::HashMap<usize, (Arc<Node>, f64)>,
+    bools: FxMap<usize, (Arc<Node>, bool)>,
+    reals: FxMap<usize, (Arc<Node>, f64)>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -936,10 +983,10 @@ impl Rat {
 pub struct Exact<'a> {
     pub assignment: &'a Assignment,
     /// Keeps its keys' nodes alive, as [`Evaluator`] does.
-    reals: std::collections::HashMap<usize, (Arc<Node>, Option<Rat>)>,
+    reals: FxMap<usize, (Arc<Node>, Option<Rat>)>,
     /// Shared truth values too: a formula is a DAG, and without this one a
     /// node reached along many paths is evaluated once per path.
-    bools: std::collections::HashMap<usize, (Arc<Node>, Option<bool>)>,
+    bools: FxMap<usize, (Arc<Node>, Option<bool>)>,
 }
 
 impl<'a> Exact<'a> {
