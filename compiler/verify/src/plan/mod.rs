@@ -127,9 +127,7 @@ fn scene_assignment(p: &Program) -> Option<Assignment> {
 /// scene's decimals are exact, and LongVIL's grid puts objects exactly on
 /// relation boundaries), or in floats where the rationals overflow.
 fn holds_at(a: &Assignment, term: &B) -> bool {
-    Exact::new(a)
-        .bool(term)
-        .unwrap_or_else(|| Evaluator::new(a, 0.0).bool(term))
+    fast::SceneEval::new(a).holds(term)
 }
 
 enum Pending {
