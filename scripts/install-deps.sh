@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# Install the system packages grasp builds against, when they are missing:
-# Debian's libz3 (the verifier links it; the z3 crate runs bindgen on its
-# headers, hence libclang) and pkg-config; and neovim, the real LSP client
-# tests/lsp.rs drives. Safe to run again: it does nothing when everything is
-# present.
+# Install the system packages grasp needs, when they are missing: Debian's
+# libz3 (the command line opens libz3.so.4 at its first solver query; the
+# Python extension links it, so the wheel's build needs the -dev package)
+# and neovim, the real LSP client tests/lsp.rs drives. Safe to run again:
+# it does nothing when everything is present.
 set -euo pipefail
 
 need=()
-for pkg in libz3-dev libclang-dev pkg-config neovim; do
+for pkg in libz3-dev neovim; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
 done
 if ((${#need[@]} == 0)); then

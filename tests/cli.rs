@@ -1498,3 +1498,47 @@ fn import_says_what_it_assumed() {
         r.stderr
     );
 }
+
+/// The command line opens libz3 at its first query (compiler/verify's
+/// `libz3`): where it cannot, what needs the solver is U0001 with the
+/// reason and how to fix it, never `ok`; what is proved without the solver
+/// (here by construction) still verifies.
+#[test]
+fn without_libz3_what_needs_the_solver_is_not_verified() {
+    let missing = "/nonexistent/grasp-test/libz3.so";
+    let run = |file: &str| {
+        let mut c = command(&["check", "--format", "json", file]);
+        c.env("GRASP_LIBZ3", missing);
+        run_cmd(
+            c,
+            DEFAULT_LIMIT,
+            &format!("GRASP_LIBZ3={missing} grasp check {file}"),
+        )
+    };
+
+    let r = run("examples/blocks.grasp");
+    assert_no_panic(&r, "blocks.grasp without libz3");
+    assert_eq!(r.code, Some(0), "{}\n{}", r.stdout, r.stderr);
+
+    let r = run("examples/long_horizon.grasp");
+    assert_no_panic(&r, "long_horizon.grasp without libz3");
+    assert_eq!(r.code, Some(1), "{}\n{}", r.stdout, r.stderr);
+    let diags: Vec<Value> = r
+        .stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert!(!diags.is_empty(), "{}", r.stdout);
+    for d in &diags {
+        assert_eq!(d["code"], "U0001", "{d}");
+        let help = d["help"].as_str().unwrap_or_default();
+        assert!(
+            help.contains("z3 could not be loaded") && help.contains(missing),
+            "{help}"
+        );
+        assert!(
+            help.contains("GRASP_LIBZ3") && !help.contains("--timeout-ms"),
+            "{help}"
+        );
+    }
+}

@@ -7,14 +7,17 @@
 //! use is their verdict, never a model or a core (the combined queries of
 //! the fast paths), go to [`solve_verdicts`] instead: the thread's own
 //! context, made once per thread and reused by every call and every file.
+//! z3 itself is opened at the first query ([`libz3`]); where it cannot be,
+//! every query is `unknown` with the reason.
 //! A query holds when its assertions are unsatisfiable. `unknown` (a
 //! timeout, or a model that fails its re-check) is reported as such and
 //! never as success.
 
+use crate::libz3::{self, Ast, Context, Error, Sat, Solver};
 use crate::term::{Assignment, Exact, FxMap, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
+use std::rc::Rc;
 use std::time::{Duration, Instant};
-use z3::ast::{Bool, Int, Real};
 
 /// An assertion with a name, so an unsat core can say which facts clash.
 #[derive(Debug, Clone)]
@@ -120,80 +123,89 @@ fn decimal(v: f64) -> (String, String) {
     (num, den)
 }
 
-fn zero() -> Real {
-    Real::from_int(&Int::from_i64(0))
-}
-
 /// INVARIANT: the memo tables keep their keys' nodes alive (see
 /// `term::Evaluator`).
-#[derive(Default)]
 struct Encoder {
-    bools: FxMap<usize, (B, Bool)>,
-    reals: FxMap<usize, (R, Real)>,
+    ctx: Rc<Context>,
+    bools: FxMap<usize, (B, Ast)>,
+    reals: FxMap<usize, (R, Ast)>,
     /// Constants by bit pattern and variables by name: the same z3 terms
     /// (z3 shares equal terms), without parsing a numeral or making a
     /// symbol again for each of the many nodes that repeat them.
-    consts: FxMap<u64, Real>,
-    real_vars: HashMap<String, Real>,
-    bool_vars: HashMap<String, Bool>,
+    consts: FxMap<u64, Ast>,
+    real_vars: HashMap<String, Ast>,
+    bool_vars: HashMap<String, Ast>,
     /// Whether to use those three (only in the shared context: elsewhere
     /// the terms are made as they always were, see `solve_in_context`).
     cache: bool,
 }
 
 impl Encoder {
-    fn bool(&mut self, t: &B) -> Bool {
-        if let Some((_, x)) = self.bools.get(&t.id()) {
-            return x.clone();
+    fn new(ctx: Rc<Context>, cache: bool) -> Encoder {
+        Encoder {
+            ctx,
+            bools: FxMap::default(),
+            reals: FxMap::default(),
+            consts: FxMap::default(),
+            real_vars: HashMap::new(),
+            bool_vars: HashMap::new(),
+            cache,
         }
+    }
+
+    fn bools(&mut self, xs: &[B]) -> Result<Vec<Ast>, Error> {
+        xs.iter().map(|x| self.bool(x)).collect()
+    }
+
+    fn bool(&mut self, t: &B) -> Result<Ast, Error> {
+        if let Some((_, x)) = self.bools.get(&t.id()) {
+            return Ok(x.clone());
+        }
+        let z = self.ctx.clone();
         let out = match t.node() {
-            Node::BoolConst(v) => Bool::from_bool(*v),
-            Node::BoolVar(n) if !self.cache => Bool::new_const(n.as_str()),
+            Node::BoolConst(v) => z.bool_const(*v)?,
+            Node::BoolVar(n) if !self.cache => z.bool_var(n)?,
             Node::BoolVar(n) => match self.bool_vars.get(n) {
                 Some(v) => v.clone(),
                 None => {
-                    let v = Bool::new_const(n.as_str());
+                    let v = z.bool_var(n)?;
                     self.bool_vars.insert(n.clone(), v.clone());
                     v
                 }
             },
-            Node::Not(x) => self.bool(x).not(),
-            Node::And(xs) => {
-                let v: Vec<Bool> = xs.iter().map(|x| self.bool(x)).collect();
-                Bool::and(&v)
-            }
-            Node::Or(xs) => {
-                let v: Vec<Bool> = xs.iter().map(|x| self.bool(x)).collect();
-                Bool::or(&v)
-            }
-            Node::Implies(a, c) => self.bool(a).implies(self.bool(c)),
-            Node::Iff(a, c) => self.bool(a).iff(self.bool(c)),
-            Node::IteB(c, x, y) => self.bool(c).ite(&self.bool(x), &self.bool(y)),
-            Node::EqR(a, c) => self.real(a).eq(self.real(c)),
-            Node::Lt(a, c) => self.real(a).lt(self.real(c)),
-            Node::Le(a, c) => self.real(a).le(self.real(c)),
+            Node::Not(x) => z.not(&self.bool(x)?)?,
+            Node::And(xs) => z.and(&self.bools(xs)?)?,
+            Node::Or(xs) => z.or(&self.bools(xs)?)?,
+            Node::Implies(a, c) => z.implies(&self.bool(a)?, &self.bool(c)?)?,
+            Node::Iff(a, c) => z.iff(&self.bool(a)?, &self.bool(c)?)?,
+            Node::IteB(c, x, y) => z.ite(&self.bool(c)?, &self.bool(x)?, &self.bool(y)?)?,
+            Node::EqR(a, c) => z.eq(&self.real(a)?, &self.real(c)?)?,
+            Node::Lt(a, c) => z.lt(&self.real(a)?, &self.real(c)?)?,
+            Node::Le(a, c) => z.le(&self.real(a)?, &self.real(c)?)?,
             // Real-sorted nodes never sit in a B (the constructors see to it).
-            _ => Bool::from_bool(false),
+            _ => z.bool_const(false)?,
         };
         self.bools.insert(t.id(), (t.clone(), out.clone()));
-        out
+        Ok(out)
     }
 
-    fn real(&mut self, t: &R) -> Real {
+    fn constant(&self, v: f64) -> Result<Ast, Error> {
+        let (n, d) = decimal(v);
+        self.ctx.rational(&n, &d).or_else(|_| self.ctx.real_zero())
+    }
+
+    fn real(&mut self, t: &R) -> Result<Ast, Error> {
         if let Some((_, x)) = self.reals.get(&t.id()) {
-            return x.clone();
+            return Ok(x.clone());
         }
+        let z = self.ctx.clone();
         let out = match t.node() {
-            Node::RealConst(v) if !self.cache => {
-                let (n, d) = decimal(*v);
-                Real::from_rational_str(&n, &d).unwrap_or_else(zero)
-            }
-            Node::RealVar(n) if !self.cache => Real::new_const(n.as_str()),
+            Node::RealConst(v) if !self.cache => self.constant(*v)?,
+            Node::RealVar(n) if !self.cache => z.real_var(n)?,
             Node::RealConst(v) => match self.consts.get(&v.to_bits()) {
                 Some(x) => x.clone(),
                 None => {
-                    let (n, d) = decimal(*v);
-                    let x = Real::from_rational_str(&n, &d).unwrap_or_else(zero);
+                    let x = self.constant(*v)?;
                     self.consts.insert(v.to_bits(), x.clone());
                     x
                 }
@@ -201,23 +213,26 @@ impl Encoder {
             Node::RealVar(n) => match self.real_vars.get(n) {
                 Some(x) => x.clone(),
                 None => {
-                    let x = Real::new_const(n.as_str());
+                    let x = z.real_var(n)?;
                     self.real_vars.insert(n.clone(), x.clone());
                     x
                 }
             },
-            Node::IteR(c, x, y) => self.bool(c).ite(&self.real(x), &self.real(y)),
+            Node::IteR(c, x, y) => z.ite(&self.bool(c)?, &self.real(x)?, &self.real(y)?)?,
             Node::Add(xs) => {
-                let v: Vec<Real> = xs.iter().map(|x| self.real(x)).collect();
-                Real::add(&v)
+                let v = xs
+                    .iter()
+                    .map(|x| self.real(x))
+                    .collect::<Result<Vec<_>, _>>()?;
+                z.add(&v)?
             }
-            Node::Neg(x) => self.real(x).unary_minus(),
-            Node::Mul(a, c) => Real::mul(&[self.real(a), self.real(c)]),
-            Node::Div(a, c) => self.real(a).div(self.real(c)),
-            _ => zero(),
+            Node::Neg(x) => z.unary_minus(&self.real(x)?)?,
+            Node::Mul(a, c) => z.mul(&[self.real(a)?, self.real(c)?])?,
+            Node::Div(a, c) => z.div(&self.real(a)?, &self.real(c)?)?,
+            _ => z.real_zero()?,
         };
         self.reals.insert(t.id(), (t.clone(), out.clone()));
-        out
+        Ok(out)
     }
 }
 
@@ -292,180 +307,273 @@ fn collect_vars(terms: &[&B]) -> (BTreeSet<String>, BTreeSet<String>) {
 
 /// Decide every query in one context. Base assertions hold in all of them.
 pub fn solve_all(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Vec<Outcome> {
-    let mut cfg = z3::Config::new();
-    cfg.set_timeout_msec(opts.timeout_ms);
-    z3::with_z3_config(&cfg, || solve_in_context(base, queries, opts, false))
+    let ctx = Context::new(Some(opts.timeout_ms));
+    solve_in_context(ctx, base, queries, opts, false)
+}
+
+thread_local! {
+    /// The context of [`solve_verdicts`], made at the thread's first such
+    /// query.
+    static SHARED: std::cell::RefCell<Option<Rc<Context>>> = const { std::cell::RefCell::new(None) };
 }
 
 /// Decide queries whose verdict is all that is used (no model, no core
-/// shown): in the thread's own z3 context (`z3::Context::thread_local`),
-/// made once per thread, and with the encoder sharing constants and
-/// variables; without tracking literals (a `Holds` here has an empty core)
-/// and, for one query, without a push. The per-query limit is a solver
-/// parameter, set for every query. A `Fails` model here must never be
-/// shown: it depends on what the thread asked before.
+/// shown): in the thread's own z3 context, made once per thread, and with
+/// the encoder sharing constants and variables; without tracking literals
+/// (a `Holds` here has an empty core) and, for one query, without a push.
+/// The per-query limit is a solver parameter, set for every query. A
+/// `Fails` model here must never be shown: it depends on what the thread
+/// asked before.
 pub fn solve_verdicts(base: &[Tracked], queries: &[Query], opts: SolverOptions) -> Vec<Outcome> {
-    solve_in_context(base, queries, opts, true)
+    let ctx = SHARED.with(|shared| {
+        let mut shared = shared.borrow_mut();
+        if let Some(ctx) = shared.as_ref() {
+            return Ok(ctx.clone());
+        }
+        let ctx = Context::new(None)?;
+        *shared = Some(ctx.clone());
+        Ok(ctx)
+    });
+    solve_in_context(ctx, base, queries, opts, true)
+}
+
+/// Every query `unknown`, with why z3 could not be asked.
+fn unasked(queries: &[Query], reason: &str) -> Vec<Outcome> {
+    queries
+        .iter()
+        .map(|_| Outcome {
+            verdict: Verdict::Unknown {
+                reason: reason.to_string(),
+            },
+            smt2: None,
+            elapsed: Duration::ZERO,
+        })
+        .collect()
 }
 
 /// `shared`: the thread's context and the encoder's caches (see
 /// [`solve_verdicts`]); otherwise exactly what each fresh context has always
 /// been given, so that its models stay as they were.
 fn solve_in_context(
+    ctx: Result<Rc<Context>, Error>,
     base: &[Tracked],
     queries: &[Query],
     opts: SolverOptions,
     shared: bool,
 ) -> Vec<Outcome> {
-    {
+    match ctx.and_then(|ctx| Session::start(ctx, base, opts, shared)) {
+        Ok(mut session) => queries
+            .iter()
+            .map(|q| {
+                let start = Instant::now();
+                let verdict = session
+                    .decide(base, q, queries.len() > 1)
+                    .unwrap_or_else(|reason| (Verdict::Unknown { reason }, None));
+                Outcome {
+                    verdict: verdict.0,
+                    smt2: verdict.1,
+                    elapsed: start.elapsed(),
+                }
+            })
+            .collect(),
+        Err(reason) => unasked(queries, &reason),
+    }
+}
+
+/// A solver with the base asserted, deciding one query after another.
+struct Session {
+    solver: Solver,
+    enc: Encoder,
+    opts: SolverOptions,
+    shared: bool,
+    /// Tracking literals give unsat cores; a verdict alone needs none: the
+    /// same formulas, asserted plainly.
+    track: bool,
+    /// The tracking literals of the base and what each stands for.
+    labels: HashMap<String, String>,
+}
+
+impl Session {
+    fn start(
+        ctx: Rc<Context>,
+        base: &[Tracked],
+        opts: SolverOptions,
+        shared: bool,
+    ) -> Result<Session, Error> {
         // Everything grasp asks is linear real arithmetic without quantifiers.
-        let solver = z3::Solver::new_for_logic("QF_LRA").unwrap_or_default();
+        let solver = Solver::new(&ctx, "QF_LRA")?;
         // The second arithmetic solver is the faster one on these queries
         // (measured on the bundled 18-step example: about a third less).
-        let mut params = z3::Params::new();
-        params.set_u32("arith.solver", 2);
+        let mut params = vec![("arith.solver", 2)];
         if shared {
-            params.set_u32(
+            params.push((
                 "timeout",
                 u32::try_from(opts.timeout_ms).unwrap_or(u32::MAX),
-            );
+            ));
         }
-        solver.set_params(&params);
-        let mut enc = Encoder {
-            cache: shared,
-            ..Encoder::default()
+        solver.set_params(&params)?;
+        let mut session = Session {
+            solver,
+            enc: Encoder::new(ctx, shared),
+            opts,
+            shared,
+            track: !shared || opts.dump_smt,
+            labels: HashMap::new(),
         };
-        // Tracking literals give unsat cores; a verdict alone needs none
-        // (and a solver that asks nothing else of one query needs no
-        // push either): the same formulas, asserted plainly.
-        let track = !shared || opts.dump_smt;
-        let scoped = !shared || queries.len() > 1;
-        let mut labels: HashMap<String, String> = HashMap::new();
         for (i, t) in base.iter().enumerate() {
-            if track {
-                let p = format!("base{i}");
-                labels.insert(p.clone(), t.label.clone());
-                solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
-            } else {
-                solver.assert(enc.bool(&t.term));
+            let label = format!("base{i}");
+            session.assert(&t.term, session.track.then_some(label.as_str()))?;
+            if session.track {
+                session.labels.insert(label, t.label.clone());
             }
         }
-        let mut out = Vec::with_capacity(queries.len());
-        for q in queries {
-            let start = Instant::now();
-            // Within the file's budget: each query gets what is left, at
-            // most its own limit; none once it is spent.
-            if let Some(deadline) = opts.deadline {
-                let left = deadline.saturating_duration_since(start);
-                if left.is_zero() {
-                    out.push(Outcome {
-                        verdict: Verdict::Unknown {
-                            reason: opts.spent_reason(),
-                        },
-                        smt2: None,
-                        elapsed: Duration::ZERO,
-                    });
-                    continue;
-                }
-                let ms = u64::try_from(left.as_millis()).unwrap_or(u64::MAX).max(1);
-                let mut p = z3::Params::new();
-                p.set_u32(
-                    "timeout",
-                    u32::try_from(ms.min(opts.timeout_ms)).unwrap_or(u32::MAX),
-                );
-                solver.set_params(&p);
+        Ok(session)
+    }
+
+    /// Asserts `t`, tracked by `label` when given.
+    fn assert(&mut self, t: &B, label: Option<&str>) -> Result<(), Error> {
+        let a = self.enc.bool(t)?;
+        match label {
+            Some(label) => self.solver.assert_and_track(&a, label),
+            None => {
+                self.solver.assert(&a);
+                Ok(())
             }
-            if scoped {
-                solver.push();
-            }
-            let mut qlabels = labels.clone();
-            for (i, t) in q.tracked.iter().enumerate() {
-                if track {
-                    let p = format!("q{i}");
-                    qlabels.insert(p.clone(), t.label.clone());
-                    solver.assert_and_track(enc.bool(&t.term), &Bool::new_const(p.as_str()));
-                } else {
-                    solver.assert(enc.bool(&t.term));
-                }
-            }
-            for a in &q.assertions {
-                solver.assert(enc.bool(a));
-            }
-            // The tracking literals must be asserted too, or the file would
-            // be trivially satisfiable by switching the assumptions off.
-            let smt2 = opts.dump_smt.then(|| {
-                let mut lits: Vec<&String> = qlabels.keys().collect();
-                lits.sort();
-                let asserts: String = lits.iter().map(|l| format!("(assert {l})\n")).collect();
-                let text = solver.to_smt2();
-                let body = text.trim_end().strip_suffix("(check-sat)").unwrap_or(&text);
-                format!(
-                    "; grasp query: {}\n; unsat means the property holds\n{body}{asserts}(check-sat)\n",
-                    q.name
-                )
-            });
-            let verdict = match solver.check() {
-                z3::SatResult::Unsat if !track => Verdict::Holds { core: Vec::new() },
-                z3::SatResult::Unsat => {
-                    let mut core: Vec<String> = solver
-                        .get_unsat_core()
-                        .iter()
-                        .filter_map(|c| qlabels.get(&c.to_string()).cloned())
-                        .collect();
-                    core.sort();
-                    core.dedup();
-                    Verdict::Holds { core }
-                }
-                z3::SatResult::Sat => match solver.get_model() {
-                    Some(model) => {
-                        let mut terms: Vec<&B> = base.iter().map(|t| &t.term).collect();
-                        terms.extend(q.tracked.iter().map(|t| &t.term));
-                        terms.extend(q.assertions.iter());
-                        let (rs, bs) = collect_vars(&terms);
-                        let mut a = Assignment::default();
-                        for n in rs {
-                            let value = model.eval(&Real::new_const(n.as_str()), true);
-                            let v = value.as_ref().map(|x| x.approx_f64()).unwrap_or(0.0);
-                            if let Some((num, den)) = value.as_ref().and_then(|x| x.as_rational()) {
-                                if let Some(r) = Rat::new(num.into(), den.into()) {
-                                    a.exact.insert(n.clone(), r);
-                                }
-                            }
-                            a.reals.insert(n, v);
-                        }
-                        for n in bs {
-                            let v = model
-                                .eval(&Bool::new_const(n.as_str()), true)
-                                .and_then(|x| x.as_bool())
-                                .unwrap_or(false);
-                            a.bools.insert(n, v);
-                        }
-                        recheck(a, &terms)
-                    }
-                    None => Verdict::Unknown {
-                        reason: "the solver reported a counterexample but gave no model".into(),
+        }
+    }
+
+    /// The verdict of `q` and, when asked for, its SMT-LIB text. `several`:
+    /// other queries follow in this solver (a lone query in the shared
+    /// context needs no push).
+    fn decide(
+        &mut self,
+        base: &[Tracked],
+        q: &Query,
+        several: bool,
+    ) -> Result<(Verdict, Option<String>), Error> {
+        // Within the file's budget: each query gets what is left, at most
+        // its own limit; none once it is spent.
+        if let Some(deadline) = self.opts.deadline {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok((
+                    Verdict::Unknown {
+                        reason: self.opts.spent_reason(),
                     },
-                },
-                // Cut short by the file's budget rather than its own limit.
-                z3::SatResult::Unknown if opts.spent() => Verdict::Unknown {
-                    reason: opts.spent_reason(),
-                },
-                z3::SatResult::Unknown => Verdict::Unknown {
-                    reason: solver
-                        .get_reason_unknown()
-                        .unwrap_or_else(|| "unknown".into()),
-                },
-            };
-            if scoped {
-                solver.pop(1);
+                    None,
+                ));
             }
-            out.push(Outcome {
-                verdict,
-                smt2,
-                elapsed: start.elapsed(),
-            });
+            let ms = u64::try_from(left.as_millis()).unwrap_or(u64::MAX).max(1);
+            let limit = u32::try_from(ms.min(self.opts.timeout_ms)).unwrap_or(u32::MAX);
+            self.solver.set_params(&[("timeout", limit)])?;
         }
-        out
+        let scoped = !self.shared || several;
+        if scoped {
+            self.solver.push();
+        }
+        let result = self.decide_scoped(base, q);
+        if scoped {
+            self.solver.pop();
+        }
+        result
+    }
+
+    fn decide_scoped(
+        &mut self,
+        base: &[Tracked],
+        q: &Query,
+    ) -> Result<(Verdict, Option<String>), Error> {
+        let mut qlabels = self.labels.clone();
+        for (i, t) in q.tracked.iter().enumerate() {
+            let label = format!("q{i}");
+            self.assert(&t.term, self.track.then_some(label.as_str()))?;
+            if self.track {
+                qlabels.insert(label, t.label.clone());
+            }
+        }
+        for a in &q.assertions {
+            self.assert(a, None)?;
+        }
+        // The tracking literals must be asserted too, or the file would be
+        // trivially satisfiable by switching the assumptions off.
+        let smt2 = self.opts.dump_smt.then(|| {
+            let mut lits: Vec<&String> = qlabels.keys().collect();
+            lits.sort();
+            let asserts: String = lits.iter().map(|l| format!("(assert {l})\n")).collect();
+            let text = self.solver.to_smt2();
+            let body = text.trim_end().strip_suffix("(check-sat)").unwrap_or(&text);
+            format!(
+                "; grasp query: {}\n; unsat means the property holds\n{body}{asserts}(check-sat)\n",
+                q.name
+            )
+        });
+        let verdict = match self.solver.check() {
+            Sat::Unsat if !self.track => Verdict::Holds { core: Vec::new() },
+            Sat::Unsat => {
+                let mut core: Vec<String> = self
+                    .solver
+                    .unsat_core()
+                    .iter()
+                    .filter_map(|c| qlabels.get(c).cloned())
+                    .collect();
+                core.sort();
+                core.dedup();
+                Verdict::Holds { core }
+            }
+            Sat::Sat => match self.solver.model() {
+                Some(model) => {
+                    let mut terms: Vec<&B> = base.iter().map(|t| &t.term).collect();
+                    terms.extend(q.tracked.iter().map(|t| &t.term));
+                    terms.extend(q.assertions.iter());
+                    let (rs, bs) = collect_vars(&terms);
+                    let mut a = Assignment::default();
+                    for n in rs {
+                        let (v, fraction) = model.real(&self.enc.ctx.real_var(&n)?);
+                        if let Some((num, den)) = fraction {
+                            if let Some(r) = Rat::new(num.into(), den.into()) {
+                                a.exact.insert(n.clone(), r);
+                            }
+                        }
+                        a.reals.insert(n, v);
+                    }
+                    for n in bs {
+                        let v = model.bool(&self.enc.ctx.bool_var(&n)?).unwrap_or(false);
+                        a.bools.insert(n, v);
+                    }
+                    recheck(a, &terms)
+                }
+                None => Verdict::Unknown {
+                    reason: "the solver reported a counterexample but gave no model".into(),
+                },
+            },
+            // Cut short by the file's budget rather than its own limit.
+            Sat::Unknown if self.opts.spent() => Verdict::Unknown {
+                reason: self.opts.spent_reason(),
+            },
+            Sat::Unknown => Verdict::Unknown {
+                reason: self
+                    .solver
+                    .reason_unknown()
+                    .unwrap_or_else(|| "unknown".into()),
+            },
+        };
+        Ok((verdict, smt2))
+    }
+}
+
+/// Whether z3 can be loaded here, and if not why (see [`libz3`]).
+pub fn z3_available() -> Result<(), String> {
+    libz3::available()
+}
+
+/// The help of a `U0001` whose query was `unknown` for `reason`: what that
+/// means, and `tuning`, what to try. Where z3 could not be loaded at all,
+/// the reason says so and how to fix it, and tuning would mislead.
+pub fn unknown_help(reason: &str, meaning: &str, tuning: Option<&str>) -> String {
+    match (libz3::available(), tuning) {
+        (Err(_), _) => format!("{reason}; {meaning}"),
+        (Ok(()), Some(tuning)) => format!("z3 said `unknown` ({reason}); {meaning}; {tuning}"),
+        (Ok(()), None) => format!("z3 said `unknown` ({reason}); {meaning}"),
     }
 }
 

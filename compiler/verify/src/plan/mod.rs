@@ -438,7 +438,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                                     format!("step {}: the solver could not decide whether the target can be free", step.number),
                                 )
                                 .with_label("not verified")
-                                .with_help(format!("z3 said `unknown` ({reason}); the step's target is not assumed free")),
+                                .with_help(crate::solver::unknown_help(reason, "the step's target is not assumed free", None)),
                             ),
                             None => {}
                         }

@@ -515,9 +515,20 @@ pub(super) fn interpret(
         (Verdict::Unknown { reason }, Pending::Pre { step, .. } | Pending::Code { step, .. }) => {
             let st = step_of(*step);
             report.diagnostics.push(
-                Diagnostic::new(Code::SolverUnknown, st.span, format!("step {}: the solver could not decide: {}", st.number, q.name))
-                    .with_label("not verified")
-                    .with_help(format!("z3 said `unknown` ({reason}); this is not a proof; raise `--timeout-ms` or inspect the query with `--dump-smt`")),
+                Diagnostic::new(
+                    Code::SolverUnknown,
+                    st.span,
+                    format!(
+                        "step {}: the solver could not decide: {}",
+                        st.number, q.name
+                    ),
+                )
+                .with_label("not verified")
+                .with_help(crate::solver::unknown_help(
+                    reason,
+                    "this is not a proof",
+                    Some("raise `--timeout-ms` or inspect the query with `--dump-smt`"),
+                )),
             );
         }
         (
