@@ -125,8 +125,23 @@ fn stdlib() -> impl Iterator<Item = (&'static Module, LazyStd)> {
 }
 
 /// The parse of stdlib module `.0` (its index in `STDLIB`, which is also its
-/// file id), made once per process on first use.
+/// file id), made once per process on first use: the tree the build script
+/// parsed, else (the stdlib had diagnostics then) the text parsed now.
 struct LazyStd(usize);
+
+include!(concat!(env!("OUT_DIR"), "/stdlib_trees.rs"));
+
+/// Module `i`'s tree as `compiler/build.rs` parsed it, when it parsed
+/// without a diagnostic.
+fn stdlib_tree(i: usize) -> Option<Parsed> {
+    let bytes = STDLIB_TREES.get(i).filter(|b| !b.is_empty())?;
+    let (file, comments) = postcard::from_bytes(bytes).ok()?;
+    Some(Parsed {
+        file,
+        comments,
+        diagnostics: Vec::new(),
+    })
+}
 
 impl std::ops::Deref for LazyStd {
     type Target = Parsed;
@@ -135,9 +150,9 @@ impl std::ops::Deref for LazyStd {
         static STD: [OnceLock<Parsed>; STDLIB.len()] = [const { OnceLock::new() }; STDLIB.len()];
         static NONE: OnceLock<Parsed> = OnceLock::new();
         match (STD.get(self.0), STDLIB.get(self.0)) {
-            (Some(cell), Some((_, text))) => {
-                cell.get_or_init(|| syntax::parse(FileId(self.0 as u32), text))
-            }
+            (Some(cell), Some((_, text))) => cell.get_or_init(|| {
+                stdlib_tree(self.0).unwrap_or_else(|| syntax::parse(FileId(self.0 as u32), text))
+            }),
             _ => NONE.get_or_init(Parsed::default),
         }
     }
@@ -472,6 +487,27 @@ pub fn file_span(sources: &SourceMap, file: FileId) -> Span {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What a process loads is what the parser makes of today's text, spans
+    /// and comments included (spans are outside `==`: the encodings,
+    /// which hold them, are compared too).
+    #[test]
+    fn the_build_scripts_stdlib_trees_are_todays_parse() {
+        for (i, (path, text)) in STDLIB.iter().enumerate() {
+            let fresh = syntax::parse(FileId(i as u32), text);
+            assert!(
+                fresh.diagnostics.is_empty(),
+                "{path}: {:?}",
+                fresh.diagnostics
+            );
+            let tree = stdlib_tree(i).unwrap_or_else(|| panic!("{path}: no tree from build.rs"));
+            assert_eq!(tree.file, fresh.file, "{path}");
+            assert_eq!(tree.comments, fresh.comments, "{path}");
+            let encode = |p: &Parsed| postcard::to_allocvec(&(&p.file, &p.comments)).unwrap();
+            assert_eq!(encode(&tree), encode(&fresh), "{path}");
+            assert_eq!(STDLIB_TREES[i], encode(&fresh).as_slice(), "{path}");
+        }
+    }
 
     #[test]
     fn the_stdlib_is_clean() {

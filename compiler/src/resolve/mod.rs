@@ -36,20 +36,9 @@ pub(crate) fn beyond_metres(ns: &[ast::Number], what: &str) -> Option<Diagnostic
     )
 }
 
-pub const STDLIB: &[(&str, &str)] = &[
-    (
-        "std::tabletop",
-        include_str!("../../../stdlib/tabletop.grasp"),
-    ),
-    (
-        "std::video2demo",
-        include_str!("../../../stdlib/video2demo.grasp"),
-    ),
-    (
-        "std::longvil",
-        include_str!("../../../stdlib/longvil.grasp"),
-    ),
-];
+/// The stdlib modules and their text (declared in `grasp-syntax`, so that
+/// the build script parses the same texts).
+pub use grasp_syntax::stdlib::STDLIB;
 
 /// Where a declaration comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -1,13 +1,24 @@
-//! Text → syntax tree. The only module that sees pest: `Pair`s are lowered
-//! once into the owned tree of [`ast`] and never leave this module.
+//! grasp's syntax: source text → syntax tree, with the diagnostics and
+//! codes every stage reports in and the source map they point into.
 //!
-//! The parser takes one item at a time. After a syntax error it reports it
-//! and resumes at the next line that starts (in column 1) with an item
-//! keyword, so a file with several mistakes gets all of them reported.
+//! The first stage of the pipeline, in its own crate so that the front end
+//! (`grasp-compiler`, which re-exports it as `syntax`, with `codes`,
+//! `diagnostic` and `source`) can parse the stdlib in its build script and
+//! load the tree at run time instead of parsing it at every start.
+//!
+//! The only crate that sees pest's grasp grammar: `Pair`s are lowered once
+//! into the owned tree of [`ast`] and never leave it. The parser takes one
+//! item at a time. After a syntax error it reports it and resumes at the
+//! next line that starts (in column 1) with an item keyword, so a file with
+//! several mistakes gets all of them reported.
 
 pub mod ast;
+pub mod codes;
+pub mod diagnostic;
 mod errors;
 mod lower;
+pub mod source;
+pub mod stdlib;
 
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
@@ -15,14 +26,14 @@ use crate::source::{FileId, Span};
 use pest::Parser as _;
 
 #[derive(pest_derive::Parser)]
-#[grammar = "../../grammar/grasp.pest"]
+#[grammar = "../../../grammar/grasp.pest"]
 pub(crate) struct GraspParser;
 
 /// How deeply brackets and prefix operators may nest in source text.
 pub const MAX_NESTING: usize = 32;
 
 /// A `//` comment, kept beside the tree for the formatter.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Comment {
     /// The comment text after `//`, without the line break.
     pub text: String,

@@ -5,14 +5,15 @@
 //! the formatter round trip `parse(fmt(p)) == p` checks).
 
 use crate::source::Span;
+use serde::{Deserialize, Serialize};
 
 /// A parsed file: its items in source order.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct File {
     pub items: Vec<Item>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Item {
     Use(UseDecl),
     Scene(Scene),
@@ -48,7 +49,7 @@ impl Item {
 }
 
 /// An identifier as written: `green_cuboid`, `pick`, `on_top_of`.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Ident {
     pub name: String,
     pub span: Span,
@@ -57,7 +58,7 @@ pub struct Ident {
 /// An object or entity name: an identifier or a quoted string
 /// (`"blue hexagonalprism"`). `"blue hexagonalprism"` and
 /// `blue_hexagonalprism` name the same thing: see [`Name::key`].
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Name {
     /// The name as written, without quotes, escapes decoded.
     pub value: String,
@@ -78,20 +79,20 @@ pub fn name_key(s: &str) -> String {
 }
 
 /// A number literal. Equality is on the value.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Number {
     pub value: f64,
     pub span: Span,
 }
 
 /// A step number (`1:` in a plan, `step 1` in code, `t 1` in a demo).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StepNo {
     pub value: u32,
     pub span: Span,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UseDecl {
     /// `std::tabletop` as its segments.
     pub path: Vec<String>,
@@ -106,14 +107,14 @@ impl UseDecl {
 
 // ------------------------------------------------------------------ scene
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
     pub name: Option<Name>,
     pub entries: Vec<SceneEntry>,
     pub span: Span,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum SceneEntry {
     /// `frame robot`
     Frame(Ident),
@@ -139,7 +140,7 @@ impl SceneEntry {
 }
 
 /// `"green cuboid": cuboid { color: green, at: (0.07, -0.54, 0.03) }`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObjectDecl {
     pub name: Name,
     pub kind: Ident,
@@ -149,7 +150,7 @@ pub struct ObjectDecl {
 
 /// `feature "red cord" { color: red, path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`:
 /// a polyline on the table, not an object (no extent, never picked).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeatureDecl {
     pub name: Name,
     pub attrs: Vec<Attr>,
@@ -157,14 +158,14 @@ pub struct FeatureDecl {
 }
 
 /// `color: green`, `at: (0, 0, 0)`, or a flag such as `closed`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Attr {
     pub name: Ident,
     pub value: Option<Value>,
     pub span: Span,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Value {
     Number(Number),
     Vector(Vec<Number>, Span),
@@ -185,7 +186,7 @@ impl Value {
 
 // ------------------------------------------------------------------ plan
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     pub name: Option<Name>,
     pub steps: Vec<PlanStep>,
@@ -193,7 +194,7 @@ pub struct Plan {
 }
 
 /// `2: place "green cuboid" front "blue hexagonalprism" @frames(31, 36)`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanStep {
     pub number: StepNo,
     pub action: Ident,
@@ -203,7 +204,7 @@ pub struct PlanStep {
 }
 
 /// `@frames(12, 18)`: the video frames that show the step.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Frames {
     pub frames: Vec<StepNo>,
     pub span: Span,
@@ -211,7 +212,7 @@ pub struct Frames {
 
 // ------------------------------------------------------------------ code
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Code {
     pub name: Option<Name>,
     pub steps: Vec<CodeStep>,
@@ -219,14 +220,14 @@ pub struct Code {
 }
 
 /// `step 1 { let p = getpos("green cuboid"); moveto(p); pick() }`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CodeStep {
     pub number: StepNo,
     pub body: Vec<Stmt>,
     pub span: Span,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Stmt {
     Let {
         name: Ident,
@@ -245,7 +246,7 @@ impl Stmt {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum CodeExpr {
     Call {
         callee: Ident,
@@ -272,7 +273,7 @@ impl CodeExpr {
 
 // ------------------------------------------------------------------ demo
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Demo {
     pub name: Option<Name>,
     pub steps: Vec<Timestep>,
@@ -280,7 +281,7 @@ pub struct Demo {
 }
 
 /// One Video2Demo timestep: the states before, the action, the states after.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Timestep {
     pub number: StepNo,
     pub start: Vec<Atom>,
@@ -290,7 +291,7 @@ pub struct Timestep {
 }
 
 /// `human_is_holding(spoon)`, `not is_open(drawer)`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Atom {
     pub negated: bool,
     pub predicate: Ident,
@@ -301,7 +302,7 @@ pub struct Atom {
 // ------------------------------------------------------------------ declarations
 
 /// `kind cuboid: block { size: (0.04, 0.08, 0.06), stackable }`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KindDecl {
     pub name: Ident,
     pub parent: Option<Ident>,
@@ -312,7 +313,7 @@ pub struct KindDecl {
 /// `robot ur5e { base: (0.15, 0, 0), facing: (1, 0), shoulder: 0.1625,
 /// reach: 0.85, inner_reach: 0.15, home: (0.4, 0, 0.3) }`: the arm a world
 /// is built for.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotDecl {
     pub name: Ident,
     pub attrs: Vec<Attr>,
@@ -320,7 +321,7 @@ pub struct RobotDecl {
 }
 
 /// `o: object`; the type may be left out where it is `object`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Param {
     pub name: Ident,
     pub ty: Option<Ident>,
@@ -329,7 +330,7 @@ pub struct Param {
 
 /// `keyword: expr, expr` inside a declaration body (`pre:`, `effect:`,
 /// `target:`, `holds:`, `requires:`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Clause {
     pub keyword: Ident,
     pub exprs: Vec<Expr>,
@@ -337,7 +338,7 @@ pub struct Clause {
 }
 
 /// `relation left(a, b) { target: (…) holds: … }`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RelationDecl {
     pub name: Ident,
     pub params: Vec<Param>,
@@ -347,7 +348,7 @@ pub struct RelationDecl {
 }
 
 /// `action pick(o: object) { pre: … effect: … }`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ActionDecl {
     pub name: Ident,
     pub params: Vec<Param>,
@@ -356,7 +357,7 @@ pub struct ActionDecl {
 }
 
 /// `primitive getpos(o: object, d: relation) -> pos`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PrimitiveDecl {
     pub name: Ident,
     pub params: Vec<Param>,
@@ -366,7 +367,7 @@ pub struct PrimitiveDecl {
 }
 
 /// `predicate clear(b: object) = forall a. not on_top_of(a, b)`
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PredicateDecl {
     pub name: Ident,
     pub params: Vec<Param>,
@@ -376,7 +377,7 @@ pub struct PredicateDecl {
 
 /// `axiom left_right(a, b): is_left_of(a, b) <-> is_right_of(b, a)`;
 /// the parameters are universally quantified.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AxiomDecl {
     pub name: Ident,
     pub params: Vec<Param>,
@@ -386,7 +387,7 @@ pub struct AxiomDecl {
 
 // ------------------------------------------------------------------ expressions
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum BinOp {
     Iff,
     Implies,
@@ -447,20 +448,20 @@ impl BinOp {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum UnOp {
     Not,
     Neg,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Quantifier {
     Forall,
     Exists,
 }
 
 /// Formulas and arithmetic over object geometry, used by declarations.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Expr {
     Number(Number),
     Bool(bool, Span),
