@@ -617,7 +617,7 @@ pub fn max(a: R, c: R) -> R {
 /// the formula and the assertions are unsatisfiable together exactly when
 /// the result and the assertions are. The facts keep their nodes alive, so
 /// the ids they are keyed by stay theirs.
-#[derive(Default)]
+#[derive(Default, Clone)]
 pub struct Facts {
     truths: FxMap<usize, (B, bool)>,
     /// Conjunctions known false, by their conjuncts: a conjunction whose
@@ -693,6 +693,30 @@ impl Bound {
     }
 }
 
+/// The condition of the first if-then-else in `t` (depth first), if any.
+fn ite_condition(t: &B) -> Option<B> {
+    fn in_b(t: &B) -> Option<B> {
+        match t.node() {
+            Node::IteB(c, ..) => Some(c.clone()),
+            Node::Not(x) => in_b(x),
+            Node::And(xs) | Node::Or(xs) => xs.iter().find_map(in_b),
+            Node::Implies(a, c) | Node::Iff(a, c) => in_b(a).or_else(|| in_b(c)),
+            Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => in_r(a).or_else(|| in_r(c)),
+            _ => None,
+        }
+    }
+    fn in_r(t: &R) -> Option<B> {
+        match t.node() {
+            Node::IteR(c, ..) => Some(c.clone()),
+            Node::Add(xs) => xs.iter().find_map(in_r),
+            Node::Neg(x) => in_r(x),
+            Node::Mul(a, c) | Node::Div(a, c) => in_r(a).or_else(|| in_r(c)),
+            _ => None,
+        }
+    }
+    in_b(t)
+}
+
 impl Facts {
     /// Take `t` as true.
     pub fn assert(&mut self, t: &B) {
@@ -721,6 +745,46 @@ impl Facts {
                 self.truths.insert(t.id(), (t.clone(), true));
             }
         }
+    }
+
+    /// Whether the conjunction of `query` is false in every model of the
+    /// facts and of the disjunctions `cases` (asserted too), decided by
+    /// cases: one disjunction at a time, each of its disjuncts taken as a
+    /// fact in turn; then the condition of an if-then-else left in the
+    /// query, true and false in turn. In each case the query is simplified
+    /// under the facts with the case added (a model of all the assertions
+    /// is in one of the cases, so the query is false in it if it is false
+    /// in every case). At most `budget` cases are tried; `false` means "not
+    /// shown", never "satisfiable".
+    pub fn false_in_every_case(&self, query: &[B], cases: &[B], budget: &mut usize) -> bool {
+        let query: Vec<B> = query.iter().map(|q| self.simplify(q)).collect();
+        if query.iter().any(|q| q.constant() == Some(false)) {
+            return true;
+        }
+        let (branches, rest): (Vec<B>, &[B]) = match cases.split_first() {
+            Some((first, rest)) => match first.node() {
+                Node::Or(disjuncts) => (disjuncts.clone(), rest),
+                _ => return self.false_in_every_case(&query, rest, budget),
+            },
+            None => match query.iter().find_map(ite_condition) {
+                Some(c) => (vec![c.clone(), not(c)], &[]),
+                None => return false,
+            },
+        };
+        branches.iter().all(|d| {
+            if *budget == 0 {
+                return false;
+            }
+            *budget -= 1;
+            // A case the facts rule out has no model.
+            let d = self.simplify(d);
+            if d.constant() == Some(false) {
+                return true;
+            }
+            let mut facts = self.clone();
+            facts.assert(&d);
+            facts.false_in_every_case(&query, rest, budget)
+        })
     }
 
     /// `t` with what the facts decide replaced by its value, and folded.
@@ -1100,6 +1164,31 @@ impl<'a> Exact<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_query_false_in_every_case_of_a_disjunction_or_a_condition() {
+        let (p, q) = (bool_var("p"), bool_var("q"));
+        let mut facts = Facts::default();
+        facts.assert(&or([p.clone(), q.clone()]));
+        let neither = and([not(p.clone()), not(q.clone())]);
+        // Not decided by the facts alone; false when p holds and when q does.
+        assert_eq!(facts.simplify(&neither).constant(), None);
+        let cases = [or([p.clone(), q.clone()])];
+        assert!(facts.false_in_every_case(std::slice::from_ref(&neither), &cases, &mut 8));
+        // `¬p` is true in the case `q`: not shown false.
+        assert!(!facts.false_in_every_case(&[not(p.clone())], &cases, &mut 8));
+        // Without the budget for the cases, nothing is shown.
+        assert!(!facts.false_in_every_case(std::slice::from_ref(&neither), &cases, &mut 1));
+        // An if-then-else's condition, true and false in turn.
+        let below = lt(ite_r(p.clone(), real(1.0), real(2.0)), real(0.0));
+        assert!(Facts::default().false_in_every_case(&[below], &[], &mut 2));
+        let maybe = lt(ite_r(p.clone(), real(1.0), real(-2.0)), real(0.0));
+        assert!(!Facts::default().false_in_every_case(&[maybe], &[], &mut 2));
+        // A case the facts rule out has no model.
+        let mut only_p = Facts::default();
+        only_p.assert(&not(q.clone()));
+        assert!(only_p.false_in_every_case(&[not(p.clone())], &cases, &mut 8));
+    }
 
     #[test]
     fn equal_terms_are_one_node_and_differences_cancel() {

@@ -582,8 +582,11 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
             // Under the plan's assumptions (objects apart, each target
             // free) the atoms they decide take their values (see
             // `term::Facts`): the query is the same, often `false` as it
-            // stands (canonical code: nothing lands anywhere unexpected).
-            if use_fast {
+            // stands (canonical code: nothing lands anywhere unexpected),
+            // or `false` in every case of the targets' freedom (nothing
+            // overlaps a target, or what does is low enough) and of the
+            // stacked heights' conditions.
+            let trivially = use_fast && {
                 let mut facts = t::Facts::default();
                 for a in base.iter().chain(&free) {
                     facts.assert(&a.term);
@@ -591,12 +594,21 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 for a in &mut together.assertions {
                     *a = facts.simplify(a);
                 }
-            }
-            // `false` as built: unsatisfiable as it stands.
-            let trivially = together
-                .assertions
-                .iter()
-                .any(|a| a.constant() == Some(false));
+                let cases: Vec<t::B> = free
+                    .iter()
+                    .flat_map(|a| match a.term.node() {
+                        t::Node::And(xs) => xs.clone(),
+                        _ => vec![a.term.clone()],
+                    })
+                    .filter(|c| matches!(c.node(), t::Node::Or(_)))
+                    .collect();
+                let mut budget = CASE_BUDGET;
+                together
+                    .assertions
+                    .iter()
+                    .any(|a| a.constant() == Some(false))
+                    || facts.false_in_every_case(&together.assertions, &cases, &mut budget)
+            };
             if use_fast && trivially {
                 report.queries += 1;
                 true
@@ -841,3 +853,7 @@ fn record(report: &mut PlanReport, queries: &[Query], outcomes: &[Outcome]) {
         }
     }
 }
+
+/// How many cases the combined query may be split into
+/// (`term::Facts::false_in_every_case`) before z3 is asked.
+const CASE_BUDGET: usize = 64;
