@@ -207,8 +207,14 @@ pub struct Context {
 impl Drop for Context {
     fn drop(&mut self) {
         // SAFETY: `raw` is a context made by `new`, deleted once, after
-        // every handle holding it (they hold an `Rc`).
-        unsafe { (self.api.del_context)(self.raw) }
+        // every handle holding it (they hold an `Rc`); the sorts' references
+        // are released first.
+        unsafe {
+            for s in [self.real_sort, self.bool_sort, self.int_sort] {
+                (self.api.dec_ref)(self.raw, s);
+            }
+            (self.api.del_context)(self.raw)
+        }
     }
 }
 
