@@ -625,7 +625,14 @@ pub struct Facts {
     false_ands: Vec<(B, Vec<Bound>)>,
     /// The false conjunctions with a conjunct on each key, for the lookup.
     by_key: FxMap<usize, Vec<usize>>,
+    /// The bounds of the conjunctions looked up (by node), shared by the
+    /// copies [`Facts::false_in_every_case`] makes: every case looks up the
+    /// same conjunctions.
+    bounds: BoundCache,
 }
+
+/// Conjunctions' bounds by node id (the node kept alive beside them).
+type BoundCache = std::rc::Rc<std::cell::RefCell<FxMap<usize, (B, std::rc::Rc<[Bound]>)>>>;
 
 /// A conjunct as [`Facts`] compares them: `e + k < c` or `e + k ≤ c` for
 /// constants `k` and `c`, as `e` against `c − k` exactly (keyed by `e`, the
@@ -804,7 +811,7 @@ impl Facts {
             Node::BoolConst(_) | Node::BoolVar(_) => t.clone(),
             Node::Not(x) => not(self.bool(x, m)),
             Node::And(xs) => {
-                if self.refutes(xs) {
+                if self.refutes(t, xs) {
                     ff()
                 } else {
                     let ys: Vec<B> = xs.iter().map(|x| self.bool(x, m)).collect();
@@ -828,10 +835,17 @@ impl Facts {
     }
 
     /// Whether the conjunction of `xs` implies a conjunction known false.
-    fn refutes(&self, xs: &[B]) -> bool {
-        let mine: Vec<Bound> = xs.iter().map(Bound::of).collect();
+    fn refutes(&self, t: &B, xs: &[B]) -> bool {
+        let cached = self.bounds.borrow().get(&t.id()).map(|(_, b)| b.clone());
+        let mine = cached.unwrap_or_else(|| {
+            let b: std::rc::Rc<[Bound]> = xs.iter().map(Bound::of).collect();
+            self.bounds
+                .borrow_mut()
+                .insert(t.id(), (t.clone(), b.clone()));
+            b
+        });
         let mut tried: Vec<usize> = Vec::new();
-        for b in &mine {
+        for b in mine.iter() {
             for &k in self.by_key.get(&b.key()).map_or(&[][..], Vec::as_slice) {
                 if tried.contains(&k) {
                     continue;
