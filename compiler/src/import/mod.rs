@@ -27,6 +27,7 @@ pub mod json;
 pub mod longvil;
 pub(crate) mod noise;
 pub mod prediction;
+mod pyline;
 pub mod python;
 mod text;
 pub mod video2demo;

@@ -130,6 +130,12 @@ pub fn parse_lines(text: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParse
 /// Parse one line (it must not contain `\n`; a `\n` is treated as the end
 /// of the line). `locate` maps byte ranges of `line` to spans.
 pub fn parse_line(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed {
+    parse_line_with(line, locate, true)
+}
+
+/// [`parse_line`]; `fast`: the common shapes read without the grammar
+/// ([`super::pyline`], the same statements).
+fn parse_line_with(line: &str, locate: &dyn Fn(Range<usize>) -> Span, fast: bool) -> PyParsed {
     let line = line.split('\n').next().unwrap_or("");
     let mut out = PyParsed::default();
     if line.trim().is_empty() {
@@ -142,6 +148,12 @@ pub fn parse_line(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> PyParsed
             return out;
         }
     };
+    if fast {
+        if let Some(stmt) = super::pyline::line(line, locate) {
+            out.stmts.push(stmt);
+            return out;
+        }
+    }
     // Without pest's attempt tracking (costly): it only matters for the
     // message of a line that fails, which is parsed again with it.
     match PythonParser::parse(Rule::line, line) {
@@ -1025,6 +1037,155 @@ mod tests {
 
     fn parse(line: &str) -> PyParsed {
         parse_line(line, &locate)
+    }
+
+    /// Where the fast reading (`pyline`) takes a line, the grammar makes
+    /// the same statement of it, spans included (their `Debug` shows
+    /// them), and reports nothing.
+    fn fast_agrees(line: &str) -> bool {
+        let Some(fast) = crate::import::pyline::line(line, &locate) else {
+            return false;
+        };
+        let slow = parse_line_with(line, &locate, false);
+        assert!(
+            slow.diagnostics.is_empty(),
+            "{line:?}: {:?}",
+            slow.diagnostics
+        );
+        assert_eq!(
+            format!("{:?}", slow.stmts),
+            format!("{:?}", [fast]),
+            "{line:?}"
+        );
+        true
+    }
+
+    #[test]
+    fn the_fast_reading_is_the_grammars_on_the_shapes_models_write() {
+        let taken = [
+            "box_into = getpos('box', 'into')",
+            "moveto(box_into)",
+            "place()",
+            "pick('red block')",
+            "  x=getpos(\"blue cube\",'top')  ",
+            "moveto( getpos ( 'a' , b ) )",
+            "\tf(g(h('é')), 'it\"s')",
+            "x = 'a#b'",
+            "x = y",
+            "_p1 = f()",
+        ];
+        for line in taken {
+            assert!(fast_agrees(line), "not taken: {line:?}");
+        }
+        let left = [
+            "x = f(a,)",
+            "x == f()",
+            "x += f()",
+            "f(a) # c",
+            "f(a);",
+            "f(1)",
+            "f(-a)",
+            "f(r'a')",
+            "f('a\\n')",
+            "None()",
+            "f(x=1)",
+            "a.b()",
+            "f()()",
+            "x",
+            "'a'",
+            "f(a b)",
+            "x = = f()",
+            "fé()",
+            "f(None)",
+            "lambda: f()",
+            "f(*a)",
+            "[f()]",
+        ];
+        for line in left {
+            assert!(
+                crate::import::pyline::line(line, &locate).is_none(),
+                "taken: {line:?}"
+            );
+        }
+    }
+
+    /// Generated lines: the shapes above with names, strings, nesting and
+    /// blanks drawn at random, and one in two with a piece of something
+    /// else inserted somewhere (a deterministic generator, so that a
+    /// failure repeats). Both sides are checked wherever the fast reading
+    /// takes a line; enough lines are taken, and enough left, for the
+    /// comparison to mean something.
+    #[test]
+    fn the_fast_reading_is_the_grammars_on_generated_lines() {
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        let names = ["x", "getpos", "_a1", "moveto", "b2_", "None", "in", "é"];
+        let strings = [
+            "'a b'", "\"c d\"", "'é'", "''", "'it\"s'", "'a\\'b'", "r'x'",
+        ];
+        let blanks = ["", "", " ", "  ", "\t", "\u{c}"];
+        let noise = [
+            "=", "==", "(", ")", ",", "#", ";", ".", "[", "+", "1", "-", "'", "é", " ",
+        ];
+        fn call(
+            next: &mut dyn FnMut(usize) -> usize,
+            depth: usize,
+            parts: (&[&str], &[&str], &[&str]),
+        ) -> String {
+            let (names, strings, blanks) = parts;
+            let mut s = format!(
+                "{}{}(",
+                names[next(names.len())],
+                blanks[next(blanks.len())]
+            );
+            for k in 0..next(4) {
+                if k > 0 {
+                    s.push_str(blanks[next(blanks.len())]);
+                    s.push(',');
+                }
+                s.push_str(blanks[next(blanks.len())]);
+                match next(3) {
+                    0 => s.push_str(strings[next(strings.len())]),
+                    1 => s.push_str(names[next(names.len())]),
+                    _ if depth < 2 => s.push_str(&call(next, depth + 1, parts)),
+                    _ => s.push_str(names[next(names.len())]),
+                }
+            }
+            s.push_str(blanks[next(blanks.len())]);
+            s.push(')');
+            s
+        }
+        let (mut taken, mut left) = (0, 0);
+        for _ in 0..6000 {
+            let mut line = String::from(blanks[next(blanks.len())]);
+            if next(2) == 0 {
+                line.push_str(names[next(names.len())]);
+                line.push_str(blanks[next(blanks.len())]);
+                line.push('=');
+                line.push_str(blanks[next(blanks.len())]);
+            }
+            line.push_str(&call(&mut next, 0, (&names, &strings, &blanks)));
+            line.push_str(blanks[next(blanks.len())]);
+            if next(2) == 0 {
+                let at = next(line.len() + 1);
+                if line.is_char_boundary(at) {
+                    line.insert_str(at, noise[next(noise.len())]);
+                }
+            }
+            if prescan(&line, &locate).is_ok() {
+                if fast_agrees(&line) {
+                    taken += 1;
+                } else {
+                    left += 1;
+                }
+            }
+        }
+        assert!(taken > 500 && left > 500, "taken {taken}, left {left}");
     }
 
     fn ok(line: &str) -> Vec<PyStmt> {
