@@ -402,9 +402,24 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                             assertions: vec![],
                             tracked,
                         };
-                        let out = solve_all(&base, std::slice::from_ref(&q), opts);
-                        record(&mut report, std::slice::from_ref(&q), &out);
+                        // Usually some configuration leaves it free, and
+                        // a verdict says so: the thread's context, no
+                        // fresh one (a model or a core is needed only when
+                        // it is never free, asked below as always).
+                        let free_somewhere = use_fast && {
+                            let out = solve_verdicts(&base, std::slice::from_ref(&q), opts);
+                            record(&mut report, std::slice::from_ref(&q), &out);
+                            matches!(out.first().map(|o| &o.verdict), Some(Verdict::Fails { .. }))
+                        };
+                        let out = if free_somewhere {
+                            Vec::new()
+                        } else {
+                            let out = solve_all(&base, std::slice::from_ref(&q), opts);
+                            record(&mut report, std::slice::from_ref(&q), &out);
+                            out
+                        };
                         match out.first().map(|o| &o.verdict) {
+                            _ if free_somewhere => free.push(candidate),
                             // Some configuration leaves it free: assume so.
                             Some(Verdict::Fails { .. }) => free.push(candidate),
                             // Never free: the object always lands on what is
