@@ -1520,8 +1520,10 @@ fn without_libz3_what_needs_the_solver_is_not_verified() {
     assert_no_panic(&r, "blocks.grasp without libz3");
     assert_eq!(r.code, Some(0), "{}\n{}", r.stdout, r.stderr);
 
-    let r = run("examples/long_horizon.grasp");
-    assert_no_panic(&r, "long_horizon.grasp without libz3");
+    // Its W0501 holds in the file's own scene and fails in another
+    // configuration: only the solver finds that one.
+    let r = run("examples/errors/fragile.grasp");
+    assert_no_panic(&r, "fragile.grasp without libz3");
     assert_eq!(r.code, Some(1), "{}\n{}", r.stdout, r.stderr);
     let diags: Vec<Value> = r
         .stdout
