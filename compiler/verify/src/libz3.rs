@@ -157,7 +157,8 @@ fn api() -> Result<&'static Api, String> {
     API.get_or_init(open).as_ref().map_err(Clone::clone)
 }
 
-/// Whether z3 can be used here (for `grasp --version` and the tests).
+/// Whether z3 can be used here, or why not (a U0001's help says which:
+/// `solver::unknown_help`).
 pub fn available() -> Result<(), String> {
     api().map(|_| ())
 }
