@@ -762,16 +762,26 @@ impl Facts {
     /// under the facts with the case added (a model of all the assertions
     /// is in one of the cases, so the query is false in it if it is false
     /// in every case). At most `budget` cases are tried; `false` means "not
-    /// shown", never "satisfiable".
-    pub fn false_in_every_case(&self, query: &[B], cases: &[B], budget: &mut usize) -> bool {
-        let query: Vec<B> = query.iter().map(|q| self.simplify(q)).collect();
+    /// shown", never "satisfiable". `query` is left simplified under the
+    /// facts themselves ([`Facts::simplify`]), which is what a solver is
+    /// then asked.
+    pub fn false_in_every_case(&self, query: &mut [B], cases: &[B], budget: &mut usize) -> bool {
+        for q in query.iter_mut() {
+            *q = self.simplify(q);
+        }
+        self.false_by_cases(query, cases, budget)
+    }
+
+    /// [`Facts::false_in_every_case`] of a query already simplified under
+    /// these facts.
+    fn false_by_cases(&self, query: &[B], cases: &[B], budget: &mut usize) -> bool {
         if query.iter().any(|q| q.constant() == Some(false)) {
             return true;
         }
         let (branches, rest): (Vec<B>, &[B]) = match cases.split_first() {
             Some((first, rest)) => match first.node() {
                 Node::Or(disjuncts) => (disjuncts.clone(), rest),
-                _ => return self.false_in_every_case(&query, rest, budget),
+                _ => return self.false_by_cases(query, rest, budget),
             },
             None => match query.iter().find_map(ite_condition) {
                 Some(c) => (vec![c.clone(), not(c)], &[]),
@@ -790,7 +800,7 @@ impl Facts {
             }
             let mut facts = self.clone();
             facts.assert(&d);
-            facts.false_in_every_case(&query, rest, budget)
+            facts.false_in_every_case(&mut query.to_vec(), rest, budget)
         })
     }
 
@@ -1188,20 +1198,20 @@ mod tests {
         // Not decided by the facts alone; false when p holds and when q does.
         assert_eq!(facts.simplify(&neither).constant(), None);
         let cases = [or([p.clone(), q.clone()])];
-        assert!(facts.false_in_every_case(std::slice::from_ref(&neither), &cases, &mut 8));
+        assert!(facts.false_in_every_case(&mut [neither.clone()], &cases, &mut 8));
         // `¬p` is true in the case `q`: not shown false.
-        assert!(!facts.false_in_every_case(&[not(p.clone())], &cases, &mut 8));
+        assert!(!facts.false_in_every_case(&mut [not(p.clone())], &cases, &mut 8));
         // Without the budget for the cases, nothing is shown.
-        assert!(!facts.false_in_every_case(std::slice::from_ref(&neither), &cases, &mut 1));
+        assert!(!facts.false_in_every_case(&mut [neither.clone()], &cases, &mut 1));
         // An if-then-else's condition, true and false in turn.
         let below = lt(ite_r(p.clone(), real(1.0), real(2.0)), real(0.0));
-        assert!(Facts::default().false_in_every_case(&[below], &[], &mut 2));
+        assert!(Facts::default().false_in_every_case(&mut [below], &[], &mut 2));
         let maybe = lt(ite_r(p.clone(), real(1.0), real(-2.0)), real(0.0));
-        assert!(!Facts::default().false_in_every_case(&[maybe], &[], &mut 2));
+        assert!(!Facts::default().false_in_every_case(&mut [maybe], &[], &mut 2));
         // A case the facts rule out has no model.
         let mut only_p = Facts::default();
         only_p.assert(&not(q.clone()));
-        assert!(only_p.false_in_every_case(&[not(p.clone())], &cases, &mut 8));
+        assert!(only_p.false_in_every_case(&mut [not(p.clone())], &cases, &mut 8));
     }
 
     #[test]

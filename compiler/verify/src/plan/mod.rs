@@ -403,23 +403,21 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                             tracked,
                         };
                         // Usually some configuration leaves it free, and
-                        // a verdict says so: the thread's context, no
-                        // fresh one (a model or a core is needed only when
-                        // it is never free, asked below as always).
-                        let free_somewhere = use_fast && {
-                            let out = solve_verdicts(&base, std::slice::from_ref(&q), opts);
-                            record(&mut report, std::slice::from_ref(&q), &out);
-                            matches!(out.first().map(|o| &o.verdict), Some(Verdict::Fails { .. }))
-                        };
-                        let out = if free_somewhere {
-                            Vec::new()
-                        } else {
-                            let out = solve_all(&base, std::slice::from_ref(&q), opts);
-                            record(&mut report, std::slice::from_ref(&q), &out);
-                            out
-                        };
+                        // a verdict says so: asked in the thread's context,
+                        // no fresh one. A model or a core is needed only
+                        // when it may never be free: then it is asked as
+                        // always.
+                        let one = std::slice::from_ref(&q);
+                        let mut out = Vec::new();
+                        if use_fast {
+                            out = solve_verdicts(&base, one, opts);
+                            record(&mut report, one, &out);
+                        }
+                        if !matches!(out.first().map(|o| &o.verdict), Some(Verdict::Fails { .. })) {
+                            out = solve_all(&base, one, opts);
+                            record(&mut report, one, &out);
+                        }
                         match out.first().map(|o| &o.verdict) {
-                            _ if free_somewhere => free.push(candidate),
                             // Some configuration leaves it free: assume so.
                             Some(Verdict::Fails { .. }) => free.push(candidate),
                             // Never free: the object always lands on what is
@@ -606,9 +604,6 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                 for a in base.iter().chain(&free) {
                     facts.assert(&a.term);
                 }
-                for a in &mut together.assertions {
-                    *a = facts.simplify(a);
-                }
                 let cases: Vec<t::B> = free
                     .iter()
                     .flat_map(|a| match a.term.node() {
@@ -618,11 +613,7 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
                     .filter(|c| matches!(c.node(), t::Node::Or(_)))
                     .collect();
                 let mut budget = CASE_BUDGET;
-                together
-                    .assertions
-                    .iter()
-                    .any(|a| a.constant() == Some(false))
-                    || facts.false_in_every_case(&together.assertions, &cases, &mut budget)
+                facts.false_in_every_case(&mut together.assertions, &cases, &mut budget)
             };
             if use_fast && trivially {
                 report.queries += 1;
