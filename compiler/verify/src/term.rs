@@ -140,78 +140,101 @@ impl Fx {
 
 pub(crate) type FxMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<Fx>>;
 
-/// A node's structure with its children by identity. Children are shared
-/// already, so two nodes with the same key are the same term.
-#[derive(PartialEq, Eq, Hash)]
-enum Key {
-    BoolConst(bool),
-    RealConst(u64),
-    BoolVar(String),
-    RealVar(String),
-    Not(usize),
-    And(Vec<usize>),
-    Or(Vec<usize>),
-    Implies(usize, usize),
-    Iff(usize, usize),
-    IteB(usize, usize, usize),
-    IteR(usize, usize, usize),
-    Add(Vec<usize>),
-    Neg(usize),
-    Mul(usize, usize),
-    Div(usize, usize),
-    EqR(usize, usize),
-    Lt(usize, usize),
-    Le(usize, usize),
+/// A node's shape hashed with its children by identity: children are
+/// shared already, so two nodes of one shape are the same term.
+fn shape_hash(n: &Node) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = Fx::default();
+    std::mem::discriminant(n).hash(&mut h);
+    let mut ids = |xs: &mut dyn Iterator<Item = usize>| xs.for_each(|x| h.write_usize(x));
+    match n {
+        Node::BoolConst(v) => ids(&mut std::iter::once(usize::from(*v))),
+        Node::RealConst(v) => h.write_u64(v.to_bits()),
+        Node::BoolVar(s) | Node::RealVar(s) => s.hash(&mut h),
+        Node::Not(x) => ids(&mut std::iter::once(x.id())),
+        Node::And(xs) | Node::Or(xs) => ids(&mut xs.iter().map(B::id)),
+        Node::Add(xs) => ids(&mut xs.iter().map(R::id)),
+        Node::Neg(x) => ids(&mut std::iter::once(x.id())),
+        Node::Implies(a, c) | Node::Iff(a, c) => ids(&mut [a.id(), c.id()].into_iter()),
+        Node::IteB(c, t, e) => ids(&mut [c.id(), t.id(), e.id()].into_iter()),
+        Node::IteR(c, t, e) => ids(&mut [c.id(), t.id(), e.id()].into_iter()),
+        Node::Mul(a, c) | Node::Div(a, c) | Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
+            ids(&mut [a.id(), c.id()].into_iter())
+        }
+    }
+    h.finish()
 }
 
-fn key(n: &Node) -> Key {
-    let ids = |xs: &[B]| xs.iter().map(B::id).collect();
-    match n {
-        Node::BoolConst(v) => Key::BoolConst(*v),
-        Node::RealConst(v) => Key::RealConst(v.to_bits()),
-        Node::BoolVar(s) => Key::BoolVar(s.clone()),
-        Node::RealVar(s) => Key::RealVar(s.clone()),
-        Node::Not(x) => Key::Not(x.id()),
-        Node::And(xs) => Key::And(ids(xs)),
-        Node::Or(xs) => Key::Or(ids(xs)),
-        Node::Implies(a, c) => Key::Implies(a.id(), c.id()),
-        Node::Iff(a, c) => Key::Iff(a.id(), c.id()),
-        Node::IteB(c, t, e) => Key::IteB(c.id(), t.id(), e.id()),
-        Node::IteR(c, t, e) => Key::IteR(c.id(), t.id(), e.id()),
-        Node::Add(xs) => Key::Add(xs.iter().map(R::id).collect()),
-        Node::Neg(x) => Key::Neg(x.id()),
-        Node::Mul(a, c) => Key::Mul(a.id(), c.id()),
-        Node::Div(a, c) => Key::Div(a.id(), c.id()),
-        Node::EqR(a, c) => Key::EqR(a.id(), c.id()),
-        Node::Lt(a, c) => Key::Lt(a.id(), c.id()),
-        Node::Le(a, c) => Key::Le(a.id(), c.id()),
+/// Whether two nodes have one shape: the same constructor, the same
+/// constant (by its bits: `0.0` and `-0.0` are two terms) or name, and
+/// the same children by identity.
+fn same_shape(a: &Node, b: &Node) -> bool {
+    fn all_b(xs: &[B], ys: &[B]) -> bool {
+        xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| Arc::ptr_eq(&x.0, &y.0))
+    }
+    let sb = |x: &B, y: &B| Arc::ptr_eq(&x.0, &y.0);
+    let sr = |x: &R, y: &R| Arc::ptr_eq(&x.0, &y.0);
+    match (a, b) {
+        (Node::BoolConst(x), Node::BoolConst(y)) => x == y,
+        (Node::RealConst(x), Node::RealConst(y)) => x.to_bits() == y.to_bits(),
+        (Node::BoolVar(x), Node::BoolVar(y)) | (Node::RealVar(x), Node::RealVar(y)) => x == y,
+        (Node::Not(x), Node::Not(y)) => sb(x, y),
+        (Node::And(xs), Node::And(ys)) | (Node::Or(xs), Node::Or(ys)) => all_b(xs, ys),
+        (Node::Add(xs), Node::Add(ys)) => {
+            xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| sr(x, y))
+        }
+        (Node::Neg(x), Node::Neg(y)) => sr(x, y),
+        (Node::Implies(a, c), Node::Implies(x, y)) | (Node::Iff(a, c), Node::Iff(x, y)) => {
+            sb(a, x) && sb(c, y)
+        }
+        (Node::IteB(c, t, e), Node::IteB(x, y, z)) => sb(c, x) && sb(t, y) && sb(e, z),
+        (Node::IteR(c, t, e), Node::IteR(x, y, z)) => sb(c, x) && sr(t, y) && sr(e, z),
+        (Node::Mul(a, c), Node::Mul(x, y))
+        | (Node::Div(a, c), Node::Div(x, y))
+        | (Node::EqR(a, c), Node::EqR(x, y))
+        | (Node::Lt(a, c), Node::Lt(x, y))
+        | (Node::Le(a, c), Node::Le(x, y)) => sr(a, x) && sr(c, y),
+        _ => false,
     }
 }
 
-/// The terms made on this thread, by structure (hash-consing): a term
-/// built twice — the plan's ideal placement and the code's, say — is one
-/// node, so `t = t`, `t − t` and `t ≤ t` fold as they are built. Entries
-/// are weak: a live entry's node keeps its children alive, so their
-/// identities in its key are still theirs; dead entries are swept when the
-/// table has doubled since the last sweep.
+/// The terms made on this thread, by shape (hash-consing): a term built
+/// twice — the plan's ideal placement and the code's, say — is one node,
+/// so `t = t`, `t − t` and `t ≤ t` fold as they are built. Entries are
+/// weak, with their shape's hash: a live entry's node keeps its children
+/// alive, so the identities its hash was made of are still theirs; dead
+/// entries are swept when the table has doubled since the last sweep.
 struct Interner {
-    nodes: FxMap<Key, std::sync::Weak<Node>>,
+    nodes: hashbrown::HashTable<(u64, std::sync::Weak<Node>)>,
     sweep_at: usize,
 }
 
 thread_local! {
-    static INTERNER: std::cell::RefCell<Interner> = std::cell::RefCell::new(Interner {
-        nodes: FxMap::default(),
-        sweep_at: 1 << 12,
-    });
+    static INTERNER: std::cell::RefCell<Interner> = const {
+        std::cell::RefCell::new(Interner {
+            nodes: hashbrown::HashTable::new(),
+            sweep_at: 1 << 12,
+        })
+    };
 }
 
 fn intern(n: Node) -> Arc<Node> {
-    let k = key(&n);
+    let hash = shape_hash(&n);
     let found = INTERNER
         .try_with(|cell| {
             let table = cell.try_borrow().ok()?;
-            table.nodes.get(&k).and_then(std::sync::Weak::upgrade)
+            let mut live = None;
+            table.nodes.find(hash, |(h, w)| {
+                *h == hash
+                    && match w.upgrade() {
+                        Some(node) if same_shape(&node, &n) => {
+                            live = Some(node);
+                            true
+                        }
+                        _ => false,
+                    }
+            });
+            live
         })
         .ok()
         .flatten();
@@ -222,9 +245,20 @@ fn intern(n: Node) -> Arc<Node> {
     // Not shared when the thread is being torn down: the same term.
     let _ = INTERNER.try_with(|cell| {
         if let Ok(mut table) = cell.try_borrow_mut() {
-            table.nodes.insert(k, Arc::downgrade(&node));
+            let entry = (hash, Arc::downgrade(&node));
+            // A dead entry of this hash gives its place (a term made,
+            // dropped and made again is met once, not once per making).
+            match table
+                .nodes
+                .find_mut(hash, |(h, w)| *h == hash && w.strong_count() == 0)
+            {
+                Some(dead) => *dead = entry,
+                None => {
+                    table.nodes.insert_unique(hash, entry, |(h, _)| *h);
+                }
+            }
             if table.nodes.len() >= table.sweep_at {
-                table.nodes.retain(|_, w| w.strong_count() > 0);
+                table.nodes.retain(|(_, w)| w.strong_count() > 0);
                 table.sweep_at = (2 * table.nodes.len()).max(1 << 12);
             }
         }
@@ -689,7 +723,7 @@ impl Bound {
                 },
             ) => {
                 e.id() == e2.id()
-                    && match c2.add(c.neg()).map(Rat::cmp0) {
+                    && match c2.cmp_exact(*c) {
                         Some(std::cmp::Ordering::Greater) => true,
                         Some(std::cmp::Ordering::Equal) => *strict || !*strict2,
                         _ => false,
@@ -819,28 +853,87 @@ impl Facts {
         }
         let out = match t.node() {
             Node::BoolConst(_) | Node::BoolVar(_) => t.clone(),
-            Node::Not(x) => not(self.bool(x, m)),
+            Node::Not(x) => {
+                let y = self.bool(x, m);
+                if same(&y.0, &x.0) {
+                    t.clone()
+                } else {
+                    not(y)
+                }
+            }
             Node::And(xs) => {
                 if self.refutes(t, xs) {
                     ff()
                 } else {
-                    let ys: Vec<B> = xs.iter().map(|x| self.bool(x, m)).collect();
-                    and(ys)
+                    match self.bools(xs, m) {
+                        Some(ys) => and(ys),
+                        None => t.clone(),
+                    }
                 }
             }
-            Node::Or(xs) => {
-                let ys: Vec<B> = xs.iter().map(|x| self.bool(x, m)).collect();
-                or(ys)
+            Node::Or(xs) => match self.bools(xs, m) {
+                Some(ys) => or(ys),
+                None => t.clone(),
+            },
+            Node::Implies(a, c) => {
+                let (x, y) = (self.bool(a, m), self.bool(c, m));
+                if same(&x.0, &a.0) && same(&y.0, &c.0) {
+                    t.clone()
+                } else {
+                    implies(x, y)
+                }
             }
-            Node::Implies(a, c) => implies(self.bool(a, m), self.bool(c, m)),
-            Node::Iff(a, c) => iff(self.bool(a, m), self.bool(c, m)),
-            Node::IteB(c, x, y) => ite_b(self.bool(c, m), self.bool(x, m), self.bool(y, m)),
-            Node::EqR(a, c) => eq(self.real(a, m), self.real(c, m)),
-            Node::Lt(a, c) => lt(self.real(a, m), self.real(c, m)),
-            Node::Le(a, c) => le(self.real(a, m), self.real(c, m)),
+            Node::Iff(a, c) => {
+                let (x, y) = (self.bool(a, m), self.bool(c, m));
+                if same(&x.0, &a.0) && same(&y.0, &c.0) {
+                    t.clone()
+                } else {
+                    iff(x, y)
+                }
+            }
+            Node::IteB(c, x, y) => {
+                let (c2, x2, y2) = (self.bool(c, m), self.bool(x, m), self.bool(y, m));
+                if same(&c2.0, &c.0) && same(&x2.0, &x.0) && same(&y2.0, &y.0) {
+                    t.clone()
+                } else {
+                    ite_b(c2, x2, y2)
+                }
+            }
+            Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
+                let (x, y) = (self.real(a, m), self.real(c, m));
+                if same(&x.0, &a.0) && same(&y.0, &c.0) {
+                    t.clone()
+                } else {
+                    match t.node() {
+                        Node::EqR(..) => eq(x, y),
+                        Node::Lt(..) => lt(x, y),
+                        _ => le(x, y),
+                    }
+                }
+            }
             _ => t.clone(),
         };
         m.bools.insert(t.id(), (t.clone(), out.clone()));
+        out
+    }
+
+    /// The rewritten `xs`, or `None` when each is itself: then the node
+    /// that holds them is unchanged and need not be built again.
+    fn bools(&self, xs: &[B], m: &mut Rewrite) -> Option<Vec<B>> {
+        let mut out: Option<Vec<B>> = None;
+        for (i, x) in xs.iter().enumerate() {
+            let y = self.bool(x, m);
+            match &mut out {
+                Some(ys) => ys.push(y),
+                None if same(&y.0, &x.0) => {}
+                None => {
+                    let mut ys = Vec::with_capacity(xs.len());
+                    ys.extend(xs.iter().take(i).cloned());
+                    ys.push(y);
+                    out = Some(ys);
+                }
+            }
+        }
         out
     }
 
@@ -878,19 +971,52 @@ impl Facts {
         }
         let out = match t.node() {
             Node::RealConst(_) | Node::RealVar(_) => t.clone(),
-            Node::IteR(c, x, y) => ite_r(self.bool(c, m), self.real(x, m), self.real(y, m)),
+            Node::IteR(c, x, y) => {
+                let (c2, x2, y2) = (self.bool(c, m), self.real(x, m), self.real(y, m));
+                if same(&c2.0, &c.0) && same(&x2.0, &x.0) && same(&y2.0, &y.0) {
+                    t.clone()
+                } else {
+                    ite_r(c2, x2, y2)
+                }
+            }
             Node::Add(xs) => {
                 let ys: Vec<R> = xs.iter().map(|x| self.real(x, m)).collect();
-                add(ys)
+                if ys.iter().zip(xs).all(|(y, x)| same(&y.0, &x.0)) {
+                    t.clone()
+                } else {
+                    add(ys)
+                }
             }
-            Node::Neg(x) => neg(self.real(x, m)),
-            Node::Mul(a, c) => mul(self.real(a, m), self.real(c, m)),
-            Node::Div(a, c) => div(self.real(a, m), self.real(c, m)),
+            Node::Neg(x) => {
+                let y = self.real(x, m);
+                if same(&y.0, &x.0) {
+                    t.clone()
+                } else {
+                    neg(y)
+                }
+            }
+            Node::Mul(a, c) | Node::Div(a, c) => {
+                let (x, y) = (self.real(a, m), self.real(c, m));
+                if same(&x.0, &a.0) && same(&y.0, &c.0) {
+                    t.clone()
+                } else if matches!(t.node(), Node::Mul(..)) {
+                    mul(x, y)
+                } else {
+                    div(x, y)
+                }
+            }
             _ => t.clone(),
         };
         m.reals.insert(t.id(), (t.clone(), out.clone()));
         out
     }
+}
+
+/// Whether two handles are one node. A node whose children all rewrite to
+/// themselves is kept as it is: the smart constructors would build it again
+/// (its children are in their built form), at the cost of a lookup.
+fn same(a: &Arc<Node>, b: &Arc<Node>) -> bool {
+    Arc::ptr_eq(a, b)
 }
 
 /// The rewritten nodes of one [`Facts::simplify`], keyed by the original
@@ -1017,8 +1143,35 @@ impl Rat {
         })
     }
 
-    /// The shortest decimal that reads back as `v`, exactly.
+    /// The shortest decimal that reads back as `v`, exactly. Remembered per
+    /// thread by the float's bits: a scene's few constants are read again
+    /// and again, and finding the digits formats the float.
     pub fn from_f64(v: f64) -> Option<Rat> {
+        thread_local! {
+            static DECIMALS: std::cell::RefCell<FxMap<u64, Option<Rat>>> =
+                std::cell::RefCell::new(FxMap::default());
+        }
+        let known = DECIMALS
+            .try_with(|m| m.try_borrow().ok()?.get(&v.to_bits()).copied())
+            .ok()
+            .flatten();
+        if let Some(r) = known {
+            return r;
+        }
+        let r = Rat::decimal_of(v);
+        let _ = DECIMALS.try_with(|m| {
+            if let Ok(mut m) = m.try_borrow_mut() {
+                // A bound on what a long batch can leave here.
+                if m.len() >= 1 << 16 {
+                    m.clear();
+                }
+                m.insert(v.to_bits(), r);
+            }
+        });
+        r
+    }
+
+    fn decimal_of(v: f64) -> Option<Rat> {
         if !v.is_finite() {
             return None;
         }
@@ -1060,8 +1213,17 @@ impl Rat {
         }
     }
 
-    fn cmp0(self) -> std::cmp::Ordering {
-        self.num.cmp(&0)
+    /// `self` against `o`, exactly (cross-multiplied: denominators are
+    /// positive); `None` on overflow.
+    fn cmp_exact(self, o: Rat) -> Option<std::cmp::Ordering> {
+        if self.den == o.den {
+            return Some(self.num.cmp(&o.num));
+        }
+        Some(
+            self.num
+                .checked_mul(o.den)?
+                .cmp(&o.num.checked_mul(self.den)?),
+        )
     }
 }
 
@@ -1138,7 +1300,7 @@ impl<'a> Exact<'a> {
                 }
             }
             Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
-                let d = self.real(a)?.add(self.real(c)?.neg())?.cmp0();
+                let d = self.real(a)?.cmp_exact(self.real(c)?)?;
                 match t.node() {
                     Node::EqR(..) => d.is_eq(),
                     Node::Lt(..) => d.is_lt(),
@@ -1236,6 +1398,46 @@ mod tests {
         // Other sums are left alone: x + x, x − y.
         assert!(add([x.clone(), x.clone()]).constant().is_none());
         assert!(sub(x.clone(), y.clone()).constant().is_none());
+    }
+
+    #[test]
+    fn the_interner_keeps_one_entry_per_shape_and_tells_zeros_apart() {
+        let entries = || INTERNER.with(|c| c.borrow().nodes.len());
+        let x = real_var("interned:x");
+        // A term made and dropped again and again takes one place in the
+        // table, not one per making.
+        let made = entries();
+        for _ in 0..100 {
+            drop(add([x.clone(), real(0.25), real_var("interned:y")]));
+        }
+        assert!(
+            entries() <= made + 4,
+            "{} entries after 100 makings",
+            entries() - made
+        );
+        // Constants are one node by their bits: 0.0 and -0.0 are two.
+        assert_ne!(real(0.0).id(), real(-0.0).id());
+        assert_eq!(real(-0.0).id(), real(-0.0).id());
+        // One shape, children by identity: `x < y` twice is one node, and
+        // not the node of `x ≤ y` or `y < x`.
+        let y = real_var("interned:y");
+        let a = lt(x.clone(), y.clone());
+        assert_eq!(a.id(), lt(x.clone(), y.clone()).id());
+        assert_ne!(a.id(), le(x.clone(), y.clone()).id());
+        assert_ne!(a.id(), lt(y, x).id());
+    }
+
+    #[test]
+    fn a_rewrite_keeps_what_it_does_not_change() {
+        let (x, y, p) = (real_var("x"), real_var("y"), bool_var("p"));
+        let untouched = or([lt(add([x.clone(), real(0.5)]), y.clone()), not(p.clone())]);
+        let mut facts = Facts::default();
+        facts.assert(&lt(y.clone(), x.clone()));
+        // Nothing in it is decided: the very node comes back.
+        assert_eq!(facts.simplify(&untouched).id(), untouched.id());
+        // A decided part is replaced and the rest rebuilt around it.
+        let touched = and([lt(y.clone(), x.clone()), p.clone()]);
+        assert_eq!(facts.simplify(&touched).id(), p.id());
     }
 
     #[test]
