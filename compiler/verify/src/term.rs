@@ -69,6 +69,49 @@ fn r(n: Node) -> R {
     R(if folding() { intern(n) } else { Arc::new(n) })
 }
 
+/// The children of an n-ary node being built: on the stack up to 8, and
+/// moved to the heap only for a node that is not shared already.
+type Children<T> = smallvec::SmallVec<[T; 8]>;
+
+/// `and`, `or` or `add` of `xs` (at least two), shared by shape.
+fn nary_b(or: bool, xs: Children<B>) -> B {
+    let make = |xs: Children<B>| {
+        if or {
+            Node::Or(xs.into_vec())
+        } else {
+            Node::And(xs.into_vec())
+        }
+    };
+    if !folding() {
+        return B(Arc::new(make(xs)));
+    }
+    let tag = if or { NaryTag::Or } else { NaryTag::And };
+    let hash = nary_hash(tag, xs.iter().map(B::id));
+    let found = lookup(hash, |n| match (n, or) {
+        (Node::And(ys), false) | (Node::Or(ys), true) => same_children(ys, &xs),
+        _ => false,
+    });
+    B(found.unwrap_or_else(|| insert(hash, make(xs))))
+}
+
+fn nary_r(xs: Children<R>) -> R {
+    if !folding() {
+        return R(Arc::new(Node::Add(xs.into_vec())));
+    }
+    let hash = nary_hash(NaryTag::Add, xs.iter().map(R::id));
+    let found = lookup(hash, |n| match n {
+        Node::Add(ys) => {
+            ys.len() == xs.len() && ys.iter().zip(&xs).all(|(y, x)| Arc::ptr_eq(&y.0, &x.0))
+        }
+        _ => false,
+    });
+    R(found.unwrap_or_else(|| insert(hash, Node::Add(xs.into_vec()))))
+}
+
+fn same_children(ys: &[B], xs: &[B]) -> bool {
+    ys.len() == xs.len() && ys.iter().zip(xs).all(|(y, x)| Arc::ptr_eq(&y.0, &x.0))
+}
+
 thread_local! {
     static PLAIN: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
@@ -152,8 +195,9 @@ fn shape_hash(n: &Node) -> u64 {
         Node::RealConst(v) => h.write_u64(v.to_bits()),
         Node::BoolVar(s) | Node::RealVar(s) => s.hash(&mut h),
         Node::Not(x) => ids(&mut std::iter::once(x.id())),
-        Node::And(xs) | Node::Or(xs) => ids(&mut xs.iter().map(B::id)),
-        Node::Add(xs) => ids(&mut xs.iter().map(R::id)),
+        Node::And(xs) => return nary_hash(NaryTag::And, xs.iter().map(B::id)),
+        Node::Or(xs) => return nary_hash(NaryTag::Or, xs.iter().map(B::id)),
+        Node::Add(xs) => return nary_hash(NaryTag::Add, xs.iter().map(R::id)),
         Node::Neg(x) => ids(&mut std::iter::once(x.id())),
         Node::Implies(a, c) | Node::Iff(a, c) => ids(&mut [a.id(), c.id()].into_iter()),
         Node::IteB(c, t, e) => ids(&mut [c.id(), t.id(), e.id()].into_iter()),
@@ -162,6 +206,23 @@ fn shape_hash(n: &Node) -> u64 {
             ids(&mut [a.id(), c.id()].into_iter())
         }
     }
+    h.finish()
+}
+
+#[derive(Clone, Copy)]
+enum NaryTag {
+    And = 1,
+    Or = 2,
+    Add = 3,
+}
+
+/// [`shape_hash`] of an n-ary node, from its children as they are
+/// gathered (see [`nary_b`]).
+fn nary_hash(tag: NaryTag, ids: impl Iterator<Item = usize>) -> u64 {
+    use std::hash::Hasher;
+    let mut h = Fx::default();
+    h.write_u8(tag as u8);
+    ids.for_each(|x| h.write_usize(x));
     h.finish()
 }
 
@@ -220,14 +281,19 @@ thread_local! {
 
 fn intern(n: Node) -> Arc<Node> {
     let hash = shape_hash(&n);
-    let found = INTERNER
+    lookup(hash, |m| same_shape(m, &n)).unwrap_or_else(|| insert(hash, n))
+}
+
+/// The live node of this hash that `is` accepts, if any.
+fn lookup(hash: u64, is: impl Fn(&Node) -> bool) -> Option<Arc<Node>> {
+    INTERNER
         .try_with(|cell| {
             let table = cell.try_borrow().ok()?;
             let mut live = None;
             table.nodes.find(hash, |(h, w)| {
                 *h == hash
                     && match w.upgrade() {
-                        Some(node) if same_shape(&node, &n) => {
+                        Some(node) if is(&node) => {
                             live = Some(node);
                             true
                         }
@@ -237,10 +303,11 @@ fn intern(n: Node) -> Arc<Node> {
             live
         })
         .ok()
-        .flatten();
-    if let Some(live) = found {
-        return live;
-    }
+        .flatten()
+}
+
+/// `n`, a node not in the table, shared from now on.
+fn insert(hash: u64, n: Node) -> Arc<Node> {
     let node = Arc::new(n);
     // Not shared when the thread is being torn down: the same term.
     let _ = INTERNER.try_with(|cell| {
@@ -336,7 +403,7 @@ pub fn not(x: B) -> B {
 }
 
 pub fn and(xs: impl IntoIterator<Item = B>) -> B {
-    let mut out = Vec::new();
+    let mut out: Children<B> = Children::new();
     for x in xs {
         match x.node() {
             Node::BoolConst(true) => {}
@@ -348,12 +415,12 @@ pub fn and(xs: impl IntoIterator<Item = B>) -> B {
     match out.len() {
         0 => tt(),
         1 => out.pop().unwrap_or_else(tt),
-        _ => b(Node::And(out)),
+        _ => nary_b(false, out),
     }
 }
 
 pub fn or(xs: impl IntoIterator<Item = B>) -> B {
-    let mut out = Vec::new();
+    let mut out: Children<B> = Children::new();
     for x in xs {
         match x.node() {
             Node::BoolConst(false) => {}
@@ -365,7 +432,7 @@ pub fn or(xs: impl IntoIterator<Item = B>) -> B {
     match out.len() {
         0 => ff(),
         1 => out.pop().unwrap_or_else(ff),
-        _ => b(Node::Or(out)),
+        _ => nary_b(true, out),
     }
 }
 
@@ -417,7 +484,7 @@ pub fn ite_r(c: B, t: R, e: R) -> R {
 pub fn add(xs: impl IntoIterator<Item = R>) -> R {
     let fold = folding();
     let mut konst = 0.0;
-    let mut out: Vec<R> = Vec::new();
+    let mut out: Children<R> = Children::new();
     for x in xs {
         match x.node() {
             Node::RealConst(v) => konst += v,
@@ -454,7 +521,7 @@ pub fn add(xs: impl IntoIterator<Item = R>) -> R {
     if out.len() == 1 {
         return out.pop().unwrap_or_else(|| real(0.0));
     }
-    r(Node::Add(out))
+    nary_r(out)
 }
 
 /// What a summand adds, up to its sign: the same variable (by name) or the
@@ -493,30 +560,81 @@ fn order(out: &mut [R]) {
 
 /// Drop each pair of summands `t` and `−t` (exact: `t − t` is 0), keeping
 /// the order of the others. A sum has a few terms: the quadratic scan is
-/// cheaper than a map.
-fn cancel(out: &mut Vec<R>) {
-    let gone = {
-        let keys: Vec<(bool, AtomKey<'_>)> = out.iter().map(atom_of).collect();
-        let mut gone = vec![false; keys.len()];
-        for (i, (si, ki)) in keys.iter().enumerate() {
-            if gone.get(i).copied().unwrap_or(true) {
-                continue;
-            }
-            let partner = keys.iter().enumerate().skip(i + 1).find(|(j, (sj, kj))| {
-                !gone.get(*j).copied().unwrap_or(true) && sj != si && kj == ki
-            });
-            if let Some((j, _)) = partner {
-                for k in [i, j] {
-                    if let Some(g) = gone.get_mut(k) {
-                        *g = true;
-                    }
-                }
-            }
+/// cheaper than a map, and the dropped ones are marked in a word when
+/// there are at most 64.
+fn cancel(out: &mut Children<R>) {
+    fn drop_marked(out: &mut Children<R>, gone: &impl Marks) {
+        let mut i = 0;
+        out.retain(|_| {
+            let keep = !gone.gone(i);
+            i += 1;
+            keep
+        });
+    }
+    if out.len() < 2 {
+        return;
+    }
+    if out.len() > 64 {
+        let mut gone = vec![false; out.len()];
+        pair_off(out, &mut gone);
+        drop_marked(out, &gone);
+    } else {
+        let mut gone = 0u64;
+        pair_off(out, &mut gone);
+        if gone != 0 {
+            drop_marked(out, &gone);
         }
-        gone
-    };
-    let mut flags = gone.into_iter();
-    out.retain(|_| !flags.next().unwrap_or(false));
+    }
+}
+
+/// Which summands [`cancel`] drops.
+trait Marks {
+    fn gone(&self, i: usize) -> bool;
+    fn mark(&mut self, i: usize);
+}
+
+/// At most 64 summands, one bit each.
+impl Marks for u64 {
+    fn gone(&self, i: usize) -> bool {
+        self & (1 << i) != 0
+    }
+
+    fn mark(&mut self, i: usize) {
+        *self |= 1 << i;
+    }
+}
+
+impl Marks for Vec<bool> {
+    fn gone(&self, i: usize) -> bool {
+        self.get(i).copied().unwrap_or(true)
+    }
+
+    fn mark(&mut self, i: usize) {
+        if let Some(g) = self.get_mut(i) {
+            *g = true;
+        }
+    }
+}
+
+/// Mark each summand of `out` that cancels a later one, and that one:
+/// the first unmarked partner of the opposite sign and the same atom.
+fn pair_off(out: &[R], gone: &mut impl Marks) {
+    for (i, a) in out.iter().enumerate() {
+        if gone.gone(i) {
+            continue;
+        }
+        let (si, ki) = atom_of(a);
+        let partner = out.iter().enumerate().skip(i + 1).find(|(j, b)| {
+            !gone.gone(*j) && {
+                let (sj, kj) = atom_of(b);
+                sj != si && kj == ki
+            }
+        });
+        if let Some((j, _)) = partner {
+            gone.mark(i);
+            gone.mark(j);
+        }
+    }
 }
 
 pub fn neg(x: R) -> R {
@@ -1395,6 +1513,13 @@ mod tests {
             le(abs(sub(a.clone(), a.clone())), real(0.01)).constant(),
             Some(true)
         );
+        // Also in a sum of more than 64 summands (marked another way).
+        let vars: Vec<R> = (0..40).map(|i| real_var(format!("s{i}"))).collect();
+        let long = add(vars
+            .iter()
+            .cloned()
+            .chain(vars.iter().skip(1).map(|v| neg(v.clone()))));
+        assert_eq!(long.id(), vars[0].id());
         // Other sums are left alone: x + x, x − y.
         assert!(add([x.clone(), x.clone()]).constant().is_none());
         assert!(sub(x.clone(), y.clone()).constant().is_none());
