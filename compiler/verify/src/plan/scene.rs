@@ -359,3 +359,65 @@ impl<'p> SceneStates<'p> {
         })
     }
 }
+
+impl Walk<'_, '_> {
+    /// Occupied targets in the file's own scene: where the code's release
+    /// lands on an object the plan's relation does not name (not where the
+    /// target is taken in every configuration: that was said already).
+    pub(super) fn occupied_in_scene(&self, report: &mut PlanReport) {
+        let (ctx, p) = (self.ctx, self.p);
+        let Some(scene) = self.scene else {
+            return;
+        };
+        for (k, landings) in &self.landings_by_step {
+            if self.never_free.contains(k) {
+                continue;
+            }
+            let step = &p.plan[*k];
+            let reference = step.object(2).map(|o| o.0);
+            let rel = step
+                .relation()
+                .and_then(|r| p.env.relation_key(r))
+                .unwrap_or("");
+            for (_, landed) in landings {
+                for (o, cond) in landed.iter().enumerate() {
+                    if !holds_at(scene, cond) {
+                        continue;
+                    }
+                    let expected = match rel {
+                        "on_top_of" => reference == Some(o),
+                        "into" => {
+                            reference == Some(o)
+                                || reference.is_some_and(|r| {
+                                    ctx.relation(&self.states[*k], "into", o, r, 0)
+                                        .is_ok_and(|b| holds_at(scene, &b))
+                                })
+                        }
+                        _ => false,
+                    };
+                    if !expected {
+                        let what = step
+                            .object(0)
+                            .map(|h| ctx.name(h.0).to_string())
+                            .unwrap_or_else(|| "the object".into());
+                        report.diagnostics.push(
+                            Diagnostic::new(
+                                Code::OccupiedTarget,
+                                step.span,
+                                format!("step {}: `{what}` lands on top of `{}`", step.number, ctx.name(o)),
+                            )
+                            .with_label(format!("the spot is taken by `{}` in this scene", ctx.name(o)))
+                            .with_secondary(p.objects[o].span, "it stands here")
+                            .with_help(format!(
+                                "`place()` releases onto the highest surface under the gripper, so `{what}` ends up stacked on `{}`; if the plan meant free table space, move `{}` first or choose another spot",
+                                ctx.name(o),
+                                ctx.name(o)
+                            ))
+                            .at_step(step.number),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
