@@ -24,8 +24,11 @@ use std::path::{Path, PathBuf};
 
 /// LongVIL's verdict on one pair, for the second table and `--explain`.
 pub struct LongvilResult {
+    /// The reference's `id`, else its path (grasp's name for the pair when grasp scores it).
     pub name: String,
+    /// The reference's `level`, else `-` (grasp's level for the pair when grasp scores it).
     pub level: String,
+    /// LongVIL's scores of the pair, or why the pair is dropped or not reproduced.
     pub outcome: LongvilOutcome,
 }
 
@@ -35,6 +38,7 @@ pub struct TaskResult {
     pub name: String,
     /// The reference's `level`, else the level its plan length gives.
     pub level: String,
+    /// grasp's EMA, EMA (IR), FSA and SMS-steps of the pair.
     pub score: ProgramScore,
     /// The first deviating plan step, both versions, for `--explain`.
     pub deviation: Option<(String, String)>,
@@ -225,11 +229,17 @@ pub fn score_pair(pred: &Path, reference: &Path) -> Result<TaskResult, String> {
 /// Sums of a row of the table (one level, or the total).
 #[derive(Default)]
 pub struct Row {
+    /// Pairs counted.
     pub n: usize,
+    /// Pairs whose normalised code lines are equal (LongVIL-compatible EMA).
     pub ema: f64,
+    /// Pairs whose lowered core IR is equal (EMA (IR)).
     pub ema_ir: f64,
+    /// Pairs whose final states agree, out of the `fsa_n` pairs with FSA defined.
     pub fsa: f64,
+    /// Pairs with FSA defined (the reference runs).
     pub fsa_n: usize,
+    /// Sum of the pairs' SMS-steps.
     pub sms: f64,
 }
 
@@ -267,11 +277,17 @@ impl Row {
 /// raises on out of the average).
 #[derive(Default)]
 pub struct LongvilRow {
+    /// Pairs LongVIL scores.
     pub n: usize,
+    /// Scored pairs whose normalised code lines are equal.
     pub ema: f64,
+    /// Sum of the scored pairs' SMS.
     pub sms: f64,
+    /// Scored pairs whose final grid states agree.
     pub fsa: f64,
+    /// Pairs evaluate.py raises on or never finishes, left out of the means.
     pub dropped: usize,
+    /// Pairs this reimplementation cannot decide exactly, left out of the means.
     pub unreproduced: usize,
 }
 
@@ -343,7 +359,9 @@ pub struct Evaluation {
     /// Why a pair could not be scored (its reference does not check, a file
     /// cannot be read).
     pub errors: Vec<String>,
+    /// Sums over every pair grasp scored.
     pub total: Row,
+    /// Sums per level, by the level's name.
     pub levels: BTreeMap<String, Row>,
     /// LongVIL's own figures, when asked for.
     pub longvil: Option<(LongvilRow, BTreeMap<String, LongvilRow>)>,

@@ -46,7 +46,9 @@ const EXCERPT: usize = 300;
 pub struct ClientConfig {
     /// The base URL, without a trailing `/` (`http://127.0.0.1:8000/v1`).
     pub endpoint: String,
+    /// The model asked for (the request's `model` field).
     pub model: String,
+    /// Sent as `Authorization: Bearer …`; never logged (see [`Redactor`]).
     pub api_key: Option<String>,
     /// The limit of one request, connection to last byte.
     pub timeout: Duration,
@@ -56,9 +58,11 @@ pub struct ClientConfig {
     pub backoff: Duration,
     /// Ask for structured output (until the server refuses it).
     pub structured: bool,
+    /// The token limit of a reply; `None`: none sent.
     pub max_tokens: Option<u32>,
     /// `None`: no `temperature` field.
     pub temperature: Option<f64>,
+    /// The request's `seed`, for servers that sample reproducibly; `None`: none sent.
     pub seed: Option<u64>,
     /// The end of the run's time (`--deadline-s`).
     pub deadline: Instant,
@@ -71,8 +75,11 @@ pub struct ClientConfig {
 /// The token counts of one reply, from the API's `usage`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Usage {
+    /// Tokens of the request (`prompt_tokens`).
     pub prompt: u64,
+    /// Tokens of the reply (`completion_tokens`).
     pub completion: u64,
+    /// Both (`total_tokens`).
     pub total: u64,
 }
 
@@ -81,6 +88,7 @@ pub struct Usage {
 pub struct Completion {
     /// The assistant message's text (empty when the server sent none).
     pub content: String,
+    /// Why the server stopped (`stop`, `length`, ...), as it says.
     pub finish_reason: Option<String>,
     /// `None` when the server sent no `usage`.
     pub usage: Option<Usage>,
@@ -104,20 +112,38 @@ pub struct Completion {
 pub enum ChatError {
     /// Every attempt failed with a failure worth retrying (or the next
     /// wait was longer than grasp waits); the last one is described.
-    GaveUp { attempts: u32, last: String },
+    GaveUp {
+        /// Requests sent.
+        attempts: u32,
+        /// The last failure, in words.
+        last: String,
+    },
     /// The server refused the request (4xx other than 429): retrying the
     /// same request cannot help.
     Refused {
+        /// The HTTP status.
         status: u16,
+        /// The server's error message (an excerpt of its body).
         message: String,
+        /// Requests sent.
         attempts: u32,
     },
     /// The server answered 200 with something that is not a completion and
     /// will not become one on a retry.
-    Unreadable { attempts: u32, message: String },
+    Unreadable {
+        /// Requests sent.
+        attempts: u32,
+        /// What was wrong with the answer.
+        message: String,
+    },
     /// A failure no retry can fix (a TLS handshake or a certificate
     /// refused).
-    NoRetry { attempts: u32, message: String },
+    NoRetry {
+        /// Requests sent.
+        attempts: u32,
+        /// The failure, in words.
+        message: String,
+    },
     /// The client could not be built (bad endpoint URL, TLS setup).
     Setup(String),
 }
@@ -182,6 +208,8 @@ enum Attempt {
     Fatal(ChatError),
 }
 
+/// An OpenAI-compatible chat client: one [`ClientConfig`], the HTTP client
+/// built for it, and what the server has shown it accepts.
 pub struct ChatClient {
     config: ClientConfig,
     http: reqwest::blocking::Client,
@@ -197,6 +225,8 @@ pub struct ChatClient {
 }
 
 impl ChatClient {
+    /// A client for `config`, with its proxy chosen (never for loopback);
+    /// `redactor` hides the credentials in every message.
     pub fn new(config: ClientConfig, redactor: Redactor) -> Result<ChatClient, ChatError> {
         install_crypto_provider();
         let proxy = proxy_for(&config.endpoint, &|k| std::env::var(k).ok());
@@ -228,18 +258,22 @@ impl ChatClient {
         })
     }
 
+    /// The chat completions URL requests go to.
     pub fn url(&self) -> String {
         format!("{}/chat/completions", self.config.endpoint)
     }
 
+    /// Whether requests still ask for structured output.
     pub fn structured(&self) -> bool {
         self.config.structured
     }
 
+    /// The model asked for.
     pub fn model(&self) -> &str {
         &self.config.model
     }
 
+    /// The token limit of a reply, if one is sent.
     pub fn max_tokens(&self) -> Option<u32> {
         self.config.max_tokens
     }

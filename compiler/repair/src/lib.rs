@@ -17,6 +17,8 @@
 //! The repair loop itself (check, prompt, reply, splice, check again) is the
 //! command line's `src/repair`.
 
+#![warn(missing_docs)]
+
 pub mod client;
 pub mod prompt;
 pub mod reply;

@@ -82,18 +82,25 @@ fn code_text(steps: &[String]) -> String {
 
 /// The messages of one repair round.
 pub struct RepairPrompt<'a> {
+    /// The task file's name, as the prompt shows it.
     pub task_name: &'a str,
+    /// The task file's text.
     pub task_text: &'a str,
+    /// The task's plan, objects and code steps (see [`TaskView`]).
     pub view: &'a TaskView,
+    /// The current code of each plan step.
     pub steps: &'a [String],
     /// Diagnostics as [`diagnostic_for_model`] gives them.
     pub diagnostics: &'a [Value],
+    /// The steps (numbered from 1) the diagnostics are about.
     pub failing: &'a [usize],
     /// What was wrong with the previous reply, when it could not be used.
     pub previous_problem: Option<&'a str>,
 }
 
 impl RepairPrompt<'_> {
+    /// The chat messages: the system message and the user message with the
+    /// task, the plan, the code by step and what fails.
     pub fn messages(&self) -> Vec<Value> {
         let total = self.view.plan.len().max(self.steps.len());
         let mut user = format!(

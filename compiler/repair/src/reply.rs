@@ -33,8 +33,10 @@ pub enum Proposal {
     Steps(Vec<(usize, String)>),
 }
 
+/// A model's reply as read: what it proposes and how it was written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadReply {
+    /// The code the reply proposes.
     pub proposal: Proposal,
     /// How the reply was written: `json`, `json-steps`, `code`.
     pub form: &'static str,
@@ -68,6 +70,7 @@ impl ReadReply {
         }
     }
 
+    /// The reply as JSON, for the transcript: its form, notes and steps.
     pub fn to_json(&self) -> Value {
         let steps = match &self.proposal {
             Proposal::All(s) => s

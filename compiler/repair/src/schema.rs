@@ -56,6 +56,8 @@ const ACTION_DESCRIPTION: &str =
     (on top of the reference) or into (inside a container); `open('object')` and \
     `close('object')` open or close an openable object (a drawer, a box) while the hand is empty.";
 
+/// What a step's code may be, in words: in the schemas' descriptions and in
+/// the system prompt.
 pub const CODE_DESCRIPTION: &str = "Robot primitive code, one line per statement, of the forms \
     `name = getpos('object')` (the grasp point of an object), \
     `name = getpos('object', 'direction')` (the target of placing next to, on top of or into the \

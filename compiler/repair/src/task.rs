@@ -31,6 +31,7 @@ pub struct StepCode {
 }
 
 impl StepCode {
+    /// The step's code, its lines joined.
     pub fn text(&self) -> String {
         self.lines.join("\n")
     }
@@ -41,6 +42,7 @@ impl StepCode {
 pub struct TaskView {
     /// The plan actions as written (`pick('green cuboid')`).
     pub plan: Vec<String>,
+    /// The objects' names, as the task lists them.
     pub objects: Vec<String>,
     /// The code, cut into steps (numbered from 1).
     pub steps: Vec<StepCode>,

@@ -23,6 +23,7 @@ pub struct Redactor {
     secrets: Vec<String>,
 }
 
+/// What a secret is replaced with.
 pub const REDACTED: &str = "[redacted]";
 
 /// Keys shorter than this are not looked for: a key such as `pick` or
@@ -30,6 +31,7 @@ pub const REDACTED: &str = "[redacted]";
 pub const MIN_SECRET: usize = 8;
 
 impl Redactor {
+    /// A redactor of `secret` (an API key), if any.
     pub fn new(secret: Option<&str>) -> Redactor {
         let mut r = Redactor::default();
         if let Some(s) = secret {
@@ -55,6 +57,7 @@ impl Redactor {
         self.secrets.sort_by_key(|x| std::cmp::Reverse(x.len()));
     }
 
+    /// `text` with every secret replaced by [`REDACTED`].
     pub fn redact(&self, text: &str) -> String {
         let mut out = text.to_string();
         for s in &self.secrets {

@@ -16,6 +16,7 @@ pub struct CompileOptions {
     pub verify: bool,
     /// Predicates outside the declared vocabulary are errors in demos.
     pub strict: bool,
+    /// The verifier's time limits, budget and `--dump-smt`.
     pub solver: SolverOptions,
 }
 

@@ -82,6 +82,7 @@ pub struct SceneEval<'a> {
 }
 
 impl<'a> SceneEval<'a> {
+    /// An evaluator in the configuration `scene`, with an empty memo.
     pub fn new(scene: &'a Assignment) -> SceneEval<'a> {
         SceneEval {
             ev: Exact::new(scene),

@@ -13,6 +13,8 @@
 //! (`grasp-compiler`: syntax, importers, types, IR, formatting) and the
 //! runtime do not depend on this crate.
 
+#![warn(missing_docs)]
+
 pub mod compile;
 pub mod demo;
 pub mod fast;

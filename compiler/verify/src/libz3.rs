@@ -330,6 +330,7 @@ impl Context {
         })
     }
 
+    /// `Z3_mk_true` or `Z3_mk_false`: the Boolean constant `v`.
     pub fn bool_const(self: &Rc<Self>, v: bool) -> Result<Ast, Error> {
         // SAFETY: a valid context.
         let raw = unsafe {
@@ -342,6 +343,7 @@ impl Context {
         self.wrap(raw, "make a constant")
     }
 
+    /// `Z3_mk_const` of the symbol `name` and the Bool sort: a Boolean variable.
     pub fn bool_var(self: &Rc<Self>, name: &str) -> Result<Ast, Error> {
         let s = self.symbol(name)?;
         // SAFETY: a symbol and a sort of this context.
@@ -349,6 +351,7 @@ impl Context {
         self.wrap(raw, "make a variable")
     }
 
+    /// `Z3_mk_const` of the symbol `name` and the Real sort: a real variable.
     pub fn real_var(self: &Rc<Self>, name: &str) -> Result<Ast, Error> {
         let s = self.symbol(name)?;
         // SAFETY: a symbol and a sort of this context.
@@ -376,12 +379,14 @@ impl Context {
         self.wrap(raw, "make 0")
     }
 
+    /// `Z3_mk_not` of `a`: its negation.
     pub fn not(self: &Rc<Self>, a: &Ast) -> Result<Ast, Error> {
         // SAFETY: a term of this context.
         let raw = unsafe { (self.api.mk_not)(self.raw, a.raw) };
         self.wrap(raw, "make `not`")
     }
 
+    /// `Z3_mk_unary_minus` of `a`: its arithmetic negation, `-a`.
     pub fn unary_minus(self: &Rc<Self>, a: &Ast) -> Result<Ast, Error> {
         // SAFETY: a term of this context.
         let raw = unsafe { (self.api.mk_unary_minus)(self.raw, a.raw) };
@@ -402,18 +407,22 @@ impl Context {
         self.wrap(raw, what)
     }
 
+    /// `Z3_mk_and` of `xs`: their conjunction.
     pub fn and(self: &Rc<Self>, xs: &[Ast]) -> Result<Ast, Error> {
         self.nary(self.api.mk_and, xs, "make `and`")
     }
 
+    /// `Z3_mk_or` of `xs`: their disjunction.
     pub fn or(self: &Rc<Self>, xs: &[Ast]) -> Result<Ast, Error> {
         self.nary(self.api.mk_or, xs, "make `or`")
     }
 
+    /// `Z3_mk_add` of `xs`: their sum.
     pub fn add(self: &Rc<Self>, xs: &[Ast]) -> Result<Ast, Error> {
         self.nary(self.api.mk_add, xs, "make `+`")
     }
 
+    /// `Z3_mk_mul` of `xs`: their product.
     pub fn mul(self: &Rc<Self>, xs: &[Ast]) -> Result<Ast, Error> {
         self.nary(self.api.mk_mul, xs, "make `*`")
     }
@@ -430,30 +439,37 @@ impl Context {
         self.wrap(raw, what)
     }
 
+    /// `Z3_mk_implies` of `a` and `b`: `a` implies `b`.
     pub fn implies(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_implies, a, b, "make `->`")
     }
 
+    /// `Z3_mk_iff` of `a` and `b`: `a` if and only if `b`.
     pub fn iff(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_iff, a, b, "make `<->`")
     }
 
+    /// `Z3_mk_eq` of `a` and `b`: `a = b`.
     pub fn eq(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_eq, a, b, "make `==`")
     }
 
+    /// `Z3_mk_lt` of `a` and `b`: `a < b`.
     pub fn lt(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_lt, a, b, "make `<`")
     }
 
+    /// `Z3_mk_le` of `a` and `b`: `a <= b`.
     pub fn le(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_le, a, b, "make `<=`")
     }
 
+    /// `Z3_mk_div` of `a` and `b`: `a / b`.
     pub fn div(self: &Rc<Self>, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         self.binary(self.api.mk_div, a, b, "make `/`")
     }
 
+    /// `Z3_mk_ite` of `c`, `a` and `b`: if `c` then `a` else `b`.
     pub fn ite(self: &Rc<Self>, c: &Ast, a: &Ast, b: &Ast) -> Result<Ast, Error> {
         // SAFETY: three terms of this context.
         let raw = unsafe { (self.api.mk_ite)(self.raw, c.raw, a.raw, b.raw) };
@@ -464,8 +480,11 @@ impl Context {
 /// The result of a check.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sat {
+    /// `Z3_L_TRUE`: the assertions are satisfiable.
     Sat,
+    /// `Z3_L_FALSE`: the assertions are unsatisfiable.
     Unsat,
+    /// `Z3_L_UNDEF`: z3 could not decide (a timeout, say; see [`Solver::reason_unknown`]).
     Unknown,
 }
 
@@ -529,6 +548,7 @@ impl Solver {
         }
     }
 
+    /// `Z3_solver_assert` of `a`: asserts it, untracked.
     pub fn assert(&self, a: &Ast) {
         // SAFETY: a term of this solver's context.
         unsafe { (self.ctx.api.solver_assert)(self.ctx.raw, self.raw, a.raw) }
@@ -542,16 +562,19 @@ impl Solver {
         Ok(())
     }
 
+    /// `Z3_solver_push`: opens a scope that [`Solver::pop`] closes.
     pub fn push(&self) {
         // SAFETY: a live solver.
         unsafe { (self.ctx.api.solver_push)(self.ctx.raw, self.raw) }
     }
 
+    /// `Z3_solver_pop` of one scope: drops what was asserted since the last [`Solver::push`].
     pub fn pop(&self) {
         // SAFETY: a live solver, after a `push`.
         unsafe { (self.ctx.api.solver_pop)(self.ctx.raw, self.raw, 1) }
     }
 
+    /// `Z3_solver_check` of the assertions: whether they are satisfiable.
     pub fn check(&self) -> Sat {
         // SAFETY: a live solver.
         match unsafe { (self.ctx.api.solver_check)(self.ctx.raw, self.raw) } {
@@ -561,6 +584,8 @@ impl Solver {
         }
     }
 
+    /// `Z3_solver_get_reason_unknown`: why the last check was `unknown`; `None` when z3
+    /// gives no text.
     pub fn reason_unknown(&self) -> Option<String> {
         // SAFETY: a live solver; the string is copied at once.
         string(unsafe { (self.ctx.api.solver_get_reason_unknown)(self.ctx.raw, self.raw) })

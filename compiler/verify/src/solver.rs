@@ -22,7 +22,9 @@ use std::time::{Duration, Instant};
 /// An assertion with a name, so an unsat core can say which facts clash.
 #[derive(Debug, Clone)]
 pub struct Tracked {
+    /// What the assertion says, in words: how an unsat core names it.
     pub label: String,
+    /// The asserted formula.
     pub term: B,
 }
 
@@ -30,34 +32,56 @@ pub struct Tracked {
 /// unsatisfiable.
 #[derive(Debug, Clone)]
 pub struct Query {
+    /// What the property is, in words: the header of its SMT-LIB text and the diagnostics.
     pub name: String,
+    /// Formulas asserted without a label, which no unsat core names.
     pub assertions: Vec<B>,
+    /// Formulas asserted with their labels, which an unsat core can name.
     pub tracked: Vec<Tracked>,
 }
 
+/// What the solver found of one [`Query`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum Verdict {
     /// Unsatisfiable: the property holds. `core` names the tracked
     /// assertions that were needed.
-    Holds { core: Vec<String> },
+    Holds {
+        /// The labels of the tracked assertions (base and query) in z3's unsat core, sorted;
+        /// empty when they were asserted untracked or no solver was asked.
+        core: Vec<String>,
+    },
     /// Satisfiable: a counterexample.
-    Fails { model: Assignment },
+    Fails {
+        /// The values of the variables in a counterexample: z3's model, the scene on the
+        /// plan's fast path, or empty where a demonstration's query is decided without z3.
+        model: Assignment,
+    },
     /// The solver could not decide.
-    Unknown { reason: String },
+    Unknown {
+        /// Why: z3's reason or error, the spent budget, a model that failed its re-check, or
+        /// why z3 could not be loaded.
+        reason: String,
+    },
 }
 
+/// The result of one [`Query`]: its verdict, its SMT-LIB text and its time.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// The verdict on the query.
     pub verdict: Verdict,
     /// The query as SMT-LIB, when asked for (`--dump-smt`).
     pub smt2: Option<String>,
+    /// The wall-clock time of deciding the query (encoding it and the check); zero when it was
+    /// not given to z3.
     pub elapsed: Duration,
 }
 
+/// How queries are given to z3: time limits and whether to keep their SMT-LIB text.
 #[derive(Debug, Clone, Copy)]
 pub struct SolverOptions {
     /// Time limit of one query.
     pub timeout_ms: u64,
+    /// Keep each query's SMT-LIB text in its [`Outcome`] (`--dump-smt`).
     pub dump_smt: bool,
     /// Time limit of the whole verification of one file (encoding and every
     /// query); what is left unverified when it runs out is U0001.

@@ -71,6 +71,8 @@ pub const BOUNDARY: f64 = 0.001;
 /// The findings of comparing a plan with a demonstration.
 #[derive(Debug, Clone, Default)]
 pub struct SpecReport {
+    /// Where the plan and the demonstration differ (E0605, E07xx), and W0701 for what was
+    /// not compared.
     pub diagnostics: Vec<Diagnostic>,
     /// Facts compared with a plan state.
     pub compared: usize,

@@ -20,26 +20,44 @@ use std::fmt;
 use std::sync::Arc;
 
 #[derive(Debug, PartialEq)]
+/// A term's node: a constant, a variable, or an operation on shared subterms.
 pub enum Node {
+    /// A truth constant.
     BoolConst(bool),
     /// A constant; the encoder gives the solver the shortest decimal that
     /// reads back as this f64, exactly, as a rational.
     RealConst(f64),
+    /// A Boolean variable, by name.
     BoolVar(String),
+    /// A real variable, by name.
     RealVar(String),
+    /// The negation of a truth value.
     Not(B),
+    /// The conjunction of at least two truth values.
     And(Vec<B>),
+    /// The disjunction of at least two truth values.
     Or(Vec<B>),
+    /// The first truth value implies the second.
     Implies(B, B),
+    /// The two truth values are equal.
     Iff(B, B),
+    /// The second truth value if the first (the condition) holds, else the third.
     IteB(B, B, B),
+    /// The first real if the condition holds, else the second.
     IteR(B, R, R),
+    /// The sum of at least two reals; at most one summand is a constant, and it is last.
     Add(Vec<R>),
+    /// The negation of a real.
     Neg(R),
+    /// The product of two reals.
     Mul(R, R),
+    /// The first real divided by the second.
     Div(R, R),
+    /// The two reals are equal.
     EqR(R, R),
+    /// The first real is less than the second.
     Lt(R, R),
+    /// The first real is at most the second.
     Le(R, R),
 }
 
@@ -334,10 +352,12 @@ fn insert(hash: u64, n: Node) -> Arc<Node> {
 }
 
 impl B {
+    /// The term's top node.
     pub fn node(&self) -> &Node {
         &self.0
     }
 
+    /// The value of a constant term; `None` for any other term.
     pub fn constant(&self) -> Option<bool> {
         match *self.0 {
             Node::BoolConst(v) => Some(v),
@@ -352,10 +372,12 @@ impl B {
 }
 
 impl R {
+    /// The term's top node.
     pub fn node(&self) -> &Node {
         &self.0
     }
 
+    /// The value of a constant term; `None` for any other term.
     pub fn constant(&self) -> Option<f64> {
         match *self.0 {
             Node::RealConst(v) => Some(v),
@@ -363,6 +385,7 @@ impl R {
         }
     }
 
+    /// Identity of the shared node, for memo tables.
     pub fn id(&self) -> usize {
         Arc::as_ptr(&self.0) as usize
     }
@@ -370,30 +393,37 @@ impl R {
 
 // ------------------------------------------------------------------ constructors
 
+/// The constant true.
 pub fn tt() -> B {
     b(Node::BoolConst(true))
 }
 
+/// The constant false.
 pub fn ff() -> B {
     b(Node::BoolConst(false))
 }
 
+/// The truth constant `v`.
 pub fn bool_const(v: bool) -> B {
     b(Node::BoolConst(v))
 }
 
+/// The Boolean variable `name`.
 pub fn bool_var(name: impl Into<String>) -> B {
     b(Node::BoolVar(name.into()))
 }
 
+/// The real constant `v`.
 pub fn real(v: f64) -> R {
     r(Node::RealConst(v))
 }
 
+/// The real variable `name`.
 pub fn real_var(name: impl Into<String>) -> R {
     r(Node::RealVar(name.into()))
 }
 
+/// `¬x`: a constant is negated and a double negation removed.
 pub fn not(x: B) -> B {
     match x.node() {
         Node::BoolConst(v) => bool_const(!v),
@@ -402,6 +432,8 @@ pub fn not(x: B) -> B {
     }
 }
 
+/// The conjunction of `xs`: nested conjunctions are flattened and `true` dropped; it is
+/// `false` when one of them is, `true` when none is left, and the one left when one is.
 pub fn and(xs: impl IntoIterator<Item = B>) -> B {
     let mut out: Children<B> = Children::new();
     for x in xs {
@@ -419,6 +451,8 @@ pub fn and(xs: impl IntoIterator<Item = B>) -> B {
     }
 }
 
+/// The disjunction of `xs`: nested disjunctions are flattened and `false` dropped; it is
+/// `true` when one of them is, `false` when none is left, and the one left when one is.
 pub fn or(xs: impl IntoIterator<Item = B>) -> B {
     let mut out: Children<B> = Children::new();
     for x in xs {
@@ -436,6 +470,7 @@ pub fn or(xs: impl IntoIterator<Item = B>) -> B {
     }
 }
 
+/// `a → c`, folded when either side is a constant.
 pub fn implies(a: B, c: B) -> B {
     match (a.constant(), c.constant()) {
         (Some(false), _) | (_, Some(true)) => tt(),
@@ -445,6 +480,7 @@ pub fn implies(a: B, c: B) -> B {
     }
 }
 
+/// `a ↔ c`, folded when either side is a constant.
 pub fn iff(a: B, c: B) -> B {
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) => bool_const(x == y),
@@ -456,6 +492,8 @@ pub fn iff(a: B, c: B) -> B {
     }
 }
 
+/// If `c` then `t` else `e`, truth-valued; folded when `c` is a constant, when `t` and `e`
+/// are one node, and to `c` or `¬c` when they are the constants `true` and `false`.
 pub fn ite_b(c: B, t: B, e: B) -> B {
     match c.constant() {
         Some(true) => t,
@@ -469,6 +507,8 @@ pub fn ite_b(c: B, t: B, e: B) -> B {
     }
 }
 
+/// If `c` then `t` else `e`, real-valued; folded when `c` is a constant and when `t` and `e`
+/// are one node or equal constants.
 pub fn ite_r(c: B, t: R, e: R) -> R {
     match c.constant() {
         Some(true) => t,
@@ -481,6 +521,8 @@ pub fn ite_r(c: B, t: R, e: R) -> R {
     }
 }
 
+/// The sum of `xs`: nested sums flattened and the constants added into one, last; outside
+/// [`plain`] also negated sums flattened, `t` and `−t` cancelled and variables ordered by name.
 pub fn add(xs: impl IntoIterator<Item = R>) -> R {
     let fold = folding();
     let mut konst = 0.0;
@@ -637,6 +679,8 @@ fn pair_off(out: &[R], gone: &mut impl Marks) {
     }
 }
 
+/// `−x`: a constant is negated, a double negation removed, and outside [`plain`] a sum
+/// negated summand by summand.
 pub fn neg(x: R) -> R {
     match x.node() {
         Node::RealConst(v) => real(-v),
@@ -647,10 +691,12 @@ pub fn neg(x: R) -> R {
     }
 }
 
+/// `a − c`, as the sum of `a` and `−c`.
 pub fn sub(a: R, c: R) -> R {
     add([a, neg(c)])
 }
 
+/// `a · c`, folded when both are constants or either is the constant 1 or 0.
 pub fn mul(a: R, c: R) -> R {
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) => real(x * y),
@@ -661,6 +707,7 @@ pub fn mul(a: R, c: R) -> R {
     }
 }
 
+/// `a / c`, folded when both are constants (`c` not 0) or `c` is the constant 1.
 pub fn div(a: R, c: R) -> R {
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) if y != 0.0 => real(x / y),
@@ -669,6 +716,7 @@ pub fn div(a: R, c: R) -> R {
     }
 }
 
+/// `a = c` of reals: `true` when both are one node, folded when both are constants.
 pub fn eq(a: R, c: R) -> B {
     match (a.constant(), c.constant()) {
         (Some(x), Some(y)) => bool_const(x == y),
@@ -706,6 +754,8 @@ fn cmp_abs(a: &R, c: &R, strict: bool) -> Option<B> {
     None
 }
 
+/// `a < c`: linear when a side is an [`abs`] (see `cmp_abs`), folded when both are
+/// constants, `false` when both are one node.
 pub fn lt(a: R, c: R) -> B {
     if let Some(b) = cmp_abs(&a, &c, true) {
         return b;
@@ -717,6 +767,8 @@ pub fn lt(a: R, c: R) -> B {
     }
 }
 
+/// `a ≤ c`: linear when a side is an [`abs`] (see `cmp_abs`), folded when both are
+/// constants, `true` when both are one node.
 pub fn le(a: R, c: R) -> B {
     if let Some(b) = cmp_abs(&a, &c, false) {
         return b;
@@ -728,14 +780,18 @@ pub fn le(a: R, c: R) -> B {
     }
 }
 
+/// `a > c`, as `c < a` ([`lt`]).
 pub fn gt(a: R, c: R) -> B {
     lt(c, a)
 }
 
+/// `a ≥ c`, as `c ≤ a` ([`le`]).
 pub fn ge(a: R, c: R) -> B {
     le(c, a)
 }
 
+/// `|x|`, as `if 0 ≤ x then x else −x` (the form [`lt`] and [`le`] recognise); folded
+/// for a constant.
 pub fn abs(x: R) -> R {
     match x.constant() {
         Some(v) => real(v.abs()),
@@ -751,10 +807,12 @@ pub fn abs(x: R) -> R {
     }
 }
 
+/// The smaller of `a` and `c`: `if a ≤ c then a else c`.
 pub fn min(a: R, c: R) -> R {
     ite_r(le(a.clone(), c.clone()), a, c)
 }
 
+/// The larger of `a` and `c`: `if a ≥ c then a else c`.
 pub fn max(a: R, c: R) -> R {
     ite_r(ge(a.clone(), c.clone()), a, c)
 }
@@ -1150,7 +1208,9 @@ struct Rewrite {
 /// Values of variables, as a model gives them.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Assignment {
+    /// Each real variable's value as a float, by name.
     pub reals: BTreeMap<String, f64>,
+    /// Each Boolean variable's value, by name.
     pub bools: BTreeMap<String, bool>,
     /// The same reals as exact rationals, where the solver gave them so.
     pub exact: BTreeMap<String, Rat>,
@@ -1163,13 +1223,17 @@ pub struct Assignment {
 /// INVARIANT: the memo tables keep the nodes they are keyed by alive, so a
 /// node address is never reused for another term while they exist.
 pub struct Evaluator<'a> {
+    /// The values of the variables.
     pub assignment: &'a Assignment,
+    /// The rounding a comparison allows: `a < c` holds when `a < c + tol`, `a ≤ c` when
+    /// `a ≤ c + tol`, and `a = c` when they are at most `tol` apart.
     pub tol: f64,
     bools: FxMap<usize, (Arc<Node>, bool)>,
     reals: FxMap<usize, (Arc<Node>, f64)>,
 }
 
 impl<'a> Evaluator<'a> {
+    /// An evaluator under `assignment` with tolerance `tol` and empty memo tables.
     pub fn new(assignment: &'a Assignment, tol: f64) -> Evaluator<'a> {
         Evaluator {
             assignment,
@@ -1179,6 +1243,7 @@ impl<'a> Evaluator<'a> {
         }
     }
 
+    /// The truth value of `t` under the assignment, memoised.
     pub fn bool(&mut self, t: &B) -> bool {
         if let Some((_, v)) = self.bools.get(&t.id()) {
             return *v;
@@ -1207,6 +1272,7 @@ impl<'a> Evaluator<'a> {
         v
     }
 
+    /// The value of `t` under the assignment, in floats, memoised.
     pub fn real(&mut self, t: &R) -> f64 {
         if let Some((_, v)) = self.reals.get(&t.id()) {
             return *v;
@@ -1236,7 +1302,9 @@ impl<'a> Evaluator<'a> {
 /// operation that would overflow gives `None`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Rat {
+    /// The numerator; it carries the sign.
     pub num: i128,
+    /// The denominator, always positive.
     pub den: i128,
 }
 
@@ -1249,6 +1317,7 @@ fn gcd(a: i128, b: i128) -> i128 {
 }
 
 impl Rat {
+    /// `num / den` reduced, the sign moved to the numerator; `None` when `den` is 0.
     pub fn new(num: i128, den: i128) -> Option<Rat> {
         if den == 0 {
             return None;
@@ -1349,6 +1418,8 @@ impl Rat {
 /// solver's model without rounding. `None` when a value is missing or an
 /// operation overflows: then the re-check cannot tell.
 pub struct Exact<'a> {
+    /// The values of the variables: a real's is its rational in `exact`, a Boolean's its
+    /// value in `bools`.
     pub assignment: &'a Assignment,
     /// Keeps its keys' nodes alive, as [`Evaluator`] does.
     reals: FxMap<usize, (Arc<Node>, Option<Rat>)>,
@@ -1358,6 +1429,7 @@ pub struct Exact<'a> {
 }
 
 impl<'a> Exact<'a> {
+    /// An exact evaluator under `assignment`, with empty memo tables.
     pub fn new(assignment: &'a Assignment) -> Exact<'a> {
         Exact {
             assignment,
@@ -1366,6 +1438,8 @@ impl<'a> Exact<'a> {
         }
     }
 
+    /// The truth value of `t`, memoised; `None` when it depends on a missing value or an
+    /// operation that overflows.
     pub fn bool(&mut self, t: &B) -> Option<bool> {
         if let Some((_, v)) = self.bools.get(&t.id()) {
             return *v;
@@ -1429,6 +1503,8 @@ impl<'a> Exact<'a> {
         })
     }
 
+    /// The exact value of `t`, memoised; `None` when a variable has no rational, a constant
+    /// is not finite, or an operation overflows or divides by 0.
     pub fn real(&mut self, t: &R) -> Option<Rat> {
         if let Some((_, v)) = self.reals.get(&t.id()) {
             return *v;

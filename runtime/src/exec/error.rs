@@ -62,9 +62,13 @@ pub enum ErrorKind {
 /// step) and a message in the user's terms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExecError {
+    /// The code step (0 outside any step).
     pub step: u32,
+    /// The operation, the object, or the formula evaluated outside a step.
     pub span: Span,
+    /// What went wrong, in the user's terms.
     pub message: String,
+    /// What went wrong, for callers that branch on it.
     pub kind: ErrorKind,
 }
 
@@ -87,6 +91,7 @@ pub struct ExecFailure {
     /// the world at the error. `None` when the run failed before any step
     /// (an object without a position).
     pub failed_step: Option<StepTrace>,
+    /// The error that stopped the run.
     pub error: ExecError,
 }
 

@@ -21,10 +21,13 @@ pub const MAX_DEPTH: u32 = 64;
 /// A value of the formula language.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Value<'a> {
+    /// An object of the program, by id.
     Object(ObjectId),
     /// A relation, by canonical name.
     Relation(&'a str),
+    /// A number: a literal, or an object's coordinate or size in metres (`x(o)`, `size_z(o)`).
     Number(f64),
+    /// A truth value.
     Bool(bool),
 }
 

@@ -226,10 +226,13 @@ pub fn run_from(program: &Program, world: World) -> Result<Trace, Box<ExecFailur
 /// A plan step whose effect the run did not bring about.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanDeviation {
+    /// The plan step's number (the code step with that number carries it out).
     pub step: u32,
     /// The plan action: `pick`, `place`, `open` or `close`.
     pub action: String,
+    /// The plan step's span in the source.
     pub span: grasp_compiler::source::Span,
+    /// What the code left otherwise, in words, starting `step N:`.
     pub message: String,
 }
 

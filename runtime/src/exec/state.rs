@@ -22,9 +22,11 @@ pub struct ObjectState {
 /// exactly when `objects[o].held` (and then at most one object is held).
 #[derive(Debug, Clone, PartialEq)]
 pub struct World {
+    /// The state of each object, indexed by its `ObjectId`.
     pub objects: Vec<ObjectState>,
     /// Where the end-effector is; `None` until the first `moveto`.
     pub ee: Option<[f64; 3]>,
+    /// The object in the gripper, if any.
     pub holding: Option<ObjectId>,
     /// The true facts of state predicates (declared without a definition,
     /// other than `holding` and `closed`): the predicate and its objects.

@@ -32,41 +32,60 @@ impl Support {
 pub enum Event {
     /// `dst = getpos(object)` or `dst = getpos(object, relation)`.
     Getpos {
+        /// The register the position is written to.
         dst: Reg,
+        /// The object whose position is read.
         object: ObjectId,
+        /// The relation whose `target` is computed; `None` for the object's own position.
         relation: Option<String>,
+        /// The position in metres: the relation's target, else the centre of the object's top
+        /// face.
         pos: [f64; 3],
     },
     /// The end-effector moved to `pos`, carrying `carrying`.
     Moveto {
+        /// Where the end-effector went, in metres.
         pos: [f64; 3],
+        /// The object in the gripper, if any.
         carrying: Option<ObjectId>,
     },
+    /// `pick()` grasped `object`, the topmost object under the end-effector.
     Pick {
+        /// The object grasped.
         object: ObjectId,
     },
     /// `object` came to rest at `position` (its centre) on `support`.
     Place {
+        /// The object released.
         object: ObjectId,
+        /// What it came to rest on or in.
         support: Support,
+        /// Its centre where it came to rest, in metres.
         position: [f64; 3],
     },
+    /// `open()` opened `object`, the openable object under the end-effector.
     Open {
+        /// The object opened.
         object: ObjectId,
     },
+    /// `close()` closed `object`, the openable object under the end-effector.
     Close {
+        /// The object closed.
         object: ObjectId,
     },
     /// The camera end-effector moved along `feature` through `waypoints`
     /// (at the follow height, 2 cm apart along each segment, the
     /// feature's corners included) and stopped at the last.
     Follow {
+        /// The scene feature followed.
         feature: FeatureId,
+        /// The end-effector's waypoints in order, in metres.
         waypoints: Vec<[f64; 3]>,
     },
     /// A primitive that declares no `pre:` and no `effect:` (`wipe()`):
     /// by its declaration, no state change.
     Other {
+        /// The primitive's name.
         primitive: String,
     },
     /// A primitive with declared semantics (`turn_on(tap)`): its
@@ -75,8 +94,11 @@ pub enum Event {
     /// is_off(tap)`, `is_on(tap)`), `moved` the objects its placements put
     /// somewhere.
     Declared {
+        /// The call with its arguments by name (`turn_on(tap)`).
         call: String,
+        /// The facts its effects set or cleared, in words, in order.
         facts: Vec<String>,
+        /// The objects its placements put somewhere.
         moved: Vec<Moved>,
     },
 }
@@ -85,16 +107,22 @@ pub enum Event {
 /// to `reference`, its centre now at `position`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Moved {
+    /// The object moved.
     pub object: ObjectId,
+    /// The relation it is put in, by name.
     pub relation: String,
+    /// The object it is put in that relation to.
     pub reference: ObjectId,
+    /// Its centre after the placement, in metres.
     pub position: [f64; 3],
 }
 
+/// One operation of a code step and what it did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpTrace {
     /// The span of the operation in the source.
     pub span: Span,
+    /// What the operation did.
     pub event: Event,
 }
 
@@ -197,9 +225,13 @@ impl OpTrace {
 /// One code step: its operations and the world after it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepTrace {
+    /// The code step's number.
     pub number: u32,
+    /// The span of the code step in the source.
     pub span: Span,
+    /// The step's operations that ran, in order.
     pub ops: Vec<OpTrace>,
+    /// The world after the step (for a failing step, at the error).
     pub world_after: World,
 }
 
@@ -228,16 +260,22 @@ impl StepTrace {
 /// A placement: the code step, the object placed and where it landed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placement {
+    /// The code step of the `place()`.
     pub step: u32,
+    /// The object placed.
     pub object: ObjectId,
+    /// What it came to rest on or in.
     pub support: Support,
+    /// Its centre where it came to rest, in metres.
     pub position: [f64; 3],
 }
 
 /// A complete run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trace {
+    /// The code steps that completed, in order.
     pub steps: Vec<StepTrace>,
+    /// The world at the end of the run (for a failed run, when the error happened).
     pub final_world: World,
 }
 

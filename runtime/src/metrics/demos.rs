@@ -19,20 +19,30 @@ use std::collections::BTreeSet;
 /// The score of one timestep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepMatch {
+    /// The reference timestep's number.
     pub number: u32,
     /// `None` when the reference timestep has no action.
     pub action_matches: Option<bool>,
+    /// Facts of the reference timestep (its start and end states).
     pub facts: usize,
+    /// How many of `facts` the predicted timestep states too.
     pub recalled: usize,
     /// Reference facts the prediction does not state, as written.
     pub missed: Vec<String>,
 }
 
+/// The scores of a predicted demonstration against its reference.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DemoScore {
+    /// Timesteps of the reference.
     pub timesteps: usize,
+    /// Share of the reference timesteps with an action whose predicted action matches;
+    /// `None` when no reference timestep has an action.
     pub action_accuracy: Option<f64>,
+    /// Share of the reference facts that the predicted timestep at the same position states
+    /// too; `None` when the reference states no fact.
     pub state_recall: Option<f64>,
+    /// The score of each reference timestep, in order.
     pub steps: Vec<StepMatch>,
 }
 

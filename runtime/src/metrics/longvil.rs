@@ -37,19 +37,24 @@ pub struct LongvilScore {
     pub pred_quirks: Vec<String>,
     /// The normalised code lines (reference, prediction).
     pub ref_lines: Vec<String>,
+    /// The prediction's normalised code lines.
     pub pred_lines: Vec<String>,
 }
 
 /// What evaluate.py makes of a pair.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LongvilOutcome {
+    /// evaluate.py scores the pair.
     Scored(LongvilScore),
     /// evaluate.py raises on the pair, or loops forever: its batch mode leaves it out.
     Dropped {
+        /// The exception evaluate.py raises (its type and message), why it does not
+        /// terminate, or (in `grasp eval longvil`) why a file of the pair cannot be read.
         reason: String,
     },
     /// A form this reimplementation cannot decide exactly.
     Unreproduced {
+        /// Why the pair cannot be decided exactly, in words.
         reason: String,
     },
 }

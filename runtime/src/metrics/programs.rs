@@ -25,11 +25,15 @@ pub const FSA_TOLERANCE: f64 = 0.01;
 /// The scores of one predicted program against its reference.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProgramScore {
+    /// The normalised code lines are equal (LongVIL-compatible EMA).
     pub ema: bool,
+    /// The lowered core IR is equal (EMA (IR)).
     pub ema_ir: bool,
     /// `None` when the reference itself cannot run (no positions, or it
     /// fails): then FSA is undefined for this task.
     pub fsa: Option<bool>,
+    /// SMS-steps: the matching prefix of plan steps over the reference's plan length, from
+    /// 0 to 1 (1 when both plans are empty).
     pub sms: f64,
     /// Plan steps of the reference.
     pub ref_steps: usize,

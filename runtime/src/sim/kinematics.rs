@@ -59,7 +59,9 @@ pub const HOME: Joints = [0.0, -1.9, 1.9, -FRAC_PI_2, -FRAC_PI_2, 0.0];
 /// The UR5e on its base with its tool.
 #[derive(Debug, Clone, Copy)]
 pub struct Arm {
+    /// The base's pose in the world frame (turned by the facing's angle + π).
     pub base: Isometry3<f64>,
+    /// Flange to TCP along the flange's z axis, metres.
     pub tool_length: f64,
 }
 

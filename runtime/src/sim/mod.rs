@@ -132,9 +132,13 @@ pub enum SimErrorKind {
 /// span of the operation or object, and a message in the user's terms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimError {
+    /// The code step (0 before any); in a replay, the input line.
     pub step: u32,
+    /// The span of the operation or object.
     pub span: Span,
+    /// What went wrong, in the user's terms.
     pub message: String,
+    /// What stopped the run, for callers that branch on it.
     pub kind: SimErrorKind,
 }
 
@@ -177,15 +181,20 @@ pub enum FindingKind {
 /// what happened.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
+    /// The code step (0 for the scene before step 1); in a replay, the input line.
     pub step: u32,
+    /// The span of the operation, or of the step for a divergence.
     pub span: Span,
+    /// What happened, in the user's terms.
     pub message: String,
+    /// What the finding is about.
     pub kind: FindingKind,
 }
 
 /// Where a code step started, for pictures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepMark {
+    /// The code step's number.
     pub number: u32,
     /// The TCP when the step began.
     pub start: [f64; 3],
@@ -208,6 +217,7 @@ pub struct SimRun {
     pub diverged_at: Option<u32>,
     /// The TCP poses sampled at [`SimOptions::sample_hz`].
     pub trajectory: Trajectory,
+    /// Where each code step started, in order.
     pub marks: Vec<StepMark>,
     /// Physics steps taken.
     pub sim_steps: u64,

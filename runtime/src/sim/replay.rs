@@ -34,11 +34,13 @@ use std::io::BufRead;
 /// How actions are replayed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReplayOptions {
+    /// Skip an action whose ∞-norm distance to the previous one is below `epsilon`.
     pub skip_repeated: bool,
     /// The ∞-norm below which an action repeats the previous one.
     pub epsilon: f64,
     /// Actions per simulated second.
     pub action_hz: f64,
+    /// The physics and sampling options (by default with a budget of 200 000 steps).
     pub sim: SimOptions,
 }
 
@@ -60,7 +62,9 @@ impl Default for ReplayOptions {
 /// not about one line) and the message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayError {
+    /// The 1-based line of the input; 0 when the error is not about one line.
     pub line: usize,
+    /// What went wrong, in the user's terms.
     pub message: String,
 }
 
@@ -79,13 +83,18 @@ fn at_line(line: usize, message: String) -> ReplayError {
 /// What a replay did.
 #[derive(Debug, Clone)]
 pub struct ReplayRun {
+    /// The end-effector pose at the start and after each row read (skipped rows included),
+    /// `1/action_hz` seconds apart.
     pub trajectory: Trajectory,
     /// Rows read.
     pub actions: usize,
     /// Rows skipped as repeats.
     pub skipped: usize,
+    /// Arm collisions during the replay; their `step` is the input line.
     pub findings: Vec<Finding>,
+    /// Physics steps taken.
     pub sim_steps: u64,
+    /// The simulated world after the last action.
     pub final_world: World,
 }
 

@@ -234,6 +234,7 @@ fn features(out: &mut String, program: &Program, v: &View) {
     }
 }
 
+/// The top view of `run`, a simulated run of `program`, as SVG text.
 pub fn render(program: &Program, run: &SimRun) -> String {
     let v = view(program, run);
     let (w, h) = (v.width(), v.height() + LEGEND_H);

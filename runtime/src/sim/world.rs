@@ -101,30 +101,42 @@ pub struct Carry {
 
 /// The physics world, the arm and the bookkeeping of a run.
 pub struct Scene<'p> {
+    /// The checked program being simulated.
     pub program: &'p Program,
+    /// How the run is simulated and compared.
     pub opts: SimOptions,
+    /// The rapier3d world: the table, the objects' bodies and joints, and the hand.
     pub pw: PhysicsWorld,
+    /// The physics bodies of the scene objects, in the order of `Program::objects`.
     pub objects: Vec<SimObject>,
+    /// The table's collider: a 3 m × 3 m slab whose top face is at z = 0.
     pub table: ColliderHandle,
+    /// The kinematic body at the TCP that a carried object is jointed to.
     pub hand: RigidBodyHandle,
+    /// The UR5e's base pose and tool.
     pub arm: Arm,
     /// Where the arm's base stands on the table (x, y).
     pub base: [f64; 2],
     /// Where the TCP started, gripper down.
     pub start: [f64; 3],
+    /// The arm's current joint angles, radians.
     pub q: Joints,
+    /// The carried object and its joint to the hand; `None` when the gripper is empty.
     pub carry: Option<Carry>,
     /// The facts of state predicates (`is_on(tap)`): they have no body, so
     /// they are the symbolic executor's after each step.
     pub facts: BTreeSet<(String, Vec<ObjectId>)>,
     /// Physics steps taken.
     pub ticks: u64,
+    /// The TCP poses sampled so far, at [`SimOptions::sample_hz`].
     pub samples: Vec<TimedPose>,
+    /// Divergences and arm collisions found so far, in order.
     pub findings: Vec<Finding>,
     /// (step, object) pairs already reported as arm collisions.
     reported: BTreeSet<(u32, usize)>,
     /// The code step and operation span being executed (for messages).
     pub step: u32,
+    /// The span of the operation being executed.
     pub span: Span,
     /// What `step` counts in messages: "step", or "line" in a replay.
     pub label: &'static str,

@@ -62,6 +62,7 @@ const FIT_SLACK: f64 = 0.005;
 pub const PLACE_TOLERANCE: f64 = 0.01;
 /// Size limits of the verifier (see `verify_plan`).
 pub const MAX_STEPS: usize = 200;
+/// The most objects a program may declare for the plan to be verified.
 pub const MAX_OBJECTS: usize = 40;
 /// Depth limit for defined predicates that mention each other.
 const MAX_DEPTH: usize = 32;
@@ -83,10 +84,15 @@ use world::*;
 /// The verifier's findings for one program.
 #[derive(Debug, Clone, Default)]
 pub struct PlanReport {
+    /// The verifier's findings: each property that fails, in the file's own scene (an
+    /// error) or only in another configuration (a warning), and U0001 for what it could
+    /// not verify.
     pub diagnostics: Vec<Diagnostic>,
+    /// How many queries were decided, by z3 or without it (the fast paths).
     pub queries: usize,
     /// Each query as SMT-LIB (with `--dump-smt`).
     pub smt2: Vec<(String, String)>,
+    /// The time z3 took on the queries it was given, summed.
     pub solver_time: std::time::Duration,
 }
 
