@@ -414,49 +414,58 @@ pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
     };
     let src = &a.session.sources;
     let own = |s: Span| s.file == a.file;
+    // A symbol without children, selected at `select`.
+    let leaf = |name: String, kind: lsp::SymbolKind, span: Span, select: Span| {
+        symbol(&lines, name, kind, span, select, Vec::new())
+    };
+    // A section (`scene`, `plan`, `code`, `demo`), named by its optional
+    // name, selected at its start.
+    let section = |n: &Option<grasp_compiler::syntax::ast::Name>,
+                   what: &str,
+                   kind: lsp::SymbolKind,
+                   span: Span,
+                   children: Vec<lsp::DocumentSymbol>| {
+        let name = match n {
+            Some(n) => format!("{what} {}", n.value),
+            None => what.to_string(),
+        };
+        let start = Span::point(a.file, span.start as usize);
+        symbol(&lines, name, kind, span, start, children)
+    };
     let mut out = Vec::new();
     for item in &a.output.parsed.file.items {
         if !own(item.span()) {
             continue;
         }
-        let named = |n: &Option<grasp_compiler::syntax::ast::Name>, what: &str| match n {
-            Some(n) => format!("{what} {}", n.value),
-            None => what.to_string(),
-        };
-        match item {
+        out.push(match item {
             Item::Scene(s) => {
                 let children = s
                     .entries
                     .iter()
                     .filter(|e| own(e.span()))
                     .filter_map(|e| match e {
-                        SceneEntry::Object(o) => Some(symbol(
-                            &lines,
+                        SceneEntry::Object(o) => Some(leaf(
                             format!("{}: {}", o.name.value, o.kind.name),
                             lsp::SymbolKind::OBJECT,
                             o.span,
                             o.name.span,
-                            Vec::new(),
                         )),
-                        SceneEntry::Feature(f) => Some(symbol(
-                            &lines,
+                        SceneEntry::Feature(f) => Some(leaf(
                             format!("feature {}", f.name.value),
                             lsp::SymbolKind::FIELD,
                             f.span,
                             f.name.span,
-                            Vec::new(),
                         )),
                         _ => None,
                     })
                     .collect();
-                out.push(symbol(
-                    &lines,
-                    named(&s.name, "scene"),
+                section(
+                    &s.name,
+                    "scene",
                     lsp::SymbolKind::NAMESPACE,
                     s.span,
-                    Span::point(a.file, s.span.start as usize),
                     children,
-                ));
+                )
             }
             Item::Plan(p) => {
                 let children = p
@@ -465,24 +474,15 @@ pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
                     .filter(|s| own(s.span))
                     .map(|s| {
                         let args: Vec<&str> = s.args.iter().map(|n| n.value.as_str()).collect();
-                        symbol(
-                            &lines,
+                        leaf(
                             format!("{}: {} {}", s.number.value, s.action.name, args.join(" ")),
                             lsp::SymbolKind::EVENT,
                             s.span,
                             s.action.span,
-                            Vec::new(),
                         )
                     })
                     .collect();
-                out.push(symbol(
-                    &lines,
-                    named(&p.name, "plan"),
-                    lsp::SymbolKind::MODULE,
-                    p.span,
-                    Span::point(a.file, p.span.start as usize),
-                    children,
-                ));
+                section(&p.name, "plan", lsp::SymbolKind::MODULE, p.span, children)
             }
             Item::Code(c) => {
                 let children = c
@@ -490,24 +490,11 @@ pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
                     .iter()
                     .filter(|s| own(s.span))
                     .map(|s| {
-                        symbol(
-                            &lines,
-                            format!("step {}", s.number.value),
-                            lsp::SymbolKind::FUNCTION,
-                            s.span,
-                            s.number.span,
-                            Vec::new(),
-                        )
+                        let name = format!("step {}", s.number.value);
+                        leaf(name, lsp::SymbolKind::FUNCTION, s.span, s.number.span)
                     })
                     .collect();
-                out.push(symbol(
-                    &lines,
-                    named(&c.name, "code"),
-                    lsp::SymbolKind::MODULE,
-                    c.span,
-                    Span::point(a.file, c.span.start as usize),
-                    children,
-                ));
+                section(&c.name, "code", lsp::SymbolKind::MODULE, c.span, children)
             }
             Item::Demo(d) => {
                 let children = d
@@ -515,74 +502,49 @@ pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
                     .iter()
                     .filter(|s| own(s.span))
                     .map(|s| {
-                        symbol(
-                            &lines,
-                            format!("t {}", s.number.value),
-                            lsp::SymbolKind::EVENT,
-                            s.span,
-                            s.number.span,
-                            Vec::new(),
-                        )
+                        let name = format!("t {}", s.number.value);
+                        leaf(name, lsp::SymbolKind::EVENT, s.span, s.number.span)
                     })
                     .collect();
-                out.push(symbol(
-                    &lines,
-                    named(&d.name, "demo"),
-                    lsp::SymbolKind::MODULE,
-                    d.span,
-                    Span::point(a.file, d.span.start as usize),
-                    children,
-                ));
+                section(&d.name, "demo", lsp::SymbolKind::MODULE, d.span, children)
             }
-            Item::Kind(k) => out.push(symbol(
-                &lines,
+            Item::Kind(k) => leaf(
                 format!("kind {}", k.name.name),
                 lsp::SymbolKind::CLASS,
                 k.span,
                 k.name.span,
-                Vec::new(),
-            )),
-            Item::Relation(r) => out.push(symbol(
-                &lines,
+            ),
+            Item::Relation(r) => leaf(
                 format!("relation {}", r.name.name),
                 lsp::SymbolKind::INTERFACE,
                 r.span,
                 r.name.span,
-                Vec::new(),
-            )),
-            Item::Action(x) => out.push(symbol(
-                &lines,
+            ),
+            Item::Action(x) => leaf(
                 format!("action {}", x.name.name),
                 lsp::SymbolKind::FUNCTION,
                 x.span,
                 x.name.span,
-                Vec::new(),
-            )),
-            Item::Primitive(x) => out.push(symbol(
-                &lines,
+            ),
+            Item::Primitive(x) => leaf(
                 format!("primitive {}", x.name.name),
                 lsp::SymbolKind::FUNCTION,
                 x.span,
                 x.name.span,
-                Vec::new(),
-            )),
-            Item::Predicate(x) => out.push(symbol(
-                &lines,
+            ),
+            Item::Predicate(x) => leaf(
                 format!("predicate {}", x.name.name),
                 lsp::SymbolKind::FUNCTION,
                 x.span,
                 x.name.span,
-                Vec::new(),
-            )),
-            other => out.push(symbol(
-                &lines,
+            ),
+            other => leaf(
                 first_line(src.slice(other.span())),
                 lsp::SymbolKind::KEY,
                 other.span(),
                 Span::point(a.file, other.span().start as usize),
-                Vec::new(),
-            )),
-        }
+            ),
+        });
     }
     out
 }
