@@ -31,7 +31,9 @@ pub enum InputFormat {
 /// Figures of one verification, for `--bench` and the notes.
 #[derive(Debug, Clone, Default)]
 pub struct VerifyStats {
+    /// The number of solver queries decided; 0 when only the front end ran.
     pub queries: usize,
+    /// The time spent in the solver.
     pub solver_time: std::time::Duration,
 }
 
@@ -47,10 +49,12 @@ pub struct Output {
     pub diagnostics: Vec<Diagnostic>,
     /// The solver queries as SMT-LIB (name, text), when asked for.
     pub smt2: Vec<(String, String)>,
+    /// Figures of the verification; zero when only the front end ran.
     pub stats: VerifyStats,
 }
 
 impl Output {
+    /// Whether any diagnostic is an error.
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
@@ -161,6 +165,8 @@ impl std::ops::Deref for LazyStd {
 /// A set of source files compiled together.
 #[derive(Debug, Clone)]
 pub struct Session {
+    /// The source files: the stdlib modules first (named `<std::tabletop>`, …),
+    /// then those added.
     pub sources: SourceMap,
 }
 
@@ -171,6 +177,7 @@ impl Default for Session {
 }
 
 impl Session {
+    /// A session holding only the stdlib's sources.
     pub fn new() -> Session {
         let mut sources = SourceMap::new();
         for (path, text) in STDLIB {
@@ -179,6 +186,7 @@ impl Session {
         Session { sources }
     }
 
+    /// Add a source file from its text, returning its id.
     pub fn add_file(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         self.sources.add(name, text)
     }

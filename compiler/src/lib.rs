@@ -9,6 +9,8 @@
 //! `grasp-verify` crate (`compiler/verify`), whose `Compile` runs this
 //! front end and then the proofs.
 
+#![warn(missing_docs)]
+
 pub mod driver;
 pub mod fmt;
 pub mod import;

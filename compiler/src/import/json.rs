@@ -79,18 +79,25 @@ impl Default for JsonOptions {
 /// A JSON value and the bytes it was written with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JsonValue {
+    /// What the value is, with its contents.
     pub kind: JsonKind,
     /// From the first to the last byte of the value (quotes and brackets
     /// included).
     pub span: Span,
 }
 
+/// The kinds of JSON value, with their contents.
 #[derive(Debug, Clone, PartialEq)]
 pub enum JsonKind {
+    /// `null`.
     Null,
+    /// `true` or `false`.
     Bool(bool),
+    /// A number, read as an `f64`.
     Number(f64),
+    /// A string, decoded, with its spans.
     String(JsonString),
+    /// A list, its elements in file order.
     Array(Vec<JsonValue>),
     /// Members in file order, without repeated keys (the first one is kept).
     Object(Vec<(JsonString, JsonValue)>),
@@ -204,6 +211,7 @@ impl JsonString {
         Span::new(self.span.file, start, end)
     }
 
+    /// The decoded text.
     pub fn as_str(&self) -> &str {
         &self.value
     }
@@ -236,6 +244,7 @@ impl JsonValue {
         }
     }
 
+    /// The string, if the value is one.
     pub fn as_string(&self) -> Option<&JsonString> {
         match &self.kind {
             JsonKind::String(s) => Some(s),
@@ -243,10 +252,12 @@ impl JsonValue {
         }
     }
 
+    /// The decoded text, if the value is a string.
     pub fn as_str(&self) -> Option<&str> {
         self.as_string().map(|s| s.value.as_str())
     }
 
+    /// The number, if the value is one.
     pub fn as_number(&self) -> Option<f64> {
         match self.kind {
             JsonKind::Number(n) => Some(n),
@@ -254,6 +265,7 @@ impl JsonValue {
         }
     }
 
+    /// The elements, if the value is a list.
     pub fn as_array(&self) -> Option<&[JsonValue]> {
         match &self.kind {
             JsonKind::Array(a) => Some(a),
@@ -261,6 +273,7 @@ impl JsonValue {
         }
     }
 
+    /// The members in file order, if the value is an object.
     pub fn as_object(&self) -> Option<&[(JsonString, JsonValue)]> {
         match &self.kind {
             JsonKind::Object(m) => Some(m),
@@ -268,6 +281,7 @@ impl JsonValue {
         }
     }
 
+    /// Whether the value is `null`.
     pub fn is_null(&self) -> bool {
         matches!(self.kind, JsonKind::Null)
     }
@@ -293,6 +307,8 @@ impl JsonValue {
 pub struct JsonParsed {
     /// `None` after a syntax error, an empty input or too deep nesting.
     pub value: Option<JsonValue>,
+    /// What the parse reported: syntax errors, tolerated deviations (warnings),
+    /// repeated keys, nesting too deep.
     pub diagnostics: Vec<Diagnostic>,
 }
 

@@ -30,9 +30,14 @@ use pest::iterators::Pair;
 use pest::Parser as _;
 use std::ops::Range;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../../grammar/python.pest"]
-struct PythonParser;
+/// The pest parser of `grammar/python.pest`, in a module of its own so
+/// that its generated `Rule` enum stays private to this reader.
+mod grammar {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../../grammar/python.pest"]
+    pub(super) struct PythonParser;
+}
+use grammar::{PythonParser, Rule};
 
 /// How deeply brackets may nest in one line of code.
 pub const MAX_NESTING: usize = 32;
@@ -40,32 +45,47 @@ pub const MAX_NESTING: usize = 32;
 /// A name as written in the code.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PyName {
+    /// The name's text.
     pub name: String,
+    /// Where it is written in the imported file.
     pub span: Span,
 }
 
+/// An expression of the subset.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PyExpr {
+    /// A call `f(args)`.
     Call {
+        /// The function called.
         callee: PyName,
+        /// The arguments, in order.
         args: Vec<PyExpr>,
+        /// The whole call, from the name to the closing parenthesis.
         span: Span,
     },
     /// A string literal, decoded. `span` is the text between the quotes;
     /// `literal` the whole literal, quotes (and prefix) included.
     Str {
+        /// The decoded text, escapes resolved.
         value: String,
+        /// The text between the quotes.
         span: Span,
+        /// The whole literal, quotes (and prefix) included.
         literal: Span,
     },
+    /// A decimal number, its sign included.
     Number {
+        /// The number's value.
         value: f64,
+        /// The number as written, sign included.
         span: Span,
     },
+    /// A name standing alone, such as a variable.
     Name(PyName),
 }
 
 impl PyExpr {
+    /// Where the expression is written; for a string, the whole literal.
     pub fn span(&self) -> Span {
         match self {
             PyExpr::Call { span, .. } | PyExpr::Number { span, .. } => *span,
@@ -75,12 +95,16 @@ impl PyExpr {
     }
 }
 
+/// A statement of the subset.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PyStmt {
     /// `target = value`
     Assign {
+        /// The name assigned to.
         target: PyName,
+        /// The expression assigned.
         value: PyExpr,
+        /// The whole statement.
         span: Span,
     },
     /// A call standing alone.
@@ -88,6 +112,7 @@ pub enum PyStmt {
 }
 
 impl PyStmt {
+    /// Where the statement is written.
     pub fn span(&self) -> Span {
         match self {
             PyStmt::Assign { span, .. } => *span,
@@ -100,7 +125,9 @@ impl PyStmt {
 /// problems found.
 #[derive(Debug, Clone, Default)]
 pub struct PyParsed {
+    /// The statements that parsed, in order; one with an error is left out.
     pub stmts: Vec<PyStmt>,
+    /// The problems found, each at its place in the imported file.
     pub diagnostics: Vec<Diagnostic>,
 }
 

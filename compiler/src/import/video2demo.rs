@@ -555,9 +555,13 @@ pub struct CallArg {
 /// ranges of the text it was read from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CallText {
+    /// Whether `not` precedes the name.
     pub negated: bool,
+    /// The predicate's or action's name.
     pub name: String,
+    /// The name's bytes.
     pub name_range: Range<usize>,
+    /// The arguments, in order.
     pub args: Vec<CallArg>,
     /// From `not` (or the name) to the closing `)`.
     pub range: Range<usize>,
@@ -610,10 +614,15 @@ impl CallText {
 /// Why a call could not be read; ranges are byte ranges of the text.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CallError {
+    /// What the error points at.
     pub range: Range<usize>,
+    /// The diagnostic's message.
     pub message: String,
+    /// The label at `range`.
     pub label: String,
+    /// Further ranges to point at, each with its label.
     pub secondary: Vec<(Range<usize>, String)>,
+    /// The help, when the error has one of its own.
     pub help: Option<String>,
 }
 
@@ -719,9 +728,11 @@ fn found(text: &str, at: usize, end: usize) -> (String, Range<usize>) {
 /// A quoted name read by [`read_quoted`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quoted {
+    /// The name read, as a call argument.
     pub arg: CallArg,
     /// The byte after the closing quote.
     pub end: usize,
+    /// The quotes that are typographic, opening and closing, in order.
     pub typographic: Vec<Range<usize>>,
 }
 

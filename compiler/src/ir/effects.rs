@@ -41,15 +41,21 @@ use std::collections::BTreeMap;
 pub enum Effect {
     /// A state predicate (or `closed`) over parameters becomes `value`.
     Fact {
+        /// The state predicate (a synonym resolved to it), or `closed`.
         predicate: String,
+        /// The declaration's parameters it is applied to, in order.
         args: Vec<String>,
+        /// Whether the fact is true (`p(x)`) or false (`not p(x)`) after the step.
         value: bool,
     },
     /// `subject` is put at the target of `relation` from `reference`.
     /// `relation` is a relation's name or a parameter of type relation.
     Place {
+        /// The relation as written, or the parameter of type relation.
         relation: String,
+        /// The parameter naming the object that is put.
         subject: String,
+        /// The parameter naming the object it is put relative to.
         reference: String,
     },
 }
@@ -58,8 +64,11 @@ pub enum Effect {
 /// read before the step) and the span it was written at.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clause {
+    /// The conditions of the enclosing `condition -> item`s, innermost last.
     pub when: Vec<Expr>,
+    /// What the clause does when every condition holds.
     pub effect: Effect,
+    /// The effect item in the source.
     pub span: Span,
 }
 
@@ -96,7 +105,9 @@ pub fn placements(clauses: &[Clause]) -> impl Iterator<Item = (&str, &str, &str)
 /// An effect outside the fragment: where, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outside {
+    /// The effect item that is outside the fragment.
     pub span: Span,
+    /// Why it is outside, worded for a diagnostic.
     pub reason: String,
 }
 

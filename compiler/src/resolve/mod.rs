@@ -14,7 +14,6 @@ use crate::syntax::ast::{self, Expr, Item, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
-/// The embedded standard library: module path and source.
 /// The largest coordinate or extent a scene may give, in metres: far beyond
 /// any table, well within what the geometry computes exactly.
 pub const MAX_METRES: f64 = 100.0;
@@ -43,13 +42,19 @@ pub use grasp_syntax::stdlib::STDLIB;
 /// Where a declaration comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Module {
+    /// `std::tabletop`: the tabletop world (kinds, relations, a robot) and its skills.
     Tabletop,
+    /// `std::video2demo`: the vocabulary of demonstrations (predicates, actions, axioms).
     Video2Demo,
+    /// `std::longvil`: LongVIL's world, with the skills of `std::tabletop` recorded
+    /// under it.
     Longvil,
+    /// The file being compiled.
     User,
 }
 
 impl Module {
+    /// The stdlib module a `use` path names (`std::tabletop`), if any.
     pub fn from_path(path: &str) -> Option<Module> {
         match path {
             "std::tabletop" => Some(Module::Tabletop),
@@ -71,15 +76,20 @@ impl Module {
 pub enum Ty {
     /// A scene object, optionally of a kind (or one of its descendants).
     Object(Option<String>),
+    /// A position (x, y, z), metres, as `getpos` returns.
     Pos,
+    /// A relation, by name (`left`, `on_top_of`).
     Relation,
     /// A polyline feature of the scene (`feature "red cord" { … }`).
     Feature,
+    /// A real number.
     Number,
+    /// A truth value.
     Bool,
 }
 
 impl Ty {
+    /// The type in words with its article, for messages (`a position`).
     pub fn describe(&self) -> String {
         match self {
             Ty::Object(None) => "an object".into(),
@@ -93,20 +103,31 @@ impl Ty {
     }
 }
 
+/// A declared parameter with its type.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamInfo {
+    /// The parameter's name.
     pub name: String,
+    /// Its type; a parameter without one is an object.
     pub ty: Ty,
+    /// The parameter in the source.
     pub span: Span,
 }
 
+/// A `kind` declaration: its parent and what its objects inherit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KindInfo {
+    /// The kind's name.
     pub name: String,
+    /// The kind it extends (`block` in `kind cuboid: block`), if any.
     pub parent: Option<String>,
+    /// The extents (x, y, z) its objects take, metres, if it gives them.
     pub size: Option<[f64; 3]>,
+    /// The extents of a container's inside (x, y, z), metres, if it gives them.
     pub interior: Option<[f64; 3]>,
+    /// The mass its objects take, kg, if it gives one.
     pub mass: Option<f64>,
+    /// The flags it declares: words on their own (`stackable`, `container`).
     pub flags: BTreeSet<String>,
     /// `origin: bottom`: an object's `at` is the centre of its bottom face
     /// (as LongVIL's simulator places a box), not of its bounding box.
@@ -116,7 +137,9 @@ pub struct KindInfo {
     pub fixed_at: Option<[f64; 3]>,
     /// `fixed_z: z`: the height the world always gives it (LongVIL's box).
     pub fixed_z: Option<f64>,
+    /// The kind's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
@@ -124,6 +147,7 @@ pub struct KindInfo {
 /// reach check, the executor, the simulated arm and its pictures read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotInfo {
+    /// The robot's name (`ur5e`).
     pub name: String,
     /// Where the base stands, on the table top.
     pub base: [f64; 3],
@@ -138,7 +162,9 @@ pub struct RobotInfo {
     pub inner_reach: f64,
     /// Where the tool centre point waits, gripper down, before step 1.
     pub home: [f64; 3],
+    /// The robot's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
@@ -170,10 +196,15 @@ impl RobotInfo {
     }
 }
 
+/// A `relation` declaration: where an object stands with respect to a
+/// reference.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RelationInfo {
+    /// The canonical name.
     pub name: String,
+    /// Other names it may be written with (`top` for `on_top_of`).
     pub aliases: Vec<String>,
+    /// Its two parameters: the object, then the reference.
     pub params: Vec<ParamInfo>,
     /// The point `getpos(ref, this)` returns, as (x, y, z) over the
     /// reference parameter (the second one).
@@ -182,46 +213,76 @@ pub struct RelationInfo {
     pub holds: Option<Expr>,
     /// What must hold before an action establishes the relation.
     pub requires: Vec<Expr>,
+    /// The relation's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
+/// An `action` declaration: what a plan step or a demonstration's action does.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionInfo {
+    /// The action's name.
     pub name: String,
+    /// Its parameters, in order.
     pub params: Vec<ParamInfo>,
+    /// The `pre:` formulas, all of which must hold before the action.
     pub pre: Vec<Expr>,
+    /// The `effect:` items as written (read by [`crate::ir::effects::clauses`]).
     pub effect: Vec<Expr>,
+    /// The action's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
+/// A `primitive` declaration: an operation that code steps call.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PrimitiveInfo {
+    /// The primitive's name.
     pub name: String,
+    /// Its parameters, in order.
     pub params: Vec<ParamInfo>,
+    /// Its result type (`pos`, `number` or `bool`), or `None` when it has none.
     pub ret: Option<Ty>,
+    /// The `pre:` formulas, all of which must hold before the call.
     pub pre: Vec<Expr>,
+    /// The `effect:` items as written (read by [`crate::ir::effects::clauses`]).
     pub effect: Vec<Expr>,
+    /// The primitive's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
+/// A `predicate` declaration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PredicateInfo {
+    /// The predicate's name.
     pub name: String,
+    /// Its parameters, in order.
     pub params: Vec<ParamInfo>,
+    /// The formula after `=`; `None` for a state predicate, declared without one.
     pub definition: Option<Expr>,
+    /// The predicate's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
+/// An `axiom` declaration: a formula over its parameters that every
+/// consistent state satisfies (`axiom on_or_off(x): …`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AxiomInfo {
+    /// The axiom's name.
     pub name: String,
+    /// Its parameters, in order.
     pub params: Vec<ParamInfo>,
+    /// The formula, over the parameters.
     pub body: Expr,
+    /// The axiom's name in the source.
     pub span: Span,
+    /// The module it is declared in.
     pub module: Module,
 }
 
@@ -247,18 +308,23 @@ pub const INTRINSICS: &[(&str, &[Ty], Ty)] = &[
 /// Everything declared in scope.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Env {
-    pub modules: BTreeSet<String>,
+    /// The kinds, by name.
     pub kinds: BTreeMap<String, KindInfo>,
     // Declarations are shared (`Arc`): an environment is cloned for every
     // compilation from the cached stdlib one.
+    /// The relations, by canonical name.
     pub relations: BTreeMap<String, Arc<RelationInfo>>,
     /// Alias (`top`) → canonical relation name (`on_top_of`); every
     /// canonical name maps to itself.
     pub relation_names: BTreeMap<String, String>,
+    /// The actions of every module, in the order declared; several modules may
+    /// declare one name ([`Env::action`] picks).
     pub actions: Vec<Arc<ActionInfo>>,
     /// Keyed by name and arity (`getpos` has two forms).
     pub primitives: BTreeMap<(String, usize), Arc<PrimitiveInfo>>,
+    /// The predicates, by name.
     pub predicates: BTreeMap<String, Arc<PredicateInfo>>,
+    /// The axioms, in the order declared.
     pub axioms: Vec<Arc<AxiomInfo>>,
     /// The arm of the world in use (the user's own declaration wins).
     pub robot: Option<Arc<RobotInfo>>,
@@ -270,11 +336,15 @@ pub struct Env {
 /// Which actions a lookup may see.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ActionSpace {
+    /// Plan steps: every action in scope.
     Plan,
+    /// Demonstration timesteps: every action except those of the worlds
+    /// (`std::tabletop`, `std::longvil`).
     Demo,
 }
 
 impl Env {
+    /// The relation with this canonical name or alias, if declared.
     pub fn relation(&self, name: &str) -> Option<&RelationInfo> {
         self.relation_names
             .get(name)
@@ -287,6 +357,8 @@ impl Env {
         self.relation_names.get(name).map(String::as_str)
     }
 
+    /// The action `name` visible in `space`: the user's own declaration wins over
+    /// the library's, and in a plan a world's over the demonstration vocabulary's.
     pub fn action(&self, space: ActionSpace, name: &str) -> Option<&ActionInfo> {
         self.actions
             .iter()
@@ -301,6 +373,7 @@ impl Env {
             .map(|a| &**a)
     }
 
+    /// The names of the actions visible in `space`, sorted, without repeats.
     pub fn action_names(&self, space: ActionSpace) -> Vec<&str> {
         let mut v: Vec<&str> = self
             .actions
@@ -313,6 +386,7 @@ impl Env {
         v
     }
 
+    /// The arities a primitive `name` is declared with.
     pub fn primitive_arities(&self, name: &str) -> Vec<usize> {
         self.primitives
             .keys()
@@ -337,6 +411,7 @@ impl Env {
         chain
     }
 
+    /// Whether `kind` is `ancestor` or descends from it; every kind is an `object`.
     pub fn kind_is(&self, kind: &str, ancestor: &str) -> bool {
         ancestor == "object" || self.kind_chain(kind).iter().any(|k| k.name == ancestor)
     }
@@ -346,6 +421,7 @@ impl Env {
         self.flag_set.iter().map(String::as_str)
     }
 
+    /// Whether some kind declares the flag `name`.
     pub fn is_flag(&self, name: &str) -> bool {
         self.flag_set.contains(name)
     }
@@ -374,7 +450,9 @@ fn visible(space: ActionSpace, module: Module) -> bool {
 /// declarations.
 #[derive(Clone)]
 pub struct EnvBuilder {
+    /// The environment built so far.
     pub env: Env,
+    /// The duplicates and malformed declarations found so far.
     pub diagnostics: Vec<Diagnostic>,
     /// Spans of first definitions, for "first defined here" labels.
     first: BTreeMap<(String, String), Span>,
@@ -387,6 +465,7 @@ impl Default for EnvBuilder {
 }
 
 impl EnvBuilder {
+    /// A builder with an empty environment.
     pub fn new() -> EnvBuilder {
         EnvBuilder {
             env: Env::default(),
@@ -416,6 +495,9 @@ impl EnvBuilder {
         true
     }
 
+    /// Add the declarations among `items` as declared in `module`; other items are
+    /// skipped, and so is a `std::video2demo` predicate that a world already
+    /// declares (as a predicate or a relation).
     pub fn add_items(&mut self, items: &[Item], module: Module) {
         for item in items {
             match item {

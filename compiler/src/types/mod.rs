@@ -25,12 +25,15 @@ pub struct CheckOptions {
     pub check_stdlib: bool,
 }
 
+/// Checks a file's items against an environment, collecting diagnostics, and
+/// lowers them to the core IR ([`check_items`] runs it).
 pub struct Checker<'e> {
     env: &'e Env,
     strict: bool,
     /// The file had syntax or import errors: what did not parse is missing,
     /// so gaps in numbering and unused variables are not findings.
     incomplete: bool,
+    /// What the checks have found so far.
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -95,6 +98,7 @@ fn candidates_help(
 }
 
 impl<'e> Checker<'e> {
+    /// A checker for `env`, not strict, for a file without syntax errors.
     pub fn new(env: &'e Env) -> Checker<'e> {
         Checker {
             env,

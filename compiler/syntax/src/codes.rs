@@ -48,15 +48,18 @@ macro_rules! codes {
     ($( $variant:ident = $code:literal, $sev:ident, $title:literal, $explain:literal; )*) => {
         /// A stable diagnostic code.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-        pub enum Code { $( $variant, )* }
+        pub enum Code { $( #[doc = concat!("`", $code, "`: ", $title, ".")] $variant, )* }
 
         impl Code {
+            /// Every code, in the order declared.
             pub const ALL: &'static [Code] = &[ $( Code::$variant, )* ];
 
+            /// The code as printed: `E0101`.
             pub fn as_str(self) -> &'static str {
                 match self { $( Code::$variant => $code, )* }
             }
 
+            /// The severity a diagnostic with this code starts with.
             pub fn severity(self) -> Severity {
                 match self { $( Code::$variant => Severity::$sev, )* }
             }
@@ -85,6 +88,8 @@ macro_rules! codes {
                 match self { $( Code::$variant => $explain, )* }
             }
 
+            /// The code written `s`, ignoring case and surrounding whitespace
+            /// (`e0101` is `E0101`); `None` if no code is written so.
             pub fn parse(s: &str) -> Option<Code> {
                 let s = s.trim().to_ascii_uppercase();
                 Code::ALL.iter().copied().find(|c| c.as_str() == s)

@@ -8,14 +8,21 @@ use crate::codes::Code;
 use crate::source::{floor_char_boundary, SourceFile, SourceMap, Span};
 use std::fmt::Write as _;
 
+/// How serious a diagnostic is. A code gives the default (see
+/// [`Code::severity`]); importers may lower an error to a warning.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Severity {
+    /// A fault in the program or its input: the check fails.
     Error,
+    /// A finding that does not fail the check.
     Warning,
+    /// A remark below a warning, rendered as miette's advice.
     Advice,
 }
 
 impl Severity {
+    /// The severity as a lowercase word, as output shows it: `error`, `warning`,
+    /// `advice`.
     pub fn as_str(self) -> &'static str {
         match self {
             Severity::Error => "error",
@@ -25,21 +32,33 @@ impl Severity {
     }
 }
 
+/// A secondary location of a diagnostic, with its text.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Label {
+    /// Where the label points; it may lie in another file than the diagnostic.
     pub span: Span,
+    /// The text shown at that location.
     pub message: String,
 }
 
+/// One finding of any stage: its code, severity and message, where it is, and
+/// how to fix it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostic {
+    /// The stable code, such as `E0101`.
     pub code: Code,
+    /// How serious the finding is.
     pub severity: Severity,
+    /// The main message: lowercase, no final period.
     pub message: String,
     /// The primary location; its label text is `primary_label`.
     pub span: Span,
+    /// The text shown at the primary span, if any.
     pub primary_label: Option<String>,
+    /// Further locations, each with its text; one the snippet cannot show (in
+    /// another file, or off the window of a very long line) becomes a note.
     pub labels: Vec<Label>,
+    /// A hint on how to fix it, if any.
     pub help: Option<String>,
     /// For verifier findings: the configuration of the scene in which the
     /// property fails (object name, initial centre), for replay.
@@ -77,11 +96,13 @@ impl Diagnostic {
         self
     }
 
+    /// Sets the text shown at the primary span.
     pub fn with_label(mut self, message: impl Into<String>) -> Diagnostic {
         self.primary_label = Some(message.into());
         self
     }
 
+    /// Adds a secondary label at `span`.
     pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
         self.labels.push(Label {
             span,
@@ -90,11 +111,13 @@ impl Diagnostic {
         self
     }
 
+    /// Sets the help text, replacing any given before.
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());
         self
     }
 
+    /// Whether the severity is [`Severity::Error`].
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }

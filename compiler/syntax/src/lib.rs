@@ -12,6 +12,8 @@
 //! next line that starts (in column 1) with an item keyword, so a file with
 //! several mistakes gets all of them reported.
 
+#![warn(missing_docs)]
+
 pub mod ast;
 pub mod codes;
 pub mod diagnostic;
@@ -25,9 +27,14 @@ use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use pest::Parser as _;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../../../grammar/grasp.pest"]
-pub(crate) struct GraspParser;
+/// The pest parser of `grammar/grasp.pest`, in a module of its own so that
+/// its generated `Rule` enum stays private to this crate.
+mod grammar {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../../../grammar/grasp.pest"]
+    pub(crate) struct GraspParser;
+}
+pub(crate) use grammar::{GraspParser, Rule};
 
 /// How deeply brackets and prefix operators may nest in source text.
 pub const MAX_NESTING: usize = 32;
@@ -37,18 +44,24 @@ pub const MAX_NESTING: usize = 32;
 pub struct Comment {
     /// The comment text after `//`, without the line break.
     pub text: String,
+    /// The source range from `//` to the end of the line, without the line break.
     pub span: Span,
 }
 
 /// The result of parsing one file.
 #[derive(Debug, Clone, Default)]
 pub struct Parsed {
+    /// The items that parsed; an item with a syntax error is left out, and no item
+    /// is kept when the nesting limit is crossed.
     pub file: ast::File,
+    /// Every `//` comment outside string literals, in source order.
     pub comments: Vec<Comment>,
+    /// Syntax, literal, nesting and empty-file errors (E01xx), in the order found.
     pub diagnostics: Vec<Diagnostic>,
 }
 
 impl Parsed {
+    /// Whether any diagnostic is an error.
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }

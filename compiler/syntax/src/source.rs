@@ -29,12 +29,17 @@ pub struct FileId(pub u32);
 /// on this).
 #[derive(Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Span {
+    /// The file the span lies in.
     pub file: FileId,
+    /// Byte offset of the first byte.
     pub start: u32,
+    /// Byte offset just past the last byte; never less than `start`.
     pub end: u32,
 }
 
 impl Span {
+    /// The span of bytes `start..end`; an offset past `u32::MAX` saturates, and an
+    /// `end` before `start` becomes `start`.
     pub fn new(file: FileId, start: usize, end: usize) -> Span {
         let start = u32::try_from(start).unwrap_or(u32::MAX);
         let end = u32::try_from(end).unwrap_or(u32::MAX).max(start);
@@ -59,14 +64,17 @@ impl Span {
         }
     }
 
+    /// Length in bytes.
     pub fn len(self) -> usize {
         (self.end - self.start) as usize
     }
 
+    /// Whether the span covers no bytes.
     pub fn is_empty(self) -> bool {
         self.end == self.start
     }
 
+    /// The byte range, for slicing the file's text.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
     }
@@ -96,7 +104,10 @@ impl fmt::Debug for Span {
 /// One source text with its display name.
 #[derive(Debug, Clone)]
 pub struct SourceFile {
+    /// The name diagnostics show for the file: its path, or `<std::tabletop>`
+    /// for a stdlib module.
     pub name: String,
+    /// The whole text of the file.
     pub text: String,
     /// Byte offset of the start of every line. A line ends at `\n`, at
     /// `\r\n`, or at a `\r` alone (old Mac files).
@@ -117,6 +128,8 @@ fn count_chars(bytes: &[u8]) -> usize {
 }
 
 impl SourceFile {
+    /// A file named `name`, with its line starts and character counts computed
+    /// once.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
         let text: String = text.into();
         let bytes = text.as_bytes();
@@ -199,38 +212,48 @@ pub struct SourceMap {
 }
 
 impl SourceMap {
+    /// An empty map.
     pub fn new() -> SourceMap {
         SourceMap::default()
     }
 
+    /// Adds a file and returns its id: the next index, in the order added.
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         let id = FileId(u32::try_from(self.files.len()).unwrap_or(u32::MAX));
         self.files.push(SourceFile::new(name, text));
         id
     }
 
+    /// The file with id `id`, if there is one.
     pub fn get(&self, id: FileId) -> Option<&SourceFile> {
         self.files.get(id.0 as usize)
     }
 
+    /// The display name of a file; `<unknown>` for an id not in the map.
     pub fn name(&self, id: FileId) -> &str {
         self.get(id).map(|f| f.name.as_str()).unwrap_or("<unknown>")
     }
 
+    /// The text of a file; empty for an id not in the map.
     pub fn text(&self, id: FileId) -> &str {
         self.get(id).map(|f| f.text.as_str()).unwrap_or("")
     }
 
+    /// The text under a span; empty when its file is unknown or the span does not
+    /// fit.
     pub fn slice(&self, span: Span) -> &str {
         self.get(span.file).map(|f| f.slice(span)).unwrap_or("")
     }
 
+    /// 1-based line and column (in characters) of the start of a span; `(1, 1)`
+    /// for an unknown file.
     pub fn line_col(&self, span: Span) -> (usize, usize) {
         self.get(span.file)
             .map(|f| f.line_col(span.start as usize))
             .unwrap_or((1, 1))
     }
 
+    /// Every file with its id, in id order.
     pub fn files(&self) -> impl Iterator<Item = (FileId, &SourceFile)> {
         self.files
             .iter()

@@ -10,7 +10,9 @@ use super::*;
 /// declarations and scene (spans in the task file), and its objects.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskContext {
+    /// The task's `use` declarations.
     pub uses: Vec<UseDecl>,
+    /// The task's first scene.
     pub scene: Scene,
     /// The scene's objects in order.
     pub objects: Vec<TaskObject>,
@@ -23,12 +25,14 @@ pub struct TaskContext {
 /// position when the task gives one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskObject {
+    /// The object's name, with its span in the task file.
     pub name: Name,
+    /// Its `at` (x, y, z), metres, when the task gives three numbers.
     pub at: Option<[f64; 3]>,
 }
 
 /// The task context of an imported task file (see
-/// [`super::longvil::import_longvil`]); `None` when it has no scene.
+/// [`crate::import::longvil::import_longvil`]); `None` when it has no scene.
 pub fn task_context(parsed: &Parsed) -> Option<TaskContext> {
     let mut uses = Vec::new();
     let mut scene: Option<&Scene> = None;
