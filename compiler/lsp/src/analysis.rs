@@ -45,10 +45,14 @@ pub fn display_name(uri: &Url) -> String {
 
 /// A compiled document.
 pub struct Analysis {
+    /// The session it was compiled in: the stdlib, a prediction's task, then
+    /// the document.
     pub session: Session,
+    /// The document's file in `session`.
     pub file: FileId,
     /// A prediction's task file, with its URI.
     pub task: Option<(FileId, Url)>,
+    /// What the compiler gave: the syntax tree, the program and the findings.
     pub output: Output,
     /// Whether the verifier ran (false: names and types only).
     pub verified: bool,
@@ -69,6 +73,8 @@ impl Analysis {
         stdlib_uri(file)
     }
 
+    /// The findings, sorted by position (some may lie in the task or the
+    /// stdlib).
     pub fn diagnostics(&self) -> &[Diagnostic] {
         &self.output.diagnostics
     }

@@ -145,6 +145,10 @@ fn contains(span: Span, file: FileId, offset: usize) -> bool {
 
 // ------------------------------------------------------------------ hover
 
+/// The hover at `pos`, in Markdown: what the name under the cursor is,
+/// and every finding whose span or label covers it (from `verified`, the
+/// verified analysis of the same text, when there is one). `None` when
+/// there is neither.
 pub fn hover(a: &Analysis, verified: Option<&Analysis>, pos: lsp::Position) -> Option<lsp::Hover> {
     let lines = lines_of(a, a.file)?;
     let offset = lines.offset(pos);
@@ -353,6 +357,9 @@ fn definition_span(p: &Program, o: &Occurrence) -> Option<Span> {
     }
 }
 
+/// Where the name at `pos` is declared (a scene object, a `let`, a kind
+/// or action of the stdlib, ...): a location in the document, its task
+/// or a stdlib file.
 pub fn definition(a: &Analysis, doc: &Url, pos: lsp::Position) -> Option<lsp::Location> {
     let lines = lines_of(a, a.file)?;
     let offset = lines.offset(pos);
@@ -408,6 +415,10 @@ fn first_line(s: &str) -> String {
     out
 }
 
+/// The outline of the document: a symbol per section (`scene`, `plan`,
+/// `code`, `demo`) with its objects, features or steps as children, and
+/// one per other item (a declaration, a `use`, ...); parts from other
+/// files are left out.
 pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
     let Some(lines) = lines_of(a, a.file) else {
         return Vec::new();
@@ -702,6 +713,9 @@ fn replace_step_body(
     Some((lines.range(body_start, close), new))
 }
 
+/// The quick fixes for the findings that touch `range`: each "did you
+/// mean" name as a replacement and, in grasp source, the plan step's
+/// canonical code for a step whose code does not do what the step says.
 pub fn code_actions(
     a: &Analysis,
     verified: Option<&Analysis>,

@@ -18,6 +18,8 @@
 //! immune to drift); one over [`analysis::MAX_DOCUMENT`] bytes is refused
 //! with a message.
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod features;
 pub mod symbols;

@@ -9,19 +9,31 @@ use grasp_compiler::resolve::{ActionSpace, Ty};
 use grasp_compiler::source::Span;
 use grasp_compiler::syntax::ast::{CodeExpr, Expr, File, Item, SceneEntry, Stmt};
 
+/// What a name in the document names: it decides the hover and where
+/// "go to definition" goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
+    /// A scene object.
     Object,
+    /// A polyline feature of the scene.
     Feature,
+    /// A kind: the one an object is declared with (`block` in `cube: block`),
+    /// or the name or parent of a `kind` declaration.
     Kind,
+    /// A relation (`left`, `on_top_of`, ...).
     Relation,
+    /// A plan action (`pick`, `place`, ...), in a plan step or its declaration.
     Action,
     /// A demo action (the Video2Demo vocabulary).
     DemoAction,
+    /// A primitive (`moveto`, `getpos`, ...), called in code or declared.
     Primitive,
+    /// A predicate: declared, in an atom of a demo step, or called in a
+    /// declaration's formula.
     Predicate,
     /// A `let` variable of a code step; `def` is where it is bound.
     Variable {
+        /// The variable's name in the `let` that binds it.
         def: Span,
     },
 }
@@ -29,10 +41,14 @@ pub enum Role {
 /// Records one name: its span, role, text and plan step.
 type Push<'a> = &'a mut dyn FnMut(Span, Role, &str, Option<u32>);
 
+/// One name of the file, with what it names.
 #[derive(Debug, Clone)]
 pub struct Occurrence {
+    /// Where the name is (inside a string, in imported JSON).
     pub span: Span,
+    /// What it names.
     pub role: Role,
+    /// The name's text.
     pub name: String,
     /// For plan steps: the step number whose argument this is.
     pub step: Option<u32>,

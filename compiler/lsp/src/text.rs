@@ -27,6 +27,7 @@ fn utf16_len(s: &str) -> u32 {
 }
 
 impl<'a> Lines<'a> {
+    /// The lines of `file`, with the cursor at its start.
     pub fn new(file: &'a SourceFile) -> Lines<'a> {
         Lines {
             file,
@@ -34,10 +35,14 @@ impl<'a> Lines<'a> {
         }
     }
 
+    /// The whole text of the file.
     pub fn text(&self) -> &'a str {
         &self.file.text
     }
 
+    /// The LSP position of a byte offset: its line and UTF-16 column. An
+    /// offset past the end is the end of the text; one inside a character
+    /// is that character's start.
     pub fn position(&self, offset: usize) -> Position {
         let text = &self.file.text;
         let offset = floor_char_boundary(text, offset.min(text.len()));
@@ -57,6 +62,8 @@ impl<'a> Lines<'a> {
         }
     }
 
+    /// The LSP range of the bytes `start..end`; an end before `start` gives
+    /// an empty range at `start`.
     pub fn range(&self, start: usize, end: usize) -> Range {
         Range {
             start: self.position(start),

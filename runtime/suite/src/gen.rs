@@ -27,12 +27,17 @@ use std::collections::BTreeMap;
 /// A LongVILBench task category.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Category {
+    /// Block manipulation (`blockmanipulation`): blocks only, no container.
     Blocks,
+    /// Tabletop cleanup (`tabletopcleanup`): blocks and a box, and in half the
+    /// scenes a drawer.
     Cleanup,
+    /// Vegetable sorting (`vegetablesorting`): vegetables and a box.
     Vegetables,
 }
 
 impl Category {
+    /// The categories in the order the suite takes them in turn.
     pub const ALL: [Category; 3] = [Category::Blocks, Category::Cleanup, Category::Vegetables];
 
     /// The `class` field, as LongVILBench spells it.
@@ -101,11 +106,18 @@ const INTO_PLAY: f64 = 0.01;
 /// The geometry of a kind, from the stdlib.
 #[derive(Clone, Debug)]
 pub struct KindGeo {
+    /// The extents of its bounding box (x, y, z), metres.
     pub size: [f64; 3],
+    /// The extents of a container's inside (x, y, z), metres; `None` for a
+    /// solid kind.
     pub interior: Option<[f64; 3]>,
+    /// Whether the gripper can pick it up (the `graspable` flag).
     pub graspable: bool,
+    /// Whether an object can be put on top of it (the `stackable` flag).
     pub stackable: bool,
+    /// Whether objects can be put into it (the `container` flag).
     pub container: bool,
+    /// Whether it is opened and shut (the `openable` flag); it starts shut.
     pub openable: bool,
     /// Where the world always puts an object of the kind (the drawer).
     pub fixed: Option<[f64; 3]>,
@@ -171,6 +183,7 @@ impl Catalog {
         Ok(Catalog { kinds })
     }
 
+    /// The geometry of `kind`; `None` for a kind outside [`KINDS`].
     pub fn get(&self, kind: &str) -> Option<&KindGeo> {
         self.kinds.get(kind)
     }
@@ -179,17 +192,25 @@ impl Catalog {
 /// A planar or vertical relation of a `place`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Rel {
+    /// `left`: beside the reference, on its −x side.
     Left,
+    /// `right`: beside the reference, on its +x side.
     Right,
+    /// `front`: beside the reference, on its −y side.
     Front,
+    /// `behind`: beside the reference, on its +y side.
     Behind,
+    /// `top`: on top of the reference.
     Top,
+    /// `into`: inside the reference, a container.
     Into,
 }
 
 impl Rel {
+    /// The relations that put an object beside its reference on the table.
     pub const PLANAR: [Rel; 4] = [Rel::Left, Rel::Right, Rel::Front, Rel::Behind];
 
+    /// The word task files write in actions and code (`left`, `into`, ...).
     pub fn as_str(self) -> &'static str {
         match self {
             Rel::Left => "left",
@@ -216,7 +237,9 @@ impl Rel {
 /// One object of a task.
 #[derive(Clone, Debug)]
 pub struct Obj {
+    /// The name in the task file: colour, then kind (`red cube`).
     pub name: String,
+    /// The geometry of its kind.
     pub geo: KindGeo,
     /// Centre of the bounding box.
     pub pos: [f64; 3],
@@ -235,31 +258,46 @@ impl Obj {
 /// One plan action over object indices.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
+    /// Pick up the object at this index of [`Task::objects`].
     Pick(usize),
     /// Place the held object `obj` relative to `reference`.
     Place {
+        /// The index of the held object.
         obj: usize,
+        /// Where it goes relative to `reference`.
         rel: Rel,
+        /// The index of the object it is placed relative to.
         reference: usize,
     },
+    /// Open the object at this index (the drawer).
     Open(usize),
+    /// Shut the object at this index (the drawer).
     Close(usize),
 }
 
 /// A plan step with the code LongVIL's prompts ask for.
 #[derive(Clone, Debug)]
 pub struct Step {
+    /// The plan action.
     pub action: Action,
+    /// Its lines of code (`getpos`, `moveto`, then the gripper command); a
+    /// plan–code mutant changes these and keeps the action.
     pub code: Vec<String>,
 }
 
 /// A generated task.
 #[derive(Clone, Debug)]
 pub struct Task {
+    /// The task's id: `level<L>_<actions>_<class>_<index>`.
     pub id: String,
+    /// The level, 1 to 3: the band of its plan's length (see [`level_band`]).
     pub level: u8,
+    /// The category its scene and plan are drawn for.
     pub category: Category,
+    /// The objects of the scene, in `object_list` order; actions refer to
+    /// them by index.
     pub objects: Vec<Obj>,
+    /// The plan, one step per action.
     pub steps: Vec<Step>,
 }
 
@@ -272,6 +310,7 @@ pub struct MutationLabel {
     pub kind: String,
     /// The plan step (1-based) the mutation touches.
     pub step: usize,
+    /// What the mutation changed, in words (`steps 2 and 3 swapped`).
     pub description: String,
 }
 

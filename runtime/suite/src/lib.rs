@@ -5,6 +5,8 @@
 //! lists a suite's files. `grasp bench-suite generate` writes a suite from
 //! [`build`]; `grasp bench-suite run` checks it.
 
+#![warn(missing_docs)]
+
 pub mod demo;
 pub mod gen;
 pub mod mutate;
@@ -16,23 +18,35 @@ pub use mutate::{mutate, ErrorType};
 /// The manifest entry of one file.
 #[derive(serde::Serialize, serde::Deserialize, Debug, Clone)]
 pub struct FileEntry {
+    /// The file's path, relative to the suite's directory
+    /// (`level1/<id>/task.json`).
     pub file: String,
     /// The error type of a mutant; absent for the correct task.
     #[serde(rename = "type", skip_serializing_if = "Option::is_none", default)]
     pub kind: Option<String>,
+    /// The plan step (1-based) a mutant's mutation touches; absent for the
+    /// correct task.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub step: Option<usize>,
+    /// What a mutant's mutation changed, in words; absent for the correct task.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub description: Option<String>,
 }
 
+/// The manifest entry of one task: what it is, and its files.
 #[derive(serde::Serialize, serde::Deserialize, Debug)]
 pub struct TaskEntry {
+    /// The task's id (`level1_4_blockmanipulation_0`).
     pub id: String,
+    /// Its level, 1 to 3.
     pub level: u8,
+    /// Its category's `class` (`blockmanipulation`, ...).
     pub class: String,
+    /// The number of actions of its plan.
     pub actions: usize,
+    /// The file of the correct task.
     pub task: FileEntry,
+    /// The files of its mutants, one per error type that applies to it.
     pub mutants: Vec<FileEntry>,
     /// The demonstration of the correct plan (Video2Demo JSON).
     #[serde(skip_serializing_if = "Option::is_none", default)]
@@ -42,13 +56,18 @@ pub struct TaskEntry {
     pub demo_wrong: Option<String>,
 }
 
+/// A suite's manifest (`suite.json`): every task with its files.
 #[derive(serde::Serialize, serde::Deserialize, Debug)]
 pub struct Manifest {
+    /// [`MANIFEST_FORMAT`]; `bench-suite run` refuses any other.
     pub format: String,
+    /// The seed the suite was generated from.
     pub seed: u64,
+    /// Every task, level by level.
     pub tasks: Vec<TaskEntry>,
 }
 
+/// The `format` of the manifests this version writes and reads.
 pub const MANIFEST_FORMAT: &str = "grasp bench-suite 1";
 
 /// The most tasks per level a suite may have: each is drawn and verified,

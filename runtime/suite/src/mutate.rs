@@ -21,18 +21,32 @@ use crate::rng::Rng;
 /// An error type of LongVIL's Table VIII (plus precondition errors).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum ErrorType {
+    /// Two neighbouring steps swapped.
     TemporalSwap,
+    /// A step left out.
     TemporalDrop,
+    /// A step done twice in a row.
     TemporalDuplicate,
+    /// A placement beside its reference, plan and code, in another of the
+    /// four directions.
     SpatialRelation,
+    /// A placement, plan and code, relative to another object.
     SpatialReference,
+    /// The code of a pick grasps another graspable object than the plan's.
     PlanCodeObject,
+    /// The code of a place goes another way than the plan says: the
+    /// opposite direction, or beside the reference for `top` and `into`.
     PlanCodeDirection,
+    /// A step's code without its `moveto` or its gripper command.
     PlanCodeMissing,
+    /// A plan the world does not allow: a drawer shut before a placement into
+    /// it, a stack on an object that carries nothing, or a placement into
+    /// something that is not a container.
     Precondition,
 }
 
 impl ErrorType {
+    /// Every error type, in the order [`crate::build`] makes the mutants.
     pub const ALL: [ErrorType; 9] = [
         ErrorType::TemporalSwap,
         ErrorType::TemporalDrop,

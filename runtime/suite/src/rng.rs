@@ -8,6 +8,7 @@
 pub struct Rng(u64);
 
 impl Rng {
+    /// A generator whose state is `seed` itself, not derived from a label.
     #[cfg(test)]
     pub fn new(seed: u64) -> Rng {
         Rng(seed)
@@ -27,6 +28,7 @@ impl Rng {
         r
     }
 
+    /// The next 64 bits of the stream.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
@@ -56,10 +58,12 @@ impl Rng {
         lo + self.below(hi.saturating_sub(lo) + 1)
     }
 
+    /// True with probability `p`.
     pub fn chance(&mut self, p: f64) -> bool {
         self.unit() < p
     }
 
+    /// An item drawn uniformly; `None` when `items` is empty.
     pub fn pick<'a, T>(&mut self, items: &'a [T]) -> Option<&'a T> {
         items.get(self.below(items.len()))
     }
