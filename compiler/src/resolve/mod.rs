@@ -3,9 +3,11 @@
 //!
 //! A user declaration behaves exactly like a built-in one; the only
 //! difference is the module it is recorded under. Actions live in two
-//! namespaces: plan steps see every action except those of
-//! `std::video2demo`, demo timesteps every action except those of
-//! `std::tabletop`, so both modules may declare `open`.
+//! namespaces: plan steps see every action (a file that uses
+//! `std::video2demo` may plan with its `turn_on`), and where two modules
+//! declare one name the user's declaration wins, then a world's over the
+//! demonstration vocabulary's (`open`); demo timesteps see every action
+//! except those of `std::tabletop` and `std::longvil`.
 
 use crate::codes::Code;
 use crate::diagnostic::{did_you_mean, Diagnostic};

@@ -228,7 +228,7 @@ pub fn run_from(program: &Program, world: World) -> Result<Trace, Box<ExecFailur
 pub struct PlanDeviation {
     /// The plan step's number (the code step with that number carries it out).
     pub step: u32,
-    /// The plan action: `pick`, `place`, `open` or `close`.
+    /// The plan action's name: `pick`, `place`, `open`, `close` or a declared action.
     pub action: String,
     /// The plan step's span in the source.
     pub span: grasp_compiler::source::Span,
