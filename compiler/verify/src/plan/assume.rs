@@ -46,39 +46,11 @@ impl Walk<'_, '_> {
         (o, r, rf): (usize, &str, usize),
         report: &mut PlanReport,
     ) -> Result<(), Stopped> {
-        let (ctx, p) = (self.ctx, self.p);
+        let ctx = self.ctx;
         let Ok(target) = ctx.getpos(s, rf, Some(r)) else {
             return Ok(());
         };
-        let into = p.env.relation_key(r) == Some("into");
-        let mut parts = Vec::new();
-        let mut blockers = Vec::new();
-        for q in 0..ctx.n() {
-            if q == o || q == rf {
-                continue;
-            }
-            let mut free_q = vec![
-                t::not(ctx.overlap(&target[0], &target[1], o, s, q)),
-                t::le(
-                    ctx.top(s, q),
-                    t::add([target[2].clone(), t::real(FIT_SLACK)]),
-                ),
-            ];
-            if into {
-                if let Ok(inside) = ctx.relation(s, "into", q, rf, 0) {
-                    free_q.push(inside);
-                }
-            }
-            let free_q = t::or(free_q);
-            blockers.push((q, free_q.clone()));
-            parts.push(free_q);
-        }
-        if let Some((lo, hi)) = p.workspace {
-            for (i, c) in target.iter().take(2).enumerate() {
-                parts.push(t::ge(c.clone(), t::real(lo[i])));
-                parts.push(t::le(c.clone(), t::real(hi[i])));
-            }
-        }
+        let (term, blockers) = free_target(ctx, s, (o, r, rf), &target);
         let label = format!("the target of step {} is free", step.number);
         self.free_spans.insert(
             label.clone(),
@@ -87,10 +59,7 @@ impl Walk<'_, '_> {
                 format!("step {} places `{}` here", step.number, ctx.name(o)),
             ),
         );
-        let candidate = Tracked {
-            label,
-            term: t::and(parts),
-        };
+        let candidate = Tracked { label, term };
         // The file's own scene, when it meets every assumption so far,
         // witnesses that they are consistent: no solver.
         let witnessed = self.scene_meets_all
@@ -118,6 +87,21 @@ impl Walk<'_, '_> {
             self.free.push(candidate);
             return Ok(());
         }
+        self.ask_free(k, step, candidate, &blockers, report)
+    }
+
+    /// Whether the target `candidate` says is free can be free, asked of
+    /// the solver: assumed when some configuration allows it; otherwise
+    /// reported, E0401 or W0401 (`report::never_free_diag`).
+    fn ask_free(
+        &mut self,
+        k: usize,
+        step: &PlanStep,
+        candidate: Tracked,
+        blockers: &[(usize, B)],
+        report: &mut PlanReport,
+    ) -> Result<(), Stopped> {
+        let (ctx, p) = (self.ctx, self.p);
         let mut tracked = self.free.clone();
         tracked.push(candidate.clone());
         let q = Query {
@@ -146,7 +130,7 @@ impl Walk<'_, '_> {
             // steps.
             Some(Verdict::Holds { core }) => {
                 self.never_free.push(k);
-                let d = never_free_diag(ctx, k, &blockers, self.scene, core, &self.free_spans);
+                let d = never_free_diag(ctx, k, blockers, self.scene, core, &self.free_spans);
                 if d.code == Code::SpatialConflict {
                     self.conflict_steps.push(k);
                 }
@@ -178,4 +162,48 @@ impl Walk<'_, '_> {
         }
         Ok(())
     }
+}
+
+/// Where step's object `o` is put (relation `r` of `rf`, at `target`, in
+/// state `s`) is free and in the workspace: for each other object `q`, it
+/// does not overlap the target, or is no higher than the target's surface,
+/// or (for `into`) is already inside; with, per `q`, that condition (what
+/// a W0401 names when the target is never free).
+fn free_target(
+    ctx: &Ctx<'_>,
+    s: &World,
+    (o, r, rf): (usize, &str, usize),
+    target: &[R; 3],
+) -> (B, Vec<(usize, B)>) {
+    let p = ctx.p;
+    let into = p.env.relation_key(r) == Some("into");
+    let mut parts = Vec::new();
+    let mut blockers = Vec::new();
+    for q in 0..ctx.n() {
+        if q == o || q == rf {
+            continue;
+        }
+        let mut free_q = vec![
+            t::not(ctx.overlap(&target[0], &target[1], o, s, q)),
+            t::le(
+                ctx.top(s, q),
+                t::add([target[2].clone(), t::real(FIT_SLACK)]),
+            ),
+        ];
+        if into {
+            if let Ok(inside) = ctx.relation(s, "into", q, rf, 0) {
+                free_q.push(inside);
+            }
+        }
+        let free_q = t::or(free_q);
+        blockers.push((q, free_q.clone()));
+        parts.push(free_q);
+    }
+    if let Some((lo, hi)) = p.workspace {
+        for (i, c) in target.iter().take(2).enumerate() {
+            parts.push(t::ge(c.clone(), t::real(lo[i])));
+            parts.push(t::le(c.clone(), t::real(hi[i])));
+        }
+    }
+    (t::and(parts), blockers)
 }
