@@ -106,7 +106,7 @@ fn nary_b(or: bool, xs: Children<B>) -> B {
     let tag = if or { NaryTag::Or } else { NaryTag::And };
     let hash = nary_hash(tag, xs.iter().map(B::id));
     let found = lookup(hash, |n| match (n, or) {
-        (Node::And(ys), false) | (Node::Or(ys), true) => same_children(ys, &xs),
+        (Node::And(ys), false) | (Node::Or(ys), true) => same_list(ys, &xs),
         _ => false,
     });
     B(found.unwrap_or_else(|| insert(hash, make(xs))))
@@ -118,16 +118,37 @@ fn nary_r(xs: Children<R>) -> R {
     }
     let hash = nary_hash(NaryTag::Add, xs.iter().map(R::id));
     let found = lookup(hash, |n| match n {
-        Node::Add(ys) => {
-            ys.len() == xs.len() && ys.iter().zip(&xs).all(|(y, x)| Arc::ptr_eq(&y.0, &x.0))
-        }
+        Node::Add(ys) => same_list(ys, &xs),
         _ => false,
     });
     R(found.unwrap_or_else(|| insert(hash, Node::Add(xs.into_vec()))))
 }
 
-fn same_children(ys: &[B], xs: &[B]) -> bool {
-    ys.len() == xs.len() && ys.iter().zip(xs).all(|(y, x)| Arc::ptr_eq(&y.0, &x.0))
+/// A shared node's handle: [`B`] or [`R`].
+trait Handle {
+    fn arc(&self) -> &Arc<Node>;
+}
+
+impl Handle for B {
+    fn arc(&self) -> &Arc<Node> {
+        &self.0
+    }
+}
+
+impl Handle for R {
+    fn arc(&self) -> &Arc<Node> {
+        &self.0
+    }
+}
+
+/// Whether two handles are one node.
+fn same<T: Handle>(a: &T, b: &T) -> bool {
+    Arc::ptr_eq(a.arc(), b.arc())
+}
+
+/// Whether two lists hold the same nodes, in order.
+fn same_list<T: Handle>(xs: &[T], ys: &[T]) -> bool {
+    xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| same(x, y))
 }
 
 thread_local! {
@@ -205,6 +226,12 @@ pub(crate) type FxMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHa
 /// shared already, so two nodes of one shape are the same term.
 fn shape_hash(n: &Node) -> u64 {
     use std::hash::{Hash, Hasher};
+    match n {
+        Node::And(xs) => return nary_hash(NaryTag::And, xs.iter().map(B::id)),
+        Node::Or(xs) => return nary_hash(NaryTag::Or, xs.iter().map(B::id)),
+        Node::Add(xs) => return nary_hash(NaryTag::Add, xs.iter().map(R::id)),
+        _ => {}
+    }
     let mut h = Fx::default();
     std::mem::discriminant(n).hash(&mut h);
     let mut ids = |xs: &mut dyn Iterator<Item = usize>| xs.for_each(|x| h.write_usize(x));
@@ -213,9 +240,7 @@ fn shape_hash(n: &Node) -> u64 {
         Node::RealConst(v) => h.write_u64(v.to_bits()),
         Node::BoolVar(s) | Node::RealVar(s) => s.hash(&mut h),
         Node::Not(x) => ids(&mut std::iter::once(x.id())),
-        Node::And(xs) => return nary_hash(NaryTag::And, xs.iter().map(B::id)),
-        Node::Or(xs) => return nary_hash(NaryTag::Or, xs.iter().map(B::id)),
-        Node::Add(xs) => return nary_hash(NaryTag::Add, xs.iter().map(R::id)),
+        Node::And(_) | Node::Or(_) | Node::Add(_) => {}
         Node::Neg(x) => ids(&mut std::iter::once(x.id())),
         Node::Implies(a, c) | Node::Iff(a, c) => ids(&mut [a.id(), c.id()].into_iter()),
         Node::IteB(c, t, e) => ids(&mut [c.id(), t.id(), e.id()].into_iter()),
@@ -248,31 +273,24 @@ fn nary_hash(tag: NaryTag, ids: impl Iterator<Item = usize>) -> u64 {
 /// constant (by its bits: `0.0` and `-0.0` are two terms) or name, and
 /// the same children by identity.
 fn same_shape(a: &Node, b: &Node) -> bool {
-    fn all_b(xs: &[B], ys: &[B]) -> bool {
-        xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| Arc::ptr_eq(&x.0, &y.0))
-    }
-    let sb = |x: &B, y: &B| Arc::ptr_eq(&x.0, &y.0);
-    let sr = |x: &R, y: &R| Arc::ptr_eq(&x.0, &y.0);
     match (a, b) {
         (Node::BoolConst(x), Node::BoolConst(y)) => x == y,
         (Node::RealConst(x), Node::RealConst(y)) => x.to_bits() == y.to_bits(),
         (Node::BoolVar(x), Node::BoolVar(y)) | (Node::RealVar(x), Node::RealVar(y)) => x == y,
-        (Node::Not(x), Node::Not(y)) => sb(x, y),
-        (Node::And(xs), Node::And(ys)) | (Node::Or(xs), Node::Or(ys)) => all_b(xs, ys),
-        (Node::Add(xs), Node::Add(ys)) => {
-            xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| sr(x, y))
-        }
-        (Node::Neg(x), Node::Neg(y)) => sr(x, y),
+        (Node::Not(x), Node::Not(y)) => same(x, y),
+        (Node::And(xs), Node::And(ys)) | (Node::Or(xs), Node::Or(ys)) => same_list(xs, ys),
+        (Node::Add(xs), Node::Add(ys)) => same_list(xs, ys),
+        (Node::Neg(x), Node::Neg(y)) => same(x, y),
         (Node::Implies(a, c), Node::Implies(x, y)) | (Node::Iff(a, c), Node::Iff(x, y)) => {
-            sb(a, x) && sb(c, y)
+            same(a, x) && same(c, y)
         }
-        (Node::IteB(c, t, e), Node::IteB(x, y, z)) => sb(c, x) && sb(t, y) && sb(e, z),
-        (Node::IteR(c, t, e), Node::IteR(x, y, z)) => sb(c, x) && sr(t, y) && sr(e, z),
+        (Node::IteB(c, t, e), Node::IteB(x, y, z)) => same(c, x) && same(t, y) && same(e, z),
+        (Node::IteR(c, t, e), Node::IteR(x, y, z)) => same(c, x) && same(t, y) && same(e, z),
         (Node::Mul(a, c), Node::Mul(x, y))
         | (Node::Div(a, c), Node::Div(x, y))
         | (Node::EqR(a, c), Node::EqR(x, y))
         | (Node::Lt(a, c), Node::Lt(x, y))
-        | (Node::Le(a, c), Node::Le(x, y)) => sr(a, x) && sr(c, y),
+        | (Node::Le(a, c), Node::Le(x, y)) => same(a, x) && same(c, y),
         _ => false,
     }
 }
@@ -1031,11 +1049,7 @@ impl Facts {
             Node::BoolConst(_) | Node::BoolVar(_) => t.clone(),
             Node::Not(x) => {
                 let y = self.bool(x, m);
-                if same(&y.0, &x.0) {
-                    t.clone()
-                } else {
-                    not(y)
-                }
+                keep_or(t, same(&y, x), || not(y))
             }
             Node::And(xs) => {
                 if self.refutes(t, xs) {
@@ -1051,41 +1065,25 @@ impl Facts {
                 Some(ys) => or(ys),
                 None => t.clone(),
             },
-            Node::Implies(a, c) => {
+            Node::Implies(a, c) | Node::Iff(a, c) => {
                 let (x, y) = (self.bool(a, m), self.bool(c, m));
-                if same(&x.0, &a.0) && same(&y.0, &c.0) {
-                    t.clone()
-                } else {
-                    implies(x, y)
-                }
-            }
-            Node::Iff(a, c) => {
-                let (x, y) = (self.bool(a, m), self.bool(c, m));
-                if same(&x.0, &a.0) && same(&y.0, &c.0) {
-                    t.clone()
-                } else {
-                    iff(x, y)
-                }
+                keep_or(t, same(&x, a) && same(&y, c), || match t.node() {
+                    Node::Implies(..) => implies(x, y),
+                    _ => iff(x, y),
+                })
             }
             Node::IteB(c, x, y) => {
                 let (c2, x2, y2) = (self.bool(c, m), self.bool(x, m), self.bool(y, m));
-                if same(&c2.0, &c.0) && same(&x2.0, &x.0) && same(&y2.0, &y.0) {
-                    t.clone()
-                } else {
-                    ite_b(c2, x2, y2)
-                }
+                let unchanged = same(&c2, c) && same(&x2, x) && same(&y2, y);
+                keep_or(t, unchanged, || ite_b(c2, x2, y2))
             }
             Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
                 let (x, y) = (self.real(a, m), self.real(c, m));
-                if same(&x.0, &a.0) && same(&y.0, &c.0) {
-                    t.clone()
-                } else {
-                    match t.node() {
-                        Node::EqR(..) => eq(x, y),
-                        Node::Lt(..) => lt(x, y),
-                        _ => le(x, y),
-                    }
-                }
+                keep_or(t, same(&x, a) && same(&y, c), || match t.node() {
+                    Node::EqR(..) => eq(x, y),
+                    Node::Lt(..) => lt(x, y),
+                    _ => le(x, y),
+                })
             }
             _ => t.clone(),
         };
@@ -1101,7 +1099,7 @@ impl Facts {
             let y = self.bool(x, m);
             match &mut out {
                 Some(ys) => ys.push(y),
-                None if same(&y.0, &x.0) => {}
+                None if same(&y, x) => {}
                 None => {
                     let mut ys = Vec::with_capacity(xs.len());
                     ys.extend(xs.iter().take(i).cloned());
@@ -1149,37 +1147,23 @@ impl Facts {
             Node::RealConst(_) | Node::RealVar(_) => t.clone(),
             Node::IteR(c, x, y) => {
                 let (c2, x2, y2) = (self.bool(c, m), self.real(x, m), self.real(y, m));
-                if same(&c2.0, &c.0) && same(&x2.0, &x.0) && same(&y2.0, &y.0) {
-                    t.clone()
-                } else {
-                    ite_r(c2, x2, y2)
-                }
+                let unchanged = same(&c2, c) && same(&x2, x) && same(&y2, y);
+                keep_or(t, unchanged, || ite_r(c2, x2, y2))
             }
             Node::Add(xs) => {
                 let ys: Vec<R> = xs.iter().map(|x| self.real(x, m)).collect();
-                if ys.iter().zip(xs).all(|(y, x)| same(&y.0, &x.0)) {
-                    t.clone()
-                } else {
-                    add(ys)
-                }
+                keep_or(t, same_list(&ys, xs), || add(ys))
             }
             Node::Neg(x) => {
                 let y = self.real(x, m);
-                if same(&y.0, &x.0) {
-                    t.clone()
-                } else {
-                    neg(y)
-                }
+                keep_or(t, same(&y, x), || neg(y))
             }
             Node::Mul(a, c) | Node::Div(a, c) => {
                 let (x, y) = (self.real(a, m), self.real(c, m));
-                if same(&x.0, &a.0) && same(&y.0, &c.0) {
-                    t.clone()
-                } else if matches!(t.node(), Node::Mul(..)) {
-                    mul(x, y)
-                } else {
-                    div(x, y)
-                }
+                keep_or(t, same(&x, a) && same(&y, c), || match t.node() {
+                    Node::Mul(..) => mul(x, y),
+                    _ => div(x, y),
+                })
             }
             _ => t.clone(),
         };
@@ -1188,11 +1172,15 @@ impl Facts {
     }
 }
 
-/// Whether two handles are one node. A node whose children all rewrite to
-/// themselves is kept as it is: the smart constructors would build it again
-/// (its children are in their built form), at the cost of a lookup.
-fn same(a: &Arc<Node>, b: &Arc<Node>) -> bool {
-    Arc::ptr_eq(a, b)
+/// `t` itself when its children all rewrote to themselves, else `rebuilt()`:
+/// the smart constructors would build `t` again (its children are in their
+/// built form), at the cost of a lookup.
+fn keep_or<T: Clone>(t: &T, unchanged: bool, rebuilt: impl FnOnce() -> T) -> T {
+    if unchanged {
+        t.clone()
+    } else {
+        rebuilt()
+    }
 }
 
 /// The rewritten nodes of one [`Facts::simplify`], keyed by the original

@@ -79,6 +79,7 @@ use queries::*;
 use report::*;
 pub(crate) use scene::SceneStates;
 use scene::*;
+use steps::targets;
 use world::*;
 
 /// The verifier's findings for one program.

@@ -905,37 +905,21 @@ pub(super) fn preconditions(
     }
     // What the relation a step puts an object in requires: for `place`, and
     // for every placement a declared action's effect makes.
-    let placed: Vec<(usize, String, usize)> = match (
-        step.action.as_str(),
-        step.relation(),
-        step.object(0),
-        step.object(2),
-    ) {
-        ("place", Some(r), Some(o), Some(rf)) => vec![(o.0, r.to_string(), rf.0)],
-        (a, ..) if !BUILTIN_ACTIONS.contains(&a) => placed_by(ctx, step),
-        _ => Vec::new(),
-    };
-    for (o, r, rf) in &placed {
-        let (o, r, rf) = (
-            grasp_compiler::ir::ObjectId(*o),
-            r.as_str(),
-            grasp_compiler::ir::ObjectId(*rf),
-        );
-        {
-            if let Some(info) = p.env.relation(r) {
-                let mut renv = BTreeMap::new();
-                let mut rsub = BTreeMap::new();
-                if let [pa, pb] = info.params.as_slice() {
-                    renv.insert(pa.name.clone(), Bound::Obj(o.0));
-                    renv.insert(pb.name.clone(), Bound::Obj(rf.0));
-                    rsub.insert(pa.name.clone(), ctx.name(o.0).to_string());
-                    rsub.insert(pb.name.clone(), ctx.name(rf.0).to_string());
-                }
-                for req in &info.requires {
-                    match ctx.enc_b(w, req, &renv, 0) {
-                        Ok(b) => out.push((show(req, &rsub), b)),
-                        Err(e) => error = Some(e),
-                    }
+    let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
+    for (o, r, rf) in targets(ctx, step, declared) {
+        if let Some(info) = p.env.relation(&r) {
+            let mut renv = BTreeMap::new();
+            let mut rsub = BTreeMap::new();
+            if let [pa, pb] = info.params.as_slice() {
+                renv.insert(pa.name.clone(), Bound::Obj(o));
+                renv.insert(pb.name.clone(), Bound::Obj(rf));
+                rsub.insert(pa.name.clone(), ctx.name(o).to_string());
+                rsub.insert(pb.name.clone(), ctx.name(rf).to_string());
+            }
+            for req in &info.requires {
+                match ctx.enc_b(w, req, &renv, 0) {
+                    Ok(b) => out.push((show(req, &rsub), b)),
+                    Err(e) => error = Some(e),
                 }
             }
         }

@@ -188,7 +188,11 @@ impl Walk<'_, '_> {
 /// The placements of `step` whose target is assumed free: object,
 /// relation and reference (a declared action's effect that puts an object
 /// somewhere makes the same assumption for its target).
-fn targets(ctx: &Ctx<'_>, step: &PlanStep, declared: bool) -> Vec<(usize, String, usize)> {
+pub(super) fn targets(
+    ctx: &Ctx<'_>,
+    step: &PlanStep,
+    declared: bool,
+) -> Vec<(usize, String, usize)> {
     match (
         step.action.as_str(),
         step.relation(),
