@@ -825,6 +825,17 @@ pub fn abs(x: R) -> R {
     }
 }
 
+/// `|x| < c` (`strict`) or `|x| ≤ c`: the very term [`lt`] or [`le`] makes
+/// of `abs(x)` and `c`, without building `|x|` itself, which the comparison
+/// takes apart at once (nothing would keep it).
+pub fn abs_below(x: R, c: R, strict: bool) -> B {
+    let op = |l: R, r: R| if strict { lt(l, r) } else { le(l, r) };
+    if x.constant().is_some() {
+        return op(abs(x), c);
+    }
+    and([op(x.clone(), c.clone()), op(neg(x), c)])
+}
+
 /// The smaller of `a` and `c`: `if a ≤ c then a else c`.
 pub fn min(a: R, c: R) -> R {
     ite_r(le(a.clone(), c.clone()), a, c)
@@ -1556,6 +1567,32 @@ mod tests {
         let mut only_p = Facts::default();
         only_p.assert(&not(q.clone()));
         assert!(only_p.false_in_every_case(&mut [not(p.clone())], &cases, &mut 8));
+    }
+
+    #[test]
+    fn abs_below_is_the_comparison_of_abs() {
+        let (x, y, c) = (real_var("x"), real_var("y"), real_var("c"));
+        let shapes = [
+            sub(x.clone(), y.clone()),
+            x.clone(),
+            neg(add([x.clone(), real(0.5)])),
+            ite_r(bool_var("p"), x.clone(), y.clone()),
+            real(-0.25),
+            abs(y.clone()),
+        ];
+        for s in &shapes {
+            for bound in [real(0.1), c.clone(), abs(c.clone()), s.clone()] {
+                for strict in [true, false] {
+                    let via_abs = if strict {
+                        lt(abs(s.clone()), bound.clone())
+                    } else {
+                        le(abs(s.clone()), bound.clone())
+                    };
+                    let direct = abs_below(s.clone(), bound.clone(), strict);
+                    assert_eq!(direct.id(), via_abs.id(), "{s:?} {bound:?} {strict}");
+                }
+            }
+        }
     }
 
     #[test]

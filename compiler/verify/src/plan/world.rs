@@ -284,8 +284,8 @@ impl<'p> Ctx<'p> {
             return t::ff();
         }
         t::and([
-            t::le(t::abs(t::sub(ax.clone(), bx.clone())), t::real(hx)),
-            t::le(t::abs(t::sub(ay.clone(), by.clone())), t::real(hy)),
+            t::abs_below(t::sub(ax.clone(), bx.clone()), t::real(hx), false),
+            t::abs_below(t::sub(ay.clone(), by.clone()), t::real(hy), false),
         ])
     }
 
@@ -300,8 +300,8 @@ impl<'p> Ctx<'p> {
             return t::ff();
         }
         t::and([
-            t::lt(t::abs(t::sub(ax.clone(), w.objs[b].x.clone())), t::real(hx)),
-            t::lt(t::abs(t::sub(ay.clone(), w.objs[b].y.clone())), t::real(hy)),
+            t::abs_below(t::sub(ax.clone(), w.objs[b].x.clone()), t::real(hx), true),
+            t::abs_below(t::sub(ay.clone(), w.objs[b].y.clone()), t::real(hy), true),
         ])
     }
 
@@ -352,10 +352,29 @@ impl<'p> Ctx<'p> {
                         t::not(same)
                     }
                 }
-                BinOp::Lt => t::lt(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
-                BinOp::Le => t::le(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
-                BinOp::Gt => t::gt(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
-                BinOp::Ge => t::ge(self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?),
+                BinOp::Lt | BinOp::Le => {
+                    let strict = *op == BinOp::Lt;
+                    match self.abs_of(w, lhs, env)? {
+                        Some(x) => t::abs_below(x, self.enc_r(w, rhs, env)?, strict),
+                        None => {
+                            let (a, c) = (self.enc_r(w, lhs, env)?, self.enc_r(w, rhs, env)?);
+                            if strict {
+                                t::lt(a, c)
+                            } else {
+                                t::le(a, c)
+                            }
+                        }
+                    }
+                }
+                BinOp::Gt | BinOp::Ge => {
+                    let strict = *op == BinOp::Gt;
+                    let a = self.enc_r(w, lhs, env)?;
+                    match self.abs_of(w, rhs, env)? {
+                        Some(x) => t::abs_below(x, a, strict),
+                        None if strict => t::gt(a, self.enc_r(w, rhs, env)?),
+                        None => t::ge(a, self.enc_r(w, rhs, env)?),
+                    }
+                }
                 _ => return Err(format!("`{}` is not a truth value", op.symbol())),
             },
             Expr::Quant {
@@ -396,6 +415,24 @@ impl<'p> Ctx<'p> {
             }
             other => return Err(format!("cannot use `{other:?}` as a truth value")),
         })
+    }
+
+    /// The encoded argument of `e` when `e` calls the built-in `abs` (as
+    /// [`Ctx::enc_r`] reads it), so that `abs(e) < c` is built as
+    /// [`t::abs_below`]; `None` for any other expression.
+    fn abs_of(
+        &self,
+        w: &World,
+        e: &Expr,
+        env: &BTreeMap<String, Bound>,
+    ) -> Result<Option<R>, String> {
+        match e {
+            Expr::Call { callee, args, .. } if callee.name == "abs" => match args.first() {
+                Some(arg) => self.enc_r(w, arg, env).map(Some),
+                None => Ok(None),
+            },
+            _ => Ok(None),
+        }
     }
 
     pub(super) fn obj_of(&self, e: &Expr, env: &BTreeMap<String, Bound>) -> Option<usize> {
