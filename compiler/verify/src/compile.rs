@@ -103,6 +103,8 @@ impl Compile for Session {
 /// when both are there and the demonstrations are consistent, the plan
 /// against them.
 fn verify(out: &mut Output, mut opts: CompileOptions) {
+    // The file's terms live until its verification ends (see `KeepAlive`).
+    let _terms = crate::term::KeepAlive::new();
     // One budget for the whole file: the plan and the demos.
     opts.solver = opts.solver.started();
     let report = crate::plan::verify_plan(&out.program, opts.solver);

@@ -304,6 +304,10 @@ fn same_shape(a: &Node, b: &Node) -> bool {
 struct Interner {
     nodes: hashbrown::HashTable<(u64, std::sync::Weak<Node>)>,
     sweep_at: usize,
+    /// While a [`KeepAlive`] lives: every node made since, held so that none
+    /// dies before it ends (a term dropped and made again is found, not
+    /// allocated again).
+    kept: Option<Vec<Arc<Node>>>,
 }
 
 thread_local! {
@@ -311,8 +315,63 @@ thread_local! {
         std::cell::RefCell::new(Interner {
             nodes: hashbrown::HashTable::new(),
             sweep_at: 1 << 12,
+            kept: None,
         })
     };
+}
+
+/// A scope in which no term made on this thread dies: the verification of
+/// one file builds many terms, drops them and builds them again (the same
+/// relation for the next step, the same bound in each case of a split), and
+/// within the scope each is allocated once. The terms are released when the
+/// guard is dropped, newest first (so that each release frees one node and
+/// none cascades down a long chain). A scope inside another adds nothing.
+pub struct KeepAlive {
+    outermost: bool,
+}
+
+impl KeepAlive {
+    /// Keep every term made on this thread alive until the guard is
+    /// dropped.
+    pub fn new() -> KeepAlive {
+        let outermost = INTERNER
+            .try_with(|cell| match cell.try_borrow_mut() {
+                Ok(mut table) if table.kept.is_none() => {
+                    table.kept = Some(Vec::new());
+                    true
+                }
+                _ => false,
+            })
+            .unwrap_or(false);
+        KeepAlive { outermost }
+    }
+}
+
+impl Default for KeepAlive {
+    fn default() -> Self {
+        KeepAlive::new()
+    }
+}
+
+impl Drop for KeepAlive {
+    fn drop(&mut self) {
+        if !self.outermost {
+            return;
+        }
+        let kept = INTERNER
+            .try_with(|cell| cell.try_borrow_mut().ok().and_then(|mut t| t.kept.take()))
+            .ok()
+            .flatten();
+        if let Some(mut kept) = kept {
+            while kept.pop().is_some() {}
+        }
+        let _ = INTERNER.try_with(|cell| {
+            if let Ok(mut table) = cell.try_borrow_mut() {
+                table.nodes.retain(|(_, w)| w.strong_count() > 0);
+                table.sweep_at = (2 * table.nodes.len()).max(1 << 12);
+            }
+        });
+    }
 }
 
 fn intern(n: Node) -> Arc<Node> {
@@ -359,6 +418,9 @@ fn insert(hash: u64, n: Node) -> Arc<Node> {
                 None => {
                     table.nodes.insert_unique(hash, entry, |(h, _)| *h);
                 }
+            }
+            if let Some(kept) = &mut table.kept {
+                kept.push(node.clone());
             }
             if table.nodes.len() >= table.sweep_at {
                 table.nodes.retain(|(_, w)| w.strong_count() > 0);
@@ -1651,6 +1713,26 @@ mod tests {
         assert_eq!(a.id(), lt(x.clone(), y.clone()).id());
         assert_ne!(a.id(), le(x.clone(), y.clone()).id());
         assert_ne!(a.id(), lt(y, x).id());
+    }
+
+    #[test]
+    fn within_keep_alive_no_term_dies_and_after_it_they_do() {
+        let x = real_var("kept:x");
+        let weak = {
+            let _scope = KeepAlive::new();
+            let inner = KeepAlive::new();
+            let t = add([x.clone(), real(0.75)]);
+            let weak = Arc::downgrade(&t.0);
+            drop(t);
+            // The inner scope's end is not the outer one's.
+            drop(inner);
+            assert!(weak.upgrade().is_some(), "a term died inside the scope");
+            // Made again, the term is the node kept.
+            let again = add([x.clone(), real(0.75)]);
+            assert!(weak.upgrade().is_some_and(|n| Arc::ptr_eq(&n, &again.0)));
+            weak
+        };
+        assert!(weak.upgrade().is_none(), "the scope's terms outlived it");
     }
 
     #[test]
