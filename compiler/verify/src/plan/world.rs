@@ -324,19 +324,23 @@ impl<'p> Ctx<'p> {
                 operand,
                 ..
             } => t::not(self.enc_b(w, operand, env, depth)?),
+            // A connective whose left side decides it (`false and …`,
+            // `true or …`, `false implies …`) is that value: its right side
+            // is not encoded (most relations between two objects fail on
+            // their first conjunct).
             Expr::Binary { op, lhs, rhs, .. } => match op {
-                BinOp::And => t::and([
-                    self.enc_b(w, lhs, env, depth)?,
-                    self.enc_b(w, rhs, env, depth)?,
-                ]),
-                BinOp::Or => t::or([
-                    self.enc_b(w, lhs, env, depth)?,
-                    self.enc_b(w, rhs, env, depth)?,
-                ]),
-                BinOp::Implies => t::implies(
-                    self.enc_b(w, lhs, env, depth)?,
-                    self.enc_b(w, rhs, env, depth)?,
-                ),
+                BinOp::And => match self.enc_b(w, lhs, env, depth)? {
+                    l if l.constant() == Some(false) => l,
+                    l => t::and([l, self.enc_b(w, rhs, env, depth)?]),
+                },
+                BinOp::Or => match self.enc_b(w, lhs, env, depth)? {
+                    l if l.constant() == Some(true) => l,
+                    l => t::or([l, self.enc_b(w, rhs, env, depth)?]),
+                },
+                BinOp::Implies => match self.enc_b(w, lhs, env, depth)? {
+                    l if l.constant() == Some(false) => t::tt(),
+                    l => t::implies(l, self.enc_b(w, rhs, env, depth)?),
+                },
                 BinOp::Iff => t::iff(
                     self.enc_b(w, lhs, env, depth)?,
                     self.enc_b(w, rhs, env, depth)?,
@@ -403,11 +407,20 @@ impl<'p> Ctx<'p> {
                     }
                     envs = next;
                 }
-                let parts: Result<Vec<B>, String> =
-                    envs.iter().map(|e| self.enc_b(w, body, e, depth)).collect();
+                // Grounded one object at a time, up to the first instance
+                // that decides the whole (`false` for all, `true` for some).
+                let decides = matches!(quantifier, Quantifier::Exists);
+                let mut parts = Vec::with_capacity(envs.len());
+                for e in &envs {
+                    let part = self.enc_b(w, body, e, depth)?;
+                    if part.constant() == Some(decides) {
+                        return Ok(part);
+                    }
+                    parts.push(part);
+                }
                 match quantifier {
-                    Quantifier::Forall => t::and(parts?),
-                    Quantifier::Exists => t::or(parts?),
+                    Quantifier::Forall => t::and(parts),
+                    Quantifier::Exists => t::or(parts),
                 }
             }
             Expr::Call { callee, args, .. } => {
