@@ -3,8 +3,11 @@
 //! Terms are built only through the smart constructors here, which keep
 //! sorts apart by type ([`B`] is a truth value, [`R`] a real number) and
 //! simplify as they go (`and(t, true) → t`, constant folding). Terms are
-//! shared DAGs (`Arc`), so a state that refers to the previous state's
+//! shared DAGs (`Rc`), so a state that refers to the previous state's
 //! positions costs nothing; the encoder and the evaluator memoise by node.
+//! A term belongs to the thread that made it (each verification runs on
+//! one thread; its findings, not its terms, leave it), so sharing costs no
+//! atomic operation.
 //! Equal terms are one node (hash-consing, per thread: [`Interner`]), and
 //! a sum is kept in one form — nested sums and negated sums flattened,
 //! `t` and `−t` cancelled, variables ordered by name — so `t = t`, `t − t`
@@ -17,7 +20,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::Arc;
+use std::rc::Rc;
 
 #[derive(Debug, PartialEq)]
 /// A term's node: a constant, a variable, or an operation on shared subterms.
@@ -63,11 +66,11 @@ pub enum Node {
 
 /// A truth-valued term.
 #[derive(Clone, PartialEq)]
-pub struct B(pub(crate) Arc<Node>);
+pub struct B(pub(crate) Rc<Node>);
 
 /// A real-valued term.
 #[derive(Clone, PartialEq)]
-pub struct R(pub(crate) Arc<Node>);
+pub struct R(pub(crate) Rc<Node>);
 
 impl fmt::Debug for B {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -81,10 +84,10 @@ impl fmt::Debug for R {
 }
 
 fn b(n: Node) -> B {
-    B(if folding() { intern(n) } else { Arc::new(n) })
+    B(if folding() { intern(n) } else { Rc::new(n) })
 }
 fn r(n: Node) -> R {
-    R(if folding() { intern(n) } else { Arc::new(n) })
+    R(if folding() { intern(n) } else { Rc::new(n) })
 }
 
 /// The children of an n-ary node being built: on the stack up to 8, and
@@ -101,7 +104,7 @@ fn nary_b(or: bool, xs: Children<B>) -> B {
         }
     };
     if !folding() {
-        return B(Arc::new(make(xs)));
+        return B(Rc::new(make(xs)));
     }
     let tag = if or { NaryTag::Or } else { NaryTag::And };
     let hash = nary_hash(tag, xs.iter().map(B::id));
@@ -114,7 +117,7 @@ fn nary_b(or: bool, xs: Children<B>) -> B {
 
 fn nary_r(xs: Children<R>) -> R {
     if !folding() {
-        return R(Arc::new(Node::Add(xs.into_vec())));
+        return R(Rc::new(Node::Add(xs.into_vec())));
     }
     let hash = nary_hash(NaryTag::Add, xs.iter().map(R::id));
     let found = lookup(hash, |n| match n {
@@ -126,24 +129,24 @@ fn nary_r(xs: Children<R>) -> R {
 
 /// A shared node's handle: [`B`] or [`R`].
 trait Handle {
-    fn arc(&self) -> &Arc<Node>;
+    fn rc(&self) -> &Rc<Node>;
 }
 
 impl Handle for B {
-    fn arc(&self) -> &Arc<Node> {
+    fn rc(&self) -> &Rc<Node> {
         &self.0
     }
 }
 
 impl Handle for R {
-    fn arc(&self) -> &Arc<Node> {
+    fn rc(&self) -> &Rc<Node> {
         &self.0
     }
 }
 
 /// Whether two handles are one node.
 fn same<T: Handle>(a: &T, b: &T) -> bool {
-    Arc::ptr_eq(a.arc(), b.arc())
+    Rc::ptr_eq(a.rc(), b.rc())
 }
 
 /// Whether two lists hold the same nodes, in order.
@@ -302,12 +305,12 @@ fn same_shape(a: &Node, b: &Node) -> bool {
 /// alive, so the identities its hash was made of are still theirs; dead
 /// entries are swept when the table has doubled since the last sweep.
 struct Interner {
-    nodes: hashbrown::HashTable<(u64, std::sync::Weak<Node>)>,
+    nodes: hashbrown::HashTable<(u64, std::rc::Weak<Node>)>,
     sweep_at: usize,
     /// While a [`KeepAlive`] lives: every node made since, held so that none
     /// dies before it ends (a term dropped and made again is found, not
     /// allocated again).
-    kept: Option<Vec<Arc<Node>>>,
+    kept: Option<Vec<Rc<Node>>>,
 }
 
 thread_local! {
@@ -374,13 +377,13 @@ impl Drop for KeepAlive {
     }
 }
 
-fn intern(n: Node) -> Arc<Node> {
+fn intern(n: Node) -> Rc<Node> {
     let hash = shape_hash(&n);
     lookup(hash, |m| same_shape(m, &n)).unwrap_or_else(|| insert(hash, n))
 }
 
 /// The live node of this hash that `is` accepts, if any.
-fn lookup(hash: u64, is: impl Fn(&Node) -> bool) -> Option<Arc<Node>> {
+fn lookup(hash: u64, is: impl Fn(&Node) -> bool) -> Option<Rc<Node>> {
     INTERNER
         .try_with(|cell| {
             let table = cell.try_borrow().ok()?;
@@ -402,12 +405,12 @@ fn lookup(hash: u64, is: impl Fn(&Node) -> bool) -> Option<Arc<Node>> {
 }
 
 /// `n`, a node not in the table, shared from now on.
-fn insert(hash: u64, n: Node) -> Arc<Node> {
-    let node = Arc::new(n);
+fn insert(hash: u64, n: Node) -> Rc<Node> {
+    let node = Rc::new(n);
     // Not shared when the thread is being torn down: the same term.
     let _ = INTERNER.try_with(|cell| {
         if let Ok(mut table) = cell.try_borrow_mut() {
-            let entry = (hash, Arc::downgrade(&node));
+            let entry = (hash, Rc::downgrade(&node));
             // A dead entry of this hash gives its place (a term made,
             // dropped and made again is met once, not once per making).
             match table
@@ -447,7 +450,7 @@ impl B {
 
     /// Identity of the shared node, for memo tables.
     pub fn id(&self) -> usize {
-        Arc::as_ptr(&self.0) as usize
+        Rc::as_ptr(&self.0) as usize
     }
 }
 
@@ -467,7 +470,7 @@ impl R {
 
     /// Identity of the shared node, for memo tables.
     pub fn id(&self) -> usize {
-        Arc::as_ptr(&self.0) as usize
+        Rc::as_ptr(&self.0) as usize
     }
 }
 
@@ -1289,8 +1292,8 @@ pub struct Evaluator<'a> {
     /// The rounding a comparison allows: `a < c` holds when `a < c + tol`, `a ≤ c` when
     /// `a ≤ c + tol`, and `a = c` when they are at most `tol` apart.
     pub tol: f64,
-    bools: FxMap<usize, (Arc<Node>, bool)>,
-    reals: FxMap<usize, (Arc<Node>, f64)>,
+    bools: FxMap<usize, (Rc<Node>, bool)>,
+    reals: FxMap<usize, (Rc<Node>, f64)>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -1483,10 +1486,10 @@ pub struct Exact<'a> {
     /// value in `bools`.
     pub assignment: &'a Assignment,
     /// Keeps its keys' nodes alive, as [`Evaluator`] does.
-    reals: FxMap<usize, (Arc<Node>, Option<Rat>)>,
+    reals: FxMap<usize, (Rc<Node>, Option<Rat>)>,
     /// Shared truth values too: a formula is a DAG, and without this one a
     /// node reached along many paths is evaluated once per path.
-    bools: FxMap<usize, (Arc<Node>, Option<bool>)>,
+    bools: FxMap<usize, (Rc<Node>, Option<bool>)>,
 }
 
 impl<'a> Exact<'a> {
@@ -1722,14 +1725,14 @@ mod tests {
             let _scope = KeepAlive::new();
             let inner = KeepAlive::new();
             let t = add([x.clone(), real(0.75)]);
-            let weak = Arc::downgrade(&t.0);
+            let weak = Rc::downgrade(&t.0);
             drop(t);
             // The inner scope's end is not the outer one's.
             drop(inner);
             assert!(weak.upgrade().is_some(), "a term died inside the scope");
             // Made again, the term is the node kept.
             let again = add([x.clone(), real(0.75)]);
-            assert!(weak.upgrade().is_some_and(|n| Arc::ptr_eq(&n, &again.0)));
+            assert!(weak.upgrade().is_some_and(|n| Rc::ptr_eq(&n, &again.0)));
             weak
         };
         assert!(weak.upgrade().is_none(), "the scope's terms outlived it");
