@@ -657,6 +657,10 @@ impl<'p> Ctx<'p> {
         env.insert(subject.to_string(), Bound::Obj(first));
         let mut acc = point(&env)?;
         for h in held {
+            // An object that cannot be held leaves the point as it is.
+            if w.objs[h].held.constant() == Some(false) {
+                continue;
+            }
             env.insert(subject.to_string(), Bound::Obj(h));
             let ph = point(&env)?;
             let cond = w.objs[h].held.clone();
@@ -707,19 +711,29 @@ impl<'p> Ctx<'p> {
                 ])
             })
             .collect();
-        let tops: Vec<R> = (0..self.n()).map(|o| self.top(w, o)).collect();
+        // Only candidates can be the topmost or beat one.
+        let out = |o: usize| cand[o].constant() == Some(false);
+        let tops: Vec<Option<R>> = (0..self.n())
+            .map(|o| (!out(o)).then(|| self.top(w, o)))
+            .collect();
         let is_top: Vec<B> = (0..self.n())
             .map(|o| {
+                let Some(top_o) = &tops[o] else {
+                    return t::ff();
+                };
                 let mut parts = vec![cand[o].clone()];
                 for q in 0..self.n() {
+                    let Some(top_q) = &tops[q] else {
+                        continue;
+                    };
                     if q == o {
                         continue;
                     }
                     // q beats o if higher, or as high and earlier.
                     let beats = if q < o {
-                        t::ge(tops[q].clone(), tops[o].clone())
+                        t::ge(top_q.clone(), top_o.clone())
                     } else {
-                        t::gt(tops[q].clone(), tops[o].clone())
+                        t::gt(top_q.clone(), top_o.clone())
                     };
                     parts.push(t::implies(cand[q].clone(), t::not(beats)));
                 }
@@ -831,6 +845,10 @@ impl<'p> Ctx<'p> {
             let mut surfaces: Vec<(usize, B, B, R)> = Vec::new(); // (o, overlap, fits, surface)
             for o in 0..n {
                 if o == h {
+                    continue;
+                }
+                // A held object is under nothing placed.
+                if w.objs[o].held.constant() == Some(true) {
                     continue;
                 }
                 let overlap = t::and([
