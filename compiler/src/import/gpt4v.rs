@@ -172,7 +172,7 @@ pub fn import_gpt4v(file: FileId, text: &str) -> Parsed {
         },
     );
     diagnostics.extend(parsed.diagnostics);
-    let imp = Importer { file, diagnostics };
+    let imp = Importer::new(file, diagnostics);
     json::imported(imp, parsed.value.as_ref(), Importer::task)
 }
 
@@ -267,16 +267,12 @@ fn is_container(kind: &str) -> bool {
         .any(|k| k.flags.contains("container"))
 }
 
-struct Importer {
-    file: FileId,
-    diagnostics: Vec<Diagnostic>,
-}
+/// The GPT-4V task format.
+struct Gpt4v;
 
-impl ShapeFindings for Importer {
-    fn findings(&mut self) -> &mut Vec<Diagnostic> {
-        &mut self.diagnostics
-    }
-}
+impl json::Format for Gpt4v {}
+
+type Importer = json::Reader<Gpt4v>;
 
 impl Importer {
     fn missing(&mut self, at: &JsonValue, message: String, label: &str) {

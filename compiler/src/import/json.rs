@@ -1413,6 +1413,43 @@ pub(crate) trait ShapeFindings {
     }
 }
 
+/// A JSON format an importer reads (a marker type): what its shape
+/// findings add as help.
+pub(crate) trait Format {
+    /// The layouts the format accepts, added to every E0105 it reports.
+    const SHAPE_HELP: Option<&'static str> = None;
+}
+
+/// The state every JSON importer has — the file it reads and what it found
+/// — for the format `F`; an importer's own reading is an `impl` block on
+/// `Reader<ItsFormat>`.
+pub(crate) struct Reader<F> {
+    pub(crate) file: FileId,
+    pub(crate) diagnostics: Vec<Diagnostic>,
+    format: std::marker::PhantomData<F>,
+}
+
+impl<F> Reader<F> {
+    /// A reader of `file`, starting with the parser's `diagnostics`.
+    pub(crate) fn new(file: FileId, diagnostics: Vec<Diagnostic>) -> Reader<F> {
+        Reader {
+            file,
+            diagnostics,
+            format: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<F: Format> ShapeFindings for Reader<F> {
+    fn findings(&mut self) -> &mut Vec<Diagnostic> {
+        &mut self.diagnostics
+    }
+
+    fn shape_help(&self) -> Option<&'static str> {
+        F::SHAPE_HELP
+    }
+}
+
 /// The end of every JSON import: the tree the importer `imp` read from the
 /// root (an empty file when the text is no JSON at all), with its
 /// findings, sorted.

@@ -69,23 +69,16 @@ pub fn looks_like_longvil(text: &str) -> bool {
 /// Import a LongVIL task file.
 pub fn import_longvil(file: FileId, text: &str) -> Parsed {
     let parsed = json::parse(file, text, JsonOptions::default());
-    let imp = Importer {
-        file,
-        diagnostics: parsed.diagnostics,
-    };
+    let imp = Importer::new(file, parsed.diagnostics);
     json::imported(imp, parsed.value.as_ref(), Importer::task)
 }
 
-struct Importer {
-    file: FileId,
-    diagnostics: Vec<Diagnostic>,
-}
+/// The LongVIL task format.
+struct LongVil;
 
-impl ShapeFindings for Importer {
-    fn findings(&mut self) -> &mut Vec<Diagnostic> {
-        &mut self.diagnostics
-    }
-}
+impl json::Format for LongVil {}
+
+type Importer = json::Reader<LongVil>;
 
 impl Importer {
     fn task(&mut self, root: &JsonValue) -> File {

@@ -93,10 +93,7 @@ pub fn looks_like_video2demo(text: &str) -> bool {
 /// Import a Video2Demo state–action sequence.
 pub fn import_video2demo(file: FileId, text: &str) -> Parsed {
     let parsed = json::parse(file, text, JsonOptions::default());
-    let imp = Importer {
-        file,
-        diagnostics: parsed.diagnostics,
-    };
+    let imp = Importer::new(file, parsed.diagnostics);
     json::imported(imp, parsed.value.as_ref(), Importer::root)
 }
 
@@ -137,20 +134,14 @@ impl Pending {
     }
 }
 
-struct Importer {
-    file: FileId,
-    diagnostics: Vec<Diagnostic>,
+/// The Video2Demo state–action format.
+struct Video2Demo;
+
+impl json::Format for Video2Demo {
+    const SHAPE_HELP: Option<&'static str> = Some(SHAPES);
 }
 
-impl ShapeFindings for Importer {
-    fn findings(&mut self) -> &mut Vec<Diagnostic> {
-        &mut self.diagnostics
-    }
-
-    fn shape_help(&self) -> Option<&'static str> {
-        Some(SHAPES)
-    }
-}
+type Importer = json::Reader<Video2Demo>;
 
 impl Importer {
     fn root(&mut self, root: &JsonValue) -> File {
