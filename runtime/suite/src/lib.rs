@@ -7,6 +7,7 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod demo;
 pub mod gen;
 pub mod mutate;
