@@ -495,6 +495,10 @@ pub(super) fn primitives_declaring(ctx: &Ctx<'_>, predicate: &str, value: bool) 
     out
 }
 
+/// The finding of one query's outcome `outcome` (property `pend` of a
+/// step), pushed to `report`: nothing when it holds, nothing for the code
+/// of a step at or after the first failing precondition
+/// (`first_pre_failure`, set here).
 #[expect(
     clippy::too_many_arguments,
     reason = "one call site; the pieces are the verifier's state"
@@ -509,27 +513,11 @@ pub(super) fn interpret(
     report: &mut PlanReport,
     first_pre_failure: &mut Option<usize>,
 ) {
-    let p = ctx.p;
-    let step_of = |k: usize| &p.plan[k];
     match (&outcome.verdict, pend) {
         (Verdict::Unknown { reason }, Pending::Pre { step, .. } | Pending::Code { step, .. }) => {
-            let st = step_of(*step);
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::SolverUnknown,
-                    st.span,
-                    format!(
-                        "step {}: the solver could not decide: {}",
-                        st.number, q.name
-                    ),
-                )
-                .with_label("not verified")
-                .with_help(crate::solver::unknown_help(
-                    reason,
-                    "this is not a proof",
-                    Some("raise `--timeout-ms` or inspect the query with `--dump-smt`"),
-                )),
-            );
+            report
+                .diagnostics
+                .push(not_decided(ctx.p, *step, &q.name, reason));
         }
         (
             Verdict::Fails { model },
@@ -543,68 +531,11 @@ pub(super) fn interpret(
             if first_pre_failure.is_some() {
                 return;
             }
-            let st = step_of(*step);
-            let holds_here = scene.map(|sc| holds_at(sc, pre));
-            // Failing in the file's own scene, the scene is the
-            // configuration to show.
-            let model = match scene {
-                Some(sc) if holds_here == Some(false) => sc,
-                _ => model,
-            };
-            let (config, data) = configuration(p, model);
-            // An error means "this fails here": a precondition that holds in
-            // the file's own scene and fails only elsewhere is a warning
-            // with that configuration. It stops nothing after it: the code
-            // of later steps is still checked.
-            if holds_here == Some(true) {
-                let mut d = Diagnostic::new(
-                    Code::FragilePrecondition,
-                    st.span,
-                    format!(
-                        "step {}: `{formula}` holds in this scene, but not in every configuration",
-                        st.number
-                    ),
-                )
-                .with_label(format!("`{}` needs `{formula}`", st.action))
-                .with_help(format!("it fails when {config}"));
-                if let Some(j) = provenance(ctx, *step, *index, states, model) {
-                    d = d.with_secondary(
-                        step_of(j).span,
-                        format!("there, step {} makes it false", step_of(j).number),
-                    );
-                }
-                d.counterexample = Some(data);
-                report.diagnostics.push(d);
-                return;
+            let (d, blocks) =
+                precondition_fails(ctx, *step, (*index, formula, pre), states, model, scene);
+            if blocks {
+                *first_pre_failure = Some(*step);
             }
-            *first_pre_failure = Some(*step);
-            let mut d = Diagnostic::new(
-                Code::Precondition,
-                st.span,
-                format!(
-                    "step {}: `{}` needs `{formula}`, which does not hold",
-                    st.number, st.action
-                ),
-            )
-            .with_label(format!("`{formula}` is false before this step"));
-            // Provenance: the last earlier step after which it became false
-            // (in the counterexample).
-            if let Some(j) = provenance(ctx, *step, *index, states, model) {
-                d = d.with_secondary(
-                    step_of(j).span,
-                    format!("step {} makes `{formula}` false", step_of(j).number),
-                );
-            }
-            d = d.with_help(if scene.is_some() {
-                "it fails in this scene; reorder the steps, or add the step that makes it true"
-                    .to_string()
-            } else {
-                format!(
-                    "reorder the steps, or add the step that makes it true; it fails when {config}"
-                )
-            });
-            d.counterexample = Some(data);
-            d.in_scene = holds_here == Some(false);
             report.diagnostics.push(d);
         }
         (
@@ -621,211 +552,329 @@ pub(super) fn interpret(
             if first_pre_failure.is_some_and(|f| f <= *step) {
                 return;
             }
-            let st = step_of(*step);
-            let in_scene = scene.map(|sc| holds_at(sc, effect));
-            // When the code fails in the file's own scene, that scene is the
-            // configuration to show: "this fails here".
-            let (model, here) = match scene {
-                Some(sc) if in_scene == Some(false) => (sc, true),
-                _ => (model, false),
-            };
-            let (config, data) = configuration(p, model);
-            let mut ev = Evaluator::new(model, 1e-9);
-            let when = if here {
-                "in this scene".to_string()
-            } else {
-                format!("when {config}")
-            };
-            if in_scene == Some(true) {
-                let mut d = Diagnostic::new(
-                    Code::Fragile,
-                    st.span,
-                    format!(
-                        "step {}: the code is right in this scene, but not in every configuration",
-                        st.number
-                    ),
-                )
-                .with_label("depends on where the objects happen to be")
-                .with_help(format!("it fails when {config}"));
-                d.counterexample = Some(data);
-                d.in_scene = here;
-                report.diagnostics.push(d);
-                return;
-            }
-            // Say what really happens in the counterexample.
-            if let Some(f) = run_failures.iter().find(|f| holds_at(model, &f.when)) {
-                let mut d = Diagnostic::new(
-                    Code::PrimitiveFails,
-                    f.span,
-                    format!("step {}: {}", st.number, f.what),
-                )
-                .with_label("fails here")
-                .with_secondary(st.span, "the plan step")
-                .with_help(format!("it happens {when}"));
-                d.counterexample = Some(data);
-                d.in_scene = here;
-                report.diagnostics.push(d);
-                return;
-            }
-            let n = ctx.n();
-            let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
-            let mut d = match st.action.as_str() {
-                _ if declared => {
-                    let ideal = states.get(*step + 1).unwrap_or(code_world);
-                    let (what, help) =
-                        declared_difference(ctx, st, &states[*step], code_world, ideal, &mut ev)
-                            .unwrap_or_else(|| {
-                                ("its state differs from the plan step's".into(), None)
-                            });
-                    Diagnostic::new(
-                        Code::MissingEffect,
-                        st.span,
-                        format!("step {}: {what}", st.number),
-                    )
-                    .with_label(format!("the plan's `{}`", st.action))
-                    .with_help(help.unwrap_or_else(|| format!(
-                        "the code of a `{}` step calls primitives whose declared effects are the action's",
-                        st.action
-                    )))
-                }
-                "pick" => {
-                    let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
-                    let msg = match got {
-                        Some(o) => format!(
-                            "step {}: the code grasps `{}`, but the plan picks `{}`",
-                            st.number,
-                            ctx.name(o),
-                            st.object(0).map_or("?", |o| ctx.name(o.0))
-                        ),
-                        None => format!("step {}: the code grasps nothing", st.number),
-                    };
-                    Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
-                }
-                _ => {
-                    let o = st.object(0).map(|o| o.0);
-                    let at = |w: &World, o: usize, ev: &mut Evaluator<'_>| {
-                        [
-                            ev.real(&w.objs[o].x),
-                            ev.real(&w.objs[o].y),
-                            ev.real(&w.objs[o].z),
-                        ]
-                    };
-                    let show_at = |v: [f64; 3]| format!("({:.3}, {:.3}, {:.3})", v[0], v[1], v[2]);
-                    let where_ = o
-                        .map(|o| {
-                            let rels = describe_position(ctx, code_world, o, &mut ev);
-                            format!(
-                                "`{}` ends up at {}{}",
-                                ctx.name(o),
-                                show_at(at(code_world, o, &mut ev)),
-                                rels
-                            )
-                        })
-                        .unwrap_or_default();
-                    let want = format!(
-                        "{}({}, {})",
-                        st.relation().unwrap_or("?"),
-                        o.map_or("?", |o| ctx.name(o)),
-                        st.object(2).map_or("?", |r| ctx.name(r.0))
-                    );
-                    // Where the plan's own step puts the object (the state
-                    // after the step), and how far the code's release is.
-                    let planned = match (o, states.get(*step + 1), st.action.as_str()) {
-                        (Some(o), Some(ideal), "place") => {
-                            let (got, want) = (at(code_world, o, &mut ev), at(ideal, o, &mut ev));
-                            let dist =
-                                ((got[0] - want[0]).powi(2) + (got[1] - want[1]).powi(2)).sqrt();
-                            let relation_holds = st
-                                .relation()
-                                .zip(st.object(2))
-                                .and_then(|(r, rf)| ctx.relation(code_world, r, o, rf.0, 0).ok())
-                                .is_some_and(|b| ev.bool(&b));
-                            Some((want, got, dist, relation_holds))
-                        }
-                        _ => None,
-                    };
-                    let code = if st.action == "place" {
-                        Code::WrongPlacement
-                    } else {
-                        Code::WrongPrimitives
-                    };
-                    // The plan's placement itself misses its relation: a
-                    // spatial finding, whatever the code does.
-                    let mut spatial = false;
-                    let message = match (&planned, o) {
-                        (Some((_, _, dist, true)), Some(o)) if *dist > PLACE_TOLERANCE => format!(
-                            "step {}: `{want}` holds, but the code releases `{}` {dist:.3} m from where the plan puts it",
-                            st.number,
-                            ctx.name(o)
-                        ),
-                        (Some((_, _, dist, false)), _) if *dist > PLACE_TOLERANCE => {
-                            format!("step {}: the code does not establish `{want}`", st.number)
-                        }
-                        // Released over the plan's spot, but it lands
-                        // elsewhere: on another surface.
-                        (Some((want_at, got, _, _)), Some(o)) if (want_at[2] - got[2]).abs() > 1e-6 => format!(
-                            "step {}: the code releases `{}` over the plan's spot, but it lands at z = {:.3} instead of {:.3}",
-                            st.number,
-                            ctx.name(o),
-                            got[2],
-                            want_at[2]
-                        ),
-                        (Some((_, got, _, false)), Some(o)) => {
-                            spatial = true;
-                            format!(
-                                "step {}: the plan's own placement does not establish `{want}`: `{}` lands at ({:.3}, {:.3}, {:.3})",
-                                st.number,
-                                ctx.name(o),
-                                got[0],
-                                got[1],
-                                got[2]
-                            )
-                        }
-                        (Some(_), Some(o)) => {
-                            let others = disturbed(ctx, &states[*step], code_world, o, &mut ev);
-                            format!(
-                                "step {}: the code places `{}` where the plan does, but {}",
-                                st.number,
-                                ctx.name(o),
-                                if others.is_empty() { "its state differs from the plan step's".to_string() } else { others.join(", ") }
-                            )
-                        }
-                        _ => format!("step {}: the code does not establish `{want}`", st.number),
-                    };
-                    let code = if spatial { Code::SpatialConflict } else { code };
-                    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
-                    if spatial {
-                        // The code is not to blame: no distance to report.
-                        d.help = Some(format!(
-                            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
-                            if here { "in this scene " } else { "" }
-                        ));
-                    } else if let Some((want_at, _, dist, _)) = planned {
-                        d.help = Some(format!(
-                            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
-                            if here { "in this scene " } else { "" },
-                            show_at(want_at)
-                        ));
-                    }
-                    d
-                }
-            };
-            if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
-                // The head, not the whole block.
-                d = d.with_secondary(c.head, "the code of this step");
-            }
-            d.help = Some(match (d.help.take(), here) {
-                (Some(h), true) => h,
-                (Some(h), false) => format!("{h}; counterexample: {config}"),
-                (None, true) => "it fails in this scene".to_string(),
-                (None, false) => format!("counterexample: {config}"),
-            });
-            d.counterexample = Some(data);
-            d.in_scene = here;
-            report.diagnostics.push(d);
+            let code = (effect, run_failures.as_slice(), code_world);
+            report
+                .diagnostics
+                .push(code_fails(ctx, *step, states, model, scene, code));
         }
         _ => {}
     }
+}
+
+/// U0001 for a step's property the solver could not decide.
+fn not_decided(p: &Program, step: usize, query: &str, reason: &str) -> Diagnostic {
+    let st = &p.plan[step];
+    Diagnostic::new(
+        Code::SolverUnknown,
+        st.span,
+        format!("step {}: the solver could not decide: {}", st.number, query),
+    )
+    .with_label("not verified")
+    .with_help(crate::solver::unknown_help(
+        reason,
+        "this is not a proof",
+        Some("raise `--timeout-ms` or inspect the query with `--dump-smt`"),
+    ))
+}
+
+/// The finding for precondition `index` of plan step `step` (`formula`,
+/// encoded `pre`), which fails in `model`: E0301, and `true` (it blocks
+/// the checks of the code from there on), or W0301 when it holds in the
+/// file's own scene and fails only elsewhere (`false`: it stops nothing).
+fn precondition_fails(
+    ctx: &Ctx<'_>,
+    step: usize,
+    (index, formula, pre): (usize, &str, &B),
+    states: &[World],
+    model: &Assignment,
+    scene: Option<&Assignment>,
+) -> (Diagnostic, bool) {
+    let (p, st) = (ctx.p, &ctx.p.plan[step]);
+    let holds_here = scene.map(|sc| holds_at(sc, pre));
+    // Failing in the file's own scene, the scene is the
+    // configuration to show.
+    let model = match scene {
+        Some(sc) if holds_here == Some(false) => sc,
+        _ => model,
+    };
+    let (config, data) = configuration(p, model);
+    // An error means "this fails here": a precondition that holds in
+    // the file's own scene and fails only elsewhere is a warning
+    // with that configuration. It stops nothing after it: the code
+    // of later steps is still checked.
+    if holds_here == Some(true) {
+        let mut d = Diagnostic::new(
+            Code::FragilePrecondition,
+            st.span,
+            format!(
+                "step {}: `{formula}` holds in this scene, but not in every configuration",
+                st.number
+            ),
+        )
+        .with_label(format!("`{}` needs `{formula}`", st.action))
+        .with_help(format!("it fails when {config}"));
+        if let Some(j) = provenance(ctx, step, index, states, model) {
+            d = d.with_secondary(
+                p.plan[j].span,
+                format!("there, step {} makes it false", p.plan[j].number),
+            );
+        }
+        d.counterexample = Some(data);
+        return (d, false);
+    }
+    let mut d = Diagnostic::new(
+        Code::Precondition,
+        st.span,
+        format!(
+            "step {}: `{}` needs `{formula}`, which does not hold",
+            st.number, st.action
+        ),
+    )
+    .with_label(format!("`{formula}` is false before this step"));
+    // Provenance: the last earlier step after which it became false
+    // (in the counterexample).
+    if let Some(j) = provenance(ctx, step, index, states, model) {
+        d = d.with_secondary(
+            p.plan[j].span,
+            format!("step {} makes `{formula}` false", p.plan[j].number),
+        );
+    }
+    d = d.with_help(if scene.is_some() {
+        "it fails in this scene; reorder the steps, or add the step that makes it true".to_string()
+    } else {
+        format!("reorder the steps, or add the step that makes it true; it fails when {config}")
+    });
+    d.counterexample = Some(data);
+    d.in_scene = holds_here == Some(false);
+    (d, true)
+}
+
+/// The finding for the code of plan step `step`, which does not do what
+/// the step does in `model` (`effect` false there): W0501 when it does in
+/// the file's own scene, else what goes wrong — a primitive that fails
+/// (`run_failures`), or how the code's world (`code_world`) differs from
+/// the plan's.
+fn code_fails(
+    ctx: &Ctx<'_>,
+    step: usize,
+    states: &[World],
+    model: &Assignment,
+    scene: Option<&Assignment>,
+    (effect, run_failures, code_world): (&B, &[Failure], &World),
+) -> Diagnostic {
+    let (p, st) = (ctx.p, &ctx.p.plan[step]);
+    let in_scene = scene.map(|sc| holds_at(sc, effect));
+    // When the code fails in the file's own scene, that scene is the
+    // configuration to show: "this fails here".
+    let (model, here) = match scene {
+        Some(sc) if in_scene == Some(false) => (sc, true),
+        _ => (model, false),
+    };
+    let (config, data) = configuration(p, model);
+    let mut ev = Evaluator::new(model, 1e-9);
+    let when = if here {
+        "in this scene".to_string()
+    } else {
+        format!("when {config}")
+    };
+    if in_scene == Some(true) {
+        let mut d = Diagnostic::new(
+            Code::Fragile,
+            st.span,
+            format!(
+                "step {}: the code is right in this scene, but not in every configuration",
+                st.number
+            ),
+        )
+        .with_label("depends on where the objects happen to be")
+        .with_help(format!("it fails when {config}"));
+        d.counterexample = Some(data);
+        d.in_scene = here;
+        return d;
+    }
+    // Say what really happens in the counterexample.
+    if let Some(f) = run_failures.iter().find(|f| holds_at(model, &f.when)) {
+        let mut d = Diagnostic::new(
+            Code::PrimitiveFails,
+            f.span,
+            format!("step {}: {}", st.number, f.what),
+        )
+        .with_label("fails here")
+        .with_secondary(st.span, "the plan step")
+        .with_help(format!("it happens {when}"));
+        d.counterexample = Some(data);
+        d.in_scene = here;
+        return d;
+    }
+    let n = ctx.n();
+    let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
+    let mut d = match st.action.as_str() {
+        _ if declared => {
+            let ideal = states.get(step + 1).unwrap_or(code_world);
+            let (what, help) =
+                declared_difference(ctx, st, &states[step], code_world, ideal, &mut ev)
+                    .unwrap_or_else(|| ("its state differs from the plan step's".into(), None));
+            Diagnostic::new(
+                Code::MissingEffect,
+                st.span,
+                format!("step {}: {what}", st.number),
+            )
+            .with_label(format!("the plan's `{}`", st.action))
+            .with_help(help.unwrap_or_else(|| {
+                format!(
+                "the code of a `{}` step calls primitives whose declared effects are the action's",
+                st.action
+            )
+            }))
+        }
+        "pick" => {
+            let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
+            let msg = match got {
+                Some(o) => format!(
+                    "step {}: the code grasps `{}`, but the plan picks `{}`",
+                    st.number,
+                    ctx.name(o),
+                    st.object(0).map_or("?", |o| ctx.name(o.0))
+                ),
+                None => format!("step {}: the code grasps nothing", st.number),
+            };
+            Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
+        }
+        _ => placement_difference(ctx, step, states, code_world, &mut ev, here),
+    };
+    if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
+        // The head, not the whole block.
+        d = d.with_secondary(c.head, "the code of this step");
+    }
+    d.help = Some(match (d.help.take(), here) {
+        (Some(h), true) => h,
+        (Some(h), false) => format!("{h}; counterexample: {config}"),
+        (None, true) => "it fails in this scene".to_string(),
+        (None, false) => format!("counterexample: {config}"),
+    });
+    d.counterexample = Some(data);
+    d.in_scene = here;
+    d
+}
+
+/// How the code's placement (or other built-in step) differs from the
+/// plan step `step`: where the object ends up against where the step puts
+/// it (E0502, E0503), or that the step's own placement misses its relation
+/// (E0401, which the code is not to blame for).
+fn placement_difference(
+    ctx: &Ctx<'_>,
+    step: usize,
+    states: &[World],
+    code_world: &World,
+    ev: &mut Evaluator<'_>,
+    here: bool,
+) -> Diagnostic {
+    let st = &ctx.p.plan[step];
+    let o = st.object(0).map(|o| o.0);
+    let at = |w: &World, o: usize, ev: &mut Evaluator<'_>| {
+        [
+            ev.real(&w.objs[o].x),
+            ev.real(&w.objs[o].y),
+            ev.real(&w.objs[o].z),
+        ]
+    };
+    let show_at = |v: [f64; 3]| format!("({:.3}, {:.3}, {:.3})", v[0], v[1], v[2]);
+    let where_ = o
+        .map(|o| {
+            let rels = describe_position(ctx, code_world, o, ev);
+            format!(
+                "`{}` ends up at {}{}",
+                ctx.name(o),
+                show_at(at(code_world, o, ev)),
+                rels
+            )
+        })
+        .unwrap_or_default();
+    let want = format!(
+        "{}({}, {})",
+        st.relation().unwrap_or("?"),
+        o.map_or("?", |o| ctx.name(o)),
+        st.object(2).map_or("?", |r| ctx.name(r.0))
+    );
+    // Where the plan's own step puts the object (the state
+    // after the step), and how far the code's release is.
+    let planned = match (o, states.get(step + 1), st.action.as_str()) {
+        (Some(o), Some(ideal), "place") => {
+            let (got, want) = (at(code_world, o, ev), at(ideal, o, ev));
+            let dist = ((got[0] - want[0]).powi(2) + (got[1] - want[1]).powi(2)).sqrt();
+            let relation_holds = st
+                .relation()
+                .zip(st.object(2))
+                .and_then(|(r, rf)| ctx.relation(code_world, r, o, rf.0, 0).ok())
+                .is_some_and(|b| ev.bool(&b));
+            Some((want, got, dist, relation_holds))
+        }
+        _ => None,
+    };
+    let code = if st.action == "place" {
+        Code::WrongPlacement
+    } else {
+        Code::WrongPrimitives
+    };
+    // The plan's placement itself misses its relation: a
+    // spatial finding, whatever the code does.
+    let mut spatial = false;
+    let message = match (&planned, o) {
+        (Some((_, _, dist, true)), Some(o)) if *dist > PLACE_TOLERANCE => format!(
+            "step {}: `{want}` holds, but the code releases `{}` {dist:.3} m from where the plan puts it",
+            st.number,
+            ctx.name(o)
+        ),
+        (Some((_, _, dist, false)), _) if *dist > PLACE_TOLERANCE => {
+            format!("step {}: the code does not establish `{want}`", st.number)
+        }
+        // Released over the plan's spot, but it lands
+        // elsewhere: on another surface.
+        (Some((want_at, got, _, _)), Some(o)) if (want_at[2] - got[2]).abs() > 1e-6 => format!(
+            "step {}: the code releases `{}` over the plan's spot, but it lands at z = {:.3} instead of {:.3}",
+            st.number,
+            ctx.name(o),
+            got[2],
+            want_at[2]
+        ),
+        (Some((_, got, _, false)), Some(o)) => {
+            spatial = true;
+            format!(
+                "step {}: the plan's own placement does not establish `{want}`: `{}` lands at ({:.3}, {:.3}, {:.3})",
+                st.number,
+                ctx.name(o),
+                got[0],
+                got[1],
+                got[2]
+            )
+        }
+        (Some(_), Some(o)) => {
+            let others = disturbed(ctx, &states[step], code_world, o, ev);
+            format!(
+                "step {}: the code places `{}` where the plan does, but {}",
+                st.number,
+                ctx.name(o),
+                if others.is_empty() { "its state differs from the plan step's".to_string() } else { others.join(", ") }
+            )
+        }
+        _ => format!("step {}: the code does not establish `{want}`", st.number),
+    };
+    let code = if spatial { Code::SpatialConflict } else { code };
+    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
+    if spatial {
+        // The code is not to blame: no distance to report.
+        d.help = Some(format!(
+            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
+            if here { "in this scene " } else { "" }
+        ));
+    } else if let Some((want_at, _, dist, _)) = planned {
+        d.help = Some(format!(
+            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
+            if here { "in this scene " } else { "" },
+            show_at(want_at)
+        ));
+    }
+    d
 }
 
 /// What the code changed besides the placed object `o`, in words: other
