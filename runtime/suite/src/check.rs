@@ -313,62 +313,67 @@ impl Tally {
             }
         }
         for (m, c) in task.mutants.iter().zip(outcome.mutants) {
-            let row = self
-                .rows
-                .entry(m.kind.clone().unwrap_or_default())
-                .or_default();
-            row.n += 1;
-            if let Some(with) = &c.errors_with_demo {
-                *row.caught_with_demo.get_or_insert(0) += usize::from(!with.is_empty());
-                *row.alike.get_or_insert(0) += usize::from(c.alike);
-                if with.is_empty() {
-                    row.missed_with_demo.push(format!(
-                    "{}: {}{}",
-                    m.file,
-                    m.description.as_deref().unwrap_or(""),
-                    if c.same_final_state {
-                        " (same final state as the task: an equivalent program)"
-                    } else if c.alike {
-                        " (the same state after every step, in the world's words: no demonstration tells them apart)"
-                    } else {
-                        ""
-                    }
-                ));
-                }
-            }
-            if c.errors.is_empty() {
-                if c.warnings > 0 {
-                    row.warned += 1;
-                }
+            self.add_mutant(m, c);
+        }
+    }
 
-                let equivalent = if c.same_final_state {
+    /// Count one mutant in its error type's row.
+    fn add_mutant(&mut self, m: &FileEntry, c: MutantOutcome) {
+        let row = self
+            .rows
+            .entry(m.kind.clone().unwrap_or_default())
+            .or_default();
+        row.n += 1;
+        if let Some(with) = &c.errors_with_demo {
+            *row.caught_with_demo.get_or_insert(0) += usize::from(!with.is_empty());
+            *row.alike.get_or_insert(0) += usize::from(c.alike);
+            if with.is_empty() {
+                row.missed_with_demo.push(format!(
+                "{}: {}{}",
+                m.file,
+                m.description.as_deref().unwrap_or(""),
+                if c.same_final_state {
                     " (same final state as the task: an equivalent program)"
+                } else if c.alike {
+                    " (the same state after every step, in the world's words: no demonstration tells them apart)"
                 } else {
                     ""
-                };
-                row.missed.push(format!(
-                    "{}: {}{equivalent}",
-                    m.file,
-                    m.description.as_deref().unwrap_or("")
-                ));
-            } else {
-                row.caught += 1;
-                let mut groups: Vec<&'static str> = c.errors.iter().map(|e| group_of(*e)).collect();
-                groups.sort_unstable();
-                groups.dedup();
-                for g in groups {
-                    *row.groups.entry(g).or_default() += 1;
                 }
+            ));
             }
-            if !c.same_final_state {
-                row.fsa_differs += 1;
+        }
+        if c.errors.is_empty() {
+            if c.warnings > 0 {
+                row.warned += 1;
             }
-            if c.longvil_same == Some(false) {
-                row.longvil_fsa_differs += 1;
+
+            let equivalent = if c.same_final_state {
+                " (same final state as the task: an equivalent program)"
+            } else {
+                ""
+            };
+            row.missed.push(format!(
+                "{}: {}{equivalent}",
+                m.file,
+                m.description.as_deref().unwrap_or("")
+            ));
+        } else {
+            row.caught += 1;
+            let mut groups: Vec<&'static str> = c.errors.iter().map(|e| group_of(*e)).collect();
+            groups.sort_unstable();
+            groups.dedup();
+            for g in groups {
+                *row.groups.entry(g).or_default() += 1;
             }
-            if c.longvil_dropped {
-                row.longvil_dropped += 1;
-            }
+        }
+        if !c.same_final_state {
+            row.fsa_differs += 1;
+        }
+        if c.longvil_same == Some(false) {
+            row.longvil_fsa_differs += 1;
+        }
+        if c.longvil_dropped {
+            row.longvil_dropped += 1;
         }
     }
 }

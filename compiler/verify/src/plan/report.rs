@@ -706,14 +706,42 @@ fn code_fails(
         d.in_scene = here;
         return d;
     }
+    let mut d = code_difference(ctx, step, states, code_world, &mut ev, here);
+    if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
+        // The head, not the whole block.
+        d = d.with_secondary(c.head, "the code of this step");
+    }
+    d.help = Some(match (d.help.take(), here) {
+        (Some(h), true) => h,
+        (Some(h), false) => format!("{h}; counterexample: {config}"),
+        (None, true) => "it fails in this scene".to_string(),
+        (None, false) => format!("counterexample: {config}"),
+    });
+    d.counterexample = Some(data);
+    d.in_scene = here;
+    d
+}
+
+/// How the code of plan step `step` (its world `code_world`) differs from
+/// the step, in the counterexample `ev` reads: a declared action's missing
+/// effect (E0505), the wrong object picked (E0501), or the placement
+/// (`placement_difference`).
+fn code_difference(
+    ctx: &Ctx<'_>,
+    step: usize,
+    states: &[World],
+    code_world: &World,
+    ev: &mut Evaluator<'_>,
+    here: bool,
+) -> Diagnostic {
+    let st = &ctx.p.plan[step];
     let n = ctx.n();
     let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
-    let mut d = match st.action.as_str() {
+    match st.action.as_str() {
         _ if declared => {
             let ideal = states.get(step + 1).unwrap_or(code_world);
-            let (what, help) =
-                declared_difference(ctx, st, &states[step], code_world, ideal, &mut ev)
-                    .unwrap_or_else(|| ("its state differs from the plan step's".into(), None));
+            let (what, help) = declared_difference(ctx, st, &states[step], code_world, ideal, ev)
+                .unwrap_or_else(|| ("its state differs from the plan step's".into(), None));
             Diagnostic::new(
                 Code::MissingEffect,
                 st.span,
@@ -740,21 +768,8 @@ fn code_fails(
             };
             Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
         }
-        _ => placement_difference(ctx, step, states, code_world, &mut ev, here),
-    };
-    if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
-        // The head, not the whole block.
-        d = d.with_secondary(c.head, "the code of this step");
+        _ => placement_difference(ctx, step, states, code_world, ev, here),
     }
-    d.help = Some(match (d.help.take(), here) {
-        (Some(h), true) => h,
-        (Some(h), false) => format!("{h}; counterexample: {config}"),
-        (None, true) => "it fails in this scene".to_string(),
-        (None, false) => format!("counterexample: {config}"),
-    });
-    d.counterexample = Some(data);
-    d.in_scene = here;
-    d
 }
 
 /// How the code's placement (or other built-in step) differs from the
@@ -816,10 +831,50 @@ fn placement_difference(
     } else {
         Code::WrongPrimitives
     };
+    let (message, spatial) = placement_message(
+        ctx,
+        step,
+        states,
+        code_world,
+        ev,
+        (o, &want, planned.as_ref()),
+    );
+    let code = if spatial { Code::SpatialConflict } else { code };
+    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
+    if spatial {
+        // The code is not to blame: no distance to report.
+        d.help = Some(format!(
+            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
+            if here { "in this scene " } else { "" }
+        ));
+    } else if let Some((want_at, _, dist, _)) = planned {
+        d.help = Some(format!(
+            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
+            if here { "in this scene " } else { "" },
+            show_at(want_at)
+        ));
+    }
+    d
+}
+
+/// What a placement's finding says (`want`: the step's relation as
+/// written), and whether it is spatial: the plan's own placement misses
+/// its relation (`planned`: where the step puts the object, where the code
+/// does, how far apart, whether the relation holds there), which is a
+/// spatial finding whatever the code does.
+fn placement_message(
+    ctx: &Ctx<'_>,
+    step: usize,
+    states: &[World],
+    code_world: &World,
+    ev: &mut Evaluator<'_>,
+    (o, want, planned): (Option<usize>, &str, Option<&Planned>),
+) -> (String, bool) {
+    let st = &ctx.p.plan[step];
     // The plan's placement itself misses its relation: a
     // spatial finding, whatever the code does.
     let mut spatial = false;
-    let message = match (&planned, o) {
+    let message = match (planned, o) {
         (Some((_, _, dist, true)), Some(o)) if *dist > PLACE_TOLERANCE => format!(
             "step {}: `{want}` holds, but the code releases `{}` {dist:.3} m from where the plan puts it",
             st.number,
@@ -859,23 +914,13 @@ fn placement_difference(
         }
         _ => format!("step {}: the code does not establish `{want}`", st.number),
     };
-    let code = if spatial { Code::SpatialConflict } else { code };
-    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
-    if spatial {
-        // The code is not to blame: no distance to report.
-        d.help = Some(format!(
-            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
-            if here { "in this scene " } else { "" }
-        ));
-    } else if let Some((want_at, _, dist, _)) = planned {
-        d.help = Some(format!(
-            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
-            if here { "in this scene " } else { "" },
-            show_at(want_at)
-        ));
-    }
-    d
+    (message, spatial)
 }
+
+/// Where a plan step puts the object and where the code does, how far
+/// apart in x and y, and whether the step's relation holds where the code
+/// puts it.
+type Planned = ([f64; 3], [f64; 3], f64, bool);
 
 /// What the code changed besides the placed object `o`, in words: other
 /// objects moved or held (the frame condition of a step).
