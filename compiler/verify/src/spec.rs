@@ -368,7 +368,59 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
         modelled: grasp_compiler::ir::effects::modelled_state(p),
     };
     let mut ignored: Vec<(Span, String)> = Vec::new();
+    if scene_mismatch(p, &reader, demo, &mut report, &mut ignored) {
+        return report;
+    }
 
+    // Plan steps the ideal execution reaches.
+    let steps: Vec<&PlanStep> = p.plan.iter().take(states.steps()).collect();
+    if let Some((k, why)) = states.stopped() {
+        if let Some(step) = p.plan.get(*k) {
+            report.diagnostics.push(
+                Diagnostic::new(
+                    Code::DemoNotCompared,
+                    step.span,
+                    format!(
+                        "the demonstration is compared with steps before {} only",
+                        step.number
+                    ),
+                )
+                .with_label("not compared from here")
+                .with_help(why.clone())
+                .at_step(step.number),
+            );
+        }
+    }
+
+    let acts = demo_acts(dp, &reader, demo);
+    // A demonstration of states alone (a Demo2Code trace) says nothing of
+    // which step is which: only its last state is compared, with the plan's
+    // final one.
+    let pairs = if acts.is_empty() {
+        Vec::new()
+    } else {
+        align(steps.len(), acts.len(), &|i, j| {
+            corresponds(&reader, &steps, &acts, i, j)
+        })
+    };
+
+    let aligned = (steps.as_slice(), acts.as_slice(), &pairs);
+    compare_aligned(p, &reader, aligned, &mut report, &mut ignored);
+    let not_placed = compare_states(&reader, demo, aligned, &mut report, &mut ignored);
+    not_compared(demo, not_placed, &ignored, &mut report);
+    report
+}
+
+/// E0605 when the demonstration's first state contradicts the task's scene
+/// (then it is not used, and `true` is returned); its facts are counted
+/// as compared, or as ignored with why.
+fn scene_mismatch(
+    p: &Program,
+    reader: &Reader<'_, '_>,
+    demo: &Demo,
+    report: &mut SpecReport,
+    ignored: &mut Vec<(Span, String)>,
+) -> bool {
     // The first state is the scene's (E0605: not the same scene).
     if let Some(first) = demo.steps.first() {
         let mut clashes = Vec::new();
@@ -403,32 +455,17 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                 }
             }
             report.diagnostics.push(d);
-            return report;
+            return true;
         }
     }
+    false
+}
 
-    // Plan steps the ideal execution reaches.
-    let steps: Vec<&PlanStep> = p.plan.iter().take(states.steps()).collect();
-    if let Some((k, why)) = states.stopped() {
-        if let Some(step) = p.plan.get(*k) {
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::DemoNotCompared,
-                    step.span,
-                    format!(
-                        "the demonstration is compared with steps before {} only",
-                        step.number
-                    ),
-                )
-                .with_label("not compared from here")
-                .with_help(why.clone())
-                .at_step(step.number),
-            );
-        }
-    }
-
+/// The demonstration's timesteps with an action, in order, with what each
+/// action changes in the world's words.
+fn demo_acts<'d>(dp: &Program, reader: &Reader<'_, '_>, demo: &'d Demo) -> Vec<Act<'d>> {
     // Timesteps with an action, in order.
-    let mut acts: Vec<Act<'_>> = Vec::new();
+    let mut acts: Vec<Act<'d>> = Vec::new();
     for s in &demo.steps {
         let Some(action) = &s.action else { continue };
         let mut act = Act {
@@ -453,49 +490,52 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
         }
         acts.push(act);
     }
+    acts
+}
 
-    let corresponds = |i: usize, j: usize| -> bool {
-        let (Some(step), Some(act)) = (steps.get(i), acts.get(j)) else {
-            return false;
-        };
-        let first = act.action.args.first().and_then(|e| reader.object(e));
-        if first.is_some() && first != first_object(step) {
-            return false;
-        }
-        if act.changes.is_empty() {
-            return act.action.predicate.eq_ignore_ascii_case(&step.action) && first.is_some();
-        }
-        let after = act
-            .changes
-            .iter()
-            .all(|l| reader.holds(i + 1, l) == Ok(true));
-        let changed = act.changes.iter().any(|l| reader.holds(i, l) == Ok(false));
-        after && changed
+/// Whether plan step `i` and demonstrated action `j` are the same step:
+/// the same first object, and the action's changes made by the step (or,
+/// for an action without modelled changes, the same action's name).
+fn corresponds(
+    reader: &Reader<'_, '_>,
+    steps: &[&PlanStep],
+    acts: &[Act<'_>],
+    i: usize,
+    j: usize,
+) -> bool {
+    let (Some(step), Some(act)) = (steps.get(i), acts.get(j)) else {
+        return false;
     };
-    // A demonstration of states alone (a Demo2Code trace) says nothing of
-    // which step is which: only its last state is compared, with the plan's
-    // final one.
-    let pairs = if acts.is_empty() {
-        Vec::new()
-    } else {
-        align(steps.len(), acts.len(), &corresponds)
-    };
+    let first = act.action.args.first().and_then(|e| reader.object(e));
+    if first.is_some() && first != first_object(step) {
+        return false;
+    }
+    if act.changes.is_empty() {
+        return act.action.predicate.eq_ignore_ascii_case(&step.action) && first.is_some();
+    }
+    let after = act
+        .changes
+        .iter()
+        .all(|l| reader.holds(i + 1, l) == Ok(true));
+    let changed = act.changes.iter().any(|l| reader.holds(i, l) == Ok(false));
+    after && changed
+}
 
+/// The aligned plan steps and demonstrated actions compared (`pairs`):
+/// a pair whose action is not the step's (E0701), the states around a
+/// matched pair (E0702), a step the demonstration does not do (E0704),
+/// an action no step does (E0703).
+fn compare_aligned(
+    p: &Program,
+    reader: &Reader<'_, '_>,
+    (steps, acts, pairs): (&[&PlanStep], &[Act<'_>], &Pairs),
+    report: &mut SpecReport,
+    ignored: &mut Vec<(Span, String)>,
+) {
     // The plan state in force at each point of the alignment.
     let mut state_after = 0usize;
     let mut last_step: Option<&PlanStep> = None;
-    let mut act_of_timestep: BTreeMap<u32, usize> = BTreeMap::new();
-    for (j, a) in acts.iter().enumerate() {
-        act_of_timestep.insert(a.step.number, j);
-    }
-    let mut pair_of_act: BTreeMap<usize, Option<usize>> = BTreeMap::new();
-    for (i, j) in &pairs {
-        if let Some(j) = j {
-            pair_of_act.insert(*j, *i);
-        }
-    }
-
-    for (i, j) in &pairs {
+    for (i, j) in pairs {
         match (i, j) {
             (Some(i), Some(j)) => {
                 let (Some(step), Some(act)) = (steps.get(*i), acts.get(*j)) else {
@@ -503,7 +543,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                 };
                 state_after = i + 1;
                 last_step = Some(step);
-                if !corresponds(*i, *j) {
+                if !corresponds(reader, steps, acts, *i, *j) {
                     report.diagnostics.push(
                         Diagnostic::new(
                             Code::DemoActionMismatch,
@@ -524,18 +564,18 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                 }
                 // The start: the state the previous step left.
                 if let Some(prev) = i.checked_sub(1).and_then(|h| steps.get(h)) {
-                    let observed = reader.observe(&act.step.start, &mut ignored);
-                    state_report(&reader, &mut report, prev, act.step, *i, &observed, "start");
+                    let observed = reader.observe(&act.step.start, ignored);
+                    state_report(reader, report, prev, act.step, *i, &observed, "start");
                 }
                 let mut observed: Vec<(Lit, String, Span)> = act
                     .spatial
                     .iter()
                     .map(|(l, s)| (l.clone(), s.clone(), act.action.span))
                     .collect();
-                observed.extend(reader.observe(&act.step.end, &mut ignored));
+                observed.extend(reader.observe(&act.step.end, ignored));
                 state_report(
-                    &reader,
-                    &mut report,
+                    reader,
+                    report,
                     step,
                     act.step,
                     state_after,
@@ -558,7 +598,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
                 )
                 .with_label("not in the demonstration");
                 if let Some(near) = acts
-                    .get(pair_after(&pairs, *i).unwrap_or(usize::MAX))
+                    .get(pair_after(pairs, *i).unwrap_or(usize::MAX))
                     .or(acts.last())
                 {
                     d = d.with_secondary(near.action.span, "the demonstration goes on here");
@@ -601,6 +641,29 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
             (None, None) => {}
         }
     }
+}
+
+/// The demonstration's timesteps without an action compared with the plan
+/// state at their place (after the last aligned action before them); a
+/// trace of states alone (no actions) by its last state. Returns how many
+/// timesteps could not be placed.
+fn compare_states(
+    reader: &Reader<'_, '_>,
+    demo: &Demo,
+    (steps, acts, pairs): (&[&PlanStep], &[Act<'_>], &Pairs),
+    report: &mut SpecReport,
+    ignored: &mut Vec<(Span, String)>,
+) -> usize {
+    let mut act_of_timestep: BTreeMap<u32, usize> = BTreeMap::new();
+    for (j, a) in acts.iter().enumerate() {
+        act_of_timestep.insert(a.step.number, j);
+    }
+    let mut pair_of_act: BTreeMap<usize, Option<usize>> = BTreeMap::new();
+    for (i, j) in pairs {
+        if let Some(j) = j {
+            pair_of_act.insert(*j, *i);
+        }
+    }
 
     // Timesteps without an action: the state at their place.
     let mut not_placed = 0usize;
@@ -631,12 +694,22 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
         };
         // A state alone is its `end:` (Demo2Code writes `start:` only).
         let seen = if s.end.is_empty() { &s.start } else { &s.end };
-        let observed = reader.observe(seen, &mut ignored);
+        let observed = reader.observe(seen, ignored);
         if let Some(step) = step {
-            state_report(&reader, &mut report, step, s, k, &observed, "end");
+            state_report(reader, report, step, s, k, &observed, "end");
         }
     }
+    not_placed
+}
 
+/// W0701 for the timesteps that were not placed (`not_placed`) and for
+/// the facts that were not compared (`ignored`).
+fn not_compared(
+    demo: &Demo,
+    not_placed: usize,
+    ignored: &[(Span, String)],
+    report: &mut SpecReport,
+) {
     if not_placed > 0 {
         if let Some(first) = demo.steps.first() {
             report.diagnostics.push(
@@ -673,7 +746,6 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
             "only facts about the scene's objects, in words the world defines (see `std::tabletop`), are compared; the others are ignored",
         ));
     }
-    report
 }
 
 /// The first timestep index after plan step `i` in the alignment.
