@@ -706,7 +706,14 @@ fn code_fails(
         d.in_scene = here;
         return d;
     }
-    let mut d = code_difference(ctx, step, states, code_world, &mut ev, here);
+    let failing = CodeStep {
+        ctx,
+        step,
+        states,
+        code_world,
+        here,
+    };
+    let mut d = code_difference(&failing, &mut ev);
     if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
         // The head, not the whole block.
         d = d.with_secondary(c.head, "the code of this step");
@@ -722,18 +729,30 @@ fn code_fails(
     d
 }
 
+/// A plan step whose code fails, as its findings read it: the verifier's
+/// context, the step, the plan's states, the world the code leaves, and
+/// whether the counterexample is the file's own scene.
+#[derive(Clone, Copy)]
+struct CodeStep<'a, 'p> {
+    ctx: &'a Ctx<'p>,
+    step: usize,
+    states: &'a [World],
+    code_world: &'a World,
+    here: bool,
+}
+
 /// How the code of plan step `step` (its world `code_world`) differs from
 /// the step, in the counterexample `ev` reads: a declared action's missing
 /// effect (E0505), the wrong object picked (E0501), or the placement
 /// (`placement_difference`).
-fn code_difference(
-    ctx: &Ctx<'_>,
-    step: usize,
-    states: &[World],
-    code_world: &World,
-    ev: &mut Evaluator<'_>,
-    here: bool,
-) -> Diagnostic {
+fn code_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Diagnostic {
+    let CodeStep {
+        ctx,
+        step,
+        states,
+        code_world,
+        ..
+    } = *failing;
     let st = &ctx.p.plan[step];
     let n = ctx.n();
     let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
@@ -768,7 +787,7 @@ fn code_difference(
             };
             Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
         }
-        _ => placement_difference(ctx, step, states, code_world, ev, here),
+        _ => placement_difference(failing, ev),
     }
 }
 
@@ -776,14 +795,14 @@ fn code_difference(
 /// plan step `step`: where the object ends up against where the step puts
 /// it (E0502, E0503), or that the step's own placement misses its relation
 /// (E0401, which the code is not to blame for).
-fn placement_difference(
-    ctx: &Ctx<'_>,
-    step: usize,
-    states: &[World],
-    code_world: &World,
-    ev: &mut Evaluator<'_>,
-    here: bool,
-) -> Diagnostic {
+fn placement_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Diagnostic {
+    let CodeStep {
+        ctx,
+        step,
+        states,
+        code_world,
+        here,
+    } = *failing;
     let st = &ctx.p.plan[step];
     let o = st.object(0).map(|o| o.0);
     let at = |w: &World, o: usize, ev: &mut Evaluator<'_>| {
@@ -831,14 +850,7 @@ fn placement_difference(
     } else {
         Code::WrongPrimitives
     };
-    let (message, spatial) = placement_message(
-        ctx,
-        step,
-        states,
-        code_world,
-        ev,
-        (o, &want, planned.as_ref()),
-    );
+    let (message, spatial) = placement_message(failing, ev, (o, &want, planned.as_ref()));
     let code = if spatial { Code::SpatialConflict } else { code };
     let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
     if spatial {
@@ -863,13 +875,17 @@ fn placement_difference(
 /// does, how far apart, whether the relation holds there), which is a
 /// spatial finding whatever the code does.
 fn placement_message(
-    ctx: &Ctx<'_>,
-    step: usize,
-    states: &[World],
-    code_world: &World,
+    failing: &CodeStep<'_, '_>,
     ev: &mut Evaluator<'_>,
     (o, want, planned): (Option<usize>, &str, Option<&Planned>),
 ) -> (String, bool) {
+    let CodeStep {
+        ctx,
+        step,
+        states,
+        code_world,
+        ..
+    } = *failing;
     let st = &ctx.p.plan[step];
     // The plan's placement itself misses its relation: a
     // spatial finding, whatever the code does.
