@@ -3,6 +3,7 @@
 //! against its demonstrations). One budget covers the whole file.
 
 use crate::solver::SolverOptions;
+use crate::spec::SpecFinding;
 use grasp_compiler::codes::{Code, Stage};
 use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
 use grasp_compiler::source::{FileId, Span};
@@ -93,7 +94,8 @@ impl Compile for Session {
         }
         for d in &demo.program.demos {
             let spec = crate::spec::check_against_demo(&task.program, &demo.program, d);
-            task.diagnostics.extend(spec.diagnostics);
+            task.diagnostics
+                .extend(spec.findings.into_iter().map(SpecFinding::diagnostic));
         }
         sort_diagnostics(&mut task.diagnostics);
     }
@@ -135,7 +137,8 @@ fn verify(out: &mut Output, mut opts: CompileOptions) {
         {
             for demo in &out.program.demos {
                 let spec = crate::spec::check_against_demo(&out.program, &out.program, demo);
-                out.diagnostics.extend(spec.diagnostics);
+                out.diagnostics
+                    .extend(spec.findings.into_iter().map(SpecFinding::diagnostic));
             }
         }
     }

@@ -50,9 +50,11 @@
 //! step — grasp cannot tell a wrong observation from a wrong plan, and says
 //! which fact disagrees so a reader can.
 
+mod findings;
+
+pub use findings::{ActionAt, Contradicted, SpecFinding, StepAt};
+
 use crate::plan::SceneStates;
-use grasp_compiler::codes::Code;
-use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::ir::facts::{self, Equivalences, FactKey};
 use grasp_compiler::ir::{Arg, Demo, DemoStep, Fact, PlanStep, Program};
 use grasp_compiler::resolve::ActionSpace;
@@ -72,8 +74,8 @@ pub const BOUNDARY: f64 = 0.001;
 #[derive(Debug, Clone, Default)]
 pub struct SpecReport {
     /// Where the plan and the demonstration differ (E0605, E07xx), and W0701 for what was
-    /// not compared.
-    pub diagnostics: Vec<Diagnostic>,
+    /// not compared; [`SpecFinding::diagnostic`] words each.
+    pub findings: Vec<SpecFinding>,
     /// Facts compared with a plan state.
     pub compared: usize,
     /// Facts not compared (no meaning in the world, or not about objects).
@@ -244,6 +246,23 @@ struct Act<'d> {
     spatial: Vec<(Lit, String)>,
 }
 
+/// A plan step as a finding names it.
+fn step_at(step: &PlanStep) -> StepAt {
+    StepAt {
+        span: step.span,
+        number: step.number,
+    }
+}
+
+/// A demonstrated action as a finding names it.
+fn action_at(act: &Act<'_>) -> ActionAt {
+    ActionAt {
+        span: act.action.span,
+        shown: facts::show(act.action),
+        timestep: act.step.number,
+    }
+}
+
 /// The first object a plan step acts on.
 fn first_object(step: &PlanStep) -> Option<usize> {
     step.args.iter().find_map(|a| match a {
@@ -344,15 +363,9 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
     }
     let scene = SceneStates::scene(p);
     let Some(states) = scene.as_ref().and_then(|scene| SceneStates::new(p, scene)) else {
-        report.diagnostics.push(
-            Diagnostic::new(
-                Code::DemoNotCompared,
-                demo.span,
-                "the demonstration is not compared with the plan: the scene gives no position for some object",
-            )
-            .with_label("not compared")
-            .with_help("a demonstration is a record of one run in the task's scene; give every object an `at`"),
-        );
+        report
+            .findings
+            .push(SpecFinding::NoScene { demo: demo.span });
         return report;
     };
     let reader = Reader {
@@ -376,19 +389,10 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
     let steps: Vec<&PlanStep> = p.plan.iter().take(states.steps()).collect();
     if let Some((k, why)) = states.stopped() {
         if let Some(step) = p.plan.get(*k) {
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::DemoNotCompared,
-                    step.span,
-                    format!(
-                        "the demonstration is compared with steps before {} only",
-                        step.number
-                    ),
-                )
-                .with_label("not compared from here")
-                .with_help(why.clone())
-                .at_step(step.number),
-            );
+            report.findings.push(SpecFinding::ComparedBefore {
+                step: step_at(step),
+                why: why.clone(),
+            });
         }
     }
 
@@ -436,25 +440,15 @@ fn scene_mismatch(
             }
         }
         if let Some(((f, lit), rest)) = clashes.split_first() {
-            let mut d = Diagnostic::new(
-                Code::DemoSceneMismatch,
-                f.span,
-                format!(
-                    "the demonstration starts with `{}`, which is false in the task's scene",
-                    facts::show(f)
-                ),
-            )
-            .with_label("not so in the scene")
-            .with_help("the demonstration is not used as the plan's specification: it does not start from this scene (or it misread it)");
-            for (r, _) in rest {
-                d = d.with_secondary(r.span, "not so in the scene either");
-            }
-            for &o in &lit.objects {
-                if let Some(obj) = p.objects.get(o) {
-                    d = d.with_secondary(obj.span, "where the scene puts it");
-                }
-            }
-            report.diagnostics.push(d);
+            report.findings.push(SpecFinding::SceneMismatch {
+                fact: (f.span, facts::show(f)),
+                others: rest.iter().map(|(r, _)| r.span).collect(),
+                objects: lit
+                    .objects
+                    .iter()
+                    .filter_map(|&o| p.objects.get(o).map(|obj| obj.span))
+                    .collect(),
+            });
             return true;
         }
     }
@@ -544,22 +538,11 @@ fn compare_aligned(
                 state_after = i + 1;
                 last_step = Some(step);
                 if !corresponds(reader, steps, acts, *i, *j) {
-                    report.diagnostics.push(
-                        Diagnostic::new(
-                            Code::DemoActionMismatch,
-                            step.span,
-                            format!(
-                                "step {} is `{}`; at timestep {} the demonstration does `{}`",
-                                step.number,
-                                show_step(p, step),
-                                act.step.number,
-                                facts::show(act.action)
-                            ),
-                        )
-                        .with_label("not what the demonstration does here")
-                        .with_secondary(act.action.span, "the demonstrated action")
-                        .at_step(step.number),
-                    );
+                    report.findings.push(SpecFinding::ActionMismatch {
+                        step: step_at(step),
+                        step_shown: show_step(p, step),
+                        action: action_at(act),
+                    });
                     continue;
                 }
                 // The start: the state the previous step left.
@@ -587,56 +570,23 @@ fn compare_aligned(
                 let Some(step) = steps.get(*i) else { continue };
                 state_after = i + 1;
                 last_step = Some(step);
-                let mut d = Diagnostic::new(
-                    Code::DemoStepExtra,
-                    step.span,
-                    format!(
-                        "step {} (`{}`) does nothing the demonstration does",
-                        step.number,
-                        show_step(p, step)
-                    ),
-                )
-                .with_label("not in the demonstration");
-                if let Some(near) = acts
+                let goes_on = acts
                     .get(pair_after(pairs, *i).unwrap_or(usize::MAX))
                     .or(acts.last())
-                {
-                    d = d.with_secondary(near.action.span, "the demonstration goes on here");
-                }
-                report.diagnostics.push(d.at_step(step.number));
+                    .map(|near| near.action.span);
+                report.findings.push(SpecFinding::StepExtra {
+                    step: step_at(step),
+                    step_shown: show_step(p, step),
+                    goes_on,
+                });
             }
             (None, Some(j)) => {
                 let Some(act) = acts.get(*j) else { continue };
-                let mut d = Diagnostic::new(
-                    Code::DemoStepMissing,
-                    act.action.span,
-                    match last_step {
-                        Some(s) if state_after == steps.len() => format!(
-                            "the plan ends at step {}; the demonstration goes on with `{}` at timestep {}",
-                            s.number,
-                            facts::show(act.action),
-                            act.step.number
-                        ),
-                        _ => format!(
-                            "no plan step does `{}`, which the demonstration does at timestep {}",
-                            facts::show(act.action),
-                            act.step.number
-                        ),
-                    },
-                )
-                .with_label("the plan skips this");
-                let anchor = last_step.or(steps.first().copied());
-                if let Some(s) = anchor {
-                    d = d.with_secondary(
-                        s.span,
-                        if last_step.is_some() {
-                            "after this step"
-                        } else {
-                            "before this step"
-                        },
-                    );
-                }
-                report.diagnostics.push(d);
+                report.findings.push(SpecFinding::StepMissing {
+                    action: action_at(act),
+                    after: last_step.map(|s| (step_at(s), state_after == steps.len())),
+                    before: steps.first().map(|s| s.span),
+                });
             }
             (None, None) => {}
         }
@@ -712,39 +662,19 @@ fn not_compared(
 ) {
     if not_placed > 0 {
         if let Some(first) = demo.steps.first() {
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::DemoNotCompared,
-                    first.span,
-                    format!(
-                        "the demonstration has no actions: {not_placed} of its {} timesteps {} not compared with the plan (its first state is compared with the scene, its last with the plan's final state)",
-                        demo.steps.len(),
-                        if not_placed == 1 { "is" } else { "are" }
-                    ),
-                )
-                .with_label("timesteps without actions")
-                .with_help("timesteps are aligned with plan steps by their actions; a trace of states alone is compared by its end"),
-            );
+            report.findings.push(SpecFinding::NotPlaced {
+                first: first.span,
+                not_placed,
+                timesteps: demo.steps.len(),
+            });
         }
     }
     report.ignored = ignored.len();
-    if let Some((span, first)) = ignored.first() {
-        let mut d = Diagnostic::new(
-            Code::DemoNotCompared,
-            *span,
-            format!(
-                "{} of the demonstration's facts {} not compared with the plan: {first}",
-                ignored.len(),
-                if ignored.len() == 1 { "is" } else { "are" }
-            ),
-        )
-        .with_label("not compared");
-        for (s, why) in ignored.iter().skip(1).take(5) {
-            d = d.with_secondary(*s, why.clone());
-        }
-        report.diagnostics.push(d.with_help(
-            "only facts about the scene's objects, in words the world defines (see `std::tabletop`), are compared; the others are ignored",
-        ));
+    if !ignored.is_empty() {
+        report.findings.push(SpecFinding::Ignored {
+            count: ignored.len(),
+            facts: ignored.iter().take(6).cloned().collect(),
+        });
     }
 }
 
@@ -778,43 +708,39 @@ fn state_report(
     let Some(((lit, shown, span), rest)) = wrong.split_first().map(|(a, r)| (*a, r)) else {
         return;
     };
-    let when = if part == "start" {
-        format!("at the start of timestep {}", timestep.number)
-    } else {
-        format!("at timestep {}", timestep.number)
-    };
-    let message = words(reader, step, &when, k, lit, shown);
-    let mut d = Diagnostic::new(Code::DemoStateMismatch, step.span, message)
-        .with_label(format!("the plan's state after step {}", step.number))
-        .with_secondary(*span, format!("observed {when}"));
-    for (_, s, sp) in rest.iter().take(5) {
-        d = d.with_secondary(
-            *sp,
-            format!("`{s}` is not so after step {} either", step.number),
-        );
-    }
-    if rest.len() > 5 {
-        d = d.with_help(format!(
-            "{} more observed facts are not so after step {}",
-            rest.len() - 5,
-            step.number
-        ));
-    }
-    report.diagnostics.push(d.at_step(step.number));
+    report.findings.push(SpecFinding::StateMismatch {
+        step: step_at(step),
+        timestep: timestep.number,
+        at_start: part == "start",
+        contradicted: contradicted(reader, step, k, lit, shown),
+        observed: *span,
+        others: rest
+            .iter()
+            .take(5)
+            .map(|(_, s, sp)| (*sp, s.clone()))
+            .collect(),
+        more: rest.len().saturating_sub(5),
+    });
 }
 
-/// "step 4 puts `corn` right of `carrot`; the demonstration shows it left
-/// of `carrot` at timestep 4".
-fn words(
+/// The contradicted fact `lit` (written `shown`) as the finding says it:
+/// a relation between two objects from the side of the one step `step`
+/// moves, with what holds between them after `k` steps instead; any other
+/// fact as written.
+fn contradicted(
     reader: &Reader<'_, '_>,
     step: &PlanStep,
-    when: &str,
     k: usize,
     lit: &Lit,
     shown: &str,
-) -> String {
+) -> Contradicted {
     let p = reader.p;
-    let name = |o: usize| p.objects.get(o).map_or("?", |x| x.name.as_str());
+    let name = |o: usize| {
+        p.objects
+            .get(o)
+            .map_or("?", |x| x.name.as_str())
+            .to_string()
+    };
     // The moved object first: `is_left_of(b, moved)` is said as
     // `is_right_of(moved, b)`.
     let flipped;
@@ -829,41 +755,27 @@ fn words(
         }
         _ => lit,
     };
-    let verb = match lit.objects.first() {
-        Some(&a) if first_object(step) == Some(a) => "puts",
-        _ => "leaves",
-    };
     if let ([a, b], Some(rel)) = (lit.objects.as_slice(), relation_words(&lit.predicate)) {
         // What holds between the two instead, in the vocabulary's words.
-        let instead: Vec<String> = SPATIAL
+        let instead = SPATIAL
             .iter()
             .filter(|w| **w != lit.predicate)
             .filter(|w| reader.meaningful(w, 2))
             .filter(|w| reader.states.holds(k, w, &[*a, *b]) == Ok(true))
-            .filter_map(|w| relation_words(w))
-            .collect();
-        let plan_side = if lit.negated {
-            format!("`{}` {rel} `{}`", name(*a), name(*b))
-        } else if let Some(first) = instead.first() {
-            format!("`{}` {first} `{}`", name(*a), name(*b))
-        } else {
-            format!("`{}` not {rel} `{}`", name(*a), name(*b))
+            .find_map(|w| relation_words(w));
+        return Contradicted::Relation {
+            moves_it: first_object(step) == Some(*a),
+            a: name(*a),
+            b: name(*b),
+            rel,
+            negated: lit.negated,
+            instead,
         };
-        let demo_side = if lit.negated {
-            format!("not {rel} `{}`", name(*b))
-        } else {
-            format!("{rel} `{}`", name(*b))
-        };
-        return format!(
-            "step {} {verb} {plan_side}; the demonstration shows it {demo_side} {when}",
-            step.number
-        );
     }
-    format!(
-        "after step {} `{shown}` is {} in the plan's state; the demonstration shows `{shown}` {when}",
-        step.number,
-        if lit.negated { "true" } else { "false" },
-    )
+    Contradicted::Fact {
+        shown: shown.to_string(),
+        negated: lit.negated,
+    }
 }
 
 /// The converse of a spatial word (`is_left_of(a, b)` is `is_right_of(b,
