@@ -68,6 +68,7 @@ pub const MAX_OBJECTS: usize = 40;
 const MAX_DEPTH: usize = 32;
 
 mod assume;
+pub mod findings;
 mod queries;
 mod report;
 mod scene;
@@ -75,6 +76,7 @@ mod steps;
 mod world;
 
 use assume::*;
+use findings::{GraspDistance, ObjectAt, PointAt, Reach, SceneFinding};
 use queries::*;
 use report::*;
 pub(crate) use scene::SceneStates;
@@ -167,11 +169,15 @@ pub fn verify_plan(p: &Program, opts: SolverOptions) -> PlanReport {
     let mut report = PlanReport::default();
     let mut ctx = Ctx::new(p);
     // The scene is checked on its own too, plan or no plan.
-    scene_checks(&ctx, &mut report);
+    report
+        .diagnostics
+        .extend(scene_checks(&ctx).into_iter().map(SceneFinding::diagnostic));
     if p.plan.is_empty() {
         return report;
     }
-    feature_checks(p, &mut report);
+    report
+        .diagnostics
+        .extend(feature_checks(p).into_iter().map(SceneFinding::diagnostic));
     if p.objects.is_empty() {
         return report;
     }

@@ -5,9 +5,11 @@
 use super::*;
 
 /// Checks of the file's own scene that need no solver: objects overlapping
-/// at the start, objects outside the workspace.
-pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
+/// at the start, objects outside the workspace, off the table, or (those
+/// the plan uses) out of the arm's reach.
+pub(super) fn scene_checks(ctx: &Ctx<'_>) -> Vec<SceneFinding> {
     let p = ctx.p;
+    let mut found = Vec::new();
     let robot = p.env.robot.as_deref();
     // Objects the plan picks, places or places relative to.
     let touched: std::collections::BTreeSet<usize> = p
@@ -19,6 +21,11 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
             _ => None,
         })
         .collect();
+    let object = |o: usize, at: [f64; 3]| ObjectAt {
+        span: p.objects[o].span,
+        name: p.objects[o].name.clone(),
+        at,
+    };
     for (a, oa) in p.objects.iter().enumerate() {
         let Some(pa) = oa.at else { continue };
         let (half, top) = (ctx.size[a][2] / 2.0, pa[2] + ctx.size[a][2] / 2.0);
@@ -26,75 +33,31 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
         // height), or the base of the model as LongVIL writes it (z = 0).
         let off_table = pa[2] < -1e-6 || pa[2] > half + TABLE_SLACK;
         if off_table {
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::NotOnTable,
-                    oa.span,
-                    if pa[2] < 0.0 {
-                        format!("`{}` starts below the table", oa.name)
-                    } else {
-                        format!("`{}` does not stand on the table", oa.name)
-                    },
-                )
-                .with_label(format!("at z = {:.3}", pa[2]))
-                .with_help(format!(
-                    "objects start on the table (z = 0 is its top): `at` is the centre of the box, z = {half:.3} for this {} ({:.3} m high)",
-                    oa.kind,
-                    ctx.size[a][2]
-                )),
-            );
+            found.push(SceneFinding::NotOnTable {
+                object: object(a, pa),
+                kind: oa.kind.clone(),
+                height: ctx.size[a][2],
+            });
         }
         let grasp = [pa[0], pa[1], top.max(ctx.size[a][2])];
         if let Some(r) = robot.filter(|r| !off_table && touched.contains(&a) && !r.reaches(grasp)) {
-            let near = r.from_base_axis(grasp) < r.inner_reach;
-            report.diagnostics.push(
-                Diagnostic::new(
-                    Code::OutOfReach,
-                    oa.span,
-                    format!(
-                        "`{}` is {} the arm's reach",
-                        oa.name,
-                        if near { "too close to the base for" } else { "out of" }
-                    ),
-                )
-                .with_label(if near {
-                    format!(
-                        "{:.3} m from the base's axis, {:.2} m at least",
-                        r.from_base_axis(grasp),
-                        r.inner_reach
-                    )
-                } else {
-                    format!(
-                        "{:.3} m from the shoulder, {:.2} m at most",
-                        r.from_shoulder(grasp),
-                        r.reach
-                    )
-                })
-                .with_help(format!(
-                    "the plan uses `{}`; with the gripper pointing down the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}) and no nearer than {:.2} m to its base's axis",
-                    oa.name,
-                    r.reach,
-                    r.shoulder_at()[0],
-                    r.shoulder_at()[1],
-                    r.shoulder_at()[2],
-                    r.inner_reach
-                )),
-            );
+            let distance = if r.from_base_axis(grasp) < r.inner_reach {
+                GraspDistance::TooClose(r.from_base_axis(grasp))
+            } else {
+                GraspDistance::TooFar(r.from_shoulder(grasp))
+            };
+            found.push(SceneFinding::OutOfReach {
+                object: object(a, pa),
+                grasp: (grasp, distance),
+                arm: reach_of(r),
+            });
         }
         if let Some((lo, hi)) = p.workspace {
             if (0..2).any(|i| pa[i] < lo[i] || pa[i] > hi[i]) {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::OutsideWorkspace,
-                        oa.span,
-                        format!("`{}` lies outside the workspace", oa.name),
-                    )
-                    .with_label(format!("at ({:.3}, {:.3})", pa[0], pa[1]))
-                    .with_help(format!(
-                        "the workspace spans x {:.3} to {:.3} and y {:.3} to {:.3}",
-                        lo[0], hi[0], lo[1], hi[1]
-                    )),
-                );
+                found.push(SceneFinding::OutsideWorkspace {
+                    object: object(a, pa),
+                    workspace: (lo, hi),
+                });
             }
         }
     }
@@ -123,23 +86,23 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
     }
     pairs.sort_unstable();
     for (a, b) in pairs {
-        let (oa, ob) = (&p.objects[a], &p.objects[b]);
-        let (Some(pa), Some(pb)) = (oa.at, ob.at) else {
+        let (Some(pa), Some(pb)) = (p.objects[a].at, p.objects[b].at) else {
             continue;
         };
-        report.diagnostics.push(
-            Diagnostic::new(
-                Code::Overlap,
-                ob.span,
-                format!("`{}` and `{}` overlap in the scene", oa.name, ob.name),
-            )
-            .with_label(format!("at ({:.3}, {:.3}, {:.3})", pb[0], pb[1], pb[2]))
-            .with_secondary(
-                oa.span,
-                format!("at ({:.3}, {:.3}, {:.3})", pa[0], pa[1], pa[2]),
-            )
-            .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
-        );
+        found.push(SceneFinding::Overlap {
+            a: object(a, pa),
+            b: object(b, pb),
+        });
+    }
+    found
+}
+
+/// The arm's reach as the findings quote it.
+fn reach_of(r: &grasp_compiler::resolve::RobotInfo) -> Reach {
+    Reach {
+        reach: r.reach,
+        inner_reach: r.inner_reach,
+        shoulder: r.shoulder_at(),
     }
 }
 
@@ -148,74 +111,45 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>, report: &mut PlanReport) {
 /// Both are convex (a box, a ball), so the points between two in-bounds
 /// points are in bounds too: the corners of the polyline are all there is
 /// to check, and its constants need no solver.
-pub(super) fn feature_checks(p: &Program, report: &mut PlanReport) {
+pub(super) fn feature_checks(p: &Program) -> Vec<SceneFinding> {
+    let mut found = Vec::new();
     let robot = p.env.robot.as_deref();
     for f in &p.features {
         for (i, (pt, span)) in f.path.iter().zip(&f.point_spans).enumerate() {
             let w = [pt[0], pt[1], arm::FOLLOW_HEIGHT];
-            let which = match i {
-                0 => "the start of".to_string(),
-                i if i + 1 == f.path.len() => "the end of".to_string(),
-                i => format!("point {} of", i + 1),
+            let point = || PointAt {
+                span: *span,
+                feature: f.name.clone(),
+                index: (i, f.path.len()),
+                at: w,
             };
             if let Some((lo, hi)) = p.workspace {
                 if (0..3).any(|k| w[k] < lo[k] || w[k] > hi[k]) {
-                    report.diagnostics.push(
-                        Diagnostic::new(
-                            Code::OutsideWorkspace,
-                            *span,
-                            format!("{which} feature `{}` lies outside the workspace", f.name),
-                        )
-                        .with_label(format!(
-                            "`follow` takes the camera to ({:.3}, {:.3}, {:.3})",
-                            w[0], w[1], w[2]
-                        ))
-                        .with_help(format!(
-                            "the workspace spans x {:.3} to {:.3}, y {:.3} to {:.3} and z {:.3} to {:.3}; `follow` moves {:.1} m above the table",
-                            lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], arm::FOLLOW_HEIGHT
-                        )),
-                    );
+                    found.push(SceneFinding::FeatureOutsideWorkspace {
+                        point: point(),
+                        workspace: (lo, hi),
+                        follow_height: arm::FOLLOW_HEIGHT,
+                    });
                 }
             }
             let Some(r) = robot else { continue };
             if r.from_base_axis(w) < r.inner_reach {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::OutOfReach,
-                        *span,
-                        format!("{which} feature `{}` is too close to the robot's base", f.name),
-                    )
-                    .with_label(format!(
-                        "{:.3} m from the base's axis, {:.2} m at least",
-                        r.from_base_axis(w),
-                        r.inner_reach
-                    ))
-                    .with_help("with the camera pointing down the arm cannot fold back over its own base; move the feature away from the robot"),
-                );
+                found.push(SceneFinding::FeatureTooClose {
+                    point: point(),
+                    from_axis: r.from_base_axis(w),
+                    arm: reach_of(r),
+                });
             } else if !r.reaches(w) {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::OutOfReach,
-                        *span,
-                        format!("{which} feature `{}` is out of the arm's reach", f.name),
-                    )
-                    .with_label(format!(
-                        "{:.3} m from the shoulder, {:.3} m at most",
-                        r.from_shoulder(w),
-                        r.reach
-                    ))
-                    .with_help(format!(
-                        "with the camera pointing down at {:.1} m the arm reaches {:.2} m from its shoulder at ({:.2}, {:.2}, {:.4}); bring the feature closer to the robot",
-                        arm::FOLLOW_HEIGHT,
-                        r.reach,
-                        r.shoulder_at()[0],
-                        r.shoulder_at()[1],
-                        r.shoulder_at()[2]
-                    )),
-                );
+                found.push(SceneFinding::FeatureOutOfReach {
+                    point: point(),
+                    from_shoulder: r.from_shoulder(w),
+                    arm: reach_of(r),
+                    follow_height: arm::FOLLOW_HEIGHT,
+                });
             }
         }
     }
+    found
 }
 
 /// The plan's own states in the file's own scene: the state before the
