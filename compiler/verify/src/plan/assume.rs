@@ -143,20 +143,15 @@ impl Walk<'_, '_> {
                 return Err(Stopped);
             }
             Some(Verdict::Unknown { reason }) => report.diagnostics.push(
-                Diagnostic::new(
-                    Code::SolverUnknown,
-                    step.span,
-                    format!(
-                        "step {}: the solver could not decide whether the target can be free",
-                        step.number
+                Unverified::TargetUndecided {
+                    step: step_at(step),
+                    help: crate::solver::unknown_help(
+                        reason,
+                        "the step's target is not assumed free",
+                        None,
                     ),
-                )
-                .with_label("not verified")
-                .with_help(crate::solver::unknown_help(
-                    reason,
-                    "the step's target is not assumed free",
-                    None,
-                )),
+                }
+                .diagnostic(),
             ),
             None => {}
         }

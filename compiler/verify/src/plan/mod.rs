@@ -76,7 +76,7 @@ mod steps;
 mod world;
 
 use assume::*;
-use findings::{GraspDistance, ObjectAt, PointAt, Reach, SceneFinding};
+use findings::{GraspDistance, ObjectAt, PointAt, Reach, SceneFinding, StepAt, Unverified};
 use queries::*;
 use report::*;
 pub(crate) use scene::SceneStates;
@@ -276,32 +276,29 @@ fn too_large(p: &Program) -> Option<Diagnostic> {
     if p.plan.len() <= MAX_STEPS && p.objects.len() <= MAX_OBJECTS {
         return None;
     }
-    let span = p.plan.first().map_or(Span::default(), |s| s.span);
-    Some(
-        Diagnostic::new(
-            Code::SolverUnknown,
-            span,
-            format!(
-                "the plan is too large to verify: {} steps and {} objects",
-                p.plan.len(),
-                p.objects.len()
-            ),
-        )
-        .with_label("not verified")
-        .with_help(format!(
-            "the verifier takes up to {MAX_STEPS} plan steps and {MAX_OBJECTS} objects; split the task, or use `--no-verify` to typecheck only"
-        )),
-    )
+    let finding = Unverified::TooLarge {
+        first: p.plan.first().map_or(Span::default(), |s| s.span),
+        size: (p.plan.len(), p.objects.len()),
+        limits: (MAX_STEPS, MAX_OBJECTS),
+    };
+    Some(finding.diagnostic())
 }
 
 /// U0001 for a step whose formulas cannot be built (`why`).
-fn not_verifiable(step: &PlanStep, why: String) -> Diagnostic {
-    Diagnostic::new(
-        Code::SolverUnknown,
-        step.span,
-        format!("step {} cannot be verified", step.number),
-    )
-    .with_help(why)
+fn not_verifiable(step: &PlanStep, why: String) -> Unverified {
+    Unverified::Step {
+        step: step_at(step),
+        why,
+        labelled: false,
+    }
+}
+
+/// A plan step as a finding names it.
+fn step_at(step: &PlanStep) -> StepAt {
+    StepAt {
+        span: step.span,
+        number: step.number,
+    }
 }
 
 /// Say that `diags` are about plan step `number`, where they do not say
@@ -315,19 +312,11 @@ fn tag_step(diags: &mut [Diagnostic], number: u32) {
 /// U0001 for what the file's verification budget left unverified, from
 /// plan step `number` on.
 fn budget_spent(p: &Program, span: Span, number: u32, opts: SolverOptions) -> Diagnostic {
-    Diagnostic::new(
-        Code::SolverUnknown,
-        span,
-        format!(
-            "not verified from step {number} on: {}",
-            opts.spent_reason()
-        ),
-    )
-    .with_label("not verified")
-    .with_help(format!(
-        "{} steps and {} objects; raise `--budget-ms`, or split the task; nothing after this point is reported as verified",
-        p.plan.len(),
-        p.objects.len()
-    ))
-    .at_step(number)
+    Unverified::BudgetSpent {
+        at: span,
+        from: number,
+        reason: opts.spent_reason(),
+        size: (p.plan.len(), p.objects.len()),
+    }
+    .diagnostic()
 }

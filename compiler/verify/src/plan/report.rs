@@ -563,18 +563,16 @@ pub(super) fn interpret(
 
 /// U0001 for a step's property the solver could not decide.
 fn not_decided(p: &Program, step: usize, query: &str, reason: &str) -> Diagnostic {
-    let st = &p.plan[step];
-    Diagnostic::new(
-        Code::SolverUnknown,
-        st.span,
-        format!("step {}: the solver could not decide: {}", st.number, query),
-    )
-    .with_label("not verified")
-    .with_help(crate::solver::unknown_help(
-        reason,
-        "this is not a proof",
-        Some("raise `--timeout-ms` or inspect the query with `--dump-smt`"),
-    ))
+    Unverified::Undecided {
+        step: step_at(&p.plan[step]),
+        query: query.to_string(),
+        help: crate::solver::unknown_help(
+            reason,
+            "this is not a proof",
+            Some("raise `--timeout-ms` or inspect the query with `--dump-smt`"),
+        ),
+    }
+    .diagnostic()
 }
 
 /// The finding for precondition `index` of plan step `step` (`formula`,

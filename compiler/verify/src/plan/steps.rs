@@ -28,23 +28,12 @@ impl Walk<'_, '_> {
             let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
             if declared {
                 if let Err(outside) = effects::clauses(&p.env, &action.params, &action.effect) {
-                    report.diagnostics.push(
-                        Diagnostic::new(
-                            Code::SolverUnknown,
-                            step.span,
-                            format!(
-                                "step {}: the effect of `{}` is outside what the verifier models",
-                                step.number, step.action
-                            ),
-                        )
-                        .with_label("this step and the ones after it are not verified")
-                        .with_secondary(outside.span, "this effect")
-                        .with_help(format!(
-                            "{}; see `grasp explain U0001` for the effects an action may declare",
-                            outside.reason
-                        ))
-                        .at_step(step.number),
-                    );
+                    let finding = Unverified::EffectOutside {
+                        step: step_at(step),
+                        action: step.action.clone(),
+                        effect: (outside.span, outside.reason),
+                    };
+                    report.diagnostics.push(finding.diagnostic());
                     break;
                 }
             }
@@ -57,7 +46,9 @@ impl Walk<'_, '_> {
             }
             let ideal = self.ctx.ideal(&s, step);
             if let Err(e) = &ideal {
-                report.diagnostics.push(not_verifiable(step, e.clone()));
+                report
+                    .diagnostics
+                    .push(not_verifiable(step, e.clone()).diagnostic());
             }
             tag_step(&mut report.diagnostics[mark.0..], step.number);
             tag_step(&mut self.static_diags[mark.1..], step.number);
@@ -75,9 +66,14 @@ impl Walk<'_, '_> {
     fn ask_preconditions(&mut self, k: usize, step: &PlanStep, s: &World, report: &mut PlanReport) {
         let (pres, encode_error) = preconditions(self.ctx, step, s);
         if let Some(e) = encode_error {
-            report
-                .diagnostics
-                .push(not_verifiable(step, e).with_label("not verified"));
+            report.diagnostics.push(
+                Unverified::Step {
+                    step: step_at(step),
+                    why: e,
+                    labelled: true,
+                }
+                .diagnostic(),
+            );
         }
         for (index, (formula, pre)) in pres.into_iter().enumerate() {
             if pre.constant() == Some(true) {
@@ -121,14 +117,12 @@ impl Walk<'_, '_> {
         let run = match ctx.run_ops(s, &code.ops) {
             Ok(run) => run,
             Err(e) => {
-                report.diagnostics.push(
-                    Diagnostic::new(
-                        Code::SolverUnknown,
-                        code.span,
-                        format!("code step {} cannot be verified", step.number),
-                    )
-                    .with_help(e),
-                );
+                let finding = Unverified::Code {
+                    code: code.span,
+                    step: step.number,
+                    why: e,
+                };
+                report.diagnostics.push(finding.diagnostic());
                 return;
             }
         };
@@ -179,7 +173,9 @@ impl Walk<'_, '_> {
                     });
                 }
             }
-            Err(e) => report.diagnostics.push(not_verifiable(step, e)),
+            Err(e) => report
+                .diagnostics
+                .push(not_verifiable(step, e).diagnostic()),
         }
         self.landings_by_step.push((k, run.landings));
     }
