@@ -138,7 +138,8 @@ impl SceneFinding {
         }
     }
 
-    /// The finding in words.
+    /// The finding in words: one arm per finding, the scene checks' words
+    /// in one place (long as a table is, not as logic).
     pub fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {
@@ -378,7 +379,9 @@ pub enum Unverified {
 }
 
 impl Unverified {
-    /// The finding in words (U0001).
+    /// The finding in words (U0001): one arm per finding, the plan
+    /// verifier's words for what it leaves unverified in one place (long as
+    /// a table is, not as logic).
     pub fn diagnostic(self) -> Diagnostic {
         let code = Code::SolverUnknown;
         match self {

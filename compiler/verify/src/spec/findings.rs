@@ -168,7 +168,8 @@ impl SpecFinding {
         }
     }
 
-    /// The finding in words.
+    /// The finding in words: one arm per finding, the stage's words in
+    /// one place (long as a table is, not as logic).
     pub fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {
