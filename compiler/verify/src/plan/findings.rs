@@ -1,7 +1,8 @@
 //! Findings of the plan verifier as data, and the one place they are
 //! worded: what the checks of the file's own scene find
 //! ([`SceneFinding`]: `scene::scene_checks`, `scene::feature_checks`,
-//! E04xx that need no solver) and what is left unverified
+//! E04xx that need no solver, and W0401, a target the file's scene shows
+//! taken) and what is left unverified
 //! ([`Unverified`], U0001). The codes' explanations are in
 //! `grasp_compiler::codes`.
 
@@ -82,6 +83,16 @@ pub enum SceneFinding {
         /// The second, where the finding points.
         b: ObjectAt,
     },
+    /// W0401: a placement whose target is taken in the file's own scene:
+    /// the placed object lands on another.
+    OccupiedTarget {
+        /// The step.
+        step: StepAt,
+        /// The placed object's name (or "the object").
+        placed: String,
+        /// The object it lands on.
+        on: (Span, String),
+    },
     /// E0403: a point of a feature outside the workspace.
     FeatureOutsideWorkspace {
         /// The point.
@@ -135,6 +146,7 @@ impl SceneFinding {
             SceneFinding::OutsideWorkspace { .. }
             | SceneFinding::FeatureOutsideWorkspace { .. } => Code::OutsideWorkspace,
             SceneFinding::Overlap { .. } => Code::Overlap,
+            SceneFinding::OccupiedTarget { .. } => Code::OccupiedTarget,
         }
     }
 
@@ -218,6 +230,21 @@ impl SceneFinding {
                 format!("at ({:.3}, {:.3}, {:.3})", a.at[0], a.at[1], a.at[2]),
             )
             .with_help("their boxes (centre `at`, extents `size`) intersect; move one of them"),
+            SceneFinding::OccupiedTarget {
+                step,
+                placed,
+                on: (stands, on),
+            } => Diagnostic::new(
+                code,
+                step.span,
+                format!("step {}: `{placed}` lands on top of `{on}`", step.number),
+            )
+            .with_label(format!("the spot is taken by `{on}` in this scene"))
+            .with_secondary(stands, "it stands here")
+            .with_help(format!(
+                "`place()` releases onto the highest surface under the gripper, so `{placed}` ends up stacked on `{on}`; if the plan meant free table space, move `{on}` first or choose another spot"
+            ))
+            .at_step(step.number),
             SceneFinding::FeatureOutsideWorkspace {
                 point,
                 workspace: (lo, hi),

@@ -334,21 +334,12 @@ impl Walk<'_, '_> {
                             .object(0)
                             .map(|h| ctx.name(h.0).to_string())
                             .unwrap_or_else(|| "the object".into());
-                        report.diagnostics.push(
-                            Diagnostic::new(
-                                Code::OccupiedTarget,
-                                step.span,
-                                format!("step {}: `{what}` lands on top of `{}`", step.number, ctx.name(o)),
-                            )
-                            .with_label(format!("the spot is taken by `{}` in this scene", ctx.name(o)))
-                            .with_secondary(p.objects[o].span, "it stands here")
-                            .with_help(format!(
-                                "`place()` releases onto the highest surface under the gripper, so `{what}` ends up stacked on `{}`; if the plan meant free table space, move `{}` first or choose another spot",
-                                ctx.name(o),
-                                ctx.name(o)
-                            ))
-                            .at_step(step.number),
-                        );
+                        let finding = SceneFinding::OccupiedTarget {
+                            step: step_at(step),
+                            placed: what,
+                            on: (p.objects[o].span, ctx.name(o).to_string()),
+                        };
+                        report.diagnostics.push(finding.diagnostic());
                     }
                 }
             }
