@@ -71,7 +71,6 @@ pub fn run(
         start: Instant::now(),
         done: AtomicUsize::new(0),
     };
-    let jobs = jobs.max(1).min(manifest.tasks.len().max(1));
     let start = Instant::now();
     let tally = match check_suite(dir, &manifest, jobs, with_demo, &|| bar.tick()) {
         Ok(t) => t,
@@ -82,7 +81,7 @@ pub fn run(
         }
     };
     let (correct, rows, rejected) = (&tally.correct, &tally.rows, &tally.rejected);
-    let correct_time = tally.correct_seconds;
+    let (correct_time, jobs) = (tally.correct_seconds, tally.jobs);
     bar.finish();
     let seconds = start.elapsed().as_secs_f64();
     let mutants: usize = rows.values().map(|r| r.n).sum();

@@ -269,6 +269,8 @@ pub struct Tally {
     pub flagged: Vec<String>,
     /// The demonstrations with errors of their own (E06), not used.
     pub rejected: Vec<String>,
+    /// The threads the files were checked on (at most one per task).
+    pub jobs: usize,
 }
 
 impl Tally {
@@ -419,7 +421,10 @@ pub fn check_suite(
             }
         }
     });
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        jobs,
+        ..Tally::default()
+    };
     for (task, outcome) in manifest.tasks.iter().zip(outcomes) {
         match outcome {
             Some(Ok(o)) => tally.add(task, o),

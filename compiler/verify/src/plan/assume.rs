@@ -144,7 +144,7 @@ impl Walk<'_, '_> {
             }
             Some(Verdict::Unknown { reason }) => report.diagnostics.push(
                 Unverified::TargetUndecided {
-                    step: step_at(step),
+                    step: StepAt::of(step),
                     help: crate::solver::unknown_help(
                         reason,
                         "the step's target is not assumed free",

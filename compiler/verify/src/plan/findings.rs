@@ -325,13 +325,24 @@ fn which((i, n): (usize, usize)) -> String {
     }
 }
 
-/// A plan step as a finding names it.
+/// A plan step as a finding names it (the plan verifier's findings and
+/// the comparison with a demonstration, `spec::SpecFinding`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepAt {
     /// The step's span.
     pub span: Span,
     /// The step's number.
     pub number: u32,
+}
+
+impl StepAt {
+    /// How a finding names `step`.
+    pub fn of(step: &grasp_compiler::ir::PlanStep) -> StepAt {
+        StepAt {
+            span: step.span,
+            number: step.number,
+        }
+    }
 }
 
 /// What the plan verifier leaves unverified (U0001), and why: never

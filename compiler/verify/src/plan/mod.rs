@@ -287,17 +287,9 @@ fn too_large(p: &Program) -> Option<Diagnostic> {
 /// U0001 for a step whose formulas cannot be built (`why`).
 fn not_verifiable(step: &PlanStep, why: String) -> Unverified {
     Unverified::Step {
-        step: step_at(step),
+        step: StepAt::of(step),
         why,
         labelled: false,
-    }
-}
-
-/// A plan step as a finding names it.
-fn step_at(step: &PlanStep) -> StepAt {
-    StepAt {
-        span: step.span,
-        number: step.number,
     }
 }
 

@@ -564,7 +564,7 @@ pub(super) fn interpret(
 /// U0001 for a step's property the solver could not decide.
 fn not_decided(p: &Program, step: usize, query: &str, reason: &str) -> Diagnostic {
     Unverified::Undecided {
-        step: step_at(&p.plan[step]),
+        step: StepAt::of(&p.plan[step]),
         query: query.to_string(),
         help: crate::solver::unknown_help(
             reason,

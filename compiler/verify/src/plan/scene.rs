@@ -335,7 +335,7 @@ impl Walk<'_, '_> {
                             .map(|h| ctx.name(h.0).to_string())
                             .unwrap_or_else(|| "the object".into());
                         let finding = SceneFinding::OccupiedTarget {
-                            step: step_at(step),
+                            step: StepAt::of(step),
                             placed: what,
                             on: (p.objects[o].span, ctx.name(o).to_string()),
                         };

@@ -29,7 +29,7 @@ impl Walk<'_, '_> {
             if declared {
                 if let Err(outside) = effects::clauses(&p.env, &action.params, &action.effect) {
                     let finding = Unverified::EffectOutside {
-                        step: step_at(step),
+                        step: StepAt::of(step),
                         action: step.action.clone(),
                         effect: (outside.span, outside.reason),
                     };
@@ -68,7 +68,7 @@ impl Walk<'_, '_> {
         if let Some(e) = encode_error {
             report.diagnostics.push(
                 Unverified::Step {
-                    step: step_at(step),
+                    step: StepAt::of(step),
                     why: e,
                     labelled: true,
                 }

@@ -8,14 +8,7 @@ use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::source::Span;
 
-/// A plan step as a finding names it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepAt {
-    /// The step's span.
-    pub span: Span,
-    /// The step's number.
-    pub number: u32,
-}
+pub use crate::plan::findings::StepAt;
 
 /// A demonstrated action as a finding names it.
 #[derive(Debug, Clone, PartialEq)]

@@ -246,14 +246,6 @@ struct Act<'d> {
     spatial: Vec<(Lit, String)>,
 }
 
-/// A plan step as a finding names it.
-fn step_at(step: &PlanStep) -> StepAt {
-    StepAt {
-        span: step.span,
-        number: step.number,
-    }
-}
-
 /// A demonstrated action as a finding names it.
 fn action_at(act: &Act<'_>) -> ActionAt {
     ActionAt {
@@ -390,7 +382,7 @@ pub fn check_against_demo(p: &Program, dp: &Program, demo: &Demo) -> SpecReport 
     if let Some((k, why)) = states.stopped() {
         if let Some(step) = p.plan.get(*k) {
             report.findings.push(SpecFinding::ComparedBefore {
-                step: step_at(step),
+                step: StepAt::of(step),
                 why: why.clone(),
             });
         }
@@ -539,7 +531,7 @@ fn compare_aligned(
                 last_step = Some(step);
                 if !corresponds(reader, steps, acts, *i, *j) {
                     report.findings.push(SpecFinding::ActionMismatch {
-                        step: step_at(step),
+                        step: StepAt::of(step),
                         step_shown: show_step(p, step),
                         action: action_at(act),
                     });
@@ -575,7 +567,7 @@ fn compare_aligned(
                     .or(acts.last())
                     .map(|near| near.action.span);
                 report.findings.push(SpecFinding::StepExtra {
-                    step: step_at(step),
+                    step: StepAt::of(step),
                     step_shown: show_step(p, step),
                     goes_on,
                 });
@@ -584,7 +576,7 @@ fn compare_aligned(
                 let Some(act) = acts.get(*j) else { continue };
                 report.findings.push(SpecFinding::StepMissing {
                     action: action_at(act),
-                    after: last_step.map(|s| (step_at(s), state_after == steps.len())),
+                    after: last_step.map(|s| (StepAt::of(s), state_after == steps.len())),
                     before: steps.first().map(|s| s.span),
                 });
             }
@@ -709,7 +701,7 @@ fn state_report(
         return;
     };
     report.findings.push(SpecFinding::StateMismatch {
-        step: step_at(step),
+        step: StepAt::of(step),
         timestep: timestep.number,
         at_start: part == "start",
         contradicted: contradicted(reader, step, k, lit, shown),
