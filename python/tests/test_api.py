@@ -101,10 +101,10 @@ def test_options(cli: str) -> None:
     assert grasp.check(path, verify=False).ok
     _, out, _ = run_cli(cli, "check", "--format", "json", "--no-verify", path)
     assert grasp.check(path, verify=False).to_json() == out
-    # A budget of 0 ms is spent before the first step in both (a 1 ms budget
-    # is a race with the clock since the verifier proves the file in about 1 ms).
-    _, out, _ = run_cli(cli, "check", "--format", "json", "--timeout-ms", "1", "--budget-ms", "0", "examples/long_horizon.grasp")
-    assert grasp.check("examples/long_horizon.grasp", timeout_ms=1, budget_ms=0).codes == [
+    # The same solver timeout in both. (A 1 ms budget raced the clock once the
+    # verifier proved this file in about 1 ms, and the API refuses 0 ms.)
+    _, out, _ = run_cli(cli, "check", "--format", "json", "--timeout-ms", "1", "examples/long_horizon.grasp")
+    assert grasp.check("examples/long_horizon.grasp", timeout_ms=1).codes == [
         json.loads(line)["code"] for line in out.splitlines()
     ]
     text = Path("examples/blocks.grasp").read_text()
