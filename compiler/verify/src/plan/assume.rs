@@ -92,7 +92,7 @@ impl Walk<'_, '_> {
 
     /// Whether the target `candidate` says is free can be free, asked of
     /// the solver: assumed when some configuration allows it; otherwise
-    /// reported, E0401 or W0401 (`report::never_free_diag`).
+    /// reported, E0401 or W0401 (`report::never_free`).
     fn ask_free(
         &mut self,
         k: usize,
@@ -130,7 +130,8 @@ impl Walk<'_, '_> {
             // steps.
             Some(Verdict::Holds { core }) => {
                 self.never_free.push(k);
-                let d = never_free_diag(ctx, k, blockers, self.scene, core, &self.free_spans);
+                let d =
+                    never_free(ctx, k, blockers, self.scene, core, &self.free_spans).diagnostic();
                 if d.code == Code::SpatialConflict {
                     self.conflict_steps.push(k);
                 }

@@ -76,7 +76,11 @@ mod steps;
 mod world;
 
 use assume::*;
-use findings::{GraspDistance, ObjectAt, PointAt, Reach, SceneFinding, StepAt, Unverified};
+use findings::{
+    CallMismatch, CodeDifference, Configuration, DeclaredMiss, Disturbance, GraspDistance, Landed,
+    ObjectAt, Occupant, Placement, PlacementMiss, Planned, PointAt, Reach, SceneFinding, StepAt,
+    StepFinding, Unverified,
+};
 use queries::*;
 use report::*;
 pub(crate) use scene::SceneStates;
@@ -99,26 +103,26 @@ pub struct PlanReport {
     pub solver_time: std::time::Duration,
 }
 
-/// Object name → a readable position list.
-fn configuration(p: &Program, model: &Assignment) -> (String, Vec<(String, [f64; 3])>) {
-    let mut parts = Vec::new();
-    let mut data = Vec::new();
-    for o in &p.objects {
-        let x = model
+/// Each object's centre in `model`, in declaration order.
+fn configuration(p: &Program, model: &Assignment) -> Configuration {
+    let at = |axis: &str, name: &str| {
+        model
             .reals
-            .get(&format!("x:{}", o.name))
+            .get(&format!("{axis}:{name}"))
             .copied()
-            .unwrap_or(0.0);
-        let y = model
-            .reals
-            .get(&format!("y:{}", o.name))
-            .copied()
-            .unwrap_or(0.0);
-        let z = o.size[2] / 2.0;
-        parts.push(format!("`{}` at ({x:.3}, {y:.3})", o.name));
-        data.push((o.name.clone(), [x, y, z]));
-    }
-    (parts.join(", "), data)
+            .unwrap_or(0.0)
+    };
+    Configuration(
+        p.objects
+            .iter()
+            .map(|o| {
+                (
+                    o.name.clone(),
+                    [at("x", &o.name), at("y", &o.name), o.size[2] / 2.0],
+                )
+            })
+            .collect(),
+    )
 }
 
 /// The file's own scene as an assignment, when every object has a position.

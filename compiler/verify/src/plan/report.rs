@@ -1,26 +1,25 @@
-//! What a verdict means, in words: the diagnostics of targets that are
-//! never free, of code that calls the wrong primitives or leaves another
-//! state than its step's (built-in and declared effects), of failed
-//! preconditions with their provenance, and the counterexample shown as
-//! positions and relations.
+//! What a verdict means, as a finding (`findings::StepFinding`, worded
+//! there): targets that are never free, code that calls the wrong
+//! primitives or leaves another state than its step's (built-in and
+//! declared effects), failed preconditions with their provenance, and the
+//! counterexample read as positions and relations.
 
 use super::*;
 
-/// A placement whose target is taken in every configuration the plan
-/// allows. When what is there can carry the object, it lands on it — the
-/// defined behaviour of `place()` (auto-stacking, as in LongVIL's
-/// evaluator), so a warning; when it cannot, the step can never succeed.
-pub(super) fn never_free_diag(
+/// E0401 or W0401 for a placement whose target is taken in every
+/// configuration the plan allows (`StepFinding::TargetTaken`): what stands
+/// there in the file's scene, and the assumptions that keep it taken
+/// (`core`, named by `labels`) when nothing does.
+pub(super) fn never_free(
     ctx: &Ctx<'_>,
     k: usize,
     blockers: &[(usize, B)],
     scene: Option<&Assignment>,
     core: &[String],
     labels: &BTreeMap<String, (Span, String)>,
-) -> Diagnostic {
+) -> StepFinding {
     let p = ctx.p;
     let st = &p.plan[k];
-    let what = st.object(0).map_or("the object", |o| ctx.name(o.0));
     // Who stands on the target, in the file's scene.
     let occupants: Vec<usize> = scene
         .map(|sc| {
@@ -31,121 +30,79 @@ pub(super) fn never_free_diag(
                 .collect()
         })
         .unwrap_or_default();
-    let cannot_carry: Vec<usize> = occupants
+    let cannot_carry = occupants
         .iter()
-        .copied()
-        .filter(|q| !ctx.flag(*q, "stackable") && !ctx.flag(*q, "container"))
+        .filter(|q| !ctx.flag(**q, "stackable") && !ctx.flag(**q, "container"))
+        .map(|q| ctx.name(*q).to_string())
         .collect();
-    let names = |qs: &[usize]| {
-        qs.iter()
-            .map(|q| format!("`{}`", ctx.name(*q)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let mut d = if cannot_carry.is_empty() {
-        let on = if occupants.is_empty() {
-            "what an earlier step put there".to_string()
-        } else {
-            names(&occupants)
-        };
-        Diagnostic::new(
-            Code::OccupiedTarget,
-            st.span,
-            format!("step {}: in every configuration `{what}` lands on top of {on}", st.number),
-        )
-        .with_label("the spot is always taken")
-        .with_help(format!(
-            "`place()` releases onto the highest surface under the gripper, so `{what}` is stacked there; the plan's relation may still hold, but if it meant free table space, choose another relation or reference"
-        ))
+    let why = if occupants.is_empty() {
+        core.iter()
+            .filter_map(|c| labels.get(c))
+            .filter(|(span, _)| span.start != st.span.start)
+            .cloned()
+            .collect()
     } else {
-        Diagnostic::new(
-            Code::SpatialConflict,
-            st.span,
-            format!(
-                "step {}: `{what}` can never land on free space: {} is always there and cannot carry it",
-                st.number,
-                names(&cannot_carry)
-            ),
-        )
-        .with_label("the spot is always taken")
-        .with_help("choose another relation or reference, or move what is there first")
+        Vec::new()
     };
-    for q in &occupants {
-        let placed = p.plan[..k]
-            .iter()
-            .rev()
-            .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
-        d = match placed {
-            Some(s) => d.with_secondary(
-                s.span,
-                format!("step {} puts `{}` there", s.number, ctx.name(*q)),
-            ),
-            None => d.with_secondary(
-                p.objects[*q].span,
-                format!("`{}` stands there", ctx.name(*q)),
-            ),
-        };
-    }
-    if occupants.is_empty() {
-        for c in core {
-            if let Some((span, msg)) = labels.get(c) {
-                if span.start != st.span.start {
-                    d = d.with_secondary(*span, msg.clone());
-                }
+    let occupants = occupants
+        .iter()
+        .map(|q| {
+            let name = ctx.name(*q).to_string();
+            let placed = p.plan[..k]
+                .iter()
+                .rev()
+                .find(|s| s.action == "place" && s.object(0).map(|o| o.0) == Some(*q));
+            match placed {
+                Some(s) => Occupant::PutBy {
+                    name,
+                    step: StepAt::of(s),
+                },
+                None => Occupant::Stands {
+                    name,
+                    at: p.objects[*q].span,
+                },
             }
-        }
+        })
+        .collect();
+    StepFinding::TargetTaken {
+        step: StepAt::of(st),
+        placed: st
+            .object(0)
+            .map_or("the object", |o| ctx.name(o.0))
+            .to_string(),
+        occupants,
+        cannot_carry,
+        why,
     }
-    d
 }
 
+/// E0502 for the code of built-in step `step` (its block at `code_span`),
+/// which calls `called` where the step calls for `wanted`.
 pub(super) fn primitive_mismatch(
     step: &PlanStep,
     code_span: Span,
     called: &[(String, Span)],
     wanted: &[&str],
-) -> Diagnostic {
-    let plan = format!("`{}` step", step.action);
-    let (span, message, label) =
+) -> StepFinding {
+    let (at, call) =
         if let Some((extra, span)) = called.iter().find(|(a, _)| !wanted.contains(&a.as_str())) {
-            (
-                *span,
-                format!(
-                    "step {} calls `{extra}()`, which a {plan} does not call for",
-                    step.number
-                ),
-                "not part of this step",
-            )
+            (*span, CallMismatch::Extra(extra.clone()))
         } else if called.len() > wanted.len() {
             let (a, span) = called
                 .last()
                 .map_or(("?".to_string(), code_span), |(a, s)| (a.clone(), *s));
-            (
-                span,
-                format!("step {} calls `{a}()` more than once", step.number),
-                "called again here",
-            )
+            (span, CallMismatch::Twice(a))
         } else {
             let missing = wanted.first().copied().unwrap_or("?");
-            (
-                code_span,
-                format!("step {} never calls `{missing}()`", step.number),
-                "this code",
-            )
+            (code_span, CallMismatch::Never(missing.to_string()))
         };
-    let want = wanted
-        .iter()
-        .map(|w| format!("`{w}()`"))
-        .collect::<Vec<_>>()
-        .join(", ");
-    let help = if step.action == "follow" {
-        format!("the code of a {plan} calls `follow(feature)` once, with the plan's feature")
-    } else {
-        format!("the code of a {plan} moves to the right place and calls {want} once")
-    };
-    Diagnostic::new(Code::WrongPrimitives, span, message)
-        .with_label(label)
-        .with_secondary(step.span, "the plan step")
-        .with_help(help)
+    StepFinding::WrongPrimitives {
+        step: StepAt::of(step),
+        action: step.action.clone(),
+        at,
+        call,
+        wanted: wanted.iter().map(|w| w.to_string()).collect(),
+    }
 }
 
 /// The plan step's declared effect, on the code's world `c`, plus the frame:
@@ -331,7 +288,7 @@ pub(super) fn declared_effect(
 }
 
 /// What the code of a declared action's step leaves otherwise than the
-/// plan's step, in the model: the first fact that differs, in words.
+/// plan's step, in the model: the first fact that differs.
 pub(super) fn declared_difference(
     ctx: &Ctx<'_>,
     step: &PlanStep,
@@ -339,17 +296,7 @@ pub(super) fn declared_difference(
     c: &World,
     ideal: &World,
     ev: &mut Evaluator<'_>,
-) -> Option<(String, Option<String>)> {
-    let shown = |predicate: &str, args: &[usize]| {
-        format!(
-            "{predicate}({})",
-            args.iter()
-                .map(|o| ctx.name(*o))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    };
-    let verb = |v: bool| if v { "true" } else { "false" };
+) -> Option<DeclaredMiss> {
     // What the action makes true first: that is what the code missed.
     let keys = fact_keys(&[before, c, ideal]);
     let mut differing: Vec<(&FactKey, bool, bool)> = Vec::new();
@@ -365,89 +312,40 @@ pub(super) fn declared_difference(
     }
     differing.sort_by_key(|(_, _, want)| !*want);
     if let Some(((predicate, args), got, want)) = differing.first() {
-        let was = ev.bool(&ctx.fact(before, predicate, args));
-        let by = if *want == was {
-            format!("`{}` leaves it {}", step.action, verb(*want))
-        } else {
-            format!("`{}` makes it {}", step.action, verb(*want))
-        };
-        let fact = shown(predicate, args);
-        let message = format!("after its code `{fact}` is {}, but {by}", verb(*got));
-        let declaring = primitives_declaring(ctx, predicate, *want);
-        let help = if declaring.is_empty() {
-            format!(
-                "no primitive in scope declares `{}{predicate}(…)`; declare one with that effect (`primitive NAME(…) {{ effect: {}{predicate}(…) }}`) and call it in this step",
-                if *want { "" } else { "not " },
-                if *want { "" } else { "not " }
-            )
-        } else {
-            format!(
-                "{} {} `{}{predicate}(…)`: call it in this step",
-                declaring
-                    .iter()
-                    .map(|n| format!("`{n}`"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                if declaring.len() == 1 {
-                    "declares"
-                } else {
-                    "declare"
-                },
-                if *want { "" } else { "not " }
-            )
-        };
-        return Some((message, Some(help)));
+        return Some(DeclaredMiss::Fact {
+            predicate: predicate.clone(),
+            args: args.iter().map(|o| ctx.name(*o).to_string()).collect(),
+            got: *got,
+            want: *want,
+            was: ev.bool(&ctx.fact(before, predicate, args)),
+            declaring: primitives_declaring(ctx, predicate, *want),
+        });
     }
     for q in 0..ctx.n() {
+        let object = || ctx.name(q).to_string();
         let (got, want) = (ev.bool(&c.objs[q].closed), ev.bool(&ideal.objs[q].closed));
         if got != want {
-            let message = format!(
-                "after its code `{}` is {}, but `{}` leaves it {}",
-                ctx.name(q),
-                if got { "closed" } else { "open" },
-                step.action,
-                if want { "closed" } else { "open" }
-            );
-            return Some((message, None));
+            let object = object();
+            return Some(DeclaredMiss::Closed { object, got, want });
         }
-        if ev.bool(&c.objs[q].held) != ev.bool(&ideal.objs[q].held) {
-            let message = format!(
-                "after its code the gripper {} `{}`, but not after `{}`",
-                if ev.bool(&c.objs[q].held) {
-                    "holds"
-                } else {
-                    "does not hold"
-                },
-                ctx.name(q),
-                step.action
-            );
-            return Some((message, None));
+        let held = ev.bool(&c.objs[q].held);
+        if held != ev.bool(&ideal.objs[q].held) {
+            let object = object();
+            return Some(DeclaredMiss::Held { object, held });
         }
     }
     let placed = placed_by(ctx, step);
     for (o, rel, reference) in &placed {
-        let at = |w: &World, ev: &mut Evaluator<'_>| {
-            [
-                ev.real(&w.objs[*o].x),
-                ev.real(&w.objs[*o].y),
-                ev.real(&w.objs[*o].z),
-            ]
-        };
-        let (got, want) = (at(c, ev), at(ideal, ev));
+        let (got, want) = (centre(c, *o, ev), centre(ideal, *o, ev));
         let dist = (got[0] - want[0]).hypot(got[1] - want[1]);
         if dist > PLACE_TOLERANCE || (got[2] - want[2]).abs() > 1e-9 {
-            return Some((format!(
-                "after its code `{}` is at ({:.3}, {:.3}, {:.3}), {dist:.3} m from where `{}` puts it ({rel} `{}`, at ({:.3}, {:.3}, {:.3}))",
-                ctx.name(*o),
-                got[0],
-                got[1],
-                got[2],
-                step.action,
-                ctx.name(*reference),
-                want[0],
-                want[1],
-                want[2]
-            ), None));
+            return Some(DeclaredMiss::Misplaced {
+                object: ctx.name(*o).to_string(),
+                got,
+                dist,
+                relation: (rel.clone(), ctx.name(*reference).to_string()),
+                want,
+            });
         }
     }
     let mut moved = Vec::new();
@@ -459,18 +357,19 @@ pub(super) fn declared_difference(
             (ev.real(coord(&before.objs[q], axis)) - ev.real(coord(&c.objs[q], axis))).abs() > 1e-9
         });
         if differs {
-            moved.push(format!("`{}` moves", ctx.name(q)));
+            moved.push(ctx.name(q).to_string());
         }
     }
-    if !moved.is_empty() {
-        let message = format!(
-            "its code changes what `{}` does not: {}",
-            step.action,
-            moved.join(", ")
-        );
-        return Some((message, None));
-    }
-    None
+    (!moved.is_empty()).then_some(DeclaredMiss::Moves(moved))
+}
+
+/// Object `o`'s centre in world `w`, in the model `ev` reads.
+fn centre(w: &World, o: usize, ev: &mut Evaluator<'_>) -> [f64; 3] {
+    [
+        ev.real(&w.objs[o].x),
+        ev.real(&w.objs[o].y),
+        ev.real(&w.objs[o].z),
+    ]
 }
 
 /// The primitives (not built in) whose declared effects set `predicate`
@@ -531,12 +430,12 @@ pub(super) fn interpret(
             if first_pre_failure.is_some() {
                 return;
             }
-            let (d, blocks) =
+            let (finding, blocks) =
                 precondition_fails(ctx, *step, (*index, formula, pre), states, model, scene);
             if blocks {
                 *first_pre_failure = Some(*step);
             }
-            report.diagnostics.push(d);
+            report.diagnostics.push(finding.diagnostic());
         }
         (
             Verdict::Fails { model },
@@ -553,9 +452,8 @@ pub(super) fn interpret(
                 return;
             }
             let code = (effect, run_failures.as_slice(), code_world);
-            report
-                .diagnostics
-                .push(code_fails(ctx, *step, states, model, scene, code));
+            let finding = code_fails(ctx, *step, states, model, scene, code);
+            report.diagnostics.push(finding.diagnostic());
         }
         _ => {}
     }
@@ -586,7 +484,7 @@ fn precondition_fails(
     states: &[World],
     model: &Assignment,
     scene: Option<&Assignment>,
-) -> (Diagnostic, bool) {
+) -> (StepFinding, bool) {
     let (p, st) = (ctx.p, &ctx.p.plan[step]);
     let holds_here = scene.map(|sc| holds_at(sc, pre));
     // Failing in the file's own scene, the scene is the
@@ -595,56 +493,34 @@ fn precondition_fails(
         Some(sc) if holds_here == Some(false) => sc,
         _ => model,
     };
-    let (config, data) = configuration(p, model);
+    // Provenance: the last earlier step after which it became false
+    // (in the counterexample).
+    let made_false_by = provenance(ctx, step, index, states, model).map(|j| StepAt::of(&p.plan[j]));
+    let (step, action, formula) = (StepAt::of(st), st.action.clone(), formula.to_string());
+    let config = configuration(p, model);
     // An error means "this fails here": a precondition that holds in
     // the file's own scene and fails only elsewhere is a warning
     // with that configuration. It stops nothing after it: the code
     // of later steps is still checked.
     if holds_here == Some(true) {
-        let mut d = Diagnostic::new(
-            Code::FragilePrecondition,
-            st.span,
-            format!(
-                "step {}: `{formula}` holds in this scene, but not in every configuration",
-                st.number
-            ),
-        )
-        .with_label(format!("`{}` needs `{formula}`", st.action))
-        .with_help(format!("it fails when {config}"));
-        if let Some(j) = provenance(ctx, step, index, states, model) {
-            d = d.with_secondary(
-                p.plan[j].span,
-                format!("there, step {} makes it false", p.plan[j].number),
-            );
-        }
-        d.counterexample = Some(data);
-        return (d, false);
+        let finding = StepFinding::FragilePrecondition {
+            step,
+            action,
+            formula,
+            made_false_by,
+            config,
+        };
+        return (finding, false);
     }
-    let mut d = Diagnostic::new(
-        Code::Precondition,
-        st.span,
-        format!(
-            "step {}: `{}` needs `{formula}`, which does not hold",
-            st.number, st.action
-        ),
-    )
-    .with_label(format!("`{formula}` is false before this step"));
-    // Provenance: the last earlier step after which it became false
-    // (in the counterexample).
-    if let Some(j) = provenance(ctx, step, index, states, model) {
-        d = d.with_secondary(
-            p.plan[j].span,
-            format!("step {} makes `{formula}` false", p.plan[j].number),
-        );
-    }
-    d = d.with_help(if scene.is_some() {
-        "it fails in this scene; reorder the steps, or add the step that makes it true".to_string()
-    } else {
-        format!("reorder the steps, or add the step that makes it true; it fails when {config}")
-    });
-    d.counterexample = Some(data);
-    d.in_scene = holds_here == Some(false);
-    (d, true)
+    let finding = StepFinding::Precondition {
+        step,
+        action,
+        formula,
+        made_false_by,
+        config,
+        in_scene: holds_here == Some(false),
+    };
+    (finding, true)
 }
 
 /// The finding for the code of plan step `step`, which does not do what
@@ -659,7 +535,7 @@ fn code_fails(
     model: &Assignment,
     scene: Option<&Assignment>,
     (effect, run_failures, code_world): (&B, &[Failure], &World),
-) -> Diagnostic {
+) -> StepFinding {
     let (p, st) = (ctx.p, &ctx.p.plan[step]);
     let in_scene = scene.map(|sc| holds_at(sc, effect));
     // When the code fails in the file's own scene, that scene is the
@@ -668,124 +544,82 @@ fn code_fails(
         Some(sc) if in_scene == Some(false) => (sc, true),
         _ => (model, false),
     };
-    let (config, data) = configuration(p, model);
-    let mut ev = Evaluator::new(model, 1e-9);
-    let when = if here {
-        "in this scene".to_string()
-    } else {
-        format!("when {config}")
-    };
+    let config = configuration(p, model);
     if in_scene == Some(true) {
-        let mut d = Diagnostic::new(
-            Code::Fragile,
-            st.span,
-            format!(
-                "step {}: the code is right in this scene, but not in every configuration",
-                st.number
-            ),
-        )
-        .with_label("depends on where the objects happen to be")
-        .with_help(format!("it fails when {config}"));
-        d.counterexample = Some(data);
-        d.in_scene = here;
-        return d;
+        return StepFinding::FragileCode {
+            step: StepAt::of(st),
+            config,
+        };
     }
     // Say what really happens in the counterexample.
     if let Some(f) = run_failures.iter().find(|f| holds_at(model, &f.when)) {
-        let mut d = Diagnostic::new(
-            Code::PrimitiveFails,
-            f.span,
-            format!("step {}: {}", st.number, f.what),
-        )
-        .with_label("fails here")
-        .with_secondary(st.span, "the plan step")
-        .with_help(format!("it happens {when}"));
-        d.counterexample = Some(data);
-        d.in_scene = here;
-        return d;
+        return StepFinding::PrimitiveFails {
+            step: StepAt::of(st),
+            at: f.span,
+            what: f.what.clone(),
+            config,
+            here,
+        };
     }
     let failing = CodeStep {
         ctx,
         step,
         states,
         code_world,
-        here,
     };
-    let mut d = code_difference(&failing, &mut ev);
-    if let Some(c) = p.code.iter().find(|c| c.number == st.number) {
+    let mut ev = Evaluator::new(model, 1e-9);
+    StepFinding::CodeDiffers {
+        step: StepAt::of(st),
         // The head, not the whole block.
-        d = d.with_secondary(c.head, "the code of this step");
+        code_head: p
+            .code
+            .iter()
+            .find(|c| c.number == st.number)
+            .map(|c| c.head),
+        difference: code_difference(&failing, &mut ev),
+        config,
+        here,
     }
-    d.help = Some(match (d.help.take(), here) {
-        (Some(h), true) => h,
-        (Some(h), false) => format!("{h}; counterexample: {config}"),
-        (None, true) => "it fails in this scene".to_string(),
-        (None, false) => format!("counterexample: {config}"),
-    });
-    d.counterexample = Some(data);
-    d.in_scene = here;
-    d
 }
 
 /// A plan step whose code fails, as its findings read it: the verifier's
-/// context, the step, the plan's states, the world the code leaves, and
-/// whether the counterexample is the file's own scene.
+/// context, the step, the plan's states and the world the code leaves.
 #[derive(Clone, Copy)]
 struct CodeStep<'a, 'p> {
     ctx: &'a Ctx<'p>,
     step: usize,
     states: &'a [World],
     code_world: &'a World,
-    here: bool,
 }
 
 /// How the code of plan step `step` (its world `code_world`) differs from
 /// the step, in the counterexample `ev` reads: a declared action's missing
 /// effect (E0505), the wrong object picked (E0501), or the placement
 /// (`placement_difference`).
-fn code_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Diagnostic {
+fn code_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> CodeDifference {
     let CodeStep {
         ctx,
         step,
         states,
         code_world,
-        ..
     } = *failing;
     let st = &ctx.p.plan[step];
-    let n = ctx.n();
     let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
     match st.action.as_str() {
         _ if declared => {
             let ideal = states.get(step + 1).unwrap_or(code_world);
-            let (what, help) = declared_difference(ctx, st, &states[step], code_world, ideal, ev)
-                .unwrap_or_else(|| ("its state differs from the plan step's".into(), None));
-            Diagnostic::new(
-                Code::MissingEffect,
-                st.span,
-                format!("step {}: {what}", st.number),
-            )
-            .with_label(format!("the plan's `{}`", st.action))
-            .with_help(help.unwrap_or_else(|| {
-                format!(
-                "the code of a `{}` step calls primitives whose declared effects are the action's",
-                st.action
-            )
-            }))
+            CodeDifference::DeclaredEffect {
+                action: st.action.clone(),
+                missed: declared_difference(ctx, st, &states[step], code_world, ideal, ev),
+            }
         }
-        "pick" => {
-            let got = (0..n).find(|o| ev.bool(&code_world.objs[*o].held));
-            let msg = match got {
-                Some(o) => format!(
-                    "step {}: the code grasps `{}`, but the plan picks `{}`",
-                    st.number,
-                    ctx.name(o),
-                    st.object(0).map_or("?", |o| ctx.name(o.0))
-                ),
-                None => format!("step {}: the code grasps nothing", st.number),
-            };
-            Diagnostic::new(Code::WrongObject, st.span, msg).with_label("the plan step")
-        }
-        _ => placement_difference(failing, ev),
+        "pick" => CodeDifference::WrongObject {
+            grasped: (0..ctx.n())
+                .find(|o| ev.bool(&code_world.objs[*o].held))
+                .map(|o| ctx.name(o).to_string()),
+            wanted: st.object(0).map_or("?", |o| ctx.name(o.0)).to_string(),
+        },
+        _ => CodeDifference::Placement(placement_difference(failing, ev)),
     }
 }
 
@@ -793,36 +627,21 @@ fn code_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Diagno
 /// plan step `step`: where the object ends up against where the step puts
 /// it (E0502, E0503), or that the step's own placement misses its relation
 /// (E0401, which the code is not to blame for).
-fn placement_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Diagnostic {
+fn placement_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> Placement {
     let CodeStep {
         ctx,
         step,
         states,
         code_world,
-        here,
     } = *failing;
     let st = &ctx.p.plan[step];
     let o = st.object(0).map(|o| o.0);
-    let at = |w: &World, o: usize, ev: &mut Evaluator<'_>| {
-        [
-            ev.real(&w.objs[o].x),
-            ev.real(&w.objs[o].y),
-            ev.real(&w.objs[o].z),
-        ]
-    };
-    let show_at = |v: [f64; 3]| format!("({:.3}, {:.3}, {:.3})", v[0], v[1], v[2]);
-    let where_ = o
-        .map(|o| {
-            let rels = describe_position(ctx, code_world, o, ev);
-            format!(
-                "`{}` ends up at {}{}",
-                ctx.name(o),
-                show_at(at(code_world, o, ev)),
-                rels
-            )
-        })
-        .unwrap_or_default();
-    let want = format!(
+    let object = o.map(|o| Landed {
+        name: ctx.name(o).to_string(),
+        at: centre(code_world, o, ev),
+        relations: relations_of(ctx, code_world, o, ev),
+    });
+    let relation = format!(
         "{}({}, {})",
         st.relation().unwrap_or("?"),
         o.map_or("?", |o| ctx.name(o)),
@@ -832,119 +651,91 @@ fn placement_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> D
     // after the step), and how far the code's release is.
     let planned = match (o, states.get(step + 1), st.action.as_str()) {
         (Some(o), Some(ideal), "place") => {
-            let (got, want) = (at(code_world, o, ev), at(ideal, o, ev));
+            let (got, want) = (centre(code_world, o, ev), centre(ideal, o, ev));
             let dist = ((got[0] - want[0]).powi(2) + (got[1] - want[1]).powi(2)).sqrt();
             let relation_holds = st
                 .relation()
                 .zip(st.object(2))
                 .and_then(|(r, rf)| ctx.relation(code_world, r, o, rf.0, 0).ok())
                 .is_some_and(|b| ev.bool(&b));
-            Some((want, got, dist, relation_holds))
+            Some(Planned {
+                want,
+                got,
+                dist,
+                relation_holds,
+            })
         }
         _ => None,
     };
-    let code = if st.action == "place" {
-        Code::WrongPlacement
-    } else {
-        Code::WrongPrimitives
-    };
-    let (message, spatial) = placement_message(failing, ev, (o, &want, planned.as_ref()));
-    let code = if spatial { Code::SpatialConflict } else { code };
-    let mut d = Diagnostic::new(code, st.span, message).with_label(where_);
-    if spatial {
-        // The code is not to blame: no distance to report.
-        d.help = Some(format!(
-            "{}`place()` releases the object over the relation's target, onto the highest surface there; make room first, or choose another relation or reference",
-            if here { "in this scene " } else { "" }
-        ));
-    } else if let Some((want_at, _, dist, _)) = planned {
-        d.help = Some(format!(
-            "{}the plan's step puts it at {}, {dist:.3} m away; the code must release it within {PLACE_TOLERANCE} m of there in x and in y",
-            if here { "in this scene " } else { "" },
-            show_at(want_at)
-        ));
+    let miss = placement_miss(failing, ev, o, planned.as_ref());
+    Placement {
+        place: st.action == "place",
+        relation,
+        object,
+        planned,
+        miss,
     }
-    d
 }
 
-/// What a placement's finding says (`want`: the step's relation as
-/// written), and whether it is spatial: the plan's own placement misses
-/// its relation (`planned`: where the step puts the object, where the code
-/// does, how far apart, whether the relation holds there), which is a
-/// spatial finding whatever the code does.
-fn placement_message(
+/// What goes wrong in a placement (`planned`: where the step puts object
+/// `o` and where the code does). The plan's own placement missing its
+/// relation is a spatial finding, whatever the code does.
+fn placement_miss(
     failing: &CodeStep<'_, '_>,
     ev: &mut Evaluator<'_>,
-    (o, want, planned): (Option<usize>, &str, Option<&Planned>),
-) -> (String, bool) {
+    o: Option<usize>,
+    planned: Option<&Planned>,
+) -> PlacementMiss {
     let CodeStep {
         ctx,
         step,
         states,
         code_world,
-        ..
     } = *failing;
-    let st = &ctx.p.plan[step];
-    // The plan's placement itself misses its relation: a
-    // spatial finding, whatever the code does.
-    let mut spatial = false;
-    let message = match (planned, o) {
-        (Some((_, _, dist, true)), Some(o)) if *dist > PLACE_TOLERANCE => format!(
-            "step {}: `{want}` holds, but the code releases `{}` {dist:.3} m from where the plan puts it",
-            st.number,
-            ctx.name(o)
-        ),
-        (Some((_, _, dist, false)), _) if *dist > PLACE_TOLERANCE => {
-            format!("step {}: the code does not establish `{want}`", st.number)
-        }
+    let Some((planned, o)) = planned.zip(o) else {
+        return PlacementMiss::NotEstablished;
+    };
+    let object = ctx.name(o).to_string();
+    let far = planned.dist > PLACE_TOLERANCE;
+    match planned {
+        _ if far && planned.relation_holds => PlacementMiss::FarFromPlan {
+            object,
+            dist: planned.dist,
+        },
+        _ if far => PlacementMiss::NotEstablished,
         // Released over the plan's spot, but it lands
         // elsewhere: on another surface.
-        (Some((want_at, got, _, _)), Some(o)) if (want_at[2] - got[2]).abs() > 1e-6 => format!(
-            "step {}: the code releases `{}` over the plan's spot, but it lands at z = {:.3} instead of {:.3}",
-            st.number,
-            ctx.name(o),
-            got[2],
-            want_at[2]
-        ),
-        (Some((_, got, _, false)), Some(o)) => {
-            spatial = true;
-            format!(
-                "step {}: the plan's own placement does not establish `{want}`: `{}` lands at ({:.3}, {:.3}, {:.3})",
-                st.number,
-                ctx.name(o),
-                got[0],
-                got[1],
-                got[2]
-            )
+        Planned { want, got, .. } if (want[2] - got[2]).abs() > 1e-6 => {
+            PlacementMiss::OtherSurface {
+                object,
+                got: got[2],
+                want: want[2],
+            }
         }
-        (Some(_), Some(o)) => {
-            let others = disturbed(ctx, &states[step], code_world, o, ev);
-            format!(
-                "step {}: the code places `{}` where the plan does, but {}",
-                st.number,
-                ctx.name(o),
-                if others.is_empty() { "its state differs from the plan step's".to_string() } else { others.join(", ") }
-            )
-        }
-        _ => format!("step {}: the code does not establish `{want}`", st.number),
-    };
-    (message, spatial)
+        Planned {
+            got,
+            relation_holds: false,
+            ..
+        } => PlacementMiss::PlanMisses {
+            object,
+            lands: *got,
+        },
+        _ => PlacementMiss::Disturbs {
+            object,
+            others: disturbed(ctx, &states[step], code_world, o, ev),
+        },
+    }
 }
 
-/// Where a plan step puts the object and where the code does, how far
-/// apart in x and y, and whether the step's relation holds where the code
-/// puts it.
-type Planned = ([f64; 3], [f64; 3], f64, bool);
-
-/// What the code changed besides the placed object `o`, in words: other
-/// objects moved or held (the frame condition of a step).
-pub(super) fn disturbed(
+/// What the code changed besides the placed object `o`: other objects
+/// moved or held (the frame condition of a step).
+fn disturbed(
     ctx: &Ctx<'_>,
     before: &World,
     after: &World,
     o: usize,
     ev: &mut Evaluator<'_>,
-) -> Vec<String> {
+) -> Vec<Disturbance> {
     let mut out = Vec::new();
     for q in (0..ctx.n()).filter(|q| *q != o) {
         let (b, a) = (&before.objs[q], &after.objs[q]);
@@ -952,41 +743,34 @@ pub(super) fn disturbed(
             .into_iter()
             .any(|(u, v)| (ev.real(u) - ev.real(v)).abs() > 1e-9);
         if moved {
-            out.push(format!("`{}` moves", ctx.name(q)));
+            out.push(Disturbance::Moves(ctx.name(q).to_string()));
         }
         if ev.bool(&a.held) {
-            out.push(format!("`{}` is held", ctx.name(q)));
+            out.push(Disturbance::Held(ctx.name(q).to_string()));
         }
     }
     out
 }
 
-/// ", left of `b`" style list of the relations the object is in with the
-/// others, in the model.
-pub(super) fn describe_position(
+/// The relations object `o` is in with the others in world `w`, in the
+/// model: `(relation, other)`.
+fn relations_of(
     ctx: &Ctx<'_>,
     w: &World,
     o: usize,
     ev: &mut Evaluator<'_>,
-) -> String {
+) -> Vec<(String, String)> {
     let mut out = Vec::new();
     for name in ctx.p.env.relations.keys() {
-        for q in 0..ctx.n() {
-            if q == o {
-                continue;
-            }
+        for q in (0..ctx.n()).filter(|q| *q != o) {
             if let Ok(b) = ctx.relation(w, name, o, q, 0) {
                 if ev.bool(&b) {
-                    out.push(format!("{name}(`{}`)", ctx.name(q)));
+                    out.push((name.clone(), ctx.name(q).to_string()));
                 }
             }
         }
     }
-    if out.is_empty() {
-        String::new()
-    } else {
-        format!(": {}", out.join(", "))
-    }
+    out
 }
 
 /// The preconditions of a plan step in world `w`: the action's `pre:`, then

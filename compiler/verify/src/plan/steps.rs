@@ -132,26 +132,18 @@ impl Walk<'_, '_> {
             _ => None,
         };
         if !declared && called != wanted {
-            self.static_diags
-                .push(primitive_mismatch(step, code.span, &run.actions, wanted));
+            let finding = primitive_mismatch(step, code.span, &run.actions, wanted);
+            self.static_diags.push(finding.diagnostic());
             return;
         }
         if let (false, Some((got, span)), Some(want)) = (declared, wrong_feature, step.feature(0)) {
-            self.static_diags.push(
-                Diagnostic::new(
-                    Code::WrongObject,
-                    span,
-                    format!(
-                        "step {}: the code follows `{}`, but the plan follows `{}`",
-                        step.number,
-                        p.feature_name(got),
-                        p.feature_name(want)
-                    ),
-                )
-                .with_label(format!("follows `{}`", p.feature_name(got)))
-                .with_secondary(step.span, "the plan step")
-                .with_help(format!("write `follow(\"{}\")`", p.feature_name(want))),
-            );
+            let finding = StepFinding::WrongFeature {
+                step: StepAt::of(step),
+                at: span,
+                got: p.feature_name(got).to_string(),
+                want: p.feature_name(want).to_string(),
+            };
+            self.static_diags.push(finding.diagnostic());
             return;
         }
         let ideal_next = ctx.ideal(s, step).ok();
