@@ -430,13 +430,9 @@ impl Env {
 }
 
 /// "`a:`, `b:` and `c:`"
-fn and_list(names: &[&str]) -> String {
+fn clause_list(names: &[&str]) -> String {
     let quoted: Vec<String> = names.iter().map(|n| format!("`{n}:`")).collect();
-    match quoted.as_slice() {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} and {last}", init.join(", ")),
-    }
+    crate::diagnostic::and_list(&quoted)
 }
 
 fn visible(space: ActionSpace, module: Module) -> bool {
@@ -855,7 +851,7 @@ impl EnvBuilder {
                     format!("{what} take no `{kw}:` clause"),
                 )
                 .with_label("unknown clause")
-                .with_help(format!("{what} take {}", and_list(&names)));
+                .with_help(format!("{what} take {}", clause_list(&names)));
                 if let Some(h) = did_you_mean(kw, names.iter().copied()) {
                     d = d.with_help(h);
                 }

@@ -134,6 +134,19 @@ impl Diagnostic {
     }
 }
 
+/// A list in words, as messages write it: "a", "a and b", "a, b and c"
+/// (each item as given, quoted or not).
+pub fn and_list<S: AsRef<str>>(items: &[S]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.as_ref().to_string(),
+        [init @ .., last] => {
+            let init: Vec<&str> = init.iter().map(AsRef::as_ref).collect();
+            format!("{} and {}", init.join(", "), last.as_ref())
+        }
+    }
+}
+
 /// Sort diagnostics by position and drop exact duplicates.
 pub fn sort_diagnostics(diags: &mut Vec<Diagnostic>) {
     diags.sort_by_key(|a| a.sort_key());

@@ -81,7 +81,6 @@
 
 use crate::solver::{solve_all, Query, SolverOptions, Tracked, Verdict};
 use crate::term::{self, Assignment, B};
-use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
 use grasp_compiler::ir::{Demo, DemoStep, Fact, Program};
 use grasp_compiler::resolve::{ActionInfo, ActionSpace, Env, ParamInfo, Ty, INTRINSICS};
@@ -92,12 +91,14 @@ use std::fmt::Write as _;
 use std::rc::Rc;
 use std::time::Duration;
 
+pub mod findings;
 mod formula;
 mod ground;
 mod query;
 mod report;
 mod search;
 
+use findings::{ActionPart, Declared, DemoFinding, FactAt};
 use formula::*;
 use ground::*;
 use query::*;
@@ -317,13 +318,15 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
                     connect: c.kind == Kind::Connect,
                     core,
                 };
-                let d = match c.kind {
-                    Kind::State { end } => cx.inconsistent(end),
+                let finding = match c.kind {
+                    Kind::State { end } => Some(cx.inconsistent(end)),
                     Kind::Connect => cx.discontinuous(),
                     Kind::Pre => cx.action(Role::Pre),
                     Kind::Effect => cx.action(Role::Effect),
                 };
-                report.diagnostics.extend(d);
+                report
+                    .diagnostics
+                    .extend(finding.and_then(DemoFinding::diagnostic));
             }
             Some(Verdict::Unknown { reason }) => {
                 report.unknown.push((

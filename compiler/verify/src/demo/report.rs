@@ -1,9 +1,9 @@
-//! E0601–E0604 in words: which facts cannot hold together, and why (the
-//! unsat core's facts and axioms).
+//! What an unsat core of a demonstration's check means (E0601–E0604,
+//! `findings::DemoFinding`, worded there): which facts cannot hold
+//! together, and why (the core's facts and axioms); and how grasp writes
+//! facts and formulas for them.
 
 use super::*;
-
-// ================================================================== diagnostics
 
 /// An unsat core of one check, with what it refers to.
 pub(super) struct CoreCx<'a, 'p> {
@@ -43,6 +43,18 @@ impl CoreCx<'_, '_> {
         v
     }
 
+    /// Facts of the core in `role`, in source order, as findings quote
+    /// them.
+    fn facts_at(&self, role: Role) -> Vec<FactAt> {
+        self.facts(role)
+            .into_iter()
+            .map(|f| FactAt {
+                span: f.span,
+                text: show_fact(f),
+            })
+            .collect()
+    }
+
     /// "the axiom `x` says `…`" for every rule of the core.
     pub(super) fn rules_help(&self) -> Vec<String> {
         let mut seen = BTreeSet::new();
@@ -55,69 +67,33 @@ impl CoreCx<'_, '_> {
             .collect()
     }
 
-    pub(super) fn with_rules(&self, mut d: Diagnostic, mut help: Vec<String>) -> Diagnostic {
-        help.extend(self.rules_help());
-        if !help.is_empty() {
-            d = d.with_help(help.join("; "));
+    /// E0601: the core of the start (or `end`) of the timestep.
+    pub(super) fn inconsistent(&self, end: bool) -> DemoFinding {
+        DemoFinding::Inconsistent {
+            timestep: self.step.number,
+            end,
+            facts: self.facts_at(if end { Role::End } else { Role::Start }),
+            rules: self.rules_help(),
         }
-        d
     }
 
-    pub(super) fn inconsistent(&self, end: bool) -> Option<Diagnostic> {
-        let n = self.step.number;
-        let facts = self.facts(if end { Role::End } else { Role::Start });
-        let (first, rest) = facts.split_first()?;
-        let what = if end { "end" } else { "start" };
-        let mut d = Diagnostic::new(
-            Code::DemoInconsistent,
-            first.span,
-            format!(
-                "the {what} of timestep {n} is inconsistent: {}",
-                cannot_hold(&facts)
-            ),
-        )
-        .with_label(if rest.is_empty() {
-            "cannot hold"
-        } else {
-            "this fact"
-        });
-        for f in rest {
-            d = d.with_secondary(f.span, "contradicts this");
-        }
-        Some(self.with_rules(d, Vec::new()))
-    }
-
-    pub(super) fn discontinuous(&self) -> Option<Diagnostic> {
+    /// E0602: the core of the previous timestep's end and this one's
+    /// start; `None` for the first timestep.
+    pub(super) fn discontinuous(&self) -> Option<DemoFinding> {
         let prev = self.prev?;
-        let (n, m) = (prev.number, self.step.number);
-        let ends = self.facts(Role::End);
-        let starts = self.facts(Role::Start);
-        let (first, rest) = starts.split_first()?;
-        let all: Vec<&Fact> = ends.iter().chain(&starts).copied().collect();
-        let mut d = Diagnostic::new(
-            Code::DemoDiscontinuous,
-            first.span,
-            format!(
-                "the end of timestep {n} and the start of timestep {m} disagree: {}",
-                cannot_hold(&all)
-            ),
-        )
-        .with_label(format!("the start of timestep {m} says this"));
-        for f in &ends {
-            d = d.with_secondary(f.span, format!("the end of timestep {n} says this"));
-        }
-        for f in rest {
-            d = d.with_secondary(f.span, "and this");
-        }
-        Some(self.with_rules(
-            d,
-            vec![
-                "the end of a timestep and the start of the next describe the same instant".into(),
-            ],
-        ))
+        Some(DemoFinding::Discontinuous {
+            from: prev.number,
+            to: self.step.number,
+            ends: self.facts_at(Role::End),
+            starts: self.facts_at(Role::Start),
+            rules: self.rules_help(),
+        })
     }
 
-    pub(super) fn action(&self, role: Role) -> Option<Diagnostic> {
+    /// E0604 (`Role::Pre`) or E0603: the core of the timestep's action's
+    /// precondition or effect with its state; `None` when the action is
+    /// not declared.
+    pub(super) fn action(&self, role: Role) -> Option<DemoFinding> {
         let fact = self.step.action.as_ref()?;
         let a = self.vocab.actions.get(&fact.predicate)?.as_ref()?;
         let info = a.info;
@@ -127,9 +103,9 @@ impl CoreCx<'_, '_> {
             .map(|p| p.name.as_str())
             .zip(fact.args.iter().map(String::as_str))
             .collect();
-        let (clause, formulas, state_role, state) = match role {
-            Role::Pre => ("pre", &info.pre, Role::Start, "start"),
-            _ => ("effect", &info.effect, Role::End, "end"),
+        let (part, formulas, state_role) = match role {
+            Role::Pre => (ActionPart::Pre, &info.pre, Role::Start),
+            _ => (ActionPart::Effect, &info.effect, Role::End),
         };
         let mut used: Vec<usize> = self
             .items()
@@ -141,77 +117,30 @@ impl CoreCx<'_, '_> {
         let mut shown: Vec<String> = used
             .iter()
             .filter_map(|i| formulas.get(*i))
-            .map(|e| format!("`{}`", show_expr(e, &subst)))
+            .map(|e| show_expr(e, &subst))
             .collect();
         if shown.is_empty() {
-            shown = formulas
-                .iter()
-                .map(|e| format!("`{}`", show_expr(e, &subst)))
-                .collect();
+            shown = formulas.iter().map(|e| show_expr(e, &subst)).collect();
         }
-        let facts = self.facts(state_role);
-        let n = self.step.number;
-        let act = show_fact(fact);
-        let what = if role == Role::Pre {
-            "precondition"
-        } else {
-            "effect"
-        };
-        let (code, label) = if role == Role::Pre {
-            (
-                Code::DemoPrecondition,
-                format!("needs {}", and_list(&shown)),
-            )
-        } else {
-            (
-                Code::DemoEffect,
-                format!("has the effect {}", and_list(&shown)),
-            )
-        };
-        let message = if facts.is_empty() {
-            format!("the {what} of `{act}` contradicts the axioms")
-        } else {
-            format!("the {state} of timestep {n} contradicts the {what} of `{act}`")
-        };
-        let mut d = Diagnostic::new(code, fact.span, message).with_label(label);
-        for f in &facts {
-            d = d.with_secondary(f.span, format!("contradicts the {what}"));
-        }
-        let decl: Vec<String> = formulas
-            .iter()
-            .map(|e| show_expr(e, &HashMap::new()))
-            .collect();
-        let params: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
-        Some(self.with_rules(
-            d,
-            vec![format!(
-                "`{}({})` is declared with `{clause}: {}`",
-                info.name,
-                params.join(", "),
-                decl.join(", ")
-            )],
-        ))
-    }
-}
-
-/// "`a`", "`a` and `b`", "`a`, `b` and `c`" (already quoted).
-pub(super) fn and_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} and {last}", init.join(", ")),
-    }
-}
-
-pub(super) fn cannot_hold(facts: &[&Fact]) -> String {
-    let shown: Vec<String> = facts
-        .iter()
-        .map(|f| format!("`{}`", show_fact(f)))
-        .collect();
-    match shown.len() {
-        0 | 1 => format!("{} cannot hold", and_list(&shown)),
-        2 => format!("{} cannot both hold", and_list(&shown)),
-        _ => format!("{} cannot all hold", and_list(&shown)),
+        Some(DemoFinding::Action {
+            part,
+            timestep: self.step.number,
+            act: FactAt {
+                span: fact.span,
+                text: show_fact(fact),
+            },
+            used: shown,
+            facts: self.facts_at(state_role),
+            declared: Declared {
+                name: info.name.clone(),
+                params: info.params.iter().map(|p| p.name.clone()).collect(),
+                formulas: formulas
+                    .iter()
+                    .map(|e| show_expr(e, &HashMap::new()))
+                    .collect(),
+            },
+            rules: self.rules_help(),
+        })
     }
 }
 
