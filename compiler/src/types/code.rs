@@ -1,0 +1,322 @@
+//! The code: each step's primitive calls and variables, checked and
+//! lowered to ops.
+
+use super::*;
+
+impl Checker<'_> {
+    pub(super) fn code(&mut self, codes: &[&ast::Code], out: &mut ir::Program) {
+        if let [first, second, ..] = codes {
+            self.push(
+                Diagnostic::new(Code::Duplicate, second.span, "a program has one code block")
+                    .with_secondary(first.span, "the first code block"),
+            );
+        }
+        let Some(code) = codes.first() else { return };
+        let nums: Vec<(u32, Span)> = code
+            .steps
+            .iter()
+            .map(|s| (s.number.value, s.number.span))
+            .collect();
+        self.numbering(&nums, "code step");
+        let mut vars: BTreeMap<String, Var> = BTreeMap::new();
+        let mut next_reg = 0usize;
+        for step in &code.steps {
+            let mut ops = Vec::new();
+            for stmt in &step.body {
+                match stmt {
+                    Stmt::Let { name, value, .. } => {
+                        if let Some(val) =
+                            self.code_value(value, out, &mut vars, &mut ops, &mut next_reg)
+                        {
+                            if let Some(old) = vars.get(&name.name) {
+                                if !old.used {
+                                    self.unused(&name.name, old.span);
+                                }
+                            }
+                            vars.insert(
+                                name.name.clone(),
+                                Var {
+                                    val,
+                                    span: name.span,
+                                    used: false,
+                                },
+                            );
+                        }
+                    }
+                    Stmt::Expr(e) => match e {
+                        CodeExpr::Call { callee, .. } => {
+                            let ret = self.code_value(e, out, &mut vars, &mut ops, &mut next_reg);
+                            if ret.is_some() {
+                                self.push(
+                                    Diagnostic::new(
+                                        Code::UnusedVariable,
+                                        e.span(),
+                                        format!("the result of `{}` is not used", callee.name),
+                                    )
+                                    .with_help("bind it with `let` and use it, or remove the call"),
+                                );
+                            }
+                        }
+                        other => self.push(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                other.span(),
+                                "a statement must be a primitive call",
+                            )
+                            .with_label("this does nothing")
+                            .with_help("call a primitive such as `moveto(p)` or `pick()`"),
+                        ),
+                    },
+                }
+            }
+            // What a diagnostic points at for the step as a whole: `step N`
+            // in grasp source; the first statement of imported code, whose
+            // steps have no head of their own (their number spans the step).
+            let number = step.number.span;
+            let head = if (number.start, number.end) == (step.span.start, step.span.end) {
+                step.body.first().map_or(step.span, |s| s.span())
+            } else {
+                Span {
+                    end: number.end,
+                    ..step.span
+                }
+            };
+            out.code.push(ir::CodeStep {
+                number: step.number.value,
+                ops,
+                span: step.span,
+                head,
+            });
+        }
+        for (name, v) in &vars {
+            if !v.used {
+                self.unused(name, v.span);
+            }
+        }
+    }
+
+    pub(super) fn unused(&mut self, name: &str, span: Span) {
+        if self.incomplete {
+            return;
+        }
+        self.push(
+            Diagnostic::new(Code::UnusedVariable, span, format!("variable `{name}` is never used"))
+                .with_label("bound here")
+                .with_help("remove the binding, or use it — in generated code an unused target often means the move went elsewhere"),
+        );
+    }
+
+    /// Check a code expression and lower it, returning the value it produces
+    /// (None for a call without a result, or after an error).
+    pub(super) fn code_value(
+        &mut self,
+        e: &CodeExpr,
+        out: &ir::Program,
+        vars: &mut BTreeMap<String, Var>,
+        ops: &mut Vec<Op>,
+        next_reg: &mut usize,
+    ) -> Option<Val> {
+        match e {
+            CodeExpr::Number(n) => Some(Val::Number(n.value)),
+            CodeExpr::Str(n) => match self.find_object(out, &n.value) {
+                Some(id) => Some(Val::Object(id)),
+                None if self.env.relation_key(&n.value).is_some() => self
+                    .env
+                    .relation_key(&n.value)
+                    .map(|k| Val::Relation(k.to_string())),
+                None if self.find_feature(out, &n.value).is_some() => {
+                    self.find_feature(out, &n.value).map(Val::Feature)
+                }
+                None => {
+                    self.unknown_object(out, &n.value, n.span);
+                    None
+                }
+            },
+            CodeExpr::Ident(i) => {
+                if let Some(v) = vars.get_mut(&i.name) {
+                    v.used = true;
+                    return Some(v.val.clone());
+                }
+                if let Some(id) = self.find_object(out, &i.name) {
+                    return Some(Val::Object(id));
+                }
+                if let Some(k) = self.env.relation_key(&i.name) {
+                    return Some(Val::Relation(k.to_string()));
+                }
+                if let Some(f) = self.find_feature(out, &i.name) {
+                    return Some(Val::Feature(f));
+                }
+                let mut d = Diagnostic::new(
+                    Code::UnknownName,
+                    i.span,
+                    format!("unknown name `{}`", i.name),
+                )
+                .with_label("not a variable, object, relation or feature");
+                let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
+                cands.extend(out.objects.iter().map(|o| o.key.as_str()));
+                cands.extend(out.features.iter().map(|f| f.key.as_str()));
+                cands.extend(self.env.relation_names.keys().map(String::as_str));
+                if let Some(h) = did_you_mean(&i.name, cands) {
+                    d = d.with_help(h);
+                }
+                self.push(d);
+                None
+            }
+            CodeExpr::Call { callee, args, span } => {
+                let name = callee.name.as_str();
+                let Some(prim) = self.env.primitives.get(&(name.to_string(), args.len())) else {
+                    let arities = self.env.primitive_arities(name);
+                    if arities.is_empty() {
+                        let mut names: Vec<&str> = self
+                            .env
+                            .primitives
+                            .keys()
+                            .map(|(n, _)| n.as_str())
+                            .collect();
+                        names.dedup();
+                        let mut d = Diagnostic::new(
+                            Code::UnknownCallable,
+                            callee.span,
+                            format!("unknown primitive `{name}`"),
+                        )
+                        .with_label("not a declared primitive");
+                        d = d.with_help(candidates_help(
+                            did_you_mean(name, names.iter().copied()),
+                            &names,
+                            Some("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
+                            "the primitives are",
+                        ));
+                        self.push(d);
+                    } else {
+                        let forms: Vec<String> = arities
+                            .iter()
+                            .filter_map(|a| self.env.primitives.get(&(name.to_string(), *a)))
+                            .map(|p| {
+                                format!(
+                                    "`{name}({})`",
+                                    p.params
+                                        .iter()
+                                        .map(|p| p.name.as_str())
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
+                                )
+                            })
+                            .collect();
+                        self.push(
+                            Diagnostic::new(
+                                Code::Arity,
+                                *span,
+                                format!(
+                                    "`{name}` does not take {}",
+                                    plural(args.len(), "argument")
+                                ),
+                            )
+                            .with_label(format!("{} given", args.len()))
+                            .with_help(format!("write {}", forms.join(" or "))),
+                        );
+                    }
+                    return None;
+                };
+                let prim = prim.clone();
+                let mut vals = Vec::new();
+                for (a, p) in args.iter().zip(&prim.params) {
+                    let v = self.code_value(a, out, vars, ops, next_reg);
+                    let Some(v) = v else {
+                        continue;
+                    };
+                    let got = v.ty();
+                    let ok = match (&p.ty, &got) {
+                        (Ty::Object(_), Ty::Object(_)) => {
+                            if let Val::Object(id) = v {
+                                self.check_kind(out, id, &p.ty, a.span());
+                            }
+                            true
+                        }
+                        (want, got) => want == got,
+                    };
+                    if ok {
+                        vals.push(v);
+                    } else {
+                        let mut d = Diagnostic::new(
+                            Code::TypeMismatch,
+                            a.span(),
+                            format!(
+                                "`{name}` expects {} here, found {}",
+                                p.ty.describe(),
+                                got.describe()
+                            ),
+                        )
+                        .with_label(format!("this is {}", got.describe()));
+                        if p.ty == Ty::Pos && matches!(got, Ty::Object(_)) {
+                            let text = match a {
+                                CodeExpr::Str(n) => format!("\"{}\"", n.value),
+                                CodeExpr::Ident(i) => i.name.clone(),
+                                _ => "object".into(),
+                            };
+                            d = d.with_help(format!(
+                                "get the object's position first: `{name}(getpos({text}))`"
+                            ));
+                        }
+                        self.push(d);
+                    }
+                }
+                if vals.len() != args.len() {
+                    return None;
+                }
+                if name == "getpos" && prim.ret == Some(Ty::Pos) {
+                    let object = match vals.first() {
+                        Some(Val::Object(id)) => *id,
+                        _ => return None,
+                    };
+                    let relation = match vals.get(1) {
+                        Some(Val::Relation(r)) => Some(r.clone()),
+                        _ => None,
+                    };
+                    let dst = Reg(*next_reg);
+                    *next_reg += 1;
+                    ops.push(Op::Getpos {
+                        dst,
+                        object,
+                        relation,
+                        span: *span,
+                    });
+                    return Some(Val::Pos(dst));
+                }
+                if name == "moveto" {
+                    if let [Val::Pos(r)] = vals.as_slice() {
+                        ops.push(Op::Moveto {
+                            pos: *r,
+                            span: *span,
+                        });
+                        return None;
+                    }
+                }
+                ops.push(Op::Call {
+                    primitive: name.to_string(),
+                    args: vals
+                        .iter()
+                        .map(|v| match v {
+                            Val::Pos(r) => CallArg::Pos(*r),
+                            Val::Object(o) => CallArg::Object(*o),
+                            Val::Relation(r) => CallArg::Relation(r.clone()),
+                            Val::Feature(f) => CallArg::Feature(*f),
+                            Val::Number(n) => CallArg::Number(*n),
+                        })
+                        .collect(),
+                    span: *span,
+                });
+                match prim.ret {
+                    // A user primitive with a result: it has no register
+                    // semantics yet, so the value is opaque.
+                    Some(Ty::Pos) => {
+                        let dst = Reg(*next_reg);
+                        *next_reg += 1;
+                        Some(Val::Pos(dst))
+                    }
+                    Some(Ty::Number) => Some(Val::Number(0.0)),
+                    _ => None,
+                }
+            }
+        }
+    }
+}

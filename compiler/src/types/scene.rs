@@ -1,0 +1,571 @@
+//! The scene: objects (their kind, pose and attributes) and features,
+//! checked and lowered.
+
+use super::*;
+
+impl Checker<'_> {
+    pub(super) fn scene(&mut self, scenes: &[&ast::Scene], out: &mut ir::Program) {
+        let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+        if let [_, second, ..] = scenes {
+            self.push(
+                Diagnostic::new(Code::Duplicate, second.span, "a program has one scene")
+                    .with_secondary(
+                        scenes.first().map_or(second.span, |s| s.span),
+                        "the first scene",
+                    )
+                    .with_help("merge the objects into one `scene { … }`"),
+            );
+        }
+        let Some(scene) = scenes.first() else { return };
+        out.name = scene.name.as_ref().map(|n| n.value.clone());
+        for e in &scene.entries {
+            match e {
+                ast::SceneEntry::Frame(f) => {
+                    if f.name != "robot" {
+                        self.push(
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                f.span,
+                                format!("unknown frame `{}`", f.name),
+                            )
+                            .with_help(
+                                "grasp scenes are given in the robot's base frame: `frame robot`",
+                            ),
+                        );
+                    }
+                }
+                ast::SceneEntry::Workspace { min, max, span } => {
+                    let lo = [min[0].value, min[1].value, min[2].value];
+                    let hi = [max[0].value, max[1].value, max[2].value];
+                    // Each corner is a length on a table (an error said
+                    // where, if not).
+                    let in_range = self.within_metres(min, "the workspace")
+                        && self.within_metres(max, "the workspace");
+                    if !in_range {
+                        // Already reported.
+                    } else if lo.iter().zip(&hi).any(|(a, b)| a >= b) {
+                        self.push(
+                            Diagnostic::new(Code::BadAttribute, *span, "the workspace is empty")
+                                .with_help("`from` is the lower corner and `to` the upper corner: every coordinate of `from` is smaller"),
+                        );
+                    } else {
+                        out.workspace = Some((lo, hi));
+                    }
+                }
+                ast::SceneEntry::Object(o) => {
+                    let Some(key) = self.claim(
+                        &mut seen,
+                        &o.name,
+                        "an object needs a name",
+                        format!("object `{}` is declared twice", o.name.value),
+                        "object names are compared with spaces and underscores alike; rename one of them",
+                    ) else {
+                        continue;
+                    };
+                    let obj = self.object(o, key);
+                    out.objects.push(obj);
+                }
+                ast::SceneEntry::Feature(f) => {
+                    let Some(key) = self.claim(
+                        &mut seen,
+                        &f.name,
+                        "a feature needs a name",
+                        format!("`{}` is declared twice", f.name.value),
+                        "objects and features share one namespace, with spaces and underscores alike; rename one of them",
+                    ) else {
+                        continue;
+                    };
+                    if let Some(feature) = self.feature(f, key) {
+                        out.features.push(feature);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The key of a scene entry's name, recorded in `seen`; `None`, with a
+    /// diagnostic, when the name is empty or already taken.
+    pub(super) fn claim(
+        &mut self,
+        seen: &mut BTreeMap<String, Span>,
+        name: &ast::Name,
+        empty: &str,
+        twice: String,
+        help: &str,
+    ) -> Option<String> {
+        let key = name.key();
+        if key.is_empty() {
+            self.push(
+                Diagnostic::new(Code::UnknownName, name.span, empty).with_label("empty name"),
+            );
+            return None;
+        }
+        if let Some(first) = seen.get(&key) {
+            self.push(
+                Diagnostic::new(Code::Duplicate, name.span, twice)
+                    .with_label("declared again here")
+                    .with_secondary(*first, "first declared here")
+                    .with_help(help),
+            );
+            return None;
+        }
+        seen.insert(key.clone(), name.span);
+        Some(key)
+    }
+
+    pub(super) fn object(&mut self, o: &ast::ObjectDecl, key: String) -> ir::Object {
+        let env = self.env;
+        let kind_ok = env.kinds.contains_key(&o.kind.name);
+        if !kind_ok {
+            let mut d = Diagnostic::new(
+                Code::UnknownKind,
+                o.kind.span,
+                format!("unknown kind `{}`", o.kind.name),
+            )
+            .with_label("not a declared kind");
+            d = match did_you_mean(&o.kind.name, env.kinds.keys().map(String::as_str)) {
+                Some(h) => d.with_help(h),
+                None if env.kinds.is_empty() => d.with_help("add `use std::tabletop` for the standard kinds, or declare it: `kind name { size: (x, y, z) }`"),
+                None => d.with_help(format!("declare it: `kind {} {{ size: (x, y, z) }}`", o.kind.name)),
+            };
+            self.push(d);
+        }
+        let chain = env.kind_chain(&o.kind.name);
+        let mut obj = ir::Object {
+            name: o.name.value.clone(),
+            key,
+            kind: o.kind.name.clone(),
+            kinds: chain.iter().map(|k| k.name.clone()).collect(),
+            size: chain.iter().find_map(|k| k.size).unwrap_or([0.05; 3]),
+            interior: chain.iter().find_map(|k| k.interior),
+            mass: chain.iter().find_map(|k| k.mass).unwrap_or(0.1),
+            flags: chain.iter().flat_map(|k| k.flags.iter().cloned()).collect(),
+            color: None,
+            at: None,
+            closed: false,
+            state: BTreeSet::new(),
+            span: o.name.span,
+        };
+        let has_size = chain.iter().any(|k| k.size.is_some());
+        let mut size_given = false;
+        let mut state: Option<Span> = None;
+        let mut at_span: Option<Span> = None;
+        let mut builder = EnvBuilder::new();
+        for a in &o.attrs {
+            match (a.name.name.as_str(), &a.value) {
+                ("at", Some(v)) => {
+                    at_span = Some(v.span());
+                    obj.at = builder.vec3(v, "at", false);
+                }
+                ("size", Some(v)) => {
+                    size_given = true;
+                    if let Some(s) = builder.vec3(v, "size", true) {
+                        obj.size = s;
+                    }
+                }
+                ("interior", Some(v)) => obj.interior = builder.vec3(v, "interior", true),
+                ("color", Some(Value::Name(n))) => obj.color = Some(n.value.clone()),
+                ("mass", Some(Value::Number(n))) if n.value > 0.0 => obj.mass = n.value,
+                (s @ ("open" | "closed"), None) => {
+                    if let Some(first) = state {
+                        self.push(
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                a.span,
+                                "the open/closed state is given twice",
+                            )
+                            .with_secondary(first, "first given here"),
+                        );
+                    } else if kind_ok && !obj.flags.contains("openable") {
+                        self.push(
+                            Diagnostic::new(
+                                Code::BadAttribute,
+                                a.span,
+                                format!("`{}` cannot be `{s}`", o.name.value),
+                            )
+                            .with_label(format!("a `{}` is not openable", o.kind.name)),
+                        );
+                    }
+                    state = Some(a.span);
+                    obj.closed = s == "closed";
+                }
+                (flag, None) if env.is_flag(flag) => {
+                    obj.flags.insert(flag.to_string());
+                }
+                // A unary state predicate true of the object at the start.
+                (fact, None)
+                    if crate::ir::effects::is_state_predicate(env, fact)
+                        && env
+                            .predicates
+                            .get(fact)
+                            .is_some_and(|p| p.params.len() == 1) =>
+                {
+                    obj.state.insert(fact.to_string());
+                }
+                (name @ ("at" | "size" | "interior" | "color" | "mass"), _) => {
+                    let span = a.value.as_ref().map_or(a.span, Value::span);
+                    let form = match name {
+                        "color" => "a name such as `red`",
+                        "mass" => "a positive number (kg)",
+                        _ => "three numbers `(x, y, z)`",
+                    };
+                    self.push(
+                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
+                            .with_label("this value"),
+                    );
+                }
+                (other, _) => {
+                    let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
+                    let mut cands: Vec<&str> = known.to_vec();
+                    cands.extend(env.flags());
+                    cands.extend(
+                        env.predicates
+                            .values()
+                            .filter(|p| {
+                                p.params.len() == 1
+                                    && crate::ir::effects::is_state_predicate(env, &p.name)
+                            })
+                            .map(|p| p.name.as_str()),
+                    );
+                    let mut d = Diagnostic::new(
+                        Code::BadAttribute,
+                        a.name.span,
+                        format!("objects have no attribute `{other}`"),
+                    )
+                    .with_label("unknown attribute");
+                    d = match did_you_mean(other, cands) {
+                        Some(h) => d.with_help(h),
+                        None => d.with_help("object attributes are `at`, `size`, `color`, `mass`, `open`, `closed`, the flags of kinds and the state predicates true at the start"),
+                    };
+                    self.push(d);
+                }
+            }
+        }
+        self.diagnostics.extend(builder.diagnostics);
+        if kind_ok && !has_size && !size_given {
+            self.push(
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    o.name.span,
+                    format!("object `{}` has no size", o.name.value),
+                )
+                .with_label(format!("kind `{}` declares none", o.kind.name))
+                .with_help("give the object `size: (x, y, z)` or its kind one"),
+            );
+        }
+        if let Some(inner) = obj.interior {
+            if inner.iter().zip(obj.size).any(|(i, s)| *i > s) {
+                self.push(
+                    Diagnostic::new(
+                        Code::BadAttribute,
+                        o.name.span,
+                        format!(
+                            "the interior of `{}` is larger than the object",
+                            o.name.value
+                        ),
+                    )
+                    .with_label(format!(
+                        "interior ({:.3}, {:.3}, {:.3}) in a size of ({:.3}, {:.3}, {:.3})",
+                        inner[0], inner[1], inner[2], obj.size[0], obj.size[1], obj.size[2]
+                    ))
+                    .with_help("a container's `interior` fits inside its `size` in every axis"),
+                );
+            }
+        }
+        if obj.flags.contains("openable") && state.is_none() {
+            obj.closed = true;
+        }
+        self.world_pose(&chain, &mut obj, at_span);
+        obj
+    }
+
+    /// The kind's conventions for `at` (`origin: bottom`) and the poses the
+    /// world fixes (`fixed_at`, `fixed_z`): `obj.at` becomes the centre of
+    /// the bounding box, as everywhere after the checker.
+    pub(super) fn world_pose(
+        &mut self,
+        chain: &[&KindInfo],
+        obj: &mut ir::Object,
+        at_span: Option<Span>,
+    ) {
+        let fixed_at = chain.iter().find_map(|k| k.fixed_at);
+        let fixed_z = chain.iter().find_map(|k| k.fixed_z);
+        let bottom = chain.iter().find_map(|k| k.origin_bottom).unwrap_or(false);
+        let p3 = |p: [f64; 3]| format!("({}, {}, {})", p[0], p[1], p[2]);
+        let mut overridden = None;
+        // LongVIL's spawner writes z = 0.03 for every object, the loader
+        // then pins a box to the table and a drawer to its pose: a written
+        // height up to that drop is the convention, not a contradiction.
+        const SPAWN_DROP: f64 = 0.03 + 1e-9;
+        if let Some(f) = fixed_at {
+            if obj.at.is_some_and(|a| {
+                (a[0] - f[0]).abs() > 1e-9
+                    || (a[1] - f[1]).abs() > 1e-9
+                    || (a[2] - f[2]).abs() > SPAWN_DROP
+            }) {
+                overridden = Some(format!(
+                    "this world puts every `{}` at {}: the position written here is not used",
+                    obj.kind,
+                    p3(f)
+                ));
+            }
+            obj.at = Some(f);
+        } else if let (Some(z), Some(at)) = (fixed_z, obj.at.as_mut()) {
+            if (at[2] - z).abs() > SPAWN_DROP {
+                overridden = Some(format!(
+                    "this world puts every `{}` at z = {z}: z = {} is read as {z}",
+                    obj.kind, at[2]
+                ));
+            }
+            at[2] = z;
+        }
+        if let (Some(message), Some(span)) = (overridden, at_span) {
+            self.push(
+                Diagnostic::new(Code::PositionSet, span, message)
+                    .with_label("position set by the world")
+                    .with_help(
+                        "the kind's `fixed_at` or `fixed_z` says where the world's loader puts it",
+                    ),
+            );
+        }
+        if bottom {
+            if let Some(at) = obj.at.as_mut() {
+                at[2] += obj.size[2] / 2.0;
+            }
+        }
+    }
+
+    /// A feature of the scene, or None after reporting what is wrong with
+    /// it: it takes `color: name` and `path: [(x, y, z), (x, y, z), …]`
+    /// (two or more points), nothing else.
+    pub(super) fn feature(&mut self, f: &ast::FeatureDecl, key: String) -> Option<ir::Feature> {
+        let mut color = None;
+        let mut path: Option<(Vec<[f64; 3]>, Vec<Span>)> = None;
+        let mut path_span: Option<Span> = None;
+        let mut ok = true;
+        for a in &f.attrs {
+            match (a.name.name.as_str(), &a.value) {
+                ("color", Some(Value::Name(n))) => color = Some(n.value.clone()),
+                ("path", Some(v)) => {
+                    if let Some(first) = path_span {
+                        self.push(
+                            Diagnostic::new(Code::BadAttribute, a.span, "the path is given twice")
+                                .with_label("given again here")
+                                .with_secondary(first, "first given here"),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    path_span = Some(a.span);
+                    path = self.feature_path(v);
+                    ok &= path.is_some();
+                }
+                (name @ ("color" | "path"), _) => {
+                    let span = a.value.as_ref().map_or(a.span, Value::span);
+                    let form = if name == "color" {
+                        "a name such as `red`"
+                    } else {
+                        "a list of points `[(x, y, z), (x, y, z)]`"
+                    };
+                    self.push(
+                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
+                            .with_label("this value"),
+                    );
+                    ok = false;
+                }
+                (other, _) => {
+                    let mut d = Diagnostic::new(
+                        Code::BadAttribute,
+                        a.name.span,
+                        format!("features have no attribute `{other}`"),
+                    )
+                    .with_label("unknown attribute");
+                    d = match did_you_mean(other, ["color", "path"]) {
+                        Some(h) => d.with_help(h),
+                        None => d.with_help(
+                            "a feature is a polyline, not an object: it takes `color` and `path`",
+                        ),
+                    };
+                    self.push(d);
+                    ok = false;
+                }
+            }
+        }
+        if path_span.is_none() {
+            self.push(
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    f.name.span,
+                    format!("feature `{}` has no path", f.name.value),
+                )
+                .with_label("no `path`")
+                .with_help(
+                    "give it its points from start to end: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`",
+                ),
+            );
+            ok = false;
+        }
+        let (path, point_spans) = path?;
+        ok.then(|| ir::Feature {
+            name: f.name.value.clone(),
+            key,
+            color,
+            path,
+            span: f.name.span,
+            point_spans,
+        })
+    }
+
+    /// The points of a feature's `path:`: a list of two or more 3-vectors.
+    /// Whether every number is a length on a table (finite, at most
+    /// [`MAX_METRES`](crate::resolve::MAX_METRES)); an error at the first
+    /// that is not.
+    pub(super) fn within_metres(&mut self, ns: &[ast::Number], what: &str) -> bool {
+        match crate::resolve::beyond_metres(ns, what) {
+            None => true,
+            Some(d) => {
+                self.push(d);
+                false
+            }
+        }
+    }
+
+    pub(super) fn feature_path(&mut self, v: &Value) -> Option<(Vec<[f64; 3]>, Vec<Span>)> {
+        let Value::List(items, span) = v else {
+            self.push(
+                Diagnostic::new(Code::BadAttribute, v.span(), "`path` takes a list of points")
+                    .with_label("not a list")
+                    .with_help("write the points from start to end in brackets: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`"),
+            );
+            return None;
+        };
+        let mut points = Vec::new();
+        let mut spans = Vec::new();
+        let mut ok = true;
+        for item in items {
+            match item {
+                Value::Vector(ns, s) if ns.len() == 3 => {
+                    if !self.within_metres(ns, "a point of a path") {
+                        ok = false;
+                        continue;
+                    }
+                    points.push([
+                        ns.first().map_or(0.0, |n| n.value),
+                        ns.get(1).map_or(0.0, |n| n.value),
+                        ns.get(2).map_or(0.0, |n| n.value),
+                    ]);
+                    spans.push(*s);
+                }
+                other => {
+                    self.push(
+                        Diagnostic::new(
+                            Code::BadAttribute,
+                            other.span(),
+                            "a point of a path takes three numbers",
+                        )
+                        .with_label("expected `(x, y, z)`"),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        if ok && points.len() < 2 {
+            self.push(
+                Diagnostic::new(
+                    Code::BadAttribute,
+                    *span,
+                    format!("a path needs at least two points, found {}", points.len()),
+                )
+                .with_label("this path")
+                .with_help(
+                    "the first point is the feature's start marker and the last its end marker",
+                ),
+            );
+            ok = false;
+        }
+        ok.then_some((points, spans))
+    }
+
+    pub(super) fn find_feature(&self, out: &ir::Program, value: &str) -> Option<FeatureId> {
+        let key = name_key(value);
+        out.features
+            .iter()
+            .position(|f| f.key == key)
+            .map(FeatureId)
+    }
+
+    pub(super) fn unknown_feature(&mut self, out: &ir::Program, value: &str, span: Span) {
+        let mut d = Diagnostic::new(
+            Code::UnknownName,
+            span,
+            format!("unknown feature `{value}`"),
+        )
+        .with_label("not a feature of the scene");
+        let cands: Vec<&str> = out.features.iter().map(|f| f.name.as_str()).collect();
+        d = d.with_help(candidates_help(
+            did_you_mean(value, cands.iter().copied()),
+            &cands,
+            Some("declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`"),
+            "the scene's features are",
+        ));
+        self.push(d);
+    }
+
+    pub(super) fn find_object(&self, out: &ir::Program, value: &str) -> Option<ObjectId> {
+        let key = name_key(value);
+        out.objects.iter().position(|o| o.key == key).map(ObjectId)
+    }
+
+    pub(super) fn unknown_object(&mut self, out: &ir::Program, value: &str, span: Span) {
+        let mut d = Diagnostic::new(Code::UnknownName, span, format!("unknown object `{value}`"))
+            .with_label("not in the scene");
+        let cands: Vec<&str> = out.objects.iter().map(|o| o.name.as_str()).collect();
+        let keys: Vec<&str> = out.objects.iter().map(|o| o.key.as_str()).collect();
+        d = d.with_help(candidates_help(
+            did_you_mean(value, cands.iter().copied())
+                .or_else(|| did_you_mean(&name_key(value), keys)),
+            &cands,
+            Some("declare the objects in a `scene { … }`"),
+            "the scene has",
+        ));
+        self.push(d);
+    }
+
+    pub(super) fn relation_arg(&mut self, value: &str, span: Span) -> Option<String> {
+        match self.env.relation_key(value) {
+            Some(k) => Some(k.to_string()),
+            None => {
+                let mut d = Diagnostic::new(
+                    Code::UnknownRelation,
+                    span,
+                    format!("unknown relation `{value}`"),
+                )
+                .with_label("not a declared relation");
+                let names: Vec<&str> = self.env.relation_names.keys().map(String::as_str).collect();
+                d = d.with_help(candidates_help(
+                    did_you_mean(value, names.iter().copied()),
+                    &names,
+                    None,
+                    "the relations are",
+                ));
+                self.push(d);
+                None
+            }
+        }
+    }
+
+    pub(super) fn check_kind(&mut self, out: &ir::Program, id: ObjectId, want: &Ty, span: Span) {
+        if let (Ty::Object(Some(k)), Some(o)) = (want, out.object(id)) {
+            if !self.env.kind_is(&o.kind, k) {
+                self.push(
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        span,
+                        format!("expected an object of kind `{k}`, found `{}`", o.name),
+                    )
+                    .with_label(format!("a `{}`", o.kind)),
+                );
+            }
+        }
+    }
+}
