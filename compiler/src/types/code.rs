@@ -6,10 +6,10 @@ use super::*;
 impl Checker<'_> {
     pub(super) fn code(&mut self, codes: &[&ast::Code], out: &mut ir::Program) {
         if let [first, second, ..] = codes {
-            self.push(
-                Diagnostic::new(Code::Duplicate, second.span, "a program has one code block")
-                    .with_secondary(first.span, "the first code block"),
-            );
+            self.find(TypeFinding::SecondCode {
+                span: second.span,
+                first: first.span,
+            });
         }
         let Some(code) = codes.first() else { return };
         let nums: Vec<(u32, Span)> = code
@@ -47,25 +47,13 @@ impl Checker<'_> {
                         CodeExpr::Call { callee, .. } => {
                             let ret = self.code_value(e, out, &mut vars, &mut ops, &mut next_reg);
                             if ret.is_some() {
-                                self.push(
-                                    Diagnostic::new(
-                                        Code::UnusedVariable,
-                                        e.span(),
-                                        format!("the result of `{}` is not used", callee.name),
-                                    )
-                                    .with_help("bind it with `let` and use it, or remove the call"),
-                                );
+                                self.find(TypeFinding::ResultUnused {
+                                    span: e.span(),
+                                    primitive: callee.name.clone(),
+                                });
                             }
                         }
-                        other => self.push(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                other.span(),
-                                "a statement must be a primitive call",
-                            )
-                            .with_label("this does nothing")
-                            .with_help("call a primitive such as `moveto(p)` or `pick()`"),
-                        ),
+                        other => self.find(TypeFinding::NotACall { span: other.span() }),
                     },
                 }
             }
@@ -99,11 +87,10 @@ impl Checker<'_> {
         if self.incomplete {
             return;
         }
-        self.push(
-            Diagnostic::new(Code::UnusedVariable, span, format!("variable `{name}` is never used"))
-                .with_label("bound here")
-                .with_help("remove the binding, or use it — in generated code an unused target often means the move went elsewhere"),
-        );
+        self.find(TypeFinding::UnusedVariable {
+            span,
+            name: name.to_string(),
+        });
     }
 
     /// Check a code expression and lower it, returning the value it produces
@@ -146,20 +133,16 @@ impl Checker<'_> {
                 if let Some(f) = self.find_feature(out, &i.name) {
                     return Some(Val::Feature(f));
                 }
-                let mut d = Diagnostic::new(
-                    Code::UnknownName,
-                    i.span,
-                    format!("unknown name `{}`", i.name),
-                )
-                .with_label("not a variable, object, relation or feature");
                 let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
                 cands.extend(out.objects.iter().map(|o| o.key.as_str()));
                 cands.extend(out.features.iter().map(|f| f.key.as_str()));
                 cands.extend(self.env.relation_names.keys().map(String::as_str));
-                if let Some(h) = did_you_mean(&i.name, cands) {
-                    d = d.with_help(h);
-                }
-                self.push(d);
+                let close = did_you_mean(&i.name, cands);
+                self.find(TypeFinding::UnknownCodeName {
+                    span: i.span,
+                    name: i.name.clone(),
+                    close,
+                });
                 None
             }
             CodeExpr::Call { callee, args, span } => {
@@ -174,46 +157,24 @@ impl Checker<'_> {
                             .map(|(n, _)| n.as_str())
                             .collect();
                         names.dedup();
-                        let mut d = Diagnostic::new(
-                            Code::UnknownCallable,
-                            callee.span,
-                            format!("unknown primitive `{name}`"),
-                        )
-                        .with_label("not a declared primitive");
-                        d = d.with_help(candidates_help(
-                            did_you_mean(name, names.iter().copied()),
-                            &names,
-                            Some("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
-                            "the primitives are",
-                        ));
-                        self.push(d);
+                        self.find(TypeFinding::UnknownPrimitive {
+                            span: callee.span,
+                            name: name.to_string(),
+                            close: did_you_mean(name, names.iter().copied()),
+                            candidates: names.iter().map(|n| n.to_string()).collect(),
+                        });
                     } else {
-                        let forms: Vec<String> = arities
+                        let forms = arities
                             .iter()
                             .filter_map(|a| self.env.primitives.get(&(name.to_string(), *a)))
-                            .map(|p| {
-                                format!(
-                                    "`{name}({})`",
-                                    p.params
-                                        .iter()
-                                        .map(|p| p.name.as_str())
-                                        .collect::<Vec<_>>()
-                                        .join(", ")
-                                )
-                            })
+                            .map(|p| p.params.iter().map(|p| p.name.clone()).collect())
                             .collect();
-                        self.push(
-                            Diagnostic::new(
-                                Code::Arity,
-                                *span,
-                                format!(
-                                    "`{name}` does not take {}",
-                                    plural(args.len(), "argument")
-                                ),
-                            )
-                            .with_label(format!("{} given", args.len()))
-                            .with_help(format!("write {}", forms.join(" or "))),
-                        );
+                        self.find(TypeFinding::PrimitiveArity {
+                            span: *span,
+                            name: name.to_string(),
+                            given: args.len(),
+                            forms,
+                        });
                     }
                     return None;
                 };
@@ -237,27 +198,19 @@ impl Checker<'_> {
                     if ok {
                         vals.push(v);
                     } else {
-                        let mut d = Diagnostic::new(
-                            Code::TypeMismatch,
-                            a.span(),
-                            format!(
-                                "`{name}` expects {} here, found {}",
-                                p.ty.describe(),
-                                got.describe()
-                            ),
-                        )
-                        .with_label(format!("this is {}", got.describe()));
-                        if p.ty == Ty::Pos && matches!(got, Ty::Object(_)) {
-                            let text = match a {
+                        let object =
+                            (p.ty == Ty::Pos && matches!(got, Ty::Object(_))).then(|| match a {
                                 CodeExpr::Str(n) => format!("\"{}\"", n.value),
                                 CodeExpr::Ident(i) => i.name.clone(),
                                 _ => "object".into(),
-                            };
-                            d = d.with_help(format!(
-                                "get the object's position first: `{name}(getpos({text}))`"
-                            ));
-                        }
-                        self.push(d);
+                            });
+                        self.find(TypeFinding::ArgumentType {
+                            span: a.span(),
+                            name: name.to_string(),
+                            want: p.ty.describe(),
+                            got: got.describe(),
+                            object,
+                        });
                     }
                 }
                 if vals.len() != args.len() {

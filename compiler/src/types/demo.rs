@@ -21,19 +21,13 @@ impl Checker<'_> {
             let action = t.action.as_ref().map(|a| {
                 if let Some(act) = self.env.action(ActionSpace::Demo, &a.predicate.name) {
                     if act.params.len() != a.args.len() {
-                        self.push(
-                            Diagnostic::new(
-                                Code::Arity,
-                                a.span,
-                                format!(
-                                    "`{}` takes {}, but {} given",
-                                    act.name,
-                                    plural(act.params.len(), "argument"),
-                                    a.args.len()
-                                ),
-                            )
-                            .with_secondary(act.span, "declared here"),
-                        );
+                        self.find(TypeFinding::DemoActionArity {
+                            span: a.span,
+                            name: act.name.clone(),
+                            takes: act.params.len(),
+                            given: a.args.len(),
+                            declared: act.span,
+                        });
                     }
                 }
                 fact(a)
@@ -61,45 +55,30 @@ impl Checker<'_> {
         let name = &a.predicate.name;
         if let Some(p) = self.env.predicates.get(name) {
             if p.params.len() != a.args.len() {
-                self.push(
-                    Diagnostic::new(
-                        Code::Arity,
-                        a.span,
-                        format!(
-                            "`{name}` takes {}, but {} given",
-                            plural(p.params.len(), "argument"),
-                            a.args.len()
-                        ),
-                    )
-                    .with_label(format!("{} given", a.args.len()))
-                    .with_secondary(p.span, "declared here"),
-                );
+                self.find(TypeFinding::DemoPredicateArity {
+                    span: a.span,
+                    name: name.clone(),
+                    takes: p.params.len(),
+                    given: a.args.len(),
+                    declared: p.span,
+                });
             }
         } else if self.strict {
-            let mut d = Diagnostic::new(Code::UnknownPredicate, a.predicate.span, format!("`{name}` is not in the vocabulary"))
-                .with_label("not declared")
-                .with_help("`--strict` accepts only declared predicates; declare it with `predicate` or drop `--strict`");
-            if let Some(h) = did_you_mean(name, self.env.predicates.keys().map(String::as_str)) {
-                d = d.with_help(h);
-            }
-            self.push(d);
+            self.find(TypeFinding::NotInVocabulary {
+                span: a.predicate.span,
+                name: name.clone(),
+                close: did_you_mean(name, self.env.predicates.keys().map(String::as_str)),
+            });
         } else {
             match open.get(name) {
-                Some((arity, first)) if *arity != a.args.len() => self.push(
-                    Diagnostic::new(
-                        Code::ArityConflict,
-                        a.span,
-                        format!(
-                            "`{name}` is used with {} here",
-                            plural(a.args.len(), "argument")
-                        ),
-                    )
-                    .with_label(format!("{} given", a.args.len()))
-                    .with_secondary(
-                        *first,
-                        format!("first used with {}", plural(*arity, "argument")),
-                    ),
-                ),
+                Some((arity, first)) if *arity != a.args.len() => {
+                    self.find(TypeFinding::ArityConflict {
+                        span: a.span,
+                        name: name.clone(),
+                        given: a.args.len(),
+                        first: (*first, *arity),
+                    })
+                }
                 Some(_) => {}
                 None => {
                     open.insert(name.clone(), (a.args.len(), a.span));

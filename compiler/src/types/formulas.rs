@@ -15,18 +15,13 @@ impl Checker<'_> {
             for p in ps {
                 if let Ty::Object(Some(k)) = &p.ty {
                     if !env.kinds.contains_key(k) {
-                        let mut d = Diagnostic::new(
-                            Code::UnknownKind,
-                            p.span,
-                            format!("unknown type `{k}`"),
-                        )
-                        .with_label("not a type or kind");
                         let mut cands: Vec<&str> = env.kinds.keys().map(String::as_str).collect();
                         cands.extend(["object", "pos", "relation", "feature", "number", "bool"]);
-                        if let Some(h) = did_you_mean(k, cands) {
-                            d = d.with_help(h);
-                        }
-                        c.push(d);
+                        c.find(TypeFinding::UnknownType {
+                            span: p.span,
+                            name: k.clone(),
+                            close: did_you_mean(k, cands),
+                        });
                     }
                 }
             }
@@ -41,14 +36,7 @@ impl Checker<'_> {
                             self.expect(p, &scope, &Ty::Number);
                         }
                     }
-                    other => self.push(
-                        Diagnostic::new(
-                            Code::TypeMismatch,
-                            other.span(),
-                            "a relation's `target:` is a point `(x, y, z)`",
-                        )
-                        .with_label("expected three numbers in parentheses"),
-                    ),
+                    other => self.find(TypeFinding::TargetNotPoint { span: other.span() }),
                 }
             }
             if let Some(h) = &r.holds {
@@ -87,14 +75,11 @@ impl Checker<'_> {
     pub(super) fn expect(&mut self, e: &Expr, scope: &BTreeMap<String, Ty>, want: &Ty) {
         if let Some(got) = self.expr(e, scope) {
             if !compatible(&got, want) {
-                self.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        e.span(),
-                        format!("expected {}, found {}", want.describe(), got.describe()),
-                    )
-                    .with_label(format!("this is {}", got.describe())),
-                );
+                self.find(TypeFinding::Mismatch {
+                    span: e.span(),
+                    want: want.describe(),
+                    got: got.describe(),
+                });
             }
         }
     }
@@ -105,43 +90,23 @@ impl Checker<'_> {
             Expr::Number(_) => Some(Ty::Number),
             Expr::Bool(..) => Some(Ty::Bool),
             Expr::Str(n) => {
-                self.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        n.span,
-                        "strings have no meaning in a formula",
-                    )
-                    .with_label("a string")
-                    .with_help("formulas speak of their parameters: write the parameter's name"),
-                );
+                self.find(TypeFinding::StringInFormula { span: n.span });
                 None
             }
             Expr::Var(v) => match scope.get(&v.name) {
                 Some(t) => Some(t.clone()),
                 None if self.env.relation(&v.name).is_some() => Some(Ty::Relation),
                 None => {
-                    let mut d = Diagnostic::new(
-                        Code::UnknownName,
-                        v.span,
-                        format!("unknown name `{}`", v.name),
-                    )
-                    .with_label("not a parameter or bound variable");
-                    if let Some(h) = did_you_mean(&v.name, scope.keys().map(String::as_str)) {
-                        d = d.with_help(h);
-                    }
-                    self.push(d);
+                    self.find(TypeFinding::UnknownVariable {
+                        span: v.span,
+                        name: v.name.clone(),
+                        close: did_you_mean(&v.name, scope.keys().map(String::as_str)),
+                    });
                     None
                 }
             },
             Expr::Tuple(_, span) => {
-                self.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        *span,
-                        "a point `(x, y, z)` is only allowed as a relation's `target:`",
-                    )
-                    .with_label("a point"),
-                );
+                self.find(TypeFinding::PointOutsideTarget { span: *span });
                 None
             }
             Expr::Unary { op, operand, .. } => {
@@ -175,20 +140,12 @@ impl Checker<'_> {
                     _ => numbers,
                 };
                 if !ok {
-                    self.push(
-                        Diagnostic::new(
-                            Code::TypeMismatch,
-                            *span,
-                            format!(
-                                "`{}` cannot compare {} with {}",
-                                op.symbol(),
-                                l.describe(),
-                                r.describe()
-                            ),
-                        )
-                        .with_secondary(lhs.span(), l.describe())
-                        .with_secondary(rhs.span(), r.describe()),
-                    );
+                    self.find(TypeFinding::CannotCompare {
+                        span: *span,
+                        op: op.symbol().to_string(),
+                        lhs: (lhs.span(), l.describe()),
+                        rhs: (rhs.span(), r.describe()),
+                    });
                 }
                 Some(if op.is_comparison() {
                     Ty::Bool
@@ -205,14 +162,10 @@ impl Checker<'_> {
                             Ty::Object(Some(k.to_string()))
                         }
                         Some(k) => {
-                            self.push(
-                                Diagnostic::new(
-                                    Code::UnknownKind,
-                                    v.span,
-                                    format!("quantifiers range over objects; `{k}` is not a kind"),
-                                )
-                                .with_label("not a kind"),
-                            );
+                            self.find(TypeFinding::QuantifierKind {
+                                span: v.span,
+                                kind: k.to_string(),
+                            });
                             Ty::Object(None)
                         }
                     };
@@ -239,14 +192,11 @@ impl Checker<'_> {
             if *t == Ty::Relation {
                 Some((vec![Ty::Object(None), Ty::Object(None)], Ty::Bool))
             } else {
-                self.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        callee.span,
-                        format!("`{name}` is {}, not a predicate", t.describe()),
-                    )
-                    .with_label("called here"),
-                );
+                self.find(TypeFinding::NotAPredicate {
+                    span: callee.span,
+                    name: name.to_string(),
+                    ty: t.describe(),
+                });
                 return None;
             }
         } else if let Some((_, ps, r)) = INTRINSICS.iter().find(|(n, _, _)| *n == name) {
@@ -265,35 +215,23 @@ impl Checker<'_> {
             cands.extend(env.relation_names.keys().map(String::as_str));
             cands.extend(env.flags());
             cands.extend(INTRINSICS.iter().map(|(n, _, _)| *n));
-            let mut d = Diagnostic::new(
-                Code::UnknownPredicate,
-                callee.span,
-                format!("unknown predicate or function `{name}`"),
-            )
-            .with_label("not declared");
-            d = match did_you_mean(name, cands) {
-                Some(h) => d.with_help(h),
-                None => d.with_help(format!("declare it: `predicate {name}(…)`")),
-            };
-            self.push(d);
+            self.find(TypeFinding::UnknownPredicate {
+                span: callee.span,
+                name: name.to_string(),
+                close: did_you_mean(name, cands),
+            });
             for a in args {
                 let _ = self.expr(a, scope);
             }
             return None;
         };
         if params.len() != args.len() {
-            self.push(
-                Diagnostic::new(
-                    Code::Arity,
-                    span,
-                    format!(
-                        "`{name}` takes {}, but {} given",
-                        plural(params.len(), "argument"),
-                        args.len()
-                    ),
-                )
-                .with_label(format!("{} given", args.len())),
-            );
+            self.find(TypeFinding::Arity {
+                span,
+                name: name.to_string(),
+                takes: params.len(),
+                given: args.len(),
+            });
         }
         for (a, p) in args.iter().zip(&params) {
             self.expect(a, scope, p);

@@ -8,11 +8,10 @@
 //! By part of the file: `formulas.rs` the declarations' formulas,
 //! `scene.rs` objects and features, `plan.rs` the plan and its alignment
 //! with the code, `code.rs` the code's calls and variables, `demo.rs`
-//! demonstrations; this module the checker and `check_items`, which runs
-//! them in order.
+//! demonstrations; `findings.rs` what they find, as data, and its words;
+//! this module the checker and `check_items`, which runs them in order.
 
-use crate::codes::Code;
-use crate::diagnostic::{did_you_mean, plural, Diagnostic};
+use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::ir::{self, Arg, CallArg, FeatureId, ObjectId, Op, Reg};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, KindInfo, Module, ParamInfo, Ty, INTRINSICS};
 use crate::source::Span;
@@ -21,10 +20,12 @@ use std::collections::{BTreeMap, BTreeSet};
 
 mod code;
 mod demo;
+pub mod findings;
 mod formulas;
 mod plan;
 mod scene;
 
+use findings::{Entry, TypeFinding, WorldPose};
 use plan::align;
 
 /// Options of the checker.
@@ -79,38 +80,6 @@ struct Var {
     used: bool,
 }
 
-fn arg_list(params: &[ParamInfo]) -> String {
-    let parts: Vec<String> = params.iter().map(|p| p.ty.describe()).collect();
-    match parts.as_slice() {
-        [] => "no arguments".into(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} and {}", init.join(", "), last),
-    }
-}
-
-/// The help of an unknown name: the close match `suggestion` when there is
-/// one, else `when_none` when there are no candidates at all, else the
-/// candidates, each quoted, after `intro`.
-fn candidates_help(
-    suggestion: Option<String>,
-    cands: &[&str],
-    when_none: Option<&str>,
-    intro: &str,
-) -> String {
-    match (suggestion, when_none) {
-        (Some(h), _) => h,
-        (None, Some(none)) if cands.is_empty() => none.to_string(),
-        (None, _) => format!(
-            "{intro} {}",
-            cands
-                .iter()
-                .map(|c| format!("`{c}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
-}
-
 impl<'e> Checker<'e> {
     /// A checker for `env`, not strict, for a file without syntax errors.
     pub fn new(env: &'e Env) -> Checker<'e> {
@@ -124,6 +93,11 @@ impl<'e> Checker<'e> {
 
     fn push(&mut self, d: Diagnostic) {
         self.diagnostics.push(d);
+    }
+
+    /// Report `finding` (worded in `findings.rs`).
+    fn find(&mut self, finding: TypeFinding) {
+        self.push(finding.diagnostic());
     }
 }
 

@@ -7,14 +7,10 @@ impl Checker<'_> {
     pub(super) fn scene(&mut self, scenes: &[&ast::Scene], out: &mut ir::Program) {
         let mut seen: BTreeMap<String, Span> = BTreeMap::new();
         if let [_, second, ..] = scenes {
-            self.push(
-                Diagnostic::new(Code::Duplicate, second.span, "a program has one scene")
-                    .with_secondary(
-                        scenes.first().map_or(second.span, |s| s.span),
-                        "the first scene",
-                    )
-                    .with_help("merge the objects into one `scene { … }`"),
-            );
+            self.find(TypeFinding::SecondScene {
+                span: second.span,
+                first: scenes.first().map_or(second.span, |s| s.span),
+            });
         }
         let Some(scene) = scenes.first() else { return };
         out.name = scene.name.as_ref().map(|n| n.value.clone());
@@ -22,16 +18,10 @@ impl Checker<'_> {
             match e {
                 ast::SceneEntry::Frame(f) => {
                     if f.name != "robot" {
-                        self.push(
-                            Diagnostic::new(
-                                Code::BadAttribute,
-                                f.span,
-                                format!("unknown frame `{}`", f.name),
-                            )
-                            .with_help(
-                                "grasp scenes are given in the robot's base frame: `frame robot`",
-                            ),
-                        );
+                        self.find(TypeFinding::UnknownFrame {
+                            span: f.span,
+                            name: f.name.clone(),
+                        });
                     }
                 }
                 ast::SceneEntry::Workspace { min, max, span } => {
@@ -44,35 +34,20 @@ impl Checker<'_> {
                     if !in_range {
                         // Already reported.
                     } else if lo.iter().zip(&hi).any(|(a, b)| a >= b) {
-                        self.push(
-                            Diagnostic::new(Code::BadAttribute, *span, "the workspace is empty")
-                                .with_help("`from` is the lower corner and `to` the upper corner: every coordinate of `from` is smaller"),
-                        );
+                        self.find(TypeFinding::EmptyWorkspace { span: *span });
                     } else {
                         out.workspace = Some((lo, hi));
                     }
                 }
                 ast::SceneEntry::Object(o) => {
-                    let Some(key) = self.claim(
-                        &mut seen,
-                        &o.name,
-                        "an object needs a name",
-                        format!("object `{}` is declared twice", o.name.value),
-                        "object names are compared with spaces and underscores alike; rename one of them",
-                    ) else {
+                    let Some(key) = self.claim(&mut seen, &o.name, Entry::Object) else {
                         continue;
                     };
                     let obj = self.object(o, key);
                     out.objects.push(obj);
                 }
                 ast::SceneEntry::Feature(f) => {
-                    let Some(key) = self.claim(
-                        &mut seen,
-                        &f.name,
-                        "a feature needs a name",
-                        format!("`{}` is declared twice", f.name.value),
-                        "objects and features share one namespace, with spaces and underscores alike; rename one of them",
-                    ) else {
+                    let Some(key) = self.claim(&mut seen, &f.name, Entry::Feature) else {
                         continue;
                     };
                     if let Some(feature) = self.feature(f, key) {
@@ -89,24 +64,23 @@ impl Checker<'_> {
         &mut self,
         seen: &mut BTreeMap<String, Span>,
         name: &ast::Name,
-        empty: &str,
-        twice: String,
-        help: &str,
+        entry: Entry,
     ) -> Option<String> {
         let key = name.key();
         if key.is_empty() {
-            self.push(
-                Diagnostic::new(Code::UnknownName, name.span, empty).with_label("empty name"),
-            );
+            self.find(TypeFinding::EmptyName {
+                span: name.span,
+                entry,
+            });
             return None;
         }
         if let Some(first) = seen.get(&key) {
-            self.push(
-                Diagnostic::new(Code::Duplicate, name.span, twice)
-                    .with_label("declared again here")
-                    .with_secondary(*first, "first declared here")
-                    .with_help(help),
-            );
+            self.find(TypeFinding::DeclaredTwice {
+                span: name.span,
+                first: *first,
+                entry,
+                name: name.value.clone(),
+            });
             return None;
         }
         seen.insert(key.clone(), name.span);
@@ -117,18 +91,12 @@ impl Checker<'_> {
         let env = self.env;
         let kind_ok = env.kinds.contains_key(&o.kind.name);
         if !kind_ok {
-            let mut d = Diagnostic::new(
-                Code::UnknownKind,
-                o.kind.span,
-                format!("unknown kind `{}`", o.kind.name),
-            )
-            .with_label("not a declared kind");
-            d = match did_you_mean(&o.kind.name, env.kinds.keys().map(String::as_str)) {
-                Some(h) => d.with_help(h),
-                None if env.kinds.is_empty() => d.with_help("add `use std::tabletop` for the standard kinds, or declare it: `kind name { size: (x, y, z) }`"),
-                None => d.with_help(format!("declare it: `kind {} {{ size: (x, y, z) }}`", o.kind.name)),
-            };
-            self.push(d);
+            self.find(TypeFinding::UnknownObjectKind {
+                span: o.kind.span,
+                kind: o.kind.name.clone(),
+                close: did_you_mean(&o.kind.name, env.kinds.keys().map(String::as_str)),
+                no_kinds: env.kinds.is_empty(),
+            });
         }
         let chain = env.kind_chain(&o.kind.name);
         let mut obj = ir::Object {
@@ -168,23 +136,17 @@ impl Checker<'_> {
                 ("mass", Some(Value::Number(n))) if n.value > 0.0 => obj.mass = n.value,
                 (s @ ("open" | "closed"), None) => {
                     if let Some(first) = state {
-                        self.push(
-                            Diagnostic::new(
-                                Code::BadAttribute,
-                                a.span,
-                                "the open/closed state is given twice",
-                            )
-                            .with_secondary(first, "first given here"),
-                        );
+                        self.find(TypeFinding::StateTwice {
+                            span: a.span,
+                            first,
+                        });
                     } else if kind_ok && !obj.flags.contains("openable") {
-                        self.push(
-                            Diagnostic::new(
-                                Code::BadAttribute,
-                                a.span,
-                                format!("`{}` cannot be `{s}`", o.name.value),
-                            )
-                            .with_label(format!("a `{}` is not openable", o.kind.name)),
-                        );
+                        self.find(TypeFinding::NotOpenable {
+                            span: a.span,
+                            object: o.name.value.clone(),
+                            state: s.to_string(),
+                            kind: o.kind.name.clone(),
+                        });
                     }
                     state = Some(a.span);
                     obj.closed = s == "closed";
@@ -203,16 +165,10 @@ impl Checker<'_> {
                     obj.state.insert(fact.to_string());
                 }
                 (name @ ("at" | "size" | "interior" | "color" | "mass"), _) => {
-                    let span = a.value.as_ref().map_or(a.span, Value::span);
-                    let form = match name {
-                        "color" => "a name such as `red`",
-                        "mass" => "a positive number (kg)",
-                        _ => "three numbers `(x, y, z)`",
-                    };
-                    self.push(
-                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
-                            .with_label("this value"),
-                    );
+                    self.find(TypeFinding::AttributeValue {
+                        span: a.value.as_ref().map_or(a.span, Value::span),
+                        attribute: name.to_string(),
+                    });
                 }
                 (other, _) => {
                     let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
@@ -227,49 +183,30 @@ impl Checker<'_> {
                             })
                             .map(|p| p.name.as_str()),
                     );
-                    let mut d = Diagnostic::new(
-                        Code::BadAttribute,
-                        a.name.span,
-                        format!("objects have no attribute `{other}`"),
-                    )
-                    .with_label("unknown attribute");
-                    d = match did_you_mean(other, cands) {
-                        Some(h) => d.with_help(h),
-                        None => d.with_help("object attributes are `at`, `size`, `color`, `mass`, `open`, `closed`, the flags of kinds and the state predicates true at the start"),
-                    };
-                    self.push(d);
+                    self.find(TypeFinding::UnknownObjectAttribute {
+                        span: a.name.span,
+                        name: other.to_string(),
+                        close: did_you_mean(other, cands),
+                    });
                 }
             }
         }
         self.diagnostics.extend(builder.diagnostics);
         if kind_ok && !has_size && !size_given {
-            self.push(
-                Diagnostic::new(
-                    Code::BadAttribute,
-                    o.name.span,
-                    format!("object `{}` has no size", o.name.value),
-                )
-                .with_label(format!("kind `{}` declares none", o.kind.name))
-                .with_help("give the object `size: (x, y, z)` or its kind one"),
-            );
+            self.find(TypeFinding::NoSize {
+                span: o.name.span,
+                object: o.name.value.clone(),
+                kind: o.kind.name.clone(),
+            });
         }
         if let Some(inner) = obj.interior {
             if inner.iter().zip(obj.size).any(|(i, s)| *i > s) {
-                self.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        o.name.span,
-                        format!(
-                            "the interior of `{}` is larger than the object",
-                            o.name.value
-                        ),
-                    )
-                    .with_label(format!(
-                        "interior ({:.3}, {:.3}, {:.3}) in a size of ({:.3}, {:.3}, {:.3})",
-                        inner[0], inner[1], inner[2], obj.size[0], obj.size[1], obj.size[2]
-                    ))
-                    .with_help("a container's `interior` fits inside its `size` in every axis"),
-                );
+                self.find(TypeFinding::InteriorTooLarge {
+                    span: o.name.span,
+                    object: o.name.value.clone(),
+                    interior: inner,
+                    size: obj.size,
+                });
             }
         }
         if obj.flags.contains("openable") && state.is_none() {
@@ -291,7 +228,6 @@ impl Checker<'_> {
         let fixed_at = chain.iter().find_map(|k| k.fixed_at);
         let fixed_z = chain.iter().find_map(|k| k.fixed_z);
         let bottom = chain.iter().find_map(|k| k.origin_bottom).unwrap_or(false);
-        let p3 = |p: [f64; 3]| format!("({}, {}, {})", p[0], p[1], p[2]);
         let mut overridden = None;
         // LongVIL's spawner writes z = 0.03 for every object, the loader
         // then pins a box to the table and a drawer to its pose: a written
@@ -303,30 +239,21 @@ impl Checker<'_> {
                     || (a[1] - f[1]).abs() > 1e-9
                     || (a[2] - f[2]).abs() > SPAWN_DROP
             }) {
-                overridden = Some(format!(
-                    "this world puts every `{}` at {}: the position written here is not used",
-                    obj.kind,
-                    p3(f)
-                ));
+                overridden = Some(WorldPose::At(f));
             }
             obj.at = Some(f);
         } else if let (Some(z), Some(at)) = (fixed_z, obj.at.as_mut()) {
             if (at[2] - z).abs() > SPAWN_DROP {
-                overridden = Some(format!(
-                    "this world puts every `{}` at z = {z}: z = {} is read as {z}",
-                    obj.kind, at[2]
-                ));
+                overridden = Some(WorldPose::Z { z, written: at[2] });
             }
             at[2] = z;
         }
-        if let (Some(message), Some(span)) = (overridden, at_span) {
-            self.push(
-                Diagnostic::new(Code::PositionSet, span, message)
-                    .with_label("position set by the world")
-                    .with_help(
-                        "the kind's `fixed_at` or `fixed_z` says where the world's loader puts it",
-                    ),
-            );
+        if let (Some(pose), Some(span)) = (overridden, at_span) {
+            self.find(TypeFinding::PositionSet {
+                span,
+                kind: obj.kind.clone(),
+                pose,
+            });
         }
         if bottom {
             if let Some(at) = obj.at.as_mut() {
@@ -348,11 +275,10 @@ impl Checker<'_> {
                 ("color", Some(Value::Name(n))) => color = Some(n.value.clone()),
                 ("path", Some(v)) => {
                     if let Some(first) = path_span {
-                        self.push(
-                            Diagnostic::new(Code::BadAttribute, a.span, "the path is given twice")
-                                .with_label("given again here")
-                                .with_secondary(first, "first given here"),
-                        );
+                        self.find(TypeFinding::PathTwice {
+                            span: a.span,
+                            first,
+                        });
                         ok = false;
                         continue;
                     }
@@ -361,48 +287,27 @@ impl Checker<'_> {
                     ok &= path.is_some();
                 }
                 (name @ ("color" | "path"), _) => {
-                    let span = a.value.as_ref().map_or(a.span, Value::span);
-                    let form = if name == "color" {
-                        "a name such as `red`"
-                    } else {
-                        "a list of points `[(x, y, z), (x, y, z)]`"
-                    };
-                    self.push(
-                        Diagnostic::new(Code::BadAttribute, span, format!("`{name}` takes {form}"))
-                            .with_label("this value"),
-                    );
+                    self.find(TypeFinding::AttributeValue {
+                        span: a.value.as_ref().map_or(a.span, Value::span),
+                        attribute: name.to_string(),
+                    });
                     ok = false;
                 }
                 (other, _) => {
-                    let mut d = Diagnostic::new(
-                        Code::BadAttribute,
-                        a.name.span,
-                        format!("features have no attribute `{other}`"),
-                    )
-                    .with_label("unknown attribute");
-                    d = match did_you_mean(other, ["color", "path"]) {
-                        Some(h) => d.with_help(h),
-                        None => d.with_help(
-                            "a feature is a polyline, not an object: it takes `color` and `path`",
-                        ),
-                    };
-                    self.push(d);
+                    self.find(TypeFinding::UnknownFeatureAttribute {
+                        span: a.name.span,
+                        name: other.to_string(),
+                        close: did_you_mean(other, ["color", "path"]),
+                    });
                     ok = false;
                 }
             }
         }
         if path_span.is_none() {
-            self.push(
-                Diagnostic::new(
-                    Code::BadAttribute,
-                    f.name.span,
-                    format!("feature `{}` has no path", f.name.value),
-                )
-                .with_label("no `path`")
-                .with_help(
-                    "give it its points from start to end: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`",
-                ),
-            );
+            self.find(TypeFinding::NoPath {
+                span: f.name.span,
+                feature: f.name.value.clone(),
+            });
             ok = false;
         }
         let (path, point_spans) = path?;
@@ -432,11 +337,7 @@ impl Checker<'_> {
 
     pub(super) fn feature_path(&mut self, v: &Value) -> Option<(Vec<[f64; 3]>, Vec<Span>)> {
         let Value::List(items, span) = v else {
-            self.push(
-                Diagnostic::new(Code::BadAttribute, v.span(), "`path` takes a list of points")
-                    .with_label("not a list")
-                    .with_help("write the points from start to end in brackets: `path: [(0.4, 0.1, 0), (0.5, 0.1, 0)]`"),
-            );
+            self.find(TypeFinding::PathNotList { span: v.span() });
             return None;
         };
         let mut points = Vec::new();
@@ -457,30 +358,16 @@ impl Checker<'_> {
                     spans.push(*s);
                 }
                 other => {
-                    self.push(
-                        Diagnostic::new(
-                            Code::BadAttribute,
-                            other.span(),
-                            "a point of a path takes three numbers",
-                        )
-                        .with_label("expected `(x, y, z)`"),
-                    );
+                    self.find(TypeFinding::PointNotTriple { span: other.span() });
                     ok = false;
                 }
             }
         }
         if ok && points.len() < 2 {
-            self.push(
-                Diagnostic::new(
-                    Code::BadAttribute,
-                    *span,
-                    format!("a path needs at least two points, found {}", points.len()),
-                )
-                .with_label("this path")
-                .with_help(
-                    "the first point is the feature's start marker and the last its end marker",
-                ),
-            );
+            self.find(TypeFinding::PathTooShort {
+                span: *span,
+                points: points.len(),
+            });
             ok = false;
         }
         ok.then_some((points, spans))
@@ -495,20 +382,13 @@ impl Checker<'_> {
     }
 
     pub(super) fn unknown_feature(&mut self, out: &ir::Program, value: &str, span: Span) {
-        let mut d = Diagnostic::new(
-            Code::UnknownName,
-            span,
-            format!("unknown feature `{value}`"),
-        )
-        .with_label("not a feature of the scene");
         let cands: Vec<&str> = out.features.iter().map(|f| f.name.as_str()).collect();
-        d = d.with_help(candidates_help(
-            did_you_mean(value, cands.iter().copied()),
-            &cands,
-            Some("declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`"),
-            "the scene's features are",
-        ));
-        self.push(d);
+        self.find(TypeFinding::UnknownFeature {
+            span,
+            name: value.to_string(),
+            close: did_you_mean(value, cands.iter().copied()),
+            candidates: cands.iter().map(|c| c.to_string()).collect(),
+        });
     }
 
     pub(super) fn find_object(&self, out: &ir::Program, value: &str) -> Option<ObjectId> {
@@ -517,38 +397,28 @@ impl Checker<'_> {
     }
 
     pub(super) fn unknown_object(&mut self, out: &ir::Program, value: &str, span: Span) {
-        let mut d = Diagnostic::new(Code::UnknownName, span, format!("unknown object `{value}`"))
-            .with_label("not in the scene");
         let cands: Vec<&str> = out.objects.iter().map(|o| o.name.as_str()).collect();
         let keys: Vec<&str> = out.objects.iter().map(|o| o.key.as_str()).collect();
-        d = d.with_help(candidates_help(
-            did_you_mean(value, cands.iter().copied())
+        self.find(TypeFinding::UnknownObject {
+            span,
+            name: value.to_string(),
+            close: did_you_mean(value, cands.iter().copied())
                 .or_else(|| did_you_mean(&name_key(value), keys)),
-            &cands,
-            Some("declare the objects in a `scene { … }`"),
-            "the scene has",
-        ));
-        self.push(d);
+            candidates: cands.iter().map(|c| c.to_string()).collect(),
+        });
     }
 
     pub(super) fn relation_arg(&mut self, value: &str, span: Span) -> Option<String> {
         match self.env.relation_key(value) {
             Some(k) => Some(k.to_string()),
             None => {
-                let mut d = Diagnostic::new(
-                    Code::UnknownRelation,
-                    span,
-                    format!("unknown relation `{value}`"),
-                )
-                .with_label("not a declared relation");
                 let names: Vec<&str> = self.env.relation_names.keys().map(String::as_str).collect();
-                d = d.with_help(candidates_help(
-                    did_you_mean(value, names.iter().copied()),
-                    &names,
-                    None,
-                    "the relations are",
-                ));
-                self.push(d);
+                self.find(TypeFinding::UnknownRelation {
+                    span,
+                    name: value.to_string(),
+                    close: did_you_mean(value, names.iter().copied()),
+                    candidates: names.iter().map(|n| n.to_string()).collect(),
+                });
                 None
             }
         }
@@ -557,14 +427,12 @@ impl Checker<'_> {
     pub(super) fn check_kind(&mut self, out: &ir::Program, id: ObjectId, want: &Ty, span: Span) {
         if let (Ty::Object(Some(k)), Some(o)) = (want, out.object(id)) {
             if !self.env.kind_is(&o.kind, k) {
-                self.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        span,
-                        format!("expected an object of kind `{k}`, found `{}`", o.name),
-                    )
-                    .with_label(format!("a `{}`", o.kind)),
-                );
+                self.find(TypeFinding::WrongKind {
+                    span,
+                    want: k.clone(),
+                    object: o.name.clone(),
+                    kind: o.kind.clone(),
+                });
             }
         }
     }
