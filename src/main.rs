@@ -303,7 +303,11 @@ fn main() -> ExitCode {
     }
     // Deeply nested input is rejected by the parser, but the passes over the
     // tree recurse; a large stack keeps every accepted input far from the
-    // limit.
+    // limit. Small inputs cannot nest deep enough to need it, and a second
+    // thread is dear to start (see `shallow`): they run on this one.
+    if shallow(&cli.command) {
+        return run(cli);
+    }
     let worker = std::thread::Builder::new()
         .name("grasp".into())
         .stack_size(256 << 20)
@@ -315,6 +319,61 @@ fn main() -> ExitCode {
             ExitCode::from(101)
         }
     }
+}
+
+/// The largest input (in bytes) that runs on the main thread: the depth of
+/// any tree grasp builds from a file, and of every recursion over one, is at
+/// most half its bytes (each level is an operator and an operand, or a pair
+/// of brackets; a defined predicate unfolds into the text of other
+/// definitions in the same file), and the parser caps nesting (E0104). A
+/// release build needs about 1.2 KB of stack per level; the deepest 8 KB
+/// program (13 bracket levels of 255-operand sums in a precondition the
+/// verifier encodes) checks in a 3 MB stack, where the main thread has 8 MB.
+/// A debug build's frames are several times larger.
+const MAIN_THREAD_BYTES: u64 = if cfg!(debug_assertions) {
+    1 << 10
+} else {
+    8 << 10
+};
+
+/// The main thread's stack the bound above is for: 8 MiB, the usual
+/// default.
+const MAIN_STACK: u64 = 8 << 20;
+
+/// Whether `command` may run on the main thread: `grasp check` of files
+/// (not standard input or a directory) no larger than `MAIN_THREAD_BYTES`,
+/// with a main-thread stack of at least `MAIN_STACK`. Starting the worker
+/// thread costs about 0.5 ms a process on this kind of machine (a fifth of
+/// checking one task), and glibc's malloc grows a second thread's heap one
+/// `mprotect` call at a time. Anything else runs on the worker, as before.
+fn shallow(command: &Command) -> bool {
+    let Command::Check {
+        files, task, demo, ..
+    } = command
+    else {
+        return false;
+    };
+    let small = |path: &PathBuf| {
+        std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() <= MAIN_THREAD_BYTES)
+    };
+    files.iter().chain(task).chain(demo).all(small) && main_stack_at_least(MAIN_STACK)
+}
+
+/// Whether the soft limit of the main thread's stack is at least `bytes`,
+/// as `/proc/self/limits` says (`false` where it cannot be read).
+fn main_stack_at_least(bytes: u64) -> bool {
+    std::fs::read_to_string("/proc/self/limits")
+        .is_ok_and(|limits| stack_limit_at_least(&limits, bytes))
+}
+
+/// Whether the table of limits `limits` (as in `/proc/self/limits`) gives
+/// the stack a soft limit of at least `bytes`.
+fn stack_limit_at_least(limits: &str, bytes: u64) -> bool {
+    limits
+        .lines()
+        .find_map(|l| l.strip_prefix("Max stack size"))
+        .and_then(|rest| rest.split_whitespace().next())
+        .is_some_and(|soft| soft == "unlimited" || soft.parse::<u64>().is_ok_and(|b| b >= bytes))
 }
 
 fn run(cli: Cli) -> ExitCode {
@@ -847,5 +906,55 @@ fn explain(code: &str) -> ExitCode {
             );
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stack_limit_is_read_from_the_soft_column() {
+        let table = |soft: &str| {
+            format!(
+                "Limit                     Soft Limit           Hard Limit           Units\n\
+                 Max cpu time              unlimited            unlimited            seconds\n\
+                 Max stack size            {soft:<20} unlimited            bytes\n"
+            )
+        };
+        assert!(stack_limit_at_least(&table("8388608"), MAIN_STACK));
+        assert!(stack_limit_at_least(&table("unlimited"), MAIN_STACK));
+        assert!(!stack_limit_at_least(&table("4194304"), MAIN_STACK));
+        assert!(!stack_limit_at_least(
+            "Max cpu time  unlimited  unlimited  seconds\n",
+            MAIN_STACK
+        ));
+    }
+
+    #[test]
+    fn only_small_files_given_by_name_run_on_the_main_thread() {
+        let dir = std::env::temp_dir().join(format!("grasp-shallow-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let small = dir.join("small.grasp");
+        let large = dir.join("large.grasp");
+        std::fs::write(&small, "use std::tabletop\n").unwrap();
+        std::fs::write(&large, " ".repeat(MAIN_THREAD_BYTES as usize + 1)).unwrap();
+        let check = |files: &[&PathBuf]| {
+            let mut args = vec!["grasp".into(), "check".into()];
+            args.extend(files.iter().map(|f| f.as_os_str().to_owned()));
+            Cli::try_parse_from(args).map(|cli| shallow(&cli.command))
+        };
+        let stack = main_stack_at_least(MAIN_STACK);
+        assert_eq!(check(&[&small]).ok(), Some(stack));
+        assert_eq!(check(&[&small, &large]).ok(), Some(false));
+        assert_eq!(check(&[&dir]).ok(), Some(false), "a directory");
+        assert_eq!(
+            check(&[&PathBuf::from("-")]).ok(),
+            Some(false),
+            "standard input"
+        );
+        let explain = Cli::try_parse_from(["grasp", "explain", "E0101"]).unwrap();
+        assert!(!shallow(&explain.command));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

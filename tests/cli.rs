@@ -615,6 +615,45 @@ fn check_ten_thousand_nested_brackets() {
     );
 }
 
+/// The deepest program of `limit` bytes or fewer: a precondition the
+/// verifier encodes, a sum nested in brackets as far as fits, each level
+/// as long a chain as the parser takes (256 operands).
+fn deepest_program(limit: usize) -> String {
+    let frame =
+        |e: &str| format!("use std::tabletop\naction a() {{ pre: {e} > 0 }}\nplan {{ 1: a }}\n");
+    let mut e = "0".to_string();
+    while let Some(next) = (1..=255)
+        .rev()
+        .map(|per| format!("({e}){}", "+1".repeat(per)))
+        .find(|next| frame(next).len() <= limit)
+    {
+        e = next;
+    }
+    frame(&e)
+}
+
+#[test]
+fn the_deepest_small_program_and_a_deeper_one_check_without_running_out_of_stack() {
+    // Files up to 1 KB (in a debug build; 8 KB in a release build) are
+    // checked on the main thread, larger ones on a thread with a large
+    // stack (`shallow` in src/main.rs): the deepest program at the limit,
+    // and one eight times the size, both check.
+    let dir = TempDir::new("cli", "deepest");
+    for (limit, name) in [(1 << 10, "at_the_limit.grasp"), (8 << 10, "beyond.grasp")] {
+        let src = deepest_program(limit);
+        assert!(
+            src.len() <= limit && src.len() > limit - 600,
+            "{}",
+            src.len()
+        );
+        let f = dir.write(name, src);
+        let r = grasp(&["check", &f]);
+        r.expect(0, name);
+        let out = format!("{}{}", r.stdout, r.stderr);
+        assert!(out.contains("ok (0 objects, 1 plan step)"), "{name}: {out}");
+    }
+}
+
 #[test]
 fn check_a_task_of_the_wrong_shape() {
     let dir = TempDir::new("cli", "shape");
