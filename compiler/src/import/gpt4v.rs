@@ -82,7 +82,7 @@
 //! [`ast::File`]: crate::syntax::ast::File
 
 use super::json::{self, JsonOptions, JsonString, JsonValue, ShapeFindings};
-use super::text::{is_ident, short};
+use super::text::short;
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, Diagnostic, Severity};
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
@@ -415,24 +415,7 @@ impl Importer {
     fn object(&mut self, s: &JsonString, name: &str, range: Range<usize>) -> ObjectDecl {
         let kind_range =
             last_word(name).map_or(0..0, |r| range.start + r.start..range.start + r.end);
-        let kind = Ident {
-            name: s.value.get(kind_range.clone()).unwrap_or("").to_string(),
-            span: s.source_span(kind_range),
-        };
-        if !is_ident(&kind.name) {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::JsonShape,
-                    kind.span,
-                    format!(
-                        "cannot tell the kind of `{name}`: `{}` is not a name",
-                        kind.name
-                    ),
-                )
-                .with_label("the last word of an object name is its kind")
-                .with_help("kinds are words such as `box`, `can` or `table`"),
-            );
-        }
+        let kind = self.kind_of_object(s, name, kind_range, "`box`, `can` or `table`");
         ObjectDecl {
             name: Name {
                 value: name.to_string(),
@@ -476,15 +459,8 @@ impl Importer {
                     continue;
                 };
                 for e in entries {
-                    let Some(s) = e.as_string() else {
-                        self.shape(
-                            e.span,
-                            format!(
-                                "the entries of `{field}` are strings, found {}",
-                                e.describe()
-                            ),
-                            "expected a string",
-                        );
+                    let what = format!("the entries of `{field}` are strings");
+                    let Some(s) = self.string_entry(e, &what) else {
                         continue;
                     };
                     if field == "object_properties" && !PROPERTIES.contains(&s.value.as_str()) {
@@ -552,15 +528,8 @@ impl Importer {
         };
         let mut mapper = Mapper::default();
         for v in entries {
-            let Some(s) = v.as_string() else {
-                self.shape(
-                    v.span,
-                    format!(
-                        "a step of `task_sequence` is a string such as \"Grab(<can>)\", found {}",
-                        v.describe()
-                    ),
-                    "expected a string",
-                );
+            let what = "a step of `task_sequence` is a string such as \"Grab(<can>)\"";
+            let Some(s) = self.string_entry(v, what) else {
                 continue;
             };
             match parse_call(&s.value) {

@@ -1403,6 +1403,51 @@ pub(crate) trait ShapeFindings {
         self.findings().push(d);
     }
 
+    /// `v` as a string, or `None` with E0105 saying `what` (the entry is
+    /// "a state is a string such as …"), and what `v` is instead.
+    fn string_entry<'v>(&mut self, v: &'v JsonValue, what: &str) -> Option<&'v JsonString> {
+        let s = v.as_string();
+        if s.is_none() {
+            self.shape(
+                v.span,
+                format!("{what}, found {}", v.describe()),
+                "expected a string",
+            );
+        }
+        s
+    }
+
+    /// The kind of the object named `name`, the word at `range` of `s` (its
+    /// last word); E0105 when that is not a name (`examples`: kinds of the
+    /// format, as the help shows them).
+    fn kind_of_object(
+        &mut self,
+        s: &JsonString,
+        name: &str,
+        range: Range<usize>,
+        examples: &str,
+    ) -> crate::syntax::ast::Ident {
+        let kind = crate::syntax::ast::Ident {
+            name: s.value.get(range.clone()).unwrap_or("").to_string(),
+            span: s.source_span(range),
+        };
+        if !crate::import::text::is_ident(&kind.name) {
+            self.findings().push(
+                Diagnostic::new(
+                    Code::JsonShape,
+                    kind.span,
+                    format!(
+                        "cannot tell the kind of `{name}`: `{}` is not a name",
+                        kind.name
+                    ),
+                )
+                .with_label("the last word of an object name is its kind")
+                .with_help(format!("kinds are words such as {examples}")),
+            );
+        }
+        kind
+    }
+
     /// E0105: `field` is not `expected`.
     fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
         self.shape(

@@ -40,7 +40,7 @@ use super::code::{as_written, code_stmt};
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
-use super::text::{is_ident, words};
+use super::text::words;
 use crate::codes::Code as DiagCode;
 use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::source::{FileId, Span};
@@ -174,16 +174,7 @@ impl Importer {
             .and_then(JsonValue::as_array)
         {
             for v in list {
-                if v.as_string().is_none() {
-                    self.shape(
-                        v.span,
-                        format!(
-                            "the entries of `pre_action_sequences` are strings, found {}",
-                            v.describe()
-                        ),
-                        "expected a string",
-                    );
-                }
+                self.string_entry(v, "the entries of `pre_action_sequences` are strings");
             }
         }
     }
@@ -198,15 +189,8 @@ impl Importer {
         let mut listed: Vec<&JsonString> = Vec::new();
         let mut by_key: HashMap<String, usize> = HashMap::new();
         for v in entries {
-            let Some(s) = v.as_string() else {
-                self.shape(
-                    v.span,
-                    format!(
-                        "the entries of `object_list` are object names (strings), found {}",
-                        v.describe()
-                    ),
-                    "expected a string",
-                );
+            let what = "the entries of `object_list` are object names (strings)";
+            let Some(s) = self.string_entry(v, what) else {
                 continue;
             };
             let key = name_key(&s.value);
@@ -300,24 +284,7 @@ impl Importer {
                 (last.clone(), color)
             }
         };
-        let kind = Ident {
-            name: s.value.get(kind_range.clone()).unwrap_or("").to_string(),
-            span: s.source_span(kind_range),
-        };
-        if !is_ident(&kind.name) {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::JsonShape,
-                    kind.span,
-                    format!(
-                        "cannot tell the kind of `{}`: `{}` is not a name",
-                        s.value, kind.name
-                    ),
-                )
-                .with_label("the last word of an object name is its kind")
-                .with_help("kinds are words such as `cuboid`, `box` or `banana`"),
-            );
-        }
+        let kind = self.kind_of_object(s, &s.value, kind_range, "`cuboid`, `box` or `banana`");
         if let Some(r) = color_range {
             let span = s.source_span(r.clone());
             attrs.push(Attr {
@@ -407,15 +374,8 @@ impl Importer {
         let mut steps = Vec::new();
         let mut held: Option<Name> = None;
         for (i, v) in entries.iter().enumerate() {
-            let Some(s) = v.as_string() else {
-                self.shape(
-                    v.span,
-                    format!(
-                        "an action is a string such as \"pick('green cuboid')\", found {}",
-                        v.describe()
-                    ),
-                    "expected a string",
-                );
+            let what = "an action is a string such as \"pick('green cuboid')\"";
+            let Some(s) = self.string_entry(v, what) else {
                 continue;
             };
             let number = u32::try_from(i + 1).unwrap_or(u32::MAX);
@@ -555,18 +515,7 @@ impl Importer {
             JsonKind::Array(entries) => entries
                 .iter()
                 .filter_map(|v| {
-                    let s = v.as_string();
-                    if s.is_none() {
-                        self.shape(
-                            v.span,
-                            format!(
-                                "the entries of `code` are code lines (strings), found {}",
-                                v.describe()
-                            ),
-                            "expected a string",
-                        );
-                    }
-                    s
+                    self.string_entry(v, "the entries of `code` are code lines (strings)")
                 })
                 .collect(),
             _ => {
@@ -688,6 +637,7 @@ pub(super) fn starts_with_action(line: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::import::text::is_ident;
 
     #[test]
     fn sniffs_longvil_by_content() {

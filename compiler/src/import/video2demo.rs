@@ -399,16 +399,9 @@ impl Importer {
             JsonKind::Array(items) => {
                 let mut out = Vec::with_capacity(items.len());
                 for item in items {
-                    match item.as_string() {
-                        Some(s) => out.extend(self.atom(s, Role::State)),
-                        None => self.shape(
-                            item.span,
-                            format!(
-                                "a state is a string such as \"is_open('drawer')\", found {}",
-                                item.describe()
-                            ),
-                            "expected a string",
-                        ),
+                    let what = "a state is a string such as \"is_open('drawer')\"";
+                    if let Some(s) = self.string_entry(item, what) {
+                        out.extend(self.atom(s, Role::State));
                     }
                 }
                 out
@@ -433,14 +426,7 @@ impl Importer {
             JsonKind::String(s) if s.value.trim().is_empty() => None,
             JsonKind::String(s) => self.atom(s, Role::Action),
             _ => {
-                self.shape(
-                    v.span,
-                    format!(
-                        "an action is a string such as \"pick_up('mug')\", found {}",
-                        v.describe()
-                    ),
-                    "expected a string",
-                );
+                self.string_entry(v, "an action is a string such as \"pick_up('mug')\"");
                 None
             }
         }

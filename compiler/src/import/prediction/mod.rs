@@ -706,18 +706,10 @@ impl Importer {
             JsonKind::Array(entries) => entries
                 .iter()
                 .filter_map(|e| {
-                    let s = e.as_string();
-                    if s.is_none() {
-                        self.shape(
-                            e.span,
-                            format!(
-                                "the entries of `{key}` are sentences (strings), found {}",
-                                e.describe()
-                            ),
-                            "expected a string",
-                        );
-                    }
-                    s
+                    self.string_entry(
+                        e,
+                        &format!("the entries of `{key}` are sentences (strings)"),
+                    )
                 })
                 .collect(),
             _ => {
@@ -1094,18 +1086,7 @@ impl Importer {
             JsonKind::Array(entries) => entries
                 .iter()
                 .filter_map(|e| {
-                    let s = e.as_string();
-                    if s.is_none() {
-                        self.shape(
-                            e.span,
-                            format!(
-                                "the entries of `{key}` are code strings, found {}",
-                                e.describe()
-                            ),
-                            "expected a string",
-                        );
-                    }
-                    s
+                    self.string_entry(e, &format!("the entries of `{key}` are code strings"))
                 })
                 .collect(),
             _ => {
