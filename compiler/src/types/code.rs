@@ -157,8 +157,9 @@ impl Checker<'_> {
                             .map(|(n, _)| n.as_str())
                             .collect();
                         names.dedup();
-                        self.find(TypeFinding::UnknownPrimitive {
+                        self.find(TypeFinding::Unknown {
                             span: callee.span,
+                            what: Unknown::Primitive,
                             name: name.to_string(),
                             close: did_you_mean(name, names.iter().copied()),
                             candidates: names.iter().map(|n| n.to_string()).collect(),

@@ -21,8 +21,9 @@ impl Checker<'_> {
             let action = t.action.as_ref().map(|a| {
                 if let Some(act) = self.env.action(ActionSpace::Demo, &a.predicate.name) {
                     if act.params.len() != a.args.len() {
-                        self.find(TypeFinding::DemoActionArity {
+                        self.find(TypeFinding::DemoArity {
                             span: a.span,
+                            callee: DemoCallee::Action,
                             name: act.name.clone(),
                             takes: act.params.len(),
                             given: a.args.len(),
@@ -55,8 +56,9 @@ impl Checker<'_> {
         let name = &a.predicate.name;
         if let Some(p) = self.env.predicates.get(name) {
             if p.params.len() != a.args.len() {
-                self.find(TypeFinding::DemoPredicateArity {
+                self.find(TypeFinding::DemoArity {
                     span: a.span,
+                    callee: DemoCallee::Predicate,
                     name: name.clone(),
                     takes: p.params.len(),
                     given: a.args.len(),

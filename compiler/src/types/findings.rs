@@ -99,26 +99,14 @@ pub enum TypeFinding {
         /// How many it is given.
         given: usize,
     },
-    /// E0207: a demonstration's action with the wrong number of
-    /// arguments.
-    DemoActionArity {
-        /// The action.
+    /// E0207: a demonstration's action, or a fact of a declared
+    /// predicate, with the wrong number of arguments.
+    DemoArity {
+        /// The action or fact.
         span: Span,
+        /// What it calls.
+        callee: DemoCallee,
         /// Its name.
-        name: String,
-        /// How many it takes.
-        takes: usize,
-        /// How many it is given.
-        given: usize,
-        /// Its declaration.
-        declared: Span,
-    },
-    /// E0207: a demonstration's fact with the wrong number of arguments
-    /// for its declared predicate.
-    DemoPredicateArity {
-        /// The fact.
-        span: Span,
-        /// The predicate.
         name: String,
         /// How many it takes.
         takes: usize,
@@ -166,17 +154,6 @@ pub enum TypeFinding {
         span: Span,
         /// The first.
         first: Span,
-    },
-    /// E0204: a plan step's action that is no plan action.
-    UnknownAction {
-        /// The action.
-        span: Span,
-        /// Its name.
-        name: String,
-        /// A close match.
-        close: Option<String>,
-        /// The plan actions there are.
-        candidates: Vec<String>,
     },
     /// E0207: a plan step with the wrong number of arguments.
     StepArity {
@@ -261,17 +238,6 @@ pub enum TypeFinding {
         name: String,
         /// A close match.
         close: Option<String>,
-    },
-    /// E0204: a call of no declared primitive.
-    UnknownPrimitive {
-        /// The callee.
-        span: Span,
-        /// Its name.
-        name: String,
-        /// A close match.
-        close: Option<String>,
-        /// The primitives there are.
-        candidates: Vec<String>,
     },
     /// E0207: a primitive called with a number of arguments it has no
     /// form for.
@@ -449,39 +415,6 @@ pub enum TypeFinding {
         /// How many points it has.
         points: usize,
     },
-    /// E0201: a feature the scene does not declare.
-    UnknownFeature {
-        /// The name.
-        span: Span,
-        /// Its text.
-        name: String,
-        /// A close match.
-        close: Option<String>,
-        /// The scene's features.
-        candidates: Vec<String>,
-    },
-    /// E0201: an object the scene does not declare.
-    UnknownObject {
-        /// The name.
-        span: Span,
-        /// Its text.
-        name: String,
-        /// A close match.
-        close: Option<String>,
-        /// The scene's objects.
-        candidates: Vec<String>,
-    },
-    /// E0203: a relation no one declares.
-    UnknownRelation {
-        /// The name.
-        span: Span,
-        /// Its text.
-        name: String,
-        /// A close match.
-        close: Option<String>,
-        /// The relations there are.
-        candidates: Vec<String>,
-    },
     /// E0208: an object of another kind than the parameter's.
     WrongKind {
         /// The argument.
@@ -493,6 +426,93 @@ pub enum TypeFinding {
         /// Its kind.
         kind: String,
     },
+    /// E0201, E0203, E0204: a name that names nothing of its sort.
+    Unknown {
+        /// The name.
+        span: Span,
+        /// What it should name.
+        what: Unknown,
+        /// Its text.
+        name: String,
+        /// A close match.
+        close: Option<String>,
+        /// The names of that sort there are.
+        candidates: Vec<String>,
+    },
+}
+
+/// The sort of thing an unknown name should name, with the words its
+/// finding uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unknown {
+    /// A plan action.
+    Action,
+    /// A primitive of the code.
+    Primitive,
+    /// A feature of the scene.
+    Feature,
+    /// An object of the scene.
+    Object,
+    /// A relation.
+    Relation,
+}
+
+impl Unknown {
+    fn code(self) -> Code {
+        match self {
+            Unknown::Action | Unknown::Primitive => Code::UnknownCallable,
+            Unknown::Feature | Unknown::Object => Code::UnknownName,
+            Unknown::Relation => Code::UnknownRelation,
+        }
+    }
+
+    /// The noun, the label, the help when there are no names at all, and
+    /// the words before the names there are.
+    fn words(
+        self,
+    ) -> (
+        &'static str,
+        &'static str,
+        Option<&'static str>,
+        &'static str,
+    ) {
+        match self {
+            Unknown::Action => (
+                "action",
+                "not a plan action",
+                Some("add `use std::tabletop` for `pick`, `place`, `open` and `close`"),
+                "the plan actions are",
+            ),
+            Unknown::Primitive => (
+                "primitive",
+                "not a declared primitive",
+                Some("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
+                "the primitives are",
+            ),
+            Unknown::Feature => (
+                "feature",
+                "not a feature of the scene",
+                Some("declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`"),
+                "the scene's features are",
+            ),
+            Unknown::Object => (
+                "object",
+                "not in the scene",
+                Some("declare the objects in a `scene { … }`"),
+                "the scene has",
+            ),
+            Unknown::Relation => ("relation", "not a declared relation", None, "the relations are"),
+        }
+    }
+}
+
+/// What a demonstration calls with the wrong number of arguments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DemoCallee {
+    /// A declared demonstration action.
+    Action,
+    /// A declared predicate.
+    Predicate,
 }
 
 /// What a scene entry is, as its findings name it.
@@ -549,12 +569,9 @@ impl TypeFinding {
             | TypeFinding::PathNotList { .. }
             | TypeFinding::PointNotTriple { .. }
             | TypeFinding::PathTooShort { .. } => Code::BadAttribute,
-            TypeFinding::EmptyName { .. }
-            | TypeFinding::UnknownFeature { .. }
-            | TypeFinding::UnknownObject { .. } => Code::UnknownName,
+            TypeFinding::EmptyName { .. } => Code::UnknownName,
             TypeFinding::UnknownObjectKind { .. } => Code::UnknownKind,
             TypeFinding::PositionSet { .. } => Code::PositionSet,
-            TypeFinding::UnknownRelation { .. } => Code::UnknownRelation,
             TypeFinding::WrongKind { .. } => Code::TypeMismatch,
             TypeFinding::SecondCode { .. } => Code::Duplicate,
             TypeFinding::ResultUnused { .. } | TypeFinding::UnusedVariable { .. } => {
@@ -562,16 +579,13 @@ impl TypeFinding {
             }
             TypeFinding::NotACall { .. } | TypeFinding::ArgumentType { .. } => Code::TypeMismatch,
             TypeFinding::UnknownCodeName { .. } => Code::UnknownName,
-            TypeFinding::UnknownPrimitive { .. } => Code::UnknownCallable,
             TypeFinding::PrimitiveArity { .. } => Code::Arity,
-            TypeFinding::DemoActionArity { .. }
-            | TypeFinding::DemoPredicateArity { .. }
-            | TypeFinding::StepArity { .. } => Code::Arity,
+            TypeFinding::DemoArity { .. } | TypeFinding::StepArity { .. } => Code::Arity,
+            TypeFinding::Unknown { what, .. } => what.code(),
             TypeFinding::NotInVocabulary { .. } => Code::UnknownPredicate,
             TypeFinding::ArityConflict { .. } => Code::ArityConflict,
             TypeFinding::OutOfOrder { .. } => Code::StepOrder,
             TypeFinding::SecondPlan { .. } => Code::Duplicate,
-            TypeFinding::UnknownAction { .. } => Code::UnknownCallable,
             TypeFinding::PlanArgument { .. } => Code::TypeMismatch,
             TypeFinding::StepWithoutCode { .. } | TypeFinding::CodeWithoutStep { .. } => {
                 Code::StepMismatch
@@ -662,37 +676,6 @@ impl TypeFinding {
                 ),
             )
             .with_label(format!("{given} given")),
-            TypeFinding::DemoActionArity {
-                span,
-                name,
-                takes,
-                given,
-                declared,
-            } => Diagnostic::new(
-                code,
-                span,
-                format!(
-                    "`{name}` takes {}, but {given} given",
-                    plural(takes, "argument")
-                ),
-            )
-            .with_secondary(declared, "declared here"),
-            TypeFinding::DemoPredicateArity {
-                span,
-                name,
-                takes,
-                given,
-                declared,
-            } => Diagnostic::new(
-                code,
-                span,
-                format!(
-                    "`{name}` takes {}, but {given} given",
-                    plural(takes, "argument")
-                ),
-            )
-            .with_label(format!("{given} given"))
-            .with_secondary(declared, "declared here"),
             TypeFinding::NotInVocabulary { span, name, close } => {
                 let help = close.unwrap_or_else(|| {
                     "`--strict` accepts only declared predicates; declare it with `predicate` or drop `--strict`".to_string()
@@ -729,22 +712,6 @@ impl TypeFinding {
             TypeFinding::SecondPlan { span, first } => {
                 Diagnostic::new(code, span, "a program has one plan")
                     .with_secondary(first, "the first plan")
-            }
-            TypeFinding::UnknownAction {
-                span,
-                name,
-                close,
-                candidates,
-            } => {
-                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
-                Diagnostic::new(code, span, format!("unknown action `{name}`"))
-                    .with_label("not a plan action")
-                    .with_help(candidates_help(
-                        close,
-                        &candidates,
-                        Some("add `use std::tabletop` for `pick`, `place`, `open` and `close`"),
-                        "the plan actions are",
-                    ))
             }
             TypeFinding::StepArity {
                 span,
@@ -828,22 +795,6 @@ impl TypeFinding {
                     .with_label("not a variable, object, relation or feature"),
                 close,
             ),
-            TypeFinding::UnknownPrimitive {
-                span,
-                name,
-                close,
-                candidates,
-            } => {
-                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
-                Diagnostic::new(code, span, format!("unknown primitive `{name}`"))
-                    .with_label("not a declared primitive")
-                    .with_help(candidates_help(
-                        close,
-                        &candidates,
-                        Some("add `use std::tabletop` for `getpos`, `moveto`, `pick`, `place`, `open` and `close`"),
-                        "the primitives are",
-                    ))
-            }
             TypeFinding::PrimitiveArity {
                 span,
                 name,
@@ -1033,49 +984,6 @@ impl TypeFinding {
             )
             .with_label("this path")
             .with_help("the first point is the feature's start marker and the last its end marker"),
-            TypeFinding::UnknownFeature {
-                span,
-                name,
-                close,
-                candidates,
-            } => {
-                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
-                Diagnostic::new(code, span, format!("unknown feature `{name}`"))
-                    .with_label("not a feature of the scene")
-                    .with_help(candidates_help(
-                        close,
-                        &candidates,
-                        Some("declare it in the scene: `feature \"red cord\" { path: [(0.4, 0.1, 0), (0.5, 0.1, 0)] }`"),
-                        "the scene's features are",
-                    ))
-            }
-            TypeFinding::UnknownObject {
-                span,
-                name,
-                close,
-                candidates,
-            } => {
-                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
-                Diagnostic::new(code, span, format!("unknown object `{name}`"))
-                    .with_label("not in the scene")
-                    .with_help(candidates_help(
-                        close,
-                        &candidates,
-                        Some("declare the objects in a `scene { … }`"),
-                        "the scene has",
-                    ))
-            }
-            TypeFinding::UnknownRelation {
-                span,
-                name,
-                close,
-                candidates,
-            } => {
-                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
-                Diagnostic::new(code, span, format!("unknown relation `{name}`"))
-                    .with_label("not a declared relation")
-                    .with_help(candidates_help(close, &candidates, None, "the relations are"))
-            }
             TypeFinding::WrongKind {
                 span,
                 want,
@@ -1087,6 +995,41 @@ impl TypeFinding {
                 format!("expected an object of kind `{want}`, found `{object}`"),
             )
             .with_label(format!("a `{kind}`")),
+            TypeFinding::DemoArity {
+                span,
+                callee,
+                name,
+                takes,
+                given,
+                declared,
+            } => {
+                let d = Diagnostic::new(
+                    code,
+                    span,
+                    format!(
+                        "`{name}` takes {}, but {given} given",
+                        plural(takes, "argument")
+                    ),
+                );
+                let d = match callee {
+                    DemoCallee::Action => d,
+                    DemoCallee::Predicate => d.with_label(format!("{given} given")),
+                };
+                d.with_secondary(declared, "declared here")
+            }
+            TypeFinding::Unknown {
+                span,
+                what,
+                name,
+                close,
+                candidates,
+            } => {
+                let (noun, label, when_none, intro) = what.words();
+                let candidates: Vec<&str> = candidates.iter().map(String::as_str).collect();
+                Diagnostic::new(code, span, format!("unknown {noun} `{name}`"))
+                    .with_label(label)
+                    .with_help(candidates_help(close, &candidates, when_none, intro))
+            }
         }
     }
 }
@@ -1239,6 +1182,39 @@ mod tests {
         assert_eq!(
             d(WorldPose::At([0.5, 0.0, 0.1])),
             "this world puts every `box` at (0.5, 0, 0.1): the position written here is not used"
+        );
+    }
+    #[test]
+    fn an_unknown_name_offers_the_close_match_the_names_there_are_or_how_to_declare_one() {
+        let d = |what, close: Option<&str>, candidates: &[&str]| {
+            TypeFinding::Unknown {
+                span: at(0),
+                what,
+                name: "cup".into(),
+                close: close.map(String::from),
+                candidates: candidates.iter().map(|c| c.to_string()).collect(),
+            }
+            .diagnostic()
+        };
+        let object = d(Unknown::Object, None, &["mug", "plate"]);
+        assert_eq!(object.code, Code::UnknownName);
+        assert_eq!(object.message, "unknown object `cup`");
+        assert_eq!(object.help.as_deref(), Some("the scene has `mug`, `plate`"));
+        let none = d(Unknown::Object, None, &[]);
+        assert_eq!(
+            none.help.as_deref(),
+            Some("declare the objects in a `scene { … }`")
+        );
+        let close = d(Unknown::Primitive, Some("did you mean `cap`?"), &["cap"]);
+        assert_eq!(close.code, Code::UnknownCallable);
+        assert_eq!(
+            close.primary_label.as_deref(),
+            Some("not a declared primitive")
+        );
+        assert_eq!(close.help.as_deref(), Some("did you mean `cap`?"));
+        assert_eq!(
+            d(Unknown::Relation, None, &["left"]).code,
+            Code::UnknownRelation
         );
     }
 }

@@ -25,7 +25,7 @@ mod formulas;
 mod plan;
 mod scene;
 
-use findings::{Entry, TypeFinding, WorldPose};
+use findings::{DemoCallee, Entry, TypeFinding, Unknown, WorldPose};
 use plan::align;
 
 /// Options of the checker.

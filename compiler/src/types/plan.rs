@@ -42,8 +42,9 @@ impl Checker<'_> {
         for s in &plan.steps {
             let Some(action) = self.env.action(ActionSpace::Plan, &s.action.name) else {
                 let names = self.env.action_names(ActionSpace::Plan);
-                self.find(TypeFinding::UnknownAction {
+                self.find(TypeFinding::Unknown {
                     span: s.action.span,
+                    what: Unknown::Action,
                     name: s.action.name.clone(),
                     close: did_you_mean(&s.action.name, names.iter().copied()),
                     candidates: names.iter().map(|n| n.to_string()).collect(),

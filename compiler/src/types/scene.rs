@@ -383,8 +383,9 @@ impl Checker<'_> {
 
     pub(super) fn unknown_feature(&mut self, out: &ir::Program, value: &str, span: Span) {
         let cands: Vec<&str> = out.features.iter().map(|f| f.name.as_str()).collect();
-        self.find(TypeFinding::UnknownFeature {
+        self.find(TypeFinding::Unknown {
             span,
+            what: Unknown::Feature,
             name: value.to_string(),
             close: did_you_mean(value, cands.iter().copied()),
             candidates: cands.iter().map(|c| c.to_string()).collect(),
@@ -399,8 +400,9 @@ impl Checker<'_> {
     pub(super) fn unknown_object(&mut self, out: &ir::Program, value: &str, span: Span) {
         let cands: Vec<&str> = out.objects.iter().map(|o| o.name.as_str()).collect();
         let keys: Vec<&str> = out.objects.iter().map(|o| o.key.as_str()).collect();
-        self.find(TypeFinding::UnknownObject {
+        self.find(TypeFinding::Unknown {
             span,
+            what: Unknown::Object,
             name: value.to_string(),
             close: did_you_mean(value, cands.iter().copied())
                 .or_else(|| did_you_mean(&name_key(value), keys)),
@@ -413,8 +415,9 @@ impl Checker<'_> {
             Some(k) => Some(k.to_string()),
             None => {
                 let names: Vec<&str> = self.env.relation_names.keys().map(String::as_str).collect();
-                self.find(TypeFinding::UnknownRelation {
+                self.find(TypeFinding::Unknown {
                     span,
+                    what: Unknown::Relation,
                     name: value.to_string(),
                     close: did_you_mean(value, names.iter().copied()),
                     candidates: names.iter().map(|n| n.to_string()).collect(),
