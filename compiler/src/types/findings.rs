@@ -1184,6 +1184,7 @@ mod tests {
             "this world puts every `box` at (0.5, 0, 0.1): the position written here is not used"
         );
     }
+
     #[test]
     fn an_unknown_name_offers_the_close_match_the_names_there_are_or_how_to_declare_one() {
         let d = |what, close: Option<&str>, candidates: &[&str]| {
