@@ -9,12 +9,15 @@
 //! demonstration vocabulary's (`open`); demo timesteps see every action
 //! except those of `std::tabletop` and `std::longvil`.
 
-use crate::codes::Code;
 use crate::diagnostic::{did_you_mean, Diagnostic};
 use crate::source::Span;
 use crate::syntax::ast::{self, Expr, Item, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
+
+pub mod findings;
+
+use findings::{Form, ResolveFinding};
 
 /// The largest coordinate or extent a scene may give, in metres: far beyond
 /// any table, well within what the geometry computes exactly.
@@ -26,15 +29,12 @@ pub(crate) fn beyond_metres(ns: &[ast::Number], what: &str) -> Option<Diagnostic
     let n = ns
         .iter()
         .find(|n| !n.value.is_finite() || n.value.abs() > MAX_METRES)?;
-    Some(
-        Diagnostic::new(
-            Code::BadAttribute,
-            n.span,
-            format!("{what} is {} m here, beyond {MAX_METRES} m", n.value),
-        )
-        .with_label("not a length on a table")
-        .with_help("positions and sizes are in metres, in the robot's frame"),
-    )
+    let finding = ResolveFinding::BeyondMetres {
+        span: n.span,
+        what: what.to_string(),
+        value: n.value,
+    };
+    Some(finding.diagnostic())
 }
 
 /// The stdlib modules and their text (declared in `grasp-syntax`, so that
@@ -429,12 +429,6 @@ impl Env {
     }
 }
 
-/// "`a:`, `b:` and `c:`"
-fn clause_list(names: &[&str]) -> String {
-    let quoted: Vec<String> = names.iter().map(|n| format!("`{n}:`")).collect();
-    crate::diagnostic::and_list(&quoted)
-}
-
 fn visible(space: ActionSpace, module: Module) -> bool {
     match space {
         // A plan may use the demonstration vocabulary's actions
@@ -477,16 +471,13 @@ impl EnvBuilder {
     fn claim(&mut self, ns: &str, name: &str, span: Span, what: &str) -> bool {
         let key = (ns.to_string(), name.to_string());
         if let Some(first) = self.first.get(&key) {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::Duplicate,
-                    span,
-                    format!("{what} `{name}` is defined twice"),
-                )
-                .with_label("defined again here")
-                .with_secondary(*first, "first defined here")
-                .with_help("remove one of the definitions, or rename one"),
-            );
+            let finding = ResolveFinding::DefinedTwice {
+                span,
+                first: *first,
+                what: what.to_string(),
+                name: name.to_string(),
+            };
+            self.find(finding);
             return false;
         }
         self.first.insert(key, span);
@@ -523,15 +514,13 @@ impl EnvBuilder {
         for k in &kinds {
             if let Some(p) = &k.parent {
                 if !self.env.kinds.contains_key(p) && p != "object" {
-                    let mut d = Diagnostic::new(
-                        Code::UnknownKind,
-                        k.span,
-                        format!("kind `{}` extends unknown kind `{p}`", k.name),
-                    );
-                    if let Some(h) = did_you_mean(p, self.env.kinds.keys().map(String::as_str)) {
-                        d = d.with_help(h);
-                    }
-                    self.diagnostics.push(d);
+                    let close = did_you_mean(p, self.env.kinds.keys().map(String::as_str));
+                    self.find(ResolveFinding::UnknownParent {
+                        span: k.span,
+                        kind: k.name.clone(),
+                        parent: p.clone(),
+                        close,
+                    });
                 }
             }
         }
@@ -567,15 +556,16 @@ impl EnvBuilder {
                 mark.insert(n, Mark::Done);
             }
         }
-        for k in kinds.iter().filter(|k| cyclic.contains(k.name.as_str())) {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::KindCycle,
-                    k.span,
-                    format!("kind `{}` inherits from itself", k.name),
-                )
-                .with_help("break the cycle of parents"),
-            );
+        let cycles: Vec<ResolveFinding> = kinds
+            .iter()
+            .filter(|k| cyclic.contains(k.name.as_str()))
+            .map(|k| ResolveFinding::KindCycle {
+                span: k.span,
+                kind: k.name.clone(),
+            })
+            .collect();
+        for finding in cycles {
+            self.find(finding);
         }
         (self.env, self.diagnostics)
     }
@@ -585,14 +575,11 @@ impl EnvBuilder {
         let mut out = Vec::new();
         for p in params {
             if let Some(first) = seen.insert(p.name.name.clone(), p.span) {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::Duplicate,
-                        p.span,
-                        format!("parameter `{}` is declared twice", p.name.name),
-                    )
-                    .with_secondary(first, "first declared here"),
-                );
+                self.find(ResolveFinding::ParamTwice {
+                    span: p.span,
+                    first,
+                    name: p.name.name.clone(),
+                });
             }
             let ty = match p.ty.as_ref().map(|t| t.name.as_str()) {
                 None | Some("object") => Ty::Object(None),
@@ -639,46 +626,36 @@ impl EnvBuilder {
                 ("fixed_z", Some(Value::Number(n))) if n.value.abs() <= MAX_METRES => {
                     info.fixed_z = Some(n.value);
                 }
-                ("origin", _) => self.push_attr(
-                    a,
-                    "`origin` is `bottom` (an object's `at` is the centre of its bottom face) or `centre`",
-                ),
-                ("fixed_z", _) => self.push_attr(a, "`fixed_z` takes a height in metres"),
+                ("origin", _) => self.push_attr(a, Form::Origin),
+                ("fixed_z", _) => self.push_attr(a, Form::FixedZ),
                 ("size", Some(v)) => info.size = self.vec3(v, "size", true),
                 ("interior", Some(v)) => info.interior = self.vec3(v, "interior", true),
                 ("mass", Some(Value::Number(n))) if n.value > 0.0 => info.mass = Some(n.value),
-                ("size" | "interior" | "mass", _) => self.push_attr(
-                    a,
-                    "`size` and `interior` take `(x, y, z)`; `mass` takes a positive number",
-                ),
+                ("size" | "interior" | "mass", _) => self.push_attr(a, Form::Extent),
                 (flag, None) => {
                     info.flags.insert(flag.to_string());
                 }
-                (_, Some(v)) => self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        a.name.span,
-                        format!("kinds have no attribute `{}`", a.name.name),
-                    )
-                    .with_secondary(v.span(), "this value")
-                    .with_help("kind attributes are `size`, `interior`, `mass`, `origin`, `fixed_at` and `fixed_z`; a word on its own is a flag, such as `stackable`"),
-                ),
+                (_, Some(v)) => self.find(ResolveFinding::KindAttribute {
+                    span: a.name.span,
+                    name: a.name.name.clone(),
+                    value: v.span(),
+                }),
             }
         }
         self.env.kinds.insert(info.name.clone(), info);
     }
 
-    fn push_attr(&mut self, a: &ast::Attr, help: &str) {
-        let span = a.value.as_ref().map_or(a.span, Value::span);
-        self.diagnostics.push(
-            Diagnostic::new(
-                Code::BadAttribute,
-                span,
-                format!("`{}` has a value of the wrong form", a.name.name),
-            )
-            .with_label("this value")
-            .with_help(help),
-        );
+    /// Report `finding` (worded in `findings.rs`).
+    fn find(&mut self, finding: ResolveFinding) {
+        self.diagnostics.push(finding.diagnostic());
+    }
+
+    fn push_attr(&mut self, a: &ast::Attr, form: Form) {
+        self.find(ResolveFinding::AttributeForm {
+            span: a.value.as_ref().map_or(a.span, Value::span),
+            attribute: a.name.name.clone(),
+            form,
+        });
     }
 
     /// `robot NAME { base: …, facing: …, shoulder: …, reach: …,
@@ -686,23 +663,15 @@ impl EnvBuilder {
     fn add_robot(&mut self, r: &ast::RobotDecl, module: Module) {
         if let Some(first) = &self.env.robot {
             if first.module == module {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::Duplicate,
-                        r.name.span,
-                        format!(
-                            "a world has one robot: `{}` is declared after `{}`",
-                            r.name.name, first.name
-                        ),
-                    )
-                    .with_label("a second robot")
-                    .with_secondary(first.span, "first declared here")
-                    .with_help("remove one of the declarations"),
-                );
+                let finding = ResolveFinding::SecondRobot {
+                    span: r.name.span,
+                    name: r.name.name.clone(),
+                    first: (first.span, first.name.clone()),
+                };
+                self.find(finding);
                 return;
             }
         }
-        const ATTRS: &str = "a robot declares `base: (x, y, z)`, `facing: (x, y)`, `shoulder`, `reach`, `inner_reach` (metres) and `home: (x, y, z)`";
         let mut base = None;
         let mut facing = None;
         let mut home = None;
@@ -722,27 +691,20 @@ impl EnvBuilder {
                     if len > 1e-9 {
                         facing = Some([x / len, y / len]);
                     } else {
-                        self.push_attr(a, "`facing` is a direction `(x, y)` that is not zero");
+                        self.push_attr(a, Form::FacingZero);
                     }
                 }
-                ("facing", _) => self.push_attr(a, "`facing` takes a direction `(x, y)`"),
+                ("facing", _) => self.push_attr(a, Form::Facing),
                 (k @ ("shoulder" | "reach" | "inner_reach"), Some(Value::Number(n)))
                     if n.value.is_finite() && n.value >= 0.0 && n.value <= MAX_METRES =>
                 {
                     lengths.insert(k, n.value);
                 }
-                ("shoulder" | "reach" | "inner_reach", _) => {
-                    self.push_attr(a, "takes a length in metres, at least 0")
-                }
-                (_, _) => self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        a.name.span,
-                        format!("robots have no attribute `{}`", a.name.name),
-                    )
-                    .with_label("unknown attribute")
-                    .with_help(ATTRS),
-                ),
+                ("shoulder" | "reach" | "inner_reach", _) => self.push_attr(a, Form::Length),
+                (_, _) => self.find(ResolveFinding::RobotAttribute {
+                    span: a.name.span,
+                    name: a.name.name.clone(),
+                }),
             }
         }
         let lengths = (
@@ -763,21 +725,14 @@ impl EnvBuilder {
                 ["base", "facing", "shoulder", "reach", "inner_reach", "home"]
                     .iter()
                     .filter(|k| !r.attrs.iter().any(|a| a.name.name == **k))
-                    .map(|k| format!("`{k}`"))
+                    .map(|k| k.to_string())
                     .collect();
             if !missing.is_empty() {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        r.name.span,
-                        format!(
-                            "robot `{}` does not give {}",
-                            r.name.name,
-                            missing.join(", ")
-                        ),
-                    )
-                    .with_help(ATTRS),
-                );
+                self.find(ResolveFinding::RobotIncomplete {
+                    span: r.name.span,
+                    robot: r.name.name.clone(),
+                    missing,
+                });
             }
             return;
         };
@@ -806,28 +761,19 @@ impl EnvBuilder {
                     return None;
                 }
                 if positive && a.iter().any(|x| *x <= 0.0) {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::BadAttribute,
-                            v.span(),
-                            format!("`{what}` must be positive in every axis"),
-                        )
-                        .with_label("here"),
-                    );
+                    self.find(ResolveFinding::NotPositive {
+                        span: v.span(),
+                        what: what.to_string(),
+                    });
                     return None;
                 }
                 Some(a)
             }
             _ => {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::BadAttribute,
-                        v.span(),
-                        format!("`{what}` takes three numbers"),
-                    )
-                    .with_label("expected `(x, y, z)`")
-                    .with_help(format!("write `{what}: (0.05, 0.05, 0.06)`")),
-                );
+                self.find(ResolveFinding::NotTriple {
+                    span: v.span(),
+                    what: what.to_string(),
+                });
                 None
             }
         }
@@ -845,40 +791,30 @@ impl EnvBuilder {
             let kw = c.keyword.name.as_str();
             let Some((_, single)) = allowed.iter().find(|(k, _)| *k == kw) else {
                 let names: Vec<&str> = allowed.iter().map(|(k, _)| *k).collect();
-                let mut d = Diagnostic::new(
-                    Code::BadClause,
-                    c.keyword.span,
-                    format!("{what} take no `{kw}:` clause"),
-                )
-                .with_label("unknown clause")
-                .with_help(format!("{what} take {}", clause_list(&names)));
-                if let Some(h) = did_you_mean(kw, names.iter().copied()) {
-                    d = d.with_help(h);
-                }
-                self.diagnostics.push(d);
+                self.find(ResolveFinding::UnknownClause {
+                    span: c.keyword.span,
+                    what: what.to_string(),
+                    keyword: kw.to_string(),
+                    allowed: names.iter().map(|n| n.to_string()).collect(),
+                    close: did_you_mean(kw, names.iter().copied()),
+                });
                 continue;
             };
             if *single {
                 if let Some(first) = seen.insert(kw, c.span) {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::BadClause,
-                            c.keyword.span,
-                            format!("`{kw}:` is given twice"),
-                        )
-                        .with_secondary(first, "first given here"),
-                    );
+                    self.find(ResolveFinding::ClauseTwice {
+                        span: c.keyword.span,
+                        keyword: kw.to_string(),
+                        first,
+                    });
                     continue;
                 }
                 if c.exprs.len() != 1 {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::BadClause,
-                            c.span,
-                            format!("`{kw}:` takes exactly one expression"),
-                        )
-                        .with_label(format!("{} given", c.exprs.len())),
-                    );
+                    self.find(ResolveFinding::ClauseArity {
+                        span: c.span,
+                        keyword: kw.to_string(),
+                        given: c.exprs.len(),
+                    });
                     continue;
                 }
             }
@@ -903,16 +839,10 @@ impl EnvBuilder {
             .insert(r.name.name.clone(), r.name.name.clone());
         let params = self.params(&r.params);
         if params.len() != 2 {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::Arity,
-                    r.name.span,
-                    format!("relation `{}` must take two parameters", r.name.name),
-                )
-                .with_help(
-                    "a relation relates an object to a reference: `relation left(a, b) { … }`",
-                ),
-            );
+            self.find(ResolveFinding::RelationArity {
+                span: r.name.span,
+                name: r.name.name.clone(),
+            });
         }
         let mut c = self.clauses(
             &r.clauses,
@@ -966,14 +896,10 @@ impl EnvBuilder {
             Some("bool") => Some(Ty::Bool),
             Some(other) => {
                 let span = p.ret.as_ref().map_or(p.span, |t| t.span);
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::TypeMismatch,
-                        span,
-                        format!("a primitive cannot return `{other}`"),
-                    )
-                    .with_help("primitives return `pos`, `number` or `bool`, or nothing"),
-                );
+                self.find(ResolveFinding::PrimitiveReturn {
+                    span,
+                    ty: other.to_string(),
+                });
                 None
             }
         };
