@@ -5,6 +5,7 @@
 use crate::codes::Code;
 use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
 use crate::ir::Program;
+use crate::resolve::findings::ResolveFinding;
 use crate::resolve::{EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::{self, ast::Item, Parsed};
@@ -293,36 +294,20 @@ impl Session {
             let Item::Use(u) = item else { continue };
             let path = u.path_string();
             match Module::from_path(&path) {
-                Some(m) if used.contains(&m) => diagnostics.push(
-                    Diagnostic::new(Code::Duplicate, u.span, format!("`{path}` is used twice"))
-                        .with_help("remove the second `use`"),
-                ),
-                Some(m) if m.is_world() && used.iter().any(|u| u.is_world()) => {
-                    diagnostics.push(
-                        Diagnostic::new(
-                            Code::Duplicate,
-                            u.span,
-                            format!("`{path}` is a second world"),
-                        )
-                        .with_label("a file uses one world")
-                        .with_help("`std::tabletop` and `std::longvil` declare the same kinds and relations in different frames; keep one `use`"),
-                    );
+                Some(m) if used.contains(&m) => {
+                    diagnostics.push(ResolveFinding::UsedTwice { span: u.span, path }.diagnostic())
                 }
+                Some(m) if m.is_world() && used.iter().any(|u| u.is_world()) => diagnostics
+                    .push(ResolveFinding::SecondWorld { span: u.span, path }.diagnostic()),
                 Some(m) => used.push(m),
                 None => {
-                    let mut d = Diagnostic::new(
-                        Code::UnknownModule,
-                        u.span,
-                        format!("unknown module `{path}`"),
-                    )
-                    .with_label("no such module");
-                    d = match did_you_mean(&path, STDLIB.iter().map(|(p, _)| *p)) {
-                        Some(h) => d.with_help(h),
-                        None => d.with_help(
-                            "the standard modules are `std::tabletop`, `std::longvil` and `std::video2demo`",
-                        ),
+                    let close = did_you_mean(&path, STDLIB.iter().map(|(p, _)| *p));
+                    let finding = ResolveFinding::UnknownModule {
+                        span: u.span,
+                        path,
+                        close,
                     };
-                    diagnostics.push(d);
+                    diagnostics.push(finding.diagnostic());
                 }
             }
         }

@@ -1382,7 +1382,7 @@ pub fn has_key(text: &str, key: &str) -> bool {
 }
 
 /// The findings of an importer about the shape of the JSON it reads
-/// (E0105: a field missing, of the wrong type, an unknown layout), worded
+/// (E0111: a field missing, of the wrong type, an unknown layout), worded
 /// the same way by every JSON importer.
 pub(crate) trait ShapeFindings {
     /// Where the findings go.
@@ -1394,7 +1394,7 @@ pub(crate) trait ShapeFindings {
         None
     }
 
-    /// E0105 at `span`.
+    /// E0111 at `span`.
     fn shape(&mut self, span: Span, message: String, label: &str) {
         let mut d = Diagnostic::new(Code::JsonShape, span, message).with_label(label.to_string());
         if let Some(help) = self.shape_help() {
@@ -1403,7 +1403,7 @@ pub(crate) trait ShapeFindings {
         self.findings().push(d);
     }
 
-    /// `v` as a string, or `None` with E0105 saying `what` (the entry is
+    /// `v` as a string, or `None` with E0111 saying `what` (the entry is
     /// "a state is a string such as …"), and what `v` is instead.
     fn string_entry<'v>(&mut self, v: &'v JsonValue, what: &str) -> Option<&'v JsonString> {
         let s = v.as_string();
@@ -1418,7 +1418,7 @@ pub(crate) trait ShapeFindings {
     }
 
     /// The kind of the object named `name`, the word at `range` of `s` (its
-    /// last word); E0105 when that is not a name (`examples`: kinds of the
+    /// last word); E0111 when that is not a name (`examples`: kinds of the
     /// format, as the help shows them).
     fn kind_of_object(
         &mut self,
@@ -1448,7 +1448,7 @@ pub(crate) trait ShapeFindings {
         kind
     }
 
-    /// E0105: `field` is not `expected`.
+    /// E0111: `field` is not `expected`.
     fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
         self.shape(
             v.span,
@@ -1461,7 +1461,7 @@ pub(crate) trait ShapeFindings {
 /// A JSON format an importer reads (a marker type): what its shape
 /// findings add as help.
 pub(crate) trait Format {
-    /// The layouts the format accepts, added to every E0105 it reports.
+    /// The layouts the format accepts, added to every E0111 it reports.
     const SHAPE_HELP: Option<&'static str> = None;
 }
 

@@ -43,7 +43,7 @@ pub enum ResolveFinding {
         /// A close match.
         close: Option<String>,
     },
-    /// E0212: a kind among its own ancestors.
+    /// E0214: a kind among its own ancestors.
     KindCycle {
         /// The kind.
         span: Span,
@@ -116,7 +116,7 @@ pub enum ResolveFinding {
         /// The attribute.
         what: String,
     },
-    /// E0214: a clause the declaration does not take.
+    /// E0215: a clause the declaration does not take.
     UnknownClause {
         /// The clause's keyword.
         span: Span,
@@ -129,7 +129,7 @@ pub enum ResolveFinding {
         /// A close match.
         close: Option<String>,
     },
-    /// E0214: a clause given twice that is given once.
+    /// E0215: a clause given twice that is given once.
     ClauseTwice {
         /// The second.
         span: Span,
@@ -138,7 +138,7 @@ pub enum ResolveFinding {
         /// The first.
         first: Span,
     },
-    /// E0214: a clause of one expression given more or none.
+    /// E0215: a clause of one expression given more or none.
     ClauseArity {
         /// The clause.
         span: Span,
@@ -160,6 +160,29 @@ pub enum ResolveFinding {
         span: Span,
         /// Its name.
         ty: String,
+    },
+    /// E0206: a module used twice.
+    UsedTwice {
+        /// The second `use`.
+        span: Span,
+        /// The module's path.
+        path: String,
+    },
+    /// E0206: a second world (`std::tabletop` and `std::longvil`).
+    SecondWorld {
+        /// The second `use`.
+        span: Span,
+        /// The module's path.
+        path: String,
+    },
+    /// E0212: a `use` of no module.
+    UnknownModule {
+        /// The `use`.
+        span: Span,
+        /// The path as written.
+        path: String,
+        /// A close match.
+        close: Option<String>,
     },
 }
 
@@ -217,6 +240,10 @@ impl ResolveFinding {
             | ResolveFinding::ClauseArity { .. } => Code::BadClause,
             ResolveFinding::RelationArity { .. } => Code::Arity,
             ResolveFinding::PrimitiveReturn { .. } => Code::TypeMismatch,
+            ResolveFinding::UsedTwice { .. } | ResolveFinding::SecondWorld { .. } => {
+                Code::Duplicate
+            }
+            ResolveFinding::UnknownModule { .. } => Code::UnknownModule,
         }
     }
 
@@ -361,6 +388,26 @@ impl ResolveFinding {
             ResolveFinding::PrimitiveReturn { span, ty } => {
                 Diagnostic::new(code, span, format!("a primitive cannot return `{ty}`"))
                     .with_help("primitives return `pos`, `number` or `bool`, or nothing")
+            }
+            ResolveFinding::UsedTwice { span, path } => {
+                Diagnostic::new(code, span, format!("`{path}` is used twice"))
+                    .with_help("remove the second `use`")
+            }
+            ResolveFinding::SecondWorld { span, path } => Diagnostic::new(
+                code,
+                span,
+                format!("`{path}` is a second world"),
+            )
+            .with_label("a file uses one world")
+            .with_help("`std::tabletop` and `std::longvil` declare the same kinds and relations in different frames; keep one `use`"),
+            ResolveFinding::UnknownModule { span, path, close } => {
+                let help = close.unwrap_or_else(|| {
+                    "the standard modules are `std::tabletop`, `std::longvil` and `std::video2demo`"
+                        .to_string()
+                });
+                Diagnostic::new(code, span, format!("unknown module `{path}`"))
+                    .with_label("no such module")
+                    .with_help(help)
             }
         }
     }

@@ -18,11 +18,11 @@ pub mod ast;
 pub mod codes;
 pub mod diagnostic;
 mod errors;
+pub mod findings;
 mod lower;
 pub mod source;
 pub mod stdlib;
 
-use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use pest::Parser as _;
@@ -94,10 +94,10 @@ pub fn parse(file: FileId, text: &str) -> Parsed {
     }
     let mut offset = skip_trivia(text, 0);
     if offset >= text.len() {
-        out.diagnostics.push(
-            Diagnostic::new(Code::EmptyInput, Span::point(file, 0), "the file contains no program")
-                .with_help("a grasp program has at least one item: `scene`, `plan`, `code`, `demo` or a declaration"),
-        );
+        let finding = findings::SyntaxFinding::Empty {
+            span: Span::point(file, 0),
+        };
+        out.diagnostics.push(finding.diagnostic());
         return out;
     }
     while offset < text.len() {
@@ -258,14 +258,14 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
             b'(' | b'[' | b'{' => {
                 depth += 1;
                 if depth > MAX_NESTING {
-                    return Some(too_deep(file, i, "brackets"));
+                    return Some(too_deep(file, i, findings::Nesting::Brackets));
                 }
             }
             b')' | b']' | b'}' => depth = depth.saturating_sub(1),
             b'-' if bytes.get(i + 1) != Some(&b'>') => {
                 prefix_run += 1;
                 if prefix_run > MAX_NESTING {
-                    return Some(too_deep(file, i, "prefix operators"));
+                    return Some(too_deep(file, i, findings::Nesting::PrefixOperators));
                 }
             }
             b'n' if text.get(i..i + 3) == Some("not")
@@ -279,7 +279,7 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
             {
                 prefix_run += 1;
                 if prefix_run > MAX_NESTING {
-                    return Some(too_deep(file, i, "prefix operators"));
+                    return Some(too_deep(file, i, findings::Nesting::PrefixOperators));
                 }
                 i += 3;
                 continue;
@@ -292,19 +292,18 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
     None
 }
 
-fn too_deep(file: FileId, at: usize, what: &str) -> Diagnostic {
-    Diagnostic::new(
-        Code::TooDeep,
-        Span::new(file, at, at + 1),
-        format!("{what} nested more than {MAX_NESTING} levels deep"),
-    )
-    .with_label("the limit is crossed here")
-    .with_help("no task program needs this much nesting; the file is probably generated wrongly")
+fn too_deep(file: FileId, at: usize, what: findings::Nesting) -> Diagnostic {
+    findings::SyntaxFinding::TooDeep {
+        span: Span::new(file, at, at + 1),
+        what,
+    }
+    .diagnostic()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::codes::Code;
 
     fn parse_ok(src: &str) -> ast::File {
         let p = parse(FileId(0), src);

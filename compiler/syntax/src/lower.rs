@@ -5,8 +5,8 @@
 
 use super::ast::*;
 use super::Rule;
-use crate::codes::Code as DiagCode;
 use crate::diagnostic::Diagnostic;
+use crate::findings::SyntaxFinding;
 use crate::source::{FileId, Span};
 use pest::iterators::Pair;
 
@@ -110,15 +110,11 @@ impl<'c> Lowerer<'c> {
                 Some((_, 't')) => value.push('\t'),
                 Some((j, other)) => {
                     let at = span.start as usize + 1 + i;
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            DiagCode::BadLiteral,
-                            Span::new(self.file, at, at + 1 + (j - i) + other.len_utf8() - 1),
-                            format!("unknown escape `\\{other}` in a string"),
-                        )
-                        .with_label("unknown escape")
-                        .with_help("grasp strings know `\\\"`, `\\\\`, `\\n` and `\\t`"),
-                    );
+                    let finding = SyntaxFinding::UnknownEscape {
+                        span: Span::new(self.file, at, at + 1 + (j - i) + other.len_utf8() - 1),
+                        escape: other,
+                    };
+                    self.diagnostics.push(finding.diagnostic());
                     value.push(other);
                 }
                 None => {}
@@ -133,14 +129,11 @@ impl<'c> Lowerer<'c> {
         let value = match text.parse::<f64>() {
             Ok(v) if v.is_finite() => v,
             _ => {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        DiagCode::BadLiteral,
-                        span,
-                        format!("`{text}` is not a finite number"),
-                    )
-                    .with_label("this number"),
-                );
+                let finding = SyntaxFinding::NotFinite {
+                    span,
+                    text: text.to_string(),
+                };
+                self.diagnostics.push(finding.diagnostic());
                 0.0
             }
         };
@@ -150,14 +143,11 @@ impl<'c> Lowerer<'c> {
     fn step_no(&mut self, p: P<'_>) -> StepNo {
         let span = self.span(&p);
         let value = p.as_str().parse::<u32>().unwrap_or_else(|_| {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::BadLiteral,
-                    span,
-                    format!("step number `{}` is too large", p.as_str()),
-                )
-                .with_label("this number"),
-            );
+            let finding = SyntaxFinding::StepNumberTooLarge {
+                span,
+                text: p.as_str().to_string(),
+            };
+            self.diagnostics.push(finding.diagnostic());
             0
         });
         StepNo { value, span }
@@ -847,14 +837,11 @@ impl<'c> Lowerer<'c> {
                 }),
                 _ => {
                     if operands.len() >= MAX_CHAIN {
-                        self.diagnostics.push(
-                            Diagnostic::new(
-                                DiagCode::TooDeep,
-                                self.span(&q),
-                                format!("more than {MAX_CHAIN} operands in one expression"),
-                            )
-                            .with_help("split the formula into named predicates"),
-                        );
+                        let finding = SyntaxFinding::TooManyOperands {
+                            span: self.span(&q),
+                            limit: MAX_CHAIN,
+                        };
+                        self.diagnostics.push(finding.diagnostic());
                         // A stand-in of the chain's type, so that the
                         // checker adds no mismatch of its own.
                         let arithmetic = matches!(

@@ -76,7 +76,7 @@ pub(super) fn never_free(
     }
 }
 
-/// E0502 for the code of built-in step `step` (its block at `code_span`),
+/// E0503 for the code of built-in step `step` (its block at `code_span`),
 /// which calls `called` where the step calls for `wanted`.
 pub(super) fn primitive_mismatch(
     step: &PlanStep,
@@ -475,7 +475,7 @@ fn not_decided(p: &Program, step: usize, query: &str, reason: &str) -> Diagnosti
 
 /// The finding for precondition `index` of plan step `step` (`formula`,
 /// encoded `pre`), which fails in `model`: E0301, and `true` (it blocks
-/// the checks of the code from there on), or W0301 when it holds in the
+/// the checks of the code from there on), or W0502 when it holds in the
 /// file's own scene and fails only elsewhere (`false`: it stops nothing).
 fn precondition_fails(
     ctx: &Ctx<'_>,

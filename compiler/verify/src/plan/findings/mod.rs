@@ -3,8 +3,8 @@
 //! find ([`SceneFinding`]: `scene::scene_checks`, `scene::feature_checks`,
 //! E04xx that need no solver, and W0401, a target the file's scene shows
 //! taken), what is left unverified ([`Unverified`], U0001), and what the
-//! solver's verdicts on a step mean ([`StepFinding`]: E03, E0401, E05,
-//! W03, W05). The codes' explanations are in `grasp_compiler::codes`.
+//! solver's verdicts on a step mean ([`StepFinding`]: E0301, E0401,
+//! W0401, E05xx, W0501, W0502). The codes' explanations are in `grasp_compiler::codes`.
 
 use grasp_compiler::source::Span;
 

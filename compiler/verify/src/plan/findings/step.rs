@@ -1,6 +1,6 @@
 //! What the verifier's verdicts on a plan step mean: a precondition that
-//! fails (E0301, W0301), a target that is never free (E0401, W0401), code
-//! that calls other primitives than its step (E0502) or follows another
+//! fails (E0301, W0502), a target that is never free (E0401, W0401), code
+//! that calls other primitives than its step (E0503) or follows another
 //! feature (E0501), and code that does not do what its step does (E0501,
 //! E0502, E0503, E0504, E0505, W0501), each with the configuration it
 //! fails in.
@@ -32,7 +32,7 @@ pub enum StepFinding {
         /// where they were made.
         why: Vec<(Span, String)>,
     },
-    /// E0502: the code of a built-in step calls other primitives than the
+    /// E0503: the code of a built-in step calls other primitives than the
     /// step calls for.
     WrongPrimitives {
         /// The step.
@@ -73,7 +73,7 @@ pub enum StepFinding {
         /// Whether that is the file's own scene.
         in_scene: bool,
     },
-    /// W0301: a precondition that holds in the file's own scene and fails
+    /// W0502: a precondition that holds in the file's own scene and fails
     /// in another configuration.
     FragilePrecondition {
         /// The step.
@@ -327,6 +327,14 @@ pub enum Disturbance {
     Held(String),
 }
 
+/// `d` with the configuration it fails in, for replay, and whether that
+/// is the file's own scene.
+fn carrying(mut d: Diagnostic, config: Configuration, in_scene: bool) -> Diagnostic {
+    d.counterexample = Some(config.0);
+    d.in_scene = in_scene;
+    d
+}
+
 fn names<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
     names
         .into_iter()
@@ -406,9 +414,7 @@ impl StepFinding {
                         config.words()
                     )
                 });
-                d.counterexample = Some(config.0);
-                d.in_scene = in_scene;
-                d
+                carrying(d, config, in_scene)
             }
             StepFinding::FragilePrecondition {
                 step,
@@ -431,11 +437,10 @@ impl StepFinding {
                     d = d
                         .with_secondary(j.span, format!("there, step {} makes it false", j.number));
                 }
-                d.counterexample = Some(config.0);
-                d
+                carrying(d, config, false)
             }
             StepFinding::FragileCode { step, config } => {
-                let mut d = Diagnostic::new(
+                let d = Diagnostic::new(
                     Code::Fragile,
                     step.span,
                     format!(
@@ -445,8 +450,7 @@ impl StepFinding {
                 )
                 .with_label("depends on where the objects happen to be")
                 .with_help(format!("it fails when {}", config.words()));
-                d.counterexample = Some(config.0);
-                d
+                carrying(d, config, false)
             }
             StepFinding::PrimitiveFails {
                 step,
@@ -460,7 +464,7 @@ impl StepFinding {
                 } else {
                     format!("when {}", config.words())
                 };
-                let mut d = Diagnostic::new(
+                let d = Diagnostic::new(
                     Code::PrimitiveFails,
                     at,
                     format!("step {}: {what}", step.number),
@@ -468,9 +472,7 @@ impl StepFinding {
                 .with_label("fails here")
                 .with_secondary(step.span, "the plan step")
                 .with_help(format!("it happens {when}"));
-                d.counterexample = Some(config.0);
-                d.in_scene = here;
-                d
+                carrying(d, config, here)
             }
             StepFinding::CodeDiffers {
                 step,
@@ -489,9 +491,7 @@ impl StepFinding {
                     (None, true) => "it fails in this scene".to_string(),
                     (None, false) => format!("counterexample: {}", config.words()),
                 });
-                d.counterexample = Some(config.0);
-                d.in_scene = here;
-                d
+                carrying(d, config, here)
             }
         }
     }
@@ -556,7 +556,7 @@ fn target_taken(
     d
 }
 
-/// E0502 for code that calls other primitives than its step calls for.
+/// E0503 for code that calls other primitives than its step calls for.
 fn wrong_primitives(
     step: StepAt,
     action: &str,
