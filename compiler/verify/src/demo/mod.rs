@@ -180,93 +180,115 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
         } else {
             String::new()
         };
+        let cx = (program, ents, prefix.as_str());
         let mut prev: Option<&DemoStep> = None;
         for (i, step) in demo.steps.iter().enumerate() {
-            let action = step.action.as_ref().filter(|a| !a.negated).and_then(|a| {
-                let f = vocab.action(&a.predicate)?;
-                (f.info.params.len() == a.args.len()).then(|| StepAction {
-                    args: a.args.iter().map(|x| ents.id(x)).collect(),
-                    f,
-                })
-            });
-            if !step.start.is_empty() {
-                let groups = [(Role::Start, step.start.as_slice())];
-                b.add(
-                    program,
-                    &vocab,
-                    ents,
-                    ask(
-                        &prefix,
-                        (d, i, Kind::State { end: false }),
-                        i,
-                        &groups,
-                        None,
-                    ),
-                );
-            }
-            if !step.end.is_empty() {
-                let groups = [(Role::End, step.end.as_slice())];
-                b.add(
-                    program,
-                    &vocab,
-                    ents,
-                    ask(
-                        &prefix,
-                        (d, i, Kind::State { end: true }),
-                        i + 1,
-                        &groups,
-                        None,
-                    ),
-                );
-            }
-            if let Some(p) = prev.filter(|p| !p.end.is_empty() && !step.start.is_empty()) {
-                let groups = [
-                    (Role::End, p.end.as_slice()),
-                    (Role::Start, step.start.as_slice()),
-                ];
-                b.add(
-                    program,
-                    &vocab,
-                    ents,
-                    ask(&prefix, (d, i, Kind::Connect), i, &groups, None),
-                );
-            }
-            if let Some(a) = &action {
-                if !a.f.pre.is_empty() && !step.start.is_empty() {
-                    let groups = [(Role::Start, step.start.as_slice())];
-                    b.add(
-                        program,
-                        &vocab,
-                        ents,
-                        ask(&prefix, (d, i, Kind::Pre), i, &groups, Some((a, Role::Pre))),
-                    );
-                }
-                if !a.f.effect.is_empty() && !step.end.is_empty() {
-                    let groups = [(Role::End, step.end.as_slice())];
-                    b.add(
-                        program,
-                        &vocab,
-                        ents,
-                        ask(
-                            &prefix,
-                            (d, i, Kind::Effect),
-                            i + 1,
-                            &groups,
-                            Some((a, Role::Effect)),
-                        ),
-                    );
-                }
-            }
+            add_step_checks(&mut b, &mut vocab, cx, (d, i), step, prev);
             prev = Some(step);
         }
     }
-    // The queries not decided by the quick search go to one solver context.
-    // (With `dump_smt`, every query goes, so the dump is complete.)
+    let verdicts = solve(&mut b, opts, &mut report);
+    report_checks(program, &vocab, &b, &verdicts, &mut report);
+    sort_diagnostics(&mut report.diagnostics);
+    report
+}
+
+/// What the checks of one demonstration share: the program, the
+/// demonstration's entities and its variables' prefix.
+type DemoCx<'c, 'p> = (&'p Program, &'c Entities<'p>, &'c str);
+
+/// The checks of timestep `i` of demonstration `d` (`step`, after
+/// `prev`): each state alone (E0601), the previous end with this start
+/// (E0602), the action's precondition and effect (E0604, E0603).
+fn add_step_checks<'p>(
+    b: &mut Builder,
+    vocab: &mut Vocab<'p>,
+    (program, ents, prefix): DemoCx<'_, 'p>,
+    (d, i): (usize, usize),
+    step: &'p DemoStep,
+    prev: Option<&'p DemoStep>,
+) {
+    let action = step.action.as_ref().filter(|a| !a.negated).and_then(|a| {
+        let f = vocab.action(&a.predicate)?;
+        (f.info.params.len() == a.args.len()).then(|| StepAction {
+            args: a.args.iter().map(|x| ents.id(x)).collect(),
+            f,
+        })
+    });
+    if !step.start.is_empty() {
+        let groups = [(Role::Start, step.start.as_slice())];
+        b.add(
+            program,
+            vocab,
+            ents,
+            ask(prefix, (d, i, Kind::State { end: false }), i, &groups, None),
+        );
+    }
+    if !step.end.is_empty() {
+        let groups = [(Role::End, step.end.as_slice())];
+        b.add(
+            program,
+            vocab,
+            ents,
+            ask(
+                prefix,
+                (d, i, Kind::State { end: true }),
+                i + 1,
+                &groups,
+                None,
+            ),
+        );
+    }
+    if let Some(p) = prev.filter(|p| !p.end.is_empty() && !step.start.is_empty()) {
+        let groups = [
+            (Role::End, p.end.as_slice()),
+            (Role::Start, step.start.as_slice()),
+        ];
+        b.add(
+            program,
+            vocab,
+            ents,
+            ask(prefix, (d, i, Kind::Connect), i, &groups, None),
+        );
+    }
+    if let Some(a) = &action {
+        if !a.f.pre.is_empty() && !step.start.is_empty() {
+            let groups = [(Role::Start, step.start.as_slice())];
+            b.add(
+                program,
+                vocab,
+                ents,
+                ask(prefix, (d, i, Kind::Pre), i, &groups, Some((a, Role::Pre))),
+            );
+        }
+        if !a.f.effect.is_empty() && !step.end.is_empty() {
+            let groups = [(Role::End, step.end.as_slice())];
+            b.add(
+                program,
+                vocab,
+                ents,
+                ask(
+                    prefix,
+                    (d, i, Kind::Effect),
+                    i + 1,
+                    &groups,
+                    Some((a, Role::Effect)),
+                ),
+            );
+        }
+    }
+}
+
+/// Ask the solver what the quick search did not decide (every query with
+/// `dump_smt`, so the dump is complete), in one context: each distinct
+/// query's verdict.
+fn solve(b: &mut Builder, opts: SolverOptions, report: &mut DemoReport) -> Vec<Option<Verdict>> {
     report.queries = b.send.len();
     report.presolved = b.verdicts.len() - b.send.len();
-    let mut verdicts = b.verdicts;
+    let mut verdicts = std::mem::take(&mut b.verdicts);
     if !b.send.is_empty() {
-        let (sent, send): (Vec<usize>, Vec<Query>) = b.send.into_iter().unzip();
+        let (sent, send): (Vec<usize>, Vec<Query>) =
+            std::mem::take(&mut b.send).into_iter().unzip();
         let outcomes = solve_all(&[], &send, opts);
         for ((i, q), o) in sent.iter().zip(&send).zip(outcomes) {
             report.solver_time += o.elapsed;
@@ -278,6 +300,20 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
             }
         }
     }
+    verdicts
+}
+
+/// The findings of the checks (`verdicts` per distinct query): a check of
+/// a state found inconsistent gates the checks that need it consistent;
+/// an unsat core is a finding, an undecided or partly grounded check is
+/// reported as unknown.
+fn report_checks(
+    program: &Program,
+    vocab: &Vocab<'_>,
+    b: &Builder,
+    verdicts: &[Option<Verdict>],
+    report: &mut DemoReport,
+) {
     let verdict = |q: usize| verdicts.get(q).and_then(Option::as_ref);
     // Whether each state was found consistent (an empty state is).
     let mut consistent: FxMap<(usize, usize, bool), bool> = FxMap::default();
@@ -312,7 +348,7 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
         match verdict(c.query) {
             Some(Verdict::Holds { core }) => {
                 let cx = CoreCx {
-                    vocab: &vocab,
+                    vocab,
                     step,
                     prev,
                     connect: c.kind == Kind::Connect,
@@ -347,8 +383,6 @@ pub fn check_demos(program: &Program, opts: SolverOptions) -> DemoReport {
             Some(Verdict::Fails { .. }) | None => {}
         }
     }
-    sort_diagnostics(&mut report.diagnostics);
-    report
 }
 
 fn demo_title(demo: &Demo, d: usize) -> String {
