@@ -670,51 +670,26 @@ impl Run {
             }
             if let Some(r) = &completion.refusal {
                 put(&mut line, "refusal", json!(r));
-                let error = format!(
-                    "round {round}: the model refused to answer: \"{}\"",
-                    client::excerpt(r)
-                );
+            }
+            if let Some(stop) = completion.unusable() {
+                let error = format!("round {round}: {}", stop.error);
                 self.end_round(&mut line, &error);
                 return Outcome::Stopped {
                     state,
                     rounds: round,
-                    status: "model_refused",
-                    why: "the model refused",
+                    status: stop.status,
+                    why: stop.why,
                     error,
-                    exit: 1,
+                    exit: stop.exit,
                 };
             }
-            if completion.content.trim().is_empty() && !completion.tool_calls.is_empty() {
-                let names: Vec<String> = completion
-                    .tool_calls
-                    .iter()
-                    .map(|n| format!("`{n}`"))
-                    .collect();
-                let error = format!(
-                    "round {round}: the model answered with a tool call ({}) instead of a message; \
-                     grasp offers no tools, so the server or its chat template forces tool calls",
-                    names.join(", ")
-                );
-                self.end_round(&mut line, &error);
-                return Outcome::Stopped {
-                    state,
-                    rounds: round,
-                    status: "tool_call",
-                    why: "the model answered with a tool call",
-                    error,
-                    exit: 2,
-                };
+            let (content, from_reasoning) = completion.answer();
+            if from_reasoning {
+                self.say(&format!(
+                    "round {round}: note: the message is empty; reading the reply from the \
+                     model's `reasoning_content`"
+                ));
             }
-            let content = match &completion.reasoning {
-                Some(r) if completion.content.trim().is_empty() => {
-                    self.say(&format!(
-                        "round {round}: note: the message is empty; reading the reply from the \
-                         model's `reasoning_content`"
-                    ));
-                    r.clone()
-                }
-                _ => completion.content.clone(),
-            };
             let cut = completion.finish_reason.as_deref() == Some("length");
             if cut {
                 let now = match self.client.max_tokens() {
@@ -728,7 +703,7 @@ impl Run {
                 ));
             }
             let total = state.view.plan.len();
-            let read = reply::read(&content, total, &failing);
+            let read = reply::read(content, total, &failing);
             let tokens = completion.usage.map_or_else(
                 || "no token counts".to_string(),
                 |u| format!("{} prompt + {} completion tokens", u.prompt, u.completion),
@@ -768,42 +743,9 @@ impl Run {
                     };
                 }
             };
-            let list = |v: &[usize]| {
-                let words: Vec<String> = v.iter().map(usize::to_string).collect();
-                format!(
-                    "{} {}",
-                    if v.len() == 1 { "step" } else { "steps" },
-                    words.join(", ")
-                )
-            };
-            let differs: Vec<usize> = (0..new_steps.len().max(steps.len()))
-                .filter(|&i| new_steps.get(i) != steps.get(i))
-                .map(|i| i + 1)
-                .collect();
-            let effect = if differs.is_empty() {
-                "changes nothing".to_string()
-            } else {
-                format!("changes {}", list(&differs))
-            };
-            let what = match &read.proposal {
-                reply::Proposal::All(s) => {
-                    format!("code for all {} ({effect})", plural(s.len(), "step"))
-                }
-                reply::Proposal::Steps(_) => {
-                    format!("code for {} ({effect})", list(&read.changed(total)))
-                }
-            };
-            let notes = if read.notes.is_empty() {
-                String::new()
-            } else {
-                format!("; {}", read.notes.join(", "))
-            };
+            let (what, differs) = read.describe(&steps, &new_steps, total);
             self.say(&format!(
-                "round {round}: reply: {} with {what}{notes} ({tokens}, {:.1} s)",
-                match read.form {
-                    "code" => "plain code",
-                    _ => "JSON",
-                },
+                "round {round}: reply: {what} ({tokens}, {:.1} s)",
                 elapsed.as_secs_f64()
             ));
             put(&mut line, "parsed", read.to_json());

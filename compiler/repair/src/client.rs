@@ -107,6 +107,59 @@ pub struct Completion {
     pub notes: Vec<String>,
 }
 
+/// A completion that carries no answer to read, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unusable {
+    /// The status the run ends with: `model_refused`, `tool_call`.
+    pub status: &'static str,
+    /// Why, in a few words.
+    pub why: &'static str,
+    /// What happened, in a sentence.
+    pub error: String,
+    /// The exit code: 1 for the model's refusal, 2 for a server or
+    /// template that forces tool calls.
+    pub exit: u8,
+}
+
+impl Completion {
+    /// Whether the completion carries no answer to read: the model
+    /// refused, or answered with nothing but tool calls (grasp offers
+    /// none).
+    pub fn unusable(&self) -> Option<Unusable> {
+        if let Some(r) = &self.refusal {
+            return Some(Unusable {
+                status: "model_refused",
+                why: "the model refused",
+                error: format!("the model refused to answer: \"{}\"", excerpt(r)),
+                exit: 1,
+            });
+        }
+        if self.content.trim().is_empty() && !self.tool_calls.is_empty() {
+            let names: Vec<String> = self.tool_calls.iter().map(|n| format!("`{n}`")).collect();
+            return Some(Unusable {
+                status: "tool_call",
+                why: "the model answered with a tool call",
+                error: format!(
+                    "the model answered with a tool call ({}) instead of a message; \
+                     grasp offers no tools, so the server or its chat template forces tool calls",
+                    names.join(", ")
+                ),
+                exit: 2,
+            });
+        }
+        None
+    }
+
+    /// The text to read the answer from: the message, or — when it is
+    /// empty — the model's `reasoning_content`, with `true` (say so).
+    pub fn answer(&self) -> (&str, bool) {
+        match &self.reasoning {
+            Some(r) if self.content.trim().is_empty() => (r, true),
+            _ => (&self.content, false),
+        }
+    }
+}
+
 /// Why no reply came.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ChatError {
@@ -1175,6 +1228,31 @@ pub fn normalise_endpoint(raw: &str) -> Result<String, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refusal_or_nothing_but_tool_calls_is_no_answer_and_an_empty_message_reads_the_reasoning() {
+        let parsed = |v: Value| parse_completion(&v).unwrap();
+        let refused = parsed(
+            json!({"choices": [{"message": {"content": null, "refusal": "I cannot help"}}]}),
+        );
+        let stop = refused.unusable().unwrap();
+        assert_eq!((stop.status, stop.exit), ("model_refused", 1));
+        assert_eq!(stop.error, "the model refused to answer: \"I cannot help\"");
+        let tools = parsed(
+            json!({"choices": [{"message": {"content": "", "tool_calls": [
+            {"type": "function", "function": {"name": "run", "arguments": "{}"}}]}}]}),
+        );
+        let stop = tools.unusable().unwrap();
+        assert_eq!((stop.status, stop.exit), ("tool_call", 2));
+        assert!(stop.error.contains("(`run`)"), "{}", stop.error);
+        let thinking = parsed(
+            json!({"choices": [{"message": {"content": " ", "reasoning_content": "pick()"}}]}),
+        );
+        assert!(thinking.unusable().is_none());
+        assert_eq!(thinking.answer(), ("pick()", true));
+        let plain = parsed(json!({"choices": [{"message": {"content": "pick()"}}]}));
+        assert_eq!(plain.answer(), ("pick()", false));
+    }
 
     #[test]
     fn endpoints_are_normalised() {

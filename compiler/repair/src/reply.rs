@@ -70,6 +70,48 @@ impl ReadReply {
         }
     }
 
+    /// What the reply does to the code `old` (which `apply` turns into
+    /// `new`; the plan has `total` steps), in words — "plain code with code
+    /// for all 3 steps (changes steps 1, 2); a fence removed" — and the
+    /// steps it really changes (numbered from 1; none when it repeats the
+    /// code).
+    pub fn describe(&self, old: &[String], new: &[String], total: usize) -> (String, Vec<usize>) {
+        let list = |v: &[usize]| {
+            let words: Vec<String> = v.iter().map(usize::to_string).collect();
+            format!(
+                "{} {}",
+                if v.len() == 1 { "step" } else { "steps" },
+                words.join(", ")
+            )
+        };
+        let differs: Vec<usize> = (0..new.len().max(old.len()))
+            .filter(|&i| new.get(i) != old.get(i))
+            .map(|i| i + 1)
+            .collect();
+        let effect = if differs.is_empty() {
+            "changes nothing".to_string()
+        } else {
+            format!("changes {}", list(&differs))
+        };
+        let what = match &self.proposal {
+            Proposal::All(s) => format!(
+                "code for all {} ({effect})",
+                grasp_compiler::diagnostic::plural(s.len(), "step")
+            ),
+            Proposal::Steps(_) => format!("code for {} ({effect})", list(&self.changed(total))),
+        };
+        let notes = if self.notes.is_empty() {
+            String::new()
+        } else {
+            format!("; {}", self.notes.join(", "))
+        };
+        let form = match self.form {
+            "code" => "plain code",
+            _ => "JSON",
+        };
+        (format!("{form} with {what}{notes}"), differs)
+    }
+
     /// The reply as JSON, for the transcript: its form, notes and steps.
     pub fn to_json(&self) -> Value {
         let steps = match &self.proposal {
@@ -469,6 +511,34 @@ fn parses_as_code(line: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_reply_is_described_by_what_it_really_changes() {
+        let old: Vec<String> = ["pick()", "place()", "pick()"].map(String::from).to_vec();
+        let some = ReadReply {
+            proposal: Proposal::Steps(vec![(2, "moveto(p)\nplace()".into())]),
+            form: "json-steps",
+            notes: vec!["a code fence removed".into()],
+        };
+        let new = some.apply(&old);
+        let (what, differs) = some.describe(&old, &new, 3);
+        assert_eq!(
+            what,
+            "JSON with code for step 2 (changes step 2); a code fence removed"
+        );
+        assert_eq!(differs, [2]);
+        let all = ReadReply {
+            proposal: Proposal::All(old.clone()),
+            form: "code",
+            notes: Vec::new(),
+        };
+        let (what, differs) = all.describe(&old, &all.apply(&old), 3);
+        assert_eq!(
+            what,
+            "plain code with code for all 3 steps (changes nothing)"
+        );
+        assert!(differs.is_empty());
+    }
 
     const STEP4: &str = "p=getpos('blue hexagonalprism','left')\nmoveto(p)\nplace()";
 
