@@ -8,7 +8,9 @@ use crate::ir::Program;
 use crate::resolve::findings::ResolveFinding;
 use crate::resolve::{EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, SourceMap, Span};
+use crate::syntax::findings::SyntaxFinding;
 use crate::syntax::{self, ast::Item, Parsed};
+use crate::types::findings::TypeFinding;
 use crate::types::{check_items, CheckOptions};
 use std::sync::OnceLock;
 
@@ -212,19 +214,18 @@ impl Session {
                     .unwrap_or(bytes.len().saturating_sub(at))
                     .max(1);
                 let bad = bytes.get(at..at + len).unwrap_or(&[]);
-                let label = invalid_utf8_label(bad, at, err.error_len().is_none());
+                let bad = bad.to_vec();
                 // Every bad byte becomes one `?`, so the text keeps the
                 // file's length and offsets: the span is the bad bytes.
                 let text = replace_invalid_utf8(&bytes);
                 let file = self.add_file(name, text);
-                let d = Diagnostic::new(
-                    Code::InvalidUtf8,
-                    Span::new(file, at, at + bad.len()),
-                    "the file is not valid UTF-8",
-                )
-                .with_label(label)
-                .with_help("save the file as UTF-8 text");
-                (file, Some(d))
+                let finding = SyntaxFinding::InvalidUtf8 {
+                    span: Span::new(file, at, at + bad.len()),
+                    bad,
+                    at,
+                    truncated: err.error_len().is_none(),
+                };
+                (file, Some(finding.diagnostic()))
             }
         }
     }
@@ -398,40 +399,10 @@ fn nothing_to_check(parsed: &Parsed, program: &crate::ir::Program) -> Vec<Diagno
             .or_else(|| items.iter().find(|i| matches!(i, Item::Scene(_))))
             .or(items.first());
         if let Some(item) = at {
-            out.push(
-                Diagnostic::new(
-                    Code::NothingToCheck,
-                    item.span(),
-                    "nothing to check: no plan, code or demonstration",
-                )
-                .with_label("the file holds only this and declarations")
-                .with_help("a task has a `plan { 1: … }` and its `code`, or a `demo`; a file of declarations is used from another file"),
-            );
+            out.push(TypeFinding::NothingToCheck { span: item.span() }.diagnostic());
         }
     }
     out
-}
-
-/// What the first bad bytes of a file that is not UTF-8 are, in words.
-/// `truncated`: the file ends before the character they start is complete.
-fn invalid_utf8_label(bad: &[u8], at: usize, truncated: bool) -> String {
-    let hex: Vec<String> = bad.iter().map(|b| format!("0x{b:02x}")).collect();
-    let (what, start, them) = match hex.as_slice() {
-        [one] => (format!("byte {one}"), "starts", "it"),
-        _ => (format!("bytes {}", hex.join(" ")), "start", "them"),
-    };
-    let lead = bad.first().copied().unwrap_or(0);
-    if (0xc2..=0xf4).contains(&lead) {
-        if truncated {
-            format!("{what} at offset {at} {start} a UTF-8 character, but the file ends before it is complete")
-        } else {
-            format!("{what} at offset {at} {start} a UTF-8 character that the byte after {them} does not continue")
-        }
-    } else if (0x80..=0xbf).contains(&lead) {
-        format!("byte 0x{lead:02x} at offset {at} continues a UTF-8 character, but none starts before it")
-    } else {
-        format!("byte 0x{lead:02x} at offset {at} never occurs in UTF-8 text")
-    }
 }
 
 /// The bytes as text, each byte of an invalid sequence replaced by `?` (one

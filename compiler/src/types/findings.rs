@@ -426,6 +426,11 @@ pub enum TypeFinding {
         /// Its kind.
         kind: String,
     },
+    /// W0203: a file with no plan, no code and no demonstration step.
+    NothingToCheck {
+        /// The first item that could have held one.
+        span: Span,
+    },
     /// E0201, E0203, E0204: a name that names nothing of its sort.
     Unknown {
         /// The name.
@@ -582,6 +587,7 @@ impl TypeFinding {
             TypeFinding::PrimitiveArity { .. } => Code::Arity,
             TypeFinding::DemoArity { .. } | TypeFinding::StepArity { .. } => Code::Arity,
             TypeFinding::Unknown { what, .. } => what.code(),
+            TypeFinding::NothingToCheck { .. } => Code::NothingToCheck,
             TypeFinding::NotInVocabulary { .. } => Code::UnknownPredicate,
             TypeFinding::ArityConflict { .. } => Code::ArityConflict,
             TypeFinding::OutOfOrder { .. } => Code::StepOrder,
@@ -1017,6 +1023,13 @@ impl TypeFinding {
                 };
                 d.with_secondary(declared, "declared here")
             }
+            TypeFinding::NothingToCheck { span } => Diagnostic::new(
+                code,
+                span,
+                "nothing to check: no plan, code or demonstration",
+            )
+            .with_label("the file holds only this and declarations")
+            .with_help("a task has a `plan { 1: … }` and its `code`, or a `demo`; a file of declarations is used from another file"),
             TypeFinding::Unknown {
                 span,
                 what,

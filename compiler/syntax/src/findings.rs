@@ -50,6 +50,18 @@ pub enum SyntaxFinding {
         /// Its start.
         span: Span,
     },
+    /// E0102: a file that is not UTF-8: its first bad bytes.
+    InvalidUtf8 {
+        /// The bad bytes.
+        span: Span,
+        /// Their values.
+        bad: Vec<u8>,
+        /// Their offset in the file.
+        at: usize,
+        /// Whether the file ends before the character they start is
+        /// complete.
+        truncated: bool,
+    },
 }
 
 /// What nests too deeply.
@@ -70,6 +82,7 @@ impl SyntaxFinding {
             | SyntaxFinding::StepNumberTooLarge { .. } => Code::BadLiteral,
             SyntaxFinding::TooDeep { .. } | SyntaxFinding::TooManyOperands { .. } => Code::TooDeep,
             SyntaxFinding::Empty { .. } => Code::EmptyInput,
+            SyntaxFinding::InvalidUtf8 { .. } => Code::InvalidUtf8,
         }
     }
 
@@ -111,11 +124,41 @@ impl SyntaxFinding {
                 format!("more than {limit} operands in one expression"),
             )
             .with_help("split the formula into named predicates"),
+            SyntaxFinding::InvalidUtf8 {
+                span,
+                bad,
+                at,
+                truncated,
+            } => Diagnostic::new(code, span, "the file is not valid UTF-8")
+                .with_label(invalid_utf8_label(&bad, at, truncated))
+                .with_help("save the file as UTF-8 text"),
             SyntaxFinding::Empty { span } => {
                 Diagnostic::new(code, span, "the file contains no program").with_help(
                     "a grasp program has at least one item: `scene`, `plan`, `code`, `demo` or a declaration",
                 )
             }
         }
+    }
+}
+
+/// What the first bad bytes of a file that is not UTF-8 are, in words.
+/// `truncated`: the file ends before the character they start is complete.
+fn invalid_utf8_label(bad: &[u8], at: usize, truncated: bool) -> String {
+    let hex: Vec<String> = bad.iter().map(|b| format!("0x{b:02x}")).collect();
+    let (what, start, them) = match hex.as_slice() {
+        [one] => (format!("byte {one}"), "starts", "it"),
+        _ => (format!("bytes {}", hex.join(" ")), "start", "them"),
+    };
+    let lead = bad.first().copied().unwrap_or(0);
+    if (0xc2..=0xf4).contains(&lead) {
+        if truncated {
+            format!("{what} at offset {at} {start} a UTF-8 character, but the file ends before it is complete")
+        } else {
+            format!("{what} at offset {at} {start} a UTF-8 character that the byte after {them} does not continue")
+        }
+    } else if (0x80..=0xbf).contains(&lead) {
+        format!("byte 0x{lead:02x} at offset {at} continues a UTF-8 character, but none starts before it")
+    } else {
+        format!("byte 0x{lead:02x} at offset {at} never occurs in UTF-8 text")
     }
 }

@@ -4,8 +4,8 @@
 
 use crate::solver::SolverOptions;
 use crate::spec::SpecFinding;
-use grasp_compiler::codes::{Code, Stage};
-use grasp_compiler::diagnostic::{sort_diagnostics, Diagnostic};
+use grasp_compiler::codes::Stage;
+use grasp_compiler::diagnostic::sort_diagnostics;
 use grasp_compiler::source::{FileId, Span};
 use grasp_compiler::syntax::Parsed;
 use grasp_compiler::{InputFormat, Output, Session};
@@ -76,20 +76,11 @@ impl Compile for Session {
             .first()
             .map_or(Span::default(), |s| s.span);
         if demo.has_errors() || demo.program.demos.is_empty() {
-            let why = if demo.program.demos.is_empty() {
-                "the demonstration file holds no demonstration"
-            } else {
-                "the demonstration has errors of its own (above)"
+            let finding = SpecFinding::Unusable {
+                plan: plan_span,
+                empty: demo.program.demos.is_empty(),
             };
-            task.diagnostics.push(
-                Diagnostic::new(
-                    Code::DemoNotCompared,
-                    plan_span,
-                    "the plan is not compared with the demonstration",
-                )
-                .with_label("not compared")
-                .with_help(why),
-            );
+            task.diagnostics.push(finding.diagnostic());
             return;
         }
         for d in &demo.program.demos {
@@ -118,11 +109,12 @@ fn verify(out: &mut Output, mut opts: CompileOptions) {
         let demos = crate::demo::check_demos(&out.program, opts.solver);
         out.diagnostics.extend(demos.diagnostics);
         for (query, span, reason) in demos.unknown {
-            out.diagnostics.push(
-                Diagnostic::new(Code::SolverUnknown, span, format!("not verified: {query}"))
-                    .with_label("not verified")
-                    .with_help(format!("{reason}; this is not a proof")),
-            );
+            let finding = crate::demo::findings::DemoFinding::Undecided {
+                span,
+                query,
+                reason,
+            };
+            out.diagnostics.extend(finding.diagnostic());
         }
         out.smt2.extend(demos.smt2);
         out.stats.queries += demos.queries;

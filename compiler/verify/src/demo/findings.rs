@@ -1,4 +1,5 @@
-//! What the checks of a demonstration find (E0601–E0604), as data, and the
+//! What the checks of a demonstration find (E0601–E0604, and U0001 for
+//! what they leave undecided), as data, and the
 //! one place they are worded: which facts cannot hold together, and why
 //! (the axioms of the unsat core).
 
@@ -84,6 +85,16 @@ pub enum DemoFinding {
         /// The axioms of the core.
         rules: Vec<String>,
     },
+    /// U0001: a check the solver could not decide, or decided on a
+    /// partial grounding only.
+    Undecided {
+        /// What the check is about.
+        span: Span,
+        /// The check, as its query is named.
+        query: String,
+        /// Why it is not decided.
+        reason: String,
+    },
 }
 
 /// "`a` cannot hold", "`a` and `b` cannot both hold", "… cannot all hold".
@@ -120,6 +131,7 @@ impl DemoFinding {
                 part: ActionPart::Effect,
                 ..
             } => Code::DemoEffect,
+            DemoFinding::Undecided { .. } => Code::SolverUnknown,
         }
     }
 
@@ -226,6 +238,15 @@ impl DemoFinding {
                 );
                 Some(with_help(d, vec![declaration], rules))
             }
+            DemoFinding::Undecided {
+                span,
+                query,
+                reason,
+            } => Some(
+                Diagnostic::new(code, span, format!("not verified: {query}"))
+                    .with_label("not verified")
+                    .with_help(format!("{reason}; this is not a proof")),
+            ),
         }
     }
 }

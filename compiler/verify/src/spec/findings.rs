@@ -135,6 +135,14 @@ pub enum SpecFinding {
         /// How many timesteps there are.
         timesteps: usize,
     },
+    /// W0701: a demonstration given with `--demo` that is not compared at
+    /// all: it holds none, or has errors of its own.
+    Unusable {
+        /// The plan's first step.
+        plan: Span,
+        /// Whether the file holds no demonstration (else it has errors).
+        empty: bool,
+    },
     /// W0701: facts with no meaning in the world, or not about the scene's
     /// objects, which were not compared.
     Ignored {
@@ -152,6 +160,7 @@ impl SpecFinding {
             SpecFinding::NoScene { .. }
             | SpecFinding::ComparedBefore { .. }
             | SpecFinding::NotPlaced { .. }
+            | SpecFinding::Unusable { .. }
             | SpecFinding::Ignored { .. } => Code::DemoNotCompared,
             SpecFinding::SceneMismatch { .. } => Code::DemoSceneMismatch,
             SpecFinding::ActionMismatch { .. } => Code::DemoActionMismatch,
@@ -306,6 +315,17 @@ impl SpecFinding {
             )
             .with_label("timesteps without actions")
             .with_help("timesteps are aligned with plan steps by their actions; a trace of states alone is compared by its end"),
+            SpecFinding::Unusable { plan, empty } => Diagnostic::new(
+                code,
+                plan,
+                "the plan is not compared with the demonstration",
+            )
+            .with_label("not compared")
+            .with_help(if empty {
+                "the demonstration file holds no demonstration"
+            } else {
+                "the demonstration has errors of its own (above)"
+            }),
             SpecFinding::Ignored { count, facts } => {
                 let mut facts = facts.into_iter();
                 let (span, first) = facts.next().unwrap_or_default();
