@@ -469,7 +469,14 @@ impl EnvBuilder {
     /// Record `name` in namespace `ns`; false (and a diagnostic) if it was
     /// already there.
     fn claim(&mut self, ns: &str, name: &str, span: Span, what: &str) -> bool {
-        let key = (ns.to_string(), name.to_string());
+        self.claim_key(ns, name, name, span, what)
+    }
+
+    /// Record `key` in namespace `ns`, for a declaration the user calls
+    /// `name` (a primitive's key has its arity, `pick/0`; its name is
+    /// `pick`); false (and a diagnostic) if it was already there.
+    fn claim_key(&mut self, ns: &str, key: &str, name: &str, span: Span, what: &str) -> bool {
+        let key = (ns.to_string(), key.to_string());
         if let Some(first) = self.first.get(&key) {
             let finding = ResolveFinding::DefinedTwice {
                 span,
@@ -885,7 +892,7 @@ impl EnvBuilder {
 
     fn add_primitive(&mut self, p: &ast::PrimitiveDecl, module: Module) {
         let key = format!("{}/{}", p.name.name, p.params.len());
-        if !self.claim("primitive", &key, p.name.span, "primitive") {
+        if !self.claim_key("primitive", &key, &p.name.name, p.name.span, "primitive") {
             return;
         }
         let params = self.params(&p.params);
@@ -967,5 +974,24 @@ impl EnvBuilder {
             span: a.name.span,
             module,
         }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    #[test]
+    fn a_primitive_declared_twice_is_named_as_written_not_by_its_key() {
+        let text = "primitive pick() { }\nprimitive pick() { }\nprimitive pick(o: object) { }\n";
+        let parsed = crate::syntax::parse(FileId(0), text);
+        let mut builder = EnvBuilder::new();
+        builder.add_items(&parsed.file.items, Module::User);
+        let (env, diagnostics) = builder.finish();
+        let messages: Vec<&str> = diagnostics.iter().map(|d| d.message.as_str()).collect();
+        assert_eq!(messages, ["primitive `pick` is defined twice"]);
+        // The form with one parameter is another primitive.
+        assert!(env.primitives.contains_key(&("pick".to_string(), 1)));
     }
 }

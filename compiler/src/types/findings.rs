@@ -506,7 +506,12 @@ impl Unknown {
                 Some("declare the objects in a `scene { … }`"),
                 "the scene has",
             ),
-            Unknown::Relation => ("relation", "not a declared relation", None, "the relations are"),
+            Unknown::Relation => (
+                "relation",
+                "not a declared relation",
+                Some("add `use std::tabletop` for `left`, `right`, `front`, `behind`, `top` and `into`, or declare one: `relation name(a, b) { … }`"),
+                "the relations are",
+            ),
         }
     }
 }
@@ -1230,5 +1235,9 @@ mod tests {
             d(Unknown::Relation, None, &["left"]).code,
             Code::UnknownRelation
         );
+        // With no relation declared at all, not an empty list.
+        assert!(d(Unknown::Relation, None, &[])
+            .help
+            .is_some_and(|h| h.starts_with("add `use std::tabletop`")));
     }
 }
