@@ -2,6 +2,7 @@
 //! lowered to ops.
 
 use super::*;
+use crate::resolve::PrimitiveInfo;
 
 impl Checker<'_> {
     pub(super) fn code(&mut self, codes: &[&ast::Code], out: &mut ir::Program) {
@@ -119,158 +120,198 @@ impl Checker<'_> {
                     None
                 }
             },
-            CodeExpr::Ident(i) => {
-                if let Some(v) = vars.get_mut(&i.name) {
-                    v.used = true;
-                    return Some(v.val.clone());
-                }
-                if let Some(id) = self.find_object(out, &i.name) {
-                    return Some(Val::Object(id));
-                }
-                if let Some(k) = self.env.relation_key(&i.name) {
-                    return Some(Val::Relation(k.to_string()));
-                }
-                if let Some(f) = self.find_feature(out, &i.name) {
-                    return Some(Val::Feature(f));
-                }
-                let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
-                cands.extend(out.objects.iter().map(|o| o.key.as_str()));
-                cands.extend(out.features.iter().map(|f| f.key.as_str()));
-                cands.extend(self.env.relation_names.keys().map(String::as_str));
-                let close = did_you_mean(&i.name, cands);
-                self.find(TypeFinding::UnknownCodeName {
-                    span: i.span,
-                    name: i.name.clone(),
-                    close,
-                });
-                None
-            }
+            CodeExpr::Ident(i) => self.code_name(i, out, vars),
             CodeExpr::Call { callee, args, span } => {
                 let name = callee.name.as_str();
                 let Some(prim) = self.env.primitives.get(&(name.to_string(), args.len())) else {
-                    let arities = self.env.primitive_arities(name);
-                    if arities.is_empty() {
-                        let mut names: Vec<&str> = self
-                            .env
-                            .primitives
-                            .keys()
-                            .map(|(n, _)| n.as_str())
-                            .collect();
-                        names.dedup();
-                        self.find(TypeFinding::Unknown {
-                            span: callee.span,
-                            what: Unknown::Primitive,
-                            name: name.to_string(),
-                            close: did_you_mean(name, names.iter().copied()),
-                            candidates: names.iter().map(|n| n.to_string()).collect(),
-                        });
-                    } else {
-                        let forms = arities
-                            .iter()
-                            .filter_map(|a| self.env.primitives.get(&(name.to_string(), *a)))
-                            .map(|p| p.params.iter().map(|p| p.name.clone()).collect())
-                            .collect();
-                        self.find(TypeFinding::PrimitiveArity {
-                            span: *span,
-                            name: name.to_string(),
-                            given: args.len(),
-                            forms,
-                        });
-                    }
+                    self.unknown_call(callee, args.len(), *span);
                     return None;
                 };
                 let prim = prim.clone();
                 let mut vals = Vec::new();
                 for (a, p) in args.iter().zip(&prim.params) {
                     let v = self.code_value(a, out, vars, ops, next_reg);
-                    let Some(v) = v else {
-                        continue;
-                    };
-                    let got = v.ty();
-                    let ok = match (&p.ty, &got) {
-                        (Ty::Object(_), Ty::Object(_)) => {
-                            if let Val::Object(id) = v {
-                                self.check_kind(out, id, &p.ty, a.span());
-                            }
-                            true
-                        }
-                        (want, got) => want == got,
-                    };
-                    if ok {
+                    if let Some(v) = v.and_then(|v| self.argument(name, p, a, v, out)) {
                         vals.push(v);
-                    } else {
-                        let object =
-                            (p.ty == Ty::Pos && matches!(got, Ty::Object(_))).then(|| match a {
-                                CodeExpr::Str(n) => format!("\"{}\"", n.value),
-                                CodeExpr::Ident(i) => i.name.clone(),
-                                _ => "object".into(),
-                            });
-                        self.find(TypeFinding::ArgumentType {
-                            span: a.span(),
-                            name: name.to_string(),
-                            want: p.ty.describe(),
-                            got: got.describe(),
-                            object,
-                        });
                     }
                 }
                 if vals.len() != args.len() {
                     return None;
                 }
-                if name == "getpos" && prim.ret == Some(Ty::Pos) {
-                    let object = match vals.first() {
-                        Some(Val::Object(id)) => *id,
-                        _ => return None,
-                    };
-                    let relation = match vals.get(1) {
-                        Some(Val::Relation(r)) => Some(r.clone()),
-                        _ => None,
-                    };
-                    let dst = Reg(*next_reg);
-                    *next_reg += 1;
-                    ops.push(Op::Getpos {
-                        dst,
-                        object,
-                        relation,
-                        span: *span,
-                    });
-                    return Some(Val::Pos(dst));
-                }
-                if name == "moveto" {
-                    if let [Val::Pos(r)] = vals.as_slice() {
-                        ops.push(Op::Moveto {
-                            pos: *r,
-                            span: *span,
-                        });
-                        return None;
-                    }
-                }
-                ops.push(Op::Call {
-                    primitive: name.to_string(),
-                    args: vals
-                        .iter()
-                        .map(|v| match v {
-                            Val::Pos(r) => CallArg::Pos(*r),
-                            Val::Object(o) => CallArg::Object(*o),
-                            Val::Relation(r) => CallArg::Relation(r.clone()),
-                            Val::Feature(f) => CallArg::Feature(*f),
-                            Val::Number(n) => CallArg::Number(*n),
-                        })
-                        .collect(),
-                    span: *span,
-                });
-                match prim.ret {
-                    // A user primitive with a result: it has no register
-                    // semantics yet, so the value is opaque.
-                    Some(Ty::Pos) => {
-                        let dst = Reg(*next_reg);
-                        *next_reg += 1;
-                        Some(Val::Pos(dst))
-                    }
-                    Some(Ty::Number) => Some(Val::Number(0.0)),
-                    _ => None,
-                }
+                lower_call(&prim, vals, *span, ops, next_reg)
             }
         }
+    }
+
+    /// A name in code: a variable (now used), an object, a relation or a
+    /// feature of the scene; E0201 when it is none.
+    fn code_name(
+        &mut self,
+        i: &ast::Ident,
+        out: &ir::Program,
+        vars: &mut BTreeMap<String, Var>,
+    ) -> Option<Val> {
+        if let Some(v) = vars.get_mut(&i.name) {
+            v.used = true;
+            return Some(v.val.clone());
+        }
+        if let Some(id) = self.find_object(out, &i.name) {
+            return Some(Val::Object(id));
+        }
+        if let Some(k) = self.env.relation_key(&i.name) {
+            return Some(Val::Relation(k.to_string()));
+        }
+        if let Some(f) = self.find_feature(out, &i.name) {
+            return Some(Val::Feature(f));
+        }
+        let mut cands: Vec<&str> = vars.keys().map(String::as_str).collect();
+        cands.extend(out.objects.iter().map(|o| o.key.as_str()));
+        cands.extend(out.features.iter().map(|f| f.key.as_str()));
+        cands.extend(self.env.relation_names.keys().map(String::as_str));
+        let close = did_you_mean(&i.name, cands);
+        self.find(TypeFinding::UnknownCodeName {
+            span: i.span,
+            name: i.name.clone(),
+            close,
+        });
+        None
+    }
+
+    /// A call of `callee` with `given` arguments that no primitive takes:
+    /// no primitive of that name (E0204), or none with that many
+    /// arguments (E0207, with the forms there are).
+    fn unknown_call(&mut self, callee: &ast::Ident, given: usize, span: Span) {
+        let name = callee.name.as_str();
+        let arities = self.env.primitive_arities(name);
+        if arities.is_empty() {
+            let mut names: Vec<&str> = self
+                .env
+                .primitives
+                .keys()
+                .map(|(n, _)| n.as_str())
+                .collect();
+            names.dedup();
+            self.find(TypeFinding::Unknown {
+                span: callee.span,
+                what: Unknown::Primitive,
+                name: name.to_string(),
+                close: did_you_mean(name, names.iter().copied()),
+                candidates: names.iter().map(|n| n.to_string()).collect(),
+            });
+        } else {
+            let forms = arities
+                .iter()
+                .filter_map(|a| self.env.primitives.get(&(name.to_string(), *a)))
+                .map(|p| p.params.iter().map(|p| p.name.clone()).collect())
+                .collect();
+            self.find(TypeFinding::PrimitiveArity {
+                span,
+                name: name.to_string(),
+                given,
+                forms,
+            });
+        }
+    }
+
+    /// Argument `a` (its value `v`) for parameter `p` of primitive `name`:
+    /// the value when its type fits (an object's kind is checked), else
+    /// `None` with E0208.
+    fn argument(
+        &mut self,
+        name: &str,
+        p: &ParamInfo,
+        a: &CodeExpr,
+        v: Val,
+        out: &ir::Program,
+    ) -> Option<Val> {
+        let got = v.ty();
+        let ok = match (&p.ty, &got) {
+            (Ty::Object(_), Ty::Object(_)) => {
+                if let Val::Object(id) = v {
+                    self.check_kind(out, id, &p.ty, a.span());
+                }
+                true
+            }
+            (want, got) => want == got,
+        };
+        if ok {
+            return Some(v);
+        }
+        let object = (p.ty == Ty::Pos && matches!(got, Ty::Object(_))).then(|| match a {
+            CodeExpr::Str(n) => format!("\"{}\"", n.value),
+            CodeExpr::Ident(i) => i.name.clone(),
+            _ => "object".into(),
+        });
+        self.find(TypeFinding::ArgumentType {
+            span: a.span(),
+            name: name.to_string(),
+            want: p.ty.describe(),
+            got: got.describe(),
+            object,
+        });
+        None
+    }
+}
+
+/// The ops of a call of `prim` with arguments `vals`: `getpos` gives a
+/// register, `moveto` of one moves there, anything else is a call (a user
+/// primitive's position result is an opaque register).
+fn lower_call(
+    prim: &PrimitiveInfo,
+    vals: Vec<Val>,
+    span: Span,
+    ops: &mut Vec<Op>,
+    next_reg: &mut usize,
+) -> Option<Val> {
+    let name = prim.name.as_str();
+    if name == "getpos" && prim.ret == Some(Ty::Pos) {
+        let object = match vals.first() {
+            Some(Val::Object(id)) => *id,
+            _ => return None,
+        };
+        let relation = match vals.get(1) {
+            Some(Val::Relation(r)) => Some(r.clone()),
+            _ => None,
+        };
+        let dst = Reg(*next_reg);
+        *next_reg += 1;
+        ops.push(Op::Getpos {
+            dst,
+            object,
+            relation,
+            span,
+        });
+        return Some(Val::Pos(dst));
+    }
+    if name == "moveto" {
+        if let [Val::Pos(r)] = vals.as_slice() {
+            ops.push(Op::Moveto { pos: *r, span });
+            return None;
+        }
+    }
+    ops.push(Op::Call {
+        primitive: name.to_string(),
+        args: vals
+            .iter()
+            .map(|v| match v {
+                Val::Pos(r) => CallArg::Pos(*r),
+                Val::Object(o) => CallArg::Object(*o),
+                Val::Relation(r) => CallArg::Relation(r.clone()),
+                Val::Feature(f) => CallArg::Feature(*f),
+                Val::Number(n) => CallArg::Number(*n),
+            })
+            .collect(),
+        span,
+    });
+    match prim.ret {
+        // A user primitive with a result: it has no register
+        // semantics yet, so the value is opaque.
+        Some(Ty::Pos) => {
+            let dst = Reg(*next_reg);
+            *next_reg += 1;
+            Some(Val::Pos(dst))
+        }
+        Some(Ty::Number) => Some(Val::Number(0.0)),
+        _ => None,
     }
 }
