@@ -215,66 +215,38 @@ fn add_step_checks<'p>(
             f,
         })
     });
-    if !step.start.is_empty() {
-        let groups = [(Role::Start, step.start.as_slice())];
+    let vocab: &Vocab<'p> = vocab;
+    let mut add = |kind, instant, groups: &[(Role, &[Fact])], part| {
         b.add(
             program,
             vocab,
             ents,
-            ask(prefix, (d, i, Kind::State { end: false }), i, &groups, None),
+            ask(prefix, (d, i, kind), instant, groups, part),
         );
+    };
+    if !step.start.is_empty() {
+        let start = [(Role::Start, step.start.as_slice())];
+        add(Kind::State { end: false }, i, &start, None);
     }
     if !step.end.is_empty() {
-        let groups = [(Role::End, step.end.as_slice())];
-        b.add(
-            program,
-            vocab,
-            ents,
-            ask(
-                prefix,
-                (d, i, Kind::State { end: true }),
-                i + 1,
-                &groups,
-                None,
-            ),
-        );
+        let end = [(Role::End, step.end.as_slice())];
+        add(Kind::State { end: true }, i + 1, &end, None);
     }
     if let Some(p) = prev.filter(|p| !p.end.is_empty() && !step.start.is_empty()) {
-        let groups = [
+        let meeting = [
             (Role::End, p.end.as_slice()),
             (Role::Start, step.start.as_slice()),
         ];
-        b.add(
-            program,
-            vocab,
-            ents,
-            ask(prefix, (d, i, Kind::Connect), i, &groups, None),
-        );
+        add(Kind::Connect, i, &meeting, None);
     }
     if let Some(a) = &action {
         if !a.f.pre.is_empty() && !step.start.is_empty() {
-            let groups = [(Role::Start, step.start.as_slice())];
-            b.add(
-                program,
-                vocab,
-                ents,
-                ask(prefix, (d, i, Kind::Pre), i, &groups, Some((a, Role::Pre))),
-            );
+            let start = [(Role::Start, step.start.as_slice())];
+            add(Kind::Pre, i, &start, Some((a, Role::Pre)));
         }
         if !a.f.effect.is_empty() && !step.end.is_empty() {
-            let groups = [(Role::End, step.end.as_slice())];
-            b.add(
-                program,
-                vocab,
-                ents,
-                ask(
-                    prefix,
-                    (d, i, Kind::Effect),
-                    i + 1,
-                    &groups,
-                    Some((a, Role::Effect)),
-                ),
-            );
+            let end = [(Role::End, step.end.as_slice())];
+            add(Kind::Effect, i + 1, &end, Some((a, Role::Effect)));
         }
     }
 }

@@ -130,12 +130,14 @@ impl Walk<'_, '_> {
             // steps.
             Some(Verdict::Holds { core }) => {
                 self.never_free.push(k);
-                let d =
-                    never_free(ctx, k, blockers, self.scene, core, &self.free_spans).diagnostic();
-                if d.code == Code::SpatialConflict {
+                let finding = never_free(ctx, k, blockers, self.scene, core, &self.free_spans);
+                // What stands there cannot carry the object: the step can
+                // never succeed (E0401).
+                if matches!(&finding, StepFinding::TargetTaken { cannot_carry, .. } if !cannot_carry.is_empty())
+                {
                     self.conflict_steps.push(k);
                 }
-                report.diagnostics.push(d);
+                report.diagnostics.push(finding.diagnostic());
             }
             Some(Verdict::Unknown { .. }) if self.opts.spent() => {
                 report

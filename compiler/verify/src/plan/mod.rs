@@ -36,7 +36,6 @@
 use crate::fast;
 use crate::solver::{solve_all, solve_verdicts, Outcome, Query, SolverOptions, Tracked, Verdict};
 use crate::term::{self as t, Assignment, Evaluator, Exact, Rat, B, R};
-use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::ir::arm;
 use grasp_compiler::ir::effects::{
