@@ -45,6 +45,7 @@
 //! string or `/* comment`, a missing value (`[1,` at the end of the file,
 //! `{"a": }`), a missing `:`, a bare word where a value must be.
 
+use super::findings::shape::ShapeFinding;
 use super::text::short;
 use crate::codes::Code;
 use crate::diagnostic::{Diagnostic, Severity};
@@ -1403,16 +1404,26 @@ pub(crate) trait ShapeFindings {
         self.findings().push(d);
     }
 
+    /// The shared shape finding `f`, with the format's layouts as help
+    /// when it has none of its own.
+    fn found(&mut self, f: ShapeFinding) {
+        let mut d = f.diagnostic();
+        if d.help.is_none() {
+            d.help = self.shape_help().map(str::to_string);
+        }
+        self.findings().push(d);
+    }
+
     /// `v` as a string, or `None` with E0111 saying `what` (the entry is
     /// "a state is a string such as …"), and what `v` is instead.
     fn string_entry<'v>(&mut self, v: &'v JsonValue, what: &str) -> Option<&'v JsonString> {
         let s = v.as_string();
         if s.is_none() {
-            self.shape(
-                v.span,
-                format!("{what}, found {}", v.describe()),
-                "expected a string",
-            );
+            self.found(ShapeFinding::NotAString {
+                span: v.span,
+                what: what.to_string(),
+                found: v.describe(),
+            });
         }
         s
     }
@@ -1425,36 +1436,31 @@ pub(crate) trait ShapeFindings {
         s: &JsonString,
         name: &str,
         range: Range<usize>,
-        examples: &str,
+        examples: &'static str,
     ) -> crate::syntax::ast::Ident {
         let kind = crate::syntax::ast::Ident {
             name: s.value.get(range.clone()).unwrap_or("").to_string(),
             span: s.source_span(range),
         };
         if !crate::import::text::is_ident(&kind.name) {
-            self.findings().push(
-                Diagnostic::new(
-                    Code::JsonShape,
-                    kind.span,
-                    format!(
-                        "cannot tell the kind of `{name}`: `{}` is not a name",
-                        kind.name
-                    ),
-                )
-                .with_label("the last word of an object name is its kind")
-                .with_help(format!("kinds are words such as {examples}")),
-            );
+            self.found(ShapeFinding::KindNotAName {
+                span: kind.span,
+                object: name.to_string(),
+                kind: kind.name.clone(),
+                examples,
+            });
         }
         kind
     }
 
     /// E0111: `field` is not `expected`.
-    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &str) {
-        self.shape(
-            v.span,
-            format!("`{field}` must be {expected}, found {}", v.describe()),
-            &format!("expected {expected}"),
-        );
+    fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &'static str) {
+        self.found(ShapeFinding::WrongType {
+            span: v.span,
+            field: field.to_string(),
+            expected,
+            found: v.describe(),
+        });
     }
 }
 

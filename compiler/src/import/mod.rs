@@ -22,6 +22,7 @@
 
 mod code;
 pub mod demo2code;
+mod findings;
 pub mod gpt4v;
 pub mod json;
 pub mod longvil;

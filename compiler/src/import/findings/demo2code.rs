@@ -1,0 +1,1 @@
+//! What the demo2code reader finds (placeholder, filled in by its conversion).

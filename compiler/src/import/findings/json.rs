@@ -1,0 +1,1 @@
+//! What the json reader finds (placeholder, filled in by its conversion).

@@ -1,0 +1,1 @@
+//! What the longvil reader finds (placeholder, filled in by its conversion).

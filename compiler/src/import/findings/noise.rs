@@ -1,0 +1,1 @@
+//! What the noise reader finds (placeholder, filled in by its conversion).

@@ -1,0 +1,1 @@
+//! What the prediction reader finds (placeholder, filled in by its conversion).

@@ -1,0 +1,1 @@
+//! What the python reader finds (placeholder, filled in by its conversion).

@@ -1,0 +1,1 @@
+//! What the video2demo reader finds (placeholder, filled in by its conversion).
