@@ -81,10 +81,9 @@
 //!
 //! [`ast::File`]: crate::syntax::ast::File
 
+use super::findings::gpt4v::{closing, CallFault, Gpt4vFinding};
 use super::json::{self, JsonOptions, JsonString, JsonValue, ShapeFindings};
-use super::text::short;
-use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, Diagnostic, Severity};
+use crate::diagnostic::did_you_mean;
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
@@ -116,10 +115,6 @@ const FUNCTIONS: &[(&str, usize)] = &[
     ("RotateOpen", 1),
 ];
 
-const TASK_FIELDS: &str = "a GPT-4V task has `task_cohesion` (with `task_sequence`, a list of calls such as \"Grab(<can>)\") and `environment_before` or `environment_after` (with `objects`, a list such as [\"<can>\", \"<tray>\"])";
-
-const MAPPING: &str = "grasp reads `Grab(<x>)` as `pick x` and `Put(<x>, <y>)` as `place x on_top_of y` (`into y` for a container); `MoveHand`, a `PickUp` of the held object and a `Release` right after its `Put` are part of those; other functions need a plan action of the same name in `std::tabletop` (`pick`, `place`, `open`, `close`)";
-
 /// Cheap content sniffing: a `task_cohesion` or `task_sequence` key (quoted
 /// or not) somewhere after a `{`. Does not parse the file.
 pub fn looks_like_gpt4v(text: &str) -> bool {
@@ -149,15 +144,12 @@ pub fn import_gpt4v(file: FileId, text: &str) -> Parsed {
     let mut diagnostics = Vec::new();
     let masked = match fenced_block(text) {
         Some((fence, body)) => {
-            let mut d = Diagnostic::new(
-                DiagCode::Normalised,
-                Span::new(file, fence.start, fence.end),
-                "the task is read from this fenced block; the text around it is ignored",
-            )
-            .with_label("the block starts here")
-            .with_help("accepted because the file is read leniently; keep only the dictionary");
-            d.severity = Severity::Warning;
-            diagnostics.push(d);
+            diagnostics.push(
+                Gpt4vFinding::Fenced {
+                    span: Span::new(file, fence.start, fence.end),
+                }
+                .diagnostic(),
+            );
             mask_outside(text, body)
         }
         None => None,
@@ -275,28 +267,16 @@ impl json::Format for Gpt4v {}
 type Importer = json::Reader<Gpt4v>;
 
 impl Importer {
-    fn missing(&mut self, at: &JsonValue, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::JsonShape, at.opening(), message)
-                .with_label(label.to_string())
-                .with_help(TASK_FIELDS),
-        );
+    fn found(&mut self, f: Gpt4vFinding) {
+        self.diagnostics.push(f.diagnostic());
     }
 
     fn task(&mut self, root: &JsonValue) -> File {
         if root.as_object().is_none() {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::JsonShape,
-                    root.span,
-                    format!(
-                        "a GPT-4V task is an object (a dictionary), found {}",
-                        root.describe()
-                    ),
-                )
-                .with_label("expected an object")
-                .with_help(TASK_FIELDS),
-            );
+            self.found(Gpt4vFinding::NotAnObject {
+                span: root.span,
+                found: root.describe(),
+            });
             return File::default();
         }
         let mut items = vec![Item::Use(UseDecl {
@@ -332,17 +312,14 @@ impl Importer {
     /// The objects of all environments (with the span of the first
     /// `objects` list), or `None` when there is no environment.
     fn scene(&mut self, root: &JsonValue) -> Option<(Span, Vec<ObjectDecl>)> {
-        let envs: Vec<(&str, &JsonValue)> = ENVIRONMENTS
+        let envs: Vec<(&'static str, &JsonValue)> = ENVIRONMENTS
             .iter()
             .filter_map(|k| root.get(k).map(|v| (*k, v)))
             .collect();
         if envs.is_empty() {
-            self.missing(
-                root,
-                "the task has no environment (`environment_before` or `environment_after`)"
-                    .to_string(),
-                "this object has no environment",
-            );
+            self.found(Gpt4vFinding::NoEnvironment {
+                span: root.opening(),
+            });
             return None;
         }
         let mut objs: Vec<ObjectDecl> = Vec::new();
@@ -354,11 +331,10 @@ impl Importer {
                 continue;
             }
             let Some(list) = env.get("objects") else {
-                self.missing(
-                    env,
-                    format!("`{field}` has no `objects`"),
-                    "this environment has no `objects`",
-                );
+                self.found(Gpt4vFinding::NoObjects {
+                    span: env.opening(),
+                    environment: field,
+                });
                 continue;
             };
             let Some(entries) = list.as_array() else {
@@ -370,33 +346,25 @@ impl Importer {
             let mut here: HashMap<String, Span> = HashMap::new();
             for v in entries {
                 let Some(s) = v.as_string() else {
-                    self.shape(
-                        v.span,
-                        format!(
-                            "the entries of `objects` are object names (strings), found {}",
-                            v.describe()
-                        ),
-                        "expected a string such as \"<can>\"",
-                    );
+                    self.found(Gpt4vFinding::ObjectNotAString {
+                        span: v.span,
+                        found: v.describe(),
+                    });
                     continue;
                 };
                 let (name, range) = object_name(&s.value);
                 let key = name_key(name);
                 let name_span = s.source_span(range.clone());
                 if key.is_empty() {
-                    self.shape(s.span, "an object name is empty".to_string(), "empty name");
+                    self.found(Gpt4vFinding::EmptyName { span: s.span });
                     continue;
                 }
                 if let Some(first) = here.get(&key) {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            DiagCode::Duplicate,
-                            name_span,
-                            format!("the object `{name}` is listed twice"),
-                        )
-                        .with_label("listed again here; ignored")
-                        .with_secondary(*first, "first listed here"),
-                    );
+                    self.found(Gpt4vFinding::ListedTwice {
+                        span: name_span,
+                        first: *first,
+                        name: name.to_string(),
+                    });
                     continue;
                 }
                 here.insert(key.clone(), name_span);
@@ -429,7 +397,12 @@ impl Importer {
 
     /// `object_properties` and `spatial_relations` of one environment:
     /// `{"<can>": ["GRABBABLE"], …}`.
-    fn properties(&mut self, env_field: &str, env: &JsonValue, listed: &HashMap<String, Span>) {
+    fn properties(
+        &mut self,
+        env_field: &'static str,
+        env: &JsonValue,
+        listed: &HashMap<String, Span>,
+    ) {
         for field in ["object_properties", "spatial_relations"] {
             let Some(v) = env.get(field) else { continue };
             let Some(members) = v.as_object() else {
@@ -439,20 +412,15 @@ impl Importer {
             for (k, list) in members {
                 let (name, range) = object_name(&k.value);
                 if !listed.contains_key(&name_key(name)) {
-                    let mut d = Diagnostic::new(
-                        DiagCode::JsonShape,
-                        k.source_span(range),
-                        format!(
-                            "`{name}` is in `{field}` but not in the `objects` of `{env_field}`"
-                        ),
-                    )
-                    .with_label("not a listed object");
                     let mut names: Vec<&str> = listed.keys().map(String::as_str).collect();
                     names.sort_unstable();
-                    if let Some(h) = did_you_mean(&name_key(name), names) {
-                        d = d.with_help(h);
-                    }
-                    self.diagnostics.push(d);
+                    self.found(Gpt4vFinding::PropertyUnlisted {
+                        span: k.source_span(range),
+                        name: name.to_string(),
+                        field,
+                        environment: env_field,
+                        close: did_you_mean(&name_key(name), names),
+                    });
                 }
                 let Some(entries) = list.as_array() else {
                     self.wrong_type(field, list, "a list of strings per object");
@@ -464,22 +432,11 @@ impl Importer {
                         continue;
                     };
                     if field == "object_properties" && !PROPERTIES.contains(&s.value.as_str()) {
-                        let mut d = Diagnostic::new(
-                            DiagCode::JsonShape,
-                            s.content_span(),
-                            format!("unknown object property `{}`", short(&s.value)),
-                        )
-                        .with_label("not a GPT-4V property; ignored");
-                        d.severity = Severity::Warning;
-                        d = match did_you_mean(&s.value, PROPERTIES.iter().copied()) {
-                            Some(h) => d.with_help(format!(
-                                "{h} the properties are `GRABBABLE` and `BEING_GRABBED`"
-                            )),
-                            None => {
-                                d.with_help("the properties are `GRABBABLE` and `BEING_GRABBED`")
-                            }
-                        };
-                        self.diagnostics.push(d);
+                        self.found(Gpt4vFinding::UnknownProperty {
+                            span: s.content_span(),
+                            property: s.value.clone(),
+                            close: did_you_mean(&s.value, PROPERTIES.iter().copied()),
+                        });
                     }
                 }
             }
@@ -495,11 +452,9 @@ impl Importer {
         by_key: &HashMap<String, usize>,
     ) -> Option<Plan> {
         let Some(cohesion) = root.get("task_cohesion") else {
-            self.missing(
-                root,
-                "the task has no `task_cohesion`".to_string(),
-                "this object has no `task_cohesion`",
-            );
+            self.found(Gpt4vFinding::NoCohesion {
+                span: root.opening(),
+            });
             return None;
         };
         if cohesion.as_object().is_none() {
@@ -507,11 +462,9 @@ impl Importer {
             return None;
         }
         let Some(sequence) = cohesion.get("task_sequence") else {
-            self.missing(
-                cohesion,
-                "`task_cohesion` has no `task_sequence`".to_string(),
-                "this object has no `task_sequence`",
-            );
+            self.found(Gpt4vFinding::NoSequence {
+                span: cohesion.opening(),
+            });
             return None;
         };
         let Some(entries) = sequence.as_array() else {
@@ -534,16 +487,10 @@ impl Importer {
             };
             match parse_call(&s.value) {
                 Ok(call) => self.step(s, &call, &mut mapper, &kind_of),
-                Err(e) => {
-                    let span = s.source_span(e.at.clone());
-                    self.diagnostics.push(
-                        Diagnostic::new(DiagCode::BadAction, span, e.message)
-                            .with_label(e.label)
-                            .with_help(
-                                "a step is a call such as `Grab(<can>)` or `Put(<can>, <tray>)`",
-                            ),
-                    );
-                }
+                Err(e) => self.found(Gpt4vFinding::BadCall {
+                    span: s.source_span(e.at),
+                    fault: e.fault,
+                }),
             }
         }
         Some(Plan {
@@ -551,14 +498,6 @@ impl Importer {
             steps: mapper.steps,
             span: sequence.span,
         })
-    }
-
-    fn unsupported(&mut self, span: Span, message: String, label: &str, help: String) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::BadAction, span, message)
-                .with_label(label.to_string())
-                .with_help(help),
-        );
     }
 
     /// One call of `task_sequence`, mapped as the module documentation says.
@@ -583,12 +522,10 @@ impl Importer {
             })
             .collect();
         if let Some(empty) = call.args.iter().find(|a| name_key(&a.value).is_empty()) {
-            self.unsupported(
-                s.source_span(empty.written.clone()),
-                format!("an argument of `{}` is empty", call.name),
-                "expected an object such as <can>",
-                MAPPING.to_string(),
-            );
+            self.found(Gpt4vFinding::EmptyArgument {
+                span: s.source_span(empty.written.clone()),
+                function: call.name.clone(),
+            });
             return;
         }
         let known = if call.name.eq_ignore_ascii_case("place") && names.len() == 2 {
@@ -600,17 +537,12 @@ impl Importer {
         };
         if let Some((function, arity)) = known {
             if names.len() != *arity {
-                let what = if *arity == 1 {
-                    "1 argument".to_string()
-                } else {
-                    format!("{arity} arguments")
-                };
-                self.unsupported(
+                self.found(Gpt4vFinding::Arity {
                     span,
-                    format!("`{function}` takes {what}; found {}", names.len()),
-                    "wrong number of arguments",
-                    MAPPING.to_string(),
-                );
+                    function,
+                    takes: *arity,
+                    given: names.len(),
+                });
                 return;
             }
         }
@@ -642,24 +574,22 @@ impl Importer {
             (Some("MoveHand"), _) => {}
             (Some("PickUp"), [x]) => {
                 if m.held.as_deref() != Some(key(x).as_str()) {
-                    self.unsupported(
+                    self.found(Gpt4vFinding::PickUpNotHeld {
                         span,
-                        format!("`{}` of `{}`, which is not held, has no grasp counterpart", call.name, x.value),
-                        "nothing grabbed this object before",
-                        format!("grasp's `pick` lifts what it grabs: write `Grab(<{}>)` before; {MAPPING}", x.value),
-                    );
+                        function: call.name.clone(),
+                        object: x.value.clone(),
+                    });
                 }
             }
             (Some("Release"), [x]) => {
                 if m.placed.as_deref() == Some(key(x).as_str()) {
                     m.placed = None;
                 } else {
-                    self.unsupported(
+                    self.found(Gpt4vFinding::ReleaseNotPlaced {
                         span,
-                        format!("`{}` of `{}` without a `Put` of it just before has no grasp counterpart", call.name, x.value),
-                        "grasp only releases what it places",
-                        format!("grasp's `place` puts the held object on or into another one and releases it (`Put(<{}>, <where>)`); {MAPPING}", x.value),
-                    );
+                        function: call.name.clone(),
+                        object: x.value.clone(),
+                    });
                     if m.held.as_deref() == Some(key(x).as_str()) {
                         m.held = None;
                     }
@@ -678,37 +608,20 @@ impl Importer {
             let mut candidates: Vec<&str> = FUNCTIONS.iter().map(|(f, _)| *f).collect();
             let declared = env.action_names(ActionSpace::Plan);
             candidates.extend(declared.iter().copied());
-            let hint = match call.name.to_ascii_lowercase().as_str() {
-                "slideopen" | "rotateopen" => " (grasp's `open` opens an object with an empty hand; this function moves a held handle)".to_string(),
-                _ => String::new(),
-            };
-            let help = match did_you_mean(&call.name, candidates) {
-                Some(h) if hint.is_empty() => format!("{h} {MAPPING}"),
-                _ => MAPPING.to_string(),
-            };
-            self.unsupported(
+            self.found(Gpt4vFinding::UnsupportedFunction {
                 span,
-                format!(
-                    "unsupported function `{}`: no plan action `{lower}` in `std::tabletop`{hint}",
-                    call.name
-                ),
-                "unsupported function",
-                help,
-            );
+                function: call.name.clone(),
+                close: did_you_mean(&call.name, candidates),
+            });
             return;
         };
         if action.params.len() != names.len() {
-            self.unsupported(
+            self.found(Gpt4vFinding::ActionArity {
                 span,
-                format!(
-                    "`{}` has {} argument(s), but the plan action `{lower}` takes {}",
-                    call.name,
-                    names.len(),
-                    action.params.len()
-                ),
-                "wrong number of arguments",
-                MAPPING.to_string(),
-            );
+                function: call.name.clone(),
+                given: names.len(),
+                takes: action.params.len(),
+            });
             return;
         }
         match (lower.as_str(), names.first()) {
@@ -773,26 +686,23 @@ struct Arg {
     written: Range<usize>,
 }
 
+/// Why a step is not a call, and where.
 #[derive(Debug)]
 struct CallError {
     at: Range<usize>,
-    message: String,
-    label: String,
+    fault: CallFault,
 }
 
-fn call_error(at: Range<usize>, message: impl Into<String>, label: impl Into<String>) -> CallError {
-    CallError {
-        at,
-        message: message.into(),
-        label: label.into(),
-    }
+fn fail(at: Range<usize>, fault: CallFault) -> CallError {
+    CallError { at, fault }
 }
 
-/// What stands at `at`, in words, and its range (one character).
-fn found_at(s: &str, at: usize) -> (String, Range<usize>) {
+/// What stands at `at` (`None`: the end of the step), and its range (one
+/// character).
+fn found_at(s: &str, at: usize) -> (Option<char>, Range<usize>) {
     match s.get(at..).and_then(|t| t.chars().next()) {
-        None => ("the end of the step".to_string(), at..at),
-        Some(c) => (format!("`{c}`"), at..at + c.len_utf8()),
+        None => (None, at..at),
+        Some(c) => (Some(c), at..at + c.len_utf8()),
     }
 }
 
@@ -821,22 +731,14 @@ fn parse_call(s: &str) -> Result<Call, CallError> {
         } else {
             start..trimmed_end
         };
-        return Err(call_error(
-            at,
-            "a step of `task_sequence` must be a call such as `Grab(<can>)`",
-            "not a call",
-        ));
+        return Err(fail(at, CallFault::NotACall));
     }
     let name_range = start..start + name_len;
     let name = s.get(name_range.clone()).unwrap_or("").to_string();
     let mut at = skip_spaces(s, name_range.end);
     if s.get(at..).and_then(|t| t.chars().next()) != Some('(') {
         let (found, r) = found_at(s, at);
-        return Err(call_error(
-            r,
-            format!("expected `(` after `{}`, found {found}", short(&name)),
-            "expected `(`",
-        ));
+        return Err(fail(r, CallFault::NoParen { name, found }));
     }
     let open = at;
     at += 1;
@@ -856,20 +758,10 @@ fn parse_call(s: &str) -> Result<Call, CallError> {
                     at += 1;
                     break;
                 }
-                None => {
-                    return Err(call_error(
-                        open..open + 1,
-                        "unclosed `(`: expected `)` before the end of the step",
-                        "this `(` is never closed",
-                    ))
-                }
+                None => return Err(fail(open..open + 1, CallFault::Unclosed)),
                 Some(_) => {
                     let (found, r) = found_at(s, at);
-                    return Err(call_error(
-                        r,
-                        format!("expected `,` or `)` after an argument, found {found}"),
-                        "expected `,` or `)`",
-                    ));
+                    return Err(fail(r, CallFault::NoCommaOrParen { found }));
                 }
             }
         }
@@ -877,11 +769,7 @@ fn parse_call(s: &str) -> Result<Call, CallError> {
     let end = at;
     let after = skip_spaces(s, end);
     if after < s.len() {
-        return Err(call_error(
-            after..trimmed_end.max(after),
-            "unexpected text after the call",
-            "one call per step",
-        ));
+        return Err(fail(after..trimmed_end.max(after), CallFault::TrailingText));
     }
     Ok(Call {
         name,
@@ -895,18 +783,12 @@ fn parse_call(s: &str) -> Result<Call, CallError> {
 /// to `,` or `)`.
 fn argument(s: &str, at: usize, open: usize) -> Result<Arg, CallError> {
     let first = s.get(at..).and_then(|t| t.chars().next());
-    let (close, what) = match first {
-        Some('<') => ('>', "`<`"),
-        Some('"') => ('"', "quote"),
-        Some('\'') => ('\'', "quote"),
+    let open_with = match first {
+        Some(c @ ('<' | '"' | '\'')) => c,
         Some(',' | ')') | None => {
             let (found, r) = found_at(s, at);
             let r = if first.is_none() { open..open + 1 } else { r };
-            return Err(call_error(
-                r,
-                format!("expected an argument, found {found}"),
-                "expected an object such as <can>",
-            ));
+            return Err(fail(r, CallFault::NoArgument { found }));
         }
         Some(_) => {
             let rest = s.get(at..).unwrap_or("");
@@ -916,11 +798,7 @@ fn argument(s: &str, at: usize, open: usize) -> Result<Arg, CallError> {
                 .and_then(|t| t.find(['(', '<', '>', '"', '\'']))
             {
                 let (found, r) = found_at(s, at + bad);
-                return Err(call_error(
-                    r,
-                    format!("unexpected {found} in an argument"),
-                    "arguments are <object>, \"text\" or plain words",
-                ));
+                return Err(fail(r, CallFault::InArgument { found }));
             }
             let (value, range) = trimmed(s, at..at + len);
             return Ok(Arg {
@@ -932,11 +810,11 @@ fn argument(s: &str, at: usize, open: usize) -> Result<Arg, CallError> {
     };
     let inner = at + 1;
     let rest = s.get(inner..).unwrap_or("");
+    let (close, _) = closing(open_with);
     let Some(len) = rest.find(close) else {
-        return Err(call_error(
+        return Err(fail(
             at..inner,
-            format!("unclosed {what}: expected `{close}` before the end of the step"),
-            "never closed",
+            CallFault::UnclosedArgument { open: open_with },
         ));
     };
     let (value, range) = trimmed(s, inner..inner + len);
@@ -1025,6 +903,11 @@ mod tests {
         assert_eq!(parse_call("Grab(can)").unwrap().args[0].range, 5..8);
         let e = parse_call("Grab(<can)").unwrap_err();
         assert_eq!(e.at, 5..6);
+        assert_eq!(e.fault, CallFault::UnclosedArgument { open: '<' });
+        let e = parse_call("Grab(<a> <b>)").unwrap_err();
+        assert_eq!(e.fault, CallFault::NoCommaOrParen { found: Some('<') });
+        let e = parse_call("Grab(<a>").unwrap_err();
+        assert_eq!(e.fault, CallFault::Unclosed);
         assert_eq!(parse_call("Grab <can>").unwrap_err().at, 5..6);
         assert_eq!(parse_call("Grab(<can>) now").unwrap_err().at, 12..15);
         assert_eq!(parse_call("Grab(<a>,)").unwrap_err().at, 9..10);

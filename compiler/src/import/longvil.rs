@@ -37,12 +37,12 @@
 //! [`ast::File`]: crate::syntax::ast::File
 
 use super::code::{as_written, code_stmt};
+use super::findings::longvil::LongVilFinding;
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
 use super::text::words;
-use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, Diagnostic};
+use crate::diagnostic::did_you_mean;
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
     name_key, Attr, Code, CodeExpr, CodeStep, File, Ident, Item, Name, Number, ObjectDecl, Plan,
@@ -54,10 +54,6 @@ use std::ops::Range;
 
 /// The primitives after whose call a code step ends.
 pub(super) const ACTION_PRIMITIVES: &[&str] = &["pick", "place", "open", "close"];
-
-const ACTION_FORMS: &str = "LongVIL actions are `pick('object')`, `place('reference', 'direction')` (it places the object picked last), `open('object')` and `close('object')`";
-
-const TASK_FIELDS: &str = "a LongVIL task has `id`, `object_list`, `positions` ({name: {x, y, z}}), `action_sequences` and `code`";
 
 /// Cheap content sniffing: a JSON object with an `object_list` or
 /// `action_sequences` key. Does not parse the file.
@@ -83,15 +79,10 @@ type Importer = json::Reader<LongVil>;
 impl Importer {
     fn task(&mut self, root: &JsonValue) -> File {
         if root.as_object().is_none() {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::JsonShape,
-                    root.span,
-                    format!("a LongVIL task is a JSON object, found {}", root.describe()),
-                )
-                .with_label("expected an object")
-                .with_help(TASK_FIELDS),
-            );
+            self.found(LongVilFinding::NotAnObject {
+                span: root.span,
+                found: root.describe(),
+            });
             return File::default();
         }
         self.check_other_fields(root);
@@ -134,16 +125,15 @@ impl Importer {
         File { items }
     }
 
-    fn missing(&mut self, root: &JsonValue, field: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(
-                DiagCode::JsonShape,
-                root.opening(),
-                format!("the task has no `{field}`"),
-            )
-            .with_label(format!("this object has no `{field}`"))
-            .with_help(TASK_FIELDS),
-        );
+    fn missing(&mut self, root: &JsonValue, field: &'static str) {
+        self.found(LongVilFinding::Missing {
+            span: root.opening(),
+            field,
+        });
+    }
+
+    fn found(&mut self, f: LongVilFinding) {
+        self.diagnostics.push(f.diagnostic());
     }
 
     /// Fields that are read only to check their type.
@@ -195,20 +185,16 @@ impl Importer {
             };
             let key = name_key(&s.value);
             if key.is_empty() {
-                self.shape(s.span, "an object name is empty".to_string(), "empty name");
+                self.found(LongVilFinding::EmptyName { span: s.span });
                 continue;
             }
             if let Some(&first) = by_key.get(&key) {
                 let first_span = listed.get(first).map_or(s.span, |l| l.content_span());
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        DiagCode::Duplicate,
-                        s.content_span(),
-                        format!("the object `{}` is listed twice", s.value.trim()),
-                    )
-                    .with_label("listed again here; ignored")
-                    .with_secondary(first_span, "first listed here"),
-                );
+                self.found(LongVilFinding::ListedTwice {
+                    span: s.content_span(),
+                    first: first_span,
+                    name: s.value.trim().to_string(),
+                });
                 continue;
             }
             by_key.insert(key, listed.len());
@@ -227,16 +213,11 @@ impl Importer {
                     for (k, v) in members {
                         let Some(&i) = by_key.get(&name_key(&k.value)) else {
                             let names = listed.iter().map(|l| l.value.as_str());
-                            let mut d = Diagnostic::new(
-                                DiagCode::JsonShape,
-                                k.content_span(),
-                                format!("`{}` has a position but is not in `object_list`", k.value),
-                            )
-                            .with_label("not a listed object");
-                            if let Some(h) = did_you_mean(&k.value, names) {
-                                d = d.with_help(h);
-                            }
-                            self.diagnostics.push(d);
+                            self.found(LongVilFinding::PositionUnlisted {
+                                span: k.content_span(),
+                                name: k.value.clone(),
+                                close: did_you_mean(&k.value, names),
+                            });
                             continue;
                         };
                         if let Some(h) = has_entry.get_mut(i) {
@@ -249,11 +230,10 @@ impl Importer {
                     }
                     for (l, has) in listed.iter().zip(&has_entry) {
                         if !has {
-                            self.shape(
-                                l.content_span(),
-                                format!("`{}` has no entry in `positions`", l.value),
-                                "no position for this object",
-                            );
+                            self.found(LongVilFinding::NoPosition {
+                                span: l.content_span(),
+                                object: l.value.clone(),
+                            });
                         }
                     }
                 }
@@ -314,15 +294,11 @@ impl Importer {
     /// `{ "x": …, "y": …, "z": … }` → `at: (x, y, z)`.
     fn position(&mut self, key: &JsonString, v: &JsonValue) -> Option<Attr> {
         if v.as_object().is_none() {
-            self.shape(
-                v.span,
-                format!(
-                    "the position of `{}` must be an object {{x, y, z}}, found {}",
-                    key.value,
-                    v.describe()
-                ),
-                "expected {\"x\": …, \"y\": …, \"z\": …}",
-            );
+            self.found(LongVilFinding::PositionNotObject {
+                span: v.span,
+                object: key.value.clone(),
+                found: v.describe(),
+            });
             return None;
         }
         let mut numbers = Vec::new();
@@ -333,21 +309,18 @@ impl Importer {
                         value,
                         span: n.span,
                     }),
-                    None => self.shape(
-                        n.span,
-                        format!(
-                            "`{axis}` of the position of `{}` must be a number, found {}",
-                            key.value,
-                            n.describe()
-                        ),
-                        "expected a number",
-                    ),
+                    None => self.found(LongVilFinding::AxisNotNumber {
+                        span: n.span,
+                        object: key.value.clone(),
+                        axis,
+                        found: n.describe(),
+                    }),
                 },
-                None => self.shape(
-                    v.span,
-                    format!("the position of `{}` has no `{axis}`", key.value),
-                    &format!("`{axis}` is missing here"),
-                ),
+                None => self.found(LongVilFinding::AxisMissing {
+                    span: v.span,
+                    object: key.value.clone(),
+                    axis,
+                }),
             }
         }
         (numbers.len() == 3).then(|| Attr {
@@ -390,14 +363,6 @@ impl Importer {
         })
     }
 
-    fn bad_action(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(DiagCode::BadAction, span, message)
-                .with_label(label.to_string())
-                .with_help(ACTION_FORMS),
-        );
-    }
-
     /// One entry of `action_sequences`.
     fn action(&mut self, s: &JsonString, number: u32, held: &mut Option<Name>) -> Option<PlanStep> {
         let locate = |r: Range<usize>| s.source_span(r);
@@ -411,14 +376,10 @@ impl Importer {
         let call = match (parsed.diagnostics.first(), parsed.stmts.as_slice()) {
             (None, [PyStmt::Expr(PyExpr::Call { callee, args, span })]) => (callee, args, *span),
             (first, _) => {
-                let label = first
-                    .map_or("not a single call", |d| d.message.as_str())
-                    .to_string();
-                self.bad_action(
-                    whole,
-                    "an action must be a call such as `pick('green cuboid')`".to_string(),
-                    &label,
-                );
+                self.found(LongVilFinding::NotACall {
+                    span: whole,
+                    reader: first.map(|d| d.message.clone()),
+                });
                 return None;
             }
         };
@@ -428,31 +389,20 @@ impl Importer {
             "pick" | "open" | "close" => 1,
             "place" => 2,
             _ => {
-                let mut d = Diagnostic::new(
-                    DiagCode::BadAction,
-                    callee.span,
-                    format!("unknown plan action `{action}`"),
-                )
-                .with_label("not a LongVIL action");
-                d = match did_you_mean(action, ACTION_PRIMITIVES.iter().copied()) {
-                    Some(h) => d.with_help(format!("{h} {ACTION_FORMS}")),
-                    None => d.with_help(ACTION_FORMS),
-                };
-                self.diagnostics.push(d);
+                self.found(LongVilFinding::UnknownAction {
+                    span: callee.span,
+                    action: action.to_string(),
+                    close: did_you_mean(action, ACTION_PRIMITIVES.iter().copied()),
+                });
                 return None;
             }
         };
         if args.len() != expected_args {
-            let what = if action == "place" {
-                "2 arguments, the reference object and the direction"
-            } else {
-                "1 argument, the object"
-            };
-            self.bad_action(
+            self.found(LongVilFinding::ArgumentCount {
                 span,
-                format!("`{action}` takes {what}; found {}", args.len()),
-                "wrong number of arguments",
-            );
+                action: action.to_string(),
+                given: args.len(),
+            });
             return None;
         }
         let mut names = Vec::new();
@@ -463,11 +413,10 @@ impl Importer {
                     span: *span,
                 }),
                 other => {
-                    self.bad_action(
-                        other.span(),
-                        format!("the arguments of `{action}` are quoted names"),
-                        "expected a string such as 'green cuboid'",
-                    );
+                    self.found(LongVilFinding::ArgumentNotName {
+                        span: other.span(),
+                        action: action.to_string(),
+                    });
                     return None;
                 }
             }
@@ -479,11 +428,7 @@ impl Importer {
         let args = match (action, names.as_slice()) {
             ("place", [reference, direction]) => {
                 let Some(h) = held.clone() else {
-                    self.bad_action(
-                        callee.span,
-                        "`place` with no `pick` before it: nothing is held".to_string(),
-                        "the placed object is the one picked last",
-                    );
+                    self.found(LongVilFinding::NothingHeld { span: callee.span });
                     return None;
                 };
                 vec![h, direction.clone(), reference.clone()]
