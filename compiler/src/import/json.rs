@@ -45,10 +45,12 @@
 //! string or `/* comment`, a missing value (`[1,` at the end of the file,
 //! `{"a": }`), a missing `:`, a bare word where a value must be.
 
+use super::findings::json::{
+    CommentStyle, Container, Expected, Found, Hint, JsonFinding, PythonWord,
+};
 use super::findings::shape::ShapeFinding;
-use super::text::short;
 use crate::codes::Code;
-use crate::diagnostic::{Diagnostic, Severity};
+use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use std::collections::HashMap;
 use std::ops::Range;
@@ -372,9 +374,6 @@ struct Parser<'a> {
     diagnostics: Vec<Diagnostic>,
 }
 
-const VALUE_WORDS: &str =
-    "a value (an object, a list, a string, a number, `true`, `false` or `null`)";
-
 impl Parser<'_> {
     fn span(&self, start: usize, end: usize) -> Span {
         Span::new(self.file, start, end)
@@ -401,52 +400,50 @@ impl Parser<'_> {
     fn comment(&mut self) -> bool {
         let start = self.pos;
         let rest = self.bytes.get(start..).unwrap_or(&[]);
-        let (end, what) = if rest.starts_with(b"//") || rest.starts_with(b"#") {
+        let (end, style) = if rest.starts_with(b"//") || rest.starts_with(b"#") {
             let len = rest
                 .iter()
                 .position(|b| matches!(b, b'\n' | b'\r'))
                 .unwrap_or(rest.len());
-            let what = if rest.starts_with(b"#") {
-                "`#`"
+            let style = if rest.starts_with(b"#") {
+                CommentStyle::Hash
             } else {
-                "`//`"
+                CommentStyle::Slashes
             };
-            (start + len, what)
+            (start + len, style)
         } else if rest.starts_with(b"/*") {
             let body = rest.get(2..).unwrap_or(&[]);
             match body.windows(2).position(|w| w == b"*/") {
-                Some(i) => (start + 2 + i + 2, "`/* */`"),
+                Some(i) => (start + 2 + i + 2, CommentStyle::Block),
                 None => return false,
             }
         } else {
             return false;
         };
-        self.tolerate(
-            self.span(start, end),
-            format!("{what} comment ignored: JSON has no comments"),
-            "ignored",
-            "remove the comment",
-        );
+        self.report(JsonFinding::Comment {
+            span: self.span(start, end),
+            style,
+        });
         self.pos = end;
         true
     }
 
-    /// Record a tolerated deviation (lenient mode): a warning.
-    fn tolerate(&mut self, span: Span, message: String, label: &str, fix: &str) {
-        let mut d = Diagnostic::new(Code::Normalised, span, message)
-            .with_label(label.to_string())
-            .with_help(format!(
-                "accepted because the file is read leniently; {fix}"
-            ));
-        d.severity = Severity::Warning;
-        self.diagnostics.push(d);
+    /// Record a finding (a tolerated deviation, a repeated key, …).
+    fn report(&mut self, finding: JsonFinding) {
+        self.diagnostics.push(finding.diagnostic());
     }
 
-    /// What stands at `at`, in words, and its span.
-    fn found(&self, at: usize) -> (String, Span) {
+    /// Record a finding that stops the parse.
+    fn fatal(&mut self, finding: JsonFinding) -> Fatal {
+        self.report(finding);
+        Fatal
+    }
+
+    /// What stands at `at`, and its span.
+    fn found_at(&self, at: usize) -> (Found, Span) {
         let tail = self.text.get(at..).unwrap_or("");
         let Some(c) = tail.chars().next() else {
-            return ("the end of the file".to_string(), self.span(at, at));
+            return (Found::EndOfFile, self.span(at, at));
         };
         if c.is_alphanumeric() || c == '_' {
             let len: usize = tail
@@ -456,18 +453,18 @@ impl Parser<'_> {
                 .map(char::len_utf8)
                 .sum();
             let word = tail.get(..len).unwrap_or("");
-            return (format!("`{word}`"), self.span(at, at + len));
+            return (Found::Word(word.to_string()), self.span(at, at + len));
         }
-        let what = match c {
-            '\n' | '\r' => "the end of the line".to_string(),
-            '`' => "a backtick".to_string(),
-            _ => format!("`{c}`"),
+        let found = match c {
+            '\n' | '\r' => Found::EndOfLine,
+            '`' => Found::Backtick,
+            _ => Found::Char(c),
         };
-        (what, self.span(at, at + c.len_utf8()))
+        (found, self.span(at, at + c.len_utf8()))
     }
 
     /// Report "expected …, found …" at the current position.
-    fn expected(&mut self, what: &str) -> Fatal {
+    fn expected(&mut self, expected: Expected) -> Fatal {
         if self.options.lenient
             && self
                 .bytes
@@ -475,28 +472,22 @@ impl Parser<'_> {
                 .is_some_and(|t| t.starts_with(b"/*"))
         {
             // `skip_ws` stops only at a `/*` that is never closed.
-            return self.error(
-                self.span(self.pos, self.pos + 2),
-                "unterminated comment: the file ends before its closing `*/`",
-                "this comment is never closed",
-            );
+            return self.fatal(JsonFinding::UnterminatedComment {
+                span: self.span(self.pos, self.pos + 2),
+            });
         }
-        let (found, span) = self.found(self.pos);
-        let mut d = Diagnostic::new(
-            Code::JsonSyntax,
+        let (found, span) = self.found_at(self.pos);
+        let hint = self.hint_at(self.pos);
+        self.fatal(JsonFinding::Expected {
             span,
-            format!("expected {what}, found {found}"),
-        )
-        .with_label(format!("expected {what}"));
-        if let Some(help) = self.help_for(self.pos) {
-            d = d.with_help(help);
-        }
-        self.diagnostics.push(d);
-        Fatal
+            expected,
+            found,
+            hint,
+        })
     }
 
-    /// A hint for common non-JSON at `at`.
-    fn help_for(&self, at: usize) -> Option<&'static str> {
+    /// What common non-JSON stands at `at`, if any.
+    fn hint_at(&self, at: usize) -> Option<Hint> {
         let tail = self.text.get(at..).unwrap_or("");
         let word: String = tail
             .chars()
@@ -504,27 +495,17 @@ impl Parser<'_> {
             .collect();
         match word.as_str() {
             "True" | "False" | "None" | "TRUE" | "FALSE" | "NULL" | "Null" => {
-                return Some("JSON writes `true`, `false` and `null` in lowercase")
+                return Some(Hint::Lowercase)
             }
-            "NaN" | "Infinity" => {
-                return Some("JSON numbers are finite; there is no `NaN` or `Infinity`")
-            }
+            "NaN" | "Infinity" => return Some(Hint::NotFinite),
             _ => {}
         }
         match tail.chars().next() {
-            Some('\'') => Some("JSON strings use double quotes: \"green cuboid\""),
-            Some('/') | Some('#') => Some("JSON has no comments"),
-            Some('\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}') => {
-                Some("this is a typographic quote; JSON strings use straight double quotes")
-            }
+            Some('\'') => Some(Hint::SingleQuote),
+            Some('/') | Some('#') => Some(Hint::Comment),
+            Some('\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}') => Some(Hint::TypographicQuote),
             _ => None,
         }
-    }
-
-    fn error(&mut self, span: Span, message: impl Into<String>, label: &str) -> Fatal {
-        self.diagnostics
-            .push(Diagnostic::new(Code::JsonSyntax, span, message).with_label(label));
-        Fatal
     }
 
     fn document(&mut self) -> Result<JsonValue, Fatal> {
@@ -534,38 +515,23 @@ impl Parser<'_> {
         }
         self.skip_ws();
         if self.pos >= self.bytes.len() {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::EmptyInput,
-                    self.span(0, 0),
-                    "the file contains no JSON value",
-                )
-                .with_help("a task file is a JSON object: `{ \"object_list\": [...], ... }`"),
-            );
-            return Err(Fatal);
+            return Err(self.fatal(JsonFinding::Empty {
+                span: self.span(0, 0),
+            }));
         }
         let value = self.value_tree()?;
         self.skip_ws();
         if self.pos < self.bytes.len() {
-            return Err(self.expected("the end of the file after the JSON value"));
+            return Err(self.expected(Expected::EndOfFile));
         }
         Ok(value)
     }
 
     fn too_deep(&mut self, at: usize) -> Fatal {
-        let limit = self.options.max_depth;
-        self.diagnostics.push(
-            Diagnostic::new(
-                Code::TooDeep,
-                self.span(at, at + 1),
-                format!("JSON values nested more than {limit} levels deep"),
-            )
-            .with_label("the limit is crossed here")
-            .with_help(
-                "no task file needs this much nesting; the file is probably generated wrongly",
-            ),
-        );
-        Fatal
+        self.fatal(JsonFinding::TooDeep {
+            span: self.span(at, at + 1),
+            limit: self.options.max_depth,
+        })
     }
 
     /// One value, containers included, without recursion.
@@ -628,7 +594,7 @@ impl Parser<'_> {
                 Some(b'-' | b'0'..=b'9') => self.number()?,
                 Some(b'a'..=b'z') => self.literal()?,
                 Some(b'A'..=b'Z') if self.options.lenient => self.literal()?,
-                _ => return Err(self.expected(VALUE_WORDS)),
+                _ => return Err(self.expected(Expected::Value)),
             };
             // Hand the finished value to the enclosing containers, closing
             // as many as end here.
@@ -720,46 +686,38 @@ impl Parser<'_> {
     /// At `close` right after the `,` at `comma`: in lenient mode a warning
     /// (the container closes); in strict mode an error.
     fn trailing_comma(&mut self, comma: usize, close: u8) -> Result<(), Fatal> {
-        let close = char::from(close);
+        let container = if close == b']' {
+            Container::List
+        } else {
+            Container::Object
+        };
+        let comma = self.span(comma, comma + 1);
         if self.options.lenient {
-            self.tolerate(
-                self.span(comma, comma + 1),
-                format!("trailing comma before `{close}`"),
-                "JSON does not allow this comma",
-                "remove the comma",
-            );
+            self.report(JsonFinding::ExtraComma {
+                span: comma,
+                container,
+            });
             return Ok(());
         }
-        let what = if close == ']' {
-            "a list element after `,`"
-        } else {
-            "an object member after `,`"
-        };
-        let (found, span) = self.found(self.pos);
-        self.diagnostics.push(
-            Diagnostic::new(
-                Code::JsonSyntax,
-                span,
-                format!("expected {what}, found {found}"),
-            )
-            .with_label(format!("expected {what}"))
-            .with_secondary(self.span(comma, comma + 1), "this comma")
-            .with_help(format!(
-                "JSON does not allow a comma before `{close}`; remove it"
-            )),
-        );
-        Err(Fatal)
+        let (found, span) = self.found_at(self.pos);
+        Err(self.fatal(JsonFinding::TrailingComma {
+            span,
+            found,
+            comma,
+            container,
+        }))
     }
 
     /// After an element, at a byte that is neither `,` nor the container's
     /// closer: what lenient mode assumes (strict mode: the error).
     fn recover(&mut self, stack: &[Frame], last_end: usize) -> Result<Recovery, Fatal> {
         let in_list = matches!(stack.last(), Some(Frame::Array { .. }));
-        let what = if in_list {
-            "`,` or `]` after a list element"
+        let container = if in_list {
+            Container::List
         } else {
-            "`,` or `}` after an object member"
+            Container::Object
         };
+        let what = Expected::CommaOrCloser(container);
         if !self.options.lenient {
             return Err(self.expected(what));
         }
@@ -774,17 +732,10 @@ impl Parser<'_> {
                 }
             }
             _ if (in_list && self.at_value()) || (!in_list && self.at_key()) => {
-                let between = if in_list {
-                    "list elements"
-                } else {
-                    "object members"
-                };
-                self.tolerate(
-                    Span::point(self.file, last_end),
-                    format!("missing `,` between {between}: one is assumed"),
-                    "`,` assumed here",
-                    "write the comma",
-                );
+                self.report(JsonFinding::CommaAssumed {
+                    span: Span::point(self.file, last_end),
+                    container,
+                });
                 Ok(Recovery::Comma)
             }
             _ => Err(self.expected(what)),
@@ -801,8 +752,7 @@ impl Parser<'_> {
         last_end: usize,
     ) -> Result<JsonValue, Fatal> {
         let found = self.peek();
-        let mut closers = String::new();
-        let mut opened: Vec<(usize, &'static str)> = Vec::new();
+        let mut opened: Vec<(Span, Container)> = Vec::new();
         let mut inner: Option<JsonValue> = None;
         loop {
             let Some(mut frame) = stack.pop() else {
@@ -818,14 +768,15 @@ impl Parser<'_> {
                     }
                 }
             }
-            closers.push(char::from(frame.closer()));
-            let (start, kind, what) = match frame {
-                Frame::Array { start, items } => (start, JsonKind::Array(items), "list"),
-                Frame::Object { start, members, .. } => {
-                    (start, JsonKind::Object(self.dedupe(members)), "object")
-                }
+            let (start, kind, container) = match frame {
+                Frame::Array { start, items } => (start, JsonKind::Array(items), Container::List),
+                Frame::Object { start, members, .. } => (
+                    start,
+                    JsonKind::Object(self.dedupe(members)),
+                    Container::Object,
+                ),
             };
-            opened.push((start, what));
+            opened.push((self.span(start, start + 1), container));
             inner = Some(JsonValue {
                 kind,
                 span: self.span(start, last_end),
@@ -839,45 +790,16 @@ impl Parser<'_> {
                 break;
             }
         }
-        let what = match opened.as_slice() {
-            [(_, what)] => format!("this {what}"),
-            many => {
-                let count = |w: &str| many.iter().filter(|(_, k)| *k == w).count();
-                let mut parts = Vec::new();
-                for (n, one, several) in [
-                    (count("list"), "a list", "lists"),
-                    (count("object"), "an object", "objects"),
-                ] {
-                    match n {
-                        0 => {}
-                        1 => parts.push(one.to_string()),
-                        n => parts.push(format!("{n} {several}")),
-                    }
-                }
-                parts.join(" and ")
-            }
+        let by = match found {
+            Some(b']') => Some(Container::List),
+            Some(b'}') => Some(Container::Object),
+            _ => None,
         };
-        let is = if opened.len() == 1 { "is" } else { "are" };
-        let message = match found {
-            None => format!("the file ends before {what} {is} closed: `{closers}` assumed"),
-            Some(c) => format!(
-                "`{}` closes an enclosing container while {what} inside it {is} still open: `{closers}` assumed",
-                char::from(c)
-            ),
-        };
-        let mut d = Diagnostic::new(Code::Normalised, Span::point(self.file, last_end), message)
-            .with_label(format!("`{closers}` assumed here"))
-            .with_help(format!(
-                "accepted because the file is read leniently; close with `{closers}`"
-            ));
-        for (start, what) in opened {
-            d = d.with_secondary(
-                self.span(start, start + 1),
-                format!("this {what} is never closed"),
-            );
-        }
-        d.severity = Severity::Warning;
-        self.diagnostics.push(d);
+        self.report(JsonFinding::ClosersAssumed {
+            span: Span::point(self.file, last_end),
+            by,
+            opened,
+        });
         inner.ok_or(Fatal)
     }
 
@@ -921,21 +843,17 @@ impl Parser<'_> {
             _ => None,
         };
         let span = self.span(start, self.pos);
-        let shown = short(&word);
-        match stray {
-            Some(q) => self.tolerate(
+        self.report(match stray {
+            Some(quote) => JsonFinding::KeyQuoteAssumed {
                 span,
-                format!("key `{shown}{q}` has no opening `{q}`: read as the string \"{shown}\""),
-                &format!("`{q}` assumed before `{shown}`"),
-                "quote the key on both sides",
-            ),
-            None => self.tolerate(
+                key: word.clone(),
+                quote,
+            },
+            None => JsonFinding::UnquotedKey {
                 span,
-                format!("unquoted key `{shown}` read as a string"),
-                &format!("read as \"{shown}\""),
-                "quote the key",
-            ),
-        }
+                key: word.clone(),
+            },
+        });
         JsonString {
             value: word,
             span,
@@ -957,19 +875,17 @@ impl Parser<'_> {
             Some(b'\'') if lenient => self.quoted(b'\'')?,
             _ if lenient && self.bare_key_len() > 0 => self.bare_key(),
             _ => {
-                let what = match (after_comma, lenient) {
-                    (true, false) => "a quoted key after `,`",
-                    (false, false) => "a quoted key or `}`",
-                    (true, true) => "a key after `,`",
-                    (false, true) => "a key or `}`",
-                };
-                return Err(self.expected(what));
+                return Err(self.expected(Expected::Key {
+                    after_comma,
+                    quoted: !lenient,
+                }));
             }
         };
         self.skip_ws();
         if self.peek() != Some(b':') {
-            let what = format!("`:` after the key \"{}\"", short(&key.value));
-            return Err(self.expected(&what));
+            return Err(self.expected(Expected::Colon {
+                key: key.value.clone(),
+            }));
         }
         self.pos += 1;
         Ok(key)
@@ -1017,18 +933,11 @@ impl Parser<'_> {
             let Some((fk, _)) = members.get(*j) else {
                 continue;
             };
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::Duplicate,
-                    k.content_span(),
-                    format!(
-                        "the key \"{}\" appears twice in this object",
-                        short(&k.value)
-                    ),
-                )
-                .with_label("repeated here; this member is ignored")
-                .with_secondary(fk.content_span(), "first used here"),
-            );
+            self.report(JsonFinding::DuplicateKey {
+                span: k.content_span(),
+                key: k.value.clone(),
+                first: fk.content_span(),
+            });
         }
         members
             .into_iter()
@@ -1050,18 +959,16 @@ impl Parser<'_> {
             "true" => (JsonKind::Bool(true), None),
             "false" => (JsonKind::Bool(false), None),
             "null" => (JsonKind::Null, None),
-            "True" if self.options.lenient => (JsonKind::Bool(true), Some("true")),
-            "False" if self.options.lenient => (JsonKind::Bool(false), Some("false")),
-            "None" if self.options.lenient => (JsonKind::Null, Some("null")),
-            _ => return Err(self.expected(VALUE_WORDS)),
+            "True" if self.options.lenient => (JsonKind::Bool(true), Some(PythonWord::True)),
+            "False" if self.options.lenient => (JsonKind::Bool(false), Some(PythonWord::False)),
+            "None" if self.options.lenient => (JsonKind::Null, Some(PythonWord::None)),
+            _ => return Err(self.expected(Expected::Value)),
         };
-        if let Some(json) = python {
-            self.tolerate(
-                self.span(start, start + len),
-                format!("Python's `{word}` read as `{json}`"),
-                &format!("JSON writes `{json}`"),
-                &format!("write `{json}`"),
-            );
+        if let Some(word) = python {
+            self.report(JsonFinding::PythonWord {
+                span: self.span(start, start + len),
+                word,
+            });
         }
         self.pos += len;
         Ok(JsonValue {
@@ -1089,22 +996,20 @@ impl Parser<'_> {
                 if self.peek().is_some_and(|b| b.is_ascii_digit()) {
                     let zero = self.pos - 1;
                     self.digits();
-                    return Err(self.error(
-                        self.span(zero, self.pos),
-                        "numbers in JSON have no leading zeros",
-                        "leading zero",
-                    ));
+                    return Err(self.fatal(JsonFinding::LeadingZero {
+                        span: self.span(zero, self.pos),
+                    }));
                 }
             }
             Some(b'1'..=b'9') => {
                 self.digits();
             }
-            _ => return Err(self.expected("a digit after `-`")),
+            _ => return Err(self.expected(Expected::DigitAfterMinus)),
         }
         if self.peek() == Some(b'.') {
             self.pos += 1;
             if self.digits() == 0 {
-                return Err(self.expected("a digit after the decimal point"));
+                return Err(self.expected(Expected::DigitAfterPoint));
             }
         }
         if let Some(b'e' | b'E') = self.peek() {
@@ -1113,7 +1018,7 @@ impl Parser<'_> {
                 self.pos += 1;
             }
             if self.digits() == 0 {
-                return Err(self.expected("a digit in the exponent"));
+                return Err(self.expected(Expected::DigitInExponent));
             }
         }
         let span = self.span(start, self.pos);
@@ -1121,14 +1026,10 @@ impl Parser<'_> {
         let value = match text.parse::<f64>() {
             Ok(v) if v.is_finite() => v,
             _ => {
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::BadLiteral,
-                        span,
-                        format!("`{}` is not a finite number", short(text)),
-                    )
-                    .with_label("too large"),
-                );
+                self.report(JsonFinding::NotFinite {
+                    span,
+                    text: text.to_string(),
+                });
                 0.0
             }
         };
@@ -1163,14 +1064,10 @@ impl Parser<'_> {
             value.push_str(self.text.get(run..self.pos).unwrap_or(""));
             match self.peek() {
                 None => {
-                    let d = Diagnostic::new(
-                        Code::JsonSyntax,
-                        self.span(open, open + 1),
-                        format!("unterminated string: the file ends before its closing `{q}`"),
-                    )
-                    .with_label("this string is never closed");
-                    self.diagnostics.push(d);
-                    return Err(Fatal);
+                    return Err(self.fatal(JsonFinding::UnterminatedString {
+                        span: self.span(open, open + 1),
+                        quote: q,
+                    }));
                 }
                 Some(b) if b == quote => {
                     self.pos += 1;
@@ -1187,47 +1084,23 @@ impl Parser<'_> {
                         source_len: u32::try_from(self.pos - esc).unwrap_or(u32::MAX),
                     });
                 }
-                Some(c) => {
-                    let name = match c {
-                        b'\n' => "a line break".to_string(),
-                        b'\t' => "a tab".to_string(),
-                        b'\r' => "a carriage return".to_string(),
-                        _ => format!("the control character U+{c:04X}"),
-                    };
-                    let esc = match c {
-                        b'\n' => "\\n".to_string(),
-                        b'\t' => "\\t".to_string(),
-                        b'\r' => "\\r".to_string(),
-                        _ => format!("\\u{c:04x}"),
-                    };
+                Some(byte) => {
                     let at = self.pos;
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::JsonSyntax,
-                            self.span(at, at + 1),
-                            format!("{name} inside a string"),
-                        )
-                        .with_label("not allowed in a JSON string")
-                        .with_secondary(self.span(open, open + 1), "the string starts here")
-                        .with_help(format!(
-                            "write it as `{esc}`, or close the string with `{q}` if it was meant to end"
-                        )),
-                    );
-                    return Err(Fatal);
+                    return Err(self.fatal(JsonFinding::ControlInString {
+                        span: self.span(at, at + 1),
+                        byte,
+                        opened: self.span(open, open + 1),
+                        quote: q,
+                    }));
                 }
             }
         }
         let span = self.span(open, self.pos);
         if quote == b'\'' {
-            self.tolerate(
+            self.report(JsonFinding::SingleQuoted {
                 span,
-                format!(
-                    "single-quoted string `'{}'` read as a string",
-                    short(&value)
-                ),
-                "JSON strings use double quotes",
-                "write the string in double quotes",
-            );
+                value: value.clone(),
+            });
         }
         Ok(JsonString {
             value,
@@ -1251,12 +1124,9 @@ impl Parser<'_> {
             // string, tolerated in a double-quoted one.
             Some(b'\'') if self.options.lenient => {
                 if quote == b'"' {
-                    self.tolerate(
-                        self.span(esc, esc + 2),
-                        "`\\'` is not a JSON escape: read as `'`".to_string(),
-                        "read as `'`",
-                        "write `'` without the backslash",
-                    );
+                    self.report(JsonFinding::EscapedApostrophe {
+                        span: self.span(esc, esc + 2),
+                    });
                 }
                 '\''
             }
@@ -1294,14 +1164,9 @@ impl Parser<'_> {
             }
             None => {
                 // `\` is the last byte: the string is not closed either.
-                let d = Diagnostic::new(
-                    Code::JsonSyntax,
-                    self.span(esc, esc + 1),
-                    "unterminated string: the file ends after `\\`",
-                )
-                .with_label("the string is never closed");
-                self.diagnostics.push(d);
-                return Err(Fatal);
+                return Err(self.fatal(JsonFinding::EndsAfterBackslash {
+                    span: self.span(esc, esc + 1),
+                }));
             }
             Some(_) => {
                 let ch = self
@@ -1310,23 +1175,10 @@ impl Parser<'_> {
                     .and_then(|t| t.chars().next())
                     .unwrap_or('?');
                 let end = esc + 1 + ch.len_utf8();
-                let shown = if ch.is_control() {
-                    format!("U+{:04X}", u32::from(ch))
-                } else {
-                    ch.to_string()
-                };
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        Code::JsonSyntax,
-                        self.span(esc, end),
-                        format!("invalid escape `\\{shown}` in a string"),
-                    )
-                    .with_label("unknown escape")
-                    .with_help(
-                        "JSON strings know `\\\"`, `\\\\`, `\\/`, `\\b`, `\\f`, `\\n`, `\\r`, `\\t` and `\\uXXXX`; write a backslash as `\\\\`",
-                    ),
-                );
-                return Err(Fatal);
+                return Err(self.fatal(JsonFinding::InvalidEscape {
+                    span: self.span(esc, end),
+                    ch,
+                }));
             }
         };
         value.push(c);
@@ -1344,12 +1196,11 @@ impl Parser<'_> {
                     Some(c) if c != '"' => self.pos + c.len_utf8(),
                     _ => self.pos,
                 };
-                let shown = self.text.get(esc..end).unwrap_or("\\u");
-                return Err(self.error(
-                    self.span(esc, end),
-                    format!("invalid escape `{shown}`: `\\u` takes four hex digits"),
-                    "expected four hex digits after `\\u`",
-                ));
+                let written = self.text.get(esc..end).unwrap_or("\\u").to_string();
+                return Err(self.fatal(JsonFinding::BadUnicodeEscape {
+                    span: self.span(esc, end),
+                    written,
+                }));
             };
             v = v * 16 + d;
             self.pos += 1;
@@ -1358,17 +1209,11 @@ impl Parser<'_> {
     }
 
     fn bad_surrogate(&mut self, start: usize, end: usize) -> Fatal {
-        let shown = self.text.get(start..end).unwrap_or("").to_string();
-        self.diagnostics.push(
-            Diagnostic::new(
-                Code::JsonSyntax,
-                self.span(start, end),
-                format!("invalid escape `{shown}`: an unpaired UTF-16 surrogate"),
-            )
-            .with_label("not a character")
-            .with_help("a character outside the BMP is written as a pair such as `\\ud83d\\ude00`"),
-        );
-        Fatal
+        let written = self.text.get(start..end).unwrap_or("").to_string();
+        self.fatal(JsonFinding::UnpairedSurrogate {
+            span: self.span(start, end),
+            written,
+        })
     }
 }
 
@@ -1522,6 +1367,7 @@ pub(crate) fn imported<I: ShapeFindings>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnostic::Severity;
 
     fn ok(text: &str) -> JsonValue {
         let p = parse(FileId(0), text, JsonOptions::default());
