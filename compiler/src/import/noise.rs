@@ -7,21 +7,11 @@
 //! cleaned text maps back to the string so every later diagnostic still
 //! points into the file.
 
+use super::findings::noise::NoiseFinding;
 use super::json::JsonString;
-use crate::codes::Code;
-use crate::diagnostic::{Diagnostic, Severity};
+use crate::diagnostic::Diagnostic;
 use crate::source::Span;
 use std::ops::Range;
-
-/// At most this many places are labelled in one warning.
-const MAX_LABELS: usize = 6;
-
-fn warning(span: Span, message: impl Into<String>) -> Diagnostic {
-    Diagnostic {
-        severity: Severity::Warning,
-        ..Diagnostic::new(Code::Normalised, span, message)
-    }
-}
 
 /// The noise read past in one file's code strings, reported once per kind
 /// (fences and markers, quotes, spaces) with every place labelled, so that
@@ -49,44 +39,20 @@ impl Noise {
 
     /// One W0101 warning per kind of noise met.
     pub(crate) fn report(self, diagnostics: &mut Vec<Diagnostic>) {
-        if let Some(((first, m), rest)) = self.markers.split_first() {
-            let message = if rest.is_empty() {
-                "code fence removed".to_string()
-            } else {
-                format!("code fences and markers removed ({})", rest.len() + 1)
-            };
-            let mut d =
-                warning(*first, message).with_label(format!("{} is not code", marker_words(m)));
-            for (sp, m) in rest.iter().take(MAX_LABELS) {
-                d = d.with_secondary(*sp, format!("{} is not code", marker_words(m)));
-            }
-            if rest.len() > MAX_LABELS {
-                d = d.with_help(format!("and {} more", rest.len() - MAX_LABELS));
-            }
-            diagnostics.push(d);
+        let mut markers = self.markers.into_iter();
+        if let Some((span, marker)) = markers.next() {
+            let rest = markers.collect();
+            diagnostics.push(NoiseFinding::Markers { span, marker, rest }.diagnostic());
         }
-        if let Some(((first, q), rest)) = self.quotes.split_first() {
-            let mut d = warning(*first, "typographic quotes read as straight quotes")
-                .with_label(format!("read as `{q}`"));
-            for (sp, q) in rest.iter().take(MAX_LABELS) {
-                d = d.with_secondary(*sp, format!("read as `{q}`"));
-            }
-            let more = if rest.len() > MAX_LABELS {
-                format!(" ({} more in this file)", rest.len() - MAX_LABELS)
-            } else {
-                String::new()
-            };
-            diagnostics.push(d.with_help(format!(
-                "strings in code use straight quotes: 'green cuboid'{more}"
-            )));
+        let mut quotes = self.quotes.into_iter();
+        if let Some((span, quote)) = quotes.next() {
+            let rest = quotes.collect();
+            diagnostics.push(NoiseFinding::Quotes { span, quote, rest }.diagnostic());
         }
-        if let Some((first, rest)) = self.spaces.split_first() {
-            let mut d = warning(*first, "unusual space characters read as spaces")
-                .with_label("read as a space");
-            for sp in rest.iter().take(MAX_LABELS) {
-                d = d.with_secondary(*sp, "here too");
-            }
-            diagnostics.push(d);
+        let mut spaces = self.spaces.into_iter();
+        if let Some(span) = spaces.next() {
+            let rest = spaces.collect();
+            diagnostics.push(NoiseFinding::Spaces { span, rest }.diagnostic());
         }
     }
 }
@@ -130,18 +96,6 @@ impl Cleaned {
 }
 
 const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
-
-/// A marker for a label: in backticks, or in words when it has backticks.
-fn marker_words(marker: &str) -> String {
-    if marker.contains('`') {
-        match marker.trim_start_matches('`') {
-            "" => "a fence".to_string(),
-            lang => format!("a fence for `{lang}`"),
-        }
-    } else {
-        format!("`{marker}`")
-    }
-}
 
 pub(crate) fn clean(src: &str) -> Cleaned {
     let mut out = Cleaned {
