@@ -24,7 +24,7 @@
 //!
 //! Extension point: [`JsonOptions::lenient`] is where tolerated deviations
 //! from RFC 8259 go, and only there; strict mode (the default) accepts
-//! exactly RFC 8259. Each tolerated deviation is a *warning* (code `E0110`,
+//! exactly RFC 8259. Each tolerated deviation is a *warning* (code `W0101`,
 //! severity warning) whose span is exactly what was assumed or skipped:
 //!
 //! | deviation | read as | span of the warning |
