@@ -22,8 +22,7 @@
 //! limited to [`MAX_NESTING`], so neither the parser nor the lowering
 //! recurses deeply.
 
-use super::text::or_list;
-use crate::codes::Code;
+use super::findings::python::{Construct, EscapeProblem, Expected, Found, PythonFinding, Value};
 use crate::diagnostic::Diagnostic;
 use crate::source::Span;
 use pest::iterators::Pair;
@@ -170,8 +169,8 @@ fn parse_line_with(line: &str, locate: &dyn Fn(Range<usize>) -> Span, fast: bool
     }
     let code_end = match prescan(line, locate) {
         Ok(end) => end,
-        Err(d) => {
-            out.diagnostics.push(*d);
+        Err(f) => {
+            out.diagnostics.push(f.diagnostic());
             return out;
         }
     };
@@ -197,7 +196,7 @@ fn parse_line_with(line: &str, locate: &dyn Fn(Range<usize>) -> Span, fast: bool
                         Rule::compound => lw.compound(p),
                         Rule::decorator => {
                             let span = lw.span(&p);
-                            lw.unsupported(span, "decorators are", "a decorator");
+                            lw.unsupported(span, Construct::Decorator);
                         }
                         Rule::stmt => {
                             if let Some(s) = lw.stmt(p) {
@@ -212,7 +211,8 @@ fn parse_line_with(line: &str, locate: &dyn Fn(Range<usize>) -> Span, fast: bool
         }
         Err(e) => {
             let e = detailed_error(line).unwrap_or(e);
-            out.diagnostics.push(syntax_error(line, locate, &e));
+            out.diagnostics
+                .push(syntax_error(line, locate, &e).diagnostic());
         }
     }
     out
@@ -239,7 +239,7 @@ fn detailed_error(line: &str) -> Option<pest::error::Error<Rule>> {
 /// reported where it opens, a stray `)` where it stands, and nesting beyond
 /// [`MAX_NESTING`] where it crosses the limit. Returns where the code ends
 /// (at a `#` comment, or the end of the line).
-fn prescan(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> Result<usize, Box<Diagnostic>> {
+fn prescan(line: &str, locate: &dyn Fn(Range<usize>) -> Span) -> Result<usize, Box<PythonFinding>> {
     let mut code_end = line.len();
     match prescan_inner(line, locate, &mut code_end) {
         Some(d) => Err(Box::new(d)),
@@ -251,7 +251,7 @@ fn prescan_inner(
     line: &str,
     locate: &dyn Fn(Range<usize>) -> Span,
     code_end: &mut usize,
-) -> Option<Diagnostic> {
+) -> Option<PythonFinding> {
     let mut open: Vec<(char, usize)> = Vec::new();
     let mut chars = line.char_indices().peekable();
     while let Some((i, c)) = chars.next() {
@@ -272,29 +272,18 @@ fn prescan_inner(
                 }
                 if !closed {
                     let end = line.trim_end().len().max(i + 1);
-                    return Some(
-                        Diagnostic::new(
-                            Code::CodeSyntax,
-                            locate(i..end),
-                            format!("unterminated string: expected a closing `{c}`"),
-                        )
-                        .with_label("this string is never closed")
-                        .with_help("a string in primitive code ends on the line where it starts"),
-                    );
+                    return Some(PythonFinding::UnterminatedString {
+                        span: locate(i..end),
+                        quote: c,
+                    });
                 }
             }
             '(' | '[' | '{' => {
                 open.push((c, i));
                 if open.len() > MAX_NESTING {
-                    return Some(
-                        Diagnostic::new(
-                            Code::TooDeep,
-                            locate(i..i + 1),
-                            format!("brackets nested more than {MAX_NESTING} levels deep"),
-                        )
-                        .with_label("the limit is crossed here")
-                        .with_help("no primitive program needs this much nesting; the code is probably generated wrongly"),
-                    );
+                    return Some(PythonFinding::TooDeep {
+                        span: locate(i..i + 1),
+                    });
                 }
             }
             ')' | ']' | '}' => {
@@ -306,28 +295,18 @@ fn prescan_inner(
                 match open.pop() {
                     Some((o, _)) if o == want => {}
                     Some((o, at)) => {
-                        return Some(
-                            Diagnostic::new(
-                                Code::CodeSyntax,
-                                locate(i..i + 1),
-                                format!("`{c}` does not match `{o}`"),
-                            )
-                            .with_label(format!("expected `{}`", closer(o)))
-                            .with_secondary(
-                                locate(at..at + 1),
-                                format!("this `{o}` is still open"),
-                            ),
-                        )
+                        return Some(PythonFinding::Mismatched {
+                            span: locate(i..i + 1),
+                            bracket: c,
+                            open: o,
+                            open_span: locate(at..at + 1),
+                        })
                     }
                     None => {
-                        return Some(
-                            Diagnostic::new(
-                                Code::CodeSyntax,
-                                locate(i..i + 1),
-                                format!("unmatched `{c}`"),
-                            )
-                            .with_label(format!("there is no `{want}` before it")),
-                        )
+                        return Some(PythonFinding::Unmatched {
+                            span: locate(i..i + 1),
+                            bracket: c,
+                        })
                     }
                 }
             }
@@ -335,34 +314,18 @@ fn prescan_inner(
         }
     }
     let (o, at) = open.pop()?;
-    Some(
-        Diagnostic::new(
-            Code::CodeSyntax,
-            locate(at..at + 1),
-            format!(
-                "unclosed `{o}`: expected `{}` before the end of the line",
-                closer(o)
-            ),
-        )
-        .with_label("this bracket is never closed")
-        .with_help("each line of primitive code is one complete statement"),
-    )
-}
-
-fn closer(open: char) -> char {
-    match open {
-        '(' => ')',
-        '[' => ']',
-        _ => '}',
-    }
+    Some(PythonFinding::Unclosed {
+        span: locate(at..at + 1),
+        open: o,
+    })
 }
 
 // ------------------------------------------------------------------ syntax errors
 
-fn found_at(line: &str, at: usize) -> (String, usize) {
+fn found_at(line: &str, at: usize) -> (Found, usize) {
     let tail = line.get(at..).unwrap_or("");
     let Some(c) = tail.chars().next() else {
-        return ("the end of the line".to_string(), 0);
+        return (Found::End, 0);
     };
     if c.is_alphanumeric() || c == '_' {
         let len: usize = tail
@@ -371,19 +334,19 @@ fn found_at(line: &str, at: usize) -> (String, usize) {
             .take(24)
             .map(char::len_utf8)
             .sum();
-        return (format!("`{}`", tail.get(..len).unwrap_or("")), len);
+        return (Found::Text(tail.get(..len).unwrap_or("").to_string()), len);
     }
     let what = match c {
-        '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => format!("the typographic quote `{c}`"),
-        '`' => "a backtick".to_string(),
-        _ => format!("`{c}`"),
+        '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => Found::Typographic(c),
+        '`' => Found::Backtick,
+        _ => Found::Text(c.to_string()),
     };
     (what, c.len_utf8())
 }
 
 /// What may follow `prefix` (the line up to the failure): worked out from
 /// the text, which names the choices better than the grammar's attempts.
-fn expected_after(prefix: &str) -> Vec<String> {
+fn expected_after(prefix: &str) -> Vec<Expected> {
     // Innermost open bracket, outside strings.
     let mut open: Vec<char> = Vec::new();
     let mut quote: Option<char> = None;
@@ -411,17 +374,16 @@ fn expected_after(prefix: &str) -> Vec<String> {
     let inner = open.last().copied();
     let before = prefix.trim_end();
     let prev = before.chars().last();
-    let value = "a value (a call, a name, a string or a number)".to_string();
     let mut out = Vec::new();
     match prev {
         None | Some(',' | '(' | '[' | '{' | '=' | ';' | ':') => {
             if inner == Some('(') && matches!(prev, Some('(' | ',')) {
-                out.push("`)`".to_string());
+                out.push(Expected::CloseParen);
             }
-            out.push(value);
+            out.push(Expected::Value);
         }
         Some(c) if c.is_ascii_punctuation() && !matches!(c, ')' | ']' | '}' | '\'' | '"' | '_') => {
-            out.push(value);
+            out.push(Expected::Value);
         }
         Some(_) => {
             let word: String = before
@@ -442,18 +404,18 @@ fn expected_after(prefix: &str) -> Vec<String> {
                     .is_some_and(|f| f.is_alphabetic() || f == '_')
                 && stmt.chars().all(|c| c.is_alphanumeric() || c == '_');
             if word_end {
-                out.push("`(`".to_string());
+                out.push(Expected::OpenParen);
             }
             if bare_name && inner.is_none() {
-                out.push("`=`".to_string());
+                out.push(Expected::Assign);
             }
             match inner {
                 Some('(') => {
-                    out.push("`,`".to_string());
-                    out.push("`)`".to_string());
+                    out.push(Expected::Comma);
+                    out.push(Expected::CloseParen);
                 }
                 Some(_) => {}
-                None => out.push("the end of the line".to_string()),
+                None => out.push(Expected::End),
             }
         }
     }
@@ -464,7 +426,7 @@ fn syntax_error(
     line: &str,
     locate: &dyn Fn(Range<usize>) -> Span,
     e: &pest::error::Error<Rule>,
-) -> Diagnostic {
+) -> PythonFinding {
     use pest::error::InputLocation;
     let mut at = match e.location {
         InputLocation::Pos(p) => p,
@@ -476,27 +438,12 @@ fn syntax_error(
     let at = crate::source::floor_char_boundary(line, at);
     let (found, len) = found_at(line, at);
     let expected = expected_after(line.get(..at).unwrap_or(""));
-    let message = if expected.is_empty() {
-        format!("unexpected {found}")
-    } else {
-        format!("expected {}, found {found}", or_list(&expected))
-    };
-    let mut d = Diagnostic::new(Code::CodeSyntax, locate(at..at + len), message).with_label(
-        if expected.is_empty() {
-            "not valid here".to_string()
-        } else {
-            format!("expected {}", or_list(&expected))
-        },
-    );
-    if found.starts_with("the typographic quote") {
-        d = d.with_help("strings in code use straight quotes: 'green cuboid'");
-    } else {
-        d = d.with_help(SUBSET_HELP);
+    PythonFinding::Unexpected {
+        span: locate(at..at + len),
+        found,
+        expected,
     }
-    d
 }
-
-const SUBSET_HELP: &str = "primitive code is straight-line Python: assignments such as `p = getpos('green cuboid')` and calls such as `moveto(p)` or `pick()`";
 
 // ------------------------------------------------------------------ lowering
 
@@ -548,29 +495,13 @@ impl Lower<'_> {
         (self.locate)(start..end)
     }
 
-    /// E0113: `what` is the plural subject ("`for` loops are").
-    fn unsupported(&mut self, span: Span, what: &str, label: &str) {
-        self.unsupported_help(span, what, label, SUBSET_HELP);
+    fn found(&mut self, finding: PythonFinding) {
+        self.diagnostics.push(finding.diagnostic());
     }
 
-    fn unsupported_help(&mut self, span: Span, what: &str, label: &str, help: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(
-                Code::CodeUnsupported,
-                span,
-                format!("{what} not supported in primitive code"),
-            )
-            .with_label(label.to_string())
-            .with_help(help.to_string()),
-        );
-    }
-
-    fn invalid(&mut self, span: Span, message: String, label: &str) {
-        self.diagnostics.push(
-            Diagnostic::new(Code::CodeSyntax, span, message)
-                .with_label(label.to_string())
-                .with_help(SUBSET_HELP),
-        );
+    /// E0113: `construct` is outside the subset.
+    fn unsupported(&mut self, span: Span, construct: Construct) {
+        self.found(PythonFinding::Unsupported { span, construct });
     }
 
     fn compound(&mut self, p: P<'_>) {
@@ -580,40 +511,16 @@ impl Lower<'_> {
             .next()
             .map(|k| k.as_str().to_string())
             .unwrap_or_default();
-        let (what, label, help) = match kw.as_str() {
-            "for" | "while" => (
-                format!("`{kw}` loops are"),
-                "a loop",
-                "primitive code is straight-line: write the steps out, one call per line",
-            ),
-            "if" | "elif" | "else" => (
-                "conditionals (`if`) are".to_string(),
-                "a conditional",
-                "primitive code is straight-line: write the calls of the case that happens",
-            ),
-            "def" => (
-                "function definitions (`def`) are".to_string(),
-                "a function definition",
-                "call the primitives directly: `getpos`, `moveto`, `pick`, `place`, `open`, `close`",
-            ),
-            "class" => (
-                "class definitions are".to_string(),
-                "a class definition",
-                SUBSET_HELP,
-            ),
-            "import" | "from" => (
-                "imports are".to_string(),
-                "an import",
-                "the primitives need no import; leave the line out",
-            ),
-            "try" | "except" | "finally" | "raise" | "assert" => (
-                format!("`{kw}` statements are"),
-                "exception handling",
-                SUBSET_HELP,
-            ),
-            _ => (format!("`{kw}` statements are"), "not in the subset", SUBSET_HELP),
+        let construct = match kw.as_str() {
+            "for" | "while" => Construct::Loop(kw),
+            "if" | "elif" | "else" => Construct::Conditional,
+            "def" => Construct::FunctionDef,
+            "class" => Construct::ClassDef,
+            "import" | "from" => Construct::Import,
+            "try" | "except" | "finally" | "raise" | "assert" => Construct::Exception(kw),
+            _ => Construct::Statement(kw),
         };
-        self.unsupported_help(span, &what, label, help);
+        self.unsupported(span, construct);
     }
 
     fn stmt(&mut self, p: P<'_>) -> Option<PyStmt> {
@@ -626,7 +533,7 @@ impl Lower<'_> {
                 Rule::assign_op => ops.push(q.as_str().to_string()),
                 Rule::annotation => {
                     let s = self.span(&q);
-                    self.unsupported(s, "type annotations are", "an annotation");
+                    self.unsupported(s, Construct::Annotation);
                     return None;
                 }
                 _ => {}
@@ -640,12 +547,7 @@ impl Lower<'_> {
                 if matches!(e, PyExpr::Call { .. }) {
                     Some(PyStmt::Expr(e))
                 } else {
-                    self.unsupported_help(
-                        e.span(),
-                        "values standing alone as statements are",
-                        "this does nothing",
-                        "a statement is a call such as `pick()` or an assignment such as `p = getpos('box')`",
-                    );
+                    self.unsupported(e.span(), Construct::BareValue);
                     None
                 }
             }
@@ -664,19 +566,11 @@ impl Lower<'_> {
                 })
             }
             [op] => {
-                self.unsupported(
-                    span,
-                    &format!("augmented assignments such as `{op}` are"),
-                    "an augmented assignment",
-                );
+                self.unsupported(span, Construct::AugmentedAssign(op.clone()));
                 None
             }
             _ => {
-                self.unsupported(
-                    span,
-                    "chained assignments such as `a = b = c` are",
-                    "a chained assignment",
-                );
+                self.unsupported(span, Construct::ChainedAssign);
                 None
             }
         }
@@ -689,7 +583,7 @@ impl Lower<'_> {
         let span = (self.locate)(r);
         let mut exprs: Vec<P<'i>> = list.into_inner().collect();
         if exprs.len() != 1 || text.ends_with(',') {
-            self.unsupported(span, "tuples are", "a tuple");
+            self.unsupported(span, Construct::Tuple);
             return None;
         }
         exprs.pop()
@@ -704,16 +598,16 @@ impl Lower<'_> {
             PyExpr::Name(n) => Some(n),
             other => {
                 let what = match other {
-                    PyExpr::Call { .. } => "a call",
-                    PyExpr::Str { .. } => "a string",
-                    PyExpr::Number { .. } => "a number",
-                    PyExpr::Name(_) => "a name",
+                    PyExpr::Call { .. } => Value::Call,
+                    PyExpr::Str { .. } => Value::Str,
+                    PyExpr::Number { .. } => Value::Number,
+                    PyExpr::Name(_) => Value::Name,
                 };
-                self.invalid(
+                self.found(PythonFinding::AssignTo {
                     span,
-                    format!("cannot assign to {what} `{text}`"),
-                    "the left of `=` must be a name",
-                );
+                    what,
+                    text: text.to_string(),
+                });
                 None
             }
         }
@@ -724,7 +618,7 @@ impl Lower<'_> {
         let mut inner: Vec<P<'_>> = p.into_inner().collect();
         if let [only] = inner.as_slice() {
             if only.as_rule() == Rule::lambda_expr {
-                self.unsupported(span, "`lambda` expressions are", "a lambda");
+                self.unsupported(span, Construct::Lambda);
                 return None;
             }
         }
@@ -735,18 +629,9 @@ impl Lower<'_> {
                 .map(|q| q.as_str().split_whitespace().collect::<Vec<_>>().join(" "))
                 .unwrap_or_default();
             if op == "if" || op == "else" {
-                self.unsupported(
-                    span,
-                    "conditional expressions (`a if c else b`) are",
-                    "a conditional",
-                );
+                self.unsupported(span, Construct::ConditionalExpr);
             } else {
-                self.unsupported_help(
-                    span,
-                    &format!("operators such as `{op}` are"),
-                    "an operator",
-                    "primitive code passes values directly; positions come from `getpos(obj)` or `getpos(obj, direction)`",
-                );
+                self.unsupported(span, Construct::Operator(op));
             }
             return None;
         }
@@ -785,12 +670,7 @@ impl Lower<'_> {
             }
         }
         let op = ops.first().cloned().unwrap_or_default();
-        self.unsupported_help(
-            span,
-            &format!("operators such as `{op}` are"),
-            "an operator",
-            "only a number may have a sign: `-0.5`",
-        );
+        self.unsupported(span, Construct::Unary(op));
         None
     }
 
@@ -807,19 +687,15 @@ impl Lower<'_> {
             let upto = self.range_span(start, t.as_span().end());
             match t.as_rule() {
                 Rule::attribute => {
-                    self.unsupported(upto, "attribute access (`a.b`) is", "attribute access");
+                    self.unsupported(upto, Construct::Attribute);
                     return None;
                 }
                 Rule::subscript => {
-                    self.unsupported(upto, "subscripts (`a[i]`) are", "a subscript");
+                    self.unsupported(upto, Construct::Subscript);
                     return None;
                 }
                 _ if i > 0 || !callee_is_name => {
-                    self.unsupported(
-                        upto,
-                        "calls of anything but a plain function name are",
-                        "only `name(...)` can be called",
-                    );
+                    self.unsupported(upto, Construct::CallOfValue);
                     return None;
                 }
                 _ => {}
@@ -837,12 +713,12 @@ impl Lower<'_> {
             match a.as_rule() {
                 Rule::kwarg => {
                     let s = self.span(&a);
-                    self.unsupported(s, "keyword arguments are", "a keyword argument");
+                    self.unsupported(s, Construct::KeywordArg);
                     ok = false;
                 }
                 Rule::star_arg => {
                     let s = self.span(&a);
-                    self.unsupported(s, "`*` and `**` arguments are", "an unpacked argument");
+                    self.unsupported(s, Construct::StarArg);
                     ok = false;
                 }
                 _ => match self.expr(a) {
@@ -864,8 +740,7 @@ impl Lower<'_> {
             Rule::number => self.number(p),
             Rule::string => self.string(p),
             Rule::constant => {
-                let what = format!("the constant `{}` is", p.as_str());
-                self.unsupported(span, &what, "a constant");
+                self.unsupported(span, Construct::Constant(p.as_str().to_string()));
                 None
             }
             Rule::paren => {
@@ -873,15 +748,15 @@ impl Lower<'_> {
                 self.expr(e)
             }
             Rule::tuple_display => {
-                self.unsupported(span, "tuples are", "a tuple");
+                self.unsupported(span, Construct::Tuple);
                 None
             }
             Rule::list_display => {
-                self.unsupported(span, "lists are", "a list");
+                self.unsupported(span, Construct::List);
                 None
             }
             Rule::dict_display => {
-                self.unsupported(span, "dictionaries and sets are", "a dictionary or set");
+                self.unsupported(span, Construct::Dict);
                 None
             }
             _ => None,
@@ -898,23 +773,21 @@ impl Lower<'_> {
                 Some(PyExpr::Number { value: v, span })
             }
             Ok(_) => {
-                self.invalid(
+                self.found(PythonFinding::NotFinite {
                     span,
-                    format!("`{text}` is not a finite number"),
-                    "too large",
-                );
+                    text: text.to_string(),
+                });
                 None
             }
             Err(_) => {
                 let radix = ["0x", "0o", "0b"].iter().any(|p| lower.starts_with(p));
                 if radix || lower.ends_with('j') {
-                    self.unsupported(
-                        span,
-                        "numbers other than decimal ones are",
-                        "not a decimal number",
-                    );
+                    self.unsupported(span, Construct::NonDecimal);
                 } else {
-                    self.invalid(span, format!("`{text}` is not a number"), "not a number");
+                    self.found(PythonFinding::NotANumber {
+                        span,
+                        text: text.to_string(),
+                    });
                 }
                 None
             }
@@ -934,11 +807,11 @@ impl Lower<'_> {
         }
         let inner = inner?;
         if prefix.contains('f') {
-            self.unsupported(literal, "f-strings are", "an f-string");
+            self.unsupported(literal, Construct::FString);
             return None;
         }
         if prefix.contains('b') {
-            self.unsupported(literal, "byte strings are", "a byte string");
+            self.unsupported(literal, Construct::ByteString);
             return None;
         }
         let base = inner.as_span().start();
@@ -957,9 +830,14 @@ impl Lower<'_> {
                 span,
                 literal,
             }),
-            Err((r, message)) => {
-                let s = self.range_span(base + r.start, base + r.end);
-                self.invalid(s, message, "invalid escape");
+            Err((r, problem)) => {
+                let span = self.range_span(base + r.start, base + r.end);
+                let escape = raw.get(r).unwrap_or("\\").to_string();
+                self.found(PythonFinding::BadEscape {
+                    span,
+                    escape,
+                    problem,
+                });
                 None
             }
         }
@@ -967,8 +845,8 @@ impl Lower<'_> {
 }
 
 /// Python's string escapes. Unknown escapes keep their backslash, as in
-/// Python. The error range is relative to `raw`.
-fn decode_escapes(raw: &str) -> Result<String, (Range<usize>, String)> {
+/// Python. The error range (the escape) is relative to `raw`.
+fn decode_escapes(raw: &str) -> Result<String, (Range<usize>, EscapeProblem)> {
     if !raw.contains('\\') {
         return Ok(raw.to_string());
     }
@@ -1034,20 +912,13 @@ fn decode_escapes(raw: &str) -> Result<String, (Range<usize>, String)> {
                     it.next();
                 }
                 _ => {
-                    let shown = raw.get(i..end).unwrap_or("\\");
-                    return Err((
-                        i..end,
-                        format!("invalid escape `{shown}`: `\\{e}` takes {digits} hex digits"),
-                    ));
+                    return Err((i..end, EscapeProblem::HexDigits { letter: e, digits }));
                 }
             }
         }
         match char::from_u32(v) {
             Some(ch) => out.push(ch),
-            None => {
-                let shown = raw.get(i..end).unwrap_or("\\");
-                return Err((i..end, format!("invalid escape `{shown}`: not a character")));
-            }
+            None => return Err((i..end, EscapeProblem::NotACharacter)),
         }
     }
     Ok(out)
@@ -1056,6 +927,7 @@ fn decode_escapes(raw: &str) -> Result<String, (Range<usize>, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::codes::Code;
     use crate::source::FileId;
 
     fn locate(r: Range<usize>) -> Span {
