@@ -70,22 +70,19 @@
 //!
 //! [`ast::Demo`]: crate::syntax::ast::Demo
 
+use super::findings::demo2code::{Demo2CodeFinding, SentenceProblem};
 use super::python::split_lines;
 use super::video2demo::{
     is_quote, is_typographic, read_call, read_quoted, typographic_warning, use_video2demo, CallArg,
     CallError, CallText,
 };
 use crate::codes::Code;
-use crate::diagnostic::{sort_diagnostics, Diagnostic, Severity};
+use crate::diagnostic::{sort_diagnostics, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{Atom, Demo, File, Item, Name, StepNo, Timestep};
 use crate::syntax::Parsed;
 use std::collections::HashSet;
 use std::ops::Range;
-
-const FORMS: &str = "a Demo2Code state is one predicate per line, such as is_in_hand(`sponge_1`) or 'blue block' is on top of 'table'";
-const ACTION_FORM: &str =
-    "an action line is `Action: name(`arg`, …)`, such as Action: pick_up(`sponge_1`)";
 
 /// Cheap content sniffing: a state header with its `:` (`State 2:`,
 /// `Initial Condition (State 1):`) whose next non-blank line looks like a
@@ -142,15 +139,9 @@ pub fn import_demo2code(file: FileId, text: &str) -> Parsed {
     )];
     if imp.traces.is_empty() {
         let end = text.chars().next().map_or(0, char::len_utf8);
-        imp.diagnostics.push(
-            Diagnostic::new(
-                Code::EmptyInput,
-                Span::new(file, 0, end),
-                "no demonstration: the text has no `State N:` block",
-            )
-            .with_label("no states in this file")
-            .with_help(FORMS),
-        );
+        imp.found(Demo2CodeFinding::NoStates {
+            span: Span::new(file, 0, end),
+        });
     }
     let traces = std::mem::take(&mut imp.traces);
     let several = traces.len() > 1;
@@ -291,12 +282,8 @@ impl Importer {
         Span::new(self.file, r.start, r.end)
     }
 
-    fn warn(&mut self, code: Code, span: Span, message: String, label: &str, help: String) {
-        let mut d = Diagnostic::new(code, span, message)
-            .with_label(label.to_string())
-            .with_help(help);
-        d.severity = Severity::Warning;
-        self.diagnostics.push(d);
+    fn found(&mut self, finding: Demo2CodeFinding) {
+        self.diagnostics.push(finding.diagnostic());
     }
 
     fn finish_trace(&mut self) {
@@ -372,54 +359,29 @@ impl Importer {
 
     fn state_header(&mut self, h: Header, at: usize, len: usize) {
         let label = self.span(at + h.label.start..at + h.label.end);
-        let shown = format!(
-            "State {}",
-            h.number.map_or("…".to_string(), |n| n.to_string())
-        );
         let last = self.cur.states.last().map(|s| (s.number, s.header));
         let number = match h.number {
             Some(n) => n,
             None => {
-                self.diagnostics.push(
-                    Diagnostic::new(Code::BadLiteral, label, "the state number is too large")
-                        .with_label("not a state number")
-                        .with_help("state numbers count the states of one trajectory: 1, 2, 3, …"),
-                );
+                self.found(Demo2CodeFinding::StateNumberTooLarge { span: label });
                 last.map_or(1, |(n, _)| n.saturating_add(1))
             }
         };
-        if let Some((prev, prev_span)) = last {
-            let problem = if number <= prev {
-                Some(format!("state {number} follows state {prev}"))
-            } else if number > prev.saturating_add(1) {
-                Some(format!(
-                    "state {number} follows state {prev}: {} missing",
-                    if number == prev + 2 {
-                        format!("state {} is", prev + 1)
-                    } else {
-                        format!("states {}–{} are", prev + 1, number - 1)
-                    }
-                ))
-            } else {
-                None
-            };
-            if let Some(message) = problem {
-                let mut d = Diagnostic::new(Code::StepOrder, label, message)
-                    .with_label("out of order")
-                    .with_secondary(prev_span, "the state before it")
-                    .with_help("the two states are read as consecutive (one timestep from one to the other)");
-                d.severity = Severity::Warning;
-                self.diagnostics.push(d);
+        if let Some((previous, previous_span)) = last {
+            if number <= previous || number > previous.saturating_add(1) {
+                self.found(Demo2CodeFinding::OutOfOrder {
+                    span: label,
+                    number,
+                    previous,
+                    previous_span,
+                });
             }
         }
         if !h.colon {
-            self.warn(
-                Code::CodeSyntax,
-                label,
-                format!("the header `{shown}` has no `:`"),
-                "read as a state header",
-                format!("write `{shown}:`"),
-            );
+            self.found(Demo2CodeFinding::HeaderWithoutColon {
+                span: label,
+                number: h.number,
+            });
         }
         self.cur.start.get_or_insert(at);
         self.cur.states.push(State {
@@ -439,36 +401,27 @@ impl Importer {
         let locate = move |r: Range<usize>| Span::new(file, base + r.start, base + r.end);
         let text = t.get(rest..).unwrap_or("");
         if !self.in_block {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::BadAction,
-                    self.span(at..at + t.len()),
-                    "an action outside a state block",
-                )
-                .with_label("not after a `State N:` header")
-                .with_help(ACTION_FORM),
-            );
+            self.found(Demo2CodeFinding::ActionOutsideBlock {
+                span: self.span(at..at + t.len()),
+            });
             return;
         }
         let call = match read_call(text) {
             Ok(c) => c,
-            Err(e) => {
-                self.diagnostics
-                    .push(e.into_diagnostic(Code::BadAction, &locate, ACTION_FORM));
+            Err(error) => {
+                self.found(Demo2CodeFinding::UnreadableAction {
+                    error,
+                    file,
+                    at: base,
+                });
                 return;
             }
         };
         self.quote_warnings(&call, text, &locate, Code::BadAction);
         if call.negated {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::BadAction,
-                    locate(call.range.clone()),
-                    "an action cannot be negated",
-                )
-                .with_label("`not` belongs to states, not actions")
-                .with_help(ACTION_FORM),
-            );
+            self.found(Demo2CodeFinding::NegatedAction {
+                span: locate(call.range.clone()),
+            });
             return;
         }
         let atom = call.into_atom(&locate);
@@ -478,15 +431,12 @@ impl Importer {
         s.end = at + t.len();
         match &s.action {
             Some(first) => {
-                let d = Diagnostic::new(
-                    Code::BadAction,
-                    atom.span,
-                    format!("a second action in state {}", s.number),
-                )
-                .with_label("ignored")
-                .with_secondary(first.span, "the state's action")
-                .with_help("a state has at most one action: the one taken from it");
-                self.diagnostics.push(d);
+                let finding = Demo2CodeFinding::SecondAction {
+                    span: atom.span,
+                    state: s.number,
+                    first: first.span,
+                };
+                self.found(finding);
             }
             None => s.action = Some(atom),
         }
@@ -510,22 +460,13 @@ impl Importer {
             .filter(|a| matches!(a.quote, Some(q) if q != '`' && !is_typographic(q)))
             .collect();
         if let Some((first, rest)) = straight.split_first() {
-            let q = first.quote.unwrap_or('\'');
-            let mut d = Diagnostic::new(
-                Code::Normalised,
-                locate(first.literal.clone()),
-                format!(
-                    "`{}` is quoted with `{q}`; Demo2Code quotes names with backticks",
-                    text.get(first.literal.clone()).unwrap_or("")
-                ),
-            )
-            .with_label("read as a name")
-            .with_help(format!("write `{}`", with_backticks(call)));
-            for a in rest {
-                d = d.with_secondary(locate(a.literal.clone()), "also quoted so");
-            }
-            d.severity = Severity::Warning;
-            self.diagnostics.push(d);
+            self.found(Demo2CodeFinding::StraightQuotes {
+                span: locate(first.literal.clone()),
+                literal: text.get(first.literal.clone()).unwrap_or("").to_string(),
+                quote: first.quote.unwrap_or('\''),
+                call: call.clone(),
+                others: rest.iter().map(|a| locate(a.literal.clone())).collect(),
+            });
         }
     }
 
@@ -537,7 +478,7 @@ impl Importer {
         let read = if sentence {
             read_sentence(t)
         } else {
-            read_call(t)
+            read_call(t).map_err(LineError::Call)
         };
         match read {
             Ok(call) => {
@@ -550,9 +491,15 @@ impl Importer {
                 }
                 Some(call.into_atom(&locate))
             }
-            Err(e) => {
-                self.diagnostics
-                    .push(e.into_diagnostic(Code::CodeSyntax, &locate, FORMS));
+            Err(LineError::Call(error)) => {
+                self.found(Demo2CodeFinding::UnreadablePredicate { error, file, at });
+                None
+            }
+            Err(LineError::Sentence(r, problem)) => {
+                self.found(Demo2CodeFinding::Sentence {
+                    span: locate(r),
+                    problem,
+                });
                 None
             }
         }
@@ -656,24 +603,23 @@ impl Importer {
     }
 }
 
-fn with_backticks(call: &CallText) -> String {
-    let args: Vec<String> = call
-        .args
-        .iter()
-        .map(|a| match a.quote {
-            Some(_) => format!("`{}`", a.value),
-            None => a.value.clone(),
-        })
-        .collect();
-    format!(
-        "{}{}({})",
-        if call.negated { "not " } else { "" },
-        call.name,
-        args.join(", ")
-    )
+// ====================================================================== sentences
+
+/// Why a predicate line does not read: the call reader's error, or a
+/// sentence's problem at a range of the line.
+#[derive(Debug)]
+enum LineError {
+    /// A call (or a quoted name of a sentence) that does not read.
+    Call(CallError),
+    /// A sentence that does not read, and where.
+    Sentence(Range<usize>, SentenceProblem),
 }
 
-// ====================================================================== sentences
+impl From<CallError> for LineError {
+    fn from(e: CallError) -> LineError {
+        LineError::Call(e)
+    }
+}
 
 enum Tok {
     Name(CallArg),
@@ -697,7 +643,7 @@ fn relation(words: &[String]) -> Option<&'static str> {
 }
 
 /// Read a sentence-form state: `'A' VERB [not] WORDS ['B']`.
-fn read_sentence(t: &str) -> Result<CallText, CallError> {
+fn read_sentence(t: &str) -> Result<CallText, LineError> {
     let end = t.len();
     let mut toks = Vec::new();
     let mut typographic = Vec::new();
@@ -731,10 +677,7 @@ fn read_sentence(t: &str) -> Result<CallText, CallError> {
     }
     let mut it = toks.into_iter().peekable();
     let Some(Tok::Name(subject)) = it.next() else {
-        return Err(sentence_error(
-            0..end,
-            "a state sentence starts with a quoted name",
-        ));
+        return Err(LineError::Sentence(0..end, SentenceProblem::NoSubject));
     };
     let mut words: Vec<Range<usize>> = Vec::new();
     while let Some(Tok::Word(r)) = it.peek() {
@@ -750,22 +693,16 @@ fn read_sentence(t: &str) -> Result<CallText, CallError> {
             Tok::Name(a) => a.literal.start,
             Tok::Word(r) => r.start,
         };
-        return Err(CallError {
-            range: at..end,
-            message: "unexpected text after the second name".to_string(),
-            label: "a state sentence ends with its second name".to_string(),
-            secondary: Vec::new(),
-            help: Some(FORMS.to_string()),
-        });
+        return Err(LineError::Sentence(
+            at..end,
+            SentenceProblem::TextAfterObject,
+        ));
     }
     let (Some(first), Some(last)) = (words.first(), words.last()) else {
-        return Err(CallError {
-            range: subject.literal.clone(),
-            message: "expected a relation after the name".to_string(),
-            label: "expected `is …` or `has …` after this".to_string(),
-            secondary: Vec::new(),
-            help: Some(FORMS.to_string()),
-        });
+        return Err(LineError::Sentence(
+            subject.literal.clone(),
+            SentenceProblem::NoRelation,
+        ));
     };
     let phrase = first.start..last.end;
     let mut w: Vec<String> = words
@@ -793,9 +730,9 @@ fn read_sentence(t: &str) -> Result<CallText, CallError> {
     });
     let shown = t.get(phrase.clone()).unwrap_or("");
     if !valid {
-        return Err(sentence_error(
+        return Err(LineError::Sentence(
             phrase,
-            &format!("cannot read `{shown}` as a relation"),
+            SentenceProblem::NotARelation(shown.to_string()),
         ));
     }
     let w: Vec<String> = w.into_iter().map(|x| x.replace('-', "_")).collect();
@@ -810,17 +747,17 @@ fn read_sentence(t: &str) -> Result<CallText, CallError> {
         },
         "has" | "have" if !rest.is_empty() => format!("has_{}", rest.join("_")),
         "is" | "are" | "has" | "have" => {
-            return Err(sentence_error(
+            return Err(LineError::Sentence(
                 phrase,
-                &format!("expected a relation after `{shown}`"),
+                SentenceProblem::VerbOnly(shown.to_string()),
             ))
         }
         _ => w.join("_"),
     };
     if !crate::fmt::is_identifier(&name) {
-        return Err(sentence_error(
+        return Err(LineError::Sentence(
             phrase,
-            &format!("cannot read `{shown}` as a relation"),
+            SentenceProblem::NotARelation(shown.to_string()),
         ));
     }
     let mut args = vec![subject];
@@ -833,16 +770,6 @@ fn read_sentence(t: &str) -> Result<CallText, CallError> {
         range: 0..t.trim_end().len(),
         typographic,
     })
-}
-
-fn sentence_error(range: Range<usize>, message: &str) -> CallError {
-    CallError {
-        range,
-        message: message.to_string(),
-        label: "not a state sentence".to_string(),
-        secondary: Vec::new(),
-        help: Some(FORMS.to_string()),
-    }
 }
 
 #[cfg(test)]
