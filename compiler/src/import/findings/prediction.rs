@@ -1,1 +1,559 @@
-//! What the prediction reader finds (placeholder, filled in by its conversion).
+//! What the LongVIL prediction reader finds (the prediction's shape, its
+//! names, its sentences and calls, how its plan and code line up), as data,
+//! and the one place it is worded. A `close` field is the help of a close
+//! match (`did_you_mean`), when there is one.
+
+use crate::codes::Code;
+use crate::diagnostic::{plural, Diagnostic};
+use crate::import::text::or_list;
+use crate::source::Span;
+
+/// How plan sentences are written: the help of every finding about one.
+pub(crate) const SENTENCE_FORMS: &str = "plan sentences read like `A hand picks up X and then places it in front of Y.`: \
+picking is `picks [up] X` (or `grasps`, `grabs`, `takes`, `lifts`), placing is `places [it] WHERE Y` \
+(or `puts`, `moves`, `sets`, `drops`, `stacks`, `lays`), and `opens X`, `closes X`; \
+WHERE is `in front of`, `behind`, `to the left of`, `to the right of`, `on top of`/`on`/`onto`, or `into`/`in`/`inside`; \
+a sentence may hold one clause or several joined by `and`, `then`, `,` or `.`";
+
+/// The layouts of a prediction: the help of every shape finding (E0111).
+pub(crate) const PREDICTION_FIELDS: &str = "a LongVIL prediction has `action_sequences` (one sentence per step) and `code` (one string per sentence); \
+bundled with its task it is `{\"task\": {…}, \"prediction\": {…}}`, or the task's fields plus `predicted_action_sequences` and `predicted_code`";
+
+/// The actions a plan entry written as a call may use.
+const CALL_FORMS: &str = "LongVIL actions are `pick('object')`, `place('reference', 'direction')` (it places the object picked last), `open('object')` and `close('object')`";
+
+/// What a list of the prediction holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Entries {
+    /// The plan: sentences.
+    Sentences,
+    /// The code: code strings.
+    CodeStrings,
+}
+
+impl Entries {
+    /// The entries, as the list's message names them.
+    fn list(self) -> &'static str {
+        match self {
+            Entries::Sentences => "sentences",
+            Entries::CodeStrings => "code strings",
+        }
+    }
+
+    /// What an entry of the list `key` is, as the finding of an entry that
+    /// is not a string says it
+    /// ([`ShapeFindings::string_entry`](crate::import::json::ShapeFindings::string_entry)).
+    pub(crate) fn what(self, key: &str) -> String {
+        match self {
+            Entries::Sentences => format!("the entries of `{key}` are sentences (strings)"),
+            Entries::CodeStrings => format!("the entries of `{key}` are code strings"),
+        }
+    }
+}
+
+/// Why more than one object could be meant by a name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Ambiguity {
+    /// Several objects are spelled like it (ignoring case, spaces, hyphens).
+    Spelling,
+    /// More than one object's name starts or ends with it.
+    PartOfName,
+}
+
+/// How a name was taken as an object's without being written as it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Approximation {
+    /// It is spelled like the name (ignoring case, spaces and hyphens).
+    Spelling,
+    /// It is part of the name, and of no other object's.
+    PartOfName,
+    /// The name is part of it, and no other object's name is.
+    NameInside,
+}
+
+/// What the prediction reader finds.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum PredictionFinding {
+    /// E0111: the file is no JSON object.
+    NotAnObject {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: the `prediction` field is no object.
+    PredictionNotAnObject {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: the bundled `task` is no object.
+    TaskNotAnObject {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: the prediction has neither a plan nor code.
+    NoFields {
+        /// The opening of the prediction's object.
+        span: Span,
+        /// The plan's key in this layout.
+        plan_key: String,
+        /// The code's key in this layout.
+        code_key: String,
+    },
+    /// E0111: the plan or the code is neither a list nor a string.
+    NotAList {
+        /// The value.
+        span: Span,
+        /// Its key.
+        key: String,
+        /// What its entries must be.
+        entries: Entries,
+        /// What it is.
+        found: &'static str,
+    },
+    /// W0103: no task, so the objects are the names the prediction uses.
+    NoTask {
+        /// The opening of the file's object.
+        span: Span,
+    },
+    /// E0201: a name too long to be an object's, naming none.
+    NameTooLong {
+        /// The name.
+        span: Span,
+        /// Its first characters.
+        shown: String,
+        /// How many characters it has.
+        chars: usize,
+        /// How many an object's name has at most.
+        max: usize,
+    },
+    /// E0201: a name that could be more than one object.
+    AmbiguousName {
+        /// The name.
+        span: Span,
+        /// As written (trimmed).
+        written: String,
+        /// Some of the objects it could be.
+        candidates: Vec<String>,
+        /// How many more it could be.
+        more: usize,
+        /// Why.
+        why: Ambiguity,
+    },
+    /// E0201: a name that is no object of the task.
+    UnknownObject {
+        /// The name.
+        span: Span,
+        /// As written (trimmed).
+        written: String,
+        /// The task's first objects (at most twelve), none when it lists none.
+        objects: Vec<String>,
+        /// The task has more objects than `objects`.
+        more: bool,
+        /// A close match.
+        close: Option<String>,
+    },
+    /// W0102: a name taken as an object's it is not written as.
+    Approximate {
+        /// Its first use.
+        span: Span,
+        /// Its further uses that are labelled.
+        others: Vec<Span>,
+        /// As written.
+        written: String,
+        /// The object's name.
+        target: String,
+        /// How it was matched.
+        how: Approximation,
+        /// The objects come from the task (else from the prediction).
+        from_task: bool,
+        /// How many times it is used.
+        count: usize,
+    },
+    /// E0114: a plan that is an empty list.
+    EmptyPlan {
+        /// The list.
+        span: Span,
+    },
+    /// E0114: a sentence the sentence reader cannot read. Carries that
+    /// reader's message and label (its `SentenceError`).
+    BadSentence {
+        /// The sentence, trimmed.
+        span: Span,
+        /// Its number, from 1.
+        index: usize,
+        /// The sentence reader's message.
+        message: String,
+        /// Where in the sentence, with the reader's label, unless that is
+        /// the whole sentence.
+        at: Option<(Span, String)>,
+    },
+    /// E0114: a sentence that places before anything is picked.
+    NothingHeld {
+        /// The sentence, trimmed.
+        span: Span,
+        /// Its number, from 1.
+        index: usize,
+        /// The `it` or the verb, unless that is the whole sentence.
+        at: Option<Span>,
+    },
+    /// W0101: a remark in brackets, ignored.
+    Remark {
+        /// The remark.
+        span: Span,
+    },
+    /// E0114: a call entry that is not a single call. Carries the Python
+    /// reader's first message, when it had one.
+    NotACall {
+        /// The entry, trimmed.
+        span: Span,
+        /// The Python reader's first message.
+        reason: Option<String>,
+    },
+    /// E0114: a call of no LongVIL action.
+    UnknownAction {
+        /// The callee.
+        span: Span,
+        /// Its name.
+        action: String,
+    },
+    /// E0114: an action called with the wrong arguments.
+    WrongArguments {
+        /// The call.
+        span: Span,
+        /// The action.
+        action: String,
+        /// How many quoted arguments it takes.
+        expected: usize,
+        /// How many it was given.
+        found: usize,
+    },
+    /// E0114: `place` with nothing picked before it.
+    PlaceWithoutPick {
+        /// The callee.
+        span: Span,
+    },
+    /// E0209: a code entry with another number of steps than its sentence.
+    EntryStepMismatch {
+        /// The code entry.
+        span: Span,
+        /// The entry's number, from 1.
+        number: usize,
+        /// Its action steps.
+        code_steps: usize,
+        /// The sentence.
+        sentence: Span,
+        /// The steps it describes.
+        plan_steps: usize,
+    },
+    /// E0209: a plan and code with different numbers of steps.
+    StepMismatch {
+        /// The code.
+        span: Span,
+        /// The plan, when it is given as a field.
+        plan: Option<Span>,
+        /// How many sentences.
+        sentences: usize,
+        /// How many plan steps.
+        plan_steps: usize,
+        /// How many code entries.
+        code_entries: usize,
+        /// How many code steps.
+        code_steps: usize,
+    },
+}
+
+impl PredictionFinding {
+    /// Its code.
+    pub(crate) fn code(&self) -> Code {
+        match self {
+            PredictionFinding::NotAnObject { .. }
+            | PredictionFinding::PredictionNotAnObject { .. }
+            | PredictionFinding::TaskNotAnObject { .. }
+            | PredictionFinding::NoFields { .. }
+            | PredictionFinding::NotAList { .. } => Code::JsonShape,
+            PredictionFinding::NoTask { .. } => Code::NoTask,
+            PredictionFinding::NameTooLong { .. }
+            | PredictionFinding::AmbiguousName { .. }
+            | PredictionFinding::UnknownObject { .. } => Code::UnknownName,
+            PredictionFinding::Approximate { .. } => Code::ApproximateName,
+            PredictionFinding::EmptyPlan { .. }
+            | PredictionFinding::BadSentence { .. }
+            | PredictionFinding::NothingHeld { .. }
+            | PredictionFinding::NotACall { .. }
+            | PredictionFinding::UnknownAction { .. }
+            | PredictionFinding::WrongArguments { .. }
+            | PredictionFinding::PlaceWithoutPick { .. } => Code::BadAction,
+            PredictionFinding::Remark { .. } => Code::Normalised,
+            PredictionFinding::EntryStepMismatch { .. }
+            | PredictionFinding::StepMismatch { .. } => Code::StepMismatch,
+        }
+    }
+
+    /// The finding, worded: one arm per finding.
+    pub(crate) fn diagnostic(self) -> Diagnostic {
+        let code = self.code();
+        let shape = |span: Span, message: String, label: &str| {
+            Diagnostic::new(code, span, message)
+                .with_label(label.to_string())
+                .with_help(PREDICTION_FIELDS)
+        };
+        let sentence = |span: Span, index: usize, message: &str| {
+            Diagnostic::new(
+                code,
+                span,
+                format!("cannot read plan sentence {index}: {message}"),
+            )
+            .with_label(format!("sentence {index}"))
+        };
+        let call = |span: Span, message: String, label: &str| {
+            Diagnostic::new(code, span, message)
+                .with_label(label.to_string())
+                .with_help(CALL_FORMS)
+        };
+        match self {
+            PredictionFinding::NotAnObject { span, found } => shape(
+                span,
+                format!("a LongVIL prediction is a JSON object, found {found}"),
+                "expected an object",
+            ),
+            PredictionFinding::PredictionNotAnObject { span, found } => shape(
+                span,
+                format!("`prediction` must be an object, found {found}"),
+                "expected an object",
+            ),
+            PredictionFinding::TaskNotAnObject { span, found } => shape(
+                span,
+                format!("`task` must be an object, found {found}"),
+                "expected a LongVIL task object",
+            ),
+            PredictionFinding::NoFields {
+                span,
+                plan_key,
+                code_key,
+            } => shape(
+                span,
+                format!("the prediction has neither `{plan_key}` nor `{code_key}`"),
+                "no prediction fields in this object",
+            ),
+            PredictionFinding::NotAList {
+                span,
+                key,
+                entries,
+                found,
+            } => shape(
+                span,
+                format!("`{key}` must be a list of {}, found {found}", entries.list()),
+                "expected a list of strings",
+            ),
+            PredictionFinding::NoTask { span } => Diagnostic::new(
+                code,
+                span,
+                "no task: the objects are the names the prediction uses, and their positions are unknown",
+            )
+            .with_label("a prediction without its task")
+            .with_help("give the task file (its `object_list` and `positions`), or bundle it: `{\"task\": {…}, \"prediction\": {…}}`"),
+            PredictionFinding::NameTooLong {
+                span,
+                shown,
+                chars,
+                max,
+            } => Diagnostic::new(
+                code,
+                span,
+                format!("unknown object `{shown}…`: a name of {chars} characters"),
+            )
+            .with_label(format!("object names are at most {max} characters"))
+            .with_help("the sentence names no object of the task; write the object's name once"),
+            PredictionFinding::AmbiguousName {
+                span,
+                written,
+                candidates,
+                more,
+                why,
+            } => {
+                let mut cands: Vec<String> =
+                    candidates.iter().map(|c| format!("`{c}`")).collect();
+                if more > 0 {
+                    cands.push(format!("{more} more"));
+                }
+                let how = match why {
+                    Ambiguity::Spelling => "several objects are spelled like it",
+                    Ambiguity::PartOfName => "more than one object's name starts or ends with it",
+                };
+                Diagnostic::new(code, span, format!("unknown object `{written}`"))
+                    .with_label(format!("could be {}", or_list(&cands)))
+                    .with_help(format!(
+                        "{how} ({}); write the object's full name",
+                        cands.join(", ")
+                    ))
+            }
+            PredictionFinding::UnknownObject {
+                span,
+                written,
+                objects,
+                more,
+                close,
+            } => {
+                let all = if objects.is_empty() {
+                    "the task lists no objects".to_string()
+                } else {
+                    let listed: Vec<String> = objects.iter().map(|n| format!("`{n}`")).collect();
+                    let more = if more { ", …" } else { "" };
+                    format!("the task's objects are {}{more}", listed.join(", "))
+                };
+                let d = Diagnostic::new(code, span, format!("unknown object `{written}`"))
+                    .with_label("not an object of the task");
+                match close {
+                    Some(h) => d.with_help(format!("{h} {all}")),
+                    None => d.with_help(all),
+                }
+            }
+            PredictionFinding::Approximate {
+                span,
+                others,
+                written,
+                target,
+                how,
+                from_task,
+                count,
+            } => {
+                let source = if from_task {
+                    "the task"
+                } else {
+                    "the prediction"
+                };
+                let why = match how {
+                    Approximation::Spelling => format!(
+                        "names are compared ignoring case, spaces and hyphens; {source} writes `{target}`"
+                    ),
+                    Approximation::PartOfName => format!(
+                        "`{written}` is only part of a name; `{target}` is the only object of {source} whose name starts or ends with it"
+                    ),
+                    Approximation::NameInside => format!(
+                        "{source} has no `{written}`; `{target}` is the only object whose name starts or ends it"
+                    ),
+                };
+                let mut d = Diagnostic::new(code, span, format!("`{written}` taken as `{target}`"))
+                    .with_label(format!("read as `{target}`"));
+                for s in others {
+                    d = d.with_secondary(s, "here too");
+                }
+                let times = if count > 1 {
+                    format!(" (used {count} times)")
+                } else {
+                    String::new()
+                };
+                d.with_help(format!("{why}{times}"))
+            }
+            PredictionFinding::EmptyPlan { span } => {
+                Diagnostic::new(code, span, "the prediction describes no actions")
+                    .with_label("an empty plan")
+                    .with_help(SENTENCE_FORMS)
+            }
+            PredictionFinding::BadSentence {
+                span,
+                index,
+                message,
+                at,
+            } => {
+                let mut d = sentence(span, index, &message);
+                if let Some((at, label)) = at {
+                    d = d.with_secondary(at, label);
+                }
+                d.with_help(SENTENCE_FORMS)
+            }
+            PredictionFinding::NothingHeld { span, index, at } => {
+                let mut d = sentence(
+                    span,
+                    index,
+                    "nothing is held here: no object was picked before this place",
+                );
+                if let Some(at) = at {
+                    d = d.with_secondary(at, "what is placed? nothing was picked up before");
+                }
+                d.with_help(SENTENCE_FORMS)
+            }
+            PredictionFinding::Remark { span } => Diagnostic::new(
+                code,
+                span,
+                "a remark in brackets is not part of the plan; ignored",
+            )
+            .with_label("ignored"),
+            PredictionFinding::NotACall { span, reason } => call(
+                span,
+                "an action must be a call such as `pick('green cuboid')`".to_string(),
+                reason.as_deref().unwrap_or("not a single call"),
+            ),
+            PredictionFinding::UnknownAction { span, action } => call(
+                span,
+                format!("unknown plan action `{action}`"),
+                "not a LongVIL action",
+            ),
+            PredictionFinding::WrongArguments {
+                span,
+                action,
+                expected,
+                found,
+            } => call(
+                span,
+                format!("`{action}` takes {expected} quoted argument(s); found {found}"),
+                "wrong arguments",
+            ),
+            PredictionFinding::PlaceWithoutPick { span } => call(
+                span,
+                "`place` with no `pick` before it: nothing is held".to_string(),
+                "the placed object is the one picked last",
+            ),
+            PredictionFinding::EntryStepMismatch {
+                span,
+                number,
+                code_steps,
+                sentence,
+                plan_steps,
+            } => Diagnostic::new(
+                code,
+                span,
+                format!(
+                    "code entry {number} has {} but sentence {number} describes {}",
+                    plural(code_steps, "action step"),
+                    plural(plan_steps, "step")
+                ),
+            )
+            .with_label(format!("{} here", plural(code_steps, "step")))
+            .with_secondary(sentence, format!("{} here", plural(plan_steps, "step")))
+            .with_help("each code string implements its sentence: one `pick()`, `place()`, `open()` or `close()` per step"),
+            PredictionFinding::StepMismatch {
+                span,
+                plan,
+                sentences,
+                plan_steps,
+                code_entries,
+                code_steps,
+            } => {
+                let mut d = Diagnostic::new(
+                    code,
+                    span,
+                    format!(
+                        "the prediction has {} ({}) but {} ({})",
+                        plural(sentences, "sentence"),
+                        plural(plan_steps, "plan step"),
+                        plural(code_entries, "code entry"),
+                        plural(code_steps, "code step"),
+                    ),
+                )
+                .with_label(plural(code_entries, "code entry"));
+                if let Some(p) = plan {
+                    d = d.with_secondary(p, plural(sentences, "sentence"));
+                }
+                d.with_help(
+                    "give one code string per sentence, each with the steps its sentence describes",
+                )
+            }
+        }
+    }
+}

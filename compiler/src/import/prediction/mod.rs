@@ -107,13 +107,16 @@
 //! [`ast::File`]: crate::syntax::ast::File
 
 use super::code::code_stmt;
+use super::findings::prediction::{
+    Ambiguity, Approximation, Entries, PredictionFinding, PREDICTION_FIELDS,
+};
 use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::longvil::import_longvil;
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
-use super::text::{or_list, words};
+use super::text::words;
 use crate::codes::Code as DiagCode;
-use crate::diagnostic::{did_you_mean, plural, sort_diagnostics, Diagnostic, Severity};
+use crate::diagnostic::{did_you_mean, sort_diagnostics, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{
     name_key, Attr, Code, File, Frames, Ident, Item, Name, ObjectDecl, Plan, PlanStep, Scene,
@@ -147,22 +150,6 @@ pub use task::*;
 
 /// At most this many places are labelled in one approximate-name warning.
 const MAX_LABELS: usize = 6;
-
-const SENTENCE_FORMS: &str = "plan sentences read like `A hand picks up X and then places it in front of Y.`: \
-picking is `picks [up] X` (or `grasps`, `grabs`, `takes`, `lifts`), placing is `places [it] WHERE Y` \
-(or `puts`, `moves`, `sets`, `drops`, `stacks`, `lays`), and `opens X`, `closes X`; \
-WHERE is `in front of`, `behind`, `to the left of`, `to the right of`, `on top of`/`on`/`onto`, or `into`/`in`/`inside`; \
-a sentence may hold one clause or several joined by `and`, `then`, `,` or `.`";
-
-const PREDICTION_FIELDS: &str = "a LongVIL prediction has `action_sequences` (one sentence per step) and `code` (one string per sentence); \
-bundled with its task it is `{\"task\": {…}, \"prediction\": {…}}`, or the task's fields plus `predicted_action_sequences` and `predicted_code`";
-
-fn warning(code: DiagCode, span: Span, message: impl Into<String>) -> Diagnostic {
-    Diagnostic {
-        severity: Severity::Warning,
-        ..Diagnostic::new(code, span, message)
-    }
-}
 
 // ====================================================================== sniffing
 
@@ -302,6 +289,13 @@ impl ShapeFindings for Importer {
     }
 }
 
+impl Importer {
+    /// Report `f`.
+    fn push(&mut self, f: PredictionFinding) {
+        self.diagnostics.push(f.diagnostic());
+    }
+}
+
 /// An object named only by the prediction.
 struct FoundObject {
     name: Name,
@@ -338,14 +332,10 @@ impl Importer {
 
     fn root(&mut self, text: &str, root: &JsonValue, task: Option<&TaskContext>) -> File {
         if root.as_object().is_none() {
-            self.shape(
-                root.span,
-                format!(
-                    "a LongVIL prediction is a JSON object, found {}",
-                    root.describe()
-                ),
-                "expected an object",
-            );
+            self.push(PredictionFinding::NotAnObject {
+                span: root.span,
+                found: root.describe(),
+            });
             return File::default();
         }
         // Where the prediction's fields are, and whether a task is bundled.
@@ -369,11 +359,10 @@ impl Importer {
             )
         };
         if pred.as_object().is_none() {
-            self.shape(
-                pred.span,
-                format!("`prediction` must be an object, found {}", pred.describe()),
-                "expected an object",
-            );
+            self.push(PredictionFinding::PredictionNotAnObject {
+                span: pred.span,
+                found: pred.describe(),
+            });
             return File::default();
         }
         let own;
@@ -389,11 +378,10 @@ impl Importer {
                 own.as_ref()
             }
             (None, Some(t)) => {
-                self.shape(
-                    t.span,
-                    format!("`task` must be an object, found {}", t.describe()),
-                    "expected a LongVIL task object",
-                );
+                self.push(PredictionFinding::TaskNotAnObject {
+                    span: t.span,
+                    found: t.describe(),
+                });
                 None
             }
             (None, None) => None,
@@ -401,11 +389,11 @@ impl Importer {
         let plan_v = pred.get(plan_key);
         let code_v = pred.get(code_key);
         if plan_v.is_none() && code_v.is_none() {
-            self.shape(
-                pred.opening(),
-                format!("the prediction has neither `{plan_key}` nor `{code_key}`"),
-                "no prediction fields in this object",
-            );
+            self.push(PredictionFinding::NoFields {
+                span: pred.opening(),
+                plan_key: plan_key.to_string(),
+                code_key: code_key.to_string(),
+            });
         }
 
         let mut items = Vec::new();
@@ -420,15 +408,9 @@ impl Importer {
                 t.scene.name.clone()
             }
             None => {
-                self.diagnostics.push(
-                    warning(
-                        CODE_NO_TASK,
-                        root.opening(),
-                        "no task: the objects are the names the prediction uses, and their positions are unknown",
-                    )
-                    .with_label("a prediction without its task")
-                    .with_help("give the task file (its `object_list` and `positions`), or bundle it: `{\"task\": {…}, \"prediction\": {…}}`"),
-                );
+                self.push(PredictionFinding::NoTask {
+                    span: root.opening(),
+                });
                 items.push(Item::Use(UseDecl {
                     path: vec!["std".to_string(), "longvil".to_string()],
                     span: Span::point(self.file, root.span.start as usize),
@@ -484,19 +466,12 @@ impl Importer {
         let resolved = self.objects.resolve(written_trim, exact_only || too_long);
         if too_long && !matches!(resolved, Resolved::Found(..)) {
             let shown: String = written_trim.chars().take(40).collect();
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::UnknownName,
-                    span,
-                    format!("unknown object `{shown}…`: a name of {chars} characters"),
-                )
-                .with_label(format!(
-                    "object names are at most {MAX_NAME_CHARS} characters"
-                ))
-                .with_help(
-                    "the sentence names no object of the task; write the object's name once",
-                ),
-            );
+            self.push(PredictionFinding::NameTooLong {
+                span,
+                shown,
+                chars,
+                max: MAX_NAME_CHARS,
+            });
             return Name {
                 value: written_trim.to_string(),
                 span,
@@ -515,29 +490,22 @@ impl Importer {
                 Name { value, span }
             }
             Resolved::Ambiguous(ids, total, rule) => {
-                let mut cands: Vec<String> = ids
+                let candidates: Vec<String> = ids
                     .iter()
-                    .map(|&i| format!("`{}`", self.objects.name(i)))
+                    .map(|&i| self.objects.name(i).to_string())
                     .collect();
-                if total > cands.len() {
-                    cands.push(format!("{} more", total - cands.len()));
-                }
-                let how = match rule {
-                    Rule::Letters => "several objects are spelled like it",
-                    _ => "more than one object's name starts or ends with it",
+                let more = total.saturating_sub(candidates.len());
+                let why = match rule {
+                    Rule::Letters => Ambiguity::Spelling,
+                    _ => Ambiguity::PartOfName,
                 };
-                self.diagnostics.push(
-                    Diagnostic::new(
-                        DiagCode::UnknownName,
-                        span,
-                        format!("unknown object `{written_trim}`"),
-                    )
-                    .with_label(format!("could be {}", or_list(&cands)))
-                    .with_help(format!(
-                        "{how} ({}); write the object's full name",
-                        cands.join(", ")
-                    )),
-                );
+                self.push(PredictionFinding::AmbiguousName {
+                    span,
+                    written: written_trim.to_string(),
+                    candidates,
+                    more,
+                    why,
+                });
                 Name {
                     value: written_trim.to_string(),
                     span,
@@ -560,32 +528,16 @@ impl Importer {
                     .take(200)
                     .map(|o| o.name.as_str())
                     .collect();
-                let mut d = Diagnostic::new(
-                    DiagCode::UnknownName,
+                let close = did_you_mean(written_trim, names.iter().copied());
+                let objects = names.iter().take(12).map(|n| (*n).to_string()).collect();
+                let more = self.objects.list.len() > 12;
+                self.push(PredictionFinding::UnknownObject {
                     span,
-                    format!("unknown object `{written_trim}`"),
-                )
-                .with_label("not an object of the task");
-                let listed = names
-                    .iter()
-                    .take(12)
-                    .map(|n| format!("`{n}`"))
-                    .collect::<Vec<_>>();
-                let more = if self.objects.list.len() > 12 {
-                    ", …"
-                } else {
-                    ""
-                };
-                let all = if names.is_empty() {
-                    "the task lists no objects".to_string()
-                } else {
-                    format!("the task's objects are {}{more}", listed.join(", "))
-                };
-                d = match did_you_mean(written_trim, names.iter().copied()) {
-                    Some(h) => d.with_help(format!("{h} {all}")),
-                    None => d.with_help(all),
-                };
-                self.diagnostics.push(d);
+                    written: written_trim.to_string(),
+                    objects,
+                    more,
+                    close,
+                });
                 Name {
                     value: written_trim.to_string(),
                     span,
@@ -620,45 +572,25 @@ impl Importer {
     }
 
     fn report_approximations(&mut self) {
-        let source = if self.from_task {
-            "the task"
-        } else {
-            "the prediction"
-        };
         for a in std::mem::take(&mut self.approx) {
             let target = self.objects.name(a.object).to_string();
-            let why = match a.rule {
-                Rule::Exact | Rule::Letters => format!(
-                    "names are compared ignoring case, spaces and hyphens; {source} writes `{target}`"
-                ),
-                Rule::PartOfName => format!(
-                    "`{}` is only part of a name; `{target}` is the only object of {source} whose name starts or ends with it",
-                    a.written
-                ),
-                Rule::NameInside => format!(
-                    "{source} has no `{}`; `{target}` is the only object whose name starts or ends it",
-                    a.written
-                ),
+            let how = match a.rule {
+                Rule::Exact | Rule::Letters => Approximation::Spelling,
+                Rule::PartOfName => Approximation::PartOfName,
+                Rule::NameInside => Approximation::NameInside,
             };
             let Some((first, rest)) = a.spans.split_first() else {
                 continue;
             };
-            let mut d = warning(
-                CODE_APPROXIMATE,
-                *first,
-                format!("`{}` taken as `{target}`", a.written),
-            )
-            .with_label(format!("read as `{target}`"));
-            for s in rest {
-                d = d.with_secondary(*s, "here too");
-            }
-            let times = if a.count > 1 {
-                format!(" (used {} times)", a.count)
-            } else {
-                String::new()
-            };
-            d = d.with_help(format!("{why}{times}"));
-            self.diagnostics.push(d);
+            self.push(PredictionFinding::Approximate {
+                span: *first,
+                others: rest.to_vec(),
+                written: a.written,
+                target,
+                how,
+                from_task: self.from_task,
+                count: a.count,
+            });
         }
     }
 
@@ -705,35 +637,20 @@ impl Importer {
             JsonKind::String(s) => vec![s],
             JsonKind::Array(entries) => entries
                 .iter()
-                .filter_map(|e| {
-                    self.string_entry(
-                        e,
-                        &format!("the entries of `{key}` are sentences (strings)"),
-                    )
-                })
+                .filter_map(|e| self.string_entry(e, &Entries::Sentences.what(key)))
                 .collect(),
             _ => {
-                self.shape(
-                    v.span,
-                    format!(
-                        "`{key}` must be a list of sentences, found {}",
-                        v.describe()
-                    ),
-                    "expected a list of strings",
-                );
+                self.push(PredictionFinding::NotAList {
+                    span: v.span,
+                    key: key.to_string(),
+                    entries: Entries::Sentences,
+                    found: v.describe(),
+                });
                 return None;
             }
         };
         if strings.is_empty() && v.as_array().is_some_and(<[JsonValue]>::is_empty) {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    DiagCode::BadAction,
-                    v.span,
-                    "the prediction describes no actions",
-                )
-                .with_label("an empty plan")
-                .with_help(SENTENCE_FORMS),
-            );
+            self.push(PredictionFinding::EmptyPlan { span: v.span });
         }
         let mut steps = Vec::new();
         let mut entries = Vec::new();
@@ -765,20 +682,23 @@ impl Importer {
         u32::try_from(steps.len() + 1).unwrap_or(u32::MAX)
     }
 
-    fn bad_sentence(&mut self, s: &JsonString, index: usize, err: &SentenceError) {
+    /// The trimmed sentence `s` (or all of it when it is blank), and the
+    /// span of `at` unless that is the trimmed sentence.
+    fn sentence_spans(s: &JsonString, at: &Range<usize>) -> (Span, Option<Span>) {
         let (a, b) = trimmed(&s.value);
         let whole = if a < b { s.source_span(a..b) } else { s.span };
-        let at = s.source_span(err.at.clone());
-        let mut d = Diagnostic::new(
-            DiagCode::BadAction,
-            whole,
-            format!("cannot read plan sentence {index}: {}", err.message),
-        )
-        .with_label(format!("sentence {index}"));
-        if err.at != (a..b) {
-            d = d.with_secondary(at, err.label.clone());
-        }
-        self.diagnostics.push(d.with_help(SENTENCE_FORMS));
+        let at = (*at != (a..b)).then(|| s.source_span(at.clone()));
+        (whole, at)
+    }
+
+    fn bad_sentence(&mut self, s: &JsonString, index: usize, err: SentenceError) {
+        let (span, at) = Self::sentence_spans(s, &err.at);
+        self.push(PredictionFinding::BadSentence {
+            span,
+            index,
+            message: err.message,
+            at: at.map(|at| (at, err.label)),
+        });
     }
 
     /// One sentence entry; false when it could not be read.
@@ -793,7 +713,7 @@ impl Importer {
         let clauses = match Reader::new(&s.value, &toks).entry() {
             Ok(c) => c,
             Err(e) => {
-                self.bad_sentence(s, index, &e);
+                self.bad_sentence(s, index, e);
                 *held = Held::Unknown;
                 return false;
             }
@@ -843,15 +763,8 @@ impl Importer {
                         }
                         (None, it, Held::Nothing) => {
                             let at = it.unwrap_or_else(|| verb.clone());
-                            self.bad_sentence(
-                                s,
-                                index,
-                                &SentenceError {
-                                    at,
-                                    message: "nothing is held here: no object was picked before this place".to_string(),
-                                    label: "what is placed? nothing was picked up before".to_string(),
-                                },
-                            );
+                            let (span, at) = Self::sentence_spans(s, &at);
+                            self.push(PredictionFinding::NothingHeld { span, index, at });
                             ok = false;
                             None
                         }
@@ -919,14 +832,9 @@ impl Importer {
                     framed = steps.len();
                 }
                 Clause::Remark { span } => {
-                    self.diagnostics.push(
-                        warning(
-                            CODE_NORMALISED,
-                            s.source_span(span),
-                            "a remark in brackets is not part of the plan; ignored",
-                        )
-                        .with_label("ignored"),
-                    );
+                    self.push(PredictionFinding::Remark {
+                        span: s.source_span(span),
+                    });
                 }
             }
         }
@@ -947,25 +855,13 @@ impl Importer {
         let parsed = python::parse_lines(&s.value, &locate);
         let (a, b) = trimmed(&s.value);
         let whole = s.source_span(a..b);
-        let bad = |imp: &mut Importer, span: Span, message: String, label: &str| {
-            imp.diagnostics.push(
-                Diagnostic::new(DiagCode::BadAction, span, message)
-                    .with_label(label.to_string())
-                    .with_help("LongVIL actions are `pick('object')`, `place('reference', 'direction')` (it places the object picked last), `open('object')` and `close('object')`"),
-            );
-        };
         let (callee, args, span) = match (parsed.diagnostics.first(), parsed.stmts.as_slice()) {
             (None, [PyStmt::Expr(PyExpr::Call { callee, args, span })]) => (callee, args, *span),
             (first, _) => {
-                let label = first
-                    .map_or("not a single call", |d| d.message.as_str())
-                    .to_string();
-                bad(
-                    self,
-                    whole,
-                    "an action must be a call such as `pick('green cuboid')`".to_string(),
-                    &label,
-                );
+                self.push(PredictionFinding::NotACall {
+                    span: whole,
+                    reason: first.map(|d| d.message.clone()),
+                });
                 *held = Held::Unknown;
                 return false;
             }
@@ -975,12 +871,10 @@ impl Importer {
             "pick" | "open" | "close" => 1,
             "place" => 2,
             _ => {
-                bad(
-                    self,
-                    callee.span,
-                    format!("unknown plan action `{action}`"),
-                    "not a LongVIL action",
-                );
+                self.push(PredictionFinding::UnknownAction {
+                    span: callee.span,
+                    action: action.to_string(),
+                });
                 *held = Held::Unknown;
                 return false;
             }
@@ -993,15 +887,12 @@ impl Importer {
             })
             .collect();
         if args.len() != expected || strings.len() != expected {
-            bad(
-                self,
+            self.push(PredictionFinding::WrongArguments {
                 span,
-                format!(
-                    "`{action}` takes {expected} quoted argument(s); found {}",
-                    args.len()
-                ),
-                "wrong arguments",
-            );
+                action: action.to_string(),
+                expected,
+                found: args.len(),
+            });
             *held = Held::Unknown;
             return false;
         }
@@ -1021,12 +912,7 @@ impl Importer {
                         return false;
                     }
                     Held::Nothing => {
-                        bad(
-                            self,
-                            callee.span,
-                            "`place` with no `pick` before it: nothing is held".to_string(),
-                            "the placed object is the one picked last",
-                        );
+                        self.push(PredictionFinding::PlaceWithoutPick { span: callee.span });
                         return false;
                     }
                 };
@@ -1085,19 +971,15 @@ impl Importer {
             JsonKind::String(s) => vec![s],
             JsonKind::Array(entries) => entries
                 .iter()
-                .filter_map(|e| {
-                    self.string_entry(e, &format!("the entries of `{key}` are code strings"))
-                })
+                .filter_map(|e| self.string_entry(e, &Entries::CodeStrings.what(key)))
                 .collect(),
             _ => {
-                self.shape(
-                    v.span,
-                    format!(
-                        "`{key}` must be a list of code strings, found {}",
-                        v.describe()
-                    ),
-                    "expected a list of strings",
-                );
+                self.push(PredictionFinding::NotAList {
+                    span: v.span,
+                    key: key.to_string(),
+                    entries: Entries::CodeStrings,
+                    found: v.describe(),
+                });
                 return None;
             }
         };
@@ -1187,46 +1069,27 @@ impl Importer {
             // Each code string is its sentence's code.
             for (i, (p, c)) in plan_entries.iter().zip(code_entries).enumerate() {
                 if p.ok && c.ok && p.steps != c.steps {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            DiagCode::StepMismatch,
-                            c.span,
-                            format!(
-                                "code entry {} has {} but sentence {} describes {}",
-                                i + 1,
-                                plural(c.steps, "action step"),
-                                i + 1,
-                                plural(p.steps, "step")
-                            ),
-                        )
-                        .with_label(format!("{} here", plural(c.steps, "step")))
-                        .with_secondary(p.span, format!("{} here", plural(p.steps, "step")))
-                        .with_help("each code string implements its sentence: one `pick()`, `place()`, `open()` or `close()` per step"),
-                    );
+                    self.push(PredictionFinding::EntryStepMismatch {
+                        span: c.span,
+                        number: i + 1,
+                        code_steps: c.steps,
+                        sentence: p.span,
+                        plan_steps: p.steps,
+                    });
                 }
             }
             return;
         }
         if plans_ok && codes_ok && plan.steps.len() != code.steps.len() {
             let span = code_v.map_or(code.span, |v| v.span);
-            let mut d = Diagnostic::new(
-                DiagCode::StepMismatch,
+            self.push(PredictionFinding::StepMismatch {
                 span,
-                format!(
-                    "the prediction has {} ({}) but {} ({})",
-                    plural(plan_entries.len(), "sentence"),
-                    plural(plan.steps.len(), "plan step"),
-                    plural(code_entries.len(), "code entry"),
-                    plural(code.steps.len(), "code step"),
-                ),
-            )
-            .with_label(plural(code_entries.len(), "code entry"));
-            if let Some(p) = plan_v {
-                d = d.with_secondary(p.span, plural(plan_entries.len(), "sentence"));
-            }
-            self.diagnostics.push(d.with_help(
-                "give one code string per sentence, each with the steps its sentence describes",
-            ));
+                plan: plan_v.map(|p| p.span),
+                sentences: plan_entries.len(),
+                plan_steps: plan.steps.len(),
+                code_entries: code_entries.len(),
+                code_steps: code.steps.len(),
+            });
         }
     }
 }
