@@ -53,18 +53,17 @@
 //!
 //! [`ast::Demo`]: crate::syntax::ast::Demo
 
+use super::findings::video2demo::{
+    Timestep as TimestepValue, Video2DemoFinding, ACTION_ENTRY, ACTION_FORM, SHAPES, STATE_ENTRY,
+    STATE_FORM,
+};
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use crate::codes::Code;
-use crate::diagnostic::{Diagnostic, Severity};
+use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{Atom, Demo, File, Ident, Item, Name, StepNo, Timestep, UseDecl};
 use crate::syntax::Parsed;
 use std::ops::Range;
-
-const STATE_FORM: &str =
-    "a state is a call such as `human_is_holding('spoon')`, `is_on_top_of('cup', 'plate')` or `hand_is_empty()`";
-const ACTION_FORM: &str = "an action is a call such as `place_down_at('mug', 'countertop')`";
-const SHAPES: &str = "a Video2Demo demonstration is a list of timesteps {\"timestep\", \"start_states\", \"action\", \"end_states\"} (or {\"timestep\", \"states\", \"action\"}), or of model replies {\"reason\", \"act\": {\"start_states\", \"end_states\"}} / {\"reason\", \"act\": {\"action\"}}";
 
 /// Keys that make an object a timestep.
 const TIMESTEP_KEYS: &[&str] = &["start_states", "end_states", "states", "action", "timestep"];
@@ -144,6 +143,11 @@ impl json::Format for Video2Demo {
 type Importer = json::Reader<Video2Demo>;
 
 impl Importer {
+    /// Report `f`.
+    fn push(&mut self, f: Video2DemoFinding) {
+        self.diagnostics.push(f.diagnostic());
+    }
+
     fn root(&mut self, root: &JsonValue) -> File {
         let mut items = vec![use_video2demo(self.file, root.span.start as usize)];
         let mut name = None;
@@ -162,51 +166,33 @@ impl Importer {
                     match list.as_array() {
                         Some(a) => (a.iter().collect(), list.span),
                         None => {
-                            self.shape(
-                                list.span,
-                                format!(
-                                    "`{}` must be a list of timesteps, found {}",
-                                    key.value,
-                                    list.describe()
-                                ),
-                                "expected a list",
-                            );
+                            self.push(Video2DemoFinding::ListNotAList {
+                                span: list.span,
+                                key: key.value.clone(),
+                                found: list.describe(),
+                            });
                             return File { items };
                         }
                     }
                 } else if is_entry(root) {
                     (vec![root], root.span)
                 } else {
-                    self.shape(
-                        root.opening(),
-                        "this object is not a Video2Demo demonstration".to_string(),
-                        "expected a list of timesteps or replies",
-                    );
+                    self.push(Video2DemoFinding::NotADemonstration {
+                        span: root.opening(),
+                    });
                     return File { items };
                 }
             }
             _ => {
-                self.shape(
-                    root.span,
-                    format!(
-                        "a Video2Demo demonstration is a JSON list, found {}",
-                        root.describe()
-                    ),
-                    "expected a list",
-                );
+                self.push(Video2DemoFinding::NotAList {
+                    span: root.span,
+                    found: root.describe(),
+                });
                 return File { items };
             }
         };
         if entries.is_empty() {
-            self.diagnostics.push(
-                Diagnostic::new(
-                    Code::EmptyInput,
-                    list_span,
-                    "the demonstration has no timesteps",
-                )
-                .with_label("an empty list")
-                .with_help(SHAPES),
-            );
+            self.push(Video2DemoFinding::NoTimesteps { span: list_span });
             return File { items };
         }
         let steps = self.steps(&entries);
@@ -223,11 +209,10 @@ impl Importer {
         let mut pending: Option<Pending> = None;
         for v in entries {
             if v.as_object().is_none() {
-                self.shape(
-                    v.span,
-                    format!("a timestep or reply is an object, found {}", v.describe()),
-                    "expected an object",
-                );
+                self.push(Video2DemoFinding::EntryNotAnObject {
+                    span: v.span,
+                    found: v.describe(),
+                });
                 continue;
             }
             if let Some(act) = v.get("act") {
@@ -245,11 +230,7 @@ impl Importer {
                 }
                 finish(p, &mut out);
             } else {
-                self.shape(
-                    v.opening(),
-                    "this object is neither a timestep (`start_states`, `action`, `end_states`) nor a model reply (`reason`, `act`)".to_string(),
-                    "not a timestep",
-                );
+                self.push(Video2DemoFinding::NotAnEntry { span: v.opening() });
             }
         }
         if let Some(p) = pending.take() {
@@ -276,14 +257,10 @@ impl Importer {
                 (has_states, act.get("action").map(|a| self.action(a)))
             }
             _ => {
-                self.shape(
-                    act.span,
-                    format!(
-                        "`act` must be an object with states or an action, found {}",
-                        act.describe()
-                    ),
-                    "expected an object",
-                );
+                self.push(Video2DemoFinding::ActNotAnObject {
+                    span: act.span,
+                    found: act.describe(),
+                });
                 return;
             }
         };
@@ -304,12 +281,9 @@ impl Importer {
             return;
         }
         let Some(action) = action else {
-            self.shape(
-                act.opening(),
-                "`act` has neither states (`start_states`, `end_states`) nor an `action`"
-                    .to_string(),
-                "nothing to import",
-            );
+            self.push(Video2DemoFinding::ActEmpty {
+                span: act.opening(),
+            });
             return;
         };
         match pending.take() {
@@ -357,16 +331,15 @@ impl Importer {
             _ => None,
         };
         if parsed.is_none() {
-            let what = match &n.kind {
-                JsonKind::String(s) => format!("\"{}\"", s.value),
-                JsonKind::Number(x) => format!("{x}"),
-                _ => n.describe().to_string(),
+            let found = match &n.kind {
+                JsonKind::String(s) => TimestepValue::String(s.value.clone()),
+                JsonKind::Number(x) => TimestepValue::Number(*x),
+                _ => TimestepValue::Other(n.describe()),
             };
-            self.shape(
-                n.span,
-                format!("`timestep` must be a whole number, found {what}"),
-                "expected 1, 2, 3, …",
-            );
+            self.push(Video2DemoFinding::BadTimestep {
+                span: n.span,
+                found,
+            });
         }
         parsed
     }
@@ -375,11 +348,7 @@ impl Importer {
     fn states_into(&mut self, v: &JsonValue, p: &mut Pending) {
         let start = match (v.member("start_states"), v.member("states")) {
             (Some((_, s)), Some((k, _))) => {
-                self.shape(
-                    k.span,
-                    "both `start_states` and `states` are given; `states` is ignored".to_string(),
-                    "`states` is the baseline's name for `start_states`",
-                );
+                self.push(Video2DemoFinding::StatesTwice { span: k.span });
                 Some(s)
             }
             (Some((_, s)), None) | (None, Some((_, s))) => Some(s),
@@ -399,22 +368,17 @@ impl Importer {
             JsonKind::Array(items) => {
                 let mut out = Vec::with_capacity(items.len());
                 for item in items {
-                    let what = "a state is a string such as \"is_open('drawer')\"";
-                    if let Some(s) = self.string_entry(item, what) {
+                    if let Some(s) = self.string_entry(item, STATE_ENTRY) {
                         out.extend(self.atom(s, Role::State));
                     }
                 }
                 out
             }
             _ => {
-                self.shape(
-                    v.span,
-                    format!(
-                        "states are a list of strings such as [\"is_open('drawer')\"], found {}",
-                        v.describe()
-                    ),
-                    "expected a list of strings",
-                );
+                self.push(Video2DemoFinding::StatesNotAList {
+                    span: v.span,
+                    found: v.describe(),
+                });
                 Vec::new()
             }
         }
@@ -426,7 +390,7 @@ impl Importer {
             JsonKind::String(s) if s.value.trim().is_empty() => None,
             JsonKind::String(s) => self.atom(s, Role::Action),
             _ => {
-                self.string_entry(v, "an action is a string such as \"pick_up('mug')\"");
+                self.string_entry(v, ACTION_ENTRY);
                 None
             }
         }
@@ -444,15 +408,9 @@ impl Importer {
                     self.diagnostics.push(w);
                 }
                 if role == Role::Action && call.negated {
-                    self.diagnostics.push(
-                        Diagnostic::new(
-                            Code::BadAction,
-                            locate(call.range.clone()),
-                            "an action cannot be negated",
-                        )
-                        .with_label("`not` belongs to states, not actions")
-                        .with_help(ACTION_FORM),
-                    );
+                    self.push(Video2DemoFinding::NegatedAction {
+                        span: locate(call.range.clone()),
+                    });
                     return None;
                 }
                 Some(call.into_atom(&locate))
@@ -499,18 +457,13 @@ pub(crate) fn typographic_warning(
 ) -> Option<Diagnostic> {
     let (first, rest) = call.typographic.split_first()?;
     let shown = text.get(call.range.clone()).unwrap_or("");
-    let mut d = Diagnostic::new(
-        Code::Normalised,
-        locate(first.clone()),
-        format!("typographic quotes in `{shown}`; read as straight quotes"),
-    )
-    .with_label("a typographic quote")
-    .with_help(format!("write straight quotes: `{}`", call.straight()));
-    for r in rest {
-        d = d.with_secondary(locate(r.clone()), "a typographic quote");
-    }
-    d.severity = Severity::Warning;
-    Some(d)
+    let finding = Video2DemoFinding::Typographic {
+        span: locate(first.clone()),
+        others: rest.iter().map(|r| locate(r.clone())).collect(),
+        call: shown.to_string(),
+        straight: call.straight(),
+    };
+    Some(finding.diagnostic())
 }
 
 // ====================================================================== calls

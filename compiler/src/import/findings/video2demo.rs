@@ -1,1 +1,244 @@
-//! What the video2demo reader finds (placeholder, filled in by its conversion).
+//! What the Video2Demo reader finds (the demonstration's shape, its
+//! timesteps, its states and actions), as data, and the one place it is
+//! worded. The call reader's own errors
+//! ([`CallError`](crate::import::video2demo::CallError), shared with
+//! demo2code) are worded where they are read.
+
+use crate::codes::Code;
+use crate::diagnostic::Diagnostic;
+use crate::source::Span;
+
+/// How a state is written: the help of a state that cannot be read.
+pub(crate) const STATE_FORM: &str =
+    "a state is a call such as `human_is_holding('spoon')`, `is_on_top_of('cup', 'plate')` or `hand_is_empty()`";
+/// How an action is written: the help of an action that cannot be read.
+pub(crate) const ACTION_FORM: &str =
+    "an action is a call such as `place_down_at('mug', 'countertop')`";
+/// The layouts of a demonstration: the help of every shape finding (E0111).
+pub(crate) const SHAPES: &str = "a Video2Demo demonstration is a list of timesteps {\"timestep\", \"start_states\", \"action\", \"end_states\"} (or {\"timestep\", \"states\", \"action\"}), or of model replies {\"reason\", \"act\": {\"start_states\", \"end_states\"}} / {\"reason\", \"act\": {\"action\"}}";
+/// What a state entry is, for an entry that is not a string.
+pub(crate) const STATE_ENTRY: &str = "a state is a string such as \"is_open('drawer')\"";
+/// What an action is, for one that is not a string.
+pub(crate) const ACTION_ENTRY: &str = "an action is a string such as \"pick_up('mug')\"";
+
+/// A `timestep` value that is no whole number, as the message shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Timestep {
+    /// A string, its value.
+    String(String),
+    /// A number that is not whole (or out of range).
+    Number(f64),
+    /// Anything else, described.
+    Other(&'static str),
+}
+
+/// What the Video2Demo reader finds.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Video2DemoFinding {
+    /// E0111: the list under a known key (`steps`, …) is no list.
+    ListNotAList {
+        /// The value.
+        span: Span,
+        /// The key.
+        key: String,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: an object with neither a list of timesteps nor an entry's keys.
+    NotADemonstration {
+        /// Its opening.
+        span: Span,
+    },
+    /// E0111: the file is neither a list nor an object.
+    NotAList {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0103: a demonstration with no timesteps.
+    NoTimesteps {
+        /// The empty list.
+        span: Span,
+    },
+    /// E0111: an entry that is no object.
+    EntryNotAnObject {
+        /// The entry.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: an object that is neither a timestep nor a model reply.
+    NotAnEntry {
+        /// Its opening.
+        span: Span,
+    },
+    /// E0111: an `act` that is neither an object nor a string.
+    ActNotAnObject {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0111: an `act` with neither states nor an action.
+    ActEmpty {
+        /// Its opening.
+        span: Span,
+    },
+    /// E0111: a `timestep` that is no whole number.
+    BadTimestep {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: Timestep,
+    },
+    /// E0111: both `start_states` and `states`.
+    StatesTwice {
+        /// The `states` key.
+        span: Span,
+    },
+    /// E0111: states that are no list.
+    StatesNotAList {
+        /// The value.
+        span: Span,
+        /// What it is.
+        found: &'static str,
+    },
+    /// E0114: an action written with `not`.
+    NegatedAction {
+        /// The call.
+        span: Span,
+    },
+    /// W0101: typographic quotes in one predicate, read as straight ones.
+    Typographic {
+        /// The first quote.
+        span: Span,
+        /// The other quotes, in order.
+        others: Vec<Span>,
+        /// The predicate as written.
+        call: String,
+        /// The predicate with straight quotes.
+        straight: String,
+    },
+}
+
+impl Video2DemoFinding {
+    /// Its code.
+    pub(crate) fn code(&self) -> Code {
+        match self {
+            Video2DemoFinding::ListNotAList { .. }
+            | Video2DemoFinding::NotADemonstration { .. }
+            | Video2DemoFinding::NotAList { .. }
+            | Video2DemoFinding::EntryNotAnObject { .. }
+            | Video2DemoFinding::NotAnEntry { .. }
+            | Video2DemoFinding::ActNotAnObject { .. }
+            | Video2DemoFinding::ActEmpty { .. }
+            | Video2DemoFinding::BadTimestep { .. }
+            | Video2DemoFinding::StatesTwice { .. }
+            | Video2DemoFinding::StatesNotAList { .. } => Code::JsonShape,
+            Video2DemoFinding::NoTimesteps { .. } => Code::EmptyInput,
+            Video2DemoFinding::NegatedAction { .. } => Code::BadAction,
+            Video2DemoFinding::Typographic { .. } => Code::Normalised,
+        }
+    }
+
+    /// The finding, worded: one arm per finding.
+    pub(crate) fn diagnostic(self) -> Diagnostic {
+        let code = self.code();
+        let shape = |span: Span, message: String, label: &str| {
+            Diagnostic::new(code, span, message)
+                .with_label(label.to_string())
+                .with_help(SHAPES)
+        };
+        match self {
+            Video2DemoFinding::ListNotAList { span, key, found } => shape(
+                span,
+                format!("`{key}` must be a list of timesteps, found {found}"),
+                "expected a list",
+            ),
+            Video2DemoFinding::NotADemonstration { span } => shape(
+                span,
+                "this object is not a Video2Demo demonstration".to_string(),
+                "expected a list of timesteps or replies",
+            ),
+            Video2DemoFinding::NotAList { span, found } => shape(
+                span,
+                format!("a Video2Demo demonstration is a JSON list, found {found}"),
+                "expected a list",
+            ),
+            Video2DemoFinding::NoTimesteps { span } => {
+                Diagnostic::new(code, span, "the demonstration has no timesteps")
+                    .with_label("an empty list")
+                    .with_help(SHAPES)
+            }
+            Video2DemoFinding::EntryNotAnObject { span, found } => shape(
+                span,
+                format!("a timestep or reply is an object, found {found}"),
+                "expected an object",
+            ),
+            Video2DemoFinding::NotAnEntry { span } => shape(
+                span,
+                "this object is neither a timestep (`start_states`, `action`, `end_states`) nor a model reply (`reason`, `act`)".to_string(),
+                "not a timestep",
+            ),
+            Video2DemoFinding::ActNotAnObject { span, found } => shape(
+                span,
+                format!("`act` must be an object with states or an action, found {found}"),
+                "expected an object",
+            ),
+            Video2DemoFinding::ActEmpty { span } => shape(
+                span,
+                "`act` has neither states (`start_states`, `end_states`) nor an `action`"
+                    .to_string(),
+                "nothing to import",
+            ),
+            Video2DemoFinding::BadTimestep { span, found } => {
+                let what = match found {
+                    Timestep::String(s) => format!("\"{s}\""),
+                    Timestep::Number(x) => format!("{x}"),
+                    Timestep::Other(d) => d.to_string(),
+                };
+                shape(
+                    span,
+                    format!("`timestep` must be a whole number, found {what}"),
+                    "expected 1, 2, 3, …",
+                )
+            }
+            Video2DemoFinding::StatesTwice { span } => shape(
+                span,
+                "both `start_states` and `states` are given; `states` is ignored".to_string(),
+                "`states` is the baseline's name for `start_states`",
+            ),
+            Video2DemoFinding::StatesNotAList { span, found } => shape(
+                span,
+                format!(
+                    "states are a list of strings such as [\"is_open('drawer')\"], found {found}"
+                ),
+                "expected a list of strings",
+            ),
+            Video2DemoFinding::NegatedAction { span } => {
+                Diagnostic::new(code, span, "an action cannot be negated")
+                    .with_label("`not` belongs to states, not actions")
+                    .with_help(ACTION_FORM)
+            }
+            Video2DemoFinding::Typographic {
+                span,
+                others,
+                call,
+                straight,
+            } => {
+                let mut d = Diagnostic::new(
+                    code,
+                    span,
+                    format!("typographic quotes in `{call}`; read as straight quotes"),
+                )
+                .with_label("a typographic quote")
+                .with_help(format!("write straight quotes: `{straight}`"));
+                for s in others {
+                    d = d.with_secondary(s, "a typographic quote");
+                }
+                d
+            }
+        }
+    }
+}
