@@ -71,6 +71,114 @@ pub(crate) enum Approximation {
     NameInside,
 }
 
+/// Why a plan sentence cannot be read, as the sentence reader finds it.
+/// A `found` field is the word where something else belongs (its first 30
+/// characters), `None` at the end of the sentence.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Unreadable {
+    /// The sentence has no words.
+    Empty,
+    /// It has words but names no action.
+    NoAction,
+    /// Where a clause's verb belongs stands something else.
+    NotAVerb {
+        /// The subject and connectives before it, if any.
+        after: Option<String>,
+        /// What stands there.
+        found: Option<String>,
+    },
+    /// A verb with no object after it.
+    NoObject {
+        /// The verb as written.
+        verb: String,
+        /// What stands after it.
+        found: Option<String>,
+    },
+    /// A placing verb with no placement after it.
+    NoPlacement {
+        /// The verb as written.
+        verb: String,
+        /// What stands where the placement belongs.
+        found: Option<String>,
+    },
+    /// Words between `it` and the placement.
+    NotAPlacement {
+        /// The verb as written.
+        verb: String,
+        /// The first of the words.
+        found: Option<String>,
+    },
+    /// A placement with no reference object after it.
+    NoReference {
+        /// The placement as written (`in front of`).
+        relation: String,
+        /// What stands after it.
+        found: Option<String>,
+    },
+    /// A placing before anything is picked.
+    NothingHeld,
+}
+
+/// `found` as a message says it.
+fn found_word(found: &Option<String>) -> String {
+    match found {
+        Some(w) => format!("`{w}`"),
+        None => "the end of the sentence".to_string(),
+    }
+}
+
+impl Unreadable {
+    /// What went wrong, as the end of the finding's message.
+    pub(crate) fn message(&self) -> String {
+        match self {
+            Unreadable::Empty => "the sentence is empty".to_string(),
+            Unreadable::NoAction => "it names no action".to_string(),
+            Unreadable::NotAVerb { after, found } => {
+                let after = match after {
+                    Some(a) => format!(" after `{a}`"),
+                    None => String::new(),
+                };
+                format!(
+                    "expected an action such as `picks up`, `places`, `opens` or `closes`{after}, found {}",
+                    found_word(found)
+                )
+            }
+            Unreadable::NoObject { verb, found } => format!(
+                "expected the object after `{verb}`, found {}",
+                found_word(found)
+            ),
+            Unreadable::NoPlacement { verb, found } => format!(
+                "expected where `{verb}` puts it (`in front of`, `behind`, `to the left of`, `to the right of`, `on top of`, `into`), found {}",
+                found_word(found)
+            ),
+            Unreadable::NotAPlacement { verb, found } => format!(
+                "expected where `{verb}` puts it, found {}",
+                found_word(found)
+            ),
+            Unreadable::NoReference { relation, found } => format!(
+                "expected the reference object after `{relation}`, found {}",
+                found_word(found)
+            ),
+            Unreadable::NothingHeld => {
+                "nothing is held here: no object was picked before this place".to_string()
+            }
+        }
+    }
+
+    /// The label where it went wrong.
+    fn label(&self) -> &'static str {
+        match self {
+            Unreadable::Empty | Unreadable::NoAction => "no action here",
+            Unreadable::NotAVerb { .. } => "not an action this importer reads",
+            Unreadable::NoObject { .. } => "the object is missing",
+            Unreadable::NoPlacement { .. } => "no placement here",
+            Unreadable::NotAPlacement { .. } => "not a placement",
+            Unreadable::NoReference { .. } => "the reference object is missing",
+            Unreadable::NothingHeld => "what is placed? nothing was picked up before",
+        }
+    }
+}
+
 /// What the prediction reader finds.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum PredictionFinding {
@@ -179,26 +287,15 @@ pub(crate) enum PredictionFinding {
         /// The list.
         span: Span,
     },
-    /// E0114: a sentence the sentence reader cannot read. Carries that
-    /// reader's message and label (its `SentenceError`).
+    /// E0114: a plan sentence that cannot be read.
     BadSentence {
         /// The sentence, trimmed.
         span: Span,
         /// Its number, from 1.
         index: usize,
-        /// The sentence reader's message.
-        message: String,
-        /// Where in the sentence, with the reader's label, unless that is
-        /// the whole sentence.
-        at: Option<(Span, String)>,
-    },
-    /// E0114: a sentence that places before anything is picked.
-    NothingHeld {
-        /// The sentence, trimmed.
-        span: Span,
-        /// Its number, from 1.
-        index: usize,
-        /// The `it` or the verb, unless that is the whole sentence.
+        /// Why.
+        problem: Unreadable,
+        /// Where in the sentence, unless that is the whole sentence.
         at: Option<Span>,
     },
     /// W0101: a remark in brackets, ignored.
@@ -283,7 +380,6 @@ impl PredictionFinding {
             PredictionFinding::Approximate { .. } => Code::ApproximateName,
             PredictionFinding::EmptyPlan { .. }
             | PredictionFinding::BadSentence { .. }
-            | PredictionFinding::NothingHeld { .. }
             | PredictionFinding::NotACall { .. }
             | PredictionFinding::UnknownAction { .. }
             | PredictionFinding::WrongArguments { .. }
@@ -301,14 +397,6 @@ impl PredictionFinding {
             Diagnostic::new(code, span, message)
                 .with_label(label.to_string())
                 .with_help(PREDICTION_FIELDS)
-        };
-        let sentence = |span: Span, index: usize, message: &str| {
-            Diagnostic::new(
-                code,
-                span,
-                format!("cannot read plan sentence {index}: {message}"),
-            )
-            .with_label(format!("sentence {index}"))
         };
         let call = |span: Span, message: String, label: &str| {
             Diagnostic::new(code, span, message)
@@ -458,23 +546,17 @@ impl PredictionFinding {
             PredictionFinding::BadSentence {
                 span,
                 index,
-                message,
+                problem,
                 at,
             } => {
-                let mut d = sentence(span, index, &message);
-                if let Some((at, label)) = at {
-                    d = d.with_secondary(at, label);
-                }
-                d.with_help(SENTENCE_FORMS)
-            }
-            PredictionFinding::NothingHeld { span, index, at } => {
-                let mut d = sentence(
+                let mut d = Diagnostic::new(
+                    code,
                     span,
-                    index,
-                    "nothing is held here: no object was picked before this place",
-                );
+                    format!("cannot read plan sentence {index}: {}", problem.message()),
+                )
+                .with_label(format!("sentence {index}"));
                 if let Some(at) = at {
-                    d = d.with_secondary(at, "what is placed? nothing was picked up before");
+                    d = d.with_secondary(at, problem.label());
                 }
                 d.with_help(SENTENCE_FORMS)
             }

@@ -108,7 +108,7 @@
 
 use super::code::code_stmt;
 use super::findings::prediction::{
-    Ambiguity, Approximation, Entries, PredictionFinding, PREDICTION_FIELDS,
+    Ambiguity, Approximation, Entries, PredictionFinding, Unreadable, PREDICTION_FIELDS,
 };
 use super::json::{self, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::longvil::import_longvil;
@@ -696,8 +696,8 @@ impl Importer {
         self.push(PredictionFinding::BadSentence {
             span,
             index,
-            message: err.message,
-            at: at.map(|at| (at, err.label)),
+            problem: err.problem,
+            at,
         });
     }
 
@@ -763,8 +763,14 @@ impl Importer {
                         }
                         (None, it, Held::Nothing) => {
                             let at = it.unwrap_or_else(|| verb.clone());
-                            let (span, at) = Self::sentence_spans(s, &at);
-                            self.push(PredictionFinding::NothingHeld { span, index, at });
+                            self.bad_sentence(
+                                s,
+                                index,
+                                SentenceError {
+                                    at,
+                                    problem: Unreadable::NothingHeld,
+                                },
+                            );
                             ok = false;
                             None
                         }
@@ -1202,7 +1208,11 @@ mod tests {
 
     fn show(s: &str) -> Vec<String> {
         match clauses(s) {
-            Err(e) => vec![format!("error: {} @{:?}", e.message, s.get(e.at.clone()))],
+            Err(e) => vec![format!(
+                "error: {} @{:?}",
+                e.problem.message(),
+                s.get(e.at.clone())
+            )],
             Ok(cs) => cs
                 .iter()
                 .map(|c| match c {

@@ -179,10 +179,8 @@ pub(super) enum Clause {
 pub(super) struct SentenceError {
     /// Where the problem is.
     pub(super) at: Range<usize>,
-    /// For the message: what went wrong.
-    pub(super) message: String,
-    /// For the label at `at`.
-    pub(super) label: String,
+    /// What went wrong.
+    pub(super) problem: Unreadable,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -377,15 +375,11 @@ impl<'a> Reader<'a> {
         }
     }
 
-    pub(super) fn found(&self, i: usize) -> String {
-        match self.toks.get(i) {
-            None => "the end of the sentence".to_string(),
-            Some(t) => {
-                let w = self.text.get(t.range.clone()).unwrap_or("");
-                let short: String = w.chars().take(30).collect();
-                format!("`{short}`")
-            }
-        }
+    /// The word at `i`, its first 30 characters; `None` at the end.
+    pub(super) fn found(&self, i: usize) -> Option<String> {
+        let t = self.toks.get(i)?;
+        let w = self.text.get(t.range.clone()).unwrap_or("");
+        Some(w.chars().take(30).collect())
     }
 
     /// The subject at `i` (`a hand`, `the robot arm`); the index after it.
@@ -493,15 +487,14 @@ impl<'a> Reader<'a> {
             .iter()
             .any(|c| !matches!(c, Clause::Frames { .. } | Clause::Remark { .. }))
         {
-            let message = if self.toks.is_empty() {
-                "the sentence is empty"
+            let problem = if self.toks.is_empty() {
+                Unreadable::Empty
             } else {
-                "it names no action"
+                Unreadable::NoAction
             };
             return Err(SentenceError {
                 at: 0..self.text.len(),
-                message: message.to_string(),
-                label: "no action here".to_string(),
+                problem,
             });
         }
         Ok(out)
@@ -566,21 +559,18 @@ impl<'a> Reader<'a> {
             while self.is(j, CONNECTIVES) {
                 j += 1;
             }
-            let after = if j > start {
-                format!(
-                    " after `{}`",
-                    self.text.get(self.span_of(start, j)).unwrap_or("")
-                )
-            } else {
-                String::new()
-            };
+            let after = (j > start).then(|| {
+                self.text
+                    .get(self.span_of(start, j))
+                    .unwrap_or("")
+                    .to_string()
+            });
             return Err(SentenceError {
                 at: self.range(j),
-                message: format!(
-                    "expected an action such as `picks up`, `places`, `opens` or `closes`{after}, found {}",
-                    self.found(j)
-                ),
-                label: "not an action this importer reads".to_string(),
+                problem: Unreadable::NotAVerb {
+                    after,
+                    found: self.found(j),
+                },
             });
         };
         let kind = self.word(v).and_then(verb).unwrap_or(Verb::Pick);
@@ -601,11 +591,10 @@ impl<'a> Reader<'a> {
                 if a >= b {
                     return Err(SentenceError {
                         at: self.range(after_verb),
-                        message: format!(
-                            "expected the object after `{verb_text}`, found {}",
-                            self.found(after_verb)
-                        ),
-                        label: "the object is missing".to_string(),
+                        problem: Unreadable::NoObject {
+                            verb: verb_text,
+                            found: self.found(after_verb),
+                        },
                     });
                 }
                 self.pos = end;
@@ -643,23 +632,25 @@ impl<'a> Reader<'a> {
                     (i..end).find_map(|k| self.relation_at(k, end).map(|r| (k, r)))
                 else {
                     return Err(SentenceError {
-                        at: if i < end { self.span_of(i, end) } else { self.range(i) },
-                        message: format!(
-                            "expected where `{verb_text}` puts it (`in front of`, `behind`, `to the left of`, `to the right of`, `on top of`, `into`), found {}",
-                            self.found(i)
-                        ),
-                        label: "no placement here".to_string(),
+                        at: if i < end {
+                            self.span_of(i, end)
+                        } else {
+                            self.range(i)
+                        },
+                        problem: Unreadable::NoPlacement {
+                            verb: verb_text,
+                            found: self.found(i),
+                        },
                     });
                 };
                 let object = if k > i {
                     if it.is_some() {
                         return Err(SentenceError {
                             at: self.span_of(i, k),
-                            message: format!(
-                                "expected where `{verb_text}` puts it, found {}",
-                                self.found(i)
-                            ),
-                            label: "not a placement".to_string(),
+                            problem: Unreadable::NotAPlacement {
+                                verb: verb_text,
+                                found: self.found(i),
+                            },
                         });
                     }
                     let mut b = k;
@@ -677,11 +668,10 @@ impl<'a> Reader<'a> {
                     let rel_text = self.text.get(rel_range.clone()).unwrap_or("");
                     return Err(SentenceError {
                         at: self.range(k + len),
-                        message: format!(
-                            "expected the reference object after `{rel_text}`, found {}",
-                            self.found(k + len)
-                        ),
-                        label: "the reference object is missing".to_string(),
+                        problem: Unreadable::NoReference {
+                            relation: rel_text.to_string(),
+                            found: self.found(k + len),
+                        },
                     });
                 }
                 self.pos = end;
