@@ -639,3 +639,92 @@ impl PredictionFinding {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    fn at(a: usize, b: usize) -> Span {
+        Span::new(FileId(0), a, b)
+    }
+
+    #[test]
+    fn an_ambiguous_name_lists_its_candidates_and_how_many_more() {
+        let d = PredictionFinding::AmbiguousName {
+            span: at(3, 7),
+            written: "cube".to_string(),
+            candidates: vec!["red cube".to_string(), "blue cube".to_string()],
+            more: 2,
+            why: Ambiguity::PartOfName,
+        }
+        .diagnostic();
+        assert_eq!(d.code, Code::UnknownName);
+        assert_eq!(d.message, "unknown object `cube`");
+        assert_eq!(
+            d.primary_label.as_deref(),
+            Some("could be `red cube`, `blue cube` or 2 more")
+        );
+        assert_eq!(
+            d.help.as_deref(),
+            Some("more than one object's name starts or ends with it (`red cube`, `blue cube`, 2 more); write the object's full name")
+        );
+    }
+
+    #[test]
+    fn a_name_with_an_object_inside_is_a_warning_that_counts_its_uses() {
+        let d = PredictionFinding::Approximate {
+            span: at(0, 4),
+            others: vec![at(10, 14), at(20, 24)],
+            written: "the big mug".to_string(),
+            target: "mug".to_string(),
+            how: Approximation::NameInside,
+            from_task: false,
+            count: 5,
+        }
+        .diagnostic();
+        assert!(!d.is_error());
+        assert_eq!(d.message, "`the big mug` taken as `mug`");
+        assert_eq!(d.primary_label.as_deref(), Some("read as `mug`"));
+        let labels: Vec<(Span, &str)> = d
+            .labels
+            .iter()
+            .map(|l| (l.span, l.message.as_str()))
+            .collect();
+        assert_eq!(labels, [(at(10, 14), "here too"), (at(20, 24), "here too")]);
+        assert_eq!(
+            d.help.as_deref(),
+            Some("the prediction has no `the big mug`; `mug` is the only object whose name starts or ends it (used 5 times)")
+        );
+    }
+
+    #[test]
+    fn a_code_field_of_the_wrong_type_gets_the_prediction_layouts() {
+        let d = PredictionFinding::NotAList {
+            span: at(1, 2),
+            key: "predicted_code".to_string(),
+            entries: Entries::CodeStrings,
+            found: "a number",
+        }
+        .diagnostic();
+        assert_eq!(d.code, Code::JsonShape);
+        assert_eq!(
+            d.message,
+            "`predicted_code` must be a list of code strings, found a number"
+        );
+        assert_eq!(d.help.as_deref(), Some(PREDICTION_FIELDS));
+    }
+
+    #[test]
+    fn a_long_word_where_a_verb_belongs_is_shown_as_found() {
+        let p = Unreadable::NotAVerb {
+            after: None,
+            found: Some("jumps".to_string()),
+        };
+        assert_eq!(
+            p.message(),
+            "expected an action such as `picks up`, `places`, `opens` or `closes`, found `jumps`"
+        );
+        assert_eq!(p.label(), "not an action this importer reads");
+    }
+}

@@ -242,3 +242,65 @@ impl Video2DemoFinding {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    fn at(a: usize, b: usize) -> Span {
+        Span::new(FileId(0), a, b)
+    }
+
+    #[test]
+    fn a_timestep_that_is_no_number_is_described() {
+        let d = Video2DemoFinding::BadTimestep {
+            span: at(5, 9),
+            found: Timestep::Other("`true`"),
+        }
+        .diagnostic();
+        assert_eq!(d.code, Code::JsonShape);
+        assert_eq!(d.message, "`timestep` must be a whole number, found `true`");
+        assert_eq!(d.primary_label.as_deref(), Some("expected 1, 2, 3, …"));
+        assert_eq!(d.help.as_deref(), Some(SHAPES));
+        let d = Video2DemoFinding::BadTimestep {
+            span: at(5, 9),
+            found: Timestep::Number(-2.0),
+        }
+        .diagnostic();
+        assert_eq!(d.message, "`timestep` must be a whole number, found -2");
+    }
+
+    #[test]
+    fn typographic_quotes_are_a_warning_labelled_at_each_quote() {
+        let d = Video2DemoFinding::Typographic {
+            span: at(7, 10),
+            others: vec![at(13, 16)],
+            call: "is_open(‘drawer’)".to_string(),
+            straight: "is_open('drawer')".to_string(),
+        }
+        .diagnostic();
+        assert_eq!(d.code, Code::Normalised);
+        assert!(!d.is_error());
+        assert_eq!(
+            d.message,
+            "typographic quotes in `is_open(‘drawer’)`; read as straight quotes"
+        );
+        assert_eq!(d.primary_label.as_deref(), Some("a typographic quote"));
+        assert_eq!(d.labels.len(), 1);
+        assert_eq!(
+            d.help.as_deref(),
+            Some("write straight quotes: `is_open('drawer')`")
+        );
+    }
+
+    #[test]
+    fn an_act_with_nothing_in_it_says_what_it_lacks() {
+        let d = Video2DemoFinding::ActEmpty { span: at(0, 1) }.diagnostic();
+        assert_eq!(
+            d.message,
+            "`act` has neither states (`start_states`, `end_states`) nor an `action`"
+        );
+        assert_eq!(d.primary_label.as_deref(), Some("nothing to import"));
+    }
+}
