@@ -76,7 +76,6 @@ use super::video2demo::{
     is_quote, is_typographic, read_call, read_quoted, typographic_warning, use_video2demo, CallArg,
     CallError, CallText,
 };
-use crate::codes::Code;
 use crate::diagnostic::{sort_diagnostics, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::syntax::ast::{Atom, Demo, File, Item, Name, StepNo, Timestep};
@@ -417,7 +416,7 @@ impl Importer {
                 return;
             }
         };
-        self.quote_warnings(&call, text, &locate, Code::BadAction);
+        self.quote_warnings(&call, text, &locate);
         if call.negated {
             self.found(Demo2CodeFinding::NegatedAction {
                 span: locate(call.range.clone()),
@@ -449,9 +448,8 @@ impl Importer {
         call: &CallText,
         text: &str,
         locate: &dyn Fn(Range<usize>) -> Span,
-        code: Code,
     ) {
-        if let Some(w) = typographic_warning(call, code, text, locate) {
+        if let Some(w) = typographic_warning(call, text, locate) {
             self.diagnostics.push(w);
         }
         let straight: Vec<&CallArg> = call
@@ -483,11 +481,11 @@ impl Importer {
         match read {
             Ok(call) => {
                 if sentence {
-                    if let Some(w) = typographic_warning(&call, Code::CodeSyntax, t, &locate) {
+                    if let Some(w) = typographic_warning(&call, t, &locate) {
                         self.diagnostics.push(w);
                     }
                 } else {
-                    self.quote_warnings(&call, t, &locate, Code::CodeSyntax);
+                    self.quote_warnings(&call, t, &locate);
                 }
                 Some(call.into_atom(&locate))
             }

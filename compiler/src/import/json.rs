@@ -49,7 +49,6 @@ use super::findings::json::{
     CommentStyle, Container, Expected, Found, Hint, JsonFinding, PythonWord,
 };
 use super::findings::shape::ShapeFinding;
-use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use std::collections::HashMap;
@@ -1240,15 +1239,6 @@ pub(crate) trait ShapeFindings {
         None
     }
 
-    /// E0111 at `span`.
-    fn shape(&mut self, span: Span, message: String, label: &str) {
-        let mut d = Diagnostic::new(Code::JsonShape, span, message).with_label(label.to_string());
-        if let Some(help) = self.shape_help() {
-            d = d.with_help(help);
-        }
-        self.findings().push(d);
-    }
-
     /// The shared shape finding `f`, with the format's layouts as help
     /// when it has none of its own.
     fn found(&mut self, f: ShapeFinding) {
@@ -1367,6 +1357,7 @@ pub(crate) fn imported<I: ShapeFindings>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::codes::Code;
     use crate::diagnostic::Severity;
 
     fn ok(text: &str) -> JsonValue {

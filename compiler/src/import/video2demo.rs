@@ -53,6 +53,7 @@
 //!
 //! [`ast::Demo`]: crate::syntax::ast::Demo
 
+pub use super::findings::video2demo::{CallFault, Found};
 use super::findings::video2demo::{
     Timestep as TimestepValue, Video2DemoFinding, ACTION_ENTRY, ACTION_FORM, SHAPES, STATE_ENTRY,
     STATE_FORM,
@@ -404,7 +405,7 @@ impl Importer {
         };
         match read_call(&s.value) {
             Ok(call) => {
-                if let Some(w) = typographic_warning(&call, code, &s.value, &locate) {
+                if let Some(w) = typographic_warning(&call, &s.value, &locate) {
                     self.diagnostics.push(w);
                 }
                 if role == Role::Action && call.negated {
@@ -451,7 +452,6 @@ fn finish(p: Pending, out: &mut Vec<Timestep>) {
 /// predicate, a label on each quote), or `None`.
 pub(crate) fn typographic_warning(
     call: &CallText,
-    _context: Code,
     text: &str,
     locate: &dyn Fn(Range<usize>) -> Span,
 ) -> Option<Diagnostic> {
@@ -541,46 +541,18 @@ impl CallText {
     }
 }
 
-/// Why a call could not be read; ranges are byte ranges of the text.
+/// Why a call could not be read, and where; ranges are byte ranges of the
+/// text (worded by `CallError::into_diagnostic`, beside [`CallFault`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CallError {
     /// What the error points at.
     pub range: Range<usize>,
-    /// The diagnostic's message.
-    pub message: String,
-    /// The label at `range`.
-    pub label: String,
-    /// Further ranges to point at, each with its label.
-    pub secondary: Vec<(Range<usize>, String)>,
-    /// The help, when the error has one of its own.
-    pub help: Option<String>,
+    /// What is wrong.
+    pub fault: CallFault,
 }
 
-impl CallError {
-    fn new(range: Range<usize>, message: impl Into<String>, label: impl Into<String>) -> CallError {
-        CallError {
-            range,
-            message: message.into(),
-            label: label.into(),
-            secondary: Vec::new(),
-            help: None,
-        }
-    }
-
-    /// As a diagnostic with `code`; `form` is the help when the error has
-    /// none of its own.
-    pub fn into_diagnostic(
-        self,
-        code: Code,
-        locate: &dyn Fn(Range<usize>) -> Span,
-        form: &str,
-    ) -> Diagnostic {
-        let mut d = Diagnostic::new(code, locate(self.range), self.message).with_label(self.label);
-        for (r, m) in self.secondary {
-            d = d.with_secondary(locate(r), m);
-        }
-        d.with_help(self.help.unwrap_or_else(|| form.to_string()))
-    }
+fn fail(range: Range<usize>, fault: CallFault) -> CallError {
+    CallError { range, fault }
 }
 
 fn single_family(c: char) -> bool {
@@ -632,11 +604,11 @@ fn skip_ws(text: &str, mut at: usize, end: usize) -> usize {
     at
 }
 
-/// What stands at `at`, in words, and its range.
-fn found(text: &str, at: usize, end: usize) -> (String, Range<usize>) {
+/// What stands at `at`, and its range.
+fn found(text: &str, at: usize, end: usize) -> (Found, Range<usize>) {
     let tail = sub(text, at..end);
     let Some(c) = tail.chars().next() else {
-        return ("the end of the text".to_string(), at..at);
+        return (Found::End, at..at);
     };
     if c.is_alphanumeric() || c == '_' {
         let len: usize = tail
@@ -645,12 +617,12 @@ fn found(text: &str, at: usize, end: usize) -> (String, Range<usize>) {
             .take(24)
             .map(char::len_utf8)
             .sum();
-        return (format!("`{}`", sub(tail, 0..len)), at..at + len);
+        return (Found::Word(sub(tail, 0..len).to_string()), at..at + len);
     }
     let what = match c {
-        '`' => "a backtick".to_string(),
-        c if is_typographic(c) => format!("the typographic quote `{c}`"),
-        _ => format!("`{c}`"),
+        '`' => Found::Backtick,
+        c if is_typographic(c) => Found::Typographic(c),
+        c => Found::Char(c),
     };
     (what, at..at + c.len_utf8())
 }
@@ -671,11 +643,7 @@ pub struct Quoted {
 /// the module docs) before `end`. `\` takes the next character literally.
 pub fn read_quoted(text: &str, at: usize, end: usize) -> Result<Quoted, CallError> {
     let Some(open) = char_at(text, at, end).filter(|c| is_quote(*c)) else {
-        return Err(CallError::new(
-            at..at,
-            "expected a quote",
-            "expected a quote",
-        ));
+        return Err(fail(at..at, CallFault::NotAQuote));
     };
     let content = at + open.len_utf8();
     let mut typographic = Vec::new();
@@ -699,11 +667,7 @@ pub fn read_quoted(text: &str, at: usize, end: usize) -> Result<Quoted, CallErro
             }
             let after = close + c.len_utf8();
             if value.trim().is_empty() {
-                return Err(CallError::new(
-                    at..after,
-                    "an empty name",
-                    "nothing between the quotes",
-                ));
+                return Err(fail(at..after, CallFault::EmptyName));
             }
             return Ok(Quoted {
                 arg: CallArg {
@@ -724,11 +688,7 @@ pub fn read_quoted(text: &str, at: usize, end: usize) -> Result<Quoted, CallErro
         c if double_family(c) => '"',
         _ => '\'',
     };
-    Err(CallError::new(
-        at..stop,
-        format!("unterminated name: expected a closing `{closer}`"),
-        "this name is never closed",
-    ))
+    Err(fail(at..stop, CallFault::UnterminatedName { closer }))
 }
 
 /// Parentheses outside quoted names: (opening, closing).
@@ -769,11 +729,7 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
     let end = text.trim_end().len();
     let start = text.len() - text.trim_start().len();
     if start >= end {
-        return Err(CallError::new(
-            0..text.len(),
-            "an empty predicate",
-            "nothing here",
-        ));
+        return Err(fail(0..text.len(), CallFault::EmptyPredicate));
     }
     let whole = start..end;
     let mut pos = start;
@@ -794,50 +750,21 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
         _ => 0,
     };
     if name_len == 0 {
-        let (what, r) = found(text, pos, end);
+        let (found, r) = found(text, pos, end);
         if char_at(text, pos, end).is_some_and(is_quote) {
-            return Err(CallError::new(
-                whole,
-                "a predicate must be a call such as `is_open('drawer')`",
-                "not a call",
-            ));
+            return Err(fail(whole, CallFault::QuotedNotCall));
         }
-        return Err(CallError::new(
-            r,
-            format!("expected a predicate name, found {what}"),
-            "expected a name such as `is_open`",
-        ));
+        return Err(fail(r, CallFault::NoName { found }));
     }
     let name_range = name_start..name_start + name_len;
     let name = sub(text, name_range.clone()).to_string();
     if !crate::fmt::is_identifier(&name) {
-        return Err(CallError::new(
-            name_range,
-            format!("`{name}` is a reserved word of grasp and cannot name a predicate"),
-            "reserved",
-        ));
+        return Err(fail(name_range, CallFault::Reserved { name }));
     }
     pos = skip_ws(text, name_range.end, end);
     if char_at(text, pos, end) != Some('(') {
-        let label = if pos >= end {
-            format!("expected `(` after `{name}`")
-        } else {
-            format!(
-                "expected `(` after `{name}`, found {}",
-                found(text, pos, end).0
-            )
-        };
-        let mut e = CallError::new(
-            whole,
-            "a predicate must be a call such as `is_open('drawer')`",
-            label,
-        );
-        if pos >= end {
-            e.help = Some(format!(
-                "a predicate without arguments is written `{name}()`"
-            ));
-        }
-        return Err(e);
+        let found = (pos < end).then(|| found(text, pos, end).0);
+        return Err(fail(whole, CallFault::NoParen { name, found }));
     }
     let open = pos;
     pos += 1;
@@ -850,13 +777,7 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
         };
         match c {
             ')' => break pos,
-            ',' => {
-                return Err(CallError::new(
-                    pos..pos + 1,
-                    "expected a name, found `,`",
-                    "expected a name before this `,`",
-                ))
-            }
+            ',' => return Err(fail(pos..pos + 1, CallFault::CommaFirst)),
             '(' => return Err(extra_paren(text, open, pos, suggest)),
             c if is_quote(c) => {
                 let q = read_quoted(text, pos, end)?;
@@ -887,36 +808,25 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
             Some(')') => break pos,
             Some('(') => return Err(extra_paren(text, open, pos, suggest)),
             Some(_) => {
-                let (what, r) = found(text, pos, end);
-                return Err(CallError::new(
-                    r,
-                    format!("expected `,` or `)` after an argument, found {what}"),
-                    "expected `,` or `)`",
-                ));
+                let (found, r) = found(text, pos, end);
+                return Err(fail(r, CallFault::NoCommaOrParen { found }));
             }
         }
     };
     let after = skip_ws(text, close + 1, end);
     if after < end {
         if char_at(text, after, end) == Some(')') {
-            let mut e = CallError::new(
+            let (opens, closes) = count_parens(sub(text, 0..end));
+            return Err(fail(
                 after..after + 1,
-                format!(
-                    "unbalanced parentheses: {}",
-                    paren_counts(sub(text, 0..end))
-                ),
-                "this `)` has no `(`",
-            );
-            e.secondary
-                .push((open..close + 1, "the call ends here".to_string()));
-            return Err(e);
+                CallFault::StrayClose {
+                    opens,
+                    closes,
+                    call: open..close + 1,
+                },
+            ));
         }
-        return Err(CallError::new(
-            after..end,
-            "unexpected text after the predicate",
-            "the predicate ends at the `)` before this",
-        )
-        .with_help("write one predicate per entry"));
+        return Err(fail(after..end, CallFault::TrailingText));
     }
     Ok(CallText {
         negated,
@@ -926,18 +836,6 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
         range: start..close + 1,
         typographic,
     })
-}
-
-impl CallError {
-    fn with_help(mut self, help: impl Into<String>) -> CallError {
-        self.help = Some(help.into());
-        self
-    }
-}
-
-fn paren_counts(text: &str) -> String {
-    let (o, c) = count_parens(text);
-    format!("{o} `(` and {c} `)`")
 }
 
 /// `text` with the byte range `r` replaced by `with`, read again: the fix
@@ -954,48 +852,32 @@ fn fixed(text: &str, r: Range<usize>, with: &str) -> Option<String> {
 
 /// A `(` where an argument belongs.
 fn extra_paren(text: &str, open: usize, at: usize, suggest: bool) -> CallError {
-    let (o, c) = count_parens(text);
-    let mut e = if o > c {
-        CallError::new(
-            at..at + 1,
-            format!("unbalanced parentheses: {}", paren_counts(text)),
-            "an extra `(`",
-        )
+    let (opens, closes) = count_parens(text);
+    let fix = if suggest {
+        fixed(text, at..at + 1, "")
     } else {
-        CallError::new(
-            at..at + 1,
-            "the arguments of a predicate are names, not calls",
-            "a nested call",
-        )
+        None
     };
-    e.secondary
-        .push((open..open + 1, "the arguments start here".to_string()));
-    if suggest {
-        if let Some(f) = fixed(text, at..at + 1, "") {
-            e.help = Some(format!("did you mean `{f}`?"));
-        }
-    }
-    e
+    fail(
+        at..at + 1,
+        CallFault::ExtraParen {
+            opens,
+            closes,
+            arguments: open..open + 1,
+            fix,
+        },
+    )
 }
 
 /// The end of the text before the call's `)`.
 fn unclosed(text: &str, open: usize, end: usize, suggest: bool) -> CallError {
-    let (o, c) = count_parens(sub(text, 0..end));
-    let message = if o > c {
-        format!(
-            "unbalanced parentheses: {}; expected `)` before the end",
-            paren_counts(sub(text, 0..end))
-        )
+    let (opens, closes) = count_parens(sub(text, 0..end));
+    let fix = if suggest {
+        fixed(text, end..end, ")")
     } else {
-        "unclosed `(`: expected `)` before the end".to_string()
+        None
     };
-    let mut e = CallError::new(open..open + 1, message, "this `(` is never closed");
-    if suggest {
-        if let Some(f) = fixed(text, end..end, ")") {
-            e.help = Some(format!("did you mean `{f}`?"));
-        }
-    }
-    e
+    fail(open..open + 1, CallFault::Unclosed { opens, closes, fix })
 }
 
 #[cfg(test)]
@@ -1013,7 +895,13 @@ mod tests {
     fn err(text: &str) -> (String, String, Option<String>) {
         match read_call(text) {
             Ok(c) => panic!("{text} read as {c:#?}"),
-            Err(e) => (e.message, text[e.range].to_string(), e.help),
+            Err(e) => {
+                let under = text[e.range.clone()].to_string();
+                let file = crate::source::FileId(0);
+                let d =
+                    e.into_diagnostic(Code::JsonShape, &|r| Span::new(file, r.start, r.end), "");
+                (d.message, under, d.help.filter(|h| !h.is_empty()))
+            }
         }
     }
 

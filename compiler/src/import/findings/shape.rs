@@ -2,7 +2,7 @@
 //! wrong type, an entry that is not a string, an object name whose last
 //! word is no kind), as data, and the one place they are worded. A format's
 //! own layouts are added as help by the reader
-//! ([`ShapeFindings::shape`](crate::import::json::ShapeFindings::shape)).
+//! ([`ShapeFindings::found`](crate::import::json::ShapeFindings::found)).
 
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;

@@ -1,12 +1,13 @@
 //! What the Video2Demo reader finds (the demonstration's shape, its
 //! timesteps, its states and actions), as data, and the one place it is
-//! worded. The call reader's own errors
-//! ([`CallError`](crate::import::video2demo::CallError), shared with
-//! demo2code) are worded where they are read.
+//! worded, with the call reader's faults ([`CallFault`], shared with
+//! demo2code).
 
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
+use crate::import::video2demo::CallError;
 use crate::source::Span;
+use std::ops::Range;
 
 /// How a state is written: the help of a state that cannot be read.
 pub(crate) const STATE_FORM: &str =
@@ -240,6 +241,252 @@ impl Video2DemoFinding {
                 d
             }
         }
+    }
+}
+
+/// What stands where the call reader expected something else, for "found …".
+#[derive(Debug, Clone, PartialEq)]
+pub enum Found {
+    /// The end of the text.
+    End,
+    /// A word (its first 24 characters).
+    Word(String),
+    /// A backtick.
+    Backtick,
+    /// A typographic quote.
+    Typographic(char),
+    /// Any other character.
+    Char(char),
+}
+
+impl std::fmt::Display for Found {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Found::End => f.write_str("the end of the text"),
+            Found::Word(w) => write!(f, "`{w}`"),
+            Found::Backtick => f.write_str("a backtick"),
+            Found::Typographic(c) => write!(f, "the typographic quote `{c}`"),
+            Found::Char(c) => write!(f, "`{c}`"),
+        }
+    }
+}
+
+/// Why the call reader (of Video2Demo's and Demo2Code's predicates and
+/// actions) could not read a call or a quoted name; ranges are byte ranges
+/// of the text, as in [`CallError`](crate::import::video2demo::CallError).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CallFault {
+    /// No quote where a quoted name must start.
+    NotAQuote,
+    /// Nothing between the quotes.
+    EmptyName,
+    /// A quoted name never closed.
+    UnterminatedName {
+        /// The closing quote it needs.
+        closer: char,
+    },
+    /// Nothing at all.
+    EmptyPredicate,
+    /// A quoted name where the predicate's name belongs.
+    QuotedNotCall,
+    /// No name where the predicate's name belongs.
+    NoName {
+        /// What stands there.
+        found: Found,
+    },
+    /// The name is a reserved word of grasp.
+    Reserved {
+        /// The name.
+        name: String,
+    },
+    /// A name not followed by `(`.
+    NoParen {
+        /// The name.
+        name: String,
+        /// What follows it; `None`: nothing (the help then shows `name()`).
+        found: Option<Found>,
+    },
+    /// A `,` where an argument belongs.
+    CommaFirst,
+    /// An argument followed by neither `,` nor `)`.
+    NoCommaOrParen {
+        /// What follows it.
+        found: Found,
+    },
+    /// A `)` after the call's own.
+    StrayClose {
+        /// The `(` of the whole text.
+        opens: usize,
+        /// Its `)`.
+        closes: usize,
+        /// The call, up to its `)`.
+        call: Range<usize>,
+    },
+    /// Text after the call.
+    TrailingText,
+    /// A `(` where an argument belongs.
+    ExtraParen {
+        /// The `(` of the whole text.
+        opens: usize,
+        /// Its `)`.
+        closes: usize,
+        /// The call's own `(`.
+        arguments: Range<usize>,
+        /// The text without this `(`, when that reads.
+        fix: Option<String>,
+    },
+    /// The call's `(` never closed.
+    Unclosed {
+        /// The `(` of the text.
+        opens: usize,
+        /// Its `)`.
+        closes: usize,
+        /// The text with a `)` at its end, when that reads.
+        fix: Option<String>,
+    },
+}
+
+impl CallFault {
+    /// The message, the label, further ranges with their labels, and the
+    /// help when the fault has one of its own.
+    #[allow(clippy::type_complexity)]
+    fn words(
+        self,
+    ) -> (
+        String,
+        String,
+        Vec<(Range<usize>, &'static str)>,
+        Option<String>,
+    ) {
+        let parens = |o: usize, c: usize| format!("{o} `(` and {c} `)`");
+        let fix = |f: Option<String>| f.map(|f| format!("did you mean `{f}`?"));
+        let plain = |m: &str, l: &str| (m.to_string(), l.to_string(), Vec::new(), None);
+        match self {
+            CallFault::NotAQuote => plain("expected a quote", "expected a quote"),
+            CallFault::EmptyName => plain("an empty name", "nothing between the quotes"),
+            CallFault::UnterminatedName { closer } => plain(
+                &format!("unterminated name: expected a closing `{closer}`"),
+                "this name is never closed",
+            ),
+            CallFault::EmptyPredicate => plain("an empty predicate", "nothing here"),
+            CallFault::QuotedNotCall => plain(
+                "a predicate must be a call such as `is_open('drawer')`",
+                "not a call",
+            ),
+            CallFault::NoName { found } => plain(
+                &format!("expected a predicate name, found {found}"),
+                "expected a name such as `is_open`",
+            ),
+            CallFault::Reserved { name } => plain(
+                &format!("`{name}` is a reserved word of grasp and cannot name a predicate"),
+                "reserved",
+            ),
+            CallFault::NoParen { name, found } => {
+                let message = "a predicate must be a call such as `is_open('drawer')`".to_string();
+                match found {
+                    Some(found) => (
+                        message,
+                        format!("expected `(` after `{name}`, found {found}"),
+                        Vec::new(),
+                        None,
+                    ),
+                    None => (
+                        message,
+                        format!("expected `(` after `{name}`"),
+                        Vec::new(),
+                        Some(format!(
+                            "a predicate without arguments is written `{name}()`"
+                        )),
+                    ),
+                }
+            }
+            CallFault::CommaFirst => plain(
+                "expected a name, found `,`",
+                "expected a name before this `,`",
+            ),
+            CallFault::NoCommaOrParen { found } => plain(
+                &format!("expected `,` or `)` after an argument, found {found}"),
+                "expected `,` or `)`",
+            ),
+            CallFault::StrayClose {
+                opens,
+                closes,
+                call,
+            } => (
+                format!("unbalanced parentheses: {}", parens(opens, closes)),
+                "this `)` has no `(`".to_string(),
+                vec![(call, "the call ends here")],
+                None,
+            ),
+            CallFault::TrailingText => (
+                "unexpected text after the predicate".to_string(),
+                "the predicate ends at the `)` before this".to_string(),
+                Vec::new(),
+                Some("write one predicate per entry".to_string()),
+            ),
+            CallFault::ExtraParen {
+                opens,
+                closes,
+                arguments,
+                fix: f,
+            } => {
+                let (message, label) = if opens > closes {
+                    (
+                        format!("unbalanced parentheses: {}", parens(opens, closes)),
+                        "an extra `(`",
+                    )
+                } else {
+                    (
+                        "the arguments of a predicate are names, not calls".to_string(),
+                        "a nested call",
+                    )
+                };
+                (
+                    message,
+                    label.to_string(),
+                    vec![(arguments, "the arguments start here")],
+                    fix(f),
+                )
+            }
+            CallFault::Unclosed {
+                opens,
+                closes,
+                fix: f,
+            } => {
+                let message = if opens > closes {
+                    format!(
+                        "unbalanced parentheses: {}; expected `)` before the end",
+                        parens(opens, closes)
+                    )
+                } else {
+                    "unclosed `(`: expected `)` before the end".to_string()
+                };
+                (
+                    message,
+                    "this `(` is never closed".to_string(),
+                    Vec::new(),
+                    fix(f),
+                )
+            }
+        }
+    }
+}
+
+impl CallError {
+    /// As a diagnostic with `code`, located by `locate`; `form` (how the
+    /// line is written) is the help when the fault has none of its own.
+    pub fn into_diagnostic(
+        self,
+        code: Code,
+        locate: &dyn Fn(Range<usize>) -> Span,
+        form: &str,
+    ) -> Diagnostic {
+        let (message, label, secondary, help) = self.fault.words();
+        let mut d = Diagnostic::new(code, locate(self.range), message).with_label(label);
+        for (r, m) in secondary {
+            d = d.with_secondary(locate(r), m);
+        }
+        d.with_help(help.unwrap_or_else(|| form.to_string()))
     }
 }
 
