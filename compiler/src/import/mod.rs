@@ -13,7 +13,9 @@
 //!   diagnostic with the span of the offending value and imports what can be
 //!   imported;
 //! - nothing is shared between importers but the readers here ([`json`],
-//!   [`python`]); a new format gets its own module beside [`longvil`].
+//!   [`python`]); a new format gets its own module beside [`longvil`];
+//! - an importer words nothing: what it finds is a variant of its reader's
+//!   enum in `findings/`, worded there (one file per reader).
 //!
 //! Importers are picked by content, not by file name (see
 //! [`looks_like_longvil`]).
