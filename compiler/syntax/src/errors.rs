@@ -1,9 +1,10 @@
-//! pest errors → diagnostics that name what was expected in words, never in
-//! grammar rule names.
+//! pest errors → where the grammar stopped, with what it expected in
+//! words (never grammar rule names) and what stands there: a
+//! [`SyntaxFinding::Expected`], worded in `findings.rs`.
 
 use super::Rule;
-use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
+use crate::findings::{Found, SyntaxFinding};
 use crate::source::{floor_char_boundary, FileId, Span};
 use pest::error::{Error, ErrorVariant, InputLocation};
 use std::collections::BTreeSet;
@@ -107,34 +108,25 @@ fn describe(rule: Rule) -> Option<&'static str> {
     })
 }
 
-/// Join phrases as "a, b or c".
-fn or_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} or {}", init.join(", "), last),
-    }
-}
-
 /// What stands at the error position, for "found …".
-fn found(rest: &str, at: usize) -> String {
+fn found(rest: &str, at: usize) -> Found {
     let tail = rest.get(at..).unwrap_or("");
     let Some(c) = tail.chars().next() else {
-        return "the end of the file".to_string();
+        return Found::EndOfFile;
     };
     if c == '\n' || c == '\r' {
-        return "the end of the line".to_string();
+        return Found::EndOfLine;
     }
     if c.is_alphanumeric() || c == '_' {
         let word: String = tail
             .chars()
             .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '.')
             .collect();
-        return format!("`{word}`");
+        return Found::Word(word);
     }
     match c {
-        '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => format!("the typographic quote `{c}`"),
-        _ => format!("`{c}`"),
+        '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => Found::TypographicQuote(c),
+        _ => Found::Char(c),
     }
 }
 
@@ -195,36 +187,18 @@ pub(super) fn syntax_error(file: FileId, base: usize, rest: &str, e: &Error<Rule
             expected.extend(phrases);
         }
     }
-    // A call stack that only says "an expression" is less useful than the
-    // punctuation next to it; keep the list short and specific.
-    if expected.len() > 1 {
-        expected.remove("the end of the file");
-    }
+    // Keep the list short and specific.
     let expected: Vec<String> = expected.into_iter().take(6).collect();
     let at = floor_char_boundary(rest, at);
-    let what = found(rest, at);
-    let message = if expected.is_empty() {
-        format!("unexpected {what}")
-    } else {
-        format!("expected {}, found {what}", or_list(&expected))
-    };
     let len = rest
         .get(at..)
         .and_then(|t| t.chars().next())
         .filter(|c| *c != '\n')
         .map_or(0, char::len_utf8);
-    let mut d = Diagnostic::new(
-        Code::Syntax,
-        Span::new(file, base + at, base + at + len),
-        message,
-    );
-    d = d.with_label(if expected.is_empty() {
-        "not valid here".to_string()
-    } else {
-        format!("expected {}", or_list(&expected))
-    });
-    if what.starts_with("the typographic quote") {
-        d = d.with_help("grasp strings use straight double quotes: \"blue hexagonalprism\"");
+    SyntaxFinding::Expected {
+        span: Span::new(file, base + at, base + at + len),
+        expected,
+        found: found(rest, at),
     }
-    d
+    .diagnostic()
 }

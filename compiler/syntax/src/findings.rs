@@ -1,6 +1,8 @@
-//! What the parser finds besides the grammar's own errors (those are
-//! worded from pest's in `errors.rs`): literals it cannot read, input too
-//! deep or too long to take, and an empty file — as data, worded here.
+//! What the parser finds — where the grammar stops (what it expected,
+//! which `errors.rs` reads from pest's error in the words of
+//! `errors::describe`, and what stands there), literals it cannot read,
+//! input too deep or too long to take, and an empty file — as data, worded
+//! here.
 
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
@@ -10,6 +12,16 @@ use crate::MAX_NESTING;
 /// What the parser finds.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SyntaxFinding {
+    /// E0101: the grammar stops here.
+    Expected {
+        /// What stands there (one character, or none at the end of a
+        /// line or of the file).
+        span: Span,
+        /// What could stand there, in words, sorted: at most six.
+        expected: Vec<String>,
+        /// What stands there instead.
+        found: Found,
+    },
     /// E0105: an escape a grasp string does not know.
     UnknownEscape {
         /// The escape.
@@ -64,6 +76,42 @@ pub enum SyntaxFinding {
     },
 }
 
+/// What stands where the grammar stops, for "found …".
+#[derive(Debug, Clone, PartialEq)]
+pub enum Found {
+    /// The end of the file.
+    EndOfFile,
+    /// The end of a line.
+    EndOfLine,
+    /// A word (letters, digits, `_` and `.`).
+    Word(String),
+    /// A typographic quote (the help then shows straight ones).
+    TypographicQuote(char),
+    /// Any other character.
+    Char(char),
+}
+
+impl std::fmt::Display for Found {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Found::EndOfFile => f.write_str("the end of the file"),
+            Found::EndOfLine => f.write_str("the end of the line"),
+            Found::Word(w) => write!(f, "`{w}`"),
+            Found::TypographicQuote(c) => write!(f, "the typographic quote `{c}`"),
+            Found::Char(c) => write!(f, "`{c}`"),
+        }
+    }
+}
+
+/// Join phrases as "a, b or c".
+fn or_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} or {}", init.join(", "), last),
+    }
+}
+
 /// What nests too deeply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Nesting {
@@ -77,6 +125,7 @@ impl SyntaxFinding {
     /// The finding's code.
     pub fn code(&self) -> Code {
         match self {
+            SyntaxFinding::Expected { .. } => Code::Syntax,
             SyntaxFinding::UnknownEscape { .. }
             | SyntaxFinding::NotFinite { .. }
             | SyntaxFinding::StepNumberTooLarge { .. } => Code::BadLiteral,
@@ -90,6 +139,28 @@ impl SyntaxFinding {
     pub fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {
+            SyntaxFinding::Expected {
+                span,
+                expected,
+                found,
+            } => {
+                let (message, label) = if expected.is_empty() {
+                    (format!("unexpected {found}"), "not valid here".to_string())
+                } else {
+                    let list = or_list(&expected);
+                    (
+                        format!("expected {list}, found {found}"),
+                        format!("expected {list}"),
+                    )
+                };
+                let d = Diagnostic::new(code, span, message).with_label(label);
+                match found {
+                    Found::TypographicQuote(_) => d.with_help(
+                        "grasp strings use straight double quotes: \"blue hexagonalprism\"",
+                    ),
+                    _ => d,
+                }
+            }
             SyntaxFinding::UnknownEscape { span, escape } => {
                 Diagnostic::new(code, span, format!("unknown escape `\\{escape}` in a string"))
                     .with_label("unknown escape")
