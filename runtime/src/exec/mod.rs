@@ -223,6 +223,24 @@ pub fn run_from(program: &Program, world: World) -> Result<Trace, Box<ExecFailur
     })
 }
 
+/// Run `ops` (as code step `step`) from `world`, which must have one state
+/// per object of `program`: the world after them and each op's event, or
+/// the first error. The executor's semantics for code that is not in the
+/// program — a tool's own ops (the suite generator tries each placement so).
+pub fn apply(
+    program: &Program,
+    world: World,
+    ops: &[grasp_compiler::ir::Op],
+    step: u32,
+) -> Result<(World, Vec<Event>), ExecError> {
+    let mut m = Machine::new(program, world);
+    let mut events = Vec::with_capacity(ops.len());
+    for op in ops {
+        events.push(m.exec(op, step)?);
+    }
+    Ok((m.world, events))
+}
+
 /// A plan step whose effect the run did not bring about.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanDeviation {

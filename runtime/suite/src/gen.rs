@@ -2,12 +2,17 @@
 //! schema (`id`, `object_list`, `level`, `action_sequences`, `class`,
 //! `positions`, `code`, `task_horizon`), three categories, three levels.
 //!
-//! Tasks are feasible by construction: the generator keeps the world as the
-//! symbolic executor would (stacks, piles in containers, the drawer's
-//! state) and only draws actions whose preconditions hold and whose targets
-//! are free. Every task is then checked by the verifier; one it flags (which
-//! would be a disagreement between this model and the verifier) is drawn
-//! again from the same stream, so the suite stays a function of the seed.
+//! Tasks are feasible by construction: the scene is compiled once and every
+//! action the generator considers is run by the symbolic executor
+//! ([`exec::apply`], the reference semantics of `getpos`, `pick`, `place`
+//! and `open`) from the world so far, at the positions the task file
+//! writes — where an object lands, on what, and whether the executor can
+//! do it at all are the executor's; the generator keeps no model of its
+//! own. Its own rules only keep tasks plausible: a planar target free and
+//! in the table's region, towers of at most three, a container's pile below
+//! its rim. Every task is then checked by the verifier; one it flags is
+//! drawn again from the same stream, so the suite stays a function of the
+//! seed.
 //! Object geometry (sizes, interiors, flags, the poses the world fixes) is
 //! read from `std::longvil`, never repeated here.
 //!
@@ -19,7 +24,10 @@
 //! walls, where the gripper's fingers go.
 
 use crate::rng::Rng;
+use grasp_compiler::ir::{ObjectId, Op, Program, Reg};
+use grasp_compiler::source::{FileId, Span};
 use grasp_compiler::{InputFormat, Session};
+use grasp_runtime::exec::{self, Event, Support};
 use grasp_verify::{Compile, CompileOptions};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -424,23 +432,28 @@ impl Task {
     }
 }
 
-/// The state of one object while a plan is drawn.
+/// What the plan did to one object while it is drawn: the support the
+/// generator chose for it (where it is, held or shut, is the executor's).
 #[derive(Clone)]
 struct St {
     geo: KindGeo,
-    pos: [f64; 3],
-    /// The object it stands on (None: the table).
+    /// The object it was stacked on (None: the table).
     on: Option<usize>,
-    /// The container it lies in.
+    /// The container it was put into.
     inside: Option<usize>,
-    closed: bool,
-    held: bool,
 }
 
-/// The world while a plan is drawn: one [`St`] per object of the task, in
-/// order.
+/// The world while a plan is drawn: the executor's world over the task's
+/// scene, compiled once — the reference semantics of `getpos`, `pick`,
+/// `place` and `open`, which the generator runs for every action it
+/// considers instead of keeping a model of its own — and one [`St`] per
+/// object of the task, in order.
 #[derive(Clone)]
-struct World {
+struct World<'p> {
+    program: &'p Program,
+    exec: exec::World,
+    /// The program's id of each object of the task.
+    ids: Vec<ObjectId>,
     st: Vec<St>,
 }
 
@@ -473,22 +486,110 @@ fn overlaps(a: [f64; 2], asz: [f64; 3], b: [f64; 2], bsz: [f64; 3], gap: f64) ->
         && (a[1] - b[1]).abs() < (asz[1] + bsz[1]) / 2.0 + gap
 }
 
-impl World {
-    fn new(objs: &[Obj]) -> World {
-        World {
+/// The scene of `objs` compiled (no plan, no code, not verified): the
+/// program the executor runs the generator's actions in.
+fn scene_program(objs: &[Obj]) -> Option<Program> {
+    let scene = Task {
+        id: "scene".to_string(),
+        level: 1,
+        category: Category::Blocks,
+        objects: objs.to_vec(),
+        steps: Vec::new(),
+    };
+    let mut session = Session::new();
+    let file = session.add_file("<scene>", scene.to_json(None));
+    let options = CompileOptions {
+        verify: false,
+        ..CompileOptions::default()
+    };
+    let out = session.compile_with(file, InputFormat::LongVil, options);
+    (!out.has_errors()).then_some(out.program)
+}
+
+impl<'p> World<'p> {
+    fn new(program: &'p Program, objs: &[Obj]) -> Option<World<'p>> {
+        let ids = objs
+            .iter()
+            .map(|o| program.find_object(&o.name))
+            .collect::<Option<Vec<_>>>()?;
+        Some(World {
+            program,
+            exec: exec::World::initial(program).ok()?,
+            ids,
             st: objs
                 .iter()
                 .map(|o| St {
                     geo: o.geo.clone(),
-                    pos: o.pos,
                     on: None,
                     inside: None,
-                    // Openable objects start shut.
-                    closed: o.geo.openable,
-                    held: false,
                 })
                 .collect(),
-        }
+        })
+    }
+
+    /// Where object `o` is (the centre of its bounding box).
+    fn pos(&self, o: usize) -> Option<[f64; 3]> {
+        let id = self.ids.get(o)?;
+        self.exec.object(*id).map(|s| s.position)
+    }
+
+    fn held(&self, o: usize) -> bool {
+        self.ids.get(o).is_some_and(|id| self.exec.is_held(*id))
+    }
+
+    fn closed(&self, o: usize) -> bool {
+        self.ids.get(o).is_some_and(|id| self.exec.is_closed(*id))
+    }
+
+    /// The world after `ops` (one code step), as the executor runs them, and
+    /// their events; `None` when the executor refuses them.
+    fn run(&self, ops: &[Op]) -> Option<(World<'p>, Vec<Event>)> {
+        let (after, events) = exec::apply(self.program, self.exec.clone(), ops, 1).ok()?;
+        let mut w = self.clone();
+        w.exec = after;
+        Some((w, events))
+    }
+
+    /// The code of a gripper action on `o` (`pick`, `open`, `close`):
+    /// `getpos` of the object, `moveto`, the primitive — what
+    /// [`Task::code_for`] writes.
+    fn grasp_ops(&self, o: usize, primitive: &str) -> Option<Vec<Op>> {
+        let span = Span::point(FileId(0), 0);
+        Some(vec![
+            Op::Getpos {
+                dst: Reg(0),
+                object: *self.ids.get(o)?,
+                relation: None,
+                span,
+            },
+            Op::Moveto { pos: Reg(0), span },
+            Op::Call {
+                primitive: primitive.to_string(),
+                args: Vec::new(),
+                span,
+            },
+        ])
+    }
+
+    /// The code of placing the held object `rel` of `r`: `getpos` of the
+    /// relation's target, `moveto`, `place()`.
+    fn place_ops(&self, r: usize, rel: Rel) -> Option<Vec<Op>> {
+        let span = Span::point(FileId(0), 0);
+        let relation = self.program.env.relation_key(rel.as_str())?.to_string();
+        Some(vec![
+            Op::Getpos {
+                dst: Reg(0),
+                object: *self.ids.get(r)?,
+                relation: Some(relation),
+                span,
+            },
+            Op::Moveto { pos: Reg(0), span },
+            Op::Call {
+                primitive: "place".to_string(),
+                args: Vec::new(),
+                span,
+            },
+        ])
     }
 
     /// Nothing stands on `o`.
@@ -516,9 +617,12 @@ impl World {
             && at[1] - size[1] / 2.0 >= y0
             && at[1] + size[1] / 2.0 <= y1;
         inside_region
-            && self.st.iter().all(|s| {
+            && self.st.iter().enumerate().all(|(o, s)| {
                 let gap = if s.geo.container { WALL_GAP } else { GAP };
-                s.held || !clashes(at, size, (&s.geo, s.pos), gap)
+                self.held(o)
+                    || self
+                        .pos(o)
+                        .is_some_and(|pos| !clashes(at, size, (&s.geo, pos), gap))
             })
     }
 }
@@ -625,38 +729,39 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
     Some(objs)
 }
 
-/// The planar target of `rel` next to a reference of size `rsize` at
-/// `rpos` for a held object of size `hs`, as `std::longvil`'s relations
-/// (LongVIL's `get_new_place_pos`) define it: the two extents' mean plus
-/// 0.1 m, `left` −x, `right` +x, `behind` +y, `front` −y.
-fn planar_target(rsize: [f64; 3], rpos: [f64; 3], hs: [f64; 3], rel: Rel) -> [f64; 2] {
-    let dx = (rsize[0] + hs[0]) / 2.0 + 0.1;
-    let dy = (rsize[1] + hs[1]) / 2.0 + 0.1;
-    match rel {
-        Rel::Left => [rpos[0] - dx, rpos[1]],
-        Rel::Right => [rpos[0] + dx, rpos[1]],
-        Rel::Front => [rpos[0], rpos[1] - dy],
-        _ => [rpos[0], rpos[1] + dy],
-    }
-}
-
-/// Every placement of the held object (of size `hs`) that is feasible now,
-/// with the position it lands at.
-fn placements(w: &World, hs: [f64; 3]) -> Vec<(Rel, usize, [f64; 3])> {
+/// Every placement of the held object `h` (of size `hs`) the generator
+/// offers now, with the world after it: the executor computes where it
+/// lands (the relation's target, the surface it comes to rest on) and
+/// refuses what cannot be done; the generator's own rules (beyond what the
+/// executor checks) keep the tasks plausible and checkable — a planar
+/// target free and on the table's region, towers of at most three, a
+/// container's pile below its rim and its drawer's panel.
+fn placements<'p>(w: &World<'p>, h: usize, hs: [f64; 3]) -> Vec<(Rel, usize, World<'p>)> {
     let mut out = Vec::new();
     for (r, ref_st) in w.st.iter().enumerate() {
-        if ref_st.held {
+        if w.held(r) {
             continue;
         }
-        let (rpos, rsize) = (ref_st.pos, ref_st.geo.size);
+        let Some(rpos) = w.pos(r) else { continue };
+        let rsize = ref_st.geo.size;
+        let landing = |rel: Rel| -> Option<(World<'p>, [f64; 3], Support)> {
+            let (after, events) = w.run(&w.place_ops(r, rel)?)?;
+            let at = after.pos(h)?;
+            let support = events.iter().find_map(|e| match e {
+                Event::Place { support, .. } => Some(*support),
+                _ => None,
+            })?;
+            Some((after, at, support))
+        };
         // Next to an object standing on the table.
         if ref_st.on.is_none() && ref_st.inside.is_none() {
             for rel in Rel::PLANAR {
                 // The target lies 0.1 m beyond touching, so the relation
                 // holds there; only the spot must be free.
-                let t = planar_target(rsize, rpos, hs, rel);
-                if w.free_spot(t, hs) {
-                    out.push((rel, r, [t[0], t[1], hs[2] / 2.0]));
+                if let Some((after, at, Support::Table)) = landing(rel) {
+                    if w.free_spot([at[0], at[1]], hs) {
+                        out.push((rel, r, after));
+                    }
                 }
             }
         }
@@ -667,29 +772,39 @@ fn placements(w: &World, hs: [f64; 3]) -> Vec<(Rel, usize, [f64; 3])> {
             && w.clear(r)
             && w.height(r) < 3
         {
-            let z = rpos[2] + rsize[2] / 2.0 + hs[2] / 2.0;
-            out.push((Rel::Top, r, [rpos[0], rpos[1], z]));
+            if let Some((after, _, _)) = landing(Rel::Top) {
+                out.push((Rel::Top, r, after));
+            }
         }
         // Into an open container it fits, while the pile stays below the rim.
-        if let (true, false, Some(int)) = (ref_st.geo.container, ref_st.closed, ref_st.geo.interior)
-        {
-            let floor = rpos[2] - rsize[2] / 2.0 + (rsize[2] - int[2]);
-            // The pile in it: its height, and whether its top carries
-            // (the symbolic world piles anything on anything in a bin; a
-            // real object slides off a prism's ridge).
-            let (pile, carries) =
-                w.st.iter()
-                    .filter(|s| s.inside == Some(r))
-                    .map(|s| (s.pos[2] + s.geo.size[2] / 2.0, s.geo.stackable))
-                    .fold((floor, true), |a, b| if b.0 > a.0 { b } else { a });
-            let rim = rpos[2] + rsize[2] / 2.0;
+        if let (true, false, Some(int)) = (ref_st.geo.container, w.closed(r), ref_st.geo.interior) {
             // A centimetre of play: what fits exactly lands on the rim.
             let fits = hs[0] + INTO_PLAY <= int[0] && hs[1] + INTO_PLAY <= int[1];
+            if !fits {
+                continue;
+            }
+            let Some((after, at, support)) = landing(Rel::Into) else {
+                continue;
+            };
+            // What it lands on in the pile must carry (the executor piles
+            // anything on anything in a bin; a real object slides off a
+            // prism's ridge).
+            let carries = match support {
+                Support::On(o) => w
+                    .ids
+                    .iter()
+                    .position(|id| *id == o)
+                    .and_then(|i| w.st.get(i))
+                    .is_some_and(|s| s.geo.stackable),
+                Support::Into(_) | Support::Table => true,
+            };
+            let pile = at[2] - hs[2] / 2.0;
+            let rim = rpos[2] + rsize[2] / 2.0;
             // What goes into a drawer stays below its panel, or the drawer
             // no longer shuts (the physics finds it in the panel's way).
             let below_panel = !ref_st.geo.openable || pile + hs[2] + 0.01 < rim;
-            if fits && carries && below_panel && pile + 0.01 < rim {
-                out.push((Rel::Into, r, [rpos[0], rpos[1], pile + hs[2] / 2.0]));
+            if carries && below_panel && pile + 0.01 < rim {
+                out.push((Rel::Into, r, after));
             }
         }
     }
@@ -698,7 +813,8 @@ fn placements(w: &World, hs: [f64; 3]) -> Vec<(Rel, usize, [f64; 3])> {
 
 /// Draw the plan of a task: `n` actions (a pick and its place are two).
 fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Option<Vec<Action>> {
-    let mut w = World::new(objs);
+    let program = scene_program(objs)?;
+    let mut w = World::new(&program, objs)?;
     let mut plan = Vec::new();
     let mut budget = n;
     // A task with a drawer opens it first and, when the budget is odd after
@@ -707,7 +823,7 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
     let mut shut_at_end = false;
     if let Some(d) = drawer {
         plan.push(Action::Open(d));
-        w.st.get_mut(d)?.closed = false;
+        w = w.run(&w.grasp_ops(d, "open")?)?.0;
         budget -= 1;
         shut_at_end = budget % 2 == 1;
     }
@@ -731,10 +847,11 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
         let mut done = false;
         for h in order {
             let hs = w.st.get(h)?.geo.size;
-            w.st.get_mut(h)?.held = true;
-            let mut options = placements(&w, hs);
+            let Some((holding, _)) = w.run(&w.grasp_ops(h, "pick")?) else {
+                continue;
+            };
+            let mut options = placements(&holding, h, hs);
             if options.is_empty() {
-                w.st.get_mut(h)?.held = false;
                 continue;
             }
             // Containers are what cleanup and sorting are about.
@@ -746,18 +863,21 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
             if !into.is_empty() && rng.chance(favour_into) {
                 options = into;
             }
-            let (rel, r, at) = *options.get(rng.below(options.len()))?;
+            let i = rng.below(options.len());
+            if i >= options.len() {
+                return None;
+            }
+            let (rel, r, after) = options.swap_remove(i);
             plan.push(Action::Pick(h));
             plan.push(Action::Place {
                 obj: h,
                 rel,
                 reference: r,
             });
+            w = after;
             let s = w.st.get_mut(h)?;
-            s.pos = at;
             s.on = (rel == Rel::Top).then_some(r);
             s.inside = (rel == Rel::Into).then_some(r);
-            s.held = false;
             last_moved = Some(h);
             done = true;
             break;
