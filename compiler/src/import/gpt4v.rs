@@ -82,6 +82,7 @@
 //! [`ast::File`]: crate::syntax::ast::File
 
 use super::findings::gpt4v::{closing, CallFault, Gpt4vFinding};
+use super::findings::shape::ShapeFinding;
 use super::json::{self, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use crate::diagnostic::did_you_mean;
 use crate::resolve::{ActionSpace, Env, EnvBuilder, Module, STDLIB};
@@ -356,11 +357,11 @@ impl Importer {
                 let key = name_key(name);
                 let name_span = s.source_span(range.clone());
                 if key.is_empty() {
-                    self.found(Gpt4vFinding::EmptyName { span: s.span });
+                    self.shape(ShapeFinding::EmptyName { span: s.span });
                     continue;
                 }
                 if let Some(first) = here.get(&key) {
-                    self.found(Gpt4vFinding::ListedTwice {
+                    self.shape(ShapeFinding::ListedTwice {
                         span: name_span,
                         first: *first,
                         name: name.to_string(),

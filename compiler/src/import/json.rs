@@ -1241,7 +1241,7 @@ pub(crate) trait ShapeFindings {
 
     /// The shared shape finding `f`, with the format's layouts as help
     /// when it has none of its own.
-    fn found(&mut self, f: ShapeFinding) {
+    fn shape(&mut self, f: ShapeFinding) {
         let mut d = f.diagnostic();
         if d.help.is_none() {
             d.help = self.shape_help().map(str::to_string);
@@ -1254,7 +1254,7 @@ pub(crate) trait ShapeFindings {
     fn string_entry<'v>(&mut self, v: &'v JsonValue, what: &str) -> Option<&'v JsonString> {
         let s = v.as_string();
         if s.is_none() {
-            self.found(ShapeFinding::NotAString {
+            self.shape(ShapeFinding::NotAString {
                 span: v.span,
                 what: what.to_string(),
                 found: v.describe(),
@@ -1278,7 +1278,7 @@ pub(crate) trait ShapeFindings {
             span: s.source_span(range),
         };
         if !crate::import::text::is_ident(&kind.name) {
-            self.found(ShapeFinding::KindNotAName {
+            self.shape(ShapeFinding::KindNotAName {
                 span: kind.span,
                 object: name.to_string(),
                 kind: kind.name.clone(),
@@ -1290,7 +1290,7 @@ pub(crate) trait ShapeFindings {
 
     /// E0111: `field` is not `expected`.
     fn wrong_type(&mut self, field: &str, v: &JsonValue, expected: &'static str) {
-        self.found(ShapeFinding::WrongType {
+        self.shape(ShapeFinding::WrongType {
             span: v.span,
             field: field.to_string(),
             expected,

@@ -38,6 +38,7 @@
 
 use super::code::{as_written, code_stmt};
 use super::findings::longvil::LongVilFinding;
+use super::findings::shape::ShapeFinding;
 use super::json::{self, has_key, JsonKind, JsonOptions, JsonString, JsonValue, ShapeFindings};
 use super::noise;
 use super::python::{self, PyExpr, PyStmt};
@@ -185,12 +186,12 @@ impl Importer {
             };
             let key = name_key(&s.value);
             if key.is_empty() {
-                self.found(LongVilFinding::EmptyName { span: s.span });
+                self.shape(ShapeFinding::EmptyName { span: s.span });
                 continue;
             }
             if let Some(&first) = by_key.get(&key) {
                 let first_span = listed.get(first).map_or(s.span, |l| l.content_span());
-                self.found(LongVilFinding::ListedTwice {
+                self.shape(ShapeFinding::ListedTwice {
                     span: s.content_span(),
                     first: first_span,
                     name: s.value.trim().to_string(),

@@ -62,20 +62,6 @@ pub(crate) enum Gpt4vFinding {
         /// What it is instead.
         found: &'static str,
     },
-    /// E0111: an object name that is empty.
-    EmptyName {
-        /// The entry.
-        span: Span,
-    },
-    /// E0206: an object listed twice in one environment.
-    ListedTwice {
-        /// The second name.
-        span: Span,
-        /// The first.
-        first: Span,
-        /// The name.
-        name: String,
-    },
     /// E0111: a property or relation of an object the environment does not
     /// list.
     PropertyUnlisted {
@@ -277,10 +263,8 @@ impl Gpt4vFinding {
             | Gpt4vFinding::NoCohesion { .. }
             | Gpt4vFinding::NoSequence { .. }
             | Gpt4vFinding::ObjectNotAString { .. }
-            | Gpt4vFinding::EmptyName { .. }
             | Gpt4vFinding::PropertyUnlisted { .. }
             | Gpt4vFinding::UnknownProperty { .. } => Code::JsonShape,
-            Gpt4vFinding::ListedTwice { .. } => Code::Duplicate,
             Gpt4vFinding::BadCall { .. }
             | Gpt4vFinding::EmptyArgument { .. }
             | Gpt4vFinding::Arity { .. }
@@ -346,14 +330,6 @@ impl Gpt4vFinding {
                 format!("the entries of `objects` are object names (strings), found {found}"),
             )
             .with_label("expected a string such as \"<can>\""),
-            Gpt4vFinding::EmptyName { span } => {
-                Diagnostic::new(code, span, "an object name is empty").with_label("empty name")
-            }
-            Gpt4vFinding::ListedTwice { span, first, name } => {
-                Diagnostic::new(code, span, format!("the object `{name}` is listed twice"))
-                    .with_label("listed again here; ignored")
-                    .with_secondary(first, "first listed here")
-            }
             Gpt4vFinding::PropertyUnlisted {
                 span,
                 name,

@@ -30,20 +30,6 @@ pub(crate) enum LongVilFinding {
         /// The field.
         field: &'static str,
     },
-    /// E0111: an entry of `object_list` is empty (or only spaces).
-    EmptyName {
-        /// The entry.
-        span: Span,
-    },
-    /// E0206: an object listed twice (the second is ignored).
-    ListedTwice {
-        /// The second entry's text.
-        span: Span,
-        /// The first's.
-        first: Span,
-        /// The name as written the second time, trimmed.
-        name: String,
-    },
     /// E0111: a position for an object `object_list` does not list.
     PositionUnlisted {
         /// The key.
@@ -135,13 +121,11 @@ impl LongVilFinding {
         match self {
             LongVilFinding::NotAnObject { .. }
             | LongVilFinding::Missing { .. }
-            | LongVilFinding::EmptyName { .. }
             | LongVilFinding::PositionUnlisted { .. }
             | LongVilFinding::NoPosition { .. }
             | LongVilFinding::PositionNotObject { .. }
             | LongVilFinding::AxisNotNumber { .. }
             | LongVilFinding::AxisMissing { .. } => Code::JsonShape,
-            LongVilFinding::ListedTwice { .. } => Code::Duplicate,
             LongVilFinding::NotACall { .. }
             | LongVilFinding::UnknownAction { .. }
             | LongVilFinding::ArgumentCount { .. }
@@ -165,14 +149,6 @@ impl LongVilFinding {
                 Diagnostic::new(code, span, format!("the task has no `{field}`"))
                     .with_label(format!("this object has no `{field}`"))
                     .with_help(TASK_FIELDS)
-            }
-            LongVilFinding::EmptyName { span } => {
-                Diagnostic::new(code, span, "an object name is empty").with_label("empty name")
-            }
-            LongVilFinding::ListedTwice { span, first, name } => {
-                Diagnostic::new(code, span, format!("the object `{name}` is listed twice"))
-                    .with_label("listed again here; ignored")
-                    .with_secondary(first, "first listed here")
             }
             LongVilFinding::PositionUnlisted { span, name, close } => {
                 let d = Diagnostic::new(

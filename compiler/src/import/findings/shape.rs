@@ -1,16 +1,31 @@
-//! The shape findings every JSON importer shares (E0111: a field of the
-//! wrong type, an entry that is not a string, an object name whose last
-//! word is no kind), as data, and the one place they are worded. A format's
+//! The findings every JSON importer shares (E0111: a field of the wrong
+//! type, an entry that is not a string, an object name that is empty or
+//! whose last word is no kind; E0206: an object listed twice), as data,
+//! and the one place they are worded. A format's
 //! own layouts are added as help by the reader
-//! ([`ShapeFindings::found`](crate::import::json::ShapeFindings::found)).
+//! ([`ShapeFindings::shape`](crate::import::json::ShapeFindings::shape)).
 
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
 use crate::source::Span;
 
-/// A shape finding any JSON format can make.
+/// A finding any JSON format can make about its shape and object list.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum ShapeFinding {
+    /// E0111: an object name that is empty (or only spaces).
+    EmptyName {
+        /// The entry.
+        span: Span,
+    },
+    /// E0206: an object listed twice (the second is ignored).
+    ListedTwice {
+        /// The second name.
+        span: Span,
+        /// The first.
+        first: Span,
+        /// The name.
+        name: String,
+    },
     /// E0111: the field `field` is not what it must be.
     WrongType {
         /// The value.
@@ -49,9 +64,11 @@ impl ShapeFinding {
     /// Its code.
     pub(crate) fn code(&self) -> Code {
         match self {
-            ShapeFinding::WrongType { .. }
+            ShapeFinding::EmptyName { .. }
+            | ShapeFinding::WrongType { .. }
             | ShapeFinding::NotAString { .. }
             | ShapeFinding::KindNotAName { .. } => Code::JsonShape,
+            ShapeFinding::ListedTwice { .. } => Code::Duplicate,
         }
     }
 
@@ -59,6 +76,14 @@ impl ShapeFinding {
     pub(crate) fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {
+            ShapeFinding::EmptyName { span } => {
+                Diagnostic::new(code, span, "an object name is empty").with_label("empty name")
+            }
+            ShapeFinding::ListedTwice { span, first, name } => {
+                Diagnostic::new(code, span, format!("the object `{name}` is listed twice"))
+                    .with_label("listed again here; ignored")
+                    .with_secondary(first, "first listed here")
+            }
             ShapeFinding::WrongType {
                 span,
                 field,
