@@ -3,7 +3,8 @@
 //! small file's front end).
 //!
 //! For each module of `grasp_syntax::stdlib::STDLIB` (file id = its index),
-//! `$OUT_DIR/stdlib-N.tree` holds its tree and comments (postcard), or
+//! `$OUT_DIR/stdlib-N.tree` holds its tree (postcard; not its comments,
+//! which no pass reads of a stdlib module), or
 //! nothing when the parse has diagnostics: the front end then parses the
 //! text at run time and reports them, as it always did. `$OUT_DIR/
 //! stdlib_trees.rs` lists the files for `include_bytes!`.
@@ -23,7 +24,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     for (i, (_, text)) in STDLIB.iter().enumerate() {
         let parsed = grasp_syntax::parse(FileId(u32::try_from(i)?), text);
         let bytes = if parsed.diagnostics.is_empty() {
-            postcard::to_allocvec(&(&parsed.file, &parsed.comments))?
+            postcard::to_allocvec(&parsed.file)?
         } else {
             Vec::new()
         };

@@ -139,13 +139,15 @@ struct LazyStd(usize);
 include!(concat!(env!("OUT_DIR"), "/stdlib_trees.rs"));
 
 /// Module `i`'s tree as `compiler/build.rs` parsed it, when it parsed
-/// without a diagnostic.
+/// without a diagnostic. Without its comments: the environment is built
+/// from the items alone, and loading the comments cost a sixth of the
+/// stdlib's load.
 fn stdlib_tree(i: usize) -> Option<Parsed> {
     let bytes = STDLIB_TREES.get(i).filter(|b| !b.is_empty())?;
-    let (file, comments) = postcard::from_bytes(bytes).ok()?;
+    let file = postcard::from_bytes(bytes).ok()?;
     Some(Parsed {
         file,
-        comments,
+        comments: Vec::new(),
         diagnostics: Vec::new(),
     })
 }
@@ -453,8 +455,8 @@ mod tests {
     use super::*;
 
     /// What a process loads is what the parser makes of today's text, spans
-    /// and comments included (spans are outside `==`: the encodings,
-    /// which hold them, are compared too).
+    /// included (spans are outside `==`: the encodings, which hold them,
+    /// are compared too); comments are not loaded.
     #[test]
     fn the_build_scripts_stdlib_trees_are_todays_parse() {
         for (i, (path, text)) in STDLIB.iter().enumerate() {
@@ -466,8 +468,7 @@ mod tests {
             );
             let tree = stdlib_tree(i).unwrap_or_else(|| panic!("{path}: no tree from build.rs"));
             assert_eq!(tree.file, fresh.file, "{path}");
-            assert_eq!(tree.comments, fresh.comments, "{path}");
-            let encode = |p: &Parsed| postcard::to_allocvec(&(&p.file, &p.comments)).unwrap();
+            let encode = |p: &Parsed| postcard::to_allocvec(&p.file).unwrap();
             assert_eq!(encode(&tree), encode(&fresh), "{path}");
             assert_eq!(STDLIB_TREES[i], encode(&fresh).as_slice(), "{path}");
         }
