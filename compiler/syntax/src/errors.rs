@@ -11,6 +11,7 @@ use std::collections::BTreeSet;
 
 /// What a rule stands for, in the words of a user; `None` for rules that
 /// are an implementation detail.
+/// One arm per rule: a table, long because the grammar has many rules.
 fn describe(rule: Rule) -> Option<&'static str> {
     Some(match rule {
         Rule::ident | Rule::expr_ident => "a name",

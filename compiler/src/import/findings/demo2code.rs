@@ -185,7 +185,8 @@ impl Demo2CodeFinding {
         }
     }
 
-    /// The finding, worded.
+    /// The finding, worded: one arm per finding (a table of words, long
+    /// because the findings are many).
     pub(crate) fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         let warning = |mut d: Diagnostic| {

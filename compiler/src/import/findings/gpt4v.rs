@@ -275,7 +275,8 @@ impl Gpt4vFinding {
         }
     }
 
-    /// The finding, worded.
+    /// The finding, worded: one arm per finding (a table of words, long
+    /// because the findings are many).
     pub(crate) fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         let missing = |span: Span, message: String, label: &str| {

@@ -134,7 +134,8 @@ impl LongVilFinding {
         }
     }
 
-    /// The finding, worded.
+    /// The finding, worded: one arm per finding (a table of words, long
+    /// because the findings are many).
     pub(crate) fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {

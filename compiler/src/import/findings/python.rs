@@ -223,7 +223,9 @@ pub(crate) enum Construct {
 }
 
 impl Construct {
-    /// The subject of the message ("`for` loops are"), the label and the help.
+    /// The subject of the message ("`for` loops are"), the label and the help:
+    /// one arm per construct (a table of words, long because the constructs
+    /// are many).
     fn words(&self) -> (String, &'static str, &'static str) {
         let s = |w: &str| w.to_string();
         match self {
@@ -402,7 +404,8 @@ impl PythonFinding {
         }
     }
 
-    /// The finding, worded.
+    /// The finding, worded: one arm per finding (a table of words, long
+    /// because the findings are many).
     pub(crate) fn diagnostic(self) -> Diagnostic {
         let code = self.code();
         match self {

@@ -349,6 +349,8 @@ pub enum CallFault {
 impl CallFault {
     /// The message, the label, further ranges with their labels, and the
     /// help when the fault has one of its own.
+    /// One arm per fault: a table of words, long because the faults are
+    /// many.
     #[allow(clippy::type_complexity)]
     fn words(
         self,

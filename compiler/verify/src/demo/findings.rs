@@ -135,7 +135,9 @@ impl DemoFinding {
         }
     }
 
-    /// The finding in words; `None` when it has no fact to point at.
+    /// The finding in words; `None` when it has no fact to point at. One
+    /// arm per finding (a table of words, long because the findings are
+    /// many).
     pub fn diagnostic(self) -> Option<Diagnostic> {
         let code = self.code();
         match self {
