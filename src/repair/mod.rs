@@ -343,6 +343,17 @@ enum Outcome {
     },
 }
 
+/// What one round of the loop ended in.
+enum Round {
+    /// The run ends.
+    End(Outcome),
+    /// The reply could not be used (why, told to the model in the next
+    /// request); the state is unchanged.
+    Unusable(State, String),
+    /// The reply was spliced in and checked: the new state.
+    Applied(State),
+}
+
 struct Finish<'a> {
     status: &'a str,
     state: &'a State,
@@ -559,14 +570,8 @@ impl Run {
     /// so does every request until a reply gives usable code).
     fn drive(&mut self, mut state: State, budget: u32, mut generating: bool) -> Outcome {
         let mut problem: Option<String> = None;
-        let deadline = Duration::from_secs_f64(self.deadline_s);
         for round in 1..=budget {
-            if self.started.elapsed() >= deadline {
-                let error = format!(
-                    "round {round}: not started: the run's deadline (`--deadline-s {}`) has passed",
-                    self.deadline_s
-                );
-                self.say(&error);
+            if let Some(error) = self.past_deadline(round) {
                 return Outcome::Stopped {
                     state,
                     rounds: round - 1,
@@ -576,212 +581,289 @@ impl Run {
                     exit: 2,
                 };
             }
-            let failing = state.failing();
-            let steps = state.steps();
-            let before = state.model_diagnostics();
-            let messages = if generating {
-                let mut m = prompt::generate_messages(&state.name, &state.text, &state.view);
-                if let (Some(p), Some(last)) = (&problem, m.last_mut()) {
-                    if let Some(Value::String(c)) = last.get_mut("content") {
-                        c.push_str(&format!("\n\nYour previous reply could not be used: {p}."));
-                    }
-                }
-                m
-            } else {
-                prompt::RepairPrompt {
-                    task_name: &state.name,
-                    task_text: &state.text,
-                    view: &state.view,
-                    steps: &steps,
-                    diagnostics: &before,
-                    failing: &failing,
-                    previous_problem: problem.as_deref(),
-                }
-                .messages()
-            };
-            let kind = if generating { "generate" } else { "repair" };
-            if generating {
-                self.say(&format!(
-                    "round {round}: asking `{}` for code for {} (at {})",
-                    self.client.model(),
-                    plural(state.view.plan.len(), "plan step"),
-                    self.endpoint
-                ));
-            } else {
-                self.say(&format!(
-                    "round {round}: {}; asking `{}` (at {})",
-                    state.error_summary(),
-                    self.client.model(),
-                    self.endpoint
-                ));
-            }
-            let asked = Instant::now();
-            let schema = self.schema.clone();
-            let redactor = self.redactor.clone();
-            let result = self.client.complete(&messages, &schema, &mut |n| {
-                errln!("round {round}: {}", redactor.redact(&n));
-            });
-            let elapsed = asked.elapsed();
-            self.model_time += elapsed;
-            let structured_sent = self.client.structured();
-            let request = self.client.body(&messages, &self.schema, structured_sent);
-            let mut line = json!({
-                "event": "round",
-                "command": self.command,
-                "round": round,
-                "kind": kind,
-                "task": state.name,
-                "endpoint": self.client.url(),
-                "request": request,
-                "diagnostics_sent": before,
-                "elapsed_ms": elapsed.as_millis() as u64,
-            });
-            if let Some(h) = &self.headers {
-                put(&mut line, "headers", h.clone());
-            }
-            let completion = match result {
-                Ok(c) => c,
-                Err(e) => {
-                    self.requests += e.attempts();
-                    let error = format!("round {round}: {e}");
-                    self.say(&error);
-                    put(&mut line, "error", json!(e.to_string()));
-                    self.log(&line);
-                    return Outcome::EndpointFailed {
-                        state,
-                        rounds: round,
-                        error,
-                    };
-                }
-            };
-            self.account(&completion);
-            put(&mut line, "attempts", json!(completion.attempts));
-            put(&mut line, "reply", json!(completion.content));
-            put(&mut line, "finish_reason", json!(completion.finish_reason));
-            put(&mut line, "usage", usage_json(completion.usage));
-            for n in &completion.notes {
-                self.say(&format!("round {round}: note: {n}"));
-            }
-            if let Some(r) = &completion.reasoning {
-                put(&mut line, "reasoning", json!(r));
-            }
-            if !completion.tool_calls.is_empty() {
-                put(&mut line, "tool_calls", json!(completion.tool_calls));
-            }
-            if let Some(r) = &completion.refusal {
-                put(&mut line, "refusal", json!(r));
-            }
-            if let Some(stop) = completion.unusable() {
-                let error = format!("round {round}: {}", stop.error);
-                self.end_round(&mut line, &error);
-                return Outcome::Stopped {
-                    state,
-                    rounds: round,
-                    status: stop.status,
-                    why: stop.why,
-                    error,
-                    exit: stop.exit,
-                };
-            }
-            let (content, from_reasoning) = completion.answer();
-            if from_reasoning {
-                self.say(&format!(
-                    "round {round}: note: the message is empty; reading the reply from the \
-                     model's `reasoning_content`"
-                ));
-            }
-            let cut = completion.finish_reason.as_deref() == Some("length");
-            if cut {
-                let now = match self.client.max_tokens() {
-                    Some(n) => format!("raise `--max-tokens` (now {n})"),
-                    None => "pass a larger `--max-tokens N` (the server's default limit applied)"
-                        .to_string(),
-                };
-                self.say(&format!(
-                    "round {round}: note: the reply was cut off at the token limit \
-                     (finish_reason `length`); {now}"
-                ));
-            }
-            let total = state.view.plan.len();
-            let read = reply::read(content, total, &failing);
-            let tokens = completion.usage.map_or_else(
-                || "no token counts".to_string(),
-                |u| format!("{} prompt + {} completion tokens", u.prompt, u.completion),
-            );
-            let read = match read {
-                Ok(r) => r,
-                Err(mut why) => {
-                    if cut {
-                        why.push_str(
-                            " (the reply was cut off at the token limit: finish_reason `length`)",
-                        );
-                    }
-                    self.say(&format!(
-                        "round {round}: the reply could not be used: {why} ({tokens}, {:.1} s)",
-                        elapsed.as_secs_f64()
-                    ));
-                    put(&mut line, "problem", json!(why));
-                    self.log(&line);
+            match self.round(round, state, generating, problem.take()) {
+                Round::End(outcome) => return outcome,
+                Round::Unusable(same, why) => {
+                    state = same;
                     problem = Some(why);
-                    continue;
                 }
-            };
-            let new_steps = read.apply(&steps);
-            let spliced = task::with_code(&state.text, &new_steps);
-            let new_text = match spliced {
-                Ok(t) => t,
-                Err(e) => {
-                    // The text was checked before; this cannot happen unless
-                    // the task is not an object, which `check` refused.
-                    let error =
-                        format!("round {round}: cannot splice the reply into the task: {e}");
-                    self.end_round(&mut line, &error);
-                    return Outcome::EndpointFailed {
-                        state,
-                        rounds: round,
-                        error,
-                    };
+                Round::Applied(next) => {
+                    generating = false;
+                    if !next.has_errors() {
+                        self.say(&format!("round {round}: the task checks"));
+                        return Outcome::Checks {
+                            state: next,
+                            rounds: round,
+                        };
+                    }
+                    self.say(&format!("round {round}: still {}", next.error_summary()));
+                    state = next;
                 }
-            };
-            let (what, differs) = read.describe(&steps, &new_steps, total);
-            self.say(&format!(
-                "round {round}: reply: {what} ({tokens}, {:.1} s)",
-                elapsed.as_secs_f64()
-            ));
-            put(&mut line, "parsed", read.to_json());
-            if differs.is_empty() && !generating {
-                let why = "it repeats the current code unchanged, which has the errors shown";
-                self.say(&format!(
-                    "round {round}: still {} (the reply changed nothing)",
-                    state.error_summary()
-                ));
-                put(&mut line, "problem", json!(why));
-                put(&mut line, "diagnostics", json!(state.json_diagnostics()));
-                put(&mut line, "checks", json!(false));
-                self.log(&line);
-                problem = Some(why.to_string());
-                continue;
             }
-            generating = false;
-            problem = None;
-            let next = check_text(&state.name, new_text, state.plan_from.as_deref());
-            put(&mut line, "diagnostics", json!(next.json_diagnostics()));
-            put(&mut line, "checks", json!(!next.has_errors()));
-            self.log(&line);
-            state = next;
-            if !state.has_errors() {
-                self.say(&format!("round {round}: the task checks"));
-                return Outcome::Checks {
-                    state,
-                    rounds: round,
-                };
-            }
-            self.say(&format!("round {round}: still {}", state.error_summary()));
         }
         Outcome::OutOfRounds {
             state,
             rounds: budget,
         }
+    }
+
+    /// The error of round `round` when the run's deadline has passed before
+    /// it starts.
+    fn past_deadline(&self, round: u32) -> Option<String> {
+        if self.started.elapsed() < Duration::from_secs_f64(self.deadline_s) {
+            return None;
+        }
+        let error = format!(
+            "round {round}: not started: the run's deadline (`--deadline-s {}`) has passed",
+            self.deadline_s
+        );
+        self.say(&error);
+        Some(error)
+    }
+
+    /// The request of a round: for code for the plan (`generating`), or to
+    /// repair the failing steps; with the previous reply's problem, if any.
+    fn messages(&self, state: &State, generating: bool, problem: Option<&str>) -> Vec<Value> {
+        if generating {
+            let mut m = prompt::generate_messages(&state.name, &state.text, &state.view);
+            if let (Some(p), Some(last)) = (problem, m.last_mut()) {
+                if let Some(Value::String(c)) = last.get_mut("content") {
+                    c.push_str(&format!("\n\nYour previous reply could not be used: {p}."));
+                }
+            }
+            m
+        } else {
+            prompt::RepairPrompt {
+                task_name: &state.name,
+                task_text: &state.text,
+                view: &state.view,
+                steps: &state.steps(),
+                diagnostics: &state.model_diagnostics(),
+                failing: &state.failing(),
+                previous_problem: problem,
+            }
+            .messages()
+        }
+    }
+
+    /// One round: ask, then read, splice and check the reply.
+    fn round(
+        &mut self,
+        round: u32,
+        state: State,
+        generating: bool,
+        problem: Option<String>,
+    ) -> Round {
+        let messages = self.messages(&state, generating, problem.as_deref());
+        if generating {
+            self.say(&format!(
+                "round {round}: asking `{}` for code for {} (at {})",
+                self.client.model(),
+                plural(state.view.plan.len(), "plan step"),
+                self.endpoint
+            ));
+        } else {
+            self.say(&format!(
+                "round {round}: {}; asking `{}` (at {})",
+                state.error_summary(),
+                self.client.model(),
+                self.endpoint
+            ));
+        }
+        match self.ask(round, &state, &messages, generating) {
+            Ok((completion, line, elapsed)) => {
+                self.use_reply(round, state, &completion, line, elapsed, generating)
+            }
+            Err(error) => Round::End(Outcome::EndpointFailed {
+                state,
+                rounds: round,
+                error,
+            }),
+        }
+    }
+
+    /// Send a round's `messages`: the completion, the transcript's line of
+    /// the round so far (request, reply and its metadata) and the time the
+    /// model took; or the error, logged, when the endpoint failed.
+    fn ask(
+        &mut self,
+        round: u32,
+        state: &State,
+        messages: &[Value],
+        generating: bool,
+    ) -> Result<(Completion, Value, Duration), String> {
+        let asked = Instant::now();
+        let schema = self.schema.clone();
+        let redactor = self.redactor.clone();
+        let result = self.client.complete(messages, &schema, &mut |n| {
+            errln!("round {round}: {}", redactor.redact(&n));
+        });
+        let elapsed = asked.elapsed();
+        self.model_time += elapsed;
+        let structured_sent = self.client.structured();
+        let request = self.client.body(messages, &self.schema, structured_sent);
+        let mut line = json!({
+            "event": "round",
+            "command": self.command,
+            "round": round,
+            "kind": if generating { "generate" } else { "repair" },
+            "task": state.name,
+            "endpoint": self.client.url(),
+            "request": request,
+            "diagnostics_sent": state.model_diagnostics(),
+            "elapsed_ms": elapsed.as_millis() as u64,
+        });
+        if let Some(h) = &self.headers {
+            put(&mut line, "headers", h.clone());
+        }
+        let completion = match result {
+            Ok(c) => c,
+            Err(e) => {
+                self.requests += e.attempts();
+                let error = format!("round {round}: {e}");
+                self.say(&error);
+                put(&mut line, "error", json!(e.to_string()));
+                self.log(&line);
+                return Err(error);
+            }
+        };
+        self.account(&completion);
+        put(&mut line, "attempts", json!(completion.attempts));
+        put(&mut line, "reply", json!(completion.content));
+        put(&mut line, "finish_reason", json!(completion.finish_reason));
+        put(&mut line, "usage", usage_json(completion.usage));
+        for n in &completion.notes {
+            self.say(&format!("round {round}: note: {n}"));
+        }
+        if let Some(r) = &completion.reasoning {
+            put(&mut line, "reasoning", json!(r));
+        }
+        if !completion.tool_calls.is_empty() {
+            put(&mut line, "tool_calls", json!(completion.tool_calls));
+        }
+        if let Some(r) = &completion.refusal {
+            put(&mut line, "refusal", json!(r));
+        }
+        Ok((completion, line, elapsed))
+    }
+
+    /// Read the reply of `completion`, splice it into the task and check
+    /// the result; `line` is the round's transcript line, finished here.
+    fn use_reply(
+        &mut self,
+        round: u32,
+        state: State,
+        completion: &Completion,
+        mut line: Value,
+        elapsed: Duration,
+        generating: bool,
+    ) -> Round {
+        if let Some(stop) = completion.unusable() {
+            let error = format!("round {round}: {}", stop.error);
+            self.end_round(&mut line, &error);
+            return Round::End(Outcome::Stopped {
+                state,
+                rounds: round,
+                status: stop.status,
+                why: stop.why,
+                error,
+                exit: stop.exit,
+            });
+        }
+        let (content, cut) = self.reply_text(round, completion);
+        let total = state.view.plan.len();
+        let steps = state.steps();
+        let tokens = completion.usage.map_or_else(
+            || "no token counts".to_string(),
+            |u| format!("{} prompt + {} completion tokens", u.prompt, u.completion),
+        );
+        let read = match reply::read(content, total, &state.failing()) {
+            Ok(r) => r,
+            Err(mut why) => {
+                if cut {
+                    why.push_str(
+                        " (the reply was cut off at the token limit: finish_reason `length`)",
+                    );
+                }
+                self.say(&format!(
+                    "round {round}: the reply could not be used: {why} ({tokens}, {:.1} s)",
+                    elapsed.as_secs_f64()
+                ));
+                put(&mut line, "problem", json!(why));
+                self.log(&line);
+                return Round::Unusable(state, why);
+            }
+        };
+        let new_steps = read.apply(&steps);
+        let new_text = match task::with_code(&state.text, &new_steps) {
+            Ok(t) => t,
+            Err(e) => {
+                // The text was checked before; this cannot happen unless
+                // the task is not an object, which `check` refused.
+                let error = format!("round {round}: cannot splice the reply into the task: {e}");
+                self.end_round(&mut line, &error);
+                return Round::End(Outcome::EndpointFailed {
+                    state,
+                    rounds: round,
+                    error,
+                });
+            }
+        };
+        let (what, differs) = read.describe(&steps, &new_steps, total);
+        self.say(&format!(
+            "round {round}: reply: {what} ({tokens}, {:.1} s)",
+            elapsed.as_secs_f64()
+        ));
+        put(&mut line, "parsed", read.to_json());
+        if differs.is_empty() && !generating {
+            return self.unchanged(round, state, line);
+        }
+        let next = check_text(&state.name, new_text, state.plan_from.as_deref());
+        put(&mut line, "diagnostics", json!(next.json_diagnostics()));
+        put(&mut line, "checks", json!(!next.has_errors()));
+        self.log(&line);
+        Round::Applied(next)
+    }
+
+    /// Where a completion's reply is (said when it is the model's
+    /// reasoning), and whether the token limit cut it off (said, with what
+    /// to raise).
+    fn reply_text<'c>(&self, round: u32, completion: &'c Completion) -> (&'c str, bool) {
+        let (content, from_reasoning) = completion.answer();
+        if from_reasoning {
+            self.say(&format!(
+                "round {round}: note: the message is empty; reading the reply from the \
+                 model's `reasoning_content`"
+            ));
+        }
+        let cut = completion.finish_reason.as_deref() == Some("length");
+        if cut {
+            let now = match self.client.max_tokens() {
+                Some(n) => format!("raise `--max-tokens` (now {n})"),
+                None => "pass a larger `--max-tokens N` (the server's default limit applied)"
+                    .to_string(),
+            };
+            self.say(&format!(
+                "round {round}: note: the reply was cut off at the token limit \
+                 (finish_reason `length`); {now}"
+            ));
+        }
+        (content, cut)
+    }
+
+    /// A repair reply that repeats the current code: logged, and the next
+    /// request says so.
+    fn unchanged(&mut self, round: u32, state: State, mut line: Value) -> Round {
+        let why = "it repeats the current code unchanged, which has the errors shown";
+        self.say(&format!(
+            "round {round}: still {} (the reply changed nothing)",
+            state.error_summary()
+        ));
+        put(&mut line, "problem", json!(why));
+        put(&mut line, "diagnostics", json!(state.json_diagnostics()));
+        put(&mut line, "checks", json!(false));
+        self.log(&line);
+        Round::Unusable(state, why.to_string())
     }
 
     fn account(&mut self, c: &Completion) {
