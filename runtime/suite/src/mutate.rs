@@ -110,319 +110,313 @@ fn set_action(task: &mut Task, i: usize, action: Action) {
 /// A mutant of `task` of error type `t`, or `None` when the task has no
 /// step the mutation applies to.
 pub fn mutate(task: &Task, t: ErrorType, rng: &mut Rng) -> Option<(Task, MutationLabel)> {
-    let mut m = task.clone();
-    let n = m.steps.len();
-    let label = |step: usize, description: String| MutationLabel {
-        kind: t.id().to_string(),
-        step: step + 1,
-        description,
+    let m = task.clone();
+    let (m, step, description) = match t {
+        ErrorType::TemporalSwap => swap(m, rng)?,
+        ErrorType::TemporalDrop => drop_step(task, m, rng)?,
+        ErrorType::TemporalDuplicate => duplicate(task, m, rng)?,
+        ErrorType::SpatialRelation => spatial_relation(task, m, rng)?,
+        ErrorType::SpatialReference => spatial_reference(task, m, rng)?,
+        ErrorType::PlanCodeObject => code_object(task, m, rng)?,
+        ErrorType::PlanCodeDirection => code_direction(m, rng)?,
+        ErrorType::PlanCodeMissing => code_missing(m, rng)?,
+        ErrorType::Precondition => return precondition(task, m, rng),
     };
-    match t {
-        ErrorType::TemporalSwap => {
-            if n < 2 {
-                return None;
-            }
-            let i = rng.below(n - 1);
-            m.steps.swap(i, i + 1);
-            Some((
-                m,
-                label(i, format!("steps {} and {} swapped", i + 1, i + 2)),
-            ))
-        }
-        ErrorType::TemporalDrop => {
-            if n < 2 {
-                return None;
-            }
-            let i = rng.below(n);
-            let s = m.steps.remove(i);
-            let what = task.action_text(&s.action);
-            Some((m, label(i, format!("step {} `{what}` left out", i + 1))))
-        }
-        ErrorType::TemporalDuplicate => {
-            let i = rng.below(n);
-            let s = m.steps.get(i)?.clone();
-            let what = task.action_text(&s.action);
-            m.steps.insert(i + 1, s);
-            Some((m, label(i, format!("step {} `{what}` done twice", i + 1))))
-        }
-        ErrorType::SpatialRelation => {
-            let steps = place_steps(&m, |r| Rel::PLANAR.contains(&r));
-            let i = *rng.pick(&steps)?;
-            let Action::Place {
-                obj,
-                rel,
-                reference,
-            } = m.steps.get(i)?.action.clone()
-            else {
-                return None;
-            };
-            let others: Vec<Rel> = Rel::PLANAR.into_iter().filter(|r| *r != rel).collect();
-            let new = *rng.pick(&others)?;
-            set_action(
-                &mut m,
-                i,
-                Action::Place {
-                    obj,
-                    rel: new,
-                    reference,
-                },
-            );
-            Some((
-                m,
-                label(
-                    i,
-                    format!(
-                        "plan and code place {} {} instead of {}",
-                        name(task, obj),
-                        new.as_str(),
-                        rel.as_str()
-                    ),
-                ),
-            ))
-        }
-        ErrorType::SpatialReference => {
-            let steps = place_steps(&m, |_| true);
-            let i = *rng.pick(&steps)?;
-            let Action::Place {
-                obj,
-                rel,
-                reference,
-            } = m.steps.get(i)?.action.clone()
-            else {
-                return None;
-            };
-            let others = objects_where(&m, |o, x| {
-                o != obj
-                    && o != reference
-                    && match rel {
-                        Rel::Into => x.geo.container,
-                        Rel::Top => x.geo.stackable && !x.geo.container,
-                        _ => true,
-                    }
-            });
-            let new = *rng.pick(&others)?;
-            set_action(
-                &mut m,
-                i,
-                Action::Place {
-                    obj,
-                    rel,
-                    reference: new,
-                },
-            );
-            Some((
-                m,
-                label(
-                    i,
-                    format!(
-                        "plan and code place {} relative to {} instead of {}",
-                        name(task, obj),
-                        name(task, new),
-                        name(task, reference)
-                    ),
-                ),
-            ))
-        }
-        ErrorType::PlanCodeObject => {
-            let picks: Vec<usize> = m
-                .steps
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| matches!(s.action, Action::Pick(_)))
-                .map(|(i, _)| i)
-                .collect();
-            let i = *rng.pick(&picks)?;
-            let Action::Pick(o) = m.steps.get(i)?.action.clone() else {
-                return None;
-            };
-            let others = objects_where(&m, |x, xo| x != o && xo.geo.graspable);
-            let other = *rng.pick(&others)?;
-            let code = m.code_for(&Action::Pick(other));
-            m.steps.get_mut(i)?.code = code;
-            Some((
-                m,
-                label(
-                    i,
-                    format!(
-                        "the code of step {} grasps {} where the plan picks {}",
-                        i + 1,
-                        name(task, other),
-                        name(task, o)
-                    ),
-                ),
-            ))
-        }
-        ErrorType::PlanCodeDirection => {
-            let steps = place_steps(&m, |_| true);
-            let i = *rng.pick(&steps)?;
-            let Action::Place {
-                obj,
-                rel,
-                reference,
-            } = m.steps.get(i)?.action.clone()
-            else {
-                return None;
-            };
-            // The confusions a model makes: the mirror image of a planar
-            // direction; beside the reference for on or in it. ("on" for
-            // "in" is no error: `place()` drops at the end-effector's (x, y),
-            // so both land inside the container.)
-            let wrong = match rel {
-                Rel::Into | Rel::Top => *rng.pick(&Rel::PLANAR)?,
-                planar => planar.opposite(),
-            };
-            let code = m.code_for(&Action::Place {
-                obj,
-                rel: wrong,
-                reference,
-            });
-            m.steps.get_mut(i)?.code = code;
-            Some((
-                m,
-                label(
-                    i,
-                    format!(
-                        "the code of step {} places {} where the plan says {}",
-                        i + 1,
-                        wrong.as_str(),
-                        rel.as_str()
-                    ),
-                ),
-            ))
-        }
-        ErrorType::PlanCodeMissing => {
-            let i = rng.below(n);
-            let step = m.steps.get_mut(i)?;
-            // Leave out the motion or the gripper command (the `getpos`
-            // line alone would leave an unused variable, a different error).
-            let line = if rng.chance(0.5) { 1 } else { 2 };
-            if line >= step.code.len() {
-                return None;
-            }
-            let removed = step.code.remove(line);
-            Some((
-                m,
-                label(
-                    i,
-                    format!("`{removed}` missing from the code of step {}", i + 1),
-                ),
-            ))
-        }
-        ErrorType::Precondition => precondition(task, m, rng),
+    Some(labelled(t, (m, step, description)))
+}
+
+/// A mutant, the index of the step it touches, and what changed in words.
+type Mutated = (Task, usize, String);
+
+/// The mutant with its label.
+fn labelled(t: ErrorType, (m, step, description): Mutated) -> (Task, MutationLabel) {
+    (
+        m,
+        MutationLabel {
+            kind: t.id().to_string(),
+            step: step + 1,
+            description,
+        },
+    )
+}
+
+/// Two neighbouring steps swapped.
+fn swap(mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let n = m.steps.len();
+    if n < 2 {
+        return None;
     }
+    let i = rng.below(n - 1);
+    m.steps.swap(i, i + 1);
+    Some((m, i, format!("steps {} and {} swapped", i + 1, i + 2)))
+}
+
+/// A step left out.
+fn drop_step(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let n = m.steps.len();
+    if n < 2 {
+        return None;
+    }
+    let i = rng.below(n);
+    let s = m.steps.remove(i);
+    let what = task.action_text(&s.action);
+    Some((m, i, format!("step {} `{what}` left out", i + 1)))
+}
+
+/// A step done twice.
+fn duplicate(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let i = rng.below(m.steps.len());
+    let s = m.steps.get(i)?.clone();
+    let what = task.action_text(&s.action);
+    m.steps.insert(i + 1, s);
+    Some((m, i, format!("step {} `{what}` done twice", i + 1)))
+}
+
+/// A planar placement, plan and code, in another planar direction.
+fn spatial_relation(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let steps = place_steps(&m, |r| Rel::PLANAR.contains(&r));
+    let i = *rng.pick(&steps)?;
+    let Action::Place {
+        obj,
+        rel,
+        reference,
+    } = m.steps.get(i)?.action.clone()
+    else {
+        return None;
+    };
+    let others: Vec<Rel> = Rel::PLANAR.into_iter().filter(|r| *r != rel).collect();
+    let new = *rng.pick(&others)?;
+    set_action(
+        &mut m,
+        i,
+        Action::Place {
+            obj,
+            rel: new,
+            reference,
+        },
+    );
+    let description = format!(
+        "plan and code place {} {} instead of {}",
+        name(task, obj),
+        new.as_str(),
+        rel.as_str()
+    );
+    Some((m, i, description))
+}
+
+/// A placement, plan and code, relative to another object that can take
+/// the relation.
+fn spatial_reference(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let steps = place_steps(&m, |_| true);
+    let i = *rng.pick(&steps)?;
+    let Action::Place {
+        obj,
+        rel,
+        reference,
+    } = m.steps.get(i)?.action.clone()
+    else {
+        return None;
+    };
+    let others = objects_where(&m, |o, x| {
+        o != obj
+            && o != reference
+            && match rel {
+                Rel::Into => x.geo.container,
+                Rel::Top => x.geo.stackable && !x.geo.container,
+                _ => true,
+            }
+    });
+    let new = *rng.pick(&others)?;
+    set_action(
+        &mut m,
+        i,
+        Action::Place {
+            obj,
+            rel,
+            reference: new,
+        },
+    );
+    let description = format!(
+        "plan and code place {} relative to {} instead of {}",
+        name(task, obj),
+        name(task, new),
+        name(task, reference)
+    );
+    Some((m, i, description))
+}
+
+/// The code of a pick grasps another graspable object than the plan's.
+fn code_object(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let picks: Vec<usize> = m
+        .steps
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| matches!(s.action, Action::Pick(_)))
+        .map(|(i, _)| i)
+        .collect();
+    let i = *rng.pick(&picks)?;
+    let Action::Pick(o) = m.steps.get(i)?.action.clone() else {
+        return None;
+    };
+    let others = objects_where(&m, |x, xo| x != o && xo.geo.graspable);
+    let other = *rng.pick(&others)?;
+    let code = m.code_for(&Action::Pick(other));
+    m.steps.get_mut(i)?.code = code;
+    let description = format!(
+        "the code of step {} grasps {} where the plan picks {}",
+        i + 1,
+        name(task, other),
+        name(task, o)
+    );
+    Some((m, i, description))
+}
+
+/// The code of a placement goes in a direction the plan does not say.
+fn code_direction(mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let steps = place_steps(&m, |_| true);
+    let i = *rng.pick(&steps)?;
+    let Action::Place {
+        obj,
+        rel,
+        reference,
+    } = m.steps.get(i)?.action.clone()
+    else {
+        return None;
+    };
+    // The confusions a model makes: the mirror image of a planar
+    // direction; beside the reference for on or in it. ("on" for
+    // "in" is no error: `place()` drops at the end-effector's (x, y),
+    // so both land inside the container.)
+    let wrong = match rel {
+        Rel::Into | Rel::Top => *rng.pick(&Rel::PLANAR)?,
+        planar => planar.opposite(),
+    };
+    let code = m.code_for(&Action::Place {
+        obj,
+        rel: wrong,
+        reference,
+    });
+    m.steps.get_mut(i)?.code = code;
+    let description = format!(
+        "the code of step {} places {} where the plan says {}",
+        i + 1,
+        wrong.as_str(),
+        rel.as_str()
+    );
+    Some((m, i, description))
+}
+
+/// A line missing from a step's code: the motion or the gripper command.
+fn code_missing(mut m: Task, rng: &mut Rng) -> Option<Mutated> {
+    let i = rng.below(m.steps.len());
+    let step = m.steps.get_mut(i)?;
+    // Leave out the motion or the gripper command (the `getpos`
+    // line alone would leave an unused variable, a different error).
+    let line = if rng.chance(0.5) { 1 } else { 2 };
+    if line >= step.code.len() {
+        return None;
+    }
+    let removed = step.code.remove(line);
+    Some((
+        m,
+        i,
+        format!("`{removed}` missing from the code of step {}", i + 1),
+    ))
 }
 
 /// A precondition error: the first that applies of a shuffled list of
 /// three kinds.
-fn precondition(task: &Task, mut m: Task, rng: &mut Rng) -> Option<(Task, MutationLabel)> {
-    let mk = |step: usize, description: String| MutationLabel {
-        kind: ErrorType::Precondition.id().to_string(),
-        step: step + 1,
-        description,
-    };
+fn precondition(task: &Task, m: Task, rng: &mut Rng) -> Option<(Task, MutationLabel)> {
     let mut kinds = [0u8, 1, 2];
     rng.shuffle(&mut kinds);
     for k in kinds {
-        match k {
-            // Shut the drawer before the last placement into it.
-            0 => {
-                let Some(close) = m
-                    .steps
-                    .iter()
-                    .position(|s| matches!(s.action, Action::Close(_)))
-                else {
-                    continue;
-                };
-                let Some(Action::Close(d)) = m.steps.get(close).map(|s| s.action.clone()) else {
-                    continue;
-                };
-                let Some(last_into) = m.steps.iter().rposition(
-                    |s| matches!(s.action, Action::Place { rel: Rel::Into, reference, .. } if reference == d),
-                ) else {
-                    continue;
-                };
-                let s = m.steps.remove(close);
-                m.steps.insert(last_into, s);
-                return Some((
-                    m,
-                    mk(
-                        last_into,
-                        format!(
-                            "{} shut before step {} places into it",
-                            name(task, d),
-                            last_into + 2
-                        ),
-                    ),
-                ));
-            }
-            // Stack on an object that carries nothing.
-            1 => {
-                let steps = place_steps(&m, |_| true);
-                let Some(&i) = rng.pick(&steps) else { continue };
-                let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone())
-                else {
-                    continue;
-                };
-                let fragile =
-                    objects_where(&m, |o, x| o != obj && !x.geo.stackable && !x.geo.container);
-                let Some(&r) = rng.pick(&fragile) else {
-                    continue;
-                };
-                set_action(
-                    &mut m,
-                    i,
-                    Action::Place {
-                        obj,
-                        rel: Rel::Top,
-                        reference: r,
-                    },
-                );
-                return Some((
-                    m,
-                    mk(
-                        i,
-                        format!(
-                            "step {} stacks {} on {}, which carries nothing",
-                            i + 1,
-                            name(task, obj),
-                            name(task, r)
-                        ),
-                    ),
-                ));
-            }
-            // Place into an object that is not a container.
-            _ => {
-                let steps = place_steps(&m, |_| true);
-                let Some(&i) = rng.pick(&steps) else { continue };
-                let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone())
-                else {
-                    continue;
-                };
-                let solid = objects_where(&m, |o, x| o != obj && !x.geo.container);
-                let Some(&r) = rng.pick(&solid) else { continue };
-                set_action(
-                    &mut m,
-                    i,
-                    Action::Place {
-                        obj,
-                        rel: Rel::Into,
-                        reference: r,
-                    },
-                );
-                return Some((
-                    m,
-                    mk(
-                        i,
-                        format!(
-                            "step {} places {} into {}, which is not a container",
-                            i + 1,
-                            name(task, obj),
-                            name(task, r)
-                        ),
-                    ),
-                ));
-            }
+        let found = match k {
+            0 => shut_early(task, &m),
+            1 => stack_on_fragile(task, &m, rng),
+            _ => into_solid(task, &m, rng),
+        };
+        if let Some(mutated) = found {
+            return Some(labelled(ErrorType::Precondition, mutated));
         }
     }
     None
+}
+
+/// Shut the drawer before the last placement into it.
+fn shut_early(task: &Task, m: &Task) -> Option<Mutated> {
+    let close = m
+        .steps
+        .iter()
+        .position(|s| matches!(s.action, Action::Close(_)))?;
+    let Some(Action::Close(d)) = m.steps.get(close).map(|s| s.action.clone()) else {
+        return None;
+    };
+    let last_into = m.steps.iter().rposition(
+        |s| matches!(s.action, Action::Place { rel: Rel::Into, reference, .. } if reference == d),
+    )?;
+    let mut m = m.clone();
+    let s = m.steps.remove(close);
+    m.steps.insert(last_into, s);
+    let description = format!(
+        "{} shut before step {} places into it",
+        name(task, d),
+        last_into + 2
+    );
+    Some((m, last_into, description))
+}
+
+/// Stack on an object that carries nothing.
+fn stack_on_fragile(task: &Task, m: &Task, rng: &mut Rng) -> Option<Mutated> {
+    let steps = place_steps(m, |_| true);
+    let &i = rng.pick(&steps)?;
+    let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone()) else {
+        return None;
+    };
+    let fragile = objects_where(m, |o, x| o != obj && !x.geo.stackable && !x.geo.container);
+    let &r = rng.pick(&fragile)?;
+    let mut m = m.clone();
+    set_action(
+        &mut m,
+        i,
+        Action::Place {
+            obj,
+            rel: Rel::Top,
+            reference: r,
+        },
+    );
+    let description = format!(
+        "step {} stacks {} on {}, which carries nothing",
+        i + 1,
+        name(task, obj),
+        name(task, r)
+    );
+    Some((m, i, description))
+}
+
+/// Place into an object that is not a container.
+fn into_solid(task: &Task, m: &Task, rng: &mut Rng) -> Option<Mutated> {
+    let steps = place_steps(m, |_| true);
+    let &i = rng.pick(&steps)?;
+    let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone()) else {
+        return None;
+    };
+    let solid = objects_where(m, |o, x| o != obj && !x.geo.container);
+    let &r = rng.pick(&solid)?;
+    let mut m = m.clone();
+    set_action(
+        &mut m,
+        i,
+        Action::Place {
+            obj,
+            rel: Rel::Into,
+            reference: r,
+        },
+    );
+    let description = format!(
+        "step {} places {} into {}, which is not a container",
+        i + 1,
+        name(task, obj),
+        name(task, r)
+    );
+    Some((m, i, description))
 }
