@@ -29,7 +29,7 @@
 //! b)`): a model that misread one frame.
 
 use crate::rng::Rng;
-use grasp_compiler::ir::{Arg, ObjectId, Program};
+use grasp_compiler::ir::{Arg, ObjectId, PlanStep, Program};
 use grasp_compiler::syntax::ast::{Expr, Ident};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{self, Value, World};
@@ -183,6 +183,10 @@ pub struct Demonstration {
     pub wrong: Option<String>,
 }
 
+/// What the demonstrator sees at one step: the start facts, the action
+/// in Video2Demo's words, the end facts (before noise).
+type Observed = (Vec<Fact>, String, Vec<Fact>);
+
 /// The demonstration of the task in `task_json` (a LongVIL task file).
 /// `rng` draws the noise.
 pub fn demonstration(
@@ -205,101 +209,13 @@ pub fn demonstration(
         return Err(format!("{name}: the task does not compile"));
     }
     let p = &out.program;
-    let trace =
-        exec::run(p).map_err(|e| format!("{name}: the task does not run: {}", e.error.message))?;
-    let reader = Reader { p };
-    let initial = World::initial(p).map_err(|e| format!("{name}: {}", e.message))?;
-    // (start, action, end) per step, before noise.
-    let mut steps: Vec<(Vec<Fact>, String, Vec<Fact>)> = Vec::new();
-    let mut before = &initial;
-    for (step, st) in p.plan.iter().zip(&trace.steps) {
-        let after = &st.world_after;
-        let o = match step.args.first() {
-            Some(Arg::Object(o)) => o.0,
-            _ => return Err(format!("{name}: step {} has no object", step.number)),
-        };
-        let object = |i: usize| format!("'{}'", p.object_name(ObjectId(i)));
-        let hand_empty = Fact {
-            predicate: "hand_is_empty".into(),
-            args: vec![],
-        };
-        let holding = Fact {
-            predicate: "human_is_holding".into(),
-            args: vec![o],
-        };
-        let mut start = reader.spatial(before, None);
-        let (action, end) = match step.action.as_str() {
-            "pick" => {
-                start.push(hand_empty.clone());
-                (format!("pick_up({})", object(o)), vec![holding.clone()])
-            }
-            "place" => {
-                start.push(holding.clone());
-                let on_top = step.relation() == Some("on_top_of");
-                let action = match (on_top, step.args.get(2)) {
-                    (true, Some(Arg::Object(r))) => {
-                        format!("place_down_at({}, {})", object(o), object(r.0))
-                    }
-                    _ => format!("place_down({})", object(o)),
-                };
-                let mut end = vec![hand_empty.clone()];
-                end.extend(reader.spatial(after, Some(o)));
-                (action, end)
-            }
-            "open" | "close" => {
-                start.push(hand_empty.clone());
-                let word = if step.action == "open" {
-                    "is_open"
-                } else {
-                    "is_closed"
-                };
-                (
-                    format!("{}({})", step.action, object(o)),
-                    vec![
-                        hand_empty.clone(),
-                        Fact {
-                            predicate: word.into(),
-                            args: vec![o],
-                        },
-                    ],
-                )
-            }
-            other => return Err(format!("{name}: no demonstration of `{other}`")),
-        };
-        steps.push((start, action, end));
-        before = after;
-    }
+    let mut steps = observed(name, p)?;
     // One wrong spatial end fact, in a task drawn for it (never dropped).
-    let mut wrong = None;
-    if rng.chance(noise.wrong) {
-        let spots: Vec<(usize, usize)> = steps
-            .iter()
-            .enumerate()
-            .flat_map(|(k, (_, _, end))| {
-                end.iter()
-                    .enumerate()
-                    .filter(|(_, f)| contradiction(f).is_some())
-                    .map(move |(i, _)| (k, i))
-            })
-            .collect();
-        if let Some(&(k, i)) = rng.pick(&spots) {
-            if let Some(f) = steps.get_mut(k).and_then(|s| s.2.get_mut(i)) {
-                if let Some(c) = contradiction(f) {
-                    wrong = Some((
-                        k,
-                        c.clone(),
-                        format!(
-                            "`{}` for `{}` at the end of timestep {}",
-                            show(p, &c),
-                            show(p, f),
-                            k + 1
-                        ),
-                    ));
-                    *f = c;
-                }
-            }
-        }
-    }
+    let wrong = if rng.chance(noise.wrong) {
+        plant_wrong(p, &mut steps, rng)
+    } else {
+        None
+    };
     let planted = wrong.as_ref().map(|(k, f, _)| (*k, f.clone()));
     let mut noisy = |facts: &[Fact], k: Option<usize>| -> Vec<String> {
         let mut out = Vec::new();
@@ -337,4 +253,117 @@ pub fn demonstration(
         json,
         wrong: wrong.map(|(_, _, d)| d),
     })
+}
+
+/// What the demonstrator sees at each plan step of `p`, from the
+/// executor's run of its code.
+fn observed(name: &str, p: &Program) -> Result<Vec<Observed>, String> {
+    let trace =
+        exec::run(p).map_err(|e| format!("{name}: the task does not run: {}", e.error.message))?;
+    let reader = Reader { p };
+    let initial = World::initial(p).map_err(|e| format!("{name}: {}", e.message))?;
+    let mut steps = Vec::new();
+    let mut before = &initial;
+    for (step, st) in p.plan.iter().zip(&trace.steps) {
+        let after = &st.world_after;
+        steps.push(observe(name, p, &reader, step, before, after)?);
+        before = after;
+    }
+    Ok(steps)
+}
+
+/// What the demonstrator sees at plan step `step`, between the worlds
+/// `before` and `after` it.
+fn observe(
+    name: &str,
+    p: &Program,
+    reader: &Reader,
+    step: &PlanStep,
+    before: &World,
+    after: &World,
+) -> Result<Observed, String> {
+    let o = match step.args.first() {
+        Some(Arg::Object(o)) => o.0,
+        _ => return Err(format!("{name}: step {} has no object", step.number)),
+    };
+    let object = |i: usize| format!("'{}'", p.object_name(ObjectId(i)));
+    let hand_empty = Fact {
+        predicate: "hand_is_empty".into(),
+        args: vec![],
+    };
+    let holding = Fact {
+        predicate: "human_is_holding".into(),
+        args: vec![o],
+    };
+    let mut start = reader.spatial(before, None);
+    let (action, end) = match step.action.as_str() {
+        "pick" => {
+            start.push(hand_empty.clone());
+            (format!("pick_up({})", object(o)), vec![holding])
+        }
+        "place" => {
+            start.push(holding);
+            let on_top = step.relation() == Some("on_top_of");
+            let action = match (on_top, step.args.get(2)) {
+                (true, Some(Arg::Object(r))) => {
+                    format!("place_down_at({}, {})", object(o), object(r.0))
+                }
+                _ => format!("place_down({})", object(o)),
+            };
+            let mut end = vec![hand_empty];
+            end.extend(reader.spatial(after, Some(o)));
+            (action, end)
+        }
+        "open" | "close" => {
+            start.push(hand_empty.clone());
+            let word = if step.action == "open" {
+                "is_open"
+            } else {
+                "is_closed"
+            };
+            (
+                format!("{}({})", step.action, object(o)),
+                vec![
+                    hand_empty,
+                    Fact {
+                        predicate: word.into(),
+                        args: vec![o],
+                    },
+                ],
+            )
+        }
+        other => return Err(format!("{name}: no demonstration of `{other}`")),
+    };
+    Ok((start, action, end))
+}
+
+/// Replace one spatial end fact of `steps`, drawn by `rng`, with its
+/// contradiction: the timestep, the fact written and what it replaced, in
+/// words; `None` when no end fact has a contradiction.
+fn plant_wrong(
+    p: &Program,
+    steps: &mut [Observed],
+    rng: &mut Rng,
+) -> Option<(usize, Fact, String)> {
+    let spots: Vec<(usize, usize)> = steps
+        .iter()
+        .enumerate()
+        .flat_map(|(k, (_, _, end))| {
+            end.iter()
+                .enumerate()
+                .filter(|(_, f)| contradiction(f).is_some())
+                .map(move |(i, _)| (k, i))
+        })
+        .collect();
+    let &(k, i) = rng.pick(&spots)?;
+    let f = steps.get_mut(k).and_then(|s| s.2.get_mut(i))?;
+    let c = contradiction(f)?;
+    let words = format!(
+        "`{}` for `{}` at the end of timestep {}",
+        show(p, &c),
+        show(p, f),
+        k + 1
+    );
+    *f = c.clone();
+    Some((k, c, words))
 }
