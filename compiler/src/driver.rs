@@ -82,30 +82,44 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
     // The demonstration vocabulary last: a world in scope defines some of
     // its words, and those definitions stand (`EnvBuilder::add_items`).
     let (words, worlds): (Vec<_>, Vec<_>) = stdlib().partition(|(m, _)| **m == Module::Video2Demo);
-    for (module, std_parsed) in worlds.into_iter().chain(words) {
-        if used.contains(module) {
-            builder
-                .diagnostics
-                .extend(std_parsed.diagnostics.iter().cloned());
-            builder.add_items(&std_parsed.file.items, *module);
-        }
+    for (module, i) in worlds.into_iter().chain(words) {
         // std::longvil is a world (kinds, relations, a robot) for
         // std::tabletop's skills: its state predicates, plan actions and
         // primitives, declared once in tabletop.grasp.
-        if *module == Module::Tabletop && used.contains(&Module::Longvil) {
-            let skills: Vec<Item> = std_parsed
-                .file
-                .items
-                .iter()
-                .filter(|i| {
-                    matches!(
-                        i,
-                        Item::Predicate(_) | Item::Action(_) | Item::Primitive(_) | Item::Axiom(_)
-                    )
-                })
-                .cloned()
-                .collect();
-            builder.add_items(&skills, Module::Longvil);
+        let skills = *module == Module::Tabletop && used.contains(&Module::Longvil);
+        let full = used.contains(module);
+        if !full && !skills {
+            continue;
+        }
+        let is_skill = |i: &Item| {
+            matches!(
+                i,
+                Item::Predicate(_) | Item::Action(_) | Item::Primitive(_) | Item::Axiom(_)
+            )
+        };
+        // The module's own copy of its tree: its formulas move into the
+        // environment.
+        let std_parsed = stdlib_parse(i);
+        if full {
+            builder.diagnostics.extend(std_parsed.diagnostics);
+            let skill_items: Vec<Item> = if skills {
+                std_parsed
+                    .file
+                    .items
+                    .iter()
+                    .filter(|i| is_skill(i))
+                    .cloned()
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            builder.add_owned_items(std_parsed.file.items, *module);
+            if skills {
+                builder.add_owned_items(skill_items, Module::Longvil);
+            }
+        } else {
+            let skill_items = std_parsed.file.items.into_iter().filter(is_skill).collect();
+            builder.add_owned_items(skill_items, Module::Longvil);
         }
     }
     if let Ok(mut c) = cache.lock() {
@@ -114,10 +128,11 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
     builder
 }
 
-/// The stdlib modules, each with its parse, which is made the first time it
-/// is looked at: a process that checks files using only some modules never
-/// parses the others (parsing is most of a small file's front end).
-fn stdlib() -> impl Iterator<Item = (&'static Module, LazyStd)> {
+/// The stdlib modules, each with its index in `STDLIB` (its file id).
+/// A module's tree is loaded only when a file uses it (`stdlib_parse`):
+/// a process that checks files using only some modules never loads the
+/// others.
+fn stdlib() -> impl Iterator<Item = (&'static Module, usize)> {
     static MODULES: OnceLock<Vec<Module>> = OnceLock::new();
     MODULES
         .get_or_init(|| {
@@ -128,13 +143,8 @@ fn stdlib() -> impl Iterator<Item = (&'static Module, LazyStd)> {
         })
         .iter()
         .enumerate()
-        .map(|(i, m)| (m, LazyStd(i)))
+        .map(|(i, m)| (m, i))
 }
-
-/// The parse of stdlib module `.0` (its index in `STDLIB`, which is also its
-/// file id), made once per process on first use: the tree the build script
-/// parsed, else (the stdlib had diagnostics then) the text parsed now.
-struct LazyStd(usize);
 
 include!(concat!(env!("OUT_DIR"), "/stdlib_trees.rs"));
 
@@ -152,18 +162,14 @@ fn stdlib_tree(i: usize) -> Option<Parsed> {
     })
 }
 
-impl std::ops::Deref for LazyStd {
-    type Target = Parsed;
-
-    fn deref(&self) -> &Parsed {
-        static STD: [OnceLock<Parsed>; STDLIB.len()] = [const { OnceLock::new() }; STDLIB.len()];
-        static NONE: OnceLock<Parsed> = OnceLock::new();
-        match (STD.get(self.0), STDLIB.get(self.0)) {
-            (Some(cell), Some((_, text))) => cell.get_or_init(|| {
-                stdlib_tree(self.0).unwrap_or_else(|| syntax::parse(FileId(self.0 as u32), text))
-            }),
-            _ => NONE.get_or_init(Parsed::default),
-        }
+/// The parse of stdlib module `i` (its index in `STDLIB`, which is also
+/// its file id), the caller's own: the tree the build script parsed, else
+/// (the stdlib had diagnostics then) the text parsed now. Made once per set
+/// of modules a process meets ([`stdlib_env`] keeps the environment).
+fn stdlib_parse(i: usize) -> Parsed {
+    match STDLIB.get(i) {
+        Some((_, text)) => stdlib_tree(i).unwrap_or_else(|| syntax::parse(FileId(i as u32), text)),
+        None => Parsed::default(),
     }
 }
 

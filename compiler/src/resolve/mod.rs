@@ -499,11 +499,29 @@ impl EnvBuilder {
             match item {
                 Item::Kind(k) => self.add_kind(k, module),
                 Item::Robot(r) => self.add_robot(r, module),
-                Item::Relation(r) => self.add_relation(r, module),
-                Item::Action(a) => self.add_action(a, module),
-                Item::Primitive(p) => self.add_primitive(p, module),
-                Item::Predicate(p) => self.add_predicate(p, module),
-                Item::Axiom(a) => self.add_axiom(a, module),
+                Item::Relation(r) => self.add_relation(&mut r.clone(), module),
+                Item::Action(a) => self.add_action(&mut a.clone(), module),
+                Item::Primitive(p) => self.add_primitive(&mut p.clone(), module),
+                Item::Predicate(p) => self.add_predicate(&mut p.clone(), module),
+                Item::Axiom(a) => self.add_axiom(&mut a.clone(), module),
+                Item::Use(_) | Item::Scene(_) | Item::Plan(_) | Item::Code(_) | Item::Demo(_) => {}
+            }
+        }
+    }
+
+    /// [`EnvBuilder::add_items`] for items the caller gives up (the
+    /// stdlib's, loaded for this): their formulas move into the
+    /// environment instead of being copied.
+    pub fn add_owned_items(&mut self, items: Vec<Item>, module: Module) {
+        for item in items {
+            match item {
+                Item::Kind(k) => self.add_kind(&k, module),
+                Item::Robot(r) => self.add_robot(&r, module),
+                Item::Relation(mut r) => self.add_relation(&mut r, module),
+                Item::Action(mut a) => self.add_action(&mut a, module),
+                Item::Primitive(mut p) => self.add_primitive(&mut p, module),
+                Item::Predicate(mut p) => self.add_predicate(&mut p, module),
+                Item::Axiom(mut a) => self.add_axiom(&mut a, module),
                 Item::Use(_) | Item::Scene(_) | Item::Plan(_) | Item::Code(_) | Item::Demo(_) => {}
             }
         }
@@ -786,20 +804,29 @@ impl EnvBuilder {
         }
     }
 
+    /// The formulas of each allowed clause, taken out of `clauses` (the
+    /// declaration is the caller's to give up).
     fn clauses<'a>(
         &mut self,
-        clauses: &'a [ast::Clause],
+        clauses: &'a mut [ast::Clause],
         allowed: &[(&str, bool)],
         what: &str,
     ) -> BTreeMap<&'a str, Vec<Expr>> {
         let mut out: BTreeMap<&str, Vec<Expr>> = BTreeMap::new();
         let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
-        for c in clauses {
-            let kw = c.keyword.name.as_str();
+        for ast::Clause {
+            keyword,
+            exprs,
+            span,
+        } in clauses
+        {
+            let keyword: &'a ast::Ident = keyword;
+            let c_span = *span;
+            let kw = keyword.name.as_str();
             let Some((_, single)) = allowed.iter().find(|(k, _)| *k == kw) else {
                 let names: Vec<&str> = allowed.iter().map(|(k, _)| *k).collect();
                 self.find(ResolveFinding::UnknownClause {
-                    span: c.keyword.span,
+                    span: keyword.span,
                     what: what.to_string(),
                     keyword: kw.to_string(),
                     allowed: names.iter().map(|n| n.to_string()).collect(),
@@ -808,29 +835,29 @@ impl EnvBuilder {
                 continue;
             };
             if *single {
-                if let Some(first) = seen.insert(kw, c.span) {
+                if let Some(first) = seen.insert(kw, c_span) {
                     self.find(ResolveFinding::ClauseTwice {
-                        span: c.keyword.span,
+                        span: keyword.span,
                         keyword: kw.to_string(),
                         first,
                     });
                     continue;
                 }
-                if c.exprs.len() != 1 {
+                if exprs.len() != 1 {
                     self.find(ResolveFinding::ClauseArity {
-                        span: c.span,
+                        span: c_span,
                         keyword: kw.to_string(),
-                        given: c.exprs.len(),
+                        given: exprs.len(),
                     });
                     continue;
                 }
             }
-            out.entry(kw).or_default().extend(c.exprs.iter().cloned());
+            out.entry(kw).or_default().append(exprs);
         }
         out
     }
 
-    fn add_relation(&mut self, r: &ast::RelationDecl, module: Module) {
+    fn add_relation(&mut self, r: &mut ast::RelationDecl, module: Module) {
         if !self.claim("relation", &r.name.name, r.name.span, "relation") {
             return;
         }
@@ -852,7 +879,7 @@ impl EnvBuilder {
             });
         }
         let mut c = self.clauses(
-            &r.clauses,
+            &mut r.clauses,
             &[("target", true), ("holds", true), ("requires", false)],
             "relations",
         );
@@ -869,7 +896,7 @@ impl EnvBuilder {
         self.env.relations.insert(info.name.clone(), Arc::new(info));
     }
 
-    fn add_action(&mut self, a: &ast::ActionDecl, module: Module) {
+    fn add_action(&mut self, a: &mut ast::ActionDecl, module: Module) {
         let ns = match module {
             Module::Tabletop | Module::Longvil => "action:plan",
             Module::Video2Demo => "action:demo",
@@ -879,7 +906,11 @@ impl EnvBuilder {
             return;
         }
         let params = self.params(&a.params);
-        let mut c = self.clauses(&a.clauses, &[("pre", false), ("effect", false)], "actions");
+        let mut c = self.clauses(
+            &mut a.clauses,
+            &[("pre", false), ("effect", false)],
+            "actions",
+        );
         self.env.actions.push(Arc::new(ActionInfo {
             name: a.name.name.clone(),
             params,
@@ -890,7 +921,7 @@ impl EnvBuilder {
         }));
     }
 
-    fn add_primitive(&mut self, p: &ast::PrimitiveDecl, module: Module) {
+    fn add_primitive(&mut self, p: &mut ast::PrimitiveDecl, module: Module) {
         let key = format!("{}/{}", p.name.name, p.params.len());
         if !self.claim_key("primitive", &key, &p.name.name, p.name.span, "primitive") {
             return;
@@ -911,7 +942,7 @@ impl EnvBuilder {
             }
         };
         let mut c = self.clauses(
-            &p.clauses,
+            &mut p.clauses,
             &[("pre", false), ("effect", false)],
             "primitives",
         );
@@ -929,7 +960,7 @@ impl EnvBuilder {
         );
     }
 
-    fn add_predicate(&mut self, p: &ast::PredicateDecl, module: Module) {
+    fn add_predicate(&mut self, p: &mut ast::PredicateDecl, module: Module) {
         // A world defines words of std::video2demo (what a demonstration's
         // facts mean in it): with both in scope, the world's definition is
         // the vocabulary's declaration of the same word.
@@ -955,14 +986,14 @@ impl EnvBuilder {
             Arc::new(PredicateInfo {
                 name: p.name.name.clone(),
                 params,
-                definition: p.definition.clone(),
+                definition: p.definition.take(),
                 span: p.name.span,
                 module,
             }),
         );
     }
 
-    fn add_axiom(&mut self, a: &ast::AxiomDecl, module: Module) {
+    fn add_axiom(&mut self, a: &mut ast::AxiomDecl, module: Module) {
         if !self.claim("axiom", &a.name.name, a.name.span, "axiom") {
             return;
         }
@@ -970,7 +1001,7 @@ impl EnvBuilder {
         self.env.axioms.push(Arc::new(AxiomInfo {
             name: a.name.name.clone(),
             params,
-            body: a.body.clone(),
+            body: std::mem::replace(&mut a.body, Expr::Bool(true, a.name.span)),
             span: a.name.span,
             module,
         }));
