@@ -444,15 +444,11 @@ impl Parser<'_> {
         let Some(c) = tail.chars().next() else {
             return (Found::EndOfFile, self.span(at, at));
         };
-        if c.is_alphanumeric() || c == '_' {
-            let len: usize = tail
-                .chars()
-                .take_while(|c| c.is_alphanumeric() || *c == '_')
-                .take(24)
-                .map(char::len_utf8)
-                .sum();
-            let word = tail.get(..len).unwrap_or("");
-            return (Found::Word(word.to_string()), self.span(at, at + len));
+        if let Some(word) = super::text::word_at(tail) {
+            return (
+                Found::Word(word.to_string()),
+                self.span(at, at + word.len()),
+            );
         }
         let found = match c {
             '\n' | '\r' => Found::EndOfLine,

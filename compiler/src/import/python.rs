@@ -327,14 +327,8 @@ fn found_at(line: &str, at: usize) -> (Found, usize) {
     let Some(c) = tail.chars().next() else {
         return (Found::End, 0);
     };
-    if c.is_alphanumeric() || c == '_' {
-        let len: usize = tail
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_')
-            .take(24)
-            .map(char::len_utf8)
-            .sum();
-        return (Found::Text(tail.get(..len).unwrap_or("").to_string()), len);
+    if let Some(word) = super::text::word_at(tail) {
+        return (Found::Text(word.to_string()), word.len());
     }
     let what = match c {
         '\u{2018}' | '\u{2019}' | '\u{201c}' | '\u{201d}' => Found::Typographic(c),

@@ -32,12 +32,18 @@ pub(crate) fn words(s: &str) -> Vec<Range<usize>> {
 }
 
 /// `a`, `a or b`, `a, b or c`: alternatives in a message.
-pub(crate) fn or_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} or {}", init.join(", "), last),
-    }
+pub(crate) use crate::diagnostic::or_list;
+
+/// The word (letters, digits, `_`; at most 24 characters) `tail` starts
+/// with, if it starts with one: what a "found …" names.
+pub(crate) fn word_at(tail: &str) -> Option<&str> {
+    let len: usize = tail
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .take(24)
+        .map(char::len_utf8)
+        .sum();
+    tail.get(..len).filter(|w| !w.is_empty())
 }
 
 /// A string for a message: at most 40 characters.

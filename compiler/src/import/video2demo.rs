@@ -610,14 +610,8 @@ fn found(text: &str, at: usize, end: usize) -> (Found, Range<usize>) {
     let Some(c) = tail.chars().next() else {
         return (Found::End, at..at);
     };
-    if c.is_alphanumeric() || c == '_' {
-        let len: usize = tail
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_')
-            .take(24)
-            .map(char::len_utf8)
-            .sum();
-        return (Found::Word(sub(tail, 0..len).to_string()), at..at + len);
+    if let Some(word) = super::text::word_at(tail) {
+        return (Found::Word(word.to_string()), at..at + word.len());
     }
     let what = match c {
         '`' => Found::Backtick,

@@ -147,6 +147,19 @@ pub fn and_list<S: AsRef<str>>(items: &[S]) -> String {
     }
 }
 
+/// Alternatives in words, as messages write them: "a", "a or b", "a, b or
+/// c".
+pub fn or_list<S: AsRef<str>>(items: &[S]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.as_ref().to_string(),
+        [init @ .., last] => {
+            let init: Vec<&str> = init.iter().map(AsRef::as_ref).collect();
+            format!("{} or {}", init.join(", "), last.as_ref())
+        }
+    }
+}
+
 /// Sort diagnostics by position and drop exact duplicates.
 pub fn sort_diagnostics(diags: &mut Vec<Diagnostic>) {
     diags.sort_by_key(|a| a.sort_key());

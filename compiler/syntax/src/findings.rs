@@ -5,7 +5,7 @@
 //! here.
 
 use crate::codes::Code;
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{or_list, Diagnostic};
 use crate::source::Span;
 use crate::MAX_NESTING;
 
@@ -100,15 +100,6 @@ impl std::fmt::Display for Found {
             Found::TypographicQuote(c) => write!(f, "the typographic quote `{c}`"),
             Found::Char(c) => write!(f, "`{c}`"),
         }
-    }
-}
-
-/// Join phrases as "a, b or c".
-fn or_list(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => one.clone(),
-        [init @ .., last] => format!("{} or {}", init.join(", "), last),
     }
 }
 

@@ -125,6 +125,20 @@ pub fn mutate(task: &Task, t: ErrorType, rng: &mut Rng) -> Option<(Task, Mutatio
     Some(labelled(t, (m, step, description)))
 }
 
+/// One of the placement steps `steps` of `m`, drawn by `rng`: its index,
+/// the placed object, the relation and the reference.
+fn pick_place(m: &Task, steps: &[usize], rng: &mut Rng) -> Option<(usize, usize, Rel, usize)> {
+    let i = *rng.pick(steps)?;
+    match m.steps.get(i)?.action {
+        Action::Place {
+            obj,
+            rel,
+            reference,
+        } => Some((i, obj, rel, reference)),
+        _ => None,
+    }
+}
+
 /// A mutant, the index of the step it touches, and what changed in words.
 type Mutated = (Task, usize, String);
 
@@ -175,15 +189,7 @@ fn duplicate(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
 /// A planar placement, plan and code, in another planar direction.
 fn spatial_relation(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
     let steps = place_steps(&m, |r| Rel::PLANAR.contains(&r));
-    let i = *rng.pick(&steps)?;
-    let Action::Place {
-        obj,
-        rel,
-        reference,
-    } = m.steps.get(i)?.action.clone()
-    else {
-        return None;
-    };
+    let (i, obj, rel, reference) = pick_place(&m, &steps, rng)?;
     let others: Vec<Rel> = Rel::PLANAR.into_iter().filter(|r| *r != rel).collect();
     let new = *rng.pick(&others)?;
     set_action(
@@ -208,15 +214,7 @@ fn spatial_relation(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> 
 /// the relation.
 fn spatial_reference(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
     let steps = place_steps(&m, |_| true);
-    let i = *rng.pick(&steps)?;
-    let Action::Place {
-        obj,
-        rel,
-        reference,
-    } = m.steps.get(i)?.action.clone()
-    else {
-        return None;
-    };
+    let (i, obj, rel, reference) = pick_place(&m, &steps, rng)?;
     let others = objects_where(&m, |o, x| {
         o != obj
             && o != reference
@@ -274,15 +272,7 @@ fn code_object(task: &Task, mut m: Task, rng: &mut Rng) -> Option<Mutated> {
 /// The code of a placement goes in a direction the plan does not say.
 fn code_direction(mut m: Task, rng: &mut Rng) -> Option<Mutated> {
     let steps = place_steps(&m, |_| true);
-    let i = *rng.pick(&steps)?;
-    let Action::Place {
-        obj,
-        rel,
-        reference,
-    } = m.steps.get(i)?.action.clone()
-    else {
-        return None;
-    };
+    let (i, obj, rel, reference) = pick_place(&m, &steps, rng)?;
     // The confusions a model makes: the mirror image of a planar
     // direction; beside the reference for on or in it. ("on" for
     // "in" is no error: `place()` drops at the end-effector's (x, y),
