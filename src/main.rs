@@ -849,16 +849,7 @@ fn run_program(
             // finding, never a success.
             let deviations: Vec<Diagnostic> = grasp_runtime::exec::plan_deviations(program, &trace)
                 .into_iter()
-                .map(|d| {
-                    let code = match d.action.as_str() {
-                        "pick" => Code::WrongObject,
-                        "place" => Code::WrongPlacement,
-                        _ => Code::WrongPrimitives,
-                    };
-                    Diagnostic::new(code, d.span, d.message)
-                        .with_label("the plan step's effect does not hold")
-                        .with_help("the run ended in another state than the plan describes")
-                })
+                .map(grasp_runtime::exec::PlanDeviation::diagnostic)
                 .collect();
             if !deviations.is_empty() {
                 emit(&session, &deviations, format);
@@ -871,8 +862,7 @@ fn run_program(
                 out!("{}", grasp_runtime::exec::render_failure(program, &failure));
             }
             let e = &failure.error;
-            let d = Diagnostic::new(Code::PrimitiveFails, e.span, e.message.clone())
-                .with_label(format!("fails at step {}", e.step));
+            let d = e.diagnostic();
             emit(&session, &[d], format);
             ExitCode::from(1)
         }

@@ -8,7 +8,6 @@
 //! the JSON it returns is the JSON that command prints.
 
 use crate::load::{load, Input, InputError, Loaded};
-use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::source::FileId;
 use grasp_compiler::{InputFormat, Session};
@@ -231,24 +230,14 @@ pub fn run(
         Ok(trace) => {
             let deviations: Vec<Diagnostic> = grasp_runtime::exec::plan_deviations(program, &trace)
                 .into_iter()
-                .map(|d| {
-                    let code = match d.action.as_str() {
-                        "pick" => Code::WrongObject,
-                        "place" => Code::WrongPlacement,
-                        _ => Code::WrongPrimitives,
-                    };
-                    Diagnostic::new(code, d.span, d.message)
-                        .with_label("the plan step's effect does not hold")
-                        .with_help("the run ended in another state than the plan describes")
-                })
+                .map(grasp_runtime::exec::PlanDeviation::diagnostic)
                 .collect();
             let json = grasp_runtime::exec::final_state_json(program, &trace.final_world);
             Ok((json.to_string(), json_lines(&session, &deviations)))
         }
         Err(failure) => {
             let e = &failure.error;
-            let d = Diagnostic::new(Code::PrimitiveFails, e.span, e.message.clone())
-                .with_label(format!("fails at step {}", e.step));
+            let d = e.diagnostic();
             Err(Failure::Diagnosed {
                 kind: "run",
                 message: format!("{name}: {}", e.message),

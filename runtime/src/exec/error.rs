@@ -72,6 +72,19 @@ pub struct ExecError {
     pub kind: ErrorKind,
 }
 
+impl ExecError {
+    /// As the finding `grasp run` reports (and the Python package): a
+    /// primitive that fails, at its step.
+    pub fn diagnostic(&self) -> grasp_compiler::diagnostic::Diagnostic {
+        grasp_compiler::diagnostic::Diagnostic::new(
+            grasp_compiler::codes::Code::PrimitiveFails,
+            self.span,
+            self.message.clone(),
+        )
+        .with_label(format!("fails at step {}", self.step))
+    }
+}
+
 impl fmt::Display for ExecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.message)

@@ -254,6 +254,23 @@ pub struct PlanDeviation {
     pub message: String,
 }
 
+impl PlanDeviation {
+    /// As the finding `grasp run` reports (and the Python package): a
+    /// wrong object for a `pick`, a wrong placement for a `place`, wrong
+    /// primitives otherwise, at the plan step.
+    pub fn diagnostic(self) -> grasp_compiler::diagnostic::Diagnostic {
+        use grasp_compiler::codes::Code;
+        let code = match self.action.as_str() {
+            "pick" => Code::WrongObject,
+            "place" => Code::WrongPlacement,
+            _ => Code::WrongPrimitives,
+        };
+        grasp_compiler::diagnostic::Diagnostic::new(code, self.span, self.message)
+            .with_label("the plan step's effect does not hold")
+            .with_help("the run ended in another state than the plan describes")
+    }
+}
+
 /// The plan steps whose effect does not hold after their code ran: a `pick`
 /// that does not hold its object, a `place` that leaves the object held or
 /// not in the plan's relation, an `open`/`close` that leaves the state, a
