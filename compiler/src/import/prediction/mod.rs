@@ -726,19 +726,7 @@ impl Importer {
                     let mark = self.mark();
                     let name = self.mention(s, object);
                     *held = Held::object(name.clone(), !self.errors_since(mark));
-                    steps.push(PlanStep {
-                        number: StepNo {
-                            value: Self::next_number(steps),
-                            span: s.source_span(span.clone()),
-                        },
-                        action: Ident {
-                            name: "pick".to_string(),
-                            span: s.source_span(verb),
-                        },
-                        args: vec![name],
-                        frames: None,
-                        span: s.source_span(span),
-                    });
+                    steps.push(Self::plan_step(s, steps, "pick", verb, vec![name], span));
                 }
                 Clause::Place {
                     verb,
@@ -748,57 +736,18 @@ impl Importer {
                     reference,
                     span,
                 } => {
-                    let obj = match (object, it, &*held) {
-                        (Some(o), _, _) => Some(self.mention(s, o)),
-                        (None, it, Held::Object(h, resolved)) => Some(Name {
-                            value: h.value.clone(),
-                            span: match it {
-                                Some(r) if *resolved => s.source_span(r),
-                                _ => h.span,
-                            },
-                        }),
-                        (None, _, Held::Unknown) => {
-                            ok = false;
-                            None
-                        }
-                        (None, it, Held::Nothing) => {
-                            let at = it.unwrap_or_else(|| verb.clone());
-                            self.bad_sentence(
-                                s,
-                                index,
-                                SentenceError {
-                                    at,
-                                    problem: Unreadable::NothingHeld,
-                                },
-                            );
-                            ok = false;
-                            None
-                        }
-                    };
+                    let obj = self.placed(s, index, object, it, &verb, held);
+                    ok &= obj.is_some();
                     let reference = self.mention(s, reference);
                     *held = Held::Nothing;
                     let Some(obj) = obj else { continue };
                     let (rel, rel_range) = relation;
-                    steps.push(PlanStep {
-                        number: StepNo {
-                            value: Self::next_number(steps),
-                            span: s.source_span(span.clone()),
-                        },
-                        action: Ident {
-                            name: "place".to_string(),
-                            span: s.source_span(verb),
-                        },
-                        args: vec![
-                            obj,
-                            Name {
-                                value: rel.to_string(),
-                                span: s.source_span(rel_range),
-                            },
-                            reference,
-                        ],
-                        frames: None,
-                        span: s.source_span(span),
-                    });
+                    let relation = Name {
+                        value: rel.to_string(),
+                        span: s.source_span(rel_range),
+                    };
+                    let args = vec![obj, relation, reference];
+                    steps.push(Self::plan_step(s, steps, "place", verb, args, span));
                 }
                 Clause::Toggle {
                     action,
@@ -807,19 +756,7 @@ impl Importer {
                     span,
                 } => {
                     let name = self.mention(s, object);
-                    steps.push(PlanStep {
-                        number: StepNo {
-                            value: Self::next_number(steps),
-                            span: s.source_span(span.clone()),
-                        },
-                        action: Ident {
-                            name: action.to_string(),
-                            span: s.source_span(verb),
-                        },
-                        args: vec![name],
-                        frames: None,
-                        span: s.source_span(span),
-                    });
+                    steps.push(Self::plan_step(s, steps, action, verb, vec![name], span));
                 }
                 Clause::Frames { numbers, span } => {
                     let frames = Frames {
@@ -845,6 +782,68 @@ impl Importer {
             }
         }
         ok
+    }
+
+    /// The plan step `action` (its verb at `verb`) of `args`, numbered after
+    /// `steps`, at `span` of the sentence `s`.
+    fn plan_step(
+        s: &JsonString,
+        steps: &[PlanStep],
+        action: &str,
+        verb: Range<usize>,
+        args: Vec<Name>,
+        span: Range<usize>,
+    ) -> PlanStep {
+        PlanStep {
+            number: StepNo {
+                value: Self::next_number(steps),
+                span: s.source_span(span.clone()),
+            },
+            action: Ident {
+                name: action.to_string(),
+                span: s.source_span(verb),
+            },
+            args,
+            frames: None,
+            span: s.source_span(span),
+        }
+    }
+
+    /// The object a placement places: the one it names, else (`it`, or
+    /// nothing) the one held; `None` when that is not known (reported when
+    /// nothing is held; an unreadable sentence before was reported already).
+    fn placed(
+        &mut self,
+        s: &JsonString,
+        index: usize,
+        object: Option<Range<usize>>,
+        it: Option<Range<usize>>,
+        verb: &Range<usize>,
+        held: &Held,
+    ) -> Option<Name> {
+        match (object, it, held) {
+            (Some(o), _, _) => Some(self.mention(s, o)),
+            (None, it, Held::Object(h, resolved)) => Some(Name {
+                value: h.value.clone(),
+                span: match it {
+                    Some(r) if *resolved => s.source_span(r),
+                    _ => h.span,
+                },
+            }),
+            (None, _, Held::Unknown) => None,
+            (None, it, Held::Nothing) => {
+                let at = it.unwrap_or_else(|| verb.clone());
+                self.bad_sentence(
+                    s,
+                    index,
+                    SentenceError {
+                        at,
+                        problem: Unreadable::NothingHeld,
+                    },
+                );
+                None
+            }
+        }
     }
 
     /// A name in a sentence: the words of `range`, articles dropped.
