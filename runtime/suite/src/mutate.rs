@@ -357,56 +357,45 @@ fn shut_early(task: &Task, m: &Task) -> Option<Mutated> {
 
 /// Stack on an object that carries nothing.
 fn stack_on_fragile(task: &Task, m: &Task, rng: &mut Rng) -> Option<Mutated> {
-    let steps = place_steps(m, |_| true);
-    let &i = rng.pick(&steps)?;
-    let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone()) else {
-        return None;
-    };
-    let fragile = objects_where(m, |o, x| o != obj && !x.geo.stackable && !x.geo.container);
-    let &r = rng.pick(&fragile)?;
-    let mut m = m.clone();
-    set_action(
-        &mut m,
-        i,
-        Action::Place {
-            obj,
-            rel: Rel::Top,
-            reference: r,
-        },
-    );
-    let description = format!(
-        "step {} stacks {} on {}, which carries nothing",
-        i + 1,
-        name(task, obj),
-        name(task, r)
-    );
-    Some((m, i, description))
+    let unfit = |x: &crate::gen::Obj| !x.geo.stackable && !x.geo.container;
+    retarget(task, m, rng, Rel::Top, unfit, |i, obj, r| {
+        format!("step {i} stacks {obj} on {r}, which carries nothing")
+    })
 }
 
 /// Place into an object that is not a container.
 fn into_solid(task: &Task, m: &Task, rng: &mut Rng) -> Option<Mutated> {
+    let unfit = |x: &crate::gen::Obj| !x.geo.container;
+    retarget(task, m, rng, Rel::Into, unfit, |i, obj, r| {
+        format!("step {i} places {obj} into {r}, which is not a container")
+    })
+}
+
+/// A placement step, drawn by `rng`, made to place its object `rel` an
+/// object (drawn too) that cannot take it (`unfit`); `describe` words it
+/// from the step's number and the two objects' names.
+fn retarget(
+    task: &Task,
+    m: &Task,
+    rng: &mut Rng,
+    rel: Rel,
+    unfit: impl Fn(&crate::gen::Obj) -> bool,
+    describe: impl Fn(usize, &str, &str) -> String,
+) -> Option<Mutated> {
     let steps = place_steps(m, |_| true);
-    let &i = rng.pick(&steps)?;
-    let Some(Action::Place { obj, .. }) = m.steps.get(i).map(|s| s.action.clone()) else {
-        return None;
-    };
-    let solid = objects_where(m, |o, x| o != obj && !x.geo.container);
-    let &r = rng.pick(&solid)?;
+    let (i, obj, _, _) = pick_place(m, &steps, rng)?;
+    let others = objects_where(m, |o, x| o != obj && unfit(x));
+    let &r = rng.pick(&others)?;
     let mut m = m.clone();
     set_action(
         &mut m,
         i,
         Action::Place {
             obj,
-            rel: Rel::Into,
+            rel,
             reference: r,
         },
     );
-    let description = format!(
-        "step {} places {} into {}, which is not a container",
-        i + 1,
-        name(task, obj),
-        name(task, r)
-    );
+    let description = describe(i + 1, &name(task, obj), &name(task, r));
     Some((m, i, description))
 }
