@@ -151,75 +151,94 @@ pub fn run(pred: &Path, reference: &Path, json: bool, explain: bool, longvil: bo
     for message in &e.errors {
         errln!("error: {message}");
     }
-    let Evaluation {
-        results,
-        per_pair,
-        errors,
-        total,
-        levels,
-        longvil: lv,
-    } = &e;
     if json {
         outln!("{}", e.json());
     } else {
+        print_tables(&e);
+    }
+    print_left_out(&e);
+    if explain {
+        print_explanations(&e);
+    }
+    if e.errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// The human tables: grasp's metrics per level, and LongVIL's when asked
+/// for.
+fn print_tables(e: &Evaluation) {
+    let Evaluation {
+        total,
+        levels,
+        longvil: lv,
+        ..
+    } = e;
+    outln!(
+        "{:<8} {:>5} {:>7} {:>7} {:>7} {:>9}",
+        "level",
+        "n",
+        "EMA",
+        "EMA-IR",
+        "FSA",
+        "SMS-steps"
+    );
+    let fmt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+    for (k, r) in levels
+        .iter()
+        .map(|(k, r)| (k.as_str(), r))
+        .chain([("total", total)])
+    {
         outln!(
             "{:<8} {:>5} {:>7} {:>7} {:>7} {:>9}",
+            k,
+            r.n,
+            fmt(r.mean(r.ema, r.n)),
+            fmt(r.mean(r.ema_ir, r.n)),
+            fmt(r.mean(r.fsa, r.fsa_n)),
+            fmt(r.mean(r.sms, r.n))
+        );
+    }
+    outln!("EMA: code lines equal (canonical form); EMA-IR: core IR equal; FSA: final states equal in the symbolic executor; SMS-steps: matching prefix of plan steps / reference length");
+    if let Some((lv_total, lv_levels)) = lv {
+        outln!();
+        outln!("LongVIL's evaluate.py (--compat longvil):");
+        outln!(
+            "{:<8} {:>5} {:>7} {:>7} {:>7} {:>8} {:>8}",
             "level",
             "n",
             "EMA",
-            "EMA-IR",
+            "SMS",
             "FSA",
-            "SMS-steps"
+            "dropped",
+            "unrepr."
         );
-        let fmt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
-        for (k, r) in levels
+        for (k, r) in lv_levels
             .iter()
             .map(|(k, r)| (k.as_str(), r))
-            .chain([("total", total)])
+            .chain([("total", lv_total)])
         {
             outln!(
-                "{:<8} {:>5} {:>7} {:>7} {:>7} {:>9}",
+                "{:<8} {:>5} {:>7} {:>7} {:>7} {:>8} {:>8}",
                 k,
                 r.n,
-                fmt(r.mean(r.ema, r.n)),
-                fmt(r.mean(r.ema_ir, r.n)),
-                fmt(r.mean(r.fsa, r.fsa_n)),
-                fmt(r.mean(r.sms, r.n))
+                fmt(r.mean(r.ema)),
+                fmt(r.mean(r.sms)),
+                fmt(r.mean(r.fsa)),
+                r.dropped,
+                r.unreproduced
             );
         }
-        outln!("EMA: code lines equal (canonical form); EMA-IR: core IR equal; FSA: final states equal in the symbolic executor; SMS-steps: matching prefix of plan steps / reference length");
-        if let Some((lv_total, lv_levels)) = lv {
-            outln!();
-            outln!("LongVIL's evaluate.py (--compat longvil):");
-            outln!(
-                "{:<8} {:>5} {:>7} {:>7} {:>7} {:>8} {:>8}",
-                "level",
-                "n",
-                "EMA",
-                "SMS",
-                "FSA",
-                "dropped",
-                "unrepr."
-            );
-            for (k, r) in lv_levels
-                .iter()
-                .map(|(k, r)| (k.as_str(), r))
-                .chain([("total", lv_total)])
-            {
-                outln!(
-                    "{:<8} {:>5} {:>7} {:>7} {:>7} {:>8} {:>8}",
-                    k,
-                    r.n,
-                    fmt(r.mean(r.ema)),
-                    fmt(r.mean(r.sms)),
-                    fmt(r.mean(r.fsa)),
-                    r.dropped,
-                    r.unreproduced
-                );
-            }
-            outln!("LongVIL's definitions: EMA: its normalised code lines equal; SMS: matching prefix of those lines / reference lines, rounded to 3 places; FSA: final states equal in its 0.1 m grid executor (no preconditions); means over the pairs it scores, dropped pairs left out as its batch mode does");
-        }
+        outln!("LongVIL's definitions: EMA: its normalised code lines equal; SMS: matching prefix of those lines / reference lines, rounded to 3 places; FSA: final states equal in its 0.1 m grid executor (no preconditions); means over the pairs it scores, dropped pairs left out as its batch mode does");
     }
+}
+
+/// The pairs LongVIL's evaluator leaves out or whose score is not
+/// reproduced, one line each on standard error.
+fn print_left_out(e: &Evaluation) {
+    let per_pair = &e.per_pair;
     for (_, lv) in per_pair {
         match lv.as_ref().map(|l| (&l.name, &l.outcome)) {
             Some((name, LongvilOutcome::Dropped { reason })) => {
@@ -231,43 +250,42 @@ pub fn run(pred: &Path, reference: &Path, json: bool, explain: bool, longvil: bo
             _ => {}
         }
     }
-    if explain {
-        for (index, lv) in per_pair {
-            let t = index.and_then(|i| results.get(i));
-            let Some(t) = t else {
-                if let Some(l) = lv {
-                    errln!("{} (level {}):", l.name, l.level);
-                    explain_longvil(None, l);
-                }
-                continue;
-            };
-            errln!("{} (level {}):", t.name, t.level);
-            match &t.deviation {
-                None => errln!("  the plans agree on all {} steps", t.score.ref_steps),
-                Some((pv, rv)) => {
-                    let i = t.score.first_deviation.unwrap_or(0);
-                    errln!(
-                        "  first deviation at step {}:\n    predicted: {pv}\n    reference: {rv}",
-                        i + 1
-                    );
-                }
-            }
-            match (&t.score.fsa, &t.score.fsa_reason) {
-                (Some(true), _) => errln!("  final states agree"),
-                (_, Some(why)) => errln!("  final states: {why}"),
-                _ => {}
-            }
-            for n in &t.notes {
-                errln!("  {n}");
-            }
+}
+
+/// `--explain`: for each pair, where the plans first deviate, the final
+/// states, the notes and LongVIL's view.
+fn print_explanations(e: &Evaluation) {
+    let (results, per_pair) = (&e.results, &e.per_pair);
+    for (index, lv) in per_pair {
+        let t = index.and_then(|i| results.get(i));
+        let Some(t) = t else {
             if let Some(l) = lv {
-                explain_longvil(Some(t), l);
+                errln!("{} (level {}):", l.name, l.level);
+                explain_longvil(None, l);
+            }
+            continue;
+        };
+        errln!("{} (level {}):", t.name, t.level);
+        match &t.deviation {
+            None => errln!("  the plans agree on all {} steps", t.score.ref_steps),
+            Some((pv, rv)) => {
+                let i = t.score.first_deviation.unwrap_or(0);
+                errln!(
+                    "  first deviation at step {}:\n    predicted: {pv}\n    reference: {rv}",
+                    i + 1
+                );
             }
         }
-    }
-    if !errors.is_empty() {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
+        match (&t.score.fsa, &t.score.fsa_reason) {
+            (Some(true), _) => errln!("  final states agree"),
+            (_, Some(why)) => errln!("  final states: {why}"),
+            _ => {}
+        }
+        for n in &t.notes {
+            errln!("  {n}");
+        }
+        if let Some(l) = lv {
+            explain_longvil(Some(t), l);
+        }
     }
 }
