@@ -419,6 +419,8 @@ fn first_line(s: &str) -> String {
 /// `code`, `demo`) with its objects, features or steps as children, and
 /// one per other item (a declaration, a `use`, ...); parts from other
 /// files are left out.
+/// One arm per kind of item: a table of symbols, long because the items
+/// are many.
 pub fn document_symbols(a: &Analysis) -> Vec<lsp::DocumentSymbol> {
     let Some(lines) = lines_of(a, a.file) else {
         return Vec::new();

@@ -54,7 +54,9 @@ pub struct Occurrence {
     pub step: Option<u32>,
 }
 
-/// Every name in the file, in tree order.
+/// Every name in the file, in tree order: one arm per kind of item and of
+/// name in it (a walk of the whole tree, long because the tree has many
+/// kinds of node).
 pub fn occurrences(file: &File, program: &Program) -> Vec<Occurrence> {
     let mut out = Vec::new();
     let mut push = |span: Span, role: Role, name: &str, step: Option<u32>| {
