@@ -343,6 +343,16 @@ enum Outcome {
     },
 }
 
+/// The state a round starts from, as the request shows it: each step's
+/// code, the steps the errors are in and the errors in the model's terms;
+/// and whether it asks for code for the plan (`generate`) or a repair.
+struct Now {
+    steps: Vec<String>,
+    failing: Vec<usize>,
+    diagnostics: Vec<Value>,
+    generating: bool,
+}
+
 /// What one round of the loop ended in.
 enum Round {
     /// The run ends.
@@ -621,10 +631,10 @@ impl Run {
         Some(error)
     }
 
-    /// The request of a round: for code for the plan (`generating`), or to
+    /// The request of a round: for code for the plan (`now.generating`), or to
     /// repair the failing steps; with the previous reply's problem, if any.
-    fn messages(&self, state: &State, generating: bool, problem: Option<&str>) -> Vec<Value> {
-        if generating {
+    fn messages(&self, state: &State, now: &Now, problem: Option<&str>) -> Vec<Value> {
+        if now.generating {
             let mut m = prompt::generate_messages(&state.name, &state.text, &state.view);
             if let (Some(p), Some(last)) = (problem, m.last_mut()) {
                 if let Some(Value::String(c)) = last.get_mut("content") {
@@ -637,9 +647,9 @@ impl Run {
                 task_name: &state.name,
                 task_text: &state.text,
                 view: &state.view,
-                steps: &state.steps(),
-                diagnostics: &state.model_diagnostics(),
-                failing: &state.failing(),
+                steps: &now.steps,
+                diagnostics: &now.diagnostics,
+                failing: &now.failing,
                 previous_problem: problem,
             }
             .messages()
@@ -654,7 +664,13 @@ impl Run {
         generating: bool,
         problem: Option<String>,
     ) -> Round {
-        let messages = self.messages(&state, generating, problem.as_deref());
+        let now = Now {
+            steps: state.steps(),
+            failing: state.failing(),
+            diagnostics: state.model_diagnostics(),
+            generating,
+        };
+        let messages = self.messages(&state, &now, problem.as_deref());
         if generating {
             self.say(&format!(
                 "round {round}: asking `{}` for code for {} (at {})",
@@ -670,9 +686,9 @@ impl Run {
                 self.endpoint
             ));
         }
-        match self.ask(round, &state, &messages, generating) {
+        match self.ask(round, &state, &now, &messages) {
             Ok((completion, line, elapsed)) => {
-                self.use_reply(round, state, &completion, line, elapsed, generating)
+                self.use_reply(round, state, &now, &completion, line, elapsed)
             }
             Err(error) => Round::End(Outcome::EndpointFailed {
                 state,
@@ -689,8 +705,8 @@ impl Run {
         &mut self,
         round: u32,
         state: &State,
+        now: &Now,
         messages: &[Value],
-        generating: bool,
     ) -> Result<(Completion, Value, Duration), String> {
         let asked = Instant::now();
         let schema = self.schema.clone();
@@ -706,11 +722,11 @@ impl Run {
             "event": "round",
             "command": self.command,
             "round": round,
-            "kind": if generating { "generate" } else { "repair" },
+            "kind": if now.generating { "generate" } else { "repair" },
             "task": state.name,
             "endpoint": self.client.url(),
             "request": request,
-            "diagnostics_sent": state.model_diagnostics(),
+            "diagnostics_sent": now.diagnostics,
             "elapsed_ms": elapsed.as_millis() as u64,
         });
         if let Some(h) = &self.headers {
@@ -753,10 +769,10 @@ impl Run {
         &mut self,
         round: u32,
         state: State,
+        now: &Now,
         completion: &Completion,
         mut line: Value,
         elapsed: Duration,
-        generating: bool,
     ) -> Round {
         if let Some(stop) = completion.unusable() {
             let error = format!("round {round}: {}", stop.error);
@@ -772,12 +788,12 @@ impl Run {
         }
         let (content, cut) = self.reply_text(round, completion);
         let total = state.view.plan.len();
-        let steps = state.steps();
+        let steps = &now.steps;
         let tokens = completion.usage.map_or_else(
             || "no token counts".to_string(),
             |u| format!("{} prompt + {} completion tokens", u.prompt, u.completion),
         );
-        let read = match reply::read(content, total, &state.failing()) {
+        let read = match reply::read(content, total, &now.failing) {
             Ok(r) => r,
             Err(mut why) => {
                 if cut {
@@ -794,7 +810,7 @@ impl Run {
                 return Round::Unusable(state, why);
             }
         };
-        let new_steps = read.apply(&steps);
+        let new_steps = read.apply(steps);
         let new_text = match task::with_code(&state.text, &new_steps) {
             Ok(t) => t,
             Err(e) => {
@@ -809,13 +825,13 @@ impl Run {
                 });
             }
         };
-        let (what, differs) = read.describe(&steps, &new_steps, total);
+        let (what, differs) = read.describe(steps, &new_steps, total);
         self.say(&format!(
             "round {round}: reply: {what} ({tokens}, {:.1} s)",
             elapsed.as_secs_f64()
         ));
         put(&mut line, "parsed", read.to_json());
-        if differs.is_empty() && !generating {
+        if differs.is_empty() && !now.generating {
             return self.unchanged(round, state, line);
         }
         let next = check_text(&state.name, new_text, state.plan_from.as_deref());
