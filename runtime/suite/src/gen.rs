@@ -529,8 +529,13 @@ impl<'p> World<'p> {
 
     /// Where object `o` is (the centre of its bounding box).
     fn pos(&self, o: usize) -> Option<[f64; 3]> {
+        self.pos_in(&self.exec, o)
+    }
+
+    /// Where object `o` is in `world`, an executor's world of this scene.
+    fn pos_in(&self, world: &exec::World, o: usize) -> Option<[f64; 3]> {
         let id = self.ids.get(o)?;
-        self.exec.object(*id).map(|s| s.position)
+        world.object(*id).map(|s| s.position)
     }
 
     fn held(&self, o: usize) -> bool {
@@ -541,13 +546,10 @@ impl<'p> World<'p> {
         self.ids.get(o).is_some_and(|id| self.exec.is_closed(*id))
     }
 
-    /// The world after `ops` (one code step), as the executor runs them, and
-    /// their events; `None` when the executor refuses them.
-    fn run(&self, ops: &[Op]) -> Option<(World<'p>, Vec<Event>)> {
-        let (after, events) = exec::apply(self.program, self.exec.clone(), ops, 1).ok()?;
-        let mut w = self.clone();
-        w.exec = after;
-        Some((w, events))
+    /// The executor's world after `ops` (one code step), and their events;
+    /// `None` when the executor refuses them.
+    fn run(&self, ops: &[Op]) -> Option<(exec::World, Vec<Event>)> {
+        exec::apply(self.program, self.exec.clone(), ops, 1).ok()
     }
 
     /// The code of a gripper action on `o` (`pick`, `open`, `close`):
@@ -736,7 +738,7 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
 /// executor checks) keep the tasks plausible and checkable — a planar
 /// target free and on the table's region, towers of at most three, a
 /// container's pile below its rim and its drawer's panel.
-fn placements<'p>(w: &World<'p>, h: usize, hs: [f64; 3]) -> Vec<(Rel, usize, World<'p>)> {
+fn placements(w: &World, h: usize, hs: [f64; 3]) -> Vec<(Rel, usize, exec::World)> {
     let mut out = Vec::new();
     for (r, ref_st) in w.st.iter().enumerate() {
         if w.held(r) {
@@ -744,9 +746,9 @@ fn placements<'p>(w: &World<'p>, h: usize, hs: [f64; 3]) -> Vec<(Rel, usize, Wor
         }
         let Some(rpos) = w.pos(r) else { continue };
         let rsize = ref_st.geo.size;
-        let landing = |rel: Rel| -> Option<(World<'p>, [f64; 3], Support)> {
+        let landing = |rel: Rel| -> Option<(exec::World, [f64; 3], Support)> {
             let (after, events) = w.run(&w.place_ops(r, rel)?)?;
-            let at = after.pos(h)?;
+            let at = w.pos_in(&after, h)?;
             let support = events.iter().find_map(|e| match e {
                 Event::Place { support, .. } => Some(*support),
                 _ => None,
@@ -823,7 +825,7 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
     let mut shut_at_end = false;
     if let Some(d) = drawer {
         plan.push(Action::Open(d));
-        w = w.run(&w.grasp_ops(d, "open")?)?.0;
+        w.exec = w.run(&w.grasp_ops(d, "open")?)?.0;
         budget -= 1;
         shut_at_end = budget % 2 == 1;
     }
@@ -847,8 +849,12 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
         let mut done = false;
         for h in order {
             let hs = w.st.get(h)?.geo.size;
-            let Some((holding, _)) = w.run(&w.grasp_ops(h, "pick")?) else {
+            let Some((picked, _)) = w.run(&w.grasp_ops(h, "pick")?) else {
                 continue;
+            };
+            let holding = World {
+                exec: picked,
+                ..w.clone()
             };
             let mut options = placements(&holding, h, hs);
             if options.is_empty() {
@@ -874,7 +880,7 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
                 rel,
                 reference: r,
             });
-            w = after;
+            w.exec = after;
             let s = w.st.get_mut(h)?;
             s.on = (rel == Rel::Top).then_some(r);
             s.inside = (rel == Rel::Into).then_some(r);
