@@ -5,6 +5,7 @@
 //! outside (importers, the parser) clamps them.
 
 use std::fmt;
+use std::sync::OnceLock;
 
 /// Index of a file in a [`SourceMap`].
 #[derive(
@@ -109,16 +110,49 @@ pub struct SourceFile {
     pub name: String,
     /// The whole text of the file.
     pub text: String,
+    /// Where its lines start and how many characters precede each chunk,
+    /// computed the first time a position is asked for: most files (every
+    /// stdlib module, a correct task) never need one.
+    lines: OnceLock<Lines>,
+}
+
+/// The tables that turn a byte offset into a line and a column.
+#[derive(Debug, Clone)]
+struct Lines {
     /// Byte offset of the start of every line. A line ends at `\n`, at
     /// `\r\n`, or at a `\r` alone (old Mac files).
-    line_starts: Vec<usize>,
+    starts: Vec<usize>,
     /// Number of characters in `text[..k * CHAR_CHUNK]`, so that a column is
     /// found in constant time even on a line of megabytes (a minified task
     /// file with a diagnostic per entry).
     chars_before: Vec<usize>,
 }
 
-/// Granularity of [`SourceFile::chars_before`], in bytes.
+impl Lines {
+    /// The tables of `text`.
+    fn of(text: &str) -> Lines {
+        let bytes = text.as_bytes();
+        let mut starts = vec![0];
+        for (i, &b) in bytes.iter().enumerate() {
+            let lone_cr = b == b'\r' && bytes.get(i + 1) != Some(&b'\n');
+            if b == b'\n' || lone_cr {
+                starts.push(i + 1);
+            }
+        }
+        let mut chars_before = vec![0];
+        let mut total = 0;
+        for chunk in bytes.chunks(CHAR_CHUNK) {
+            total += count_chars(chunk);
+            chars_before.push(total);
+        }
+        Lines {
+            starts,
+            chars_before,
+        }
+    }
+}
+
+/// Granularity of [`Lines::chars_before`], in bytes.
 const CHAR_CHUNK: usize = 1024;
 
 /// Number of characters in `bytes` (UTF-8): the bytes that do not continue
@@ -128,37 +162,25 @@ fn count_chars(bytes: &[u8]) -> usize {
 }
 
 impl SourceFile {
-    /// A file named `name`, with its line starts and character counts computed
-    /// once.
+    /// A file named `name`; its line tables are made when first needed.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
-        let text: String = text.into();
-        let bytes = text.as_bytes();
-        let mut line_starts = vec![0];
-        for (i, &b) in bytes.iter().enumerate() {
-            let lone_cr = b == b'\r' && bytes.get(i + 1) != Some(&b'\n');
-            if b == b'\n' || lone_cr {
-                line_starts.push(i + 1);
-            }
-        }
-        let mut chars_before = vec![0];
-        let mut total = 0;
-        for chunk in bytes.chunks(CHAR_CHUNK) {
-            total += count_chars(chunk);
-            chars_before.push(total);
-        }
         SourceFile {
             name: name.into(),
-            text,
-            line_starts,
-            chars_before,
+            text: text.into(),
+            lines: OnceLock::new(),
         }
+    }
+
+    /// The file's line tables, made on first use.
+    fn lines(&self) -> &Lines {
+        self.lines.get_or_init(|| Lines::of(&self.text))
     }
 
     /// Number of characters before byte `offset` (a char boundary).
     fn chars_upto(&self, offset: usize) -> usize {
         let offset = offset.min(self.text.len());
         let k = offset / CHAR_CHUNK;
-        let base = self.chars_before.get(k).copied().unwrap_or(0);
+        let base = self.lines().chars_before.get(k).copied().unwrap_or(0);
         base + count_chars(
             self.text
                 .as_bytes()
@@ -169,13 +191,14 @@ impl SourceFile {
 
     /// Number of lines (a final line without a line break counts).
     pub fn line_count(&self) -> usize {
-        self.line_starts.len()
+        self.lines().starts.len()
     }
 
     /// Byte offset of the start of 0-based line `line` (the end of the text
     /// past the last line).
     pub fn line_start(&self, line: usize) -> usize {
-        self.line_starts
+        self.lines()
+            .starts
             .get(line)
             .copied()
             .unwrap_or(self.text.len())
@@ -184,7 +207,7 @@ impl SourceFile {
     /// 0-based line of a byte offset.
     pub fn line_index(&self, offset: usize) -> usize {
         let offset = offset.min(self.text.len());
-        match self.line_starts.binary_search(&offset) {
+        match self.lines().starts.binary_search(&offset) {
             Ok(i) => i,
             Err(i) => i.saturating_sub(1),
         }
@@ -194,7 +217,13 @@ impl SourceFile {
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
         let offset = floor_char_boundary(&self.text, offset);
         let line = self.line_index(offset);
-        let start = self.line_starts.get(line).copied().unwrap_or(0).min(offset);
+        let start = self
+            .lines()
+            .starts
+            .get(line)
+            .copied()
+            .unwrap_or(0)
+            .min(offset);
         let col = self.chars_upto(offset) - self.chars_upto(start);
         (line + 1, col + 1)
     }
