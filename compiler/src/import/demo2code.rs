@@ -643,6 +643,43 @@ fn relation(words: &[String]) -> Option<&'static str> {
 /// Read a sentence-form state: `'A' VERB [not] WORDS ['B']`.
 fn read_sentence(t: &str) -> Result<CallText, LineError> {
     let end = t.len();
+    let (toks, typographic) = sentence_tokens(t)?;
+    let Parts {
+        subject,
+        words,
+        object,
+    } = sentence_parts(toks, end)?;
+    let (Some(first), Some(last)) = (words.first(), words.last()) else {
+        return Err(LineError::Sentence(
+            subject.literal.clone(),
+            SentenceProblem::NoRelation,
+        ));
+    };
+    let phrase = first.start..last.end;
+    let mut w: Vec<String> = words
+        .iter()
+        .map(|r| t.get(r.clone()).unwrap_or("").to_ascii_lowercase())
+        .collect();
+    let negated = strip_negation(&mut w);
+    let shown = t.get(phrase.clone()).unwrap_or("");
+    let name = predicate_name(w, object.is_some())
+        .map_err(|problem| LineError::Sentence(phrase.clone(), problem(shown.to_string())))?;
+    let mut args = vec![subject];
+    args.extend(object);
+    Ok(CallText {
+        negated,
+        name,
+        name_range: phrase,
+        args,
+        range: 0..t.trim_end().len(),
+        typographic,
+    })
+}
+
+/// A sentence's quoted names and words, in order, and the typographic
+/// quotes of its names.
+fn sentence_tokens(t: &str) -> Result<(Vec<Tok>, Vec<Range<usize>>), LineError> {
+    let end = t.len();
     let mut toks = Vec::new();
     let mut typographic = Vec::new();
     let mut pos = 0;
@@ -673,6 +710,13 @@ fn read_sentence(t: &str) -> Result<CallText, LineError> {
             pos += len;
         }
     }
+    Ok((toks, typographic))
+}
+
+/// A sentence's subject (its first name), the words after it and the
+/// object (a name after them), when nothing else follows (`end`: the
+/// sentence's length).
+fn sentence_parts(toks: Vec<Tok>, end: usize) -> Result<Parts, LineError> {
     let mut it = toks.into_iter().peekable();
     let Some(Tok::Name(subject)) = it.next() else {
         return Err(LineError::Sentence(0..end, SentenceProblem::NoSubject));
@@ -696,22 +740,28 @@ fn read_sentence(t: &str) -> Result<CallText, LineError> {
             SentenceProblem::TextAfterObject,
         ));
     }
-    let (Some(first), Some(last)) = (words.first(), words.last()) else {
-        return Err(LineError::Sentence(
-            subject.literal.clone(),
-            SentenceProblem::NoRelation,
-        ));
-    };
-    let phrase = first.start..last.end;
-    let mut w: Vec<String> = words
-        .iter()
-        .map(|r| t.get(r.clone()).unwrap_or("").to_ascii_lowercase())
-        .collect();
-    let mut negated = false;
+    Ok(Parts {
+        subject,
+        words,
+        object,
+    })
+}
+
+/// A state sentence's subject, the words after it, and its object.
+struct Parts {
+    subject: CallArg,
+    words: Vec<Range<usize>>,
+    object: Option<CallArg>,
+}
+
+/// Drop the negation from a sentence's lowercase words (`not` after the
+/// verb, or the verb's `n't`): whether there was one.
+fn strip_negation(w: &mut Vec<String>) -> bool {
     if w.get(1).is_some_and(|x| x == "not") {
         w.remove(1);
-        negated = true;
-    } else if let Some(base) = w
+        return true;
+    }
+    if let Some(base) = w
         .first()
         .and_then(|x| x.strip_suffix("n't"))
         .map(str::to_string)
@@ -719,19 +769,25 @@ fn read_sentence(t: &str) -> Result<CallText, LineError> {
         if let Some(f) = w.first_mut() {
             *f = base;
         }
-        negated = true;
+        return true;
     }
+    false
+}
+
+/// The predicate a sentence's lowercase words name (a relation phrase
+/// with an object, `is_…`, `has_…`, or the words joined); else the problem,
+/// to be given the words as written.
+fn predicate_name(
+    w: Vec<String>,
+    has_object: bool,
+) -> Result<String, fn(String) -> SentenceProblem> {
     let valid = w.iter().all(|x| {
         !x.is_empty()
             && x.chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
     });
-    let shown = t.get(phrase.clone()).unwrap_or("");
     if !valid {
-        return Err(LineError::Sentence(
-            phrase,
-            SentenceProblem::NotARelation(shown.to_string()),
-        ));
+        return Err(SentenceProblem::NotARelation);
     }
     let w: Vec<String> = w.into_iter().map(|x| x.replace('-', "_")).collect();
     let (verb, rest) = match w.split_first() {
@@ -739,35 +795,18 @@ fn read_sentence(t: &str) -> Result<CallText, LineError> {
         None => ("", &[][..]),
     };
     let name = match verb {
-        "is" | "are" if !rest.is_empty() => match (&object, relation(rest)) {
-            (Some(_), Some(r)) => r.to_string(),
+        "is" | "are" if !rest.is_empty() => match (has_object, relation(rest)) {
+            (true, Some(r)) => r.to_string(),
             _ => format!("is_{}", rest.join("_")),
         },
         "has" | "have" if !rest.is_empty() => format!("has_{}", rest.join("_")),
-        "is" | "are" | "has" | "have" => {
-            return Err(LineError::Sentence(
-                phrase,
-                SentenceProblem::VerbOnly(shown.to_string()),
-            ))
-        }
+        "is" | "are" | "has" | "have" => return Err(SentenceProblem::VerbOnly),
         _ => w.join("_"),
     };
     if !crate::fmt::is_identifier(&name) {
-        return Err(LineError::Sentence(
-            phrase,
-            SentenceProblem::NotARelation(shown.to_string()),
-        ));
+        return Err(SentenceProblem::NotARelation);
     }
-    let mut args = vec![subject];
-    args.extend(object);
-    Ok(CallText {
-        negated,
-        name,
-        name_range: phrase,
-        args,
-        range: 0..t.trim_end().len(),
-        typographic,
-    })
+    Ok(name)
 }
 
 #[cfg(test)]

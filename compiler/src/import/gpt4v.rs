@@ -514,21 +514,9 @@ impl Importer {
             name: call.name.clone(),
             span: s.source_span(call.name_range.clone()),
         };
-        let names: Vec<Name> = call
-            .args
-            .iter()
-            .map(|a| Name {
-                value: a.value.clone(),
-                span: s.source_span(a.range.clone()),
-            })
-            .collect();
-        if let Some(empty) = call.args.iter().find(|a| name_key(&a.value).is_empty()) {
-            self.found(Gpt4vFinding::EmptyArgument {
-                span: s.source_span(empty.written.clone()),
-                function: call.name.clone(),
-            });
+        let Some(names) = self.arguments(s, call) else {
             return;
-        }
+        };
         let known = if call.name.eq_ignore_ascii_case("place") && names.len() == 2 {
             Some(&("Put", 2))
         } else {
@@ -554,24 +542,7 @@ impl Importer {
                 m.held = Some(key(x));
                 m.placed = None;
             }
-            (Some("Put" | "PlaceOn"), [x, y]) => {
-                let kind = kind_of(&key(y)).unwrap_or_else(|| {
-                    let words = last_word(&y.value).unwrap_or(0..0);
-                    y.value.get(words).unwrap_or("").to_string()
-                });
-                let relation = if is_container(&kind) {
-                    "into"
-                } else {
-                    "on_top_of"
-                };
-                let r = Name {
-                    value: relation.to_string(),
-                    span: callee.span,
-                };
-                m.push("place", callee.span, vec![x.clone(), r, y.clone()], span);
-                m.held = None;
-                m.placed = Some(key(x));
-            }
+            (Some("Put" | "PlaceOn"), [x, y]) => m.put(x, y, kind_of, callee.span, span),
             (Some("MoveHand"), _) => {}
             (Some("PickUp"), [x]) => {
                 if m.held.as_deref() != Some(key(x).as_str()) {
@@ -582,21 +553,46 @@ impl Importer {
                     });
                 }
             }
-            (Some("Release"), [x]) => {
-                if m.placed.as_deref() == Some(key(x).as_str()) {
-                    m.placed = None;
-                } else {
-                    self.found(Gpt4vFinding::ReleaseNotPlaced {
-                        span,
-                        function: call.name.clone(),
-                        object: x.value.clone(),
-                    });
-                    if m.held.as_deref() == Some(key(x).as_str()) {
-                        m.held = None;
-                    }
-                }
-            }
+            (Some("Release"), [x]) => self.release(call, x, span, m),
             _ => self.other(call, callee, names, span, m),
+        }
+    }
+
+    /// The call's arguments as names; `None`, reported, when one is empty.
+    fn arguments(&mut self, s: &JsonString, call: &Call) -> Option<Vec<Name>> {
+        if let Some(empty) = call.args.iter().find(|a| name_key(&a.value).is_empty()) {
+            self.found(Gpt4vFinding::EmptyArgument {
+                span: s.source_span(empty.written.clone()),
+                function: call.name.clone(),
+            });
+            return None;
+        }
+        let names = call
+            .args
+            .iter()
+            .map(|a| Name {
+                value: a.value.clone(),
+                span: s.source_span(a.range.clone()),
+            })
+            .collect();
+        Some(names)
+    }
+
+    /// `Release(x)`: the end of placing `x`; reported when the last step did
+    /// not place it (and then, if `x` is held, it is let go).
+    fn release(&mut self, call: &Call, x: &Name, span: Span, m: &mut Mapper) {
+        let key = name_key(&x.value);
+        if m.placed.as_deref() == Some(key.as_str()) {
+            m.placed = None;
+        } else {
+            self.found(Gpt4vFinding::ReleaseNotPlaced {
+                span,
+                function: call.name.clone(),
+                object: x.value.clone(),
+            });
+            if m.held.as_deref() == Some(key.as_str()) {
+                m.held = None;
+            }
         }
     }
 
@@ -651,6 +647,34 @@ struct Mapper {
 }
 
 impl Mapper {
+    /// `Put(x, y)`: place `x` into `y` when `y`'s kind (or last word) is a
+    /// container, else on top of it.
+    fn put(
+        &mut self,
+        x: &Name,
+        y: &Name,
+        kind_of: &dyn Fn(&str) -> Option<String>,
+        callee: Span,
+        span: Span,
+    ) {
+        let kind = kind_of(&name_key(&y.value)).unwrap_or_else(|| {
+            let words = last_word(&y.value).unwrap_or(0..0);
+            y.value.get(words).unwrap_or("").to_string()
+        });
+        let relation = if is_container(&kind) {
+            "into"
+        } else {
+            "on_top_of"
+        };
+        let r = Name {
+            value: relation.to_string(),
+            span: callee,
+        };
+        self.push("place", callee, vec![x.clone(), r, y.clone()], span);
+        self.held = None;
+        self.placed = Some(name_key(&x.value));
+    }
+
     fn push(&mut self, action: &str, action_span: Span, args: Vec<Name>, span: Span) {
         let value = u32::try_from(self.steps.len() + 1).unwrap_or(u32::MAX);
         self.steps.push(PlanStep {

@@ -347,6 +347,19 @@ enum Frame {
 }
 
 impl Frame {
+    /// Add the container's next element: a list's item, or an object's
+    /// value under the key read before it.
+    fn add(&mut self, value: JsonValue) {
+        match self {
+            Frame::Array { items, .. } => items.push(value),
+            Frame::Object { members, key, .. } => {
+                if let Some(k) = key.take() {
+                    members.push((k, value));
+                }
+            }
+        }
+    }
+
     /// The byte that closes this container.
     fn closer(&self) -> u8 {
         match self {
@@ -354,6 +367,14 @@ impl Frame {
             Frame::Object { .. } => b'}',
         }
     }
+}
+
+/// Where reading goes after an element was handed to its container.
+enum After {
+    /// Another element (or member) follows.
+    Next,
+    /// The container closed, as this value (for the one around it).
+    Closed(JsonValue),
 }
 
 /// What lenient mode makes of an unexpected byte after an element.
@@ -529,153 +550,155 @@ impl Parser<'_> {
         })
     }
 
-    /// One value, containers included, without recursion.
+    /// One value, containers included, without recursion: each value read
+    /// at its start is handed up to the containers open around it.
     fn value_tree(&mut self) -> Result<JsonValue, Fatal> {
         let mut stack: Vec<Frame> = Vec::new();
-        'value: loop {
-            self.skip_ws();
-            let start = self.pos;
-            let mut done = match self.peek() {
-                Some(open @ (b'{' | b'[')) => {
-                    if stack.len() >= self.options.max_depth {
-                        return Err(self.too_deep(start));
-                    }
-                    self.pos += 1;
-                    self.skip_ws();
-                    if open == b'{' {
-                        if self.peek() == Some(b'}') {
-                            self.pos += 1;
-                            JsonValue {
-                                kind: JsonKind::Object(Vec::new()),
-                                span: self.span(start, self.pos),
-                            }
-                        } else {
-                            let key = self.member_key(false)?;
-                            stack.push(Frame::Object {
-                                start,
-                                members: Vec::new(),
-                                key: Some(key),
-                            });
-                            continue 'value;
-                        }
-                    } else if self.peek() == Some(b']') {
-                        self.pos += 1;
-                        JsonValue {
-                            kind: JsonKind::Array(Vec::new()),
-                            span: self.span(start, self.pos),
-                        }
-                    } else {
-                        stack.push(Frame::Array {
-                            start,
-                            items: Vec::new(),
-                        });
-                        continue 'value;
-                    }
-                }
-                Some(b'"') => {
-                    let s = self.string()?;
-                    JsonValue {
-                        span: s.span,
-                        kind: JsonKind::String(s),
-                    }
-                }
-                Some(b'\'') if self.options.lenient => {
-                    let s = self.quoted(b'\'')?;
-                    JsonValue {
-                        span: s.span,
-                        kind: JsonKind::String(s),
-                    }
-                }
-                Some(b'-' | b'0'..=b'9') => self.number()?,
-                Some(b'a'..=b'z') => self.literal()?,
-                Some(b'A'..=b'Z') if self.options.lenient => self.literal()?,
-                _ => return Err(self.expected(Expected::Value)),
-            };
-            // Hand the finished value to the enclosing containers, closing
-            // as many as end here.
-            loop {
-                let Some(top) = stack.last_mut() else {
-                    return Ok(done);
-                };
-                match top {
-                    Frame::Array { items, .. } => {
-                        let last_end = done.span.end as usize;
-                        items.push(done);
-                        self.skip_ws();
-                        match self.peek() {
-                            Some(b',') => {
-                                let comma = self.pos;
-                                self.pos += 1;
-                                self.skip_ws();
-                                if self.peek() != Some(b']') {
-                                    continue 'value;
-                                }
-                                self.trailing_comma(comma, b']')?;
-                            }
-                            Some(b']') => {}
-                            _ => match self.recover(&stack, last_end)? {
-                                Recovery::Comma => continue 'value,
-                                Recovery::Close => {
-                                    done = self.close_assumed(&mut stack, last_end)?;
-                                    continue;
-                                }
-                            },
-                        }
-                        // At `]`.
-                        self.pos += 1;
-                        let Some(Frame::Array { start, items }) = stack.pop() else {
-                            return Err(Fatal);
-                        };
-                        done = JsonValue {
-                            kind: JsonKind::Array(items),
-                            span: self.span(start, self.pos),
-                        };
-                    }
-                    Frame::Object { members, key, .. } => {
-                        let last_end = done.span.end as usize;
-                        if let Some(k) = key.take() {
-                            members.push((k, done));
-                        }
-                        self.skip_ws();
-                        let next_key = match self.peek() {
-                            Some(b',') => {
-                                let comma = self.pos;
-                                self.pos += 1;
-                                self.skip_ws();
-                                if self.peek() != Some(b'}') {
-                                    Some(self.member_key(true)?)
-                                } else {
-                                    self.trailing_comma(comma, b'}')?;
-                                    None
-                                }
-                            }
-                            Some(b'}') => None,
-                            _ => match self.recover(&stack, last_end)? {
-                                Recovery::Comma => Some(self.member_key(true)?),
-                                Recovery::Close => {
-                                    done = self.close_assumed(&mut stack, last_end)?;
-                                    continue;
-                                }
-                            },
-                        };
-                        if let Some(k) = next_key {
-                            if let Some(Frame::Object { key, .. }) = stack.last_mut() {
-                                *key = Some(k);
-                            }
-                            continue 'value;
-                        }
-                        self.pos += 1;
-                        let Some(Frame::Object { start, members, .. }) = stack.pop() else {
-                            return Err(Fatal);
-                        };
-                        done = JsonValue {
-                            kind: JsonKind::Object(self.dedupe(members)),
-                            span: self.span(start, self.pos),
-                        };
-                    }
+        loop {
+            if let Some(value) = self.value_start(&mut stack)? {
+                if let Some(whole) = self.hand_up(&mut stack, value)? {
+                    return Ok(whole);
                 }
             }
         }
+    }
+
+    /// The value that starts here: a scalar, or an empty container, whole;
+    /// `None` when a container opened (its frame pushed, an element next).
+    fn value_start(&mut self, stack: &mut Vec<Frame>) -> Result<Option<JsonValue>, Fatal> {
+        self.skip_ws();
+        let start = self.pos;
+        let value = match self.peek() {
+            Some(open @ (b'{' | b'[')) => return self.open(stack, open, start),
+            Some(b'"') => {
+                let s = self.string()?;
+                JsonValue {
+                    span: s.span,
+                    kind: JsonKind::String(s),
+                }
+            }
+            Some(b'\'') if self.options.lenient => {
+                let s = self.quoted(b'\'')?;
+                JsonValue {
+                    span: s.span,
+                    kind: JsonKind::String(s),
+                }
+            }
+            Some(b'-' | b'0'..=b'9') => self.number()?,
+            Some(b'a'..=b'z') => self.literal()?,
+            Some(b'A'..=b'Z') if self.options.lenient => self.literal()?,
+            _ => return Err(self.expected(Expected::Value)),
+        };
+        Ok(Some(value))
+    }
+
+    /// At the `{` or `[` (`open`) at `start`: the empty container whole, or
+    /// `None` with its frame pushed (and an object's first key read).
+    fn open(
+        &mut self,
+        stack: &mut Vec<Frame>,
+        open: u8,
+        start: usize,
+    ) -> Result<Option<JsonValue>, Fatal> {
+        if stack.len() >= self.options.max_depth {
+            return Err(self.too_deep(start));
+        }
+        self.pos += 1;
+        self.skip_ws();
+        let (close, empty) = if open == b'{' {
+            (b'}', JsonKind::Object(Vec::new()))
+        } else {
+            (b']', JsonKind::Array(Vec::new()))
+        };
+        if self.peek() == Some(close) {
+            self.pos += 1;
+            return Ok(Some(JsonValue {
+                kind: empty,
+                span: self.span(start, self.pos),
+            }));
+        }
+        let frame = if open == b'{' {
+            Frame::Object {
+                start,
+                members: Vec::new(),
+                key: Some(self.member_key(false)?),
+            }
+        } else {
+            Frame::Array {
+                start,
+                items: Vec::new(),
+            }
+        };
+        stack.push(frame);
+        Ok(None)
+    }
+
+    /// Hand a finished value to the enclosing containers, closing as many
+    /// as end here: the whole value when the outermost closes, `None` when
+    /// another element follows.
+    fn hand_up(
+        &mut self,
+        stack: &mut Vec<Frame>,
+        mut done: JsonValue,
+    ) -> Result<Option<JsonValue>, Fatal> {
+        loop {
+            let last_end = done.span.end as usize;
+            let Some(top) = stack.last_mut() else {
+                return Ok(Some(done));
+            };
+            top.add(done);
+            match self.after_element(stack, last_end)? {
+                After::Next => return Ok(None),
+                After::Closed(value) => done = value,
+            }
+        }
+    }
+
+    /// After an element of the innermost container (ending at `last_end`):
+    /// a `,` and another (an object's key read), or the container closed.
+    fn after_element(&mut self, stack: &mut Vec<Frame>, last_end: usize) -> Result<After, Fatal> {
+        let close = stack.last().map_or(b']', Frame::closer);
+        self.skip_ws();
+        match self.peek() {
+            Some(b',') => {
+                let comma = self.pos;
+                self.pos += 1;
+                self.skip_ws();
+                if self.peek() != Some(close) {
+                    return self.next_element(stack);
+                }
+                self.trailing_comma(comma, close)?;
+            }
+            Some(c) if c == close => {}
+            _ => {
+                return match self.recover(stack, last_end)? {
+                    Recovery::Comma => self.next_element(stack),
+                    Recovery::Close => Ok(After::Closed(self.close_assumed(stack, last_end)?)),
+                }
+            }
+        }
+        // At the closer.
+        self.pos += 1;
+        let (start, kind) = match stack.pop() {
+            Some(Frame::Array { start, items }) => (start, JsonKind::Array(items)),
+            Some(Frame::Object { start, members, .. }) => {
+                (start, JsonKind::Object(self.dedupe(members)))
+            }
+            None => return Err(Fatal),
+        };
+        Ok(After::Closed(JsonValue {
+            kind,
+            span: self.span(start, self.pos),
+        }))
+    }
+
+    /// Another element follows: in an object, its key, read and given to
+    /// the object.
+    fn next_element(&mut self, stack: &mut [Frame]) -> Result<After, Fatal> {
+        if let Some(Frame::Object { key, .. }) = stack.last_mut() {
+            *key = Some(self.member_key(true)?);
+        }
+        Ok(After::Next)
     }
 
     /// At `close` right after the `,` at `comma`: in lenient mode a warning
@@ -754,14 +777,7 @@ impl Parser<'_> {
                 return Err(Fatal);
             };
             if let Some(v) = inner.take() {
-                match &mut frame {
-                    Frame::Array { items, .. } => items.push(v),
-                    Frame::Object { members, key, .. } => {
-                        if let Some(k) = key.take() {
-                            members.push((k, v));
-                        }
-                    }
-                }
+                frame.add(v);
             }
             let (start, kind, container) = match frame {
                 Frame::Array { start, items } => (start, JsonKind::Array(items), Container::List),

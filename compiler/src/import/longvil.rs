@@ -364,7 +364,8 @@ impl Importer {
         })
     }
 
-    /// One entry of `action_sequences`.
+    /// One entry of `action_sequences`: its call, checked, as a plan step
+    /// (a `place` names the object held).
     fn action(&mut self, s: &JsonString, number: u32, held: &mut Option<Name>) -> Option<PlanStep> {
         let locate = |r: Range<usize>| s.source_span(r);
         let parsed = python::parse_lines(&s.value, &locate);
@@ -374,7 +375,7 @@ impl Importer {
             let start = s.value.len() - s.value.trim_start().len();
             s.source_span(start..s.value.trim_end().len())
         };
-        let call = match (parsed.diagnostics.first(), parsed.stmts.as_slice()) {
+        let (callee, args, span) = match (parsed.diagnostics.first(), parsed.stmts.as_slice()) {
             (None, [PyStmt::Expr(PyExpr::Call { callee, args, span })]) => (callee, args, *span),
             (first, _) => {
                 self.found(LongVilFinding::NotACall {
@@ -384,14 +385,54 @@ impl Importer {
                 return None;
             }
         };
-        let (callee, args, span) = call;
         let action = callee.name.as_str();
+        let names = self.action_names(action, callee.span, args, span)?;
+        let action_ident = Ident {
+            name: action.to_string(),
+            span: callee.span,
+        };
+        let args = match (action, names.as_slice()) {
+            ("place", [reference, direction]) => {
+                let Some(h) = held.clone() else {
+                    self.found(LongVilFinding::NothingHeld { span: callee.span });
+                    return None;
+                };
+                vec![h, direction.clone(), reference.clone()]
+            }
+            _ => {
+                if action == "pick" {
+                    *held = names.first().cloned();
+                }
+                names
+            }
+        };
+        Some(PlanStep {
+            number: StepNo {
+                value: number,
+                span,
+            },
+            action: action_ident,
+            args,
+            frames: None,
+            span,
+        })
+    }
+
+    /// The names an action's call gives (as many as it takes, each a
+    /// string); `None`, reported, for an unknown action or other arguments.
+    fn action_names(
+        &mut self,
+        action: &str,
+        callee: Span,
+        args: &[PyExpr],
+        span: Span,
+    ) -> Option<Vec<Name>> {
         let expected_args = match action {
             "pick" | "open" | "close" => 1,
             "place" => 2,
             _ => {
                 self.found(LongVilFinding::UnknownAction {
-                    span: callee.span,
+                    span: callee,
                     action: action.to_string(),
                     close: did_you_mean(action, ACTION_PRIMITIVES.iter().copied()),
                 });
@@ -422,35 +463,7 @@ impl Importer {
                 }
             }
         }
-        let action_ident = Ident {
-            name: action.to_string(),
-            span: callee.span,
-        };
-        let args = match (action, names.as_slice()) {
-            ("place", [reference, direction]) => {
-                let Some(h) = held.clone() else {
-                    self.found(LongVilFinding::NothingHeld { span: callee.span });
-                    return None;
-                };
-                vec![h, direction.clone(), reference.clone()]
-            }
-            _ => {
-                if action == "pick" {
-                    *held = names.first().cloned();
-                }
-                names
-            }
-        };
-        Some(PlanStep {
-            number: StepNo {
-                value: number,
-                span,
-            },
-            action: action_ident,
-            args,
-            frames: None,
-            span,
-        })
+        Some(names)
     }
 
     // -------------------------------------------------------------- code

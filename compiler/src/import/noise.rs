@@ -87,6 +87,36 @@ impl Cleaned {
         }
     }
 
+    /// Nothing cleaned yet, room for `capacity` bytes of text.
+    fn with_capacity(capacity: usize) -> Cleaned {
+        Cleaned {
+            text: String::with_capacity(capacity),
+            edits: Vec::new(),
+            markers: Vec::new(),
+            quotes: Vec::new(),
+            spaces: Vec::new(),
+        }
+    }
+
+    /// Drop the fence or marker `m` at original offset `at`.
+    fn drop_marker(&mut self, at: usize, m: &str) {
+        self.edits.push((self.text.len(), 0, at, m.len()));
+        self.markers.push((at..at + m.len(), m.to_string()));
+    }
+
+    /// A space (as one) or an invisible character (removed) that is not
+    /// ASCII, at original offset `at`.
+    fn odd_space(&mut self, at: usize, c: char) {
+        let len = c.len_utf8();
+        if c.is_whitespace() {
+            self.edits.push((self.text.len(), 1, at, len));
+            self.text.push(' ');
+        } else {
+            self.edits.push((self.text.len(), 0, at, len));
+        }
+        self.spaces.push(at..at + len);
+    }
+
     /// The original range of a cleaned range (widened over replacements).
     pub(crate) fn original(&self, r: Range<usize>) -> Range<usize> {
         let a = self.offset(r.start, false);
@@ -97,14 +127,11 @@ impl Cleaned {
 
 const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
 
+/// `src` cleaned: outside strings and comments, fences and markers dropped
+/// and odd spaces made plain (or removed); typographic quotes that open or
+/// close a string straightened.
 pub(crate) fn clean(src: &str) -> Cleaned {
-    let mut out = Cleaned {
-        text: String::with_capacity(src.len()),
-        edits: Vec::new(),
-        markers: Vec::new(),
-        quotes: Vec::new(),
-        spaces: Vec::new(),
-    };
+    let mut out = Cleaned::with_capacity(src.len());
     let mut i = 0;
     // The open string's quote class: '\'' or '"'.
     let mut open: Option<char> = None;
@@ -120,24 +147,8 @@ pub(crate) fn clean(src: &str) -> Cleaned {
             continue;
         }
         if open.is_none() && !comment {
-            if let Some(m) = MARKERS.iter().find(|m| rest.starts_with(**m)) {
-                out.edits.push((out.text.len(), 0, i, m.len()));
-                out.markers.push((i..i + m.len(), (*m).to_string()));
-                i += m.len();
-                continue;
-            }
-            if rest.starts_with("```") {
-                let lang: usize = rest
-                    .get(3..)
-                    .unwrap_or("")
-                    .chars()
-                    .take_while(char::is_ascii_alphanumeric)
-                    .map(char::len_utf8)
-                    .sum();
-                let n = 3 + lang;
-                out.edits.push((out.text.len(), 0, i, n));
-                out.markers
-                    .push((i..i + n, rest.get(..n).unwrap_or("```").to_string()));
+            if let Some(n) = marker_len(rest) {
+                out.drop_marker(i, rest.get(..n).unwrap_or("```"));
                 i += n;
                 continue;
             }
@@ -162,14 +173,7 @@ pub(crate) fn clean(src: &str) -> Cleaned {
                 push_char(&mut out, i, c, q);
             }
             (Some(_), _) if c == '\\' => {
-                out.text.push(c);
-                i += len;
-                if let Some(n) = src.get(i..).and_then(|t| t.chars().next()) {
-                    if n != '\n' {
-                        out.text.push(n);
-                        i += n.len_utf8();
-                    }
-                }
+                i = escaped(&mut out, src, i);
                 continue;
             }
             (None, None) if c == '#' => {
@@ -177,19 +181,47 @@ pub(crate) fn clean(src: &str) -> Cleaned {
                 out.text.push(c);
             }
             (None, None) if !c.is_ascii() && (c.is_whitespace() || is_invisible(c)) => {
-                if c.is_whitespace() {
-                    out.edits.push((out.text.len(), 1, i, len));
-                    out.text.push(' ');
-                } else {
-                    out.edits.push((out.text.len(), 0, i, len));
-                }
-                out.spaces.push(i..i + len);
+                out.odd_space(i, c);
             }
             _ => out.text.push(c),
         }
         i += len;
     }
     out
+}
+
+/// The length of the marker or fence (```` ``` ```` and its language) at
+/// the start of `rest`, if one is there.
+fn marker_len(rest: &str) -> Option<usize> {
+    if let Some(m) = MARKERS.iter().find(|m| rest.starts_with(**m)) {
+        return Some(m.len());
+    }
+    if !rest.starts_with("```") {
+        return None;
+    }
+    let lang: usize = rest
+        .get(3..)
+        .unwrap_or("")
+        .chars()
+        .take_while(char::is_ascii_alphanumeric)
+        .map(char::len_utf8)
+        .sum();
+    Some(3 + lang)
+}
+
+/// The `\` at `at` in a string and the character it escapes (unless a line
+/// end) copied: the offset after them.
+fn escaped(out: &mut Cleaned, src: &str, at: usize) -> usize {
+    let mut i = at;
+    out.text.push('\\');
+    i += 1;
+    if let Some(n) = src.get(i..).and_then(|t| t.chars().next()) {
+        if n != '\n' {
+            out.text.push(n);
+            i += n.len_utf8();
+        }
+    }
+    i
 }
 
 pub(crate) fn is_invisible(c: char) -> bool {

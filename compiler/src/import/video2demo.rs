@@ -719,6 +719,8 @@ pub fn read_call(text: &str) -> Result<CallText, CallError> {
     read_call_inner(text, true)
 }
 
+/// [`read_call`], with fixes suggested when `suggest`: the name, the
+/// arguments, then nothing but spaces.
 fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
     let end = text.trim_end().len();
     let start = text.len() - text.trim_start().len();
@@ -726,87 +728,21 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
         return Err(fail(0..text.len(), CallFault::EmptyPredicate));
     }
     let whole = start..end;
-    let mut pos = start;
-    let mut negated = false;
-    if let Some(rest) = sub(text, pos..end).strip_prefix("not") {
-        if rest.starts_with(char::is_whitespace) && !rest.trim().is_empty() {
-            negated = true;
-            pos = end - rest.trim_start().len();
-        }
-    }
-    let name_start = pos;
-    let tail = sub(text, pos..end);
-    let name_len = match tail.chars().next() {
-        Some(c) if c.is_ascii_alphabetic() || c == '_' => tail
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
-            .count(),
-        _ => 0,
-    };
-    if name_len == 0 {
-        let (found, r) = found(text, pos, end);
-        if char_at(text, pos, end).is_some_and(is_quote) {
-            return Err(fail(whole, CallFault::QuotedNotCall));
-        }
-        return Err(fail(r, CallFault::NoName { found }));
-    }
-    let name_range = name_start..name_start + name_len;
+    let (negated, name_range) = call_name(text, whole.clone())?;
     let name = sub(text, name_range.clone()).to_string();
     if !crate::fmt::is_identifier(&name) {
         return Err(fail(name_range, CallFault::Reserved { name }));
     }
-    pos = skip_ws(text, name_range.end, end);
-    if char_at(text, pos, end) != Some('(') {
-        let found = (pos < end).then(|| found(text, pos, end).0);
+    let open = skip_ws(text, name_range.end, end);
+    if char_at(text, open, end) != Some('(') {
+        let found = (open < end).then(|| found(text, open, end).0);
         return Err(fail(whole, CallFault::NoParen { name, found }));
     }
-    let open = pos;
-    pos += 1;
-    let mut args = Vec::new();
-    let mut typographic = Vec::new();
-    let close = loop {
-        pos = skip_ws(text, pos, end);
-        let Some(c) = char_at(text, pos, end) else {
-            return Err(unclosed(text, open, end, suggest));
-        };
-        match c {
-            ')' => break pos,
-            ',' => return Err(fail(pos..pos + 1, CallFault::CommaFirst)),
-            '(' => return Err(extra_paren(text, open, pos, suggest)),
-            c if is_quote(c) => {
-                let q = read_quoted(text, pos, end)?;
-                typographic.extend(q.typographic);
-                args.push(q.arg);
-                pos = q.end;
-            }
-            _ => {
-                let word = sub(text, pos..end);
-                let len: usize = word
-                    .chars()
-                    .take_while(|c| !c.is_whitespace() && !is_quote(*c) && !"(),".contains(*c))
-                    .map(char::len_utf8)
-                    .sum();
-                args.push(CallArg {
-                    value: sub(word, 0..len).to_string(),
-                    range: pos..pos + len,
-                    quote: None,
-                    literal: pos..pos + len,
-                });
-                pos += len;
-            }
-        }
-        pos = skip_ws(text, pos, end);
-        match char_at(text, pos, end) {
-            None => return Err(unclosed(text, open, end, suggest)),
-            Some(',') => pos += 1,
-            Some(')') => break pos,
-            Some('(') => return Err(extra_paren(text, open, pos, suggest)),
-            Some(_) => {
-                let (found, r) = found(text, pos, end);
-                return Err(fail(r, CallFault::NoCommaOrParen { found }));
-            }
-        }
-    };
+    let Args {
+        args,
+        typographic,
+        close,
+    } = call_args(text, open, end, suggest)?;
     let after = skip_ws(text, close + 1, end);
     if after < end {
         if char_at(text, after, end) == Some(')') {
@@ -830,6 +766,113 @@ fn read_call_inner(text: &str, suggest: bool) -> Result<CallText, CallError> {
         range: start..close + 1,
         typographic,
     })
+}
+
+/// Whether the call in `whole` (trimmed) is negated, and the range of its
+/// name (letters, digits and `_`, not starting with a digit).
+fn call_name(text: &str, whole: Range<usize>) -> Result<(bool, Range<usize>), CallError> {
+    let end = whole.end;
+    let mut pos = whole.start;
+    let mut negated = false;
+    if let Some(rest) = sub(text, pos..end).strip_prefix("not") {
+        if rest.starts_with(char::is_whitespace) && !rest.trim().is_empty() {
+            negated = true;
+            pos = end - rest.trim_start().len();
+        }
+    }
+    let tail = sub(text, pos..end);
+    let name_len = match tail.chars().next() {
+        Some(c) if c.is_ascii_alphabetic() || c == '_' => tail
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .count(),
+        _ => 0,
+    };
+    if name_len == 0 {
+        let (found, r) = found(text, pos, end);
+        if char_at(text, pos, end).is_some_and(is_quote) {
+            return Err(fail(whole, CallFault::QuotedNotCall));
+        }
+        return Err(fail(r, CallFault::NoName { found }));
+    }
+    Ok((negated, pos..pos + name_len))
+}
+
+/// The arguments after the `(` at `open`, up to the call's `)`.
+fn call_args(text: &str, open: usize, end: usize, suggest: bool) -> Result<Args, CallError> {
+    let mut pos = open + 1;
+    let mut args = Vec::new();
+    let mut typographic = Vec::new();
+    loop {
+        pos = skip_ws(text, pos, end);
+        let Some(c) = char_at(text, pos, end) else {
+            return Err(unclosed(text, open, end, suggest));
+        };
+        match c {
+            ')' => {
+                return Ok(Args {
+                    args,
+                    typographic,
+                    close: pos,
+                })
+            }
+            ',' => return Err(fail(pos..pos + 1, CallFault::CommaFirst)),
+            '(' => return Err(extra_paren(text, open, pos, suggest)),
+            c if is_quote(c) => {
+                let q = read_quoted(text, pos, end)?;
+                typographic.extend(q.typographic);
+                args.push(q.arg);
+                pos = q.end;
+            }
+            _ => {
+                let arg = bare_arg(text, pos, end);
+                pos = arg.literal.end;
+                args.push(arg);
+            }
+        }
+        pos = skip_ws(text, pos, end);
+        match char_at(text, pos, end) {
+            None => return Err(unclosed(text, open, end, suggest)),
+            Some(',') => pos += 1,
+            Some(')') => {
+                return Ok(Args {
+                    args,
+                    typographic,
+                    close: pos,
+                })
+            }
+            Some('(') => return Err(extra_paren(text, open, pos, suggest)),
+            Some(_) => {
+                let (found, r) = found(text, pos, end);
+                return Err(fail(r, CallFault::NoCommaOrParen { found }));
+            }
+        }
+    }
+}
+
+/// A call's arguments as read by [`call_args`].
+struct Args {
+    args: Vec<CallArg>,
+    /// The typographic quotes among them.
+    typographic: Vec<Range<usize>>,
+    /// Where the call's `)` is.
+    close: usize,
+}
+
+/// The bare word at `pos`: up to a space, a quote, `(`, `)` or `,`.
+fn bare_arg(text: &str, pos: usize, end: usize) -> CallArg {
+    let word = sub(text, pos..end);
+    let len: usize = word
+        .chars()
+        .take_while(|c| !c.is_whitespace() && !is_quote(*c) && !"(),".contains(*c))
+        .map(char::len_utf8)
+        .sum();
+    CallArg {
+        value: sub(word, 0..len).to_string(),
+        range: pos..pos + len,
+        quote: None,
+        literal: pos..pos + len,
+    }
 }
 
 /// `text` with the byte range `r` replaced by `with`, read again: the fix

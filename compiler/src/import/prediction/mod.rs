@@ -303,6 +303,47 @@ struct FoundObject {
     color: Option<Name>,
 }
 
+/// Where a file's prediction fields are, and whether a task is bundled.
+struct Layout<'a> {
+    bundled: Option<&'a JsonValue>,
+    pred: &'a JsonValue,
+    plan_key: &'static str,
+    code_key: &'static str,
+}
+
+impl Layout<'_> {
+    /// The layout of `root`: `task` and `prediction`, the task's fields
+    /// with `predicted_…` ones, or a bare prediction (a task beside it when
+    /// `object_list` is there).
+    fn of(root: &JsonValue) -> Layout<'_> {
+        let (bundled, pred, plan_key, code_key) = if let Some(p) = root.get("prediction") {
+            (root.get("task"), p, "action_sequences", "code")
+        } else if root.get("predicted_action_sequences").is_some()
+            || root.get("predicted_code").is_some()
+        {
+            (
+                Some(root),
+                root,
+                "predicted_action_sequences",
+                "predicted_code",
+            )
+        } else {
+            (
+                root.get("object_list").map(|_| root),
+                root,
+                "action_sequences",
+                "code",
+            )
+        };
+        Layout {
+            bundled,
+            pred,
+            plan_key,
+            code_key,
+        }
+    }
+}
+
 /// What one plan entry produced.
 struct EntryPlan {
     steps: usize,
@@ -330,6 +371,8 @@ impl Importer {
         }
     }
 
+    /// The whole file: where its fields are, the task's objects, then the
+    /// code and the plan, read and compared.
     fn root(&mut self, text: &str, root: &JsonValue, task: Option<&TaskContext>) -> File {
         if root.as_object().is_none() {
             self.push(PredictionFinding::NotAnObject {
@@ -338,26 +381,12 @@ impl Importer {
             });
             return File::default();
         }
-        // Where the prediction's fields are, and whether a task is bundled.
-        let (bundled, pred, plan_key, code_key) = if let Some(p) = root.get("prediction") {
-            (root.get("task"), p, "action_sequences", "code")
-        } else if root.get("predicted_action_sequences").is_some()
-            || root.get("predicted_code").is_some()
-        {
-            (
-                Some(root),
-                root,
-                "predicted_action_sequences",
-                "predicted_code",
-            )
-        } else {
-            (
-                root.get("object_list").map(|_| root),
-                root,
-                "action_sequences",
-                "code",
-            )
-        };
+        let Layout {
+            bundled,
+            pred,
+            plan_key,
+            code_key,
+        } = Layout::of(root);
         if pred.as_object().is_none() {
             self.push(PredictionFinding::PredictionNotAnObject {
                 span: pred.span,
@@ -368,21 +397,9 @@ impl Importer {
         let own;
         let ctx = match (task, bundled) {
             (Some(t), _) => Some(t),
-            (None, Some(t)) if t.as_object().is_some() => {
-                let masked = masked_task(text, t);
-                let parsed = import_longvil(self.file, &masked);
-                own = task_context(&parsed);
-                if own.is_none() {
-                    self.diagnostics.extend(parsed.diagnostics);
-                }
-                own.as_ref()
-            }
             (None, Some(t)) => {
-                self.push(PredictionFinding::TaskNotAnObject {
-                    span: t.span,
-                    found: t.describe(),
-                });
-                None
+                own = self.bundled_task(text, t);
+                own.as_ref()
             }
             (None, None) => None,
         };
@@ -397,7 +414,75 @@ impl Importer {
         }
 
         let mut items = Vec::new();
-        let name = match ctx {
+        let name = self.take_task(ctx, root, &mut items);
+
+        let (plan, code) = self.plan_and_code(plan_v, code_v, plan_key, code_key, name);
+        self.report_approximations();
+
+        match ctx {
+            Some(t) => items.push(Item::Scene(t.scene.clone())),
+            None => items.push(Item::Scene(self.found_scene(root.span))),
+        }
+        items.extend(plan.map(Item::Plan));
+        items.extend(code.map(Item::Code));
+        File { items }
+    }
+
+    /// The code, then the plan (code first: without a task its names
+    /// define the objects), each named `name`, compared step by step.
+    fn plan_and_code(
+        &mut self,
+        plan_v: Option<&JsonValue>,
+        code_v: Option<&JsonValue>,
+        plan_key: &str,
+        code_key: &str,
+        name: Option<Name>,
+    ) -> (Option<Plan>, Option<Code>) {
+        let per_entry = match (
+            plan_v.and_then(JsonValue::as_array),
+            code_v.map(|v| &v.kind),
+        ) {
+            (Some(p), Some(JsonKind::Array(c))) => p.len() == c.len(),
+            _ => false,
+        };
+        let code = code_v.and_then(|v| self.code(v, code_key, name.clone(), per_entry));
+        let plan = plan_v.and_then(|v| self.plan(v, plan_key, name));
+        if let (Some((plan, plan_entries)), Some((code, code_entries))) = (&plan, &code) {
+            self.compare(plan, plan_entries, code, code_entries, plan_v, code_v);
+        }
+        (plan.map(|p| p.0), code.map(|c| c.0))
+    }
+
+    /// The task bundled in the file, read as a task file (the rest of the
+    /// text blanked, its ground truth emptied); `None` when it is not an
+    /// object (reported) or has no scene (its diagnostics kept).
+    fn bundled_task(&mut self, text: &str, t: &JsonValue) -> Option<TaskContext> {
+        if t.as_object().is_none() {
+            self.push(PredictionFinding::TaskNotAnObject {
+                span: t.span,
+                found: t.describe(),
+            });
+            return None;
+        }
+        let masked = masked_task(text, t);
+        let parsed = import_longvil(self.file, &masked);
+        let own = task_context(&parsed);
+        if own.is_none() {
+            self.diagnostics.extend(parsed.diagnostics);
+        }
+        own
+    }
+
+    /// The objects, `use`s (into `items`) and the task's diagnostics from
+    /// `ctx`, or without a task the warning and `use std::longvil`; the
+    /// name of the scene, plan and code.
+    fn take_task(
+        &mut self,
+        ctx: Option<&TaskContext>,
+        root: &JsonValue,
+        items: &mut Vec<Item>,
+    ) -> Option<Name> {
+        match ctx {
             Some(t) => {
                 self.from_task = true;
                 self.diagnostics.extend(t.diagnostics.iter().cloned());
@@ -417,34 +502,7 @@ impl Importer {
                 }));
                 None
             }
-        };
-
-        // Code first: without a task its names define the objects.
-        let per_entry = match (
-            plan_v.and_then(JsonValue::as_array),
-            code_v.map(|v| &v.kind),
-        ) {
-            (Some(p), Some(JsonKind::Array(c))) => p.len() == c.len(),
-            _ => false,
-        };
-        let code = code_v.and_then(|v| self.code(v, code_key, name.clone(), per_entry));
-        let plan = plan_v.and_then(|v| self.plan(v, plan_key, name));
-        if let (Some((plan, plan_entries)), Some((code, code_entries))) = (&plan, &code) {
-            self.compare(plan, plan_entries, code, code_entries, plan_v, code_v);
         }
-        self.report_approximations();
-
-        match ctx {
-            Some(t) => items.push(Item::Scene(t.scene.clone())),
-            None => items.push(Item::Scene(self.found_scene(root.span))),
-        }
-        if let Some((plan, _)) = plan {
-            items.push(Item::Plan(plan));
-        }
-        if let Some((code, _)) = code {
-            items.push(Item::Code(code));
-        }
-        File { items }
     }
 
     // -------------------------------------------------------------- names
@@ -464,86 +522,86 @@ impl Importer {
         let chars = written_trim.chars().count();
         let too_long = chars > MAX_NAME_CHARS;
         let resolved = self.objects.resolve(written_trim, exact_only || too_long);
-        if too_long && !matches!(resolved, Resolved::Found(..)) {
-            let shown: String = written_trim.chars().take(40).collect();
-            self.push(PredictionFinding::NameTooLong {
-                span,
-                shown,
-                chars,
-                max: MAX_NAME_CHARS,
-            });
-            return Name {
-                value: written_trim.to_string(),
-                span,
-            };
-        }
-        match resolved {
+        let value = match resolved {
             Resolved::Found(i, rule) => {
                 if rule != Rule::Exact {
                     self.note_approx(written_trim, i, rule, span);
                 }
-                let value = if rule == Rule::Exact {
+                if rule == Rule::Exact {
                     written_trim.to_string()
                 } else {
                     self.objects.name(i).to_string()
-                };
-                Name { value, span }
+                }
+            }
+            _ if too_long => {
+                let shown: String = written_trim.chars().take(40).collect();
+                self.push(PredictionFinding::NameTooLong {
+                    span,
+                    shown,
+                    chars,
+                    max: MAX_NAME_CHARS,
+                });
+                written_trim.to_string()
             }
             Resolved::Ambiguous(ids, total, rule) => {
-                let candidates: Vec<String> = ids
-                    .iter()
-                    .map(|&i| self.objects.name(i).to_string())
-                    .collect();
-                let more = total.saturating_sub(candidates.len());
-                let why = match rule {
-                    Rule::Letters => Ambiguity::Spelling,
-                    _ => Ambiguity::PartOfName,
-                };
-                self.push(PredictionFinding::AmbiguousName {
-                    span,
-                    written: written_trim.to_string(),
-                    candidates,
-                    more,
-                    why,
-                });
-                Name {
-                    value: written_trim.to_string(),
-                    span,
-                }
+                self.ambiguous(written_trim, span, &ids, total, rule);
+                written_trim.to_string()
             }
             Resolved::Unknown if !self.from_task && !normalise(written_trim).0.is_empty() => {
                 let i = self.objects.add(written_trim);
                 self.found.push(found_object(written, span, locate));
                 debug_assert_eq!(i + 1, self.found.len());
-                Name {
-                    value: written_trim.to_string(),
-                    span,
-                }
+                written_trim.to_string()
             }
             Resolved::Unknown => {
-                let names: Vec<&str> = self
-                    .objects
-                    .list
-                    .iter()
-                    .take(200)
-                    .map(|o| o.name.as_str())
-                    .collect();
-                let close = did_you_mean(written_trim, names.iter().copied());
-                let objects = names.iter().take(12).map(|n| (*n).to_string()).collect();
-                let more = self.objects.list.len() > 12;
-                self.push(PredictionFinding::UnknownObject {
-                    span,
-                    written: written_trim.to_string(),
-                    objects,
-                    more,
-                    close,
-                });
-                Name {
-                    value: written_trim.to_string(),
-                    span,
-                }
+                self.unknown(written_trim, span);
+                written_trim.to_string()
             }
-        }
+        };
+        Name { value, span }
+    }
+
+    /// Report `written` at `span`, which names several objects under `rule`
+    /// (`ids`, some of the `total`).
+    fn ambiguous(&mut self, written: &str, span: Span, ids: &[usize], total: usize, rule: Rule) {
+        let candidates: Vec<String> = ids
+            .iter()
+            .map(|&i| self.objects.name(i).to_string())
+            .collect();
+        let more = total.saturating_sub(candidates.len());
+        let why = match rule {
+            Rule::Letters => Ambiguity::Spelling,
+            _ => Ambiguity::PartOfName,
+        };
+        self.push(PredictionFinding::AmbiguousName {
+            span,
+            written: written.to_string(),
+            candidates,
+            more,
+            why,
+        });
+    }
+
+    /// Report `written` at `span`, which names no object of the task, with
+    /// the objects there are and the closest.
+    fn unknown(&mut self, written: &str, span: Span) {
+        let names: Vec<&str> = self
+            .objects
+            .list
+            .iter()
+            .take(200)
+            .map(|o| o.name.as_str())
+            .collect();
+        let close = did_you_mean(written, names.iter().copied());
+        let objects = names.iter().take(12).map(|n| (*n).to_string()).collect();
+        let more = self.objects.list.len() > 12;
+        self.push(PredictionFinding::UnknownObject {
+            span,
+            written: written.to_string(),
+            objects,
+            more,
+            close,
+        });
     }
 
     fn note_approx(&mut self, written: &str, object: usize, rule: Rule, span: Span) {
@@ -721,67 +779,87 @@ impl Importer {
         let mut framed = steps.len();
         let mut ok = true;
         for c in clauses {
-            match c {
-                Clause::Pick { verb, object, span } => {
-                    let mark = self.mark();
-                    let name = self.mention(s, object);
-                    *held = Held::object(name.clone(), !self.errors_since(mark));
-                    steps.push(Self::plan_step(s, steps, "pick", verb, vec![name], span));
-                }
-                Clause::Place {
-                    verb,
-                    it,
-                    object,
-                    relation,
-                    reference,
-                    span,
-                } => {
-                    let obj = self.placed(s, index, object, it, &verb, held);
-                    ok &= obj.is_some();
-                    let reference = self.mention(s, reference);
-                    *held = Held::Nothing;
-                    let Some(obj) = obj else { continue };
-                    let (rel, rel_range) = relation;
-                    let relation = Name {
-                        value: rel.to_string(),
-                        span: s.source_span(rel_range),
-                    };
-                    let args = vec![obj, relation, reference];
-                    steps.push(Self::plan_step(s, steps, "place", verb, args, span));
-                }
-                Clause::Toggle {
-                    action,
-                    verb,
-                    object,
-                    span,
-                } => {
-                    let name = self.mention(s, object);
-                    steps.push(Self::plan_step(s, steps, action, verb, vec![name], span));
-                }
-                Clause::Frames { numbers, span } => {
-                    let frames = Frames {
-                        frames: numbers
-                            .into_iter()
-                            .map(|(value, r)| StepNo {
-                                value,
-                                span: s.source_span(r),
-                            })
-                            .collect(),
-                        span: s.source_span(span),
-                    };
-                    for st in steps.iter_mut().skip(framed) {
-                        st.frames = Some(frames.clone());
-                    }
-                    framed = steps.len();
-                }
-                Clause::Remark { span } => {
-                    self.push(PredictionFinding::Remark {
-                        span: s.source_span(span),
-                    });
-                }
-            }
+            ok &= self.clause_step(s, index, c, steps, held, &mut framed);
         }
         ok
+    }
+
+    /// What one clause of the sentence `s` adds: a step, the frames of the
+    /// steps from `framed` on, or a warning; one arm per kind of clause.
+    /// False when a placement's object is not known.
+    fn clause_step(
+        &mut self,
+        s: &JsonString,
+        index: usize,
+        c: Clause,
+        steps: &mut Vec<PlanStep>,
+        held: &mut Held,
+        framed: &mut usize,
+    ) -> bool {
+        match c {
+            Clause::Pick { verb, object, span } => {
+                let mark = self.mark();
+                let name = self.mention(s, object);
+                *held = Held::object(name.clone(), !self.errors_since(mark));
+                steps.push(Self::plan_step(s, steps, "pick", verb, vec![name], span));
+            }
+            Clause::Place {
+                verb,
+                it,
+                object,
+                relation,
+                reference,
+                span,
+            } => {
+                let obj = self.placed(s, index, object, it, &verb, held);
+                let reference = self.mention(s, reference);
+                *held = Held::Nothing;
+                let Some(obj) = obj else { return false };
+                let (rel, rel_range) = relation;
+                let relation = Name {
+                    value: rel.to_string(),
+                    span: s.source_span(rel_range),
+                };
+                let args = vec![obj, relation, reference];
+                steps.push(Self::plan_step(s, steps, "place", verb, args, span));
+            }
+            Clause::Toggle {
+                action,
+                verb,
+                object,
+                span,
+            } => {
+                let name = self.mention(s, object);
+                steps.push(Self::plan_step(s, steps, action, verb, vec![name], span));
+            }
+            Clause::Frames { numbers, span } => {
+                let frames = Self::frames(s, numbers, span);
+                for st in steps.iter_mut().skip(*framed) {
+                    st.frames = Some(frames.clone());
+                }
+                *framed = steps.len();
+            }
+            Clause::Remark { span } => {
+                self.push(PredictionFinding::Remark {
+                    span: s.source_span(span),
+                });
+            }
+        }
+        true
+    }
+
+    /// The frames `numbers` at `span` of the sentence `s`.
+    fn frames(s: &JsonString, numbers: Vec<(u32, Range<usize>)>, span: Range<usize>) -> Frames {
+        Frames {
+            frames: numbers
+                .into_iter()
+                .map(|(value, r)| StepNo {
+                    value,
+                    span: s.source_span(r),
+                })
+                .collect(),
+            span: s.source_span(span),
+        }
     }
 
     /// The plan step `action` (its verb at `verb`) of `args`, numbered after

@@ -36,7 +36,8 @@ pub(super) fn is_quote(c: char) -> bool {
     )
 }
 
-/// Tokens of `s` in `range` (offsets stay those of `s`).
+/// Tokens of `s` in `range` (offsets stay those of `s`): one arm per kind
+/// of character that starts a token (or is skipped).
 pub(super) fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
     let text = s.get(range.clone()).unwrap_or("");
     let base = range.start;
@@ -61,26 +62,7 @@ pub(super) fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
                 k += 1;
             }
             '(' | '[' | '{' => {
-                let close = match c {
-                    '(' => ')',
-                    '[' => ']',
-                    _ => '}',
-                };
-                let mut depth = 0usize;
-                let mut end = text.len();
-                let mut j = k;
-                while let Some(&(p, d)) = chars.get(j) {
-                    if d == c {
-                        depth += 1;
-                    } else if d == close {
-                        depth = depth.saturating_sub(1);
-                        if depth == 0 {
-                            end = p + d.len_utf8();
-                            break;
-                        }
-                    }
-                    j += 1;
-                }
+                let (end, j) = group_end(text, &chars, k, c);
                 toks.push(Tok {
                     kind: if c == '(' {
                         TokKind::Paren
@@ -95,50 +77,90 @@ pub(super) fn tokenize(s: &str, range: Range<usize>) -> Vec<Tok> {
             ')' | ']' | '}' => k += 1,
             _ if is_quote(c) => k += 1,
             _ => {
-                let start = k;
-                let mut j = k;
-                while let Some(&(_, d)) = chars.get(j) {
-                    let is_point = d == '.'
-                        && j > start
-                        && chars.get(j - 1).is_some_and(|p| p.1.is_ascii_digit())
-                        && chars.get(j + 1).is_some_and(|n| n.1.is_ascii_digit());
-                    let stops = d.is_whitespace()
-                        || noise::is_invisible(d)
-                        || matches!(
-                            d,
-                            ',' | ';' | '!' | '?' | ':' | '(' | ')' | '[' | ']' | '{' | '}'
-                        )
-                        || (d == '.' && !is_point)
-                        || matches!(d, '"' | '`' | '\u{201c}' | '\u{201d}');
-                    if stops {
-                        break;
-                    }
-                    j += 1;
-                }
-                // Quotes at the edges of a word are not part of it.
-                let mut a = start;
-                let mut b = j;
-                while a < b && chars.get(b - 1).is_some_and(|p| is_quote(p.1)) {
-                    b -= 1;
-                }
-                while a < b && chars.get(a).is_some_and(|p| is_quote(p.1)) {
-                    a += 1;
-                }
-                if a < b {
-                    let from = chars.get(a).map_or(0, |p| p.0);
-                    let to = chars.get(b).map_or(text.len(), |p| p.0);
-                    let word = text.get(from..to).unwrap_or("");
-                    toks.push(Tok {
-                        kind: TokKind::Word,
-                        range: base + from..base + to,
-                        lower: word.to_lowercase(),
-                    });
-                }
+                let (word, j) = word_tok(text, &chars, base, k);
+                toks.extend(word);
                 k = j.max(k + 1);
             }
         }
     }
     toks
+}
+
+/// The group that `open` at `chars[k]` opens: the byte offset in `text`
+/// after its matching close (the text's end when unclosed), and the index
+/// of that close in `chars`.
+fn group_end(text: &str, chars: &[(usize, char)], k: usize, open: char) -> (usize, usize) {
+    let close = match open {
+        '(' => ')',
+        '[' => ']',
+        _ => '}',
+    };
+    let mut depth = 0usize;
+    let mut end = text.len();
+    let mut j = k;
+    while let Some(&(p, d)) = chars.get(j) {
+        if d == open {
+            depth += 1;
+        } else if d == close {
+            depth = depth.saturating_sub(1);
+            if depth == 0 {
+                end = p + d.len_utf8();
+                break;
+            }
+        }
+        j += 1;
+    }
+    (end, j)
+}
+
+/// The word starting at `chars[start]` (quotes at its edges left out; none
+/// when it is all quotes), and the index of the character that stops it.
+fn word_tok(
+    text: &str,
+    chars: &[(usize, char)],
+    base: usize,
+    start: usize,
+) -> (Option<Tok>, usize) {
+    let mut j = start;
+    while let Some(&(_, d)) = chars.get(j) {
+        let is_point = d == '.'
+            && j > start
+            && chars.get(j - 1).is_some_and(|p| p.1.is_ascii_digit())
+            && chars.get(j + 1).is_some_and(|n| n.1.is_ascii_digit());
+        let stops = d.is_whitespace()
+            || noise::is_invisible(d)
+            || matches!(
+                d,
+                ',' | ';' | '!' | '?' | ':' | '(' | ')' | '[' | ']' | '{' | '}'
+            )
+            || (d == '.' && !is_point)
+            || matches!(d, '"' | '`' | '\u{201c}' | '\u{201d}');
+        if stops {
+            break;
+        }
+        j += 1;
+    }
+    // Quotes at the edges of a word are not part of it.
+    let mut a = start;
+    let mut b = j;
+    while a < b && chars.get(b - 1).is_some_and(|p| is_quote(p.1)) {
+        b -= 1;
+    }
+    while a < b && chars.get(a).is_some_and(|p| is_quote(p.1)) {
+        a += 1;
+    }
+    if a >= b {
+        return (None, j);
+    }
+    let from = chars.get(a).map_or(0, |p| p.0);
+    let to = chars.get(b).map_or(text.len(), |p| p.0);
+    let word = text.get(from..to).unwrap_or("");
+    let tok = Tok {
+        kind: TokKind::Word,
+        range: base + from..base + to,
+        lower: word.to_lowercase(),
+    };
+    (Some(tok), j)
 }
 
 /// One clause of a sentence; ranges are byte ranges of the decoded string.
@@ -552,138 +574,182 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// The clause at the reader's position: its verb, then what the verb
+    /// takes (an object, or a placement).
     pub(super) fn clause(&mut self) -> Result<Clause, SentenceError> {
         let start = self.pos;
         let Some(v) = self.clause_verb(start) else {
-            let mut j = self.subject(start).unwrap_or(start);
-            while self.is(j, CONNECTIVES) {
-                j += 1;
-            }
-            let after = (j > start).then(|| {
-                self.text
-                    .get(self.span_of(start, j))
-                    .unwrap_or("")
-                    .to_string()
-            });
-            return Err(SentenceError {
-                at: self.range(j),
-                problem: Unreadable::NotAVerb {
-                    after,
-                    found: self.found(j),
-                },
-            });
+            return Err(self.no_verb(start));
         };
         let kind = self.word(v).and_then(verb).unwrap_or(Verb::Pick);
         let mut after_verb = v + 1;
         if kind == Verb::Pick && self.is(after_verb, &["up"]) {
             after_verb += 1;
         }
-        let verb_range = self.span_of(v, after_verb);
-        let verb_text = self.text.get(verb_range.clone()).unwrap_or("").to_string();
+        let range = self.span_of(v, after_verb);
+        let verb = VerbAt {
+            text: self.text.get(range.clone()).unwrap_or("").to_string(),
+            range,
+            after: after_verb,
+        };
         match kind {
-            Verb::Pick | Verb::Open | Verb::Close => {
-                let end = self.name_end(after_verb);
-                let mut b = end;
-                if kind == Verb::Pick && b > after_verb + 1 && self.is(b - 1, &["up"]) {
-                    b -= 1;
-                }
-                let a = self.drop_articles(after_verb, b);
-                if a >= b {
-                    return Err(SentenceError {
-                        at: self.range(after_verb),
-                        problem: Unreadable::NoObject {
-                            verb: verb_text,
-                            found: self.found(after_verb),
-                        },
-                    });
-                }
-                self.pos = end;
-                let object = self.span_of(a, b);
-                let span = self.span_of(start, b);
-                Ok(match kind {
-                    Verb::Pick => Clause::Pick {
-                        verb: verb_range,
-                        object,
-                        span,
-                    },
-                    _ => Clause::Toggle {
-                        action: if kind == Verb::Open { "open" } else { "close" },
-                        verb: verb_range,
-                        object,
-                        span,
-                    },
-                })
-            }
-            Verb::Place => {
-                let end = self.name_end(after_verb);
-                let mut i = after_verb;
-                if self.is(i, &["down"]) {
-                    i += 1;
-                }
-                let mut it = None;
-                if i < end && self.is(i, &["it", "them", "this", "that", "one"]) {
-                    it = Some(self.range(i));
-                    i += 1;
-                }
-                if self.is(i, &["down", "back"]) {
-                    i += 1;
-                }
-                let Some((k, (rel, len))) =
-                    (i..end).find_map(|k| self.relation_at(k, end).map(|r| (k, r)))
-                else {
-                    return Err(SentenceError {
-                        at: if i < end {
-                            self.span_of(i, end)
-                        } else {
-                            self.range(i)
-                        },
-                        problem: Unreadable::NoPlacement {
-                            verb: verb_text,
-                            found: self.found(i),
-                        },
-                    });
-                };
-                let object = if k > i {
-                    if it.is_some() {
-                        return Err(SentenceError {
-                            at: self.span_of(i, k),
-                            problem: Unreadable::NotAPlacement {
-                                verb: verb_text,
-                                found: self.found(i),
-                            },
-                        });
-                    }
-                    let mut b = k;
-                    if b > i + 1 && self.is(b - 1, &["down", "back"]) {
-                        b -= 1;
-                    }
-                    let a = self.drop_articles(i, b);
-                    Some(self.span_of(a, b))
-                } else {
-                    None
-                };
-                let rel_range = self.span_of(k, k + len);
-                let a = self.drop_articles(k + len, end);
-                if a >= end {
-                    let rel_text = self.text.get(rel_range.clone()).unwrap_or("");
-                    return Err(SentenceError {
-                        at: self.range(k + len),
-                        problem: Unreadable::NoReference {
-                            relation: rel_text.to_string(),
-                            found: self.found(k + len),
-                        },
-                    });
-                }
-                self.pos = end;
-                Ok(Clause::Place {
-                    verb: verb_range,
-                    it,
-                    object,
-                    relation: (rel, rel_range),
-                    reference: self.span_of(a, end),
-                    span: self.span_of(start, end),
-                })
-            }
+            Verb::Pick | Verb::Open | Verb::Close => self.object_clause(start, kind, verb),
+            Verb::Place => self.place_clause(start, verb),
         }
     }
+
+    /// Why the clause at `start` has no verb: the word where one belongs.
+    fn no_verb(&self, start: usize) -> SentenceError {
+        let mut j = self.subject(start).unwrap_or(start);
+        while self.is(j, CONNECTIVES) {
+            j += 1;
+        }
+        let after = (j > start).then(|| {
+            self.text
+                .get(self.span_of(start, j))
+                .unwrap_or("")
+                .to_string()
+        });
+        SentenceError {
+            at: self.range(j),
+            problem: Unreadable::NotAVerb {
+                after,
+                found: self.found(j),
+            },
+        }
+    }
+
+    /// A `pick`, `open` or `close` clause from `start`: the object after
+    /// its verb.
+    fn object_clause(
+        &mut self,
+        start: usize,
+        kind: Verb,
+        verb: VerbAt,
+    ) -> Result<Clause, SentenceError> {
+        let after_verb = verb.after;
+        let end = self.name_end(after_verb);
+        let mut b = end;
+        if kind == Verb::Pick && b > after_verb + 1 && self.is(b - 1, &["up"]) {
+            b -= 1;
+        }
+        let a = self.drop_articles(after_verb, b);
+        if a >= b {
+            return Err(SentenceError {
+                at: self.range(after_verb),
+                problem: Unreadable::NoObject {
+                    verb: verb.text,
+                    found: self.found(after_verb),
+                },
+            });
+        }
+        self.pos = end;
+        let object = self.span_of(a, b);
+        let span = self.span_of(start, b);
+        Ok(match kind {
+            Verb::Pick => Clause::Pick {
+                verb: verb.range,
+                object,
+                span,
+            },
+            _ => Clause::Toggle {
+                action: if kind == Verb::Open { "open" } else { "close" },
+                verb: verb.range,
+                object,
+                span,
+            },
+        })
+    }
+
+    /// A `place` clause from `start`: `it` or an object, the relation
+    /// phrase, its reference.
+    fn place_clause(&mut self, start: usize, verb: VerbAt) -> Result<Clause, SentenceError> {
+        let end = self.name_end(verb.after);
+        let mut i = verb.after;
+        if self.is(i, &["down"]) {
+            i += 1;
+        }
+        let mut it = None;
+        if i < end && self.is(i, &["it", "them", "this", "that", "one"]) {
+            it = Some(self.range(i));
+            i += 1;
+        }
+        if self.is(i, &["down", "back"]) {
+            i += 1;
+        }
+        let Some((k, (rel, len))) = (i..end).find_map(|k| self.relation_at(k, end).map(|r| (k, r)))
+        else {
+            return Err(SentenceError {
+                at: if i < end {
+                    self.span_of(i, end)
+                } else {
+                    self.range(i)
+                },
+                problem: Unreadable::NoPlacement {
+                    verb: verb.text,
+                    found: self.found(i),
+                },
+            });
+        };
+        let object = self.placed_object(i, k, it.is_some(), &verb)?;
+        let rel_range = self.span_of(k, k + len);
+        let a = self.drop_articles(k + len, end);
+        if a >= end {
+            let rel_text = self.text.get(rel_range.clone()).unwrap_or("");
+            return Err(SentenceError {
+                at: self.range(k + len),
+                problem: Unreadable::NoReference {
+                    relation: rel_text.to_string(),
+                    found: self.found(k + len),
+                },
+            });
+        }
+        self.pos = end;
+        Ok(Clause::Place {
+            verb: verb.range,
+            it,
+            object,
+            relation: (rel, rel_range),
+            reference: self.span_of(a, end),
+            span: self.span_of(start, end),
+        })
+    }
+
+    /// The object a placement names between `i` and its relation phrase at
+    /// `k` (none when the phrase follows at once); with `it` written, words
+    /// there are an error.
+    fn placed_object(
+        &self,
+        i: usize,
+        k: usize,
+        it: bool,
+        verb: &VerbAt,
+    ) -> Result<Option<Range<usize>>, SentenceError> {
+        if k <= i {
+            return Ok(None);
+        }
+        if it {
+            return Err(SentenceError {
+                at: self.span_of(i, k),
+                problem: Unreadable::NotAPlacement {
+                    verb: verb.text.clone(),
+                    found: self.found(i),
+                },
+            });
+        }
+        let mut b = k;
+        if b > i + 1 && self.is(b - 1, &["down", "back"]) {
+            b -= 1;
+        }
+        let a = self.drop_articles(i, b);
+        Ok(Some(self.span_of(a, b)))
+    }
+}
+
+/// A clause's verb as read: its range (with `up`), its words, and the
+/// token after it.
+struct VerbAt {
+    range: Range<usize>,
+    text: String,
+    after: usize,
 }
