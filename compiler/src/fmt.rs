@@ -647,6 +647,7 @@ impl<'a> Printer<'a> {
 
     // ------------------------------------------------------------ items
 
+    /// One top-level item in canonical form: one arm per kind of item.
     fn item(&mut self, item: &Item) {
         match item {
             Item::Use(u) => self.leaf(

@@ -84,7 +84,8 @@ impl Checker<'_> {
         }
     }
 
-    /// The type of a formula, or None after reporting an error in it.
+    /// The type of a formula, or None after reporting an error in it:
+    /// one arm per form of formula.
     pub(super) fn expr(&mut self, e: &Expr, scope: &BTreeMap<String, Ty>) -> Option<Ty> {
         match e {
             Expr::Number(_) => Some(Ty::Number),

@@ -87,6 +87,8 @@ impl Checker<'_> {
         Some(key)
     }
 
+    /// One object: its kind's defaults, its attributes, the checks of its
+    /// size and state, then the pose the world gives it.
     pub(super) fn object(&mut self, o: &ast::ObjectDecl, key: String) -> ir::Object {
         let env = self.env;
         let kind_ok = env.kinds.contains_key(&o.kind.name);
@@ -115,18 +117,45 @@ impl Checker<'_> {
             span: o.name.span,
         };
         let has_size = chain.iter().any(|k| k.size.is_some());
-        let mut size_given = false;
-        let mut state: Option<Span> = None;
-        let mut at_span: Option<Span> = None;
+        let written = self.attributes(o, &mut obj, kind_ok);
+        if kind_ok && !has_size && !written.size {
+            self.find(TypeFinding::NoSize {
+                span: o.name.span,
+                object: o.name.value.clone(),
+                kind: o.kind.name.clone(),
+            });
+        }
+        if let Some(inner) = obj.interior {
+            if inner.iter().zip(obj.size).any(|(i, s)| *i > s) {
+                self.find(TypeFinding::InteriorTooLarge {
+                    span: o.name.span,
+                    object: o.name.value.clone(),
+                    interior: inner,
+                    size: obj.size,
+                });
+            }
+        }
+        if obj.flags.contains("openable") && written.state.is_none() {
+            obj.closed = true;
+        }
+        self.world_pose(&chain, &mut obj, written.at);
+        obj
+    }
+
+    /// An object's attributes read into `obj` (those that do not apply
+    /// reported), one arm per attribute; what was written.
+    fn attributes(&mut self, o: &ast::ObjectDecl, obj: &mut ir::Object, kind_ok: bool) -> Written {
+        let env = self.env;
+        let mut written = Written::default();
         let mut builder = EnvBuilder::new();
         for a in &o.attrs {
             match (a.name.name.as_str(), &a.value) {
                 ("at", Some(v)) => {
-                    at_span = Some(v.span());
+                    written.at = Some(v.span());
                     obj.at = builder.vec3(v, "at", false);
                 }
                 ("size", Some(v)) => {
-                    size_given = true;
+                    written.size = true;
                     if let Some(s) = builder.vec3(v, "size", true) {
                         obj.size = s;
                     }
@@ -135,7 +164,7 @@ impl Checker<'_> {
                 ("color", Some(Value::Name(n))) => obj.color = Some(n.value.clone()),
                 ("mass", Some(Value::Number(n))) if n.value > 0.0 => obj.mass = n.value,
                 (s @ ("open" | "closed"), None) => {
-                    if let Some(first) = state {
+                    if let Some(first) = written.state {
                         self.find(TypeFinding::StateTwice {
                             span: a.span,
                             first,
@@ -148,7 +177,7 @@ impl Checker<'_> {
                             kind: o.kind.name.clone(),
                         });
                     }
-                    state = Some(a.span);
+                    written.state = Some(a.span);
                     obj.closed = s == "closed";
                 }
                 (flag, None) if env.is_flag(flag) => {
@@ -170,50 +199,33 @@ impl Checker<'_> {
                         attribute: name.to_string(),
                     });
                 }
-                (other, _) => {
-                    let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
-                    let mut cands: Vec<&str> = known.to_vec();
-                    cands.extend(env.flags());
-                    cands.extend(
-                        env.predicates
-                            .values()
-                            .filter(|p| {
-                                p.params.len() == 1
-                                    && crate::ir::effects::is_state_predicate(env, &p.name)
-                            })
-                            .map(|p| p.name.as_str()),
-                    );
-                    self.find(TypeFinding::UnknownObjectAttribute {
-                        span: a.name.span,
-                        name: other.to_string(),
-                        close: did_you_mean(other, cands),
-                    });
-                }
+                (other, _) => self.unknown_attribute(a, other),
             }
         }
         self.diagnostics.extend(builder.diagnostics);
-        if kind_ok && !has_size && !size_given {
-            self.find(TypeFinding::NoSize {
-                span: o.name.span,
-                object: o.name.value.clone(),
-                kind: o.kind.name.clone(),
-            });
-        }
-        if let Some(inner) = obj.interior {
-            if inner.iter().zip(obj.size).any(|(i, s)| *i > s) {
-                self.find(TypeFinding::InteriorTooLarge {
-                    span: o.name.span,
-                    object: o.name.value.clone(),
-                    interior: inner,
-                    size: obj.size,
-                });
-            }
-        }
-        if obj.flags.contains("openable") && state.is_none() {
-            obj.closed = true;
-        }
-        self.world_pose(&chain, &mut obj, at_span);
-        obj
+        written
+    }
+
+    /// Report the attribute `a` (named `other`), which no object has, with
+    /// the closest that they have.
+    fn unknown_attribute(&mut self, a: &ast::Attr, other: &str) {
+        let env = self.env;
+        let known = ["at", "size", "interior", "color", "mass", "open", "closed"];
+        let mut cands: Vec<&str> = known.to_vec();
+        cands.extend(env.flags());
+        cands.extend(
+            env.predicates
+                .values()
+                .filter(|p| {
+                    p.params.len() == 1 && crate::ir::effects::is_state_predicate(env, &p.name)
+                })
+                .map(|p| p.name.as_str()),
+        );
+        self.find(TypeFinding::UnknownObjectAttribute {
+            span: a.name.span,
+            name: other.to_string(),
+            close: did_you_mean(other, cands),
+        });
     }
 
     /// The kind's conventions for `at` (`origin: bottom`) and the poses the
@@ -439,4 +451,13 @@ impl Checker<'_> {
             }
         }
     }
+}
+
+/// What an object's attributes said beyond their values: whether `size` was
+/// written, and where `open` or `closed` and `at` were.
+#[derive(Default)]
+struct Written {
+    size: bool,
+    state: Option<Span>,
+    at: Option<Span>,
 }

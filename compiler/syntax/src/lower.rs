@@ -716,6 +716,8 @@ impl<'c> Lowerer<'c> {
 
     // -------------------------------------------------------------- expressions
 
+    /// The expression a parse node is: one arm per rule of the grammar's
+    /// expressions.
     fn expr(&mut self, p: P<'_>) -> Expr {
         let span = self.span(&p);
         match p.as_rule() {

@@ -122,6 +122,9 @@ pub(super) fn is_formula(e: &Expr, scope: &[String]) -> bool {
     }
 }
 
+/// A formula as the demonstration checker's small formula language over
+/// entity slots (`scope`): one arm per form of formula; what it cannot
+/// express is `F::Opaque`.
 pub(super) fn compile(env: &Env, preds: &mut Preds, e: &Expr, scope: &mut Vec<String>) -> F {
     match e {
         Expr::Bool(v, _) => F::Const(*v),

@@ -307,6 +307,9 @@ impl<'p> Ctx<'p> {
 
     // ---------------------------------------------------------- formulas
 
+    /// A truth-valued formula encoded in world `w`, with `env` binding its
+    /// variables: one arm per form of formula (a connective whose left side
+    /// decides it is not encoded further).
     pub(super) fn enc_b(
         &self,
         w: &World,
@@ -386,47 +389,59 @@ impl<'p> Ctx<'p> {
                 vars,
                 body,
                 ..
-            } => {
-                // Ground over the objects (of the variable's kind, if given).
-                let mut envs = vec![env.clone()];
-                for v in vars {
-                    let kind = v.ty.as_ref().map(|k| k.name.clone());
-                    let mut next = Vec::new();
-                    for e in &envs {
-                        for o in 0..self.n() {
-                            let ok = match &kind {
-                                None => true,
-                                Some(k) => self.p.env.kind_is(&self.p.objects[o].kind, k),
-                            };
-                            if ok {
-                                let mut e2 = e.clone();
-                                e2.insert(v.name.name.clone(), Bound::Obj(o));
-                                next.push(e2);
-                            }
-                        }
-                    }
-                    envs = next;
-                }
-                // Grounded one object at a time, up to the first instance
-                // that decides the whole (`false` for all, `true` for some).
-                let decides = matches!(quantifier, Quantifier::Exists);
-                let mut parts = Vec::with_capacity(envs.len());
-                for e in &envs {
-                    let part = self.enc_b(w, body, e, depth)?;
-                    if part.constant() == Some(decides) {
-                        return Ok(part);
-                    }
-                    parts.push(part);
-                }
-                match quantifier {
-                    Quantifier::Forall => t::and(parts),
-                    Quantifier::Exists => t::or(parts),
-                }
-            }
+            } => self.enc_quant(w, *quantifier, vars, body, env, depth)?,
             Expr::Call { callee, args, .. } => {
                 self.enc_call_b(w, &callee.name, args, env, depth)?
             }
             other => return Err(format!("cannot use `{other:?}` as a truth value")),
+        })
+    }
+
+    /// A quantified formula, grounded over the objects (of the variable's
+    /// kind, if given), one instance at a time up to the first that
+    /// decides the whole (`false` for all, `true` for some).
+    fn enc_quant(
+        &self,
+        w: &World,
+        quantifier: Quantifier,
+        vars: &[grasp_compiler::syntax::ast::Param],
+        body: &Expr,
+        env: &BTreeMap<String, Bound>,
+        depth: usize,
+    ) -> Result<B, String> {
+        let mut envs = vec![env.clone()];
+        for v in vars {
+            let kind = v.ty.as_ref().map(|k| k.name.clone());
+            let mut next = Vec::new();
+            for e in &envs {
+                for o in 0..self.n() {
+                    let ok = match &kind {
+                        None => true,
+                        Some(k) => self.p.env.kind_is(&self.p.objects[o].kind, k),
+                    };
+                    if ok {
+                        let mut e2 = e.clone();
+                        e2.insert(v.name.name.clone(), Bound::Obj(o));
+                        next.push(e2);
+                    }
+                }
+            }
+            envs = next;
+        }
+        // Grounded one object at a time, up to the first instance
+        // that decides the whole (`false` for all, `true` for some).
+        let decides = matches!(quantifier, Quantifier::Exists);
+        let mut parts = Vec::with_capacity(envs.len());
+        for e in &envs {
+            let part = self.enc_b(w, body, e, depth)?;
+            if part.constant() == Some(decides) {
+                return Ok(part);
+            }
+            parts.push(part);
+        }
+        Ok(match quantifier {
+            Quantifier::Forall => t::and(parts),
+            Quantifier::Exists => t::or(parts),
         })
     }
 
@@ -819,6 +834,10 @@ impl<'p> Ctx<'p> {
         run.world = nw;
     }
 
+    /// `place()`: each object that may be held lands at the end-effector,
+    /// on the highest surface under it (a container's floor when it fits
+    /// inside); the failures of landing on what carries nothing or in what
+    /// is closed, and which object each one landed on.
     pub(super) fn place(&self, run: &mut Run, span: Span) {
         let Some(ee) = run.world.ee.clone() else {
             run.failures.push(Failure {
@@ -842,37 +861,7 @@ impl<'p> Ctx<'p> {
                 continue;
             }
             let held_h = w.objs[h].held.clone();
-            let mut surfaces: Vec<(usize, B, B, R)> = Vec::new(); // (o, overlap, fits, surface)
-            for o in 0..n {
-                if o == h {
-                    continue;
-                }
-                // A held object is under nothing placed.
-                if w.objs[o].held.constant() == Some(true) {
-                    continue;
-                }
-                let overlap = t::and([
-                    t::not(w.objs[o].held.clone()),
-                    self.overlap(&ee[0], &ee[1], h, &w, o),
-                ]);
-                if overlap.constant() == Some(false) {
-                    continue;
-                }
-                let fits = if self.flag(o, "container") {
-                    self.within(
-                        &ee[0],
-                        &ee[1],
-                        &w.objs[o].x,
-                        &w.objs[o].y,
-                        (self.interior[o][0] - self.size[h][0]) / 2.0 + FIT_SLACK,
-                        (self.interior[o][1] - self.size[h][1]) / 2.0 + FIT_SLACK,
-                    )
-                } else {
-                    t::ff()
-                };
-                let surface = t::ite_r(fits.clone(), self.floor(&w, o), self.top(&w, o));
-                surfaces.push((o, overlap, fits, surface));
-            }
+            let surfaces = self.surfaces_under(&w, &ee, h);
             // Inside a container the object may pile on anything already in
             // it (a bin of vegetables), stackable or not.
             let in_bin = t::or(
@@ -930,6 +919,44 @@ impl<'p> Ctx<'p> {
         }
         run.landings.push((span, landed));
         run.world = nw;
+    }
+
+    /// What `h`, released at `ee`, may land on: each object it may overlap
+    /// there, with whether it does, whether `h` fits inside it (a
+    /// container), and the height of the surface it would rest on.
+    fn surfaces_under(&self, w: &World, ee: &[R; 3], h: usize) -> Vec<(usize, B, B, R)> {
+        let mut surfaces = Vec::new();
+        for o in 0..self.n() {
+            if o == h {
+                continue;
+            }
+            // A held object is under nothing placed.
+            if w.objs[o].held.constant() == Some(true) {
+                continue;
+            }
+            let overlap = t::and([
+                t::not(w.objs[o].held.clone()),
+                self.overlap(&ee[0], &ee[1], h, w, o),
+            ]);
+            if overlap.constant() == Some(false) {
+                continue;
+            }
+            let fits = if self.flag(o, "container") {
+                self.within(
+                    &ee[0],
+                    &ee[1],
+                    &w.objs[o].x,
+                    &w.objs[o].y,
+                    (self.interior[o][0] - self.size[h][0]) / 2.0 + FIT_SLACK,
+                    (self.interior[o][1] - self.size[h][1]) / 2.0 + FIT_SLACK,
+                )
+            } else {
+                t::ff()
+            };
+            let surface = t::ite_r(fits.clone(), self.floor(w, o), self.top(w, o));
+            surfaces.push((o, overlap, fits, surface));
+        }
+        surfaces
     }
 
     pub(super) fn open_close(&self, run: &mut Run, span: Span, open: bool) {
