@@ -739,23 +739,7 @@ pub fn code_actions(
             continue;
         }
         let lsp_diag = to_lsp(a, doc, &lines, d);
-        // "did you mean": replace the unknown name inside the span.
-        if let (Some(help), Some(wanted)) = (&d.help, quoted(&d.message)) {
-            let span_text = a.session.sources.slice(d.span);
-            if let Some(i) = span_text.find(wanted).filter(|_| !wanted.is_empty()) {
-                let start = d.span.start as usize + i;
-                for s in suggestions(help) {
-                    out.push(lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
-                        title: format!("replace `{wanted}` with `{s}`"),
-                        kind: Some(lsp::CodeActionKind::QUICKFIX),
-                        diagnostics: Some(vec![lsp_diag.clone()]),
-                        edit: Some(edit(doc, lines.range(start, start + wanted.len()), s)),
-                        is_preferred: Some(true),
-                        ..Default::default()
-                    }));
-                }
-            }
-        }
+        out.extend(did_you_mean(a, doc, &lines, d, &lsp_diag));
         // The plan step's canonical code, when the code does not do what
         // the step says.
         let wrong_code = matches!(
@@ -763,58 +747,97 @@ pub fn code_actions(
             Code::WrongObject | Code::WrongPlacement | Code::WrongPrimitives | Code::Fragile
         );
         if wrong_code && is_grasp {
-            let p = &a.output.program;
-            let step = p
-                .plan
-                .iter()
-                .find(|s| s.span.key() == d.span.key())
-                .or_else(|| {
-                    // A finding on the code: the step whose code it lies in.
-                    let n = p
-                        .code
-                        .iter()
-                        .find(|c| contains(c.span, d.span.file, d.span.start as usize))?
-                        .number;
-                    p.plan.iter().find(|s| s.number == n)
-                });
-            let Some(step) = step else { continue };
-            // The relation as the plan writes it (`top`, not `on_top_of`).
-            let written = a.output.parsed.file.items.iter().find_map(|i| match i {
-                Item::Plan(pl) => pl
-                    .steps
-                    .iter()
-                    .find(|s| s.number.value == step.number)
-                    .and_then(|s| {
-                        s.args
-                            .iter()
-                            .find(|n| {
-                                p.env.relation(&n.value).is_some()
-                                    && p.find_object(&n.value).is_none()
-                            })
-                            .map(|n| n.value.clone())
-                    }),
-                _ => None,
-            });
-            let Some(code) = canonical_code(p, step, written.as_deref()) else {
-                continue;
-            };
-            if let Some((r, text)) = replace_step_body(a, &lines, step.number, &code) {
-                out.push(lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
-                    title: format!(
-                        "use the plan's code for step {}: {}",
-                        step.number,
-                        code.join("; ")
-                    ),
-                    kind: Some(lsp::CodeActionKind::QUICKFIX),
-                    diagnostics: Some(vec![lsp_diag]),
-                    edit: Some(edit(doc, r, text)),
-                    is_preferred: Some(true),
-                    ..Default::default()
-                }));
-            }
+            out.extend(plans_code(a, doc, &lines, d, lsp_diag));
         }
     }
     out
+}
+
+/// For a finding whose help says "did you mean …": each name it suggests,
+/// as a replacement of the unknown name inside the finding's span.
+fn did_you_mean(
+    a: &Analysis,
+    doc: &Url,
+    lines: &Lines<'_>,
+    d: &Diagnostic,
+    lsp_diag: &lsp::Diagnostic,
+) -> Vec<lsp::CodeActionOrCommand> {
+    let (Some(help), Some(wanted)) = (&d.help, quoted(&d.message)) else {
+        return Vec::new();
+    };
+    let span_text = a.session.sources.slice(d.span);
+    let Some(i) = span_text.find(wanted).filter(|_| !wanted.is_empty()) else {
+        return Vec::new();
+    };
+    let start = d.span.start as usize + i;
+    suggestions(help)
+        .into_iter()
+        .map(|s| {
+            lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
+                title: format!("replace `{wanted}` with `{s}`"),
+                kind: Some(lsp::CodeActionKind::QUICKFIX),
+                diagnostics: Some(vec![lsp_diag.clone()]),
+                edit: Some(edit(doc, lines.range(start, start + wanted.len()), s)),
+                is_preferred: Some(true),
+                ..Default::default()
+            })
+        })
+        .collect()
+}
+
+/// For a finding that a step's code does not do what the step says: the
+/// step's body replaced by the plan's canonical code for it.
+fn plans_code(
+    a: &Analysis,
+    doc: &Url,
+    lines: &Lines<'_>,
+    d: &Diagnostic,
+    lsp_diag: lsp::Diagnostic,
+) -> Option<lsp::CodeActionOrCommand> {
+    let p = &a.output.program;
+    let step = p
+        .plan
+        .iter()
+        .find(|s| s.span.key() == d.span.key())
+        .or_else(|| {
+            // A finding on the code: the step whose code it lies in.
+            let n = p
+                .code
+                .iter()
+                .find(|c| contains(c.span, d.span.file, d.span.start as usize))?
+                .number;
+            p.plan.iter().find(|s| s.number == n)
+        })?;
+    // The relation as the plan writes it (`top`, not `on_top_of`).
+    let written = a.output.parsed.file.items.iter().find_map(|i| match i {
+        Item::Plan(pl) => pl
+            .steps
+            .iter()
+            .find(|s| s.number.value == step.number)
+            .and_then(|s| {
+                s.args
+                    .iter()
+                    .find(|n| {
+                        p.env.relation(&n.value).is_some() && p.find_object(&n.value).is_none()
+                    })
+                    .map(|n| n.value.clone())
+            }),
+        _ => None,
+    });
+    let code = canonical_code(p, step, written.as_deref())?;
+    let (r, text) = replace_step_body(a, lines, step.number, &code)?;
+    Some(lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
+        title: format!(
+            "use the plan's code for step {}: {}",
+            step.number,
+            code.join("; ")
+        ),
+        kind: Some(lsp::CodeActionKind::QUICKFIX),
+        diagnostics: Some(vec![lsp_diag]),
+        edit: Some(edit(doc, r, text)),
+        is_preferred: Some(true),
+        ..Default::default()
+    }))
 }
 
 #[cfg(test)]

@@ -31,6 +31,9 @@
 //! synchronous and sends one request at a time.
 
 use crate::transcript::Redactor;
+/// The `--header`s a request carries (re-exported for the command line,
+/// which does not depend on the HTTP client itself).
+pub use reqwest::header::HeaderMap;
 use serde_json::{json, Value};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -240,6 +243,18 @@ impl std::fmt::Display for ChatError {
     }
 }
 
+/// What [`ChatClient::after_failure`] decides.
+enum AfterFailure {
+    /// Ask again at once, changed (not counted as a retry).
+    AskAgain,
+    /// Retry after a pause: the failure in words, and the wait the server
+    /// asked for.
+    Retry {
+        what: String,
+        asked: Option<Duration>,
+    },
+}
+
 /// One failed attempt.
 enum Attempt {
     /// Worth another try; `wait` is the server's `Retry-After`.
@@ -413,83 +428,13 @@ impl ChatClient {
                 }
                 Err(f) => f,
             };
-            let (what, asked) = match failure {
-                Attempt::Fatal(ChatError::Unreadable { message, .. }) => {
-                    return Err(ChatError::Unreadable {
-                        attempts: sent,
-                        message,
-                    })
-                }
-                Attempt::Fatal(ChatError::NoRetry { message, .. }) => {
-                    return Err(ChatError::NoRetry {
-                        attempts: sent,
-                        message,
-                    })
-                }
-                Attempt::Fatal(e) => return Err(e),
-                Attempt::Deadline(what) => {
-                    return Err(ChatError::GaveUp {
-                        attempts: sent,
-                        last: what,
-                    })
-                }
-                Attempt::Http {
-                    status: 400,
-                    message,
-                    body,
-                    ..
-                } if self.max_tokens_field == "max_tokens"
-                    && self.config.max_tokens.is_some()
-                    && body.contains("max_completion_tokens") =>
-                {
-                    note(format!(
-                        "note: the endpoint wants `max_completion_tokens` instead of `max_tokens` \
-                         (HTTP 400: {message}); asking again with it"
-                    ));
-                    self.max_tokens_field = "max_completion_tokens";
+            let (what, asked) = match self.after_failure(failure, structured, sent, note)? {
+                AfterFailure::AskAgain => {
+                    // A change of request, not a retry of a failure.
                     attempts -= 1;
                     continue;
                 }
-                Attempt::Http {
-                    status,
-                    message,
-                    body,
-                    ..
-                } if structured
-                    && ((!self.structured_confirmed
-                        && (status == 400 || status == 422 || status >= 500))
-                        || ((status == 400 || status == 422)
-                            && mentions_response_format(&body))) =>
-                {
-                    note(format!(
-                        "note: the endpoint answered the first request with structured output \
-                         with HTTP {status} ({message}); asking again without `response_format`, \
-                         for JSON in the reply text"
-                    ));
-                    self.config.structured = false;
-                    // The fallback is not a retry of a failure.
-                    attempts -= 1;
-                    continue;
-                }
-                Attempt::Http {
-                    status,
-                    message,
-                    wait,
-                    ..
-                } if status == 429 || status >= 500 => (
-                    format!("HTTP {status} from {}: {message}", self.config.endpoint),
-                    wait,
-                ),
-                Attempt::Http {
-                    status, message, ..
-                } => {
-                    return Err(ChatError::Refused {
-                        status,
-                        message: format!("{message}{}", self.hint(status, &message)),
-                        attempts: sent,
-                    })
-                }
-                Attempt::Retry { what, wait } => (what, wait),
+                AfterFailure::Retry { what, asked } => (what, asked),
             };
             if attempts > self.config.retries {
                 return Err(ChatError::GaveUp {
@@ -497,30 +442,7 @@ impl ChatClient {
                     last: what,
                 });
             }
-            if let Some(a) = asked.filter(|a| *a > MAX_WAIT) {
-                return Err(ChatError::GaveUp {
-                    attempts: sent,
-                    last: format!(
-                        "{what}; the server asks to wait {} before trying again (Retry-After), \
-                         longer than grasp waits ({} s): try again later",
-                        seconds(a),
-                        MAX_WAIT.as_secs()
-                    ),
-                });
-            }
-            let pause = asked.map_or(wait, |a| a.max(wait)).min(MAX_WAIT);
-            let left = self.remaining();
-            if pause >= left {
-                return Err(ChatError::GaveUp {
-                    attempts: sent,
-                    last: format!(
-                        "{what}; {} leaves {:.1} s, too little to wait {:.1} s and try again",
-                        self.deadline_words(),
-                        left.as_secs_f64(),
-                        pause.as_secs_f64()
-                    ),
-                });
-            }
+            let pause = self.pause(&what, asked, wait, sent)?;
             note(format!(
                 "note: {what}; retrying in {:.1} s (retry {} of {})",
                 pause.as_secs_f64(),
@@ -530,6 +452,124 @@ impl ChatClient {
             std::thread::sleep(pause);
             wait = (wait * 2).min(MAX_WAIT);
         }
+    }
+
+    /// What a failed request leads to: an error that ends the exchange
+    /// (after `sent` requests), the same request asked again differently
+    /// (`max_completion_tokens`, or without structured output, with a
+    /// note), or a retry of a transient failure, with the wait the server
+    /// asks for.
+    fn after_failure(
+        &mut self,
+        failure: Attempt,
+        structured: bool,
+        sent: u32,
+        note: &mut dyn FnMut(String),
+    ) -> Result<AfterFailure, ChatError> {
+        match failure {
+            Attempt::Fatal(ChatError::Unreadable { message, .. }) => Err(ChatError::Unreadable {
+                attempts: sent,
+                message,
+            }),
+            Attempt::Fatal(ChatError::NoRetry { message, .. }) => Err(ChatError::NoRetry {
+                attempts: sent,
+                message,
+            }),
+            Attempt::Fatal(e) => Err(e),
+            Attempt::Deadline(what) => Err(ChatError::GaveUp {
+                attempts: sent,
+                last: what,
+            }),
+            Attempt::Http {
+                status: 400,
+                message,
+                body,
+                ..
+            } if self.max_tokens_field == "max_tokens"
+                && self.config.max_tokens.is_some()
+                && body.contains("max_completion_tokens") =>
+            {
+                note(format!(
+                    "note: the endpoint wants `max_completion_tokens` instead of `max_tokens` \
+                     (HTTP 400: {message}); asking again with it"
+                ));
+                self.max_tokens_field = "max_completion_tokens";
+                Ok(AfterFailure::AskAgain)
+            }
+            Attempt::Http {
+                status,
+                message,
+                body,
+                ..
+            } if structured
+                && ((!self.structured_confirmed
+                    && (status == 400 || status == 422 || status >= 500))
+                    || ((status == 400 || status == 422) && mentions_response_format(&body))) =>
+            {
+                note(format!(
+                    "note: the endpoint answered the first request with structured output \
+                     with HTTP {status} ({message}); asking again without `response_format`, \
+                     for JSON in the reply text"
+                ));
+                self.config.structured = false;
+                Ok(AfterFailure::AskAgain)
+            }
+            Attempt::Http {
+                status,
+                message,
+                wait,
+                ..
+            } if status == 429 || status >= 500 => Ok(AfterFailure::Retry {
+                what: format!("HTTP {status} from {}: {message}", self.config.endpoint),
+                asked: wait,
+            }),
+            Attempt::Http {
+                status, message, ..
+            } => Err(ChatError::Refused {
+                status,
+                message: format!("{message}{}", self.hint(status, &message)),
+                attempts: sent,
+            }),
+            Attempt::Retry { what, wait } => Ok(AfterFailure::Retry { what, asked: wait }),
+        }
+    }
+
+    /// How long to wait before retrying after `what`: the backoff `wait`,
+    /// or longer when the server asks (`asked`, Retry-After); an error
+    /// when the server asks for more than [`MAX_WAIT`] or the deadline
+    /// leaves too little.
+    fn pause(
+        &self,
+        what: &str,
+        asked: Option<Duration>,
+        wait: Duration,
+        sent: u32,
+    ) -> Result<Duration, ChatError> {
+        if let Some(a) = asked.filter(|a| *a > MAX_WAIT) {
+            return Err(ChatError::GaveUp {
+                attempts: sent,
+                last: format!(
+                    "{what}; the server asks to wait {} before trying again (Retry-After), \
+                     longer than grasp waits ({} s): try again later",
+                    seconds(a),
+                    MAX_WAIT.as_secs()
+                ),
+            });
+        }
+        let pause = asked.map_or(wait, |a| a.max(wait)).min(MAX_WAIT);
+        let left = self.remaining();
+        if pause >= left {
+            return Err(ChatError::GaveUp {
+                attempts: sent,
+                last: format!(
+                    "{what}; {} leaves {:.1} s, too little to wait {:.1} s and try again",
+                    self.deadline_words(),
+                    left.as_secs_f64(),
+                    pause.as_secs_f64()
+                ),
+            });
+        }
+        Ok(pause)
     }
 
     /// What the user may do about a refused request.
@@ -557,6 +597,7 @@ impl ChatClient {
         }
     }
 
+    /// One request, within the deadline: the completion, or why not.
     fn attempt(&self, url: &str, body: &Value) -> Result<Completion, Attempt> {
         let left = self.remaining();
         if left < Duration::from_millis(50) {
@@ -567,24 +608,10 @@ impl ChatClient {
             )));
         }
         let limit = self.config.timeout.min(left);
-        let mut request = self
-            .http
-            .post(url)
-            .json(body)
-            .timeout(limit)
-            .headers(self.config.headers.clone());
-        if let Some(key) = &self.config.api_key {
-            if !self
-                .config
-                .headers
-                .contains_key(reqwest::header::AUTHORIZATION)
-            {
-                request = request.bearer_auth(key);
-            }
-        }
         let started = Instant::now();
         let by_deadline = limit < self.config.timeout;
-        let response = request
+        let response = self
+            .request(url, body, limit)
             .send()
             .map_err(|e| self.transport(&e, started, limit, by_deadline))?;
         let status = response.status().as_u16();
@@ -610,9 +637,48 @@ impl ChatClient {
                 }
             }
         })?;
+        self.read_reply(status, &text, event_stream, retry_after)
+    }
+
+    /// The POST of `body` to `url`, answered within `limit`, with the
+    /// configured headers and the key (unless a header already authorizes).
+    fn request(
+        &self,
+        url: &str,
+        body: &Value,
+        limit: Duration,
+    ) -> reqwest::blocking::RequestBuilder {
+        let mut request = self
+            .http
+            .post(url)
+            .json(body)
+            .timeout(limit)
+            .headers(self.config.headers.clone());
+        if let Some(key) = &self.config.api_key {
+            if !self
+                .config
+                .headers
+                .contains_key(reqwest::header::AUTHORIZATION)
+            {
+                request = request.bearer_auth(key);
+            }
+        }
+        request
+    }
+
+    /// A reply read: an HTTP error (its body redacted), a stream of
+    /// server-sent events, or a JSON completion; what to do when it is
+    /// none of them.
+    fn read_reply(
+        &self,
+        status: u16,
+        text: &str,
+        event_stream: bool,
+        retry_after: Option<Duration>,
+    ) -> Result<Completion, Attempt> {
         if !(200..300).contains(&status) {
             // Error bodies may echo the request, key included.
-            let body = self.redactor.redact(&text);
+            let body = self.redactor.redact(text);
             return Err(Attempt::Http {
                 status,
                 message: error_message(&body),
@@ -622,7 +688,7 @@ impl ChatClient {
         }
         // The reply is read as sent: redacting it would change the code.
         if event_stream || text.trim_start().starts_with("data:") {
-            return parse_sse(&text).map_err(|why| {
+            return parse_sse(text).map_err(|why| {
                 Attempt::Fatal(ChatError::Unreadable {
                     attempts: 1,
                     message: self.redactor.redact(&format!(
@@ -633,11 +699,11 @@ impl ChatClient {
                 })
             });
         }
-        let value: Value = serde_json::from_str(&text).map_err(|e| Attempt::Retry {
+        let value: Value = serde_json::from_str(text).map_err(|e| Attempt::Retry {
             what: self.redactor.redact(&format!(
                 "the reply body is not JSON ({e}; {} bytes: `{}`)",
                 text.len(),
-                excerpt(&text)
+                excerpt(text)
             )),
             wait: None,
         })?;

@@ -335,6 +335,8 @@ fn fenced(text: &str) -> Option<&str> {
     body.get(..end)
 }
 
+/// A JSON reply read as a proposal: `{"code": …}` (or the code itself, a
+/// list or an object of steps), with the reader's name for it.
 fn from_json(
     v: &Value,
     total: usize,
@@ -357,55 +359,7 @@ fn from_json(
         _ => return Err("the reply is JSON of the wrong shape: expected an object".into()),
     };
     match code {
-        Value::Array(entries) => {
-            let mut steps = Vec::new();
-            for (i, e) in entries.iter().enumerate() {
-                let Some(s) = e.as_str() else {
-                    return Err(format!(
-                        "the reply is JSON of the wrong shape: entry {} of `code` is {}, not a string",
-                        i + 1,
-                        describe(e)
-                    ));
-                };
-                steps.push(normalise(s, notes));
-            }
-            // The task file's own layout is one line per entry: cut the
-            // lines into steps the way the task's code is cut.
-            let resplit = split_program(&steps.join("\n"));
-            let lines = steps.len();
-            let subset = |n: usize| n == failing.len() && !failing.is_empty() && n < total;
-            if lines == total {
-                Ok((Proposal::All(steps), "json"))
-            } else if lines > total && resplit.len() == total {
-                push_note(
-                    notes,
-                    &format!("read the {lines} entries of `code` as lines and cut them into {total} steps after each action"),
-                );
-                Ok((Proposal::All(resplit), "json"))
-            } else if subset(lines) {
-                Ok((
-                    Proposal::Steps(failing.iter().copied().zip(steps).collect()),
-                    "json-steps",
-                ))
-            } else if subset(resplit.len()) {
-                push_note(
-                    notes,
-                    &format!(
-                        "read the {lines} entries of `code` as lines and cut them into {} after each action",
-                        if resplit.len() == 1 { "1 step".to_string() } else { format!("{} steps", resplit.len()) }
-                    ),
-                );
-                Ok((
-                    Proposal::Steps(failing.iter().copied().zip(resplit).collect()),
-                    "json-steps",
-                ))
-            } else {
-                Err(format!(
-                    "the reply's `code` has {lines} entries ({} steps when cut after each action), but the plan has {total} steps (one string per plan step)",
-                    resplit.len()
-                ))
-            }
-        }
+        Value::Array(entries) => code_list(entries, total, failing, notes),
         Value::Object(m) => {
             let mut steps = Vec::new();
             for (k, e) in m {
@@ -430,6 +384,63 @@ fn from_json(
             "the reply is JSON of the wrong shape: `code` is {}, expected a list of strings",
             describe(other)
         )),
+    }
+}
+
+/// `code` as a list of strings: one per plan step, one per failing step,
+/// or lines that cut after each action make one of those (with a note).
+fn code_list(
+    entries: &[Value],
+    total: usize,
+    failing: &[usize],
+    notes: &mut Vec<String>,
+) -> Result<(Proposal, &'static str), String> {
+    let mut steps = Vec::new();
+    for (i, e) in entries.iter().enumerate() {
+        let Some(s) = e.as_str() else {
+            return Err(format!(
+                "the reply is JSON of the wrong shape: entry {} of `code` is {}, not a string",
+                i + 1,
+                describe(e)
+            ));
+        };
+        steps.push(normalise(s, notes));
+    }
+    // The task file's own layout is one line per entry: cut the
+    // lines into steps the way the task's code is cut.
+    let resplit = split_program(&steps.join("\n"));
+    let lines = steps.len();
+    let subset = |n: usize| n == failing.len() && !failing.is_empty() && n < total;
+    if lines == total {
+        Ok((Proposal::All(steps), "json"))
+    } else if lines > total && resplit.len() == total {
+        push_note(
+            notes,
+            &format!("read the {lines} entries of `code` as lines and cut them into {total} steps after each action"),
+        );
+        Ok((Proposal::All(resplit), "json"))
+    } else if subset(lines) {
+        Ok((
+            Proposal::Steps(failing.iter().copied().zip(steps).collect()),
+            "json-steps",
+        ))
+    } else if subset(resplit.len()) {
+        push_note(
+            notes,
+            &format!(
+                "read the {lines} entries of `code` as lines and cut them into {} after each action",
+                if resplit.len() == 1 { "1 step".to_string() } else { format!("{} steps", resplit.len()) }
+            ),
+        );
+        Ok((
+            Proposal::Steps(failing.iter().copied().zip(resplit).collect()),
+            "json-steps",
+        ))
+    } else {
+        Err(format!(
+            "the reply's `code` has {lines} entries ({} steps when cut after each action), but the plan has {total} steps (one string per plan step)",
+            resplit.len()
+        ))
     }
 }
 
