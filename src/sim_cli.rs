@@ -4,13 +4,12 @@
 
 use crate::input::{self, Loaded};
 use crate::{emit, OutputFormat};
-use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::ir::Program;
 use grasp_compiler::Session;
 use grasp_runtime::exec::{self, final_state_json};
 use grasp_runtime::metrics::{d_dtw, Trajectory, Weights};
-use grasp_runtime::sim::replay::{self, ReplayOptions};
+use grasp_runtime::sim::replay::{self, ReplayOptions, ReplayRun};
 use grasp_runtime::sim::{self, Finding, FindingKind, SimFailure, SimOptions, SimRun};
 use grasp_verify::{Compile, CompileOptions};
 use serde_json::{json, Value};
@@ -50,11 +49,11 @@ fn write_file(path: &Path, text: &str) -> Result<(), ExitCode> {
 fn finding_json(f: &Finding) -> Value {
     json!({
         "step": f.step,
-        "kind": match f.kind {
+        "kind": match f.kind() {
             FindingKind::Diverged => "diverged",
             FindingKind::ArmCollision => "arm_collision",
         },
-        "message": f.message,
+        "message": f.message(),
     })
 }
 
@@ -65,30 +64,21 @@ fn report_failure(
     failure: &SimFailure,
     format: OutputFormat,
 ) {
-    let (step, span, message) = match failure {
-        SimFailure::Symbolic(f) => {
-            if format == OutputFormat::Human {
-                out!("{}", exec::render_failure(program, f));
-            }
-            (f.error.step, f.error.span, f.error.message.clone())
+    if let SimFailure::Symbolic(f) = failure {
+        if format == OutputFormat::Human {
+            out!("{}", exec::render_failure(program, f));
         }
-        SimFailure::Sim(e) => (e.step, e.span, e.message.clone()),
-    };
-    // Spans compare equal to each other: tell "no span" by its range.
-    if (span.start, span.end) == (0, 0) {
-        if format == OutputFormat::Json {
-            outln!("{}", json!({"error": message, "step": step}));
-        } else {
-            errln!("error: {message}");
-        }
-        return;
     }
-    let d = Diagnostic::new(Code::PrimitiveFails, span, message).with_label(if step == 0 {
-        "in the scene".to_string()
-    } else {
-        format!("fails at step {step}")
-    });
-    emit(session, &[d], format);
+    match failure.diagnostic() {
+        Some(d) => emit(session, &[d], format),
+        None if format == OutputFormat::Json => {
+            outln!(
+                "{}",
+                json!({"error": failure.message(), "step": failure.step()})
+            );
+        }
+        None => errln!("error: {}", failure.message()),
+    }
 }
 
 /// `run --backend sim` on a checked program.
@@ -115,28 +105,7 @@ pub fn run(session: &Session, program: &Program, format: OutputFormat, args: &Si
         }
     }
     if format == OutputFormat::Json {
-        let mut state = final_state_json(program, &result.final_world);
-        if let Value::Object(map) = &mut state {
-            map.insert("agrees_with_symbolic".into(), Value::Bool(result.agrees()));
-            map.insert(
-                "findings".into(),
-                Value::Array(result.findings.iter().map(finding_json).collect()),
-            );
-            map.insert(
-                "symbolic_only".into(),
-                Value::Array(
-                    result
-                        .symbolic_only
-                        .iter()
-                        .map(|(step, _, message)| json!({"step": step, "message": message}))
-                        .collect(),
-                ),
-            );
-            map.insert(
-                "sim".into(),
-                json!({"steps": result.sim_steps, "seconds": (result.sim_time * 1e6).round() / 1e6}),
-            );
-        }
+        let state = run_json(program, &result);
         outln!(
             "{}",
             serde_json::to_string_pretty(&state).unwrap_or_default()
@@ -147,11 +116,7 @@ pub fn run(session: &Session, program: &Program, format: OutputFormat, args: &Si
         let diags: Vec<Diagnostic> = result
             .findings
             .iter()
-            .filter(|f| (f.span.start, f.span.end) != (0, 0))
-            .map(|f| {
-                Diagnostic::new(Code::PrimitiveFails, f.span, f.message.clone())
-                    .with_label(format!("in the simulation, at step {}", f.step))
-            })
+            .filter_map(Finding::diagnostic)
             .collect();
         emit(session, &diags, OutputFormat::Human);
     }
@@ -162,20 +127,50 @@ pub fn run(session: &Session, program: &Program, format: OutputFormat, args: &Si
     }
 }
 
+/// The JSON of a run: the final state, whether it agrees, the findings,
+/// what was left to the symbolic executor, and the physics' steps and time.
+fn run_json(program: &Program, result: &SimRun) -> Value {
+    let mut state = final_state_json(program, &result.final_world);
+    if let Value::Object(map) = &mut state {
+        map.insert("agrees_with_symbolic".into(), Value::Bool(result.agrees()));
+        map.insert(
+            "findings".into(),
+            Value::Array(result.findings.iter().map(finding_json).collect()),
+        );
+        map.insert(
+            "symbolic_only".into(),
+            Value::Array(
+                result
+                    .symbolic_only
+                    .iter()
+                    .map(|(step, _, message)| json!({"step": step, "message": message}))
+                    .collect(),
+            ),
+        );
+        map.insert(
+            "sim".into(),
+            json!({"steps": result.sim_steps, "seconds": (result.sim_time * 1e6).round() / 1e6}),
+        );
+    }
+    state
+}
+
+/// The run in words: each step with its findings and what it left to the
+/// symbolic executor, the final facts, and the verdict.
 fn render_human(program: &Program, r: &SimRun) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
     for s in &r.symbolic.steps {
         let _ = writeln!(out, "step {}: {}", s.number, s.headline(program));
         for f in r.findings.iter().filter(|f| f.step == s.number) {
-            let _ = writeln!(out, "    finding: {}", f.message);
+            let _ = writeln!(out, "    finding: {}", f.message());
         }
         for (_, _, m) in r.symbolic_only.iter().filter(|(n, _, _)| *n == s.number) {
             let _ = writeln!(out, "    symbolic only: {m}");
         }
     }
     for f in r.findings.iter().filter(|f| f.step == 0) {
-        let _ = writeln!(out, "finding: {}", f.message);
+        let _ = writeln!(out, "finding: {}", f.message());
     }
     out.push_str("final state (simulated):\n");
     let facts = exec::facts(program, &r.final_world);
@@ -198,6 +193,8 @@ fn render_human(program: &Program, r: &SimRun) -> String {
     out
 }
 
+/// `--bench N`: time `n` runs and print their median wall time with the
+/// simulated time and steps.
 fn bench(
     session: &Session,
     program: &Program,
@@ -224,6 +221,13 @@ fn bench(
     };
     walls.sort_by(f64::total_cmp);
     let median = walls.get(walls.len() / 2).copied().unwrap_or(0.0);
+    print_bench(program, &r, n, median, format);
+    ExitCode::SUCCESS
+}
+
+/// The timing of `--bench`: the last run's simulated seconds and steps, the
+/// median wall time of `n` runs, and the rates they make.
+fn print_bench(program: &Program, r: &SimRun, n: usize, median: f64, format: OutputFormat) {
     let steps_per_s = if median > 0.0 {
         r.sim_steps as f64 / median
     } else {
@@ -262,7 +266,6 @@ fn bench(
             if r.agrees() { "agrees with the symbolic executor" } else { "diverges from the symbolic executor" }
         );
     }
-    ExitCode::SUCCESS
 }
 
 /// The options of `grasp replay`.
@@ -309,62 +312,85 @@ pub fn replay_cmd(args: &ReplayArgs) -> ExitCode {
         Ok(o) => o,
         Err(code) => return code,
     };
-    let reference = match &args.reference {
-        None => None,
-        Some(p) => match std::fs::read_to_string(p) {
-            Err(e) => {
-                errln!("error: cannot read `{}`: {e}", p.display());
-                return ExitCode::from(2);
-            }
-            Ok(text) => match Trajectory::from_json_str(&text) {
-                Ok(t) => Some(t),
-                Err(e) => {
-                    errln!("error: `{}` is not a trajectory: {e}", p.display());
-                    return ExitCode::from(1);
-                }
-            },
-        },
-    };
-    let file = match std::fs::File::open(&args.actions) {
-        Ok(f) => f,
-        Err(e) => {
-            errln!("error: cannot read `{}`: {e}", args.actions.display());
-            return ExitCode::from(2);
-        }
-    };
-    let opts = ReplayOptions {
-        skip_repeated: args.skip_repeated,
-        ..ReplayOptions::default()
+    let reference = match args.reference.as_deref().map(read_reference).transpose() {
+        Ok(r) => r,
+        Err(code) => return code,
     };
     let program = &out.program;
-    let run = match replay::replay(program, std::io::BufReader::new(file), &opts) {
+    let run = match replay_file(program, args) {
         Ok(r) => r,
-        // Line 0: not about an action row but about the scene itself.
-        Err(e) if e.line == 0 => {
-            errln!("error: {}: {}", args.scene.display(), e.message);
-            return ExitCode::from(1);
-        }
-        Err(e) => {
-            errln!("error: {}: {}", args.actions.display(), e.message);
-            return ExitCode::from(1);
-        }
+        Err(code) => return code,
     };
     if let Some(path) = &args.trajectory {
         if let Err(code) = write_file(path, &trajectory_json(&run.trajectory)) {
             return code;
         }
     }
-    let score = match &reference {
-        None => None,
-        Some(r) => match d_dtw(&run.trajectory.to_poses(), &r.to_poses(), Weights::PAPER) {
-            Ok(d) => Some(d.d),
-            Err(e) => {
-                errln!("error: cannot score against the reference: {e}");
-                return ExitCode::from(1);
-            }
-        },
+    let score = match reference.as_ref().map(|r| score(&run, r)).transpose() {
+        Ok(s) => s,
+        Err(code) => return code,
     };
-    if args.format == OutputFormat::Json {
+    print_replay(program, &run, score, args.format);
+    if run.findings.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// The reference trajectory of `--ref`.
+fn read_reference(path: &Path) -> Result<Trajectory, ExitCode> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        errln!("error: cannot read `{}`: {e}", path.display());
+        ExitCode::from(2)
+    })?;
+    Trajectory::from_json_str(&text).map_err(|e| {
+        errln!("error: `{}` is not a trajectory: {e}", path.display());
+        ExitCode::from(1)
+    })
+}
+
+/// Replay the actions file on the arm in the scene of `program`; an error
+/// names the actions file, or the scene file when it is about the scene.
+fn replay_file(program: &Program, args: &ReplayArgs) -> Result<ReplayRun, ExitCode> {
+    let file = std::fs::File::open(&args.actions).map_err(|e| {
+        errln!("error: cannot read `{}`: {e}", args.actions.display());
+        ExitCode::from(2)
+    })?;
+    let opts = ReplayOptions {
+        skip_repeated: args.skip_repeated,
+        ..ReplayOptions::default()
+    };
+    replay::replay(program, std::io::BufReader::new(file), &opts).map_err(|e| {
+        // Line 0: not about an action row but about the scene itself.
+        let path = if e.line == 0 {
+            &args.scene
+        } else {
+            &args.actions
+        };
+        errln!("error: {}: {}", path.display(), e.message());
+        ExitCode::from(1)
+    })
+}
+
+/// D_DTW of the replay's trajectory against `reference`.
+fn score(run: &ReplayRun, reference: &Trajectory) -> Result<f64, ExitCode> {
+    match d_dtw(
+        &run.trajectory.to_poses(),
+        &reference.to_poses(),
+        Weights::PAPER,
+    ) {
+        Ok(d) => Ok(d.d),
+        Err(e) => {
+            errln!("error: cannot score against the reference: {e}");
+            Err(ExitCode::from(1))
+        }
+    }
+}
+
+/// What the replay did, as JSON or in words.
+fn print_replay(program: &Program, run: &ReplayRun, score: Option<f64>, format: OutputFormat) {
+    if format == OutputFormat::Json {
         outln!(
             "{}",
             serde_json::to_string_pretty(&json!({
@@ -390,12 +416,7 @@ pub fn replay_cmd(args: &ReplayArgs) -> ExitCode {
             outln!("D_DTW against the reference: {d:.6}");
         }
         for f in &run.findings {
-            outln!("finding: {}", f.message);
+            outln!("finding: {}", f.message());
         }
-    }
-    if run.findings.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
     }
 }

@@ -195,6 +195,12 @@ fn quirk_pairs(dir: &Path) -> Vec<(PathBuf, PathBuf)> {
         ("ref-chars", "{\"code\": [\"x = getpos('a')\", \"moveto(x)\", \"pick()\"], \"object_list\": \"ab\", \"positions\": {\"a\": {\"x\": true, \"y\": -0.15}, \"b\": {\"x\": 12345678901234567890, \"y\": 1e30}}}"),
         ("ref-huge", "{\"code\": [], \"object_list\": [\"a\"], \"positions\": {\"a\": {\"x\": 1e308, \"y\": 0}}}"),
         ("ref-dup", "{\"code\": [], \"object_list\": [\"a\", \"a\"], \"positions\": {\"a\": {\"x\": 0.1, \"y\": 0.1}, \"a\": {\"x\": 0.25, \"y\": 0.35}}}"),
+        // Python looks `positions` up before it uses the object: a KeyError
+        // for the missing key, not a TypeError for the number.
+        ("ref-number-object", "{\"code\": [], \"object_list\": [7]}"),
+        ("ref-number-object-positions", "{\"code\": [], \"object_list\": [7], \"positions\": {\"7\": {\"x\": 0, \"y\": 0}}}"),
+        ("ref-object-dict", "{\"code\": [], \"object_list\": {\"a\": 1}, \"positions\": {\"a\": {\"x\": 0.1, \"y\": 0.2}}}"),
+        ("ref-positions-list", "{\"code\": [], \"object_list\": [\"a\"], \"positions\": [1]}"),
     ] {
         let p = dir.join(format!("{name}.json"));
         std::fs::write(&p, text).unwrap();

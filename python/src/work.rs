@@ -209,7 +209,7 @@ pub fn run(
         .diagnostics
         .iter()
         .filter(|d| d.is_error())
-        .partition(|d| d.code.as_str() < "E0300");
+        .partition(|d| d.code.stage().is_front_end());
     if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
         let message = if type_errors.is_empty() {
             format!(
@@ -240,7 +240,7 @@ pub fn run(
             let d = e.diagnostic();
             Err(Failure::Diagnosed {
                 kind: "run",
-                message: format!("{name}: {}", e.message),
+                message: format!("{name}: {}", e.message()),
                 lines: json_lines(&session, &[d]),
             })
         }

@@ -96,7 +96,7 @@ fn check_plan_effects(name: &str, p: &Program, trace: &Trace) -> Result<(), Stri
                 .iter()
                 .find(|d| d.step == ps.number)
             {
-                Some(d) => return Err(format!("{name}: {}", d.message)),
+                Some(d) => return Err(format!("{name}: {}", d.message())),
                 None => true,
             },
         };
@@ -123,8 +123,8 @@ fn baseline(name: &str) -> Result<(), String> {
     let path = examples_dir().join(name);
     let text = std::fs::read_to_string(&path).unwrap();
     let (_, p) = compile(name, &text);
-    let trace =
-        run(&p).map_err(|f| format!("{name}: {}\n{}", f.error.message, render_failure(&p, &f)))?;
+    let trace = run(&p)
+        .map_err(|f| format!("{name}: {}\n{}", f.error.message(), render_failure(&p, &f)))?;
     check_plan_effects(name, &p, &trace)
 }
 
@@ -239,11 +239,11 @@ fn pick_with_nothing_under_the_end_effector() {
          step 2 { moveto(getpos(b, left))\n place() }\n\
          step 3 { moveto(getpos(b, right))\n pick() }",
     ));
-    assert_eq!(f.error.kind, ErrorKind::NothingToPick);
+    assert_eq!(f.error.kind(), ErrorKind::NothingToPick);
     assert_eq!(f.error.step, 3);
     assert_eq!(text, "pick()");
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`pick()` at step 3 finds nothing under the end-effector at (0.50, 0.10)"
     );
     assert_eq!(f.trace.steps.len(), 2);
@@ -257,11 +257,11 @@ fn pick_with_a_full_hand() {
         "step 1 { moveto(getpos(a))\n pick() }\nstep 2 { moveto(getpos(b))\n pick() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::HandFull, 2, "pick()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`pick()` at step 2 needs an empty hand, but it holds `a`"
     );
 }
@@ -273,11 +273,11 @@ fn place_with_an_empty_hand() {
         "step 1 { moveto(getpos(b, top))\n place() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::HandEmpty, 1, "place()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`place()` at step 1 has nothing to place: the hand is empty"
     );
 }
@@ -289,11 +289,11 @@ fn place_into_a_closed_drawer() {
         "step 1 { moveto(getpos(a))\n pick() }\nstep 2 { moveto(getpos(drawer, into))\n place() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::ClosedContainer, 2, "place()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`place()` at step 2 puts `a` into `drawer`, which is closed"
     );
     // The failing operation changed nothing: `a` still hangs in the hand.
@@ -307,11 +307,11 @@ fn place_on_a_triangular_prism() {
         "step 1 { moveto(getpos(a))\n pick() }\nstep 2 { moveto(getpos(prism, top))\n place() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::CannotCarry, 2, "place()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`place()` at step 2 puts `a` on `prism`, which cannot carry it (it is not `stackable`)"
     );
 }
@@ -323,11 +323,11 @@ fn open_while_holding() {
         "step 1 { moveto(getpos(a))\n pick() }\nstep 2 { moveto(getpos(drawer))\n open() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::HandNotEmpty, 2, "open()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`open()` at step 2 needs an empty hand, but it holds `a`"
     );
 }
@@ -340,11 +340,11 @@ fn moveto_outside_the_workspace() {
         "step 1 { moveto(getpos(a))\n pick() }\nstep 2 {\n let p = getpos(edge, behind)\n moveto(p)\n place() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::OutsideWorkspace, 2, "moveto(p)")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`moveto` at step 2 leaves the workspace: (0.8500, 0.3500, 0.0000) has x = 0.8500 > 0.8000"
     );
 }
@@ -357,11 +357,11 @@ fn open_close_and_the_state_they_check() {
         "step 1 { moveto(getpos(drawer))\n open() }\nstep 2 { moveto(getpos(drawer))\n open() }",
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::AlreadyOpen, 2, "open()")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`open()` at step 2 finds `drawer` already open"
     );
     // Close a closed drawer.
@@ -369,20 +369,20 @@ fn open_close_and_the_state_they_check() {
         "1: close drawer",
         "step 1 { moveto(getpos(drawer))\n close() }",
     ));
-    assert_eq!(f.error.kind, ErrorKind::AlreadyClosed);
+    assert_eq!(f.error.kind(), ErrorKind::AlreadyClosed);
     // Nothing openable under the end-effector.
     let (f, _) = fail(&program(
         "1: open drawer",
         "step 1 { moveto(getpos(a))\n open() }",
     ));
-    assert_eq!(f.error.kind, ErrorKind::NothingToOpen);
+    assert_eq!(f.error.kind(), ErrorKind::NothingToOpen);
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`open()` at step 1 finds nothing openable under the end-effector at (0.40, 0.00)"
     );
     // Before any moveto.
     let (f, _) = fail(&program("1: open drawer", "step 1 { open() }"));
-    assert_eq!(f.error.kind, ErrorKind::NoEndEffector);
+    assert_eq!(f.error.kind(), ErrorKind::NoEndEffector);
 }
 
 #[test]
@@ -399,9 +399,9 @@ code { step 1 { moveto(getpos(c))
  pick() } }
 "#;
     let (f, _) = fail(src);
-    assert_eq!(f.error.kind, ErrorKind::NotGraspable);
+    assert_eq!(f.error.kind(), ErrorKind::NotGraspable);
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`pick()` at step 1 reaches `drawer`, which is not `graspable`"
     );
     // A cube that sticks out of a shut container is still enclosed.
@@ -416,9 +416,9 @@ code { step 1 { moveto(getpos(c))
  pick() } }
 "#;
     let (f, _) = fail(src);
-    assert_eq!(f.error.kind, ErrorKind::Enclosed);
+    assert_eq!(f.error.kind(), ErrorKind::Enclosed);
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`pick()` at step 1 cannot reach `c`: it is inside `box`, which is closed"
     );
 }
@@ -429,14 +429,14 @@ fn an_object_without_a_position_is_an_error_at_the_object() {
         "use std::tabletop\nscene {\n  a: cube { at: (0.4, 0, 0.03) }\n  \"lost cube\": cube { color: red }\n}\n",
     );
     assert_eq!(
-        (f.error.kind, f.error.step),
+        (f.error.kind(), f.error.step),
         (ErrorKind::MissingPosition, 0)
     );
     assert_eq!(text, "\"lost cube\"");
     assert!(
-        f.error.message.contains("`lost cube` has no position"),
+        f.error.message().contains("`lost cube` has no position"),
         "{}",
-        f.error.message
+        f.error.message()
     );
     assert!(f.failed_step.is_none());
 }
@@ -481,14 +481,14 @@ fn a_target_of_the_held_object_needs_one() {
     let file = s.add_file("t.grasp", src);
     let out = s.compile(file, InputFormat::Grasp);
     let f = run(&out.program).expect_err("the target is bad");
-    assert_eq!((f.error.kind, f.error.step), (ErrorKind::BadTarget, 1));
+    assert_eq!((f.error.kind(), f.error.step), (ErrorKind::BadTarget, 1));
     assert_eq!(s.sources.slice(f.error.span), "getpos(b, beside)");
     assert!(
         f.error
-            .message
+            .message()
             .contains("depends on the held object `a`, and the gripper holds nothing"),
         "{}",
-        f.error.message
+        f.error.message()
     );
 }
 
@@ -615,8 +615,12 @@ scene {
     assert!(eval_bool(&p, &w, def("geometry"), &[("o", Value::Object(a))]).unwrap());
     // Recursion is cut at 64 levels.
     let e = eval_bool(&p, &w, def("forever"), &[("o", Value::Object(a))]).unwrap_err();
-    assert_eq!(e.kind, ErrorKind::Eval);
-    assert!(e.message.contains("more than 64 levels"), "{}", e.message);
+    assert_eq!(e.kind(), ErrorKind::Eval);
+    assert!(
+        e.message().contains("more than 64 levels"),
+        "{}",
+        e.message()
+    );
     // Library predicates and flags.
     let clear = def("clear");
     assert!(eval_bool(&p, &w, clear, &[("b", Value::Object(a))]).unwrap());
@@ -633,7 +637,7 @@ scene {
     assert!((eval_num(&p, &w, &items[1], &[("b", Value::Object(a))]).unwrap() - 0.1).abs() < 1e-12);
     // An unbound name is an error, not a guess.
     let e = eval_num(&p, &w, &items[1], &[]).unwrap_err();
-    assert_eq!(e.message, "`b` is not bound here");
+    assert_eq!(e.message(), "`b` is not bound here");
 }
 
 #[test]
@@ -668,9 +672,9 @@ fn run_from_replays_a_given_world() {
     w.objects[base.0].held = true;
     w.holding = Some(base);
     let f = run_from(&p, w).unwrap_err();
-    assert_eq!((f.error.kind, f.error.step), (ErrorKind::HandFull, 1));
+    assert_eq!((f.error.kind(), f.error.step), (ErrorKind::HandFull, 1));
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`pick()` at step 1 needs an empty hand, but it holds `base`"
     );
 }
@@ -959,11 +963,11 @@ fn follow_with_something_in_the_hand_fails() {
         "{CORD}plan {{ 1: pick a\n2: follow cord }}\ncode {{ step 1 {{ moveto(getpos(a))\n pick() }}\nstep 2 {{ follow(cord) }} }}"
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::HandNotEmpty, 2, "follow(cord)")
     );
     assert_eq!(
-        f.error.message,
+        f.error.message(),
         "`follow` at step 2 needs an empty hand (the camera end-effector carries nothing), but it holds `a`"
     );
 }
@@ -974,16 +978,16 @@ fn follow_outside_the_workspace_fails_before_moving() {
         "{CORD}plan {{ 1: follow long_cord }}\ncode {{ step 1 {{ follow(long_cord) }} }}"
     ));
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::OutsideWorkspace, 1, "follow(long_cord)")
     );
     assert!(
         f.error
-            .message
+            .message()
             .starts_with("`follow` at step 1 leaves the workspace along `long_cord`: ")
-            && f.error.message.ends_with("has y = 0.4040 > 0.4000"),
+            && f.error.message().ends_with("has y = 0.4040 > 0.4000"),
         "{}",
-        f.error.message
+        f.error.message()
     );
     assert_eq!(f.trace.final_world.ee, None);
 }
@@ -1010,13 +1014,13 @@ fn follow_along_an_absurdly_long_feature_is_an_error() {
     );
     let (f, text) = fail(&src);
     assert_eq!(
-        (f.error.kind, f.error.step, text.as_str()),
+        (f.error.kind(), f.error.step, text.as_str()),
         (ErrorKind::TooManyWaypoints, 1, "follow(cord)")
     );
     assert!(
-        f.error.message.contains("at most 100000"),
+        f.error.message().contains("at most 100000"),
         "{}",
-        f.error.message
+        f.error.message()
     );
     // The waypoints themselves are bounded, whatever the path.
     assert!(follow_waypoints(&[[0.0, 0.0, 0.0], [1e9, 0.0, 0.0]]).len() <= arm_max_waypoints());

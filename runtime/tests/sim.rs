@@ -99,8 +99,8 @@ fn refused_without_a_robot(name: &str) {
     assert!(p.env.robot.is_none() && p.code.is_empty());
     match sim::run(&p, &SimOptions::default()) {
         Err(SimFailure::Sim(e)) => {
-            assert_eq!(e.kind, SimErrorKind::NoRobot);
-            assert!(e.message.contains("declares no robot"), "{}", e.message);
+            assert_eq!(e.kind(), SimErrorKind::NoRobot);
+            assert!(e.message().contains("declares no robot"), "{}", e.message());
         }
         other => panic!("{name}: expected the no-robot refusal, got {other:?}"),
     }
@@ -218,9 +218,9 @@ code unstable {
     let f = r
         .findings
         .iter()
-        .find(|f| f.kind == FindingKind::Diverged)
+        .find(|f| f.kind() == FindingKind::Diverged)
         .unwrap();
-    assert!(f.message.contains("`upper`"), "{}", f.message);
+    assert!(f.message().contains("`upper`"), "{}", f.message());
 }
 
 /// The same scene placed centred is stable (the near miss of the test
@@ -277,12 +277,12 @@ code poles {
     let hits: Vec<_> = r
         .findings
         .iter()
-        .filter(|f| f.kind == FindingKind::ArmCollision)
+        .filter(|f| f.kind() == FindingKind::ArmCollision)
         .collect();
     assert!(!hits.is_empty(), "no collision found: {:#?}", r.findings);
     assert!(hits.iter().all(|f| f.step == 1));
     assert!(
-        hits.iter().all(|f| f.message.contains("pole`")),
+        hits.iter().all(|f| f.message().contains("pole`")),
         "{hits:#?}"
     );
     assert!(r.agrees());
@@ -306,10 +306,10 @@ code far {
     let p = compile("far.grasp", src);
     match sim::run(&p, &SimOptions::default()) {
         Err(SimFailure::Sim(e)) => {
-            assert_eq!(e.kind, SimErrorKind::Unreachable);
+            assert_eq!(e.kind(), SimErrorKind::Unreachable);
             assert_eq!(e.step, 1);
-            assert!(e.message.contains("step 1"), "{}", e.message);
-            assert!(e.message.contains("cannot reach"), "{}", e.message);
+            assert!(e.message().contains("step 1"), "{}", e.message());
+            assert!(e.message().contains("cannot reach"), "{}", e.message());
         }
         other => panic!("expected an IK error, got {other:?}"),
     }
@@ -328,9 +328,9 @@ scene overlap {
     let p = compile("overlap.grasp", src);
     match sim::run(&p, &SimOptions::default()) {
         Err(SimFailure::Sim(e)) => {
-            assert_eq!(e.kind, SimErrorKind::Interpenetrating);
-            assert!(e.message.contains("`first`"), "{}", e.message);
-            assert!(e.message.contains("`second`"), "{}", e.message);
+            assert_eq!(e.kind(), SimErrorKind::Interpenetrating);
+            assert!(e.message().contains("`first`"), "{}", e.message());
+            assert!(e.message().contains("`second`"), "{}", e.message());
         }
         other => panic!("expected an interpenetration error, got {other:?}"),
     }
@@ -355,8 +355,8 @@ code blocked {
     let p = compile("blocked.grasp", src);
     match sim::run(&p, &SimOptions::default()) {
         Err(SimFailure::Sim(e)) => {
-            assert_eq!(e.kind, SimErrorKind::NoRoomToOpen);
-            assert!(e.message.contains("`can`"), "{}", e.message);
+            assert_eq!(e.kind(), SimErrorKind::NoRoomToOpen);
+            assert!(e.message().contains("`can`"), "{}", e.message());
             assert_eq!(e.step, 1);
         }
         other => panic!("expected no room to open, got {other:?}"),
@@ -372,8 +372,8 @@ fn step_budget_is_a_clear_error() {
     };
     match sim::run(&p, &opts) {
         Err(SimFailure::Sim(e)) => {
-            assert_eq!(e.kind, SimErrorKind::StepBudget);
-            assert!(e.message.contains("step budget"), "{}", e.message);
+            assert_eq!(e.kind(), SimErrorKind::StepBudget);
+            assert!(e.message().contains("step budget"), "{}", e.message());
         }
         other => panic!("expected the step budget error, got {other:?}"),
     }
@@ -509,10 +509,10 @@ fn replay_errors_name_the_line() {
     let opts = ReplayOptions::default();
     let e = replay(&p, "0,0,0,0,0,0,1\n0,0,NaN,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
     assert_eq!(e.line, 2);
-    assert!(e.message.contains("line 2"), "{}", e.message);
+    assert!(e.message().contains("line 2"), "{}", e.message());
     let e = replay(&p, "0,0,0,0,0,0,1\n\n0,0,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
     assert_eq!(e.line, 3);
-    assert!(e.message.contains("6"), "{}", e.message);
+    assert!(e.message().contains("6"), "{}", e.message());
     let e = replay(
         &p,
         "[[0,0,0,0,0,0,1],\n [0,0,0,0,0,0,1,3]]".as_bytes(),
@@ -530,7 +530,7 @@ fn replay_errors_name_the_line() {
     // Out of reach: 2 m away.
     let e = replay(&p, "0,0,0,0,0,0,1\n2,0,0,0,0,0,1\n".as_bytes(), &opts).unwrap_err();
     assert_eq!(e.line, 2);
-    assert!(e.message.contains("cannot reach"), "{}", e.message);
+    assert!(e.message().contains("cannot reach"), "{}", e.message());
 }
 
 /// A million-line action file ends with the step budget's error, naming the
@@ -552,7 +552,7 @@ fn a_million_lines_do_not_hang() {
     };
     let t = std::time::Instant::now();
     let e = replay(&p, csv.as_bytes(), &opts).unwrap_err();
-    assert!(e.message.contains("step budget"), "{}", e.message);
+    assert!(e.message().contains("step budget"), "{}", e.message());
     assert_eq!(e.line, 101);
     let skip = ReplayOptions {
         skip_repeated: true,

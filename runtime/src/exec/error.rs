@@ -1,11 +1,12 @@
 //! Runtime errors of the executor.
 
+use super::findings::ExecFault;
 use super::trace::{StepTrace, Trace};
 use grasp_compiler::source::Span;
 use std::fmt;
 
-/// What went wrong, for callers that branch on it (the message says it in
-/// words).
+/// What went wrong, for callers that branch on it ([`ExecError::kind`]; the
+/// fault itself, [`ExecFault`], carries the names and positions).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum ErrorKind {
@@ -59,27 +60,35 @@ pub enum ErrorKind {
 
 /// A runtime error: the code step (0 outside any step), the span of the
 /// operation (or of the object, or of the formula evaluated outside a
-/// step) and a message in the user's terms.
+/// step) and what went wrong, as data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExecError {
     /// The code step (0 outside any step).
     pub step: u32,
     /// The operation, the object, or the formula evaluated outside a step.
     pub span: Span,
-    /// What went wrong, in the user's terms.
-    pub message: String,
-    /// What went wrong, for callers that branch on it.
-    pub kind: ErrorKind,
+    /// What went wrong.
+    pub fault: ExecFault,
 }
 
 impl ExecError {
+    /// What went wrong, for callers that branch on it.
+    pub fn kind(&self) -> ErrorKind {
+        self.fault.kind()
+    }
+
+    /// What went wrong, in the user's terms.
+    pub fn message(&self) -> String {
+        self.fault.message(self.step)
+    }
+
     /// As the finding `grasp run` reports (and the Python package): a
     /// primitive that fails, at its step.
     pub fn diagnostic(&self) -> grasp_compiler::diagnostic::Diagnostic {
         grasp_compiler::diagnostic::Diagnostic::new(
             grasp_compiler::codes::Code::PrimitiveFails,
             self.span,
-            self.message.clone(),
+            self.message(),
         )
         .with_label(format!("fails at step {}", self.step))
     }
@@ -87,7 +96,7 @@ impl ExecError {
 
 impl fmt::Display for ExecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.message())
     }
 }
 
@@ -110,7 +119,7 @@ pub struct ExecFailure {
 
 impl fmt::Display for ExecFailure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.error.message)
+        f.write_str(&self.error.message())
     }
 }
 

@@ -9,7 +9,8 @@
 //! reusable stack ([`Scratch`]); a predicate or relation body sees only its
 //! own parameters (a new frame starts at the stack's top).
 
-use super::error::{ErrorKind, ExecError};
+use super::error::ExecError;
+use super::findings::{EvalFault, ExecFault, ValueKind};
 use super::state::{Body, World};
 use grasp_compiler::ir::{ObjectId, Program};
 use grasp_compiler::source::Span;
@@ -32,12 +33,12 @@ pub enum Value<'a> {
 }
 
 impl Value<'_> {
-    fn describe(&self) -> &'static str {
+    fn kind(&self) -> ValueKind {
         match self {
-            Value::Object(_) => "an object",
-            Value::Relation(_) => "a relation",
-            Value::Number(_) => "a number",
-            Value::Bool(_) => "a truth value",
+            Value::Object(_) => ValueKind::Object,
+            Value::Relation(_) => ValueKind::Relation,
+            Value::Number(_) => ValueKind::Number,
+            Value::Bool(_) => ValueKind::Bool,
         }
     }
 }
@@ -46,17 +47,19 @@ impl Value<'_> {
 #[derive(Debug, Clone)]
 pub(crate) struct EvalError {
     pub span: Span,
-    pub message: String,
-    /// The variable that was not bound, when that is the failure.
-    pub unbound: Option<String>,
+    pub fault: EvalFault,
 }
 
 impl EvalError {
-    fn new(span: Span, message: String) -> EvalError {
-        EvalError {
-            span,
-            message,
-            unbound: None,
+    fn new(span: Span, fault: EvalFault) -> EvalError {
+        EvalError { span, fault }
+    }
+
+    /// The variable that was not bound, when that is the failure.
+    pub fn unbound(&self) -> Option<&str> {
+        match &self.fault {
+            EvalFault::Unbound { name } => Some(name),
+            _ => None,
         }
     }
 
@@ -65,8 +68,7 @@ impl EvalError {
         ExecError {
             step,
             span,
-            message: self.message,
-            kind: ErrorKind::Eval,
+            fault: ExecFault::Eval(self.fault),
         }
     }
 }
@@ -114,7 +116,12 @@ impl<'a, 's> Evaluator<'a, 's> {
     pub fn relation(&mut self, rel: &str, a: ObjectId, b: ObjectId, span: Span) -> R<bool> {
         let env = &self.program.env;
         let Some(info) = env.relation(rel) else {
-            return Err(EvalError::new(span, format!("unknown relation `{rel}`")));
+            return Err(EvalError::new(
+                span,
+                EvalFault::UnknownRelation {
+                    relation: rel.to_string(),
+                },
+            ));
         };
         if self.world.is_held(a) || self.world.is_held(b) {
             return Ok(false);
@@ -122,16 +129,17 @@ impl<'a, 's> Evaluator<'a, 's> {
         let Some(holds) = &info.holds else {
             return Err(EvalError::new(
                 span,
-                format!(
-                    "relation `{}` has no `holds:`, so it cannot be evaluated",
-                    info.name
-                ),
+                EvalFault::NoHolds {
+                    relation: info.name.clone(),
+                },
             ));
         };
         let (Some(pa), Some(pb)) = (info.params.first(), info.params.get(1)) else {
             return Err(EvalError::new(
                 span,
-                format!("relation `{}` must take two parameters", info.name),
+                EvalFault::NotBinary {
+                    relation: info.name.clone(),
+                },
             ));
         };
         self.enter(&info.name, span)?;
@@ -154,7 +162,9 @@ impl<'a, 's> Evaluator<'a, 's> {
         if self.depth >= MAX_DEPTH {
             return Err(EvalError::new(
                 span,
-                format!("`{name}` is defined in terms of itself more than {MAX_DEPTH} levels deep"),
+                EvalFault::TooDeep {
+                    name: name.to_string(),
+                },
             ));
         }
         self.depth += 1;
@@ -176,7 +186,10 @@ impl<'a, 's> Evaluator<'a, 's> {
             Value::Bool(b) => Ok(b),
             other => Err(EvalError::new(
                 span,
-                format!("expected a truth value, found {}", other.describe()),
+                EvalFault::Expected {
+                    wanted: ValueKind::Bool,
+                    found: other.kind(),
+                },
             )),
         }
     }
@@ -186,7 +199,10 @@ impl<'a, 's> Evaluator<'a, 's> {
             Value::Number(n) => Ok(n),
             other => Err(EvalError::new(
                 span,
-                format!("expected a number, found {}", other.describe()),
+                EvalFault::Expected {
+                    wanted: ValueKind::Number,
+                    found: other.kind(),
+                },
             )),
         }
     }
@@ -198,13 +214,13 @@ impl<'a, 's> Evaluator<'a, 's> {
             {
                 Ok(o)
             }
-            Value::Object(_) => Err(EvalError::new(
-                span,
-                "an object that is not in the scene".into(),
-            )),
+            Value::Object(_) => Err(EvalError::new(span, EvalFault::ObjectNotInScene)),
             other => Err(EvalError::new(
                 span,
-                format!("expected an object, found {}", other.describe()),
+                EvalFault::Expected {
+                    wanted: ValueKind::Object,
+                    found: other.kind(),
+                },
             )),
         }
     }
@@ -235,23 +251,23 @@ impl<'a, 's> Evaluator<'a, 's> {
                 if let Some(r) = self.program.env.relation_key(&v.name) {
                     return Ok(Value::Relation(r));
                 }
-                Err(EvalError {
-                    span: v.span,
-                    message: format!("`{}` is not bound here", v.name),
-                    unbound: Some(v.name.clone()),
-                })
+                Err(EvalError::new(
+                    v.span,
+                    EvalFault::Unbound {
+                        name: v.name.clone(),
+                    },
+                ))
             }
             Expr::Str(n) => match self.program.find_object(&n.value) {
                 Some(o) => Ok(Value::Object(o)),
                 None => Err(EvalError::new(
                     n.span,
-                    format!("the scene has no object `{}`", n.value),
+                    EvalFault::NoSuchObject {
+                        name: n.value.clone(),
+                    },
                 )),
             },
-            Expr::Tuple(_, span) => Err(EvalError::new(
-                *span,
-                "a point `(x, y, z)` has no value in a formula".into(),
-            )),
+            Expr::Tuple(_, span) => Err(EvalError::new(*span, EvalFault::PointInFormula)),
             Expr::Unary { op, operand, .. } => match op {
                 UnOp::Not => Ok(Value::Bool(!self.bool(operand, base)?)),
                 UnOp::Neg => Ok(Value::Number(-self.num(operand, base)?)),
@@ -292,12 +308,11 @@ impl<'a, 's> Evaluator<'a, 's> {
                     (l, r) => {
                         return Err(EvalError::new(
                             span,
-                            format!(
-                                "`{}` cannot compare {} with {}",
-                                op.symbol(),
-                                l.describe(),
-                                r.describe()
-                            ),
+                            EvalFault::CannotCompare {
+                                op: op.symbol(),
+                                lhs: l.kind(),
+                                rhs: r.kind(),
+                            },
                         ))
                     }
                 };
@@ -322,7 +337,7 @@ impl<'a, 's> Evaluator<'a, 's> {
                     BinOp::Mul => l * r,
                     _ => {
                         if r == 0.0 {
-                            return Err(EvalError::new(span, "division by zero".into()));
+                            return Err(EvalError::new(span, EvalFault::DivisionByZero));
                         }
                         l / r
                     }
@@ -368,11 +383,11 @@ impl<'a, 's> Evaluator<'a, 's> {
         } else {
             Err(EvalError::new(
                 span,
-                format!(
-                    "`{name}` takes {n} argument{}, but {} given",
-                    if n == 1 { "" } else { "s" },
-                    args.len()
-                ),
+                EvalFault::Arity {
+                    name: name.to_string(),
+                    takes: n,
+                    given: args.len(),
+                },
             ))
         }
     }
@@ -385,7 +400,10 @@ impl<'a, 's> Evaluator<'a, 's> {
                 Value::Relation(r) => self.relation_call(r, args, span, base),
                 other => Err(EvalError::new(
                     span,
-                    format!("`{name}` is {}, not a predicate", other.describe()),
+                    EvalFault::NotAPredicate {
+                        name: name.to_string(),
+                        is: other.kind(),
+                    },
                 )),
             };
         }
@@ -426,17 +444,16 @@ impl<'a, 's> Evaluator<'a, 's> {
         }
         Err(EvalError::new(
             span,
-            format!("unknown predicate or function `{name}`"),
+            EvalFault::UnknownName {
+                name: name.to_string(),
+            },
         ))
     }
 
     fn first_obj(&mut self, args: &'a [Expr], base: usize) -> R<ObjectId> {
         match args.first() {
             Some(a) => self.obj(a, base),
-            None => Err(EvalError::new(
-                Span::default(),
-                "an argument is missing".into(),
-            )),
+            None => Err(EvalError::new(Span::default(), EvalFault::MissingArgument)),
         }
     }
 
@@ -449,7 +466,12 @@ impl<'a, 's> Evaluator<'a, 's> {
     ) -> R<Value<'a>> {
         self.arity(rel, args, 2, span)?;
         let (Some(ea), Some(eb)) = (args.first(), args.get(1)) else {
-            return Err(EvalError::new(span, format!("`{rel}` takes 2 arguments")));
+            return Err(EvalError::new(
+                span,
+                EvalFault::RelationTakesTwo {
+                    relation: rel.to_string(),
+                },
+            ));
         };
         let a = self.obj(ea, base)?;
         let b = self.obj(eb, base)?;
@@ -512,10 +534,7 @@ impl<'a, 's> Evaluator<'a, 's> {
             self.arity(name, args, 1, span)?;
             let o = self.first_obj(args, base)?;
             let Some(body) = Body::get(self.program, self.world, o) else {
-                return Err(EvalError::new(
-                    span,
-                    "an object that is not in the scene".into(),
-                ));
+                return Err(EvalError::new(span, EvalFault::ObjectNotInScene));
             };
             return Ok(Some(Value::Number(f(&body))));
         }
@@ -555,12 +574,7 @@ pub fn eval<'a>(
     expr: &'a Expr,
     bindings: &[(&'a str, Value<'a>)],
 ) -> Result<Value<'a>, ExecError> {
-    let mut scratch = Scratch::default();
-    let mut ev = Evaluator::new(program, world, &mut scratch);
-    ev.eval_with(expr, bindings).map_err(|e| {
-        let span = e.span;
-        e.at(0, span)
-    })
+    evaluate(program, world, expr, bindings, |_, v| Ok(v))
 }
 
 /// Evaluate a formula that must be true or false.
@@ -570,15 +584,9 @@ pub fn eval_bool<'a>(
     expr: &'a Expr,
     bindings: &[(&'a str, Value<'a>)],
 ) -> Result<bool, ExecError> {
-    match eval(program, world, expr, bindings)? {
-        Value::Bool(b) => Ok(b),
-        other => Err(ExecError {
-            step: 0,
-            span: expr.span(),
-            message: format!("expected a truth value, found {}", other.describe()),
-            kind: ErrorKind::Eval,
-        }),
-    }
+    evaluate(program, world, expr, bindings, |ev, v| {
+        ev.want_bool(v, expr.span())
+    })
 }
 
 /// Evaluate a formula that must be a number.
@@ -588,15 +596,28 @@ pub fn eval_num<'a>(
     expr: &'a Expr,
     bindings: &[(&'a str, Value<'a>)],
 ) -> Result<f64, ExecError> {
-    match eval(program, world, expr, bindings)? {
-        Value::Number(n) => Ok(n),
-        other => Err(ExecError {
-            step: 0,
-            span: expr.span(),
-            message: format!("expected a number, found {}", other.describe()),
-            kind: ErrorKind::Eval,
-        }),
-    }
+    evaluate(program, world, expr, bindings, |ev, v| {
+        ev.want_num(v, expr.span())
+    })
+}
+
+/// `expr`'s value read by `want` (the evaluator's own checks of a value's
+/// kind), with its error placed at step 0, at the offending sub-formula.
+fn evaluate<'a, T>(
+    program: &'a Program,
+    world: &World,
+    expr: &'a Expr,
+    bindings: &[(&'a str, Value<'a>)],
+    want: impl FnOnce(&Evaluator<'a, '_>, Value<'a>) -> R<T>,
+) -> Result<T, ExecError> {
+    let mut scratch = Scratch::default();
+    let mut ev = Evaluator::new(program, world, &mut scratch);
+    ev.eval_with(expr, bindings)
+        .and_then(|v| want(&ev, v))
+        .map_err(|e| {
+            let span = e.span;
+            e.at(0, span)
+        })
 }
 
 /// Whether relation `relation` (canonical name or alias) holds between `a`

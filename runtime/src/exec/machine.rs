@@ -3,8 +3,9 @@
 //! See the module documentation of [`crate::exec`] for the semantics; this
 //! file implements exactly that text, in the same order.
 
-use super::error::{ErrorKind, ExecError};
+use super::error::ExecError;
 use super::eval::{Evaluator, Scratch, Value};
+use super::findings::{Bound, EffectFault, EvalFault, ExecFault, Outside};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Moved, Support};
 use grasp_compiler::ir::arm::{FOLLOW_HEIGHT, FOLLOW_STEP};
@@ -103,14 +104,6 @@ pub(crate) struct Machine<'a> {
     scratch: Scratch<'a>,
 }
 
-fn xy(p: [f64; 3]) -> String {
-    format!("({:.2}, {:.2})", p[0], p[1])
-}
-
-fn xyz(p: [f64; 3]) -> String {
-    format!("({:.4}, {:.4}, {:.4})", p[0], p[1], p[2])
-}
-
 impl<'a> Machine<'a> {
     pub fn new(program: &'a Program, world: World) -> Machine<'a> {
         Machine {
@@ -127,11 +120,10 @@ impl<'a> Machine<'a> {
     }
 
     fn body(&self, o: ObjectId, step: u32, span: Span) -> Result<Body<'a>, ExecError> {
-        Body::get(self.program, &self.world, o).ok_or_else(|| ExecError {
+        Body::get(self.program, &self.world, o).ok_or(ExecError {
             step,
             span,
-            message: format!("step {step} names an object that is not in the scene"),
-            kind: ErrorKind::Eval,
+            fault: ExecFault::UnknownObject,
         })
     }
 
@@ -147,11 +139,10 @@ impl<'a> Machine<'a> {
 
     /// Run one operation of code step `step`.
     pub fn exec(&mut self, op: &'a Op, step: u32) -> Result<Event, ExecError> {
-        let err = |kind: ErrorKind, message: String| ExecError {
+        let err = |fault| ExecError {
             step,
             span: op.span(),
-            message,
-            kind,
+            fault,
         };
         match op {
             Op::Getpos {
@@ -179,23 +170,14 @@ impl<'a> Machine<'a> {
                 let p = match self.regs.get(pos.0).copied().unwrap_or(RegVal::Unset) {
                     RegVal::Pos(p) => p,
                     RegVal::Opaque(prim) => {
-                        return Err(err(
-                            ErrorKind::UnknownPosition,
-                            format!("`moveto` at step {step} goes to a position from `{prim}()`, which the executor cannot compute"),
-                        ))
+                        return Err(err(ExecFault::OpaquePosition {
+                            primitive: prim.to_string(),
+                        }))
                     }
-                    RegVal::Unset => {
-                        return Err(err(
-                            ErrorKind::UnknownPosition,
-                            format!("`moveto` at step {step} goes to a position that was never computed"),
-                        ))
-                    }
+                    RegVal::Unset => return Err(err(ExecFault::UncomputedPosition)),
                 };
-                if let Some(why) = self.outside_workspace(p) {
-                    return Err(err(
-                        ErrorKind::OutsideWorkspace,
-                        format!("`moveto` at step {step} leaves the workspace: {why}"),
-                    ));
+                if let Some(outside) = self.outside_workspace(p) {
+                    return Err(err(ExecFault::MovetoOutside(outside)));
                 }
                 self.world.ee = Some(p);
                 let carrying = self.world.holding;
@@ -216,10 +198,7 @@ impl<'a> Machine<'a> {
                 "close" => self.open_close(false, step, op.span()),
                 "follow" => match args.as_slice() {
                     [CallArg::Feature(f)] => self.follow(*f, step, op.span()),
-                    _ => Err(err(
-                        ErrorKind::NoFeature,
-                        format!("`follow` at step {step} needs a feature of the scene"),
-                    )),
+                    _ => Err(err(ExecFault::FollowNeedsFeature)),
                 },
                 other if self.declares_semantics(other, args.len()) => {
                     self.declared(other, args, step, op.span())
@@ -262,12 +241,7 @@ impl<'a> Machine<'a> {
         span: Span,
     ) -> Result<Event, ExecError> {
         let program = self.program;
-        let err = |kind, message| ExecError {
-            step,
-            span,
-            message,
-            kind,
-        };
+        let err = |fault| ExecError { step, span, fault };
         let Some(info) = program.env.primitives.get(&(name.to_string(), args.len())) else {
             return Ok(Event::Other {
                 primitive: name.to_string(),
@@ -301,30 +275,24 @@ impl<'a> Machine<'a> {
             .zip(shown.iter().cloned())
             .collect();
         let eval_err = |e: ExecError| {
-            err(
-                ErrorKind::Eval,
-                format!("`{call}` at step {step}: {}", e.message),
-            )
+            err(ExecFault::CallEval {
+                call: call.clone(),
+                fault: Box::new(e.fault),
+            })
         };
         for pre in &info.pre {
             if !super::eval::eval_bool(program, &self.world, pre, &binds).map_err(eval_err)? {
-                return Err(err(
-                    ErrorKind::DeclaredPrecondition,
-                    format!(
-                        "`{call}` at step {step} needs `{}`, which does not hold",
-                        effects::show(pre, &subst)
-                    ),
-                ));
+                return Err(err(ExecFault::DeclaredPrecondition {
+                    call,
+                    pre: effects::show(pre, &subst),
+                }));
             }
         }
         let clauses = effects::clauses(&program.env, &info.params, &info.effect).map_err(|o| {
-            err(
-                ErrorKind::OutsideFragment,
-                format!(
-                    "an effect of primitive `{name}` is outside what grasp models: {}",
-                    o.reason
-                ),
-            )
+            err(ExecFault::OutsideFragment {
+                primitive: name.to_string(),
+                reason: o.reason,
+            })
         })?;
         let before = self.world.clone();
         match self.apply(&before, &clauses, &binds, &call, step, span) {
@@ -349,16 +317,20 @@ impl<'a> Machine<'a> {
         span: Span,
     ) -> Result<(Vec<String>, Vec<Moved>), ExecError> {
         let program = self.program;
-        let err = |message: String| ExecError {
+        let err = |fault| ExecError {
             step,
             span,
-            message,
-            kind: ErrorKind::Eval,
+            fault: ExecFault::Effect {
+                call: call.to_string(),
+                fault,
+            },
         };
         let lookup = |name: &str| binds.iter().find(|(n, _)| *n == name).map(|(_, v)| *v);
         let obj = |name: &str| match lookup(name) {
             Some(Value::Object(o)) => Ok(o),
-            _ => Err(err(format!("`{call}`: `{name}` is not an object"))),
+            _ => Err(err(EffectFault::NotAnObject {
+                name: name.to_string(),
+            })),
         };
         let mut changes = Vec::new();
         for (c, predicate, args, value) in effects::facts_in_order(clauses) {
@@ -369,31 +341,12 @@ impl<'a> Machine<'a> {
             let mut applies = true;
             for w in &c.when {
                 applies &= super::eval::eval_bool(program, before, w, binds)
-                    .map_err(|e| err(format!("`{call}`: {}", e.message)))?;
+                    .map_err(|e| err(EffectFault::When(Box::new(e.fault))))?;
             }
             if !applies {
                 continue;
             }
-            let shown = format!(
-                "{}{predicate}({})",
-                if value { "" } else { "not " },
-                objs.iter()
-                    .map(|o| self.name(*o))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-            if predicate == "closed" {
-                if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {
-                    if let Some(s) = self.world.object_mut(*o) {
-                        s.closed = value;
-                    }
-                }
-            } else if value {
-                self.world.facts.insert((predicate.to_string(), objs));
-            } else {
-                self.world.facts.remove(&(predicate.to_string(), objs));
-            }
-            changes.push(shown);
+            changes.push(self.set_fact(predicate, objs, value));
         }
         let mut moved = Vec::new();
         for (relation, subject, reference) in effects::placements(clauses) {
@@ -402,7 +355,9 @@ impl<'a> Machine<'a> {
                 _ => relation,
             };
             let Some(rel) = program.env.relation_key(named) else {
-                return Err(err(format!("`{call}`: `{named}` is not a relation")));
+                return Err(err(EffectFault::NotARelation {
+                    name: named.to_string(),
+                }));
             };
             let (a, b) = (obj(subject)?, obj(reference)?);
             let position = self.put(a, rel, b, call, step, span)?;
@@ -414,6 +369,31 @@ impl<'a> Machine<'a> {
             });
         }
         Ok((changes, moved))
+    }
+
+    /// Make `predicate(objs)` `value` in the world (`closed` is the object's
+    /// state, the others facts); the change in words (`not wiped(table)`).
+    fn set_fact(&mut self, predicate: &str, objs: Vec<ObjectId>, value: bool) -> String {
+        let shown = format!(
+            "{}{predicate}({})",
+            if value { "" } else { "not " },
+            objs.iter()
+                .map(|o| self.name(*o))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if predicate == "closed" {
+            if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {
+                if let Some(s) = self.world.object_mut(*o) {
+                    s.closed = value;
+                }
+            }
+        } else if value {
+            self.world.facts.insert((predicate.to_string(), objs));
+        } else {
+            self.world.facts.remove(&(predicate.to_string(), objs));
+        }
+        shown
     }
 
     /// Put `a` at the target of `rel` from `b`, landing as `place()`
@@ -431,11 +411,10 @@ impl<'a> Machine<'a> {
             return Err(ExecError {
                 step,
                 span,
-                message: format!(
-                    "`{call}` at step {step} moves `{}`, which the gripper holds",
-                    self.name(a)
-                ),
-                kind: ErrorKind::HandNotEmpty,
+                fault: ExecFault::PutHeld {
+                    call: call.to_string(),
+                    object: self.name(a).to_string(),
+                },
             });
         }
         let (holding, ee) = (self.world.holding, self.world.ee);
@@ -467,35 +446,30 @@ impl<'a> Machine<'a> {
         step: u32,
         span: Span,
     ) -> Result<[f64; 3], ExecError> {
-        let bad = |message: String| ExecError {
-            step,
-            span,
-            message,
-            kind: ErrorKind::BadTarget,
-        };
+        let bad = |fault| ExecError { step, span, fault };
         let program = self.program;
         let Some(info) = program.env.relation(rel) else {
-            return Err(bad(format!(
-                "`getpos` at step {step} uses unknown relation `{rel}`"
-            )));
+            return Err(bad(ExecFault::TargetUnknownRelation {
+                relation: rel.to_string(),
+            }));
         };
-        let rname = info.name.as_str();
+        let relation = || info.name.clone();
         let Some(target) = &info.target else {
-            return Err(bad(format!(
-                "`getpos` at step {step} needs the `target:` of relation `{rname}`, which declares none"
-            )));
+            return Err(bad(ExecFault::NoTarget {
+                relation: relation(),
+            }));
         };
         let (Expr::Tuple(items, _), Some(subject), Some(reference)) =
             (target, info.params.first(), info.params.get(1))
         else {
-            return Err(bad(format!(
-                "`getpos` at step {step}: the `target:` of relation `{rname}` is not a point `(x, y, z)`"
-            )));
+            return Err(bad(ExecFault::TargetNotPoint {
+                relation: relation(),
+            }));
         };
         let [ex, ey, ez] = items.as_slice() else {
-            return Err(bad(format!(
-                "`getpos` at step {step}: the `target:` of relation `{rname}` is not a point `(x, y, z)`"
-            )));
+            return Err(bad(ExecFault::TargetNotPoint {
+                relation: relation(),
+            }));
         };
         self.body(o, step, span)?;
         // The subject is the object the gripper holds: a world whose targets
@@ -512,42 +486,35 @@ impl<'a> Machine<'a> {
                 Value::Number(n) => Ok(n),
                 _ => Err(super::eval::EvalError {
                     span: e.span(),
-                    message: "a coordinate is not a number".into(),
-                    unbound: None,
+                    fault: EvalFault::CoordinateNotNumber,
                 }),
             });
             *slot = match v {
                 Ok(n) => n,
-                Err(e) if e.unbound.as_deref() == Some(subject.name.as_str()) => {
-                    return Err(bad(format!(
-                        "`getpos` at step {step}: the `target:` of relation `{rname}` depends on the held object `{}`, and the gripper holds nothing",
-                        subject.name
-                    )))
+                Err(e) if e.unbound() == Some(subject.name.as_str()) => {
+                    return Err(bad(ExecFault::TargetNeedsHeld {
+                        relation: relation(),
+                        subject: subject.name.clone(),
+                    }))
                 }
                 Err(e) => {
-                    let message = format!(
-                        "`getpos` at step {step} cannot compute the target of `{rname}` from `{}`: {}",
-                        self.name(o),
-                        e.message
-                    );
-                    return Err(ExecError {
-                        step,
-                        span,
-                        message,
-                        kind: ErrorKind::Eval,
-                    });
+                    return Err(bad(ExecFault::TargetEval {
+                        relation: relation(),
+                        object: self.name(o).to_string(),
+                        fault: e.fault,
+                    }))
                 }
             };
         }
         Ok(out)
     }
 
-    fn ee(&self, what: &str, step: u32, span: Span) -> Result<[f64; 3], ExecError> {
-        self.world.ee.ok_or_else(|| ExecError {
+    /// The end-effector's position, which gripper primitive `what` needs.
+    fn ee(&self, what: &'static str, step: u32, span: Span) -> Result<[f64; 3], ExecError> {
+        self.world.ee.ok_or(ExecError {
             step,
             span,
-            message: format!("`{what}()` at step {step} comes before any `moveto`: the end-effector has no position yet"),
-            kind: ErrorKind::NoEndEffector,
+            fault: ExecFault::NoEndEffector { primitive: what },
         })
     }
 
@@ -567,39 +534,20 @@ impl<'a> Machine<'a> {
     }
 
     fn pick(&mut self, step: u32, span: Span) -> Result<Event, ExecError> {
-        let err = |kind, message| ExecError {
-            step,
-            span,
-            message,
-            kind,
-        };
+        let err = |fault| ExecError { step, span, fault };
         if let Some(h) = self.world.holding {
-            return Err(err(
-                ErrorKind::HandFull,
-                format!(
-                    "`pick()` at step {step} needs an empty hand, but it holds `{}`",
-                    self.name(h)
-                ),
-            ));
+            return Err(err(ExecFault::HandFull {
+                held: self.name(h).to_string(),
+            }));
         }
         let ee = self.ee("pick", step, span)?;
         let Some(o) = self.topmost(ee[0], ee[1], |_| true) else {
-            return Err(err(
-                ErrorKind::NothingToPick,
-                format!(
-                    "`pick()` at step {step} finds nothing under the end-effector at {}",
-                    xy(ee)
-                ),
-            ));
+            return Err(err(ExecFault::NothingToPick { at: ee }));
         };
         if !o.has("graspable") {
-            return Err(err(
-                ErrorKind::NotGraspable,
-                format!(
-                    "`pick()` at step {step} reaches `{}`, which is not `graspable`",
-                    o.name()
-                ),
-            ));
+            return Err(err(ExecFault::NotGraspable {
+                object: o.name().to_string(),
+            }));
         }
         let enclosing = bodies(self.program, &self.world).find(|c| {
             let [ix, iy, _] = c.interior();
@@ -612,14 +560,10 @@ impl<'a> Machine<'a> {
                 && o.bottom() < c.top()
         });
         if let Some(c) = enclosing {
-            return Err(err(
-                ErrorKind::Enclosed,
-                format!(
-                    "`pick()` at step {step} cannot reach `{}`: it is inside `{}`, which is closed",
-                    o.name(),
-                    c.name()
-                ),
-            ));
+            return Err(err(ExecFault::Enclosed {
+                object: o.name().to_string(),
+                container: c.name().to_string(),
+            }));
         }
         let half = o.size()[2] / 2.0;
         if let Some(s) = self.world.object_mut(o.id) {
@@ -631,17 +575,9 @@ impl<'a> Machine<'a> {
     }
 
     fn place(&mut self, step: u32, span: Span) -> Result<Event, ExecError> {
-        let err = |kind, message| ExecError {
-            step,
-            span,
-            message,
-            kind,
-        };
+        let err = |fault| ExecError { step, span, fault };
         let Some(hid) = self.world.holding else {
-            return Err(err(
-                ErrorKind::HandEmpty,
-                format!("`place()` at step {step} has nothing to place: the hand is empty"),
-            ));
+            return Err(err(ExecFault::HandEmpty));
         };
         let ee = self.ee("place", step, span)?;
         let h = self.body(hid, step, span)?;
@@ -680,27 +616,19 @@ impl<'a> Machine<'a> {
             None => (0.0, Support::Table),
             Some((s, o, true)) => {
                 if o.state.closed {
-                    return Err(err(
-                        ErrorKind::ClosedContainer,
-                        format!(
-                            "`place()` at step {step} puts `{}` into `{}`, which is closed",
-                            h.name(),
-                            o.name()
-                        ),
-                    ));
+                    return Err(err(ExecFault::ClosedContainer {
+                        object: h.name().to_string(),
+                        container: o.name().to_string(),
+                    }));
                 }
                 (s, Support::Into(o.id))
             }
             Some((s, o, false)) => {
                 if !o.has("stackable") && !in_bin {
-                    return Err(err(
-                        ErrorKind::CannotCarry,
-                        format!(
-                            "`place()` at step {step} puts `{}` on `{}`, which cannot carry it (it is not `stackable`)",
-                            h.name(),
-                            o.name()
-                        ),
-                    ));
+                    return Err(err(ExecFault::CannotCarry {
+                        object: h.name().to_string(),
+                        support: o.name().to_string(),
+                    }));
                 }
                 (s, Support::On(o.id))
             }
@@ -719,26 +647,14 @@ impl<'a> Machine<'a> {
     }
 
     fn follow(&mut self, f: FeatureId, step: u32, span: Span) -> Result<Event, ExecError> {
-        let err = |kind, message| ExecError {
-            step,
-            span,
-            message,
-            kind,
-        };
+        let err = |fault| ExecError { step, span, fault };
         let Some(feature) = self.program.feature(f) else {
-            return Err(err(
-                ErrorKind::NoFeature,
-                format!("`follow` at step {step} names a feature that is not in the scene"),
-            ));
+            return Err(err(ExecFault::UnknownFeature));
         };
         if let Some(h) = self.world.holding {
-            return Err(err(
-                ErrorKind::HandNotEmpty,
-                format!(
-                    "`follow` at step {step} needs an empty hand (the camera end-effector carries nothing), but it holds `{}`",
-                    self.name(h)
-                ),
-            ));
+            return Err(err(ExecFault::FollowHolding {
+                held: self.name(h).to_string(),
+            }));
         }
         let count = follow_waypoint_count(&feature.path);
         if count > MAX_WAYPOINTS as f64 {
@@ -750,24 +666,18 @@ impl<'a> Machine<'a> {
                     _ => None,
                 })
                 .sum();
-            return Err(err(
-                ErrorKind::TooManyWaypoints,
-                format!(
-                    "`follow` at step {step} along `{}` needs {} waypoints (a path of {length:.4e} m at one waypoint per {FOLLOW_STEP} m); `follow` takes at most {MAX_WAYPOINTS} (2 km of path)",
-                    feature.name,
-                    if count.is_finite() { format!("{count:.0}") } else { "infinitely many".to_string() },
-                ),
-            ));
+            return Err(err(ExecFault::FollowTooLong {
+                feature: feature.name.clone(),
+                waypoints: count,
+                length,
+            }));
         }
         let waypoints = follow_waypoints(&feature.path);
-        if let Some(why) = waypoints.iter().find_map(|p| self.outside_workspace(*p)) {
-            return Err(err(
-                ErrorKind::OutsideWorkspace,
-                format!(
-                    "`follow` at step {step} leaves the workspace along `{}`: {why}",
-                    feature.name
-                ),
-            ));
+        if let Some(outside) = waypoints.iter().find_map(|p| self.outside_workspace(*p)) {
+            return Err(err(ExecFault::FollowOutside {
+                feature: feature.name.clone(),
+                outside,
+            }));
         }
         if let Some(last) = waypoints.last() {
             self.world.ee = Some(*last);
@@ -778,65 +688,53 @@ impl<'a> Machine<'a> {
         })
     }
 
-    /// Why `p` lies outside the scene's workspace (`(x, y, z) has x = v > hi`),
-    /// or `None` when it is inside or there is none. The bounds are inside.
-    fn outside_workspace(&self, p: [f64; 3]) -> Option<String> {
+    /// Where `p` lies outside the scene's workspace (its first coordinate
+    /// out of bounds), or `None` when it is inside or there is none. The
+    /// bounds are inside.
+    fn outside_workspace(&self, p: [f64; 3]) -> Option<Outside> {
         let (lo, hi) = self.program.workspace?;
-        ["x", "y", "z"]
-            .iter()
-            .zip(p.iter().zip(&lo).zip(&hi))
-            .find_map(|(axis, ((v, l), h))| {
+        p.iter()
+            .zip(lo.iter().zip(&hi))
+            .enumerate()
+            .find_map(|(axis, (v, (l, h)))| {
                 let bound = if v < l {
-                    format!("< {l:.4}")
+                    Bound::Below(*l)
                 } else if v > h {
-                    format!("> {h:.4}")
+                    Bound::Above(*h)
                 } else {
                     return None;
                 };
-                Some(format!("{} has {axis} = {v:.4} {bound}", xyz(p)))
+                Some(Outside {
+                    point: p,
+                    axis,
+                    bound,
+                })
             })
     }
 
     fn open_close(&mut self, open: bool, step: u32, span: Span) -> Result<Event, ExecError> {
         let what = if open { "open" } else { "close" };
-        let err = |kind, message| ExecError {
-            step,
-            span,
-            message,
-            kind,
-        };
+        let err = |fault| ExecError { step, span, fault };
         if let Some(h) = self.world.holding {
-            return Err(err(
-                ErrorKind::HandNotEmpty,
-                format!(
-                    "`{what}()` at step {step} needs an empty hand, but it holds `{}`",
-                    self.name(h)
-                ),
-            ));
+            return Err(err(ExecFault::HandNotEmpty {
+                primitive: what,
+                held: self.name(h).to_string(),
+            }));
         }
         let ee = self.ee(what, step, span)?;
         let Some(o) = self.topmost(ee[0], ee[1], |b| b.has("openable")) else {
-            return Err(err(
-                ErrorKind::NothingToOpen,
-                format!(
-                    "`{what}()` at step {step} finds nothing openable under the end-effector at {}",
-                    xy(ee)
-                ),
-            ));
+            return Err(err(ExecFault::NothingToOpen {
+                primitive: what,
+                at: ee,
+            }));
         };
         if o.state.closed != open {
-            let (kind, state) = if open {
-                (ErrorKind::AlreadyOpen, "open")
+            let object = o.name().to_string();
+            return Err(err(if open {
+                ExecFault::AlreadyOpen { object }
             } else {
-                (ErrorKind::AlreadyClosed, "closed")
-            };
-            return Err(err(
-                kind,
-                format!(
-                    "`{what}()` at step {step} finds `{}` already {state}",
-                    o.name()
-                ),
-            ));
+                ExecFault::AlreadyClosed { object }
+            }));
         }
         if let Some(s) = self.world.object_mut(o.id) {
             s.closed = !open;

@@ -127,12 +127,16 @@
 
 mod error;
 mod eval;
+mod findings;
 mod machine;
 mod state;
 mod trace;
 
 pub use error::{ErrorKind, ExecError, ExecFailure};
 pub use eval::{eval, eval_bool, eval_num, relation_holds, Value, MAX_DEPTH};
+pub use findings::{
+    Bound, Deviation, EffectFault, EvalFault, ExecFault, Outside, Relation, ValueKind,
+};
 pub use grasp_compiler::ir::arm;
 pub use machine::{follow_waypoint_count, follow_waypoints, FIT_SLACK, MAX_WAYPOINTS, OVERLAP_EPS};
 pub use state::{initial_facts, ObjectState, World};
@@ -250,11 +254,16 @@ pub struct PlanDeviation {
     pub action: String,
     /// The plan step's span in the source.
     pub span: grasp_compiler::source::Span,
-    /// What the code left otherwise, in words, starting `step N:`.
-    pub message: String,
+    /// What the code left otherwise.
+    pub deviation: Deviation,
 }
 
 impl PlanDeviation {
+    /// What the code left otherwise, in words, starting `step N:`.
+    pub fn message(&self) -> String {
+        format!("step {}: {}", self.step, self.deviation.message())
+    }
+
     /// As the finding `grasp run` reports (and the Python package): a
     /// wrong object for a `pick`, a wrong placement for a `place`, wrong
     /// primitives otherwise, at the plan step.
@@ -265,7 +274,7 @@ impl PlanDeviation {
             "place" => Code::WrongPlacement,
             _ => Code::WrongPrimitives,
         };
-        grasp_compiler::diagnostic::Diagnostic::new(code, self.span, self.message)
+        grasp_compiler::diagnostic::Diagnostic::new(code, self.span, self.message())
             .with_label("the plan step's effect does not hold")
             .with_help("the run ended in another state than the plan describes")
     }
@@ -282,13 +291,11 @@ impl PlanDeviation {
 /// verification).
 pub fn plan_deviations(program: &Program, trace: &Trace) -> Vec<PlanDeviation> {
     let mut out = Vec::new();
-    let name = |o: ObjectId| program.object_name(o).to_string();
     let initial = World::initial(program).ok();
     for step in &program.plan {
         let Some(st) = trace.step(step.number) else {
             continue;
         };
-        let w = &st.world_after;
         // The world before the step's code: the previous code step's.
         let before = trace
             .steps
@@ -297,56 +304,131 @@ pub fn plan_deviations(program: &Program, trace: &Trace) -> Vec<PlanDeviation> {
             .last()
             .map(|s| &s.world_after)
             .or(initial.as_ref());
-        let problem = match step.action.as_str() {
-            a if !BUILTIN_ACTIONS.contains(&a) => {
-                before.and_then(|before| declared_deviation(program, step, before, w))
-            }
-            "pick" => step
-                .object(0)
-                .filter(|o| w.holding != Some(*o))
-                .map(|o| format!("after its code the hand does not hold `{}`", name(o))),
-            "place" => match (step.object(0), step.relation(), step.object(2)) {
-                (Some(o), _, _) if w.holding == Some(o) => {
-                    Some(format!("after its code the hand still holds `{}`", name(o)))
-                }
-                (Some(o), Some(r), Some(rf)) => match relation_holds(program, w, r, o, rf) {
-                    Ok(true) => None,
-                    Ok(false) => Some(format!(
-                        "after its code `{r}({}, {})` does not hold",
-                        name(o),
-                        name(rf)
-                    )),
-                    Err(e) => Some(format!(
-                        "after its code `{r}({}, {})` cannot be evaluated: {}",
-                        name(o),
-                        name(rf),
-                        e.message
-                    )),
-                },
-                _ => None,
-            },
-            "open" | "close" => step
-                .object(0)
-                .filter(|o| w.is_closed(*o) != (step.action == "close"))
-                .map(|o| {
-                    format!(
-                        "after its code `{}` is {}",
-                        name(o),
-                        if w.is_closed(o) { "closed" } else { "open" }
-                    )
-                }),
-            _ => None,
-        };
-        if let Some(message) = problem {
+        if let Some(deviation) = step_deviation(program, step, before, &st.world_after) {
             out.push(PlanDeviation {
                 step: step.number,
                 action: step.action.clone(),
                 span: step.span,
-                message: format!("step {}: {message}", step.number),
+                deviation,
             });
         }
     }
     out
+}
+
+/// What plan step `step` left otherwise than it says, with the world
+/// `before` its code (when known) and `after` it.
+fn step_deviation(
+    program: &Program,
+    step: &grasp_compiler::ir::PlanStep,
+    before: Option<&World>,
+    w: &World,
+) -> Option<Deviation> {
+    let name = |o: ObjectId| program.object_name(o).to_string();
+    match step.action.as_str() {
+        a if !BUILTIN_ACTIONS.contains(&a) => {
+            before.and_then(|before| declared_deviation(program, step, before, w))
+        }
+        "pick" => step
+            .object(0)
+            .filter(|o| w.holding != Some(*o))
+            .map(|o| Deviation::NotHolding { object: name(o) }),
+        "place" => match (step.object(0), step.relation(), step.object(2)) {
+            (Some(o), _, _) if w.holding == Some(o) => {
+                Some(Deviation::StillHolding { object: name(o) })
+            }
+            (Some(o), Some(r), Some(rf)) => relation_deviation(program, w, r, o, rf),
+            _ => None,
+        },
+        "open" | "close" => step
+            .object(0)
+            .filter(|o| w.is_closed(*o) != (step.action == "close"))
+            .map(|o| Deviation::Left {
+                object: name(o),
+                closed: w.is_closed(o),
+            }),
+        _ => None,
+    }
+}
+
+/// `Some` when relation `r` does not hold (or cannot be evaluated) between
+/// `o` and `rf` in `w`.
+fn relation_deviation(
+    program: &Program,
+    w: &World,
+    r: &str,
+    o: ObjectId,
+    rf: ObjectId,
+) -> Option<Deviation> {
+    let fact = || Relation {
+        relation: r.to_string(),
+        object: program.object_name(o).to_string(),
+        reference: program.object_name(rf).to_string(),
+    };
+    match relation_holds(program, w, r, o, rf) {
+        Ok(true) => None,
+        Ok(false) => Some(Deviation::NotInRelation(fact())),
+        Err(e) => Some(Deviation::Unevaluable {
+            fact: fact(),
+            fault: e.fault,
+        }),
+    }
+}
+
+/// A declared action's step, read for [`declared_deviation`]: its
+/// parameters' values and the facts its effects set.
+struct DeclaredStep<'p> {
+    binds: Vec<(&'p str, Value<'p>)>,
+    clauses: Vec<effects::Clause>,
+}
+
+impl<'p> DeclaredStep<'p> {
+    /// The step's action, its parameters bound to the step's arguments;
+    /// `None` for an action without declared effects grasp can read.
+    fn new(program: &'p Program, step: &'p grasp_compiler::ir::PlanStep) -> Option<Self> {
+        let action = program.env.action(ActionSpace::Plan, &step.action)?;
+        let clauses = effects::clauses(&program.env, &action.params, &action.effect).ok()?;
+        let mut binds = Vec::new();
+        for (param, arg) in action.params.iter().zip(&step.args) {
+            match arg {
+                Arg::Object(o) => binds.push((param.name.as_str(), Value::Object(*o))),
+                Arg::Relation(r) => binds.push((param.name.as_str(), Value::Relation(r.as_str()))),
+                Arg::Feature(_) => {}
+            }
+        }
+        Some(DeclaredStep { binds, clauses })
+    }
+
+    /// The object parameter `n` is bound to.
+    fn obj(&self, n: &str) -> Option<ObjectId> {
+        self.binds.iter().find_map(|(b, v)| match v {
+            Value::Object(o) if *b == n => Some(*o),
+            _ => None,
+        })
+    }
+
+    /// The facts the effects set in `before` (those whose conditions hold
+    /// there), deletions before additions, the last word on a fact kept.
+    fn expected(
+        &self,
+        program: &Program,
+        before: &World,
+    ) -> Option<Vec<(String, Vec<ObjectId>, bool)>> {
+        let mut expected: Vec<(String, Vec<ObjectId>, bool)> = Vec::new();
+        for (c, predicate, args, value) in effects::facts_in_order(&self.clauses) {
+            let applies = c
+                .when
+                .iter()
+                .all(|w| eval_bool(program, before, w, &self.binds).unwrap_or(false));
+            if !applies {
+                continue;
+            }
+            let objs: Vec<ObjectId> = args.iter().map(|a| self.obj(a)).collect::<Option<_>>()?;
+            expected.retain(|(p, a, _)| !(p == predicate && *a == objs));
+            expected.push((predicate.to_string(), objs, value));
+        }
+        Some(expected)
+    }
 }
 
 /// What a declared action's step leaves otherwise than its effects say:
@@ -357,47 +439,9 @@ fn declared_deviation(
     step: &grasp_compiler::ir::PlanStep,
     before: &World,
     after: &World,
-) -> Option<String> {
-    let action = program.env.action(ActionSpace::Plan, &step.action)?;
-    let clauses = effects::clauses(&program.env, &action.params, &action.effect).ok()?;
-    let mut binds: Vec<(&str, Value<'_>)> = Vec::new();
-    for (param, arg) in action.params.iter().zip(&step.args) {
-        match arg {
-            Arg::Object(o) => binds.push((param.name.as_str(), Value::Object(*o))),
-            Arg::Relation(r) => binds.push((param.name.as_str(), Value::Relation(r.as_str()))),
-            Arg::Feature(_) => {}
-        }
-    }
-    let obj = |n: &str| {
-        binds.iter().find_map(|(b, v)| match v {
-            Value::Object(o) if *b == n => Some(*o),
-            _ => None,
-        })
-    };
-    let named = |p: &str, objs: &[ObjectId]| {
-        format!(
-            "{p}({})",
-            objs.iter()
-                .map(|o| program.object_name(*o))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    };
-    // The facts the effects set, deletions before additions.
-    let mut expected: Vec<(String, Vec<ObjectId>, bool)> = Vec::new();
-    for (c, predicate, args, value) in effects::facts_in_order(&clauses) {
-        let applies = c
-            .when
-            .iter()
-            .all(|w| eval_bool(program, before, w, &binds).unwrap_or(false));
-        if !applies {
-            continue;
-        }
-        let objs: Option<Vec<ObjectId>> = args.iter().map(|a| obj(a)).collect();
-        let objs = objs?;
-        expected.retain(|(p, a, _)| !(p == predicate && *a == objs));
-        expected.push((predicate.to_string(), objs, value));
-    }
+) -> Option<Deviation> {
+    let declared = DeclaredStep::new(program, step)?;
+    let expected = declared.expected(program, before)?;
     // Every fact as the effects leave it, the rest as before (the frame).
     let mut want_facts = before.facts.clone();
     let mut want_closed: Vec<bool> = before.objects.iter().map(|o| o.closed).collect();
@@ -412,59 +456,57 @@ fn declared_deviation(
             want_facts.remove(&(predicate.clone(), objs.clone()));
         }
     }
-    let verb = |(predicate, objs): &(String, Vec<ObjectId>), holds: bool| {
-        let set = expected.iter().any(|(p, a, _)| p == predicate && a == objs);
-        format!(
-            "after its code `{}` is {holds}, but `{}` {} it {}",
-            named(predicate, objs),
-            step.action,
-            if set { "makes" } else { "leaves" },
-            !holds
-        )
+    let action = || step.action.clone();
+    let fact = |(predicate, objs): &(String, Vec<ObjectId>), holds: bool| Deviation::Fact {
+        fact: format!(
+            "{predicate}({})",
+            objs.iter()
+                .map(|o| program.object_name(*o))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        holds,
+        action: action(),
+        set: expected.iter().any(|(p, a, _)| p == predicate && a == objs),
     };
     // What the action makes true first: that is what the code missed.
     if let Some(f) = want_facts.difference(&after.facts).next() {
-        return Some(verb(f, false));
+        return Some(fact(f, false));
     }
     if let Some(f) = after.facts.difference(&want_facts).next() {
-        return Some(verb(f, true));
+        return Some(fact(f, true));
     }
     for (i, (o, want)) in after.objects.iter().zip(&want_closed).enumerate() {
         if o.closed != *want {
-            return Some(format!(
-                "after its code `{}` is {}, but `{}` leaves it {}",
-                program.object_name(ObjectId(i)),
-                if o.closed { "closed" } else { "open" },
-                step.action,
-                if *want { "closed" } else { "open" }
-            ));
+            return Some(Deviation::Closed {
+                object: program.object_name(ObjectId(i)).to_string(),
+                closed: o.closed,
+                action: action(),
+            });
         }
     }
     if after.holding != before.holding {
-        return Some(format!(
-            "after its code the gripper holds {}, but `{}` does not change the hand",
-            after.holding.map_or("nothing".to_string(), |h| format!(
-                "`{}`",
-                program.object_name(h)
-            )),
-            step.action
-        ));
+        return Some(Deviation::Hand {
+            holds: after.holding.map(|h| program.object_name(h).to_string()),
+            action: action(),
+        });
     }
-    for (relation, subject, reference) in effects::placements(&clauses) {
-        let rel = binds
+    for (relation, subject, reference) in effects::placements(&declared.clauses) {
+        let rel = declared
+            .binds
             .iter()
             .find_map(|(b, v)| match v {
                 Value::Relation(r) if *b == relation => Some(*r),
                 _ => None,
             })
             .unwrap_or(relation);
-        let (a, b) = (obj(subject)?, obj(reference)?);
+        let (a, b) = (declared.obj(subject)?, declared.obj(reference)?);
         if !relation_holds(program, after, rel, a, b).unwrap_or(false) {
-            return Some(format!(
-                "after its code `{rel}({}, {})` does not hold",
-                program.object_name(a),
-                program.object_name(b)
-            ));
+            return Some(Deviation::NotInRelation(Relation {
+                relation: rel.to_string(),
+                object: program.object_name(a).to_string(),
+                reference: program.object_name(b).to_string(),
+            }));
         }
     }
     None
@@ -582,7 +624,7 @@ pub fn render_failure(program: &Program, failure: &ExecFailure) -> String {
             let _ = writeln!(out, "    {}", op.describe(program));
         }
     }
-    let _ = writeln!(out, "error: {}", failure.error.message);
+    let _ = writeln!(out, "error: {}", failure.error.message());
     out.push_str("state at the error:\n");
     render_facts(&mut out, program, &failure.trace.final_world);
     out

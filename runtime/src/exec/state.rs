@@ -1,6 +1,7 @@
 //! The concrete world state and the object geometry the executor reads.
 
-use super::error::{ErrorKind, ExecError};
+use super::error::ExecError;
+use super::findings::ExecFault;
 use grasp_compiler::ir::{Object, ObjectId, Program};
 use std::collections::BTreeSet;
 
@@ -46,11 +47,9 @@ impl World {
                 return Err(ExecError {
                     step: 0,
                     span: o.span,
-                    message: format!(
-                        "object `{}` has no position: give it `at: (x, y, z)` in the scene",
-                        o.name
-                    ),
-                    kind: ErrorKind::MissingPosition,
+                    fault: ExecFault::MissingPosition {
+                        object: o.name.clone(),
+                    },
                 });
             };
             objects.push(ObjectState {

@@ -908,60 +908,18 @@ fn key_error<T>(key: &str) -> R<T> {
     raise(format!("KeyError: '{key}'"))
 }
 
+/// `build_initial_state(gt_json)`: every object of `object_list` at its
+/// grid cell, a drawer open when there are pre-actions; each raise where
+/// the Python raises.
 fn build_initial_state(gt: &Py) -> R<States> {
     let pre_actions = gt.get("pre_action_sequences").is_some_and(Py::truthy);
-    let Some(list) = gt.get("object_list") else {
-        return key_error("object_list");
-    };
-    let names: Vec<&Py> = match list {
-        Py::List(items) => items.iter().collect(),
-        Py::Dict(_) | Py::Str(_) => Vec::new(),
-        other => {
-            return raise(format!(
-                "TypeError: '{}' object is not iterable (object_list)",
-                other.type_name()
-            ))
-        }
-    };
-    // A string iterates its characters, a dict its keys.
-    let owned: Vec<Py> = match list {
-        Py::Str(s) => s.chars().map(|c| Py::Str(c.to_string())).collect(),
-        Py::Dict(kv) => kv.iter().map(|(k, _)| Py::Str(k.clone())).collect(),
-        _ => Vec::new(),
-    };
     let mut states = States {
         names: Vec::new(),
         index: HashMap::new(),
         objs: Vec::new(),
     };
-    for obj in names.into_iter().chain(owned.iter()) {
-        let Some(positions) = gt.get("positions") else {
-            return key_error("positions");
-        };
-        let Py::Str(name) = obj else {
-            return raise(format!(
-                "{} object in object_list: not a str key of positions, and `\"drawer\" in obj` fails",
-                obj.type_name()
-            ));
-        };
-        let pos = match positions {
-            Py::Dict(_) => match positions.get(name) {
-                Some(p) => p,
-                None => return key_error(name),
-            },
-            other => {
-                return raise(format!(
-                    "TypeError: positions is a {}, indexed by a str",
-                    other.type_name()
-                ))
-            }
-        };
-        if !matches!(pos, Py::Dict(_)) {
-            return raise(format!(
-                "TypeError: the position of `{name}` is a {}, indexed by a str",
-                pos.type_name()
-            ));
-        }
+    for obj in object_list(gt)? {
+        let (name, pos) = position_of(gt, &obj)?;
         let Some(x) = pos.get("x") else {
             return key_error("x");
         };
@@ -996,6 +954,59 @@ fn build_initial_state(gt: &Py) -> R<States> {
         }
     }
     Ok(states)
+}
+
+/// `for obj in gt_json["object_list"]`: a list's items, a string's
+/// characters, a dict's keys; a KeyError or TypeError as Python raises it.
+/// (`gt_json["positions"]` is read inside the loop, so an empty list never
+/// reads it.)
+fn object_list(gt: &Py) -> R<Vec<Py>> {
+    let Some(list) = gt.get("object_list") else {
+        return key_error("object_list");
+    };
+    match list {
+        Py::List(items) => Ok(items.clone()),
+        Py::Str(s) => Ok(s.chars().map(|c| Py::Str(c.to_string())).collect()),
+        Py::Dict(kv) => Ok(kv.iter().map(|(k, _)| Py::Str(k.clone())).collect()),
+        other => raise(format!(
+            "TypeError: '{}' object is not iterable (object_list)",
+            other.type_name()
+        )),
+    }
+}
+
+/// `gt_json["positions"][obj]`, which must be a dict to be indexed by
+/// `"x"` and `"y"`, with `obj` as the str it must be; raised in Python's
+/// order (`positions` is looked up before `obj` is used).
+fn position_of<'a, 'o>(gt: &'a Py, obj: &'o Py) -> R<(&'o String, &'a Py)> {
+    let Some(positions) = gt.get("positions") else {
+        return key_error("positions");
+    };
+    let Py::Str(name) = obj else {
+        return raise(format!(
+            "{} object in object_list: not a str key of positions, and `\"drawer\" in obj` fails",
+            obj.type_name()
+        ));
+    };
+    let pos = match positions {
+        Py::Dict(_) => match positions.get(name) {
+            Some(p) => p,
+            None => return key_error(name),
+        },
+        other => {
+            return raise(format!(
+                "TypeError: positions is a {}, indexed by a str",
+                other.type_name()
+            ))
+        }
+    };
+    if !matches!(pos, Py::Dict(_)) {
+        return raise(format!(
+            "TypeError: the position of `{name}` is a {}, indexed by a str",
+            pos.type_name()
+        ));
+    }
+    Ok((name, pos))
 }
 
 // ---------------------------------------------------------------------------
@@ -1346,6 +1357,8 @@ impl Lexer<'_> {
         self.chars.get(self.i + k).copied()
     }
 
+    /// The next token, as Python's tokenizer reads the argument text: one
+    /// branch per kind of token (long, as a lexer's table is).
     fn next(&mut self) -> R<Tok> {
         while matches!(self.peek_at(0), Some(' ' | '\t' | '\u{c}')) {
             self.i += 1;
@@ -1493,7 +1506,8 @@ impl Lexer<'_> {
     }
 }
 
-/// The escapes of a non-raw str literal. `Err(Raise)` for a bad escape (a
+/// The escapes of a non-raw str literal, one arm per escape Python knows
+/// (a long table). `Err(Raise)` for a bad escape (a
 /// SyntaxError), `Ok(Err(why))` when the value cannot be reproduced.
 fn unescape(body: &[char]) -> R<Result<String, String>> {
     let mut out = String::new();

@@ -201,14 +201,17 @@ pub fn score(
     let (fsa, fsa_reason) = match run(reference) {
         Err(f) => (
             None,
-            Some(format!("the reference does not run: {}", f.error.message)),
+            Some(format!("the reference does not run: {}", f.error.message())),
         ),
         Ok(rt) => {
             let p = with_reference_positions(pred, reference);
             match run(&p) {
                 Err(f) => (
                     Some(false),
-                    Some(format!("the prediction does not run: {}", f.error.message)),
+                    Some(format!(
+                        "the prediction does not run: {}",
+                        f.error.message()
+                    )),
                 ),
                 Ok(pt) => match same_final_state(&p, &pt.final_world, reference, &rt.final_world) {
                     Ok(()) => (Some(true), None),

@@ -53,18 +53,21 @@
 //! out of reach, objects that start interpenetrating, no room to open, the
 //! step budget exhausted.
 
+pub mod findings;
 pub mod kinematics;
 pub mod replay;
 pub mod svg;
 mod world;
 
+pub use findings::{Difference, ReplayFault, SimFault, SimFinding, Unit, Unrealised};
 pub use world::{Scene, FRICTION, RELEASE_GAP, TRAVEL_CLEARANCE};
 
-use crate::exec::{self, Event, ExecFailure, Trace, World};
+use crate::exec::{self, Event, ExecFailure, Moved, OpTrace, StepTrace, Trace, World};
 use crate::metrics::Trajectory;
 use grasp_compiler::ir::{ObjectId, Program};
 use grasp_compiler::source::Span;
 use std::fmt;
+use std::ops::ControlFlow;
 
 /// How a run is simulated and compared.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,22 +132,21 @@ pub enum SimErrorKind {
 }
 
 /// A simulated run that could not go on: the code step (0 before any), the
-/// span of the operation or object, and a message in the user's terms.
+/// span of the operation or object, and what stopped it ([`SimFault`]; its
+/// words are [`SimError::message`], its kind [`SimError::kind`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimError {
     /// The code step (0 before any); in a replay, the input line.
     pub step: u32,
     /// The span of the operation or object.
     pub span: Span,
-    /// What went wrong, in the user's terms.
-    pub message: String,
-    /// What stopped the run, for callers that branch on it.
-    pub kind: SimErrorKind,
+    /// What stopped the run.
+    pub fault: SimFault,
 }
 
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.message())
     }
 }
 
@@ -178,17 +180,16 @@ pub enum FindingKind {
 }
 
 /// A runtime finding: the step, the span of its operation (or the step) and
-/// what happened.
+/// what happened ([`SimFinding`]; its words are [`Finding::message`], its
+/// kind [`Finding::kind`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
     /// The code step (0 for the scene before step 1); in a replay, the input line.
     pub step: u32,
     /// The span of the operation, or of the step for a divergence.
     pub span: Span,
-    /// What happened, in the user's terms.
-    pub message: String,
-    /// What the finding is about.
-    pub kind: FindingKind,
+    /// What happened.
+    pub fact: SimFinding,
 }
 
 /// Where a code step started, for pictures.
@@ -238,32 +239,38 @@ impl SimRun {
     }
 }
 
-fn xyz(p: [f64; 3]) -> String {
-    format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2])
-}
-
-/// The first difference between the simulated and the symbolic world, in
-/// words; `None` when they agree within the tolerances.
-/// [`crate::exec::facts`] of both worlds are compared relation by relation.
+/// The first difference between the simulated and the symbolic world;
+/// `None` when they agree within the tolerances: what is held, then each
+/// object's pose and state, then the relations ([`crate::exec::facts`] of
+/// both worlds compared relation by relation).
 pub fn compare(
     program: &Program,
     scene_tilt: &dyn Fn(usize) -> f64,
     sim: &World,
     sym: &World,
     opts: &SimOptions,
-) -> Option<String> {
-    let name = |o: ObjectId| program.object_name(o).to_string();
+) -> Option<Difference> {
     if sim.holding != sym.holding {
-        let h = |w: &World| {
-            w.holding
-                .map_or("nothing".to_string(), |o| format!("`{}`", name(o)))
-        };
-        return Some(format!(
-            "the gripper holds {} in the simulation but {} symbolically",
-            h(sim),
-            h(sym)
-        ));
+        let name = |o: ObjectId| program.object_name(o).to_string();
+        return Some(Difference::Holding {
+            sim: sim.holding.map(name),
+            sym: sym.holding.map(name),
+        });
     }
+    compare_objects(program, scene_tilt, sim, sym, opts)
+        .or_else(|| compare_relations(program, sim, sym))
+}
+
+/// The first object held in neither world that is out of place, tipped
+/// over, or open in one world and closed in the other.
+fn compare_objects(
+    program: &Program,
+    scene_tilt: &dyn Fn(usize) -> f64,
+    sim: &World,
+    sym: &World,
+    opts: &SimOptions,
+) -> Option<Difference> {
+    let name = |i: usize| program.object_name(ObjectId(i)).to_string();
     for (i, (a, b)) in sim.objects.iter().zip(&sym.objects).enumerate() {
         if a.held || b.held {
             continue;
@@ -274,36 +281,38 @@ pub fn compare(
             (a.position[2] - b.position[2]).abs(),
         );
         if dx > opts.tol_xy || dy > opts.tol_xy || dz > opts.tol_z {
-            return Some(format!(
-                "`{}` is at {} in the simulation but at {} symbolically ({:.0} mm off)",
-                name(ObjectId(i)),
-                xyz(a.position),
-                xyz(b.position),
-                (dx * dx + dy * dy + dz * dz).sqrt() * 1000.0
-            ));
+            return Some(Difference::Position {
+                object: name(i),
+                sim: a.position,
+                sym: b.position,
+                off: (dx * dx + dy * dy + dz * dz).sqrt(),
+            });
         }
         let tilt = scene_tilt(i);
         if tilt > opts.tol_tilt {
-            return Some(format!(
-                "`{}` has tipped over in the simulation ({:.0}° from upright)",
-                name(ObjectId(i)),
-                tilt.to_degrees()
-            ));
+            return Some(Difference::Tipped {
+                object: name(i),
+                tilt,
+            });
         }
         if a.closed != b.closed {
-            let s = |c: bool| if c { "closed" } else { "open" };
-            return Some(format!(
-                "`{}` is {} in the simulation but {} symbolically",
-                name(ObjectId(i)),
-                s(a.closed),
-                s(b.closed)
-            ));
+            return Some(Difference::OpenState {
+                object: name(i),
+                sim_closed: a.closed,
+                sym_closed: b.closed,
+            });
         }
     }
-    // The relations of the stdlib (and the user's) on every ordered pair of
-    // objects held by neither world. A relation that differs only because
-    // the symbolic world sits exactly on its threshold (it flips when one of
-    // the two objects moves by [`FRAGILE`]) is a tie, not a divergence.
+    None
+}
+
+/// The first relation of the stdlib (or the user's) that differs on an
+/// ordered pair of objects held by neither world. A relation that differs
+/// only because the symbolic world sits exactly on its threshold (it flips
+/// when one of the two objects moves by [`FRAGILE`]) is a tie, not a
+/// divergence.
+fn compare_relations(program: &Program, sim: &World, sym: &World) -> Option<Difference> {
+    let name = |o: ObjectId| program.object_name(o).to_string();
     let n = program
         .objects
         .len()
@@ -320,11 +329,11 @@ pub fn compare(
                 let s = exec::relation_holds(program, sim, rel, ia, ib).unwrap_or(false);
                 let y = exec::relation_holds(program, sym, rel, ia, ib).unwrap_or(false);
                 if s != y && !fragile(program, sym, rel, ia, ib, y) {
-                    let fact = format!("{rel}({}, {})", name(ia), name(ib));
-                    return Some(if y {
-                        format!("`{fact}` holds symbolically but not in the simulation")
-                    } else {
-                        format!("`{fact}` holds in the simulation but not symbolically")
+                    return Some(Difference::Relation {
+                        relation: rel.to_string(),
+                        a: name(ia),
+                        b: name(ib),
+                        symbolic: y,
                     });
                 }
             }
@@ -380,30 +389,9 @@ pub fn run(program: &Program, opts: &SimOptions) -> Result<SimRun, SimFailure> {
     simulate(program, trace, &initial_sym, opts).map_err(SimFailure::Sim)
 }
 
-/// Compare the scene with `sym` after `step`; the first difference becomes
-/// a finding.
-fn check(scene: &mut Scene, diverged_at: &mut Option<u32>, step: u32, span: Span, sym: &World) {
-    if diverged_at.is_some() {
-        return;
-    }
-    let sim = scene.world();
-    let why = compare(scene.program, &|i| scene.tilt(i), &sim, sym, &scene.opts);
-    if let Some(why) = why {
-        *diverged_at = Some(step);
-        let message = if step == 0 {
-            format!("the scene is not at rest before step 1: {why}")
-        } else {
-            format!("after step {step} the simulation diverges from the symbolic executor: {why}")
-        };
-        scene.findings.push(Finding {
-            step,
-            span,
-            message,
-            kind: FindingKind::Diverged,
-        });
-    }
-}
-
+/// Settle the scene, run the code steps of `trace` in it, settle again,
+/// comparing with the symbolic executor before, after each step and at the
+/// end.
 fn simulate(
     program: &Program,
     trace: Trace,
@@ -411,155 +399,199 @@ fn simulate(
     opts: &SimOptions,
 ) -> Result<SimRun, Box<SimError>> {
     let mut scene = Scene::new(program, *opts)?;
-    let mut diverged_at = None;
-    let mut symbolic_only = Vec::new();
     scene.settle(0.1, 0.5)?;
     let initial = scene.world();
-    check(
-        &mut scene,
-        &mut diverged_at,
-        0,
-        Span::default(),
-        initial_sym,
-    );
-    let mut steps = Vec::with_capacity(trace.steps.len());
-    let mut marks = Vec::with_capacity(trace.steps.len());
-    'steps: for st in &trace.steps {
-        scene.step = st.number;
-        marks.push(StepMark {
+    let mut runner = Runner {
+        scene,
+        diverged_at: None,
+        steps: Vec::with_capacity(trace.steps.len()),
+        marks: Vec::with_capacity(trace.steps.len()),
+        symbolic_only: Vec::new(),
+    };
+    runner.check(0, Span::default(), initial_sym);
+    for st in &trace.steps {
+        if runner.step(st)?.is_break() {
+            break;
+        }
+    }
+    runner.scene.settle(opts.final_settle, opts.final_settle)?;
+    runner.scene.finish_samples();
+    let last = trace.steps.last().map_or(0, |s| s.number);
+    let last_span = trace.steps.last().map_or(Span::default(), |s| s.span);
+    runner.check(last, last_span, &trace.final_world);
+    Ok(runner.finish(trace, initial))
+}
+
+/// A simulated run in progress: the scene, and what the run gathers
+/// beside it.
+struct Runner<'p> {
+    scene: Scene<'p>,
+    /// The first step whose simulated world differs from the symbolic one.
+    diverged_at: Option<u32>,
+    /// The simulated world after each code step.
+    steps: Vec<(u32, World)>,
+    /// Where each code step started.
+    marks: Vec<StepMark>,
+    /// What the simulation left to the symbolic executor, per step.
+    symbolic_only: Vec<(u32, Span, String)>,
+}
+
+impl Runner<'_> {
+    /// Code step `st`: its operations, then the symbolic executor's discrete
+    /// state, the comparison, and the world after it; `Break` when the run
+    /// stops in it.
+    fn step(&mut self, st: &StepTrace) -> Result<ControlFlow<()>, Box<SimError>> {
+        self.scene.step = st.number;
+        self.marks.push(StepMark {
             number: st.number,
-            start: scene.tcp(),
+            start: self.scene.tcp(),
         });
         for op in &st.ops {
-            scene.span = op.span;
-            match &op.event {
-                Event::Getpos { .. } => {}
-                Event::Other { primitive } => symbolic_only.push((
-                    st.number,
-                    op.span,
-                    format!("`{primitive}()` declares no effect: the arm does not move and nothing changes"),
-                )),
-                Event::Declared { call, facts, moved } => {
-                    for m in moved {
-                        scene.set_pose(m.object.0, m.position);
-                    }
-                    if !facts.is_empty() {
-                        symbolic_only.push((
-                            st.number,
-                            op.span,
-                            format!(
-                                "`{call}`: {} {} no body in the simulation; the symbolic executor's state stands",
-                                facts.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
-                                if facts.len() == 1 { "has" } else { "have" }
-                            ),
-                        ));
-                    }
-                    for m in moved {
-                        symbolic_only.push((
-                            st.number,
-                            op.span,
-                            format!(
-                                "`{call}` puts `{}` where the symbolic executor does by setting its pose: the arm does not move it",
-                                program.object_name(m.object)
-                            ),
-                        ));
-                    }
-                }
-                Event::Moveto { pos, .. } => scene.moveto(*pos)?,
-                Event::Pick { object } => {
-                    let [x, y, _] = scene.tcp();
-                    let found = scene.topmost_at(x, y, false);
-                    if found != Some(object.0) {
-                        let what = found.map_or("nothing".to_string(), |f| {
-                            format!("`{}`", program.object_name(ObjectId(f)))
-                        });
-                        scene.findings.push(Finding {
-                            step: st.number,
-                            span: op.span,
-                            message: format!(
-                                "at step {} `pick()` finds {what} under the gripper where the symbolic executor grasps `{}`; the simulation stops here",
-                                st.number,
-                                program.object_name(*object)
-                            ),
-                            kind: FindingKind::Diverged,
-                        });
-                        diverged_at = diverged_at.or(Some(st.number));
-                        steps.push((st.number, scene.world()));
-                        break 'steps;
-                    }
-                    let top = scene
-                        .world()
-                        .objects
-                        .get(object.0)
-                        .map_or(f64::NAN, |s| s.position[2])
-                        + program.object(*object).map_or(0.0, |o| o.size[2] / 2.0);
-                    let z = scene.tcp()[2];
-                    if (z - top).abs() > 0.02 {
-                        scene.findings.push(Finding {
-                            step: st.number,
-                            span: op.span,
-                            message: format!(
-                                "at step {} the gripper cannot get down to `{}`: it stops at z = {z:.3}, {:.0} mm above its top; the simulation stops here",
-                                st.number,
-                                program.object_name(*object),
-                                (z - top) * 1000.0
-                            ),
-                            kind: FindingKind::Diverged,
-                        });
-                        diverged_at = diverged_at.or(Some(st.number));
-                        steps.push((st.number, scene.world()));
-                        break 'steps;
-                    }
-                    scene.attach(object.0);
-                    scene.dwell(opts.dwell)?;
-                }
-                Event::Place { .. } => {
-                    scene.release();
-                    scene.settle(0.1, 1.0)?;
-                }
-                Event::Open { object } => scene.slide_lid(object.0, true)?,
-                Event::Close { object } => scene.slide_lid(object.0, false)?,
-                Event::Follow { waypoints, .. } => scene.follow(waypoints)?,
+            self.scene.span = op.span;
+            if self.op(st.number, op)?.is_break() {
+                self.steps.push((st.number, self.scene.world()));
+                return Ok(ControlFlow::Break(()));
             }
         }
         // The discrete state has no body: the symbolic executor's.
-        scene.facts = st.world_after.facts.clone();
-        check(
-            &mut scene,
-            &mut diverged_at,
-            st.number,
-            st.span,
-            &st.world_after,
-        );
-        steps.push((st.number, scene.world()));
+        self.scene.facts = st.world_after.facts.clone();
+        self.check(st.number, st.span, &st.world_after);
+        self.steps.push((st.number, self.scene.world()));
+        Ok(ControlFlow::Continue(()))
     }
-    scene.settle(opts.final_settle, opts.final_settle)?;
-    scene.finish_samples();
-    let last = trace.steps.last().map_or(0, |s| s.number);
-    let last_span = trace.steps.last().map_or(Span::default(), |s| s.span);
-    check(
-        &mut scene,
-        &mut diverged_at,
-        last,
-        last_span,
-        &trace.final_world,
-    );
-    let final_world = scene.world();
-    let sim_steps = scene.ticks;
-    let sim_time = scene.time();
-    Ok(SimRun {
-        symbolic: trace,
-        initial,
-        steps,
-        final_world,
-        findings: std::mem::take(&mut scene.findings),
-        diverged_at,
-        trajectory: Trajectory {
-            poses: std::mem::take(&mut scene.samples),
-        },
-        marks,
-        sim_steps,
-        sim_time,
-        symbolic_only,
-    })
+
+    /// One operation of code step `step`, as the arm does it; `Break` when
+    /// the run stops at it.
+    fn op(&mut self, step: u32, op: &OpTrace) -> Result<ControlFlow<()>, Box<SimError>> {
+        match &op.event {
+            Event::Getpos { .. } => {}
+            Event::Other { primitive } => self.note(
+                step,
+                op.span,
+                Unrealised::NoEffect {
+                    primitive: primitive.clone(),
+                },
+            ),
+            Event::Declared { call, facts, moved } => {
+                self.declared(step, op.span, call, facts, moved);
+            }
+            Event::Moveto { pos, .. } => self.scene.moveto(*pos)?,
+            Event::Pick { object } => return self.pick(step, op.span, *object),
+            Event::Place { .. } => {
+                self.scene.release();
+                self.scene.settle(0.1, 1.0)?;
+            }
+            Event::Open { object } => self.scene.slide_lid(object.0, true)?,
+            Event::Close { object } => self.scene.slide_lid(object.0, false)?,
+            Event::Follow { waypoints, .. } => self.scene.follow(waypoints)?,
+        }
+        Ok(ControlFlow::Continue(()))
+    }
+
+    /// A declared primitive's effect: the objects it puts somewhere set to
+    /// their symbolic poses, and what the simulation does not realise said.
+    fn declared(&mut self, step: u32, span: Span, call: &str, facts: &[String], moved: &[Moved]) {
+        for m in moved {
+            self.scene.set_pose(m.object.0, m.position);
+        }
+        if !facts.is_empty() {
+            let facts = facts.to_vec();
+            let call = call.to_string();
+            self.note(step, span, Unrealised::NoBody { call, facts });
+        }
+        for m in moved {
+            let object = self.scene.program.object_name(m.object).to_string();
+            let call = call.to_string();
+            self.note(step, span, Unrealised::PoseSet { call, object });
+        }
+    }
+
+    /// `pick()` of `object`: the gripper must find it under the TCP, as the
+    /// symbolic executor does, and get down to its top; otherwise the run
+    /// stops with a finding.
+    fn pick(
+        &mut self,
+        step: u32,
+        span: Span,
+        object: ObjectId,
+    ) -> Result<ControlFlow<()>, Box<SimError>> {
+        let program = self.scene.program;
+        let name = |o: ObjectId| program.object_name(o).to_string();
+        let [x, y, _] = self.scene.tcp();
+        let found = self.scene.topmost_at(x, y, false);
+        if found != Some(object.0) {
+            let found = found.map(|f| name(ObjectId(f)));
+            let grasped = name(object);
+            return Ok(self.stop(step, span, SimFinding::PickFindsOther { found, grasped }));
+        }
+        let top = self
+            .scene
+            .world()
+            .objects
+            .get(object.0)
+            .map_or(f64::NAN, |s| s.position[2])
+            + program.object(object).map_or(0.0, |o| o.size[2] / 2.0);
+        let z = self.scene.tcp()[2];
+        if (z - top).abs() > 0.02 {
+            let object = name(object);
+            return Ok(self.stop(step, span, SimFinding::CannotGetDown { object, z, top }));
+        }
+        self.scene.attach(object.0);
+        self.scene.dwell(self.scene.opts.dwell)?;
+        Ok(ControlFlow::Continue(()))
+    }
+
+    /// A finding that stops the run at `step`.
+    fn stop(&mut self, step: u32, span: Span, fact: SimFinding) -> ControlFlow<()> {
+        self.scene.findings.push(Finding::new(step, span, fact));
+        self.diverged_at = self.diverged_at.or(Some(step));
+        ControlFlow::Break(())
+    }
+
+    /// What the simulation leaves to the symbolic executor at `step`.
+    fn note(&mut self, step: u32, span: Span, what: Unrealised) {
+        self.symbolic_only.push((step, span, what.to_string()));
+    }
+
+    /// Compare the scene with `sym` after `step`; the first difference
+    /// becomes a finding.
+    fn check(&mut self, step: u32, span: Span, sym: &World) {
+        if self.diverged_at.is_some() {
+            return;
+        }
+        let scene = &self.scene;
+        let sim = scene.world();
+        if let Some(why) = compare(scene.program, &|i| scene.tilt(i), &sim, sym, &scene.opts) {
+            self.diverged_at = Some(step);
+            let finding = Finding::new(step, span, SimFinding::Diverges { why });
+            self.scene.findings.push(finding);
+        }
+    }
+
+    /// The completed run: the scene's findings and samples with what the
+    /// run gathered.
+    fn finish(self, trace: Trace, initial: World) -> SimRun {
+        let Runner {
+            mut scene,
+            diverged_at,
+            steps,
+            marks,
+            symbolic_only,
+        } = self;
+        SimRun {
+            symbolic: trace,
+            initial,
+            steps,
+            final_world: scene.world(),
+            findings: std::mem::take(&mut scene.findings),
+            diverged_at,
+            trajectory: Trajectory {
+                poses: std::mem::take(&mut scene.samples),
+            },
+            marks,
+            sim_steps: scene.ticks,
+            sim_time: scene.time(),
+            symbolic_only,
+        }
+    }
 }

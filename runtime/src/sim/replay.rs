@@ -23,7 +23,7 @@
 //! physics step budget bounds the run.
 
 use super::kinematics::tool_down;
-use super::{Finding, Scene, SimError, SimOptions};
+use super::{Finding, ReplayFault, Scene, SimOptions, Unit};
 use crate::exec::World;
 use crate::metrics::{TimedPose, Trajectory};
 use grasp_compiler::ir::Program;
@@ -59,26 +59,35 @@ impl Default for ReplayOptions {
 }
 
 /// A replay that could not go on: the 1-based line of the input (0 when
-/// not about one line) and the message.
+/// not about one line) and what stopped it ([`ReplayFault`]; its words are
+/// [`ReplayError::message`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayError {
     /// The 1-based line of the input; 0 when the error is not about one line.
     pub line: usize,
+    /// What went wrong.
+    pub fault: ReplayFault,
+}
+
+impl ReplayError {
+    /// The fault `fault` at input line `line` (0: not about a line).
+    pub fn new(line: usize, fault: ReplayFault) -> ReplayError {
+        ReplayError { line, fault }
+    }
+
     /// What went wrong, in the user's terms.
-    pub message: String,
+    pub fn message(&self) -> String {
+        self.fault.words(self.line)
+    }
 }
 
 impl fmt::Display for ReplayError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.message())
     }
 }
 
 impl std::error::Error for ReplayError {}
-
-fn at_line(line: usize, message: String) -> ReplayError {
-    ReplayError { line, message }
-}
 
 /// What a replay did.
 #[derive(Debug, Clone)]
@@ -98,48 +107,54 @@ pub struct ReplayRun {
     pub final_world: World,
 }
 
+/// Row `values` read on `line` as an action: seven finite numbers.
 fn row(line: usize, values: &[f64]) -> Result<[f64; 7], ReplayError> {
     let Ok(a) = <[f64; 7]>::try_from(values) else {
-        return Err(at_line(
-            line,
-            format!(
-                "line {line}: an action has 7 numbers (dx, dy, dz, droll, dpitch, dyaw, gripper), this one has {}",
-                values.len()
-            ),
-        ));
+        let count = values.len();
+        return Err(ReplayError::new(line, ReplayFault::Width { count }));
     };
     if let Some(i) = a.iter().position(|v| !v.is_finite()) {
-        return Err(at_line(
+        return Err(ReplayError::new(
             line,
-            format!("line {line}: number {} of the action is not finite", i + 1),
+            ReplayFault::NotFinite { index: i + 1 },
         ));
     }
     Ok(a)
 }
 
+/// Token `tok` on `line` as a number.
 fn number(line: usize, tok: &str) -> Result<f64, ReplayError> {
     tok.trim().parse::<f64>().map_err(|_| {
-        at_line(
-            line,
-            format!("line {line}: `{}` is not a number", tok.trim()),
-        )
+        let token = tok.trim().to_string();
+        ReplayError::new(line, ReplayFault::NotANumber { token })
     })
+}
+
+/// Line `line` (the next one) cannot be read; the error is about the line
+/// before it.
+fn unreadable(line: usize, e: &std::io::Error) -> ReplayError {
+    let fault = ReplayFault::CannotReadLine {
+        line: line + 1,
+        error: e.to_string(),
+    };
+    ReplayError::new(line, fault)
 }
 
 /// Read actions from `input` (JSON list of lists or CSV), calling `f` with
 /// the 1-based line of each row, one row at a time.
 pub fn for_each_action<R: BufRead>(
     mut input: R,
-    mut f: impl FnMut(usize, [f64; 7]) -> Result<(), ReplayError>,
+    f: impl FnMut(usize, [f64; 7]) -> Result<(), ReplayError>,
 ) -> Result<(), ReplayError> {
     let mut first = String::new();
     let mut line = 0usize;
     // Find the first non-blank line to tell the format.
     loop {
         first.clear();
-        let n = input
-            .read_line(&mut first)
-            .map_err(|e| at_line(line, format!("cannot read the actions: {e}")))?;
+        let n = input.read_line(&mut first).map_err(|e| {
+            let error = e.to_string();
+            ReplayError::new(line, ReplayFault::CannotRead { error })
+        })?;
         if n == 0 {
             return Ok(());
         }
@@ -151,31 +166,107 @@ pub fn for_each_action<R: BufRead>(
     if first.trim_start().starts_with('[') {
         json_actions(first, line, input, f)
     } else {
-        let mut buf = first;
-        let mut header_allowed = true;
-        loop {
-            let text = buf.trim();
-            if !text.is_empty() {
-                let looks_like_header = text.chars().any(|c| c.is_ascii_alphabetic())
-                    && text.split(',').all(|t| t.trim().parse::<f64>().is_err());
-                if !(header_allowed && looks_like_header) {
-                    let values = text
-                        .split(',')
-                        .map(|t| number(line, t))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    f(line, row(line, &values)?)?;
-                }
-                header_allowed = false;
+        csv_actions(first, line, input, f)
+    }
+}
+
+/// CSV rows from `first` (line `first_line`) on: an optional header line of
+/// names, then seven numbers a row.
+fn csv_actions<R: BufRead>(
+    first: String,
+    first_line: usize,
+    mut input: R,
+    mut f: impl FnMut(usize, [f64; 7]) -> Result<(), ReplayError>,
+) -> Result<(), ReplayError> {
+    let mut buf = first;
+    let mut line = first_line;
+    let mut header_allowed = true;
+    loop {
+        let text = buf.trim();
+        if !text.is_empty() {
+            let looks_like_header = text.chars().any(|c| c.is_ascii_alphabetic())
+                && text.split(',').all(|t| t.trim().parse::<f64>().is_err());
+            if !(header_allowed && looks_like_header) {
+                let values = text
+                    .split(',')
+                    .map(|t| number(line, t))
+                    .collect::<Result<Vec<_>, _>>()?;
+                f(line, row(line, &values)?)?;
             }
-            buf.clear();
-            let n = input
-                .read_line(&mut buf)
-                .map_err(|e| at_line(line, format!("cannot read line {}: {e}", line + 1)))?;
-            if n == 0 {
-                return Ok(());
-            }
-            line += 1;
+            header_allowed = false;
         }
+        buf.clear();
+        let n = input
+            .read_line(&mut buf)
+            .map_err(|e| unreadable(line, &e))?;
+        if n == 0 {
+            return Ok(());
+        }
+        line += 1;
+    }
+}
+
+/// Where a streaming read of `[[n, ...], ...]` is.
+#[derive(PartialEq)]
+enum St {
+    Start,
+    BeforeRow,
+    InRow,
+    AfterRow,
+    Done,
+}
+
+/// A streaming reader of `[[n, ...], ...]`: its state, the row being read
+/// and the number being read.
+struct JsonRows {
+    st: St,
+    values: Vec<f64>,
+    tok: String,
+    /// The line the row being read starts on.
+    row_line: usize,
+}
+
+impl JsonRows {
+    /// Character `c` of line `line`; a row complete goes to `f`.
+    fn push(
+        &mut self,
+        c: char,
+        line: usize,
+        f: &mut impl FnMut(usize, [f64; 7]) -> Result<(), ReplayError>,
+    ) -> Result<(), ReplayError> {
+        if self.st == St::InRow && (c.is_ascii_alphanumeric() || "+-.".contains(c)) {
+            self.tok.push(c);
+            return Ok(());
+        }
+        if self.st == St::InRow
+            && !self.tok.is_empty()
+            && (c == ',' || c == ']' || c.is_whitespace())
+        {
+            self.values.push(number(line, &self.tok)?);
+            self.tok.clear();
+        }
+        if c.is_whitespace() {
+            return Ok(());
+        }
+        match (&self.st, c) {
+            (St::Start, '[') => self.st = St::BeforeRow,
+            (St::BeforeRow, '[') => {
+                self.st = St::InRow;
+                self.row_line = line;
+                self.values.clear();
+            }
+            (St::BeforeRow, ']') => self.st = St::Done,
+            (St::InRow, ',') => {}
+            (St::InRow, ']') => {
+                f(self.row_line, row(self.row_line, &self.values)?)?;
+                self.st = St::AfterRow;
+            }
+            (St::AfterRow, ',') => self.st = St::BeforeRow,
+            (St::AfterRow, ']') => self.st = St::Done,
+            (St::Done, _) => return Err(ReplayError::new(line, ReplayFault::TextAfterEnd)),
+            _ => return Err(ReplayError::new(line, ReplayFault::Unexpected { found: c })),
+        }
+        Ok(())
     }
 }
 
@@ -186,78 +277,32 @@ fn json_actions<R: BufRead>(
     mut input: R,
     mut f: impl FnMut(usize, [f64; 7]) -> Result<(), ReplayError>,
 ) -> Result<(), ReplayError> {
-    #[derive(PartialEq)]
-    enum St {
-        Start,
-        BeforeRow,
-        InRow,
-        AfterRow,
-        Done,
-    }
-    let mut st = St::Start;
+    let mut rows = JsonRows {
+        st: St::Start,
+        values: Vec::with_capacity(7),
+        tok: String::new(),
+        row_line: first_line,
+    };
     let mut line = first_line;
     let mut buf = first;
-    let mut values: Vec<f64> = Vec::with_capacity(7);
-    let mut tok = String::new();
-    let mut row_line = line;
     loop {
         for c in buf.chars() {
-            let bad = |what: &str| at_line(line, format!("line {line}: {what}"));
-            if st == St::InRow && (c.is_ascii_alphanumeric() || "+-.".contains(c)) {
-                tok.push(c);
-                continue;
-            }
-            if st == St::InRow && !tok.is_empty() && (c == ',' || c == ']' || c.is_whitespace()) {
-                values.push(number(line, &tok)?);
-                tok.clear();
-            }
-            if c.is_whitespace() {
-                continue;
-            }
-            match (&st, c) {
-                (St::Start, '[') => st = St::BeforeRow,
-                (St::BeforeRow, '[') => {
-                    st = St::InRow;
-                    row_line = line;
-                    values.clear();
-                }
-                (St::BeforeRow, ']') => st = St::Done,
-                (St::InRow, ',') => {}
-                (St::InRow, ']') => {
-                    f(row_line, row(row_line, &values)?)?;
-                    st = St::AfterRow;
-                }
-                (St::AfterRow, ',') => st = St::BeforeRow,
-                (St::AfterRow, ']') => st = St::Done,
-                (St::Done, _) => return Err(bad("text after the end of the list")),
-                _ => {
-                    return Err(bad(&format!(
-                    "unexpected `{c}`: expected a JSON list of actions, each a list of 7 numbers"
-                )))
-                }
-            }
+            rows.push(c, line, &mut f)?;
         }
         buf.clear();
         let n = input
             .read_line(&mut buf)
-            .map_err(|e| at_line(line, format!("cannot read line {}: {e}", line + 1)))?;
+            .map_err(|e| unreadable(line, &e))?;
         if n == 0 {
             break;
         }
         line += 1;
     }
-    if st == St::Done {
+    if rows.st == St::Done {
         Ok(())
     } else {
-        Err(at_line(
-            line,
-            format!("line {line}: the list of actions ends too early"),
-        ))
+        Err(ReplayError::new(line, ReplayFault::EndsEarly))
     }
-}
-
-fn sim_err(line: usize, e: &SimError) -> ReplayError {
-    at_line(line, format!("line {line}: {}", e.message))
 }
 
 /// Replay the actions of `input` on the arm in `program`'s scene.
@@ -267,97 +312,163 @@ pub fn replay<R: BufRead>(
     opts: &ReplayOptions,
 ) -> Result<ReplayRun, ReplayError> {
     // Not about a line of the actions: about the scene they run in.
-    let mut scene = Scene::new(program, opts.sim).map_err(|e| at_line(0, e.message.clone()))?;
-    scene.label = "line";
-    let ticks = ((1.0 / opts.action_hz) / opts.sim.dt).round().max(1.0) as u64;
+    let mut scene =
+        Scene::new(program, opts.sim).map_err(|e| ReplayError::new(0, ReplayFault::Scene(e)))?;
+    scene.counts = Unit::Line;
+    let pose = start_pose(&scene);
+    let mut r = Replayer {
+        ticks: ((1.0 / opts.action_hz) / opts.sim.dt).round().max(1.0) as u64,
+        poses: vec![sample(0.0, &pose)],
+        scene,
+        pose,
+        previous: None,
+        actions: 0,
+        skipped: 0,
+        closed: false,
+    };
+    for_each_action(input, |line, a| r.action(line, a, opts))?;
+    Ok(ReplayRun {
+        trajectory: Trajectory { poses: r.poses },
+        actions: r.actions,
+        skipped: r.skipped,
+        sim_steps: r.scene.ticks,
+        final_world: r.scene.world(),
+        findings: std::mem::take(&mut r.scene.findings),
+    })
+}
+
+/// The arm's pose at the start: exactly tool down when the arm was put
+/// there.
+fn start_pose(scene: &Scene) -> Isometry3<f64> {
     let mut pose: Isometry3<f64> = scene.arm.fk(&scene.q);
-    // Start from the exact tool-down pose the arm was put in.
     if (pose.rotation.angle_to(&tool_down(scene.start).rotation)).abs() < 1e-3 {
         pose.rotation = tool_down(scene.start).rotation;
     }
-    let mut poses = vec![sample(0.0, &pose)];
-    let mut previous: Option<[f64; 7]> = None;
-    let (mut actions, mut skipped) = (0usize, 0usize);
-    let mut closed = false;
-    for_each_action(input, |line, a| {
-        actions += 1;
-        let t = actions as f64 / opts.action_hz;
-        let repeat = previous.is_some_and(|p| {
+    pose
+}
+
+/// A replay in progress: the scene and the arm's commanded pose, the
+/// samples so far, and what the counts and the gripper are.
+struct Replayer<'p> {
+    scene: Scene<'p>,
+    /// The end-effector pose commanded last.
+    pose: Isometry3<f64>,
+    /// One trajectory sample per row read, after the start.
+    poses: Vec<TimedPose>,
+    /// The last action read.
+    previous: Option<[f64; 7]>,
+    actions: usize,
+    skipped: usize,
+    /// Whether the gripper is closed.
+    closed: bool,
+    /// Physics steps per action.
+    ticks: u64,
+}
+
+impl Replayer<'_> {
+    /// Action `a` of input line `line`: skipped as a repeat, or the arm
+    /// moved to its pose, the gripper set, and the physics stepped through
+    /// one control period.
+    fn action(
+        &mut self,
+        line: usize,
+        a: [f64; 7],
+        opts: &ReplayOptions,
+    ) -> Result<(), ReplayError> {
+        self.actions += 1;
+        let t = self.actions as f64 / opts.action_hz;
+        let repeat = self.previous.is_some_and(|p| {
             p.iter()
                 .zip(&a)
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0, f64::max)
                 < opts.epsilon
         });
-        previous = Some(a);
+        self.previous = Some(a);
         if opts.skip_repeated && repeat {
-            skipped += 1;
-            poses.push(sample(t, &pose));
+            self.skipped += 1;
+            self.poses.push(sample(t, &self.pose));
             return Ok(());
         }
-        let [dx, dy, dz, rx, ry, rz, g] = a;
-        let d = pose.rotation * Vector3::new(dx, dy, dz);
-        let r = pose.rotation
-            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rz)
-            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), ry)
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), rx);
-        let next = Isometry3::from_parts(Translation3::from(pose.translation.vector + d), r);
-        let q = scene
+        let next = next_pose(&self.pose, a);
+        let q = self
+            .scene
             .arm
-            .ik_from(&next, &scene.q, 50)
-            .or_else(|| scene.arm.ik(&next, &scene.q))
+            .ik_from(&next, &self.scene.q, 50)
+            .or_else(|| self.scene.arm.ik(&next, &self.scene.q))
             .ok_or_else(|| {
                 let p = next.translation.vector;
-                at_line(
+                ReplayError::new(
                     line,
-                    format!(
-                        "line {line}: the action moves the end-effector to ({:.3}, {:.3}, {:.3}), which the arm cannot reach",
-                        p.x, p.y, p.z
-                    ),
+                    ReplayFault::CannotReach {
+                        at: [p.x, p.y, p.z],
+                    },
                 )
             })?;
-        scene.q = q;
-        scene.step = u32::try_from(line).unwrap_or(u32::MAX);
-        pose = next;
-        let open = g > 0.5;
-        if !open && !closed {
-            closed = true;
-            let p = pose.translation.vector;
-            if let Some(o) = scene.topmost_at(p.x, p.y, false) {
-                let top = scene
-                    .world()
-                    .objects
-                    .get(o)
-                    .map_or(f64::NAN, |s| s.position[2])
-                    + program.objects.get(o).map_or(0.0, |ob| ob.size[2] / 2.0);
-                let graspable = program
-                    .objects
-                    .get(o)
-                    .is_some_and(|ob| ob.flags.contains("graspable"));
-                if graspable && (top - p.z).abs() <= 0.02 {
-                    scene.attach(o);
-                }
-            }
-        } else if open && closed {
-            closed = false;
-            scene.release();
+        self.scene.q = q;
+        self.scene.step = u32::try_from(line).unwrap_or(u32::MAX);
+        self.pose = next;
+        let [.., g] = a;
+        self.grip(g > 0.5);
+        for _ in 0..self.ticks {
+            self.scene
+                .tick()
+                .map_err(|e| ReplayError::new(line, ReplayFault::Sim(e)))?;
         }
-        for _ in 0..ticks {
-            scene.tick().map_err(|e| sim_err(line, &e))?;
-        }
-        poses.push(sample(t, &pose));
+        self.poses.push(sample(t, &self.pose));
         Ok(())
-    })?;
-    Ok(ReplayRun {
-        trajectory: Trajectory { poses },
-        actions,
-        skipped,
-        sim_steps: scene.ticks,
-        final_world: scene.world(),
-        findings: std::mem::take(&mut scene.findings),
-    })
+    }
+
+    /// The gripper opened or closed: closing grasps the topmost graspable
+    /// object under the TCP whose top is within 2 cm of it; opening
+    /// releases what it holds.
+    fn grip(&mut self, open: bool) {
+        if !open && !self.closed {
+            self.closed = true;
+            self.grasp_at_tcp();
+        } else if open && self.closed {
+            self.closed = false;
+            self.scene.release();
+        }
+    }
+
+    /// Attach the object under the TCP when it can be grasped there.
+    fn grasp_at_tcp(&mut self) {
+        let program = self.scene.program;
+        let p = self.pose.translation.vector;
+        let Some(o) = self.scene.topmost_at(p.x, p.y, false) else {
+            return;
+        };
+        let top = self
+            .scene
+            .world()
+            .objects
+            .get(o)
+            .map_or(f64::NAN, |s| s.position[2])
+            + program.objects.get(o).map_or(0.0, |ob| ob.size[2] / 2.0);
+        let graspable = program
+            .objects
+            .get(o)
+            .is_some_and(|ob| ob.flags.contains("graspable"));
+        if graspable && (top - p.z).abs() <= 0.02 {
+            self.scene.attach(o);
+        }
+    }
 }
 
+/// The pose after action `a` from `pose`: the translation in the
+/// end-effector's frame, the rotation composed on the right.
+fn next_pose(pose: &Isometry3<f64>, a: [f64; 7]) -> Isometry3<f64> {
+    let [dx, dy, dz, rx, ry, rz, _] = a;
+    let d = pose.rotation * Vector3::new(dx, dy, dz);
+    let r = pose.rotation
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rz)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), ry)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), rx);
+    Isometry3::from_parts(Translation3::from(pose.translation.vector + d), r)
+}
+
+/// The sample of `pose` at `t`, rounded to 1e-6.
 fn sample(t: f64, pose: &Isometry3<f64>) -> TimedPose {
     let r6 = |v: f64| (v * 1e6).round() / 1e6 + 0.0;
     let p = pose.translation.vector;

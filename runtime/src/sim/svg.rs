@@ -99,6 +99,8 @@ fn base(program: &Program) -> Option<[f64; 2]> {
     program.env.robot.as_deref().map(|r| [r.base[0], r.base[1]])
 }
 
+/// The picture's extent: the base, a table in front of it, and everything
+/// the run drew (objects, features, the path), at most 3 m a side.
 fn view(program: &Program, run: &SimRun) -> View {
     let yaw = program.env.robot.as_deref().map_or(0.0, |r| r.yaw());
     let mut v = View {
@@ -141,6 +143,8 @@ fn view(program: &Program, run: &SimRun) -> View {
     v
 }
 
+/// Every object of `w`: a dashed outline (the start), or filled and named
+/// (the end).
 fn objects(out: &mut String, program: &Program, v: &View, w: &World, filled: bool) {
     // Labels of objects at the same spot (a tower) go one under the other.
     let mut labelled: Vec<[f64; 2]> = Vec::new();
@@ -182,7 +186,6 @@ fn objects(out: &mut String, program: &Program, v: &View, w: &World, filled: boo
     }
 }
 
-/// The SVG text of `run` of `program`.
 /// Each feature as a polyline in its colour, a ring at its start marker, a
 /// filled square at its end marker, and its name by the start.
 fn features(out: &mut String, program: &Program, v: &View) {
@@ -253,6 +256,18 @@ pub fn render(program: &Program, run: &SimRun) -> String {
         out,
         r##"  <rect x="0" y="0" width="{w:.1}" height="{h:.1}" fill="#ffffff"/>"##
     );
+    table_and_robot(&mut out, program, &v);
+    features(&mut out, program, &v);
+    objects(&mut out, program, &v, &run.initial, false);
+    objects(&mut out, program, &v, &run.final_world, true);
+    path(&mut out, &v, run);
+    legend(&mut out, &v, title, &verdict);
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The table and the robot's base.
+fn table_and_robot(out: &mut String, program: &Program, v: &View) {
     let (tl, tt) = v.px_local(v.x_hi, v.y_hi);
     let _ = writeln!(
         out,
@@ -273,10 +288,10 @@ pub fn render(program: &Program, run: &SimRun) -> String {
         r##"  <text x="{bx:.1}" y="{:.1}" font-size="11" text-anchor="middle" fill="#ffffff">robot</text>"##,
         by + 4.0
     );
-    features(&mut out, program, &v);
-    objects(&mut out, program, &v, &run.initial, false);
-    objects(&mut out, program, &v, &run.final_world, true);
-    // The end-effector path.
+}
+
+/// The end-effector's path, and a numbered dot where each step starts.
+fn path(out: &mut String, v: &View, run: &SimRun) {
     let mut pts = String::new();
     let mut last = String::new();
     for p in &run.trajectory.poses {
@@ -312,7 +327,10 @@ pub fn render(program: &Program, run: &SimRun) -> String {
             m.number
         );
     }
-    // Legend and scale.
+}
+
+/// The legend, the 10 cm scale bar and the verdict under the picture.
+fn legend(out: &mut String, v: &View, title: &str, verdict: &str) {
     let ly = v.height() + 10.0;
     let _ = writeln!(
         out,
@@ -366,8 +384,6 @@ pub fn render(program: &Program, run: &SimRun) -> String {
         r##"  <text x="{MARGIN:.1}" y="{:.1}" font-size="11">{}: {}</text>"##,
         sy + 22.0,
         esc(title),
-        esc(&verdict)
+        esc(verdict)
     );
-    out.push_str("</svg>\n");
-    out
 }

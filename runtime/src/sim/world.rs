@@ -12,7 +12,7 @@
 //! with everything.
 
 use super::kinematics::{tool_down, Arm, Joints};
-use super::{Finding, FindingKind, SimError, SimErrorKind, SimOptions};
+use super::{Finding, SimError, SimFault, SimFinding, SimOptions, Unit};
 use crate::exec::{ObjectState, World};
 use crate::metrics::TimedPose;
 use grasp_compiler::ir::{Object, ObjectId, Program};
@@ -138,13 +138,9 @@ pub struct Scene<'p> {
     pub step: u32,
     /// The span of the operation being executed.
     pub span: Span,
-    /// What `step` counts in messages: "step", or "line" in a replay.
-    pub label: &'static str,
+    /// What `step` counts: code steps, or lines in a replay.
+    pub counts: Unit,
     sample_every: u64,
-}
-
-fn xyz(p: [f64; 3]) -> String {
-    format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2])
 }
 
 impl<'p> Scene<'p> {
@@ -166,23 +162,14 @@ impl<'p> Scene<'p> {
         }
         let hand = pw.insert_body(RigidBodyBuilder::kinematic_position_based());
         let Some(robot) = program.env.robot.as_deref() else {
-            return Err(Box::new(SimError {
-                step: 0,
-                span: Span::default(),
-                message: "the program's world declares no robot: `use std::tabletop` or `use std::longvil`, or declare one (`robot NAME { base: …, facing: …, … }`)".to_string(),
-                kind: SimErrorKind::NoRobot,
-            }));
+            return Err(SimError::new(0, Span::default(), SimFault::NoRobot));
         };
         let arm = Arm::on(robot);
         let start_at = opts.start.unwrap_or(robot.home);
         let start = tool_down(start_at);
         let Some(q) = arm.ik(&start, &super::kinematics::HOME) else {
-            return Err(Box::new(SimError {
-                step: 0,
-                span: Span::default(),
-                message: format!("the arm's start pose {} is out of reach", xyz(start_at)),
-                kind: SimErrorKind::Unreachable,
-            }));
+            let fault = SimFault::StartUnreachable { at: start_at };
+            return Err(SimError::new(0, Span::default(), fault));
         };
         if let Some(b) = pw.bodies.get_mut(hand) {
             b.set_position(to_pose(&arm.fk(&q)), true);
@@ -207,7 +194,7 @@ impl<'p> Scene<'p> {
             reported: BTreeSet::new(),
             step: 0,
             span: Span::default(),
-            label: "step",
+            counts: Unit::Step,
             sample_every,
         };
         scene.check_interpenetration()?;
@@ -241,25 +228,17 @@ impl<'p> Scene<'p> {
                         _ => 0.0,
                     };
                 if depth > 0.001 {
-                    let name = |o: &Option<usize>| match o {
-                        Some(i) => format!("`{}`", self.name(*i)),
-                        None => "the table".to_string(),
-                    };
+                    let name = |o: &Option<usize>| o.map(|i| self.name(i).to_string());
                     let span = oa
                         .or(*ob)
                         .and_then(|i| self.program.objects.get(i))
                         .map_or(Span::default(), |o| o.span);
-                    return Err(Box::new(SimError {
-                        step: 0,
-                        span,
-                        message: format!(
-                            "{} and {} start interpenetrating (by {:.1} mm): move them apart in the scene",
-                            name(oa),
-                            name(ob),
-                            f64::from(depth) * 1000.0
-                        ),
-                        kind: SimErrorKind::Interpenetrating,
-                    }));
+                    let fault = SimFault::Interpenetrating {
+                        first: name(oa),
+                        second: name(ob),
+                        depth: f64::from(depth),
+                    };
+                    return Err(SimError::new(0, span, fault));
                 }
             }
         }
@@ -292,18 +271,12 @@ impl<'p> Scene<'p> {
     /// One physics step with the hand at the current TCP.
     pub fn tick(&mut self) -> Result<(), Box<SimError>> {
         if self.ticks >= self.opts.step_budget {
-            return Err(Box::new(SimError {
-                step: self.step,
-                span: self.span,
-                message: format!(
-                    "the simulation ran out of its step budget ({} steps, {:.1} simulated seconds) at {} {}",
-                    self.opts.step_budget,
-                    self.time(),
-                    self.label,
-                    self.step
-                ),
-                kind: SimErrorKind::StepBudget,
-            }));
+            let fault = SimFault::StepBudget {
+                budget: self.opts.step_budget,
+                seconds: self.time(),
+                unit: self.counts,
+            };
+            return Err(SimError::new(self.step, self.span, fault));
         }
         let pose = to_pose(&self.arm.fk(&self.q));
         if let Some(b) = self.pw.bodies.get_mut(self.hand) {
@@ -328,8 +301,33 @@ impl<'p> Scene<'p> {
     }
 
     /// Arm link capsules against every object collider but the carried
-    /// object's (and `except`'s).
+    /// object's (and `except`'s); each object hit is a finding, once per
+    /// step.
     fn check_arm_collisions(&mut self, except: Option<usize>) {
+        let capsules = self.arm_capsules();
+        let carried = self.carry.map(|c| c.object.0);
+        let hits: Vec<usize> = (0..self.objects.len())
+            .filter(|i| {
+                Some(*i) != carried
+                    && Some(*i) != except
+                    && !self.reported.contains(&(self.step, *i))
+            })
+            .filter(|i| self.hit_by(*i, &capsules))
+            .collect();
+        for i in hits {
+            self.reported.insert((self.step, i));
+            let fact = SimFinding::ArmHits {
+                unit: self.counts,
+                object: self.name(i).to_string(),
+                tcp: self.tcp(),
+            };
+            self.findings.push(Finding::new(self.step, self.span, fact));
+        }
+    }
+
+    /// The arm's link capsules in its current pose, with their AABBs: the
+    /// links from the shoulder to wrist 3, and the gripper.
+    fn arm_capsules(&self) -> Vec<(Capsule, Aabb)> {
         let f = self.arm.frames(&self.q);
         let pts: Vec<[f64; 3]> = f
             .iter()
@@ -355,74 +353,53 @@ impl<'p> Scene<'p> {
             v3([hi.x, hi.y, hi.z]),
             GRIPPER_RADIUS as f32,
         ));
-        let capsules: Vec<(Capsule, Aabb)> = capsules
+        capsules
             .into_iter()
             .map(|c| {
                 let bb = c.compute_aabb(&Pose::IDENTITY);
                 (c, bb)
             })
-            .collect();
-        let carried = self.carry.map(|c| c.object.0);
-        let mut hits = Vec::new();
-        for (i, o) in self.objects.iter().enumerate() {
-            if Some(i) == carried || Some(i) == except || self.reported.contains(&(self.step, i)) {
-                continue;
-            }
-            let mut handles = o.colliders.clone();
-            if let Some(l) = o.lid {
-                if let Some(b) = self.pw.bodies.get(l.body) {
-                    handles.extend(b.colliders().iter().copied());
-                }
-            }
-            'object: for c in handles {
-                let Some(col) = self.pw.colliders.get(c) else {
-                    continue;
-                };
-                let bb = col.compute_aabb();
-                for (cap, cap_bb) in &capsules {
-                    if !bb.intersects(cap_bb) {
-                        continue;
-                    }
-                    if let Ok(Some(ct)) =
-                        query::contact(&Pose::IDENTITY, cap, col.position(), col.shape(), 0.0)
-                    {
-                        if ct.dist < -0.002 {
-                            hits.push(i);
-                            break 'object;
-                        }
-                    }
-                }
-            }
-        }
-        for i in hits {
-            self.reported.insert((self.step, i));
-            let message = format!(
-                "at {} {} the arm hits `{}` (the gripper is at {})",
-                self.label,
-                self.step,
-                self.name(i),
-                xyz(self.tcp())
-            );
-            self.findings.push(Finding {
-                step: self.step,
-                span: self.span,
-                message,
-                kind: FindingKind::ArmCollision,
-            });
-        }
+            .collect()
     }
 
-    fn unreachable(&self, p: [f64; 3], what: &str) -> Box<SimError> {
-        Box::new(SimError {
-            step: self.step,
-            span: self.span,
-            message: format!(
-                "`{what}` at step {}: the arm cannot reach {} with the gripper pointing down (inverse kinematics finds no solution within the joint limits)",
-                self.step,
-                xyz(p)
-            ),
-            kind: SimErrorKind::Unreachable,
+    /// Whether a capsule goes more than 2 mm into a collider of object `i`.
+    fn hit_by(&self, i: usize, capsules: &[(Capsule, Aabb)]) -> bool {
+        let Some(o) = self.objects.get(i) else {
+            return false;
+        };
+        self.colliders_of(o).into_iter().any(|c| {
+            let Some(col) = self.pw.colliders.get(c) else {
+                return false;
+            };
+            let bb = col.compute_aabb();
+            capsules.iter().any(|(cap, cap_bb)| {
+                bb.intersects(cap_bb)
+                    && matches!(
+                        query::contact(&Pose::IDENTITY, cap, col.position(), col.shape(), 0.0),
+                        Ok(Some(ct)) if ct.dist < -0.002
+                    )
+            })
         })
+    }
+
+    /// The colliders of object `o`: its own and its lid's.
+    fn colliders_of(&self, o: &SimObject) -> Vec<ColliderHandle> {
+        let mut handles = o.colliders.clone();
+        if let Some(l) = o.lid {
+            if let Some(b) = self.pw.bodies.get(l.body) {
+                handles.extend(b.colliders().iter().copied());
+            }
+        }
+        handles
+    }
+
+    /// `what` cannot bring the TCP to `p`, gripper down.
+    fn unreachable(&self, p: [f64; 3], what: &'static str) -> Box<SimError> {
+        let fault = SimFault::Unreachable {
+            primitive: what,
+            at: p,
+        };
+        SimError::new(self.step, self.span, fault)
     }
 
     /// A straight line of the TCP to `p` at the bounded speed, IK every
@@ -430,7 +407,7 @@ impl<'p> Scene<'p> {
     fn line(
         &mut self,
         p: [f64; 3],
-        what: &str,
+        what: &'static str,
         during: impl FnMut(&mut Scene<'p>, f64),
     ) -> Result<(), Box<SimError>> {
         let path = Path::straight(self.tcp(), p);
@@ -440,7 +417,7 @@ impl<'p> Scene<'p> {
     /// The travel of `moveto` across the table to `p`: a straight line, or
     /// an arc round the base's axis when the line would pass too near it
     /// (see [`Path::new`]).
-    fn travel(&mut self, p: [f64; 3], what: &str) -> Result<(), Box<SimError>> {
+    fn travel(&mut self, p: [f64; 3], what: &'static str) -> Result<(), Box<SimError>> {
         let path = Path::new(self.tcp(), p, self.base);
         self.along(path, what, |_, _| ())
     }
@@ -449,7 +426,7 @@ impl<'p> Scene<'p> {
     fn along(
         &mut self,
         path: Path,
-        what: &str,
+        what: &'static str,
         mut during: impl FnMut(&mut Scene<'p>, f64),
     ) -> Result<(), Box<SimError>> {
         let per_tick = self.opts.speed * self.opts.dt;
@@ -469,17 +446,12 @@ impl<'p> Scene<'p> {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             if jump > MAX_JOINT_STEP {
-                return Err(Box::new(SimError {
-                    step: self.step,
-                    span: self.span,
-                    message: format!(
-                        "`{what}` at step {}: the straight path passes through a singularity near {} (a joint would turn by {:.2} rad in one tick)",
-                        self.step,
-                        xyz(x),
-                        jump
-                    ),
-                    kind: SimErrorKind::Unreachable,
-                }));
+                let fault = SimFault::Singularity {
+                    primitive: what,
+                    near: x,
+                    jump,
+                };
+                return Err(SimError::new(self.step, self.span, fault));
             }
             self.q = q;
             during(self, s);
@@ -526,13 +498,7 @@ impl<'p> Scene<'p> {
             if Some(i) == skip {
                 continue;
             }
-            let mut handles = o.colliders.clone();
-            if let Some(l) = o.lid {
-                if let Some(b) = self.pw.bodies.get(l.body) {
-                    handles.extend(b.colliders().iter().copied());
-                }
-            }
-            for c in handles {
+            for c in self.colliders_of(o) {
                 if let Some(col) = self.pw.colliders.get(c) {
                     let bb = col.compute_aabb();
                     out.push((i, a3(bb.mins), a3(bb.maxs)));
@@ -578,7 +544,7 @@ impl<'p> Scene<'p> {
     }
 
     /// Up to the travel height, across and down to `p` (see `moveto`).
-    fn approach(&mut self, p: [f64; 3], what: &str) -> Result<(), Box<SimError>> {
+    fn approach(&mut self, p: [f64; 3], what: &'static str) -> Result<(), Box<SimError>> {
         let carried = self.carry.map(|c| c.object.0);
         let (hx, hy, hz) = carried
             .and_then(|c| self.objects.get(c))
@@ -706,17 +672,12 @@ impl<'p> Scene<'p> {
                 && lo[2] < z_hi - 0.001
                 && hi[2] > z_lo + 0.001
             {
-                return Err(Box::new(SimError {
-                    step: self.step,
-                    span: self.span,
-                    message: format!(
-                        "`{what}()` at step {}: no room to {what} `{}`: `{}` is in the way of its sliding panel",
-                        self.step,
-                        self.name(o),
-                        self.name(i)
-                    ),
-                    kind: SimErrorKind::NoRoomToOpen,
-                }));
+                let fault = SimFault::NoRoomToOpen {
+                    action: what,
+                    object: self.name(o).to_string(),
+                    blocker: self.name(i).to_string(),
+                };
+                return Err(SimError::new(self.step, self.span, fault));
             }
         }
         let handle = [lp[0], lp[1], lp[2] + LID_THICKNESS / 2.0];
@@ -794,16 +755,11 @@ impl<'p> Scene<'p> {
 fn build_object(pw: &mut PhysicsWorld, o: &Object) -> Result<SimObject, Box<SimError>> {
     let at = o.at.unwrap_or([0.0; 3]);
     let [sx, sy, sz] = o.size;
-    let bad = |what: &str| {
-        Box::new(SimError {
-            step: 0,
-            span: o.span,
-            message: format!("object `{}` {what}", o.name),
-            kind: SimErrorKind::BadScene,
-        })
-    };
     if !(sx > 0.0 && sy > 0.0 && sz > 0.0) || o.size.iter().chain(&at).any(|v| !v.is_finite()) {
-        return Err(bad("has no positive, finite size and position"));
+        let fault = SimFault::BadScene {
+            object: o.name.clone(),
+        };
+        return Err(SimError::new(0, o.span, fault));
     }
     let openable = o.flags.contains("openable");
     // A kind flagged `fixed` (LongVIL's box has a fixed base) never moves.
@@ -814,16 +770,28 @@ fn build_object(pw: &mut PhysicsWorld, o: &Object) -> Result<SimObject, Box<SimE
         RigidBodyBuilder::dynamic().can_sleep(false)
     };
     let body = pw.insert_body(builder.translation(v3(at)));
-    let mass = o.mass.max(0.0);
-    let mut colliders = Vec::new();
-    // (half extents, centre offset) of each part.
-    let mut parts: Vec<([f64; 3], [f64; 3])> = Vec::new();
-    let container = o.flags.contains("container");
     let lid_t = if openable {
         LID_THICKNESS.min(sz / 4.0)
     } else {
         0.0
     };
+    let colliders = part_colliders(pw, o, body, &parts(o, lid_t), fixed);
+    let lid = openable.then(|| build_lid(pw, o, body, lid_t));
+    Ok(SimObject {
+        body,
+        colliders,
+        lid,
+        size: o.size,
+    })
+}
+
+/// The (half extents, centre offset) of each part of `o` below a lid
+/// `lid_t` thick: a container with an interior is a floor and four walls,
+/// anything else one box.
+fn parts(o: &Object, lid_t: f64) -> Vec<([f64; 3], [f64; 3])> {
+    let [sx, sy, sz] = o.size;
+    let mut parts = Vec::new();
+    let container = o.flags.contains("container");
     match o.interior {
         Some([ix, iy, iz]) if container && ix < sx && iy < sy && iz <= sz => {
             let (wx, wy, floor) = ((sx - ix) / 2.0, (sy - iy) / 2.0, (sz - iz).max(0.002));
@@ -851,104 +819,125 @@ fn build_object(pw: &mut PhysicsWorld, o: &Object) -> Result<SimObject, Box<SimE
             [0.0, 0.0, -lid_t / 2.0],
         )),
     }
+    parts
+}
+
+/// One collider per part on `body`, shaped by `o`'s kind, each with its
+/// share of `o`'s mass by volume (a fixed body's colliders have none).
+fn part_colliders(
+    pw: &mut PhysicsWorld,
+    o: &Object,
+    body: RigidBodyHandle,
+    parts: &[([f64; 3], [f64; 3])],
+    fixed: bool,
+) -> Vec<ColliderHandle> {
+    let mass = o.mass.max(0.0);
     let volume: f64 = parts.iter().map(|(h, _)| 8.0 * h[0] * h[1] * h[2]).sum();
-    let is = |k: &str| o.kinds.iter().any(|x| x == k) && !container;
-    for (h, c) in &parts {
+    let mut colliders = Vec::new();
+    for (h, c) in parts {
         let part_mass = if volume > 0.0 {
             mass * 8.0 * h[0] * h[1] * h[2] / volume
         } else {
             0.0
         };
-        let cuboid = ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32);
-        let (hx, hy, hz) = (h[0] as f32, h[1] as f32, h[2] as f32);
-        let shape = if is("cylinder") {
-            ColliderBuilder::cylinder(hz, hx.min(hy)).rotation(Vector::new(
-                std::f32::consts::FRAC_PI_2,
-                0.0,
-                0.0,
-            ))
-        } else if is("hexagonalprism") {
-            // A hexagon of circumradius half the x extent, flat faces up
-            // and down.
-            let r = hx.min(hy / (3f32.sqrt() / 2.0));
-            let pts: Vec<Vector> = (0..6)
-                .flat_map(|k| {
-                    let a = k as f32 * std::f32::consts::FRAC_PI_3;
-                    [-hz, hz].map(|z| Vector::new(r * a.cos(), r * a.sin(), z))
-                })
-                .collect();
-            ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
-        } else if is("triangularprism") {
-            // Resting on a face, its ridge along y on top.
-            let pts: Vec<Vector> = [-hy, hy]
-                .into_iter()
-                .flat_map(|y| {
-                    [
-                        Vector::new(-hx, y, -hz),
-                        Vector::new(hx, y, -hz),
-                        Vector::new(0.0, y, hz),
-                    ]
-                })
-                .collect();
-            ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
-        } else {
-            cuboid
-        };
-        let mut cb = shape.translation(v3(*c)).friction(FRICTION);
+        let mut cb = part_shape(o, *h).translation(v3(*c)).friction(FRICTION);
         if !fixed {
             cb = cb.mass(part_mass.max(1e-3) as f32);
         }
         colliders.push(pw.insert_collider(cb, Some(body)));
     }
-    let lid = if openable {
-        let z = at[2] + sz / 2.0 - lid_t / 2.0;
-        let lid_body = pw.insert_body(
-            RigidBodyBuilder::dynamic()
-                .can_sleep(false)
-                .translation(v3([at[0], at[1], z])),
-        );
-        pw.insert_collider(
-            ColliderBuilder::cuboid((sx / 2.0) as f32, (sy / 2.0) as f32, (lid_t / 2.0) as f32)
-                // The panel touches nothing: its sweep is checked for room
-                // before it moves, nothing may be placed on a drawer, and a
-                // closed panel keeps the gripper out through the height of
-                // the surface under it. (As a contact it would drag what
-                // lies in the drawer along by friction.)
-                .collision_groups(InteractionGroups::none())
-                .friction(FRICTION)
-                .mass((mass * 0.1).max(0.05) as f32),
-            Some(lid_body),
-        );
-        let ix = o.interior.map_or(sx, |i| i[0].min(sx));
-        let travel = (sx + ix) / 2.0;
-        let start = if o.closed { 0.0 } else { travel };
-        if !o.closed {
-            if let Some(b) = pw.bodies.get_mut(lid_body) {
-                b.set_translation(v3([at[0] + travel, at[1], z]), true);
-            }
-        }
-        let joint = PrismaticJointBuilder::new(Vector::X)
-            .local_anchor1(Vector::new(0.0, 0.0, (sz / 2.0 - lid_t / 2.0) as f32))
-            .local_anchor2(Vector::ZERO)
-            .limits([-0.001, travel as f32 + 0.001])
-            .motor_position(start as f32, 2000.0, 100.0)
-            .contacts_enabled(false);
-        let jh = pw.impulse_joints.insert(body, lid_body, joint, true);
-        Some(Lid {
-            body: lid_body,
-            joint: jh,
-            travel,
-            x0: at[0],
-        })
+    colliders
+}
+
+/// The shape of a part of half extents `h`: a cylinder, the convex hull of
+/// a hexagonal or triangular prism, as `o`'s kind says (a container's parts
+/// are boxes), or a cuboid.
+fn part_shape(o: &Object, h: [f64; 3]) -> ColliderBuilder {
+    let container = o.flags.contains("container");
+    let is = |k: &str| o.kinds.iter().any(|x| x == k) && !container;
+    let cuboid = ColliderBuilder::cuboid(h[0] as f32, h[1] as f32, h[2] as f32);
+    let (hx, hy, hz) = (h[0] as f32, h[1] as f32, h[2] as f32);
+    if is("cylinder") {
+        ColliderBuilder::cylinder(hz, hx.min(hy)).rotation(Vector::new(
+            std::f32::consts::FRAC_PI_2,
+            0.0,
+            0.0,
+        ))
+    } else if is("hexagonalprism") {
+        // A hexagon of circumradius half the x extent, flat faces up
+        // and down.
+        let r = hx.min(hy / (3f32.sqrt() / 2.0));
+        let pts: Vec<Vector> = (0..6)
+            .flat_map(|k| {
+                let a = k as f32 * std::f32::consts::FRAC_PI_3;
+                [-hz, hz].map(|z| Vector::new(r * a.cos(), r * a.sin(), z))
+            })
+            .collect();
+        ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
+    } else if is("triangularprism") {
+        // Resting on a face, its ridge along y on top.
+        let pts: Vec<Vector> = [-hy, hy]
+            .into_iter()
+            .flat_map(|y| {
+                [
+                    Vector::new(-hx, y, -hz),
+                    Vector::new(hx, y, -hz),
+                    Vector::new(0.0, y, hz),
+                ]
+            })
+            .collect();
+        ColliderBuilder::convex_hull(&pts).unwrap_or(cuboid)
     } else {
-        None
-    };
-    Ok(SimObject {
-        body,
-        colliders,
-        lid,
-        size: o.size,
-    })
+        cuboid
+    }
+}
+
+/// An openable object's top panel, `lid_t` thick, on a prismatic joint
+/// along x to `body`: shut when the object is closed, slid off the
+/// interior when it is open.
+fn build_lid(pw: &mut PhysicsWorld, o: &Object, body: RigidBodyHandle, lid_t: f64) -> Lid {
+    let at = o.at.unwrap_or([0.0; 3]);
+    let [sx, sy, sz] = o.size;
+    let mass = o.mass.max(0.0);
+    let z = at[2] + sz / 2.0 - lid_t / 2.0;
+    let lid_body = pw.insert_body(
+        RigidBodyBuilder::dynamic()
+            .can_sleep(false)
+            .translation(v3([at[0], at[1], z])),
+    );
+    pw.insert_collider(
+        ColliderBuilder::cuboid((sx / 2.0) as f32, (sy / 2.0) as f32, (lid_t / 2.0) as f32)
+            // The panel touches nothing: its sweep is checked for room
+            // before it moves, nothing may be placed on a drawer, and a
+            // closed panel keeps the gripper out through the height of
+            // the surface under it. (As a contact it would drag what
+            // lies in the drawer along by friction.)
+            .collision_groups(InteractionGroups::none())
+            .friction(FRICTION)
+            .mass((mass * 0.1).max(0.05) as f32),
+        Some(lid_body),
+    );
+    let ix = o.interior.map_or(sx, |i| i[0].min(sx));
+    let travel = (sx + ix) / 2.0;
+    let start = if o.closed { 0.0 } else { travel };
+    if !o.closed {
+        if let Some(b) = pw.bodies.get_mut(lid_body) {
+            b.set_translation(v3([at[0] + travel, at[1], z]), true);
+        }
+    }
+    let joint = PrismaticJointBuilder::new(Vector::X)
+        .local_anchor1(Vector::new(0.0, 0.0, (sz / 2.0 - lid_t / 2.0) as f32))
+        .local_anchor2(Vector::ZERO)
+        .limits([-0.001, travel as f32 + 0.001])
+        .motor_position(start as f32, 2000.0, 100.0)
+        .contacts_enabled(false);
+    let jh = pw.impulse_joints.insert(body, lid_body, joint, true);
+    Lid {
+        body: lid_body,
+        joint: jh,
+        travel,
+        x0: at[0],
+    }
 }
 
 /// The TCP's path between two points: a straight line, or — when the line

@@ -451,7 +451,6 @@ fn pct(a: usize, n: usize) -> String {
 /// The detection table, as `bench-suite run` prints it.
 pub fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
     let mut out = String::new();
-    let head: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
     let demo = correct.caught_with_demo.is_some();
     let demo_cells = |r: &Row| match r.caught_with_demo {
         Some(c) => format!(
@@ -461,23 +460,7 @@ pub fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
         ),
         None => String::new(),
     };
-    out.push_str(&format!(
-        "{:<28} {:>5} {:>7} {:>5}{} {}  {:>7} {:>8} {:>8} {:>8}\n",
-        "error type",
-        "n",
-        "caught",
-        "",
-        if demo {
-            format!(" {:>12} {:>5}", "with demo", "alike")
-        } else {
-            String::new()
-        },
-        head.iter().map(|h| format!("{h:>7}")).collect::<String>(),
-        "warned",
-        "FSA=0",
-        "LV-FSA=0",
-        "LV-drop"
-    ));
+    out.push_str(&table_head(demo));
     for (kind, r) in rows {
         let cells: String = GROUPS
             .iter()
@@ -518,7 +501,35 @@ pub fn table(correct: &Row, rows: &BTreeMap<String, Row>) -> String {
         demo_cells(correct),
         correct.warned
     ));
-    out.push_str("groups: ");
+    out.push_str(&legend(demo));
+    out
+}
+
+/// The table's first line: the columns.
+fn table_head(demo: bool) -> String {
+    let head: Vec<&str> = GROUPS.iter().map(|g| g.0).collect();
+    format!(
+        "{:<28} {:>5} {:>7} {:>5}{} {}  {:>7} {:>8} {:>8} {:>8}\n",
+        "error type",
+        "n",
+        "caught",
+        "",
+        if demo {
+            format!(" {:>12} {:>5}", "with demo", "alike")
+        } else {
+            String::new()
+        },
+        head.iter().map(|h| format!("{h:>7}")).collect::<String>(),
+        "warned",
+        "FSA=0",
+        "LV-FSA=0",
+        "LV-drop"
+    )
+}
+
+/// What the groups and the columns mean, after the table.
+fn legend(demo: bool) -> String {
+    let mut out = String::from("groups: ");
     out.push_str(
         &GROUPS
             .iter()

@@ -258,10 +258,10 @@ pub fn demonstration(
 /// What the demonstrator sees at each plan step of `p`, from the
 /// executor's run of its code.
 fn observed(name: &str, p: &Program) -> Result<Vec<Observed>, String> {
-    let trace =
-        exec::run(p).map_err(|e| format!("{name}: the task does not run: {}", e.error.message))?;
+    let trace = exec::run(p)
+        .map_err(|e| format!("{name}: the task does not run: {}", e.error.message()))?;
     let reader = Reader { p };
-    let initial = World::initial(p).map_err(|e| format!("{name}: {}", e.message))?;
+    let initial = World::initial(p).map_err(|e| format!("{name}: {}", e.message()))?;
     let mut steps = Vec::new();
     let mut before = &initial;
     for (step, st) in p.plan.iter().zip(&trace.steps) {

@@ -640,7 +640,40 @@ pub fn level_band(level: u8) -> (usize, usize) {
 
 /// Draw the objects of a task and their start positions.
 fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Option<Vec<Obj>> {
-    let mut kinds: Vec<(String, String)> = Vec::new(); // (color, kind)
+    let kinds = draw_kinds(rng, category, level)?;
+    let with_drawer = kinds
+        .iter()
+        .any(|(_, k)| cat.get(k).is_some_and(|g| g.fixed.is_some()));
+    let mut objs: Vec<Obj> = Vec::new();
+    for (color, kind) in kinds {
+        let geo = cat.get(&kind)?.clone();
+        let name = format!("{color} {kind}");
+        if let Some(at) = geo.fixed {
+            let written = [at[0], at[1], 0.0];
+            objs.push(Obj {
+                name,
+                pos: at,
+                written,
+                geo,
+            });
+            continue;
+        }
+        let [x, y] = spawn_spot(rng, &objs, &geo, with_drawer)?;
+        objs.push(Obj {
+            name,
+            pos: [x, y, geo.spawn_centre_z],
+            written: [x, y, SPAWN_Z],
+            geo,
+        });
+    }
+    Some(objs)
+}
+
+/// The (colour, kind) of each object of a task: its containers first (the
+/// largest, placed before the rest), then distinct objects of the
+/// category, more at higher levels.
+fn draw_kinds(rng: &mut Rng, category: Category, level: u8) -> Option<Vec<(String, String)>> {
+    let mut kinds: Vec<(String, String)> = Vec::new();
     let pool_size = match level {
         1 => rng.between(2, 4),
         2 => rng.between(3, 5),
@@ -650,7 +683,6 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
         Category::Blocks | Category::Cleanup => (BLOCK_KINDS, BLOCK_COLORS),
         Category::Vegetables => (PRODUCE_KINDS, PRODUCE_COLORS),
     };
-    // Containers first: they are the largest and placed before the rest.
     match category {
         Category::Blocks => {}
         Category::Cleanup => {
@@ -672,63 +704,107 @@ fn draw_scene(rng: &mut Rng, cat: &Catalog, category: Category, level: u8) -> Op
         }
         kinds.push((color, kind));
     }
-    let with_drawer = kinds
-        .iter()
-        .any(|(_, k)| cat.get(k).is_some_and(|g| g.fixed.is_some()));
-    let mut objs: Vec<Obj> = Vec::new();
-    for (color, kind) in kinds {
-        let geo = cat.get(&kind)?.clone();
-        let name = format!("{color} {kind}");
-        if let Some(at) = geo.fixed {
-            let written = [at[0], at[1], 0.0];
-            objs.push(Obj {
-                name,
-                pos: at,
-                written,
-                geo,
-            });
+    Some(kinds)
+}
+
+/// A start spot for an object of geometry `geo` among those already placed
+/// (`objs`): in the spawn region (one of those beside the drawer when
+/// there is one), apart from the others, clear of the drawer and of
+/// containers' walls; `None` after 500 draws.
+fn spawn_spot(rng: &mut Rng, objs: &[Obj], geo: &KindGeo, with_drawer: bool) -> Option<[f64; 2]> {
+    for _ in 0..500 {
+        let ([x0, y0], [x1, y1]) = if with_drawer {
+            let region = rng.below(SPAWN_WITH_DRAWER.len());
+            *SPAWN_WITH_DRAWER.get(region)?
+        } else {
+            SPAWN
+        };
+        let (x, y) = (rng.range(x0, x1), rng.range(y0, y1));
+        let apart = objs.iter().all(|o| {
+            o.geo.fixed.is_some() || (o.written[0] - x).hypot(o.written[1] - y) > SPAWN_APART
+        });
+        // Nothing spawns where it would overlap the drawer or its
+        // panel, or (grasp's own rule, beyond LongVIL's spawner) within
+        // reach of the gripper's fingers of a container's walls.
+        let clear = objs.iter().all(|o| {
+            let pos = [x, y, geo.spawn_centre_z];
+            if o.geo.fixed.is_some() {
+                !clashes([x, y], geo.size, (&o.geo, o.pos), GAP)
+            } else if o.geo.container || geo.container {
+                !clashes([x, y], geo.size, (&o.geo, o.pos), WALL_GAP)
+                    && !clashes([o.pos[0], o.pos[1]], o.geo.size, (geo, pos), WALL_GAP)
+            } else {
+                true
+            }
+        });
+        if apart && clear {
+            return Some([x, y]);
+        }
+    }
+    None
+}
+
+/// One pick and place added to `plan` and run in `w`: a graspable object
+/// on top of its pile (not the one moved last), and one of the placements
+/// the executor allows for it, into a container with probability
+/// `favour_into` when there is one; the object moved, or `None` when no
+/// object can be moved.
+fn draw_pick_place(
+    rng: &mut Rng,
+    w: &mut World,
+    plan: &mut Vec<Action>,
+    last_moved: Option<usize>,
+    favour_into: f64,
+) -> Option<usize> {
+    let mut order: Vec<usize> = (0..w.st.len())
+        .filter(|&i| {
+            w.st.get(i)
+                .is_some_and(|s| s.geo.graspable && s.inside.is_none())
+                && w.clear(i)
+                && Some(i) != last_moved
+        })
+        .collect();
+    rng.shuffle(&mut order);
+    for h in order {
+        let hs = w.st.get(h)?.geo.size;
+        let Some((picked, _)) = w.run(&w.grasp_ops(h, "pick")?) else {
+            continue;
+        };
+        let holding = World {
+            exec: picked,
+            ..w.clone()
+        };
+        let mut options = placements(&holding, h, hs);
+        if options.is_empty() {
             continue;
         }
-        let mut placed = None;
-        for _ in 0..500 {
-            let ([x0, y0], [x1, y1]) = if with_drawer {
-                let region = rng.below(SPAWN_WITH_DRAWER.len());
-                *SPAWN_WITH_DRAWER.get(region)?
-            } else {
-                SPAWN
-            };
-            let (x, y) = (rng.range(x0, x1), rng.range(y0, y1));
-            let apart = objs.iter().all(|o| {
-                o.geo.fixed.is_some() || (o.written[0] - x).hypot(o.written[1] - y) > SPAWN_APART
-            });
-            // Nothing spawns where it would overlap the drawer or its
-            // panel, or (grasp's own rule, beyond LongVIL's spawner) within
-            // reach of the gripper's fingers of a container's walls.
-            let clear = objs.iter().all(|o| {
-                let pos = [x, y, geo.spawn_centre_z];
-                if o.geo.fixed.is_some() {
-                    !clashes([x, y], geo.size, (&o.geo, o.pos), GAP)
-                } else if o.geo.container || geo.container {
-                    !clashes([x, y], geo.size, (&o.geo, o.pos), WALL_GAP)
-                        && !clashes([o.pos[0], o.pos[1]], o.geo.size, (&geo, pos), WALL_GAP)
-                } else {
-                    true
-                }
-            });
-            if apart && clear {
-                placed = Some([x, y]);
-                break;
-            }
+        // Containers are what cleanup and sorting are about.
+        let into: Vec<_> = options
+            .iter()
+            .filter(|o| o.0 == Rel::Into)
+            .cloned()
+            .collect();
+        if !into.is_empty() && rng.chance(favour_into) {
+            options = into;
         }
-        let [x, y] = placed?;
-        objs.push(Obj {
-            name,
-            pos: [x, y, geo.spawn_centre_z],
-            written: [x, y, SPAWN_Z],
-            geo,
+        let i = rng.below(options.len());
+        if i >= options.len() {
+            return None;
+        }
+        let (rel, r, after) = options.swap_remove(i);
+        plan.push(Action::Pick(h));
+        plan.push(Action::Place {
+            obj: h,
+            rel,
+            reference: r,
         });
+        w.exec = after;
+        let s = w.st.get_mut(h)?;
+        s.on = (rel == Rel::Top).then_some(r);
+        s.inside = (rel == Rel::Into).then_some(r);
+        return Some(h);
     }
-    Some(objs)
+    None
 }
 
 /// Every placement of the held object `h` (of size `hs`) the generator
@@ -837,60 +913,13 @@ fn draw_plan(rng: &mut Rng, objs: &[Obj], category: Category, n: usize) -> Optio
         Category::Vegetables => 0.75,
     };
     for _ in 0..pairs {
-        let mut order: Vec<usize> = (0..w.st.len())
-            .filter(|&i| {
-                w.st.get(i)
-                    .is_some_and(|s| s.geo.graspable && s.inside.is_none())
-                    && w.clear(i)
-                    && Some(i) != last_moved
-            })
-            .collect();
-        rng.shuffle(&mut order);
-        let mut done = false;
-        for h in order {
-            let hs = w.st.get(h)?.geo.size;
-            let Some((picked, _)) = w.run(&w.grasp_ops(h, "pick")?) else {
-                continue;
-            };
-            let holding = World {
-                exec: picked,
-                ..w.clone()
-            };
-            let mut options = placements(&holding, h, hs);
-            if options.is_empty() {
-                continue;
-            }
-            // Containers are what cleanup and sorting are about.
-            let into: Vec<_> = options
-                .iter()
-                .filter(|o| o.0 == Rel::Into)
-                .cloned()
-                .collect();
-            if !into.is_empty() && rng.chance(favour_into) {
-                options = into;
-            }
-            let i = rng.below(options.len());
-            if i >= options.len() {
-                return None;
-            }
-            let (rel, r, after) = options.swap_remove(i);
-            plan.push(Action::Pick(h));
-            plan.push(Action::Place {
-                obj: h,
-                rel,
-                reference: r,
-            });
-            w.exec = after;
-            let s = w.st.get_mut(h)?;
-            s.on = (rel == Rel::Top).then_some(r);
-            s.inside = (rel == Rel::Into).then_some(r);
-            last_moved = Some(h);
-            done = true;
-            break;
-        }
-        if !done {
-            return None;
-        }
+        last_moved = Some(draw_pick_place(
+            rng,
+            &mut w,
+            &mut plan,
+            last_moved,
+            favour_into,
+        )?);
     }
     if shut_at_end {
         plan.push(Action::Close(drawer?));
