@@ -385,56 +385,72 @@ fn trajectory(
     };
     match format {
         Format::Json => outln!("{}", to_json(&scores)),
-        Format::Human => {
-            let opt = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), num);
-            let band = window.map_or_else(
-                || "the full grid".to_string(),
-                |w| format!("a band of {w} around the diagonal"),
-            );
-            outln!("pred: {} ({} poses)", pred_path.display(), pp.len());
-            outln!("ref:  {} ({} poses)", ref_path.display(), rp.len());
-            outln!();
-            outln!("{:<12} {}", "figure", "value");
-            outln!("{:<12} {}", "D_DTW", num(scores.d_dtw));
-            outln!("{:<12} {}", "m", scores.m);
-            outln!("{:<12} {}", "TCP-PI pred", opt(scores.tcp_pi_pred));
-            outln!("{:<12} {}", "TCP-PI ref", opt(scores.tcp_pi_ref));
-            outln!("{:<12} {}", "TCP-VI pred", opt(scores.tcp_vi_pred));
-            outln!("{:<12} {}", "TCP-VI ref", opt(scores.tcp_vi_ref));
-            outln!();
-            outln!(
-                "D_DTW   sqrt(DTW/m), DTW over the cost (w_t·‖Δp‖ + w_r·θ)² with θ the SO(3) geodesic\n        \
-                 angle (w_t = {}, w_r = {}, {band}); 0 = the same path, lower is closer.",
-                weights.w_t,
-                weights.w_r
-            );
-            outln!(
-                "m       the number of samples compared: the shorter trajectory's length (the longer\n        \
-                 one is resampled to it, lerp/slerp)."
-            );
-            outln!(
-                "TCP-PI  position instability: the mean absolute first difference of the positions\n        \
-                 per axis, averaged over x, y, z (Valle et al. 2025's code); lower is steadier."
-            );
-            outln!(
-                "TCP-VI  velocity instability: the mean absolute second difference / 2 per axis,\n        \
-                 averaged over the axes (what the inspection paper calls TCP-PI, \"based on\n        \
-                 second-order differences\"); lower is steadier."
-            );
-            if [
-                scores.tcp_pi_pred,
-                scores.tcp_pi_ref,
-                scores.tcp_vi_pred,
-                scores.tcp_vi_ref,
-            ]
-            .iter()
-            .any(Option::is_none)
-            {
-                outln!("n/a     not defined: TCP-PI needs at least 2 poses, TCP-VI at least 3.");
-            }
-        }
+        Format::Human => print_trajectory_scores(
+            &scores,
+            (pred_path, pp.len()),
+            (ref_path, rp.len()),
+            weights,
+            window,
+        ),
     }
     Ok(())
+}
+
+/// The trajectory scores as a table, with what each figure means; `pred`
+/// and `reference` are the files with their numbers of poses.
+fn print_trajectory_scores(
+    scores: &TrajectoryScores,
+    pred: (&Path, usize),
+    reference: (&Path, usize),
+    weights: Weights,
+    window: Option<usize>,
+) {
+    let opt = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), num);
+    let band = window.map_or_else(
+        || "the full grid".to_string(),
+        |w| format!("a band of {w} around the diagonal"),
+    );
+    outln!("pred: {} ({} poses)", pred.0.display(), pred.1);
+    outln!("ref:  {} ({} poses)", reference.0.display(), reference.1);
+    outln!();
+    outln!("{:<12} {}", "figure", "value");
+    outln!("{:<12} {}", "D_DTW", num(scores.d_dtw));
+    outln!("{:<12} {}", "m", scores.m);
+    outln!("{:<12} {}", "TCP-PI pred", opt(scores.tcp_pi_pred));
+    outln!("{:<12} {}", "TCP-PI ref", opt(scores.tcp_pi_ref));
+    outln!("{:<12} {}", "TCP-VI pred", opt(scores.tcp_vi_pred));
+    outln!("{:<12} {}", "TCP-VI ref", opt(scores.tcp_vi_ref));
+    outln!();
+    outln!(
+        "D_DTW   sqrt(DTW/m), DTW over the cost (w_t·‖Δp‖ + w_r·θ)² with θ the SO(3) geodesic\n        \
+         angle (w_t = {}, w_r = {}, {band}); 0 = the same path, lower is closer.",
+        weights.w_t,
+        weights.w_r
+    );
+    outln!(
+        "m       the number of samples compared: the shorter trajectory's length (the longer\n        \
+         one is resampled to it, lerp/slerp)."
+    );
+    outln!(
+        "TCP-PI  position instability: the mean absolute first difference of the positions\n        \
+         per axis, averaged over x, y, z (Valle et al. 2025's code); lower is steadier."
+    );
+    outln!(
+        "TCP-VI  velocity instability: the mean absolute second difference / 2 per axis,\n        \
+         averaged over the axes (what the inspection paper calls TCP-PI, \"based on\n        \
+         second-order differences\"); lower is steadier."
+    );
+    if [
+        scores.tcp_pi_pred,
+        scores.tcp_pi_ref,
+        scores.tcp_vi_pred,
+        scores.tcp_vi_ref,
+    ]
+    .iter()
+    .any(Option::is_none)
+    {
+        outln!("n/a     not defined: TCP-PI needs at least 2 poses, TCP-VI at least 3.");
+    }
 }
 
 /// The JSON output of `eval actions`, in this key order.

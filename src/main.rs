@@ -376,6 +376,8 @@ fn stack_limit_at_least(limits: &str, bytes: u64) -> bool {
         .is_some_and(|soft| soft == "unlimited" || soft.parse::<u64>().is_ok_and(|b| b >= bytes))
 }
 
+/// Run the subcommand: one arm per command, each handing its arguments to
+/// the function that does it.
 fn run(cli: Cli) -> ExitCode {
     if let Command::Run {
         format: OutputFormat::Sarif,
@@ -551,6 +553,8 @@ fn load_task(
     }
 }
 
+/// `grasp check`: every file read and compiled (and compared with the
+/// demonstration), its findings shown in `format`, then its verdict.
 fn check(
     files: &[PathBuf],
     format: OutputFormat,
@@ -565,33 +569,23 @@ fn check(
         Ok(t) => t,
         Err(code) => return code,
     };
-    let mut any_error = false;
     let mut io_error = false;
     let mut sarif_diags: Vec<Diagnostic> = Vec::new();
     // The demonstration: compiled and checked once, its own findings shown
     // first, then used as the specification of every file's plan.
     let demo = match demo {
         None => None,
-        Some(path) => match input::load(&mut session, path, None) {
-            Ok(Loaded::Source { file, format: f }) => {
-                let out = session.compile_parsed(session.import(file, f, None), opts);
-                emit(&session, &out.diagnostics, format);
+        Some(path) => match load_demo(&mut session, path, opts, format) {
+            Ok(out) => {
                 if format == OutputFormat::Sarif {
                     sarif_diags.extend(out.diagnostics.iter().cloned());
                 }
-                any_error |= out.has_errors();
                 Some(out)
             }
-            Ok(Loaded::Diagnosed(d)) => {
-                emit(&session, std::slice::from_ref(&d), format);
-                return ExitCode::from(1);
-            }
-            Err(e) => {
-                errln!("error: {e}");
-                return ExitCode::from(2);
-            }
+            Err(code) => return code,
         },
     };
+    let mut any_error = demo.as_ref().is_some_and(|d| d.has_errors());
     for path in files {
         let loaded = match input::load(&mut session, path, from.map(Into::into)) {
             Ok(l) => l,
@@ -621,29 +615,9 @@ fn check(
         if format == OutputFormat::Sarif {
             sarif_diags.extend(diags.iter().cloned());
         }
-        let errors = count(&diags, Severity::Error);
-        let warnings = count(&diags, Severity::Warning);
-        any_error |= errors > 0;
+        any_error |= count(&diags, Severity::Error) > 0;
         if format == OutputFormat::Human {
-            let name = path.display();
-            if errors > 0 {
-                errln!(
-                    "{name}: {}{}",
-                    plural(errors, "error"),
-                    if warnings > 0 {
-                        format!(", {}", plural(warnings, "warning"))
-                    } else {
-                        String::new()
-                    }
-                );
-            } else if let Some(out) = &out {
-                let w = if warnings > 0 {
-                    format!(", {}", plural(warnings, "warning"))
-                } else {
-                    String::new()
-                };
-                outln!("{name}: ok ({}){w}", summary(out));
-            }
+            print_verdict(path, &diags, out.as_ref());
         }
     }
     if format == OutputFormat::Sarif {
@@ -651,6 +625,51 @@ fn check(
         outln!("{}", serde_json::to_string_pretty(&log).unwrap_or_default());
     }
     exit_code(any_error, io_error)
+}
+
+/// The demonstration `check --demo` compares every plan with, compiled
+/// and checked, its findings shown; the exit code when it cannot be read.
+fn load_demo(
+    session: &mut Session,
+    path: &std::path::Path,
+    opts: CompileOptions,
+    format: OutputFormat,
+) -> Result<Output, ExitCode> {
+    match input::load(session, path, None) {
+        Ok(Loaded::Source { file, format: f }) => {
+            let out = session.compile_parsed(session.import(file, f, None), opts);
+            emit(session, &out.diagnostics, format);
+            Ok(out)
+        }
+        Ok(Loaded::Diagnosed(d)) => {
+            emit(session, std::slice::from_ref(&d), format);
+            Err(ExitCode::from(1))
+        }
+        Err(e) => {
+            errln!("error: {e}");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
+/// `FILE: 2 errors, 1 warning` on stderr, or `FILE: ok (…)` on stdout for a
+/// file that compiled without errors.
+fn print_verdict(path: &std::path::Path, diags: &[Diagnostic], out: Option<&Output>) {
+    let name = path.display();
+    let (errors, warnings) = (
+        count(diags, Severity::Error),
+        count(diags, Severity::Warning),
+    );
+    let w = if warnings > 0 {
+        format!(", {}", plural(warnings, "warning"))
+    } else {
+        String::new()
+    };
+    if errors > 0 {
+        errln!("{name}: {}{w}", plural(errors, "error"));
+    } else if let Some(out) = out {
+        outln!("{name}: ok ({}){w}", summary(out));
+    }
 }
 
 /// `DIR/<file stem>-<n>.smt2`, one file per query, each starting with a
@@ -683,6 +702,8 @@ fn exit_code(any_error: bool, io_error: bool) -> ExitCode {
     }
 }
 
+/// `grasp fmt` and `grasp import`: each file in canonical form, printed,
+/// checked (`--check`) or rewritten (`--write`).
 fn fmt(
     files: &[PathBuf],
     check: bool,
@@ -699,55 +720,18 @@ fn fmt(
     let mut io_error = false;
     let mut not_canonical = Vec::new();
     for path in files {
-        let (file, format) = match input::load(&mut session, path, from.map(Into::into)) {
-            Ok(Loaded::Source { file, format }) => (file, format),
-            Ok(Loaded::Diagnosed(d)) => {
-                emit(&session, &[d], OutputFormat::Human);
+        let (file, format, text) = match formatted(&mut session, path, from, task) {
+            Ok(f) => f,
+            Err(Failed::Input) => {
                 any_error = true;
                 continue;
             }
-            Err(e) => {
-                errln!("error: {e}");
+            Err(Failed::Io) => {
                 io_error = true;
                 continue;
             }
         };
-        let parsed = session.import(file, format, task);
-        if parsed.has_errors() {
-            let errors: Vec<Diagnostic> = parsed
-                .diagnostics
-                .iter()
-                .filter(|d| d.is_error())
-                .cloned()
-                .collect();
-            emit(&session, &errors, OutputFormat::Human);
-            errln!(
-                "{}: not formatted: {}",
-                path.display(),
-                plural(errors.len(), "syntax error")
-            );
-            any_error = true;
-            continue;
-        }
-        // What the import assumed (typographic quotes read as straight
-        // ones, states connected across a gap in their numbering, a name
-        // matched approximately) is said on stderr: the program printed
-        // no longer shows it.
-        let warnings: Vec<Diagnostic> = parsed
-            .diagnostics
-            .iter()
-            .filter(|d| !d.is_error())
-            .cloned()
-            .collect();
-        if !warnings.is_empty() {
-            emit(&session, &warnings, OutputFormat::Human);
-        }
         let original = session.sources.text(file);
-        let text = if format == InputFormat::Grasp {
-            grasp_compiler::fmt::format_file_with_source(&parsed.file, &parsed.comments, original)
-        } else {
-            grasp_compiler::fmt::format_file(&parsed.file, &parsed.comments)
-        };
         if check {
             if format != InputFormat::Grasp || text != original {
                 not_canonical.push(path.display().to_string());
@@ -779,6 +763,64 @@ fn fmt(
     exit_code(any_error || !not_canonical.is_empty(), io_error)
 }
 
+/// Why a file was not formatted: its findings were shown (`Input`), or it
+/// could not be read (`Io`).
+enum Failed {
+    Input,
+    Io,
+}
+
+/// A file read, imported and printed in canonical form: its id, its
+/// format and the text. What the import assumed is said on stderr (the
+/// program printed no longer shows it); syntax errors leave it unformatted.
+fn formatted(
+    session: &mut Session,
+    path: &std::path::Path,
+    from: Option<FromFormat>,
+    task: Option<FileId>,
+) -> Result<(FileId, InputFormat, String), Failed> {
+    let (file, format) = match input::load(session, path, from.map(Into::into)) {
+        Ok(Loaded::Source { file, format }) => (file, format),
+        Ok(Loaded::Diagnosed(d)) => {
+            emit(session, &[d], OutputFormat::Human);
+            return Err(Failed::Input);
+        }
+        Err(e) => {
+            errln!("error: {e}");
+            return Err(Failed::Io);
+        }
+    };
+    let parsed = session.import(file, format, task);
+    let (errors, warnings): (Vec<Diagnostic>, Vec<Diagnostic>) = parsed
+        .diagnostics
+        .iter()
+        .cloned()
+        .partition(|d| d.is_error());
+    if !errors.is_empty() {
+        emit(session, &errors, OutputFormat::Human);
+        errln!(
+            "{}: not formatted: {}",
+            path.display(),
+            plural(errors.len(), "syntax error")
+        );
+        return Err(Failed::Input);
+    }
+    // Typographic quotes read as straight ones, states connected across a
+    // gap in their numbering, a name matched approximately.
+    if !warnings.is_empty() {
+        emit(session, &warnings, OutputFormat::Human);
+    }
+    let text = if format == InputFormat::Grasp {
+        let original = session.sources.text(file);
+        grasp_compiler::fmt::format_file_with_source(&parsed.file, &parsed.comments, original)
+    } else {
+        grasp_compiler::fmt::format_file(&parsed.file, &parsed.comments)
+    };
+    Ok((file, format, text))
+}
+
+/// `grasp run`: the file compiled, not run on errors (verification errors
+/// only with `--unchecked`), then run on the executor or the simulator.
 fn run_program(
     path: &std::path::Path,
     backend: Backend,
@@ -818,7 +860,7 @@ fn run_program(
         .diagnostics
         .iter()
         .filter(|d| d.is_error())
-        .partition(|d| d.code.as_str() < "E0300");
+        .partition(|d| d.code.stage().is_front_end());
     if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
         emit(&session, &out.diagnostics, OutputFormat::Human);
         if type_errors.is_empty() {
@@ -834,6 +876,16 @@ fn run_program(
     if backend == Backend::Sim {
         return sim_cli::run(&session, program, format, &sim_args);
     }
+    run_symbolic(&session, program, format)
+}
+
+/// `grasp run` on the symbolic executor: the trace (or the final state in
+/// JSON), then what stopped the run or what it left otherwise than the plan.
+fn run_symbolic(
+    session: &Session,
+    program: &grasp_compiler::ir::Program,
+    format: OutputFormat,
+) -> ExitCode {
     match grasp_runtime::exec::run(program) {
         Ok(trace) => {
             if format == OutputFormat::Json {
@@ -852,7 +904,7 @@ fn run_program(
                 .map(grasp_runtime::exec::PlanDeviation::diagnostic)
                 .collect();
             if !deviations.is_empty() {
-                emit(&session, &deviations, format);
+                emit(session, &deviations, format);
                 return ExitCode::from(1);
             }
             ExitCode::SUCCESS
@@ -861,9 +913,7 @@ fn run_program(
             if format == OutputFormat::Human {
                 out!("{}", grasp_runtime::exec::render_failure(program, &failure));
             }
-            let e = &failure.error;
-            let d = e.diagnostic();
-            emit(&session, &[d], format);
+            emit(session, &[failure.error.diagnostic()], format);
             ExitCode::from(1)
         }
     }

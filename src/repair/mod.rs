@@ -29,7 +29,7 @@ use grasp_repair::{client, prompt, reply, task, transcript};
 
 use client::{
     is_credential, logged_headers, normalise_endpoint, parse_headers, ChatClient, ClientConfig,
-    Completion, Usage,
+    Completion, HeaderMap, Usage,
 };
 use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::import::{looks_like_longvil, looks_like_prediction};
@@ -394,74 +394,93 @@ struct Run {
     headers: Option<Value>,
 }
 
+/// An environment variable that is set and not blank.
+fn env_var(k: &str) -> Option<String> {
+    std::env::var(k).ok().filter(|v| !v.trim().is_empty())
+}
+
+/// The key (`GRASP_API_KEY`, else `OPENAI_API_KEY`), the `--header`s, and
+/// the redactor that hides both the key and every credential header's
+/// value from what grasp prints and records.
+fn secrets(args: &ModelArgs) -> Result<(Option<String>, HeaderMap, Redactor), ExitCode> {
+    let key = env_var("GRASP_API_KEY").or_else(|| env_var("OPENAI_API_KEY"));
+    let mut redactor = Redactor::new(key.as_deref());
+    let headers = match parse_headers(&args.headers) {
+        Ok(h) => h,
+        Err(m) => {
+            // The value may be a secret: the message names only the
+            // header.
+            errln!("error: {m}");
+            return Err(ExitCode::from(2));
+        }
+    };
+    for (name, value) in &headers {
+        if is_credential(name.as_str()) {
+            if let Ok(v) = value.to_str() {
+                redactor.add(v);
+            }
+        }
+    }
+    Ok((key, headers, redactor))
+}
+
+/// The endpoint (`--endpoint`, `GRASP_ENDPOINT`, `OPENAI_BASE_URL`),
+/// normalised, and the model (`--model`, `GRASP_MODEL`); the error to show
+/// when either is missing or the endpoint is not a URL.
+fn endpoint_and_model(args: &ModelArgs, command: &str) -> Result<(String, String), String> {
+    let Some(endpoint) = args
+        .endpoint
+        .clone()
+        .or_else(|| env_var("GRASP_ENDPOINT"))
+        .or_else(|| env_var("OPENAI_BASE_URL"))
+    else {
+        return Err(format!(
+            "error: no model endpoint configured for `grasp {command}`\n\n{CONFIGURE_HINT}"
+        ));
+    };
+    let endpoint =
+        normalise_endpoint(&endpoint).map_err(|m| format!("error: {m}\n\n{CONFIGURE_HINT}"))?;
+    let Some(model) = args.model.clone().or_else(|| env_var("GRASP_MODEL")) else {
+        return Err(format!(
+            "error: no model named: pass `--model NAME` (the name the server at {endpoint} \
+             serves) or set GRASP_MODEL\n\n{CONFIGURE_HINT}"
+        ));
+    };
+    Ok((endpoint, model))
+}
+
+/// The error to show when a time limit or the round count is out of range.
+fn within_limits(args: &ModelArgs) -> Result<(), &'static str> {
+    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0 && args.timeout_s <= 86_400.0) {
+        return Err("error: `--timeout-s` must be a number of seconds above 0 (and at most a day)");
+    }
+    if !(args.deadline_s.is_finite() && args.deadline_s > 0.0 && args.deadline_s <= 86_400.0) {
+        return Err(
+            "error: `--deadline-s` must be a number of seconds above 0 (and at most a day)",
+        );
+    }
+    if args.max_rounds == 0 {
+        return Err("error: `--max-rounds` must be at least 1");
+    }
+    Ok(())
+}
+
 impl Run {
+    /// The run `grasp repair` or `grasp generate` (`command`) makes from its
+    /// arguments and the environment: the key, the endpoint, the model, the
+    /// client and the transcript; exit code 2, with the reason on stderr,
+    /// when one is missing or out of range.
     fn start(args: &ModelArgs, command: &'static str) -> Result<Run, ExitCode> {
         let started = Instant::now();
-        let env = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
-        let key = env("GRASP_API_KEY").or_else(|| env("OPENAI_API_KEY"));
-        let mut redactor = Redactor::new(key.as_deref());
-        let headers = match parse_headers(&args.headers) {
-            Ok(h) => h,
-            Err(m) => {
-                // The value may be a secret: the message names only the
-                // header.
-                errln!("error: {m}");
-                return Err(ExitCode::from(2));
-            }
+        let (key, headers, redactor) = secrets(args)?;
+        let fail = |m: String| {
+            errln!("{}", redactor.redact(&m));
+            ExitCode::from(2)
         };
-        for (name, value) in &headers {
-            if is_credential(name.as_str()) {
-                if let Ok(v) = value.to_str() {
-                    redactor.add(v);
-                }
-            }
-        }
-        let redactor = redactor;
-        let say = |m: &str| errln!("{}", redactor.redact(m));
-        let Some(endpoint) = args
-            .endpoint
-            .clone()
-            .or_else(|| env("GRASP_ENDPOINT"))
-            .or_else(|| env("OPENAI_BASE_URL"))
-        else {
-            say(&format!(
-                "error: no model endpoint configured for `grasp {command}`\n\n{CONFIGURE_HINT}"
-            ));
-            return Err(ExitCode::from(2));
-        };
-        let endpoint = match normalise_endpoint(&endpoint) {
-            Ok(e) => e,
-            Err(m) => {
-                say(&format!("error: {m}\n\n{CONFIGURE_HINT}"));
-                return Err(ExitCode::from(2));
-            }
-        };
-        let Some(model) = args.model.clone().or_else(|| env("GRASP_MODEL")) else {
-            say(&format!(
-                "error: no model named: pass `--model NAME` (the name the server at {endpoint} \
-                 serves) or set GRASP_MODEL\n\n{CONFIGURE_HINT}"
-            ));
-            return Err(ExitCode::from(2));
-        };
-        if !(args.timeout_s.is_finite() && args.timeout_s > 0.0 && args.timeout_s <= 86_400.0) {
-            say("error: `--timeout-s` must be a number of seconds above 0 (and at most a day)");
-            return Err(ExitCode::from(2));
-        }
-        if !(args.deadline_s.is_finite() && args.deadline_s > 0.0 && args.deadline_s <= 86_400.0) {
-            say("error: `--deadline-s` must be a number of seconds above 0 (and at most a day)");
-            return Err(ExitCode::from(2));
-        }
-        if args.max_rounds == 0 {
-            say("error: `--max-rounds` must be at least 1");
-            return Err(ExitCode::from(2));
-        }
-        let transcript = match Transcript::open(args.transcript.as_deref(), redactor.clone()) {
-            Ok(t) => t,
-            Err(e) => {
-                say(&format!("error: {e}"));
-                return Err(ExitCode::from(2));
-            }
-        };
+        let (endpoint, model) = endpoint_and_model(args, command).map_err(fail)?;
+        within_limits(args).map_err(|m| fail(m.to_string()))?;
+        let transcript = Transcript::open(args.transcript.as_deref(), redactor.clone())
+            .map_err(|e| fail(format!("error: {e}")))?;
         let config = ClientConfig {
             endpoint: endpoint.clone(),
             model,
@@ -477,13 +496,8 @@ impl Run {
             deadline_s: args.deadline_s,
             headers: headers.clone(),
         };
-        let client = match ChatClient::new(config, redactor.clone()) {
-            Ok(c) => c,
-            Err(e) => {
-                say(&format!("error: {e}"));
-                return Err(ExitCode::from(2));
-            }
-        };
+        let client =
+            ChatClient::new(config, redactor.clone()).map_err(|e| fail(format!("error: {e}")))?;
         let mut schema = grasp_repair::schema::schema(grasp_repair::schema::SchemaKind::Code);
         // `$schema` is metadata; some servers reject keywords they do not know.
         if let Some(m) = schema.as_object_mut() {

@@ -22,7 +22,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use grasp_suite::{
-    build, demo, rng, FileEntry, Manifest, TaskEntry, MANIFEST_FORMAT, MAX_PER_LEVEL,
+    build, demo, gen::MutationLabel, rng, FileEntry, Manifest, Task, TaskEntry, MANIFEST_FORMAT,
+    MAX_PER_LEVEL,
 };
 
 #[derive(Subcommand, Debug)]
@@ -114,6 +115,9 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
 }
 
+/// `grasp bench-suite generate`: the suite of `seed` written to `out`
+/// (which must be new or empty), each task with its demonstration and
+/// mutants, and the manifest; what was written, in one line.
 fn write_suite(
     seed: u64,
     per_level: usize,
@@ -121,21 +125,7 @@ fn write_suite(
     demo_drop: f64,
     out: &Path,
 ) -> Result<String, String> {
-    if per_level == 0 || per_level > MAX_PER_LEVEL {
-        return Err(format!(
-            "`--per-level` must be between 1 and {MAX_PER_LEVEL} (LongVILBench has 50)"
-        ));
-    }
-    for (flag, v) in [("--demo-wrong", demo_wrong), ("--demo-drop", demo_drop)] {
-        if !(0.0..=100.0).contains(&v) {
-            return Err(format!("`{flag}` is a percentage, between 0 and 100"));
-        }
-    }
-    let noise = demo::Noise {
-        wrong: demo_wrong / 100.0,
-        drop: demo_drop / 100.0,
-        ..demo::Noise::DEFAULT
-    };
+    let noise = demo_noise(per_level, demo_wrong, demo_drop)?;
     if out.exists() {
         let mut entries =
             std::fs::read_dir(out).map_err(|e| format!("cannot read `{}`: {e}", out.display()))?;
@@ -154,42 +144,9 @@ fn write_suite(
     };
     let mut files = 0;
     for (task, mutants) in &suite {
-        let dir = format!("level{}/{}", task.level, task.id);
-        let task_file = format!("{dir}/task.json");
-        let task_json = task.to_json(None);
-        write(&out.join(&task_file), &task_json)?;
-        files += 1;
-        let demo_file = format!("{dir}/demo.json");
-        let mut r = rng::Rng::derive(seed, &format!("demo/{}", task.id));
-        let demonstration = demo::demonstration(&task.id, &task_json, noise, &mut r)?;
-        write(&out.join(&demo_file), &demonstration.json)?;
-        let mut entries = Vec::new();
-        for (m, label) in mutants {
-            let file = format!("{dir}/mutants/{}.json", label.kind);
-            write(&out.join(&file), &m.to_json(Some(label)))?;
-            files += 1;
-            entries.push(FileEntry {
-                file,
-                kind: Some(label.kind.clone()),
-                step: Some(label.step),
-                description: Some(label.description.clone()),
-            });
-        }
-        manifest.tasks.push(TaskEntry {
-            id: task.id.clone(),
-            level: task.level,
-            class: task.category.class().into(),
-            actions: task.steps.len(),
-            task: FileEntry {
-                file: task_file,
-                kind: None,
-                step: None,
-                description: None,
-            },
-            mutants: entries,
-            demo: Some(demo_file),
-            demo_wrong: demonstration.wrong,
-        });
+        let entry = write_task(out, seed, noise, task, mutants)?;
+        files += 1 + entry.mutants.len();
+        manifest.tasks.push(entry);
     }
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n";
     write(&out.join("suite.json"), &text)?;
@@ -199,4 +156,69 @@ fn write_suite(
         files - suite.len(),
         out.display()
     ))
+}
+
+/// The demonstrations' noise from the percentages given, once the
+/// arguments are known to be in range.
+fn demo_noise(per_level: usize, demo_wrong: f64, demo_drop: f64) -> Result<demo::Noise, String> {
+    if per_level == 0 || per_level > MAX_PER_LEVEL {
+        return Err(format!(
+            "`--per-level` must be between 1 and {MAX_PER_LEVEL} (LongVILBench has 50)"
+        ));
+    }
+    for (flag, v) in [("--demo-wrong", demo_wrong), ("--demo-drop", demo_drop)] {
+        if !(0.0..=100.0).contains(&v) {
+            return Err(format!("`{flag}` is a percentage, between 0 and 100"));
+        }
+    }
+    Ok(demo::Noise {
+        wrong: demo_wrong / 100.0,
+        drop: demo_drop / 100.0,
+        ..demo::Noise::DEFAULT
+    })
+}
+
+/// One task's files under `out` (`levelN/ID/task.json`, `demo.json`,
+/// `mutants/KIND.json`) and its manifest entry.
+fn write_task(
+    out: &Path,
+    seed: u64,
+    noise: demo::Noise,
+    task: &Task,
+    mutants: &[(Task, MutationLabel)],
+) -> Result<TaskEntry, String> {
+    let dir = format!("level{}/{}", task.level, task.id);
+    let task_file = format!("{dir}/task.json");
+    let task_json = task.to_json(None);
+    write(&out.join(&task_file), &task_json)?;
+    let demo_file = format!("{dir}/demo.json");
+    let mut r = rng::Rng::derive(seed, &format!("demo/{}", task.id));
+    let demonstration = demo::demonstration(&task.id, &task_json, noise, &mut r)?;
+    write(&out.join(&demo_file), &demonstration.json)?;
+    let mut entries = Vec::new();
+    for (m, label) in mutants {
+        let file = format!("{dir}/mutants/{}.json", label.kind);
+        write(&out.join(&file), &m.to_json(Some(label)))?;
+        entries.push(FileEntry {
+            file,
+            kind: Some(label.kind.clone()),
+            step: Some(label.step),
+            description: Some(label.description.clone()),
+        });
+    }
+    Ok(TaskEntry {
+        id: task.id.clone(),
+        level: task.level,
+        class: task.category.class().into(),
+        actions: task.steps.len(),
+        task: FileEntry {
+            file: task_file,
+            kind: None,
+            step: None,
+            description: None,
+        },
+        mutants: entries,
+        demo: Some(demo_file),
+        demo_wrong: demonstration.wrong,
+    })
 }

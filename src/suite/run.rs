@@ -1,7 +1,8 @@
 //! `grasp bench-suite run`: check every file of a suite (the library's
 //! `grasp_suite::check`) with a progress bar, and print the detection table.
 
-use grasp_suite::check::{check_suite, read_manifest, table};
+use grasp_suite::check::{check_suite, read_manifest, table, Tally};
+use grasp_suite::Manifest;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
@@ -49,6 +50,8 @@ impl Progress {
     }
 }
 
+/// `grasp bench-suite run`: every file of the suite checked (on `jobs`
+/// threads), the detection table printed, exit 1 on a false alarm.
 pub fn run(
     dir: &Path,
     format: Format,
@@ -80,86 +83,94 @@ pub fn run(
             return ExitCode::from(2);
         }
     };
-    let (correct, rows, rejected) = (&tally.correct, &tally.rows, &tally.rejected);
-    let (correct_time, jobs) = (tally.correct_seconds, tally.jobs);
     bar.finish();
     let seconds = start.elapsed().as_secs_f64();
-    let mutants: usize = rows.values().map(|r| r.n).sum();
-    let files = correct.n + mutants;
     match format {
-        Format::Json => {
-            let json = serde_json::json!({
-                "seed": manifest.seed,
-                "files": files,
-                "seconds": seconds,
-                "jobs": jobs,
-                "files_per_second": files as f64 / seconds.max(1e-9),
-                "correct": {
-                    "n": correct.n,
-                    "flagged": correct.caught,
-                    "warned": correct.warned,
-                    "flagged_with_demo": correct.caught_with_demo,
-                    "demonstrations_not_used": with_demo.then_some(rejected.len()),
-                    "seconds": correct_time,
-                    "tasks_per_second": correct.n as f64 / correct_time.max(1e-9),
-                },
-                "mutants": rows,
-            });
-            outln!(
-                "{}",
-                serde_json::to_string_pretty(&json).unwrap_or_default()
-            );
-        }
-        Format::Human => {
-            outln!("{}", table(correct, rows));
-            outln!(
-                "{files} files ({} tasks, {mutants} mutants) in {seconds:.2} s on {jobs} thread{}: {:.0} files/s; the {} correct tasks alone {:.0} tasks/s per thread (parse → verify)",
-                correct.n,
-                if jobs == 1 { "" } else { "s" },
-                files as f64 / seconds.max(1e-9),
-                correct.n,
-                correct.n as f64 / correct_time.max(1e-9)
-            );
-            let planted = manifest
-                .tasks
-                .iter()
-                .filter(|t| t.demo_wrong.is_some())
-                .count();
-            if with_demo && planted > 0 {
-                outln!(
-                    "{planted} demonstrations were given one wrong fact (`generate --demo-wrong`)"
-                );
-            }
-            if with_demo {
-                outln!(
-                    "{} of {} demonstrations have errors of their own (E06) and were not used{}",
-                    rejected.len(),
-                    correct.n,
-                    if rejected.is_empty() {
-                        String::new()
-                    } else {
-                        format!(": {}", rejected.join(", "))
-                    }
-                );
-            }
-            if explain {
-                for (kind, row) in rows {
-                    for m in &row.missed {
-                        outln!("not caught ({kind}): {m}");
-                    }
-                    for m in &row.missed_with_demo {
-                        outln!("not caught with the demonstration ({kind}): {m}");
-                    }
-                }
-            }
-        }
+        Format::Json => print_json(&manifest, &tally, seconds, with_demo),
+        Format::Human => print_human(&manifest, &tally, seconds, with_demo, explain),
     }
     for f in &tally.flagged {
         errln!("false alarm: {f}");
     }
-    if correct.caught > 0 || correct.caught_with_demo.unwrap_or(0) > 0 {
+    if tally.correct.caught > 0 || tally.correct.caught_with_demo.unwrap_or(0) > 0 {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
+    }
+}
+
+/// The detection table as JSON: the files, the time, the correct tasks and
+/// every mutant row.
+fn print_json(manifest: &Manifest, tally: &Tally, seconds: f64, with_demo: bool) {
+    let (correct, rows) = (&tally.correct, &tally.rows);
+    let files = correct.n + rows.values().map(|r| r.n).sum::<usize>();
+    let json = serde_json::json!({
+        "seed": manifest.seed,
+        "files": files,
+        "seconds": seconds,
+        "jobs": tally.jobs,
+        "files_per_second": files as f64 / seconds.max(1e-9),
+        "correct": {
+            "n": correct.n,
+            "flagged": correct.caught,
+            "warned": correct.warned,
+            "flagged_with_demo": correct.caught_with_demo,
+            "demonstrations_not_used": with_demo.then_some(tally.rejected.len()),
+            "seconds": tally.correct_seconds,
+            "tasks_per_second": correct.n as f64 / tally.correct_seconds.max(1e-9),
+        },
+        "mutants": rows,
+    });
+    outln!(
+        "{}",
+        serde_json::to_string_pretty(&json).unwrap_or_default()
+    );
+}
+
+/// The detection table, the throughput, the demonstrations and (with
+/// `--explain`) every mutant not caught.
+fn print_human(manifest: &Manifest, tally: &Tally, seconds: f64, with_demo: bool, explain: bool) {
+    let (correct, rows, rejected, jobs) =
+        (&tally.correct, &tally.rows, &tally.rejected, tally.jobs);
+    let mutants: usize = rows.values().map(|r| r.n).sum();
+    let files = correct.n + mutants;
+    outln!("{}", table(correct, rows));
+    outln!(
+        "{files} files ({} tasks, {mutants} mutants) in {seconds:.2} s on {jobs} thread{}: {:.0} files/s; the {} correct tasks alone {:.0} tasks/s per thread (parse → verify)",
+        correct.n,
+        if jobs == 1 { "" } else { "s" },
+        files as f64 / seconds.max(1e-9),
+        correct.n,
+        correct.n as f64 / tally.correct_seconds.max(1e-9)
+    );
+    let planted = manifest
+        .tasks
+        .iter()
+        .filter(|t| t.demo_wrong.is_some())
+        .count();
+    if with_demo && planted > 0 {
+        outln!("{planted} demonstrations were given one wrong fact (`generate --demo-wrong`)");
+    }
+    if with_demo {
+        outln!(
+            "{} of {} demonstrations have errors of their own (E06) and were not used{}",
+            rejected.len(),
+            correct.n,
+            if rejected.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", rejected.join(", "))
+            }
+        );
+    }
+    if explain {
+        for (kind, row) in rows {
+            for m in &row.missed {
+                outln!("not caught ({kind}): {m}");
+            }
+            for m in &row.missed_with_demo {
+                outln!("not caught with the demonstration ({kind}): {m}");
+            }
+        }
     }
 }
