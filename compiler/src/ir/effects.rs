@@ -235,41 +235,12 @@ fn literal(
             "`{name}` is defined as other predicates too deeply"
         ));
     }
-    let mut names = Vec::with_capacity(args.len());
-    for a in args {
-        match a {
-            Expr::Var(v) if params.iter().any(|p| p.name == v.name) => names.push(v.name.clone()),
-            _ => {
-                return Err(
-                    "the arguments of an effect are the declaration's parameters, and one of these is not".into(),
-                )
-            }
-        }
-    }
+    let names = effect_args(params, args)?;
     let relation_param = params
         .iter()
         .any(|p| p.name == name && p.ty == Ty::Relation);
     if relation_param || env.relation(name).is_some() {
-        if !value {
-            return Err(format!(
-                "`not {name}(…)` does not say where the object goes; state where it is put instead (a relation it is put in)"
-            ));
-        }
-        if let Some(r) = env.relation(name) {
-            if r.target.is_none() {
-                return Err(format!(
-                    "relation `{name}` has no `target:`, so an effect cannot put an object in it"
-                ));
-            }
-        }
-        let [subject, reference] = names.as_slice() else {
-            return Err(format!("relation `{name}` takes two objects"));
-        };
-        return Ok(Effect::Place {
-            relation: name.to_string(),
-            subject: subject.clone(),
-            reference: reference.clone(),
-        });
+        return placement(env, name, &names, value);
     }
     if name == "holding" {
         return Err(
@@ -317,6 +288,48 @@ fn literal(
     Err(format!(
         "`{name}` is defined by a formula, so making it true does not say which facts change; an effect names state predicates (declared without a definition)"
     ))
+}
+
+/// The names of an effect's arguments, each one of the declaration's
+/// parameters.
+fn effect_args(params: &[ParamInfo], args: &[Expr]) -> Result<Vec<String>, String> {
+    let mut names = Vec::with_capacity(args.len());
+    for a in args {
+        match a {
+            Expr::Var(v) if params.iter().any(|p| p.name == v.name) => names.push(v.name.clone()),
+            _ => {
+                return Err(
+                    "the arguments of an effect are the declaration's parameters, and one of these is not".into(),
+                )
+            }
+        }
+    }
+    Ok(names)
+}
+
+/// `relation(subject, reference)` made `value`: the subject put in the
+/// relation, which must say where (`target:`); a negated one says nowhere.
+fn placement(env: &Env, name: &str, names: &[String], value: bool) -> Result<Effect, String> {
+    if !value {
+        return Err(format!(
+            "`not {name}(…)` does not say where the object goes; state where it is put instead (a relation it is put in)"
+        ));
+    }
+    if let Some(r) = env.relation(name) {
+        if r.target.is_none() {
+            return Err(format!(
+                "relation `{name}` has no `target:`, so an effect cannot put an object in it"
+            ));
+        }
+    }
+    let [subject, reference] = names else {
+        return Err(format!("relation `{name}` takes two objects"));
+    };
+    Ok(Effect::Place {
+        relation: name.to_string(),
+        subject: subject.clone(),
+        reference: reference.clone(),
+    })
 }
 
 /// A formula with its parameters replaced by object names, for messages.

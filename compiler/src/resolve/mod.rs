@@ -697,52 +697,14 @@ impl EnvBuilder {
                 return;
             }
         }
-        let mut base = None;
-        let mut facing = None;
-        let mut home = None;
-        let mut lengths: BTreeMap<&str, f64> = BTreeMap::new();
-        for a in &r.attrs {
-            match (a.name.name.as_str(), &a.value) {
-                ("base", Some(v)) => base = self.vec3(v, "base", false),
-                ("home", Some(v)) => home = self.vec3(v, "home", false),
-                ("facing", Some(Value::Vector(ns, _)))
-                    if ns.len() == 2 && ns.iter().all(|n| n.value.is_finite()) =>
-                {
-                    let (x, y) = (
-                        ns.first().map_or(0.0, |n| n.value),
-                        ns.get(1).map_or(0.0, |n| n.value),
-                    );
-                    let len = x.hypot(y);
-                    if len > 1e-9 {
-                        facing = Some([x / len, y / len]);
-                    } else {
-                        self.push_attr(a, Form::FacingZero);
-                    }
-                }
-                ("facing", _) => self.push_attr(a, Form::Facing),
-                (k @ ("shoulder" | "reach" | "inner_reach"), Some(Value::Number(n)))
-                    if n.value.is_finite() && n.value >= 0.0 && n.value <= MAX_METRES =>
-                {
-                    lengths.insert(k, n.value);
-                }
-                ("shoulder" | "reach" | "inner_reach", _) => self.push_attr(a, Form::Length),
-                (_, _) => self.find(ResolveFinding::RobotAttribute {
-                    span: a.name.span,
-                    name: a.name.name.clone(),
-                }),
-            }
-        }
-        let lengths = (
-            lengths.get("shoulder"),
-            lengths.get("reach"),
-            lengths.get("inner_reach"),
-        );
+        let written = self.robot_attributes(r);
+        let lengths = (written.shoulder, written.reach, written.inner_reach);
         let (
             Some(base),
             Some(facing),
             Some(home),
-            (Some(&shoulder), Some(&reach), Some(&inner_reach)),
-        ) = (base, facing, home, lengths)
+            (Some(shoulder), Some(reach), Some(inner_reach)),
+        ) = (written.base, written.facing, written.home, lengths)
         else {
             // What was written but malformed has its own diagnostic; name
             // what is not written at all.
@@ -772,6 +734,49 @@ impl EnvBuilder {
             span: r.name.span,
             module,
         }));
+    }
+
+    /// A robot's attributes as written, one arm per attribute; those that
+    /// are malformed or unknown reported and left out.
+    fn robot_attributes(&mut self, r: &ast::RobotDecl) -> RobotAttributes {
+        let mut written = RobotAttributes::default();
+        for a in &r.attrs {
+            match (a.name.name.as_str(), &a.value) {
+                ("base", Some(v)) => written.base = self.vec3(v, "base", false),
+                ("home", Some(v)) => written.home = self.vec3(v, "home", false),
+                ("facing", Some(Value::Vector(ns, _)))
+                    if ns.len() == 2 && ns.iter().all(|n| n.value.is_finite()) =>
+                {
+                    let (x, y) = (
+                        ns.first().map_or(0.0, |n| n.value),
+                        ns.get(1).map_or(0.0, |n| n.value),
+                    );
+                    let len = x.hypot(y);
+                    if len > 1e-9 {
+                        written.facing = Some([x / len, y / len]);
+                    } else {
+                        self.push_attr(a, Form::FacingZero);
+                    }
+                }
+                ("facing", _) => self.push_attr(a, Form::Facing),
+                (k @ ("shoulder" | "reach" | "inner_reach"), Some(Value::Number(n)))
+                    if n.value.is_finite() && n.value >= 0.0 && n.value <= MAX_METRES =>
+                {
+                    let slot = match k {
+                        "shoulder" => &mut written.shoulder,
+                        "reach" => &mut written.reach,
+                        _ => &mut written.inner_reach,
+                    };
+                    *slot = Some(n.value);
+                }
+                ("shoulder" | "reach" | "inner_reach", _) => self.push_attr(a, Form::Length),
+                (_, _) => self.find(ResolveFinding::RobotAttribute {
+                    span: a.name.span,
+                    name: a.name.name.clone(),
+                }),
+            }
+        }
+        written
     }
 
     pub(crate) fn vec3(&mut self, v: &Value, what: &str, positive: bool) -> Option<[f64; 3]> {
@@ -1006,6 +1011,18 @@ impl EnvBuilder {
             module,
         }));
     }
+}
+
+/// A robot's attributes as written and well formed (`add_robot` names those
+/// missing).
+#[derive(Default)]
+struct RobotAttributes {
+    base: Option<[f64; 3]>,
+    facing: Option<[f64; 2]>,
+    home: Option<[f64; 3]>,
+    shoulder: Option<f64>,
+    reach: Option<f64>,
+    inner_reach: Option<f64>,
 }
 
 #[cfg(test)]

@@ -440,52 +440,13 @@ fn view_of<'a>(sources: &SourceMap, file: &SourceFile, d: &'a Diagnostic) -> Mie
             line_len(file, s.start as usize) > LONG_LINE
                 || line_len(file, s.end as usize) > LONG_LINE
         });
-    let mut primary = d.span;
-    if long {
-        // One window of the primary span's line.
-        let p = d.span.start as usize;
-        let (ls, le) = line_bounds(file, p);
-        let shown_end = (d.span.end as usize).min(p + WINDOW_SPAN).min(le).max(p);
-        let s0 = floor_char_boundary(&file.text, p.saturating_sub(WINDOW_CONTEXT).max(ls));
-        let s1 = ceil_char_boundary(&file.text, (shown_end + WINDOW_CONTEXT).min(le).max(p));
-        let shown_end = ceil_char_boundary(&file.text, shown_end);
-        primary = Span::new(d.span.file, p, shown_end);
-        let column = file.line_col(s0).1 - 1;
-        excerpts.segment(file, s0, s1, column);
-        let (line, _) = file.line_col(p);
-        let last = file.line_col(s1).1 - 1;
-        let _ = writeln!(
-            notes,
-            "note: line {line} is {} characters long; the snippet shows characters {}–{} of it",
-            file.line_col(le).1 - 1,
-            column + 1,
-            last.max(column + 1),
-        );
+    let primary = if long {
+        window(file, d.span, &mut excerpts, &mut notes)
     } else {
-        // Whole lines around the labels, close ones in one excerpt.
-        let mut ranges: Vec<(usize, usize)> = std::iter::once(d.span)
-            .chain(same_file.iter().map(|l| l.span))
-            .map(|s| {
-                (
-                    file.line_index(s.start as usize),
-                    file.line_index(s.end as usize),
-                )
-            })
-            .collect();
-        ranges.sort_unstable();
-        let mut merged: Vec<(usize, usize)> = Vec::new();
-        for (a, b) in ranges {
-            match merged.last_mut() {
-                Some(last) if a <= last.1 + EXCERPT_MERGE => last.1 = last.1.max(b),
-                _ => merged.push((a, b)),
-            }
-        }
-        for (a, b) in merged {
-            let start = file.line_start(a.saturating_sub(EXCERPT_PAD));
-            let end = file.line_start(b + EXCERPT_PAD + 1);
-            excerpts.segment(file, start, end, 0);
-        }
-    }
+        let spans = std::iter::once(d.span).chain(same_file.iter().map(|l| l.span));
+        whole_lines(file, spans, &mut excerpts);
+        d.span
+    };
     let mut labels = vec![miette::LabeledSpan::new_primary_with_span(
         d.primary_label.clone(),
         miette::SourceSpan::new((primary.start as usize).into(), primary.len()),
@@ -514,6 +475,55 @@ fn view_of<'a>(sources: &SourceMap, file: &SourceFile, d: &'a Diagnostic) -> Mie
         source: excerpts,
         labels,
         notes,
+    }
+}
+
+/// One window of the line of `span` (a line too long to show whole) as an
+/// excerpt, with a note saying which characters it shows; the part of
+/// `span` shown in it.
+fn window(file: &SourceFile, span: Span, excerpts: &mut Excerpts, notes: &mut String) -> Span {
+    let p = span.start as usize;
+    let (ls, le) = line_bounds(file, p);
+    let shown_end = (span.end as usize).min(p + WINDOW_SPAN).min(le).max(p);
+    let s0 = floor_char_boundary(&file.text, p.saturating_sub(WINDOW_CONTEXT).max(ls));
+    let s1 = ceil_char_boundary(&file.text, (shown_end + WINDOW_CONTEXT).min(le).max(p));
+    let shown_end = ceil_char_boundary(&file.text, shown_end);
+    let column = file.line_col(s0).1 - 1;
+    excerpts.segment(file, s0, s1, column);
+    let (line, _) = file.line_col(p);
+    let last = file.line_col(s1).1 - 1;
+    let _ = writeln!(
+        notes,
+        "note: line {line} is {} characters long; the snippet shows characters {}–{} of it",
+        file.line_col(le).1 - 1,
+        column + 1,
+        last.max(column + 1),
+    );
+    Span::new(span.file, p, shown_end)
+}
+
+/// Whole lines around `spans` as excerpts, close ones merged into one.
+fn whole_lines(file: &SourceFile, spans: impl Iterator<Item = Span>, excerpts: &mut Excerpts) {
+    let mut ranges: Vec<(usize, usize)> = spans
+        .map(|s| {
+            (
+                file.line_index(s.start as usize),
+                file.line_index(s.end as usize),
+            )
+        })
+        .collect();
+    ranges.sort_unstable();
+    let mut merged: Vec<(usize, usize)> = Vec::new();
+    for (a, b) in ranges {
+        match merged.last_mut() {
+            Some(last) if a <= last.1 + EXCERPT_MERGE => last.1 = last.1.max(b),
+            _ => merged.push((a, b)),
+        }
+    }
+    for (a, b) in merged {
+        let start = file.line_start(a.saturating_sub(EXCERPT_PAD));
+        let end = file.line_start(b + EXCERPT_PAD + 1);
+        excerpts.segment(file, start, end, 0);
     }
 }
 

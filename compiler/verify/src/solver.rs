@@ -13,7 +13,7 @@
 //! timeout, or a model that fails its re-check) is reported as such and
 //! never as success.
 
-use crate::libz3::{self, Ast, Context, Error, Sat, Solver};
+use crate::libz3::{self, Ast, Context, Error, Model, Sat, Solver};
 use crate::term::{Assignment, Exact, FxMap, Node, Rat, B, R};
 use std::collections::{BTreeSet, HashMap};
 use std::rc::Rc;
@@ -545,27 +545,7 @@ impl Session {
                 Verdict::Holds { core }
             }
             Sat::Sat => match self.solver.model() {
-                Some(model) => {
-                    let mut terms: Vec<&B> = base.iter().map(|t| &t.term).collect();
-                    terms.extend(q.tracked.iter().map(|t| &t.term));
-                    terms.extend(q.assertions.iter());
-                    let (rs, bs) = collect_vars(&terms);
-                    let mut a = Assignment::default();
-                    for n in rs {
-                        let (v, fraction) = model.real(&self.enc.ctx.real_var(&n)?);
-                        if let Some((num, den)) = fraction {
-                            if let Some(r) = Rat::new(num.into(), den.into()) {
-                                a.exact.insert(n.clone(), r);
-                            }
-                        }
-                        a.reals.insert(n, v);
-                    }
-                    for n in bs {
-                        let v = model.bool(&self.enc.ctx.bool_var(&n)?).unwrap_or(false);
-                        a.bools.insert(n, v);
-                    }
-                    recheck(a, &terms)
-                }
+                Some(model) => self.counterexample(&model, base, q)?,
                 None => Verdict::Unknown {
                     reason: "the solver reported a counterexample but gave no model".into(),
                 },
@@ -582,6 +562,31 @@ impl Session {
             },
         };
         Ok((verdict, smt2))
+    }
+
+    /// The counterexample in `model`: every variable of the base, the
+    /// query's tracked terms and its assertions read from it (exactly where
+    /// z3 gives a fraction), then checked again by evaluation (`recheck`).
+    fn counterexample(&self, model: &Model, base: &[Tracked], q: &Query) -> Result<Verdict, Error> {
+        let mut terms: Vec<&B> = base.iter().map(|t| &t.term).collect();
+        terms.extend(q.tracked.iter().map(|t| &t.term));
+        terms.extend(q.assertions.iter());
+        let (rs, bs) = collect_vars(&terms);
+        let mut a = Assignment::default();
+        for n in rs {
+            let (v, fraction) = model.real(&self.enc.ctx.real_var(&n)?);
+            if let Some((num, den)) = fraction {
+                if let Some(r) = Rat::new(num.into(), den.into()) {
+                    a.exact.insert(n.clone(), r);
+                }
+            }
+            a.reals.insert(n, v);
+        }
+        for n in bs {
+            let v = model.bool(&self.enc.ctx.bool_var(&n)?).unwrap_or(false);
+            a.bools.insert(n, v);
+        }
+        Ok(recheck(a, &terms))
     }
 }
 

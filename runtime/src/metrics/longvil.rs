@@ -1719,6 +1719,8 @@ impl GetposParser<'_> {
         Ok(())
     }
 
+    /// `getpos(...)` with the parentheses Python allows round the call and
+    /// its name; the target it names, or where Python would fail.
     fn parse(&mut self) -> R<Target> {
         let mut outer = 0;
         while self.tok == Tok::LParen {
@@ -1739,63 +1741,7 @@ impl GetposParser<'_> {
         if self.bump()? != Tok::LParen {
             return self.invalid();
         }
-        let mut args: Vec<Result<String, String>> = Vec::new();
-        let mut keywords = false;
-        loop {
-            if self.tok == Tok::RParen {
-                self.bump()?;
-                break;
-            }
-            match self.tok.clone() {
-                Tok::Star => return self.invalid(),
-                Tok::DoubleStar => {
-                    if args.is_empty() || args.len() > 2 {
-                        return self.invalid();
-                    }
-                    self.bump()?;
-                    self.ignored_value()?;
-                    keywords = true;
-                }
-                Tok::Name(n) | Tok::WideName(n) => {
-                    // `name=`: a keyword argument; else a positional that is no literal.
-                    self.bump()?;
-                    if self.tok != Tok::Eq {
-                        return self.invalid();
-                    }
-                    if args.is_empty() || args.len() > 2 {
-                        return self.invalid();
-                    }
-                    if !n.is_ascii() {
-                        return unrepro(format!(
-                            "a getpos keyword argument is named `{n}` (non-ASCII identifiers need NFKC)"
-                        ));
-                    }
-                    if PY_KEYWORDS.contains(&n.as_str()) {
-                        return raise(format!(
-                            "SyntaxError: `{n}` cannot be a keyword argument: {}",
-                            self.lex.expr
-                        ));
-                    }
-                    self.bump()?;
-                    self.ignored_value()?;
-                    keywords = true;
-                }
-                _ => {
-                    if keywords {
-                        return self.invalid();
-                    }
-                    args.push(self.positional()?);
-                    if args.len() > 2 {
-                        return self.invalid();
-                    }
-                }
-            }
-            match self.bump()? {
-                Tok::Comma => {}
-                Tok::RParen => break,
-                _ => return self.invalid(),
-            }
-        }
+        let args = self.arguments()?;
         for _ in 0..outer {
             if self.bump()? != Tok::RParen {
                 return self.invalid();
@@ -1822,6 +1768,76 @@ impl GetposParser<'_> {
         let mut it = values.into_iter();
         let first = it.next().unwrap_or_default();
         Ok((first, it.next()))
+    }
+
+    /// The call's arguments after its `(`, through its `)`: the positional
+    /// ones read (each a value or why it cannot be reproduced), keyword and
+    /// `**` arguments checked and skipped.
+    fn arguments(&mut self) -> R<Vec<Result<String, String>>> {
+        let mut args: Vec<Result<String, String>> = Vec::new();
+        let mut keywords = false;
+        loop {
+            if self.tok == Tok::RParen {
+                self.bump()?;
+                break;
+            }
+            match self.tok.clone() {
+                Tok::Star => return self.invalid(),
+                Tok::DoubleStar => {
+                    if args.is_empty() || args.len() > 2 {
+                        return self.invalid();
+                    }
+                    self.bump()?;
+                    self.ignored_value()?;
+                    keywords = true;
+                }
+                Tok::Name(n) | Tok::WideName(n) => {
+                    self.keyword(&n, args.len())?;
+                    keywords = true;
+                }
+                _ => {
+                    if keywords {
+                        return self.invalid();
+                    }
+                    args.push(self.positional()?);
+                    if args.len() > 2 {
+                        return self.invalid();
+                    }
+                }
+            }
+            match self.bump()? {
+                Tok::Comma => {}
+                Tok::RParen => break,
+                _ => return self.invalid(),
+            }
+        }
+        Ok(args)
+    }
+
+    /// `name=value` after `positional` positional arguments (a name that is
+    /// not followed by `=` is a positional that is no literal): checked as
+    /// Python checks it, its value skipped.
+    fn keyword(&mut self, n: &str, positional: usize) -> R<()> {
+        self.bump()?;
+        if self.tok != Tok::Eq {
+            return self.invalid();
+        }
+        if positional == 0 || positional > 2 {
+            return self.invalid();
+        }
+        if !n.is_ascii() {
+            return unrepro(format!(
+                "a getpos keyword argument is named `{n}` (non-ASCII identifiers need NFKC)"
+            ));
+        }
+        if PY_KEYWORDS.contains(&n) {
+            return raise(format!(
+                "SyntaxError: `{n}` cannot be a keyword argument: {}",
+                self.lex.expr
+            ));
+        }
+        self.bump()?;
+        self.ignored_value()
     }
 }
 

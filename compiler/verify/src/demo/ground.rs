@@ -482,56 +482,71 @@ impl<'c, 'p> Grounder<'c, 'p> {
                 let c = self.ground(c, bind, pos);
                 self.implies(a, c)
             }
-            F::Iff(a, c) => {
-                if a.has_quant() || c.has_quant() {
-                    // Each side occurs in both polarities: ground each
-                    // direction with its own.
-                    let a1 = self.ground(a, bind, !pos);
-                    let c1 = self.ground(c, bind, pos);
-                    let c2 = self.ground(c, bind, !pos);
-                    let a2 = self.ground(a, bind, pos);
-                    let there = self.implies(a1, c1);
-                    let back = self.implies(c2, a2);
-                    let base = self.stack.len();
-                    self.stack.extend([there, back]);
-                    self.junction(base, true)
-                } else {
-                    let a = self.ground(a, bind, pos);
-                    let c = self.ground(c, bind, pos);
-                    self.iff(a, c)
-                }
-            }
+            F::Iff(a, c) => self.ground_iff(a, c, bind, pos),
             F::Same(i, j) => match (bind.get(*i), bind.get(*j)) {
                 (Some(x), Some(y)) => Self::konst(x == y),
                 _ => self.fresh(),
             },
-            F::Quant { exists, kind, body } => {
-                let universal = *exists != pos;
-                let domain: Vec<u32> = if universal {
-                    self.local
-                        .iter()
-                        .copied()
-                        .filter(|e| self.ents.definitely(*e, kind))
-                        .collect()
-                } else {
-                    if self.ents.names.len() > MAX_EXISTS {
-                        self.g.approx = true;
-                        return self.fresh();
-                    }
-                    (0..self.ents.len())
-                        .filter(|e| self.ents.possibly(*e, kind))
-                        .collect()
-                };
-                let base = self.stack.len();
-                for e in domain {
-                    bind.push(e);
-                    let t = self.ground(body, bind, pos);
-                    self.stack.push(t);
-                    bind.pop();
-                }
-                self.junction(base, !*exists)
-            }
+            F::Quant { exists, kind, body } => self.ground_quant(*exists, kind, body, bind, pos),
         }
+    }
+
+    /// Ground `a <-> c`: with a quantifier on either side each side occurs in
+    /// both polarities, so each direction is grounded with its own.
+    fn ground_iff(&mut self, a: &F, c: &F, bind: &mut Vec<u32>, pos: bool) -> u32 {
+        if a.has_quant() || c.has_quant() {
+            let a1 = self.ground(a, bind, !pos);
+            let c1 = self.ground(c, bind, pos);
+            let c2 = self.ground(c, bind, !pos);
+            let a2 = self.ground(a, bind, pos);
+            let there = self.implies(a1, c1);
+            let back = self.implies(c2, a2);
+            let base = self.stack.len();
+            self.stack.extend([there, back]);
+            self.junction(base, true)
+        } else {
+            let a = self.ground(a, bind, pos);
+            let c = self.ground(c, bind, pos);
+            self.iff(a, c)
+        }
+    }
+
+    /// Ground a quantifier over the entities of `kind`: a universal one (in
+    /// its polarity) over the entities that are of it for certain, an
+    /// existential one over those that may be (none grounded, and the
+    /// answer marked approximate, past `MAX_EXISTS` entities).
+    fn ground_quant(
+        &mut self,
+        exists: bool,
+        kind: &Option<String>,
+        body: &F,
+        bind: &mut Vec<u32>,
+        pos: bool,
+    ) -> u32 {
+        let universal = exists != pos;
+        let domain: Vec<u32> = if universal {
+            self.local
+                .iter()
+                .copied()
+                .filter(|e| self.ents.definitely(*e, kind))
+                .collect()
+        } else {
+            if self.ents.names.len() > MAX_EXISTS {
+                self.g.approx = true;
+                return self.fresh();
+            }
+            (0..self.ents.len())
+                .filter(|e| self.ents.possibly(*e, kind))
+                .collect()
+        };
+        let base = self.stack.len();
+        for e in domain {
+            bind.push(e);
+            let t = self.ground(body, bind, pos);
+            self.stack.push(t);
+            bind.pop();
+        }
+        self.junction(base, !exists)
     }
 
     /// Add the rule instances connected to the atoms so far, and theirs.

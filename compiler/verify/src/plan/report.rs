@@ -144,27 +144,7 @@ pub(super) fn effect_of(
                 named.get(1).copied().ok_or("place needs a reference")?,
             );
             let r = step.relation().ok_or("place needs a relation")?;
-            for q in 0..n {
-                parts.push(t::not(c.objs[q].held.clone()));
-            }
-            // Where the plan's own step puts the object: the relation's
-            // target (landing on the highest surface there). The code must
-            // release it there, not merely somewhere the relation happens to
-            // hold: that is the final state LongVIL's FSA compares.
-            if let Some(ideal) = ideal {
-                for axis in [0, 1] {
-                    let (got, want) = (coord(&c.objs[o], axis), coord(&ideal.objs[o], axis));
-                    parts.push(t::le(
-                        t::abs(t::sub(got.clone(), want.clone())),
-                        t::real(PLACE_TOLERANCE),
-                    ));
-                }
-                parts.push(t::eq(c.objs[o].z.clone(), ideal.objs[o].z.clone()));
-            }
-            // And the relation must hold there: when the code does what the
-            // plan's step does, this fails only if the plan's own placement
-            // misses its relation (a full bin, a spot that is taken).
-            parts.push(ctx.relation(c, r, o, rf, 0)?);
+            parts.extend(placed(ctx, c, ideal, r, o, rf)?);
         }
         "follow" => {
             // The camera moves; the world does not.
@@ -203,6 +183,41 @@ pub(super) fn effect_of(
         parts.push(t::eq(c.objs[q].z.clone(), s.objs[q].z.clone()));
     }
     Ok(t::and(parts))
+}
+
+/// What a `place` step leaves: nothing held, `o` released where the plan's
+/// own placement (`ideal`) puts it, and relation `r` holding of `o` and `rf`.
+fn placed(
+    ctx: &Ctx<'_>,
+    c: &World,
+    ideal: Option<&World>,
+    r: &str,
+    o: usize,
+    rf: usize,
+) -> Result<Vec<B>, String> {
+    let mut parts = Vec::new();
+    for q in 0..ctx.n() {
+        parts.push(t::not(c.objs[q].held.clone()));
+    }
+    // Where the plan's own step puts the object: the relation's
+    // target (landing on the highest surface there). The code must
+    // release it there, not merely somewhere the relation happens to
+    // hold: that is the final state LongVIL's FSA compares.
+    if let Some(ideal) = ideal {
+        for axis in [0, 1] {
+            let (got, want) = (coord(&c.objs[o], axis), coord(&ideal.objs[o], axis));
+            parts.push(t::le(
+                t::abs(t::sub(got.clone(), want.clone())),
+                t::real(PLACE_TOLERANCE),
+            ));
+        }
+        parts.push(t::eq(c.objs[o].z.clone(), ideal.objs[o].z.clone()));
+    }
+    // And the relation must hold there: when the code does what the
+    // plan's step does, this fails only if the plan's own placement
+    // misses its relation (a full bin, a spot that is taken).
+    parts.push(ctx.relation(c, r, o, rf, 0)?);
+    Ok(parts)
 }
 
 /// The keys of every state fact any of the worlds has set.

@@ -61,8 +61,23 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>) -> Vec<SceneFinding> {
             }
         }
     }
-    // Overlaps: a sweep along x, so a scene of many objects takes
-    // n log n, not n² (two boxes can only meet within the widest extent).
+    for (a, b) in overlaps(ctx) {
+        let (Some(pa), Some(pb)) = (p.objects[a].at, p.objects[b].at) else {
+            continue;
+        };
+        found.push(SceneFinding::Overlap {
+            a: object(a, pa),
+            b: object(b, pb),
+        });
+    }
+    found
+}
+
+/// The pairs of objects whose boxes overlap at the start, each as (lower
+/// index, higher), sorted: a sweep along x, so a scene of many objects
+/// takes n log n, not n² (two boxes can only meet within the widest extent).
+fn overlaps(ctx: &Ctx<'_>) -> Vec<(usize, usize)> {
+    let p = ctx.p;
     let mut placed: Vec<(usize, [f64; 3])> = p
         .objects
         .iter()
@@ -85,16 +100,7 @@ pub(super) fn scene_checks(ctx: &Ctx<'_>) -> Vec<SceneFinding> {
         }
     }
     pairs.sort_unstable();
-    for (a, b) in pairs {
-        let (Some(pa), Some(pb)) = (p.objects[a].at, p.objects[b].at) else {
-            continue;
-        };
-        found.push(SceneFinding::Overlap {
-            a: object(a, pa),
-            b: object(b, pb),
-        });
-    }
-    found
+    pairs
 }
 
 /// The arm's reach as the findings quote it.

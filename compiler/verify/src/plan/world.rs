@@ -862,17 +862,7 @@ impl<'p> Ctx<'p> {
             }
             let held_h = w.objs[h].held.clone();
             let surfaces = self.surfaces_under(&w, &ee, h);
-            // Inside a container the object may pile on anything already in
-            // it (a bin of vegetables), stackable or not.
-            let in_bin = t::or(
-                surfaces
-                    .iter()
-                    .map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])),
-            );
-            let mut support = t::real(0.0);
-            for (_, overlap, _, s) in &surfaces {
-                support = t::max(support, t::ite_r(overlap.clone(), s.clone(), t::real(0.0)));
-            }
+            let (in_bin, support) = support_of(&surfaces);
             // The object giving the support: overlapping, at the support
             // height, and no earlier one also there.
             let mut earlier: Vec<B> = Vec::new();
@@ -1260,4 +1250,21 @@ impl<'p> Ctx<'p> {
         }
         Ok(nw)
     }
+}
+
+/// Of the surfaces an object may land on (`surfaces_under`): whether it lands
+/// inside a container (where it may pile on anything already in it, a bin of
+/// vegetables, stackable or not), and the height it rests on (the highest
+/// surface it overlaps, the table's 0 when none).
+fn support_of(surfaces: &[(usize, B, B, R)]) -> (B, R) {
+    let in_bin = t::or(
+        surfaces
+            .iter()
+            .map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])),
+    );
+    let mut support = t::real(0.0);
+    for (_, overlap, _, s) in surfaces {
+        support = t::max(support, t::ite_r(overlap.clone(), s.clone(), t::real(0.0)));
+    }
+    (in_bin, support)
 }
