@@ -997,3 +997,78 @@ pub fn generate(seed: u64, per_level: usize) -> Result<Vec<Task>, String> {
     }
     Ok(tasks)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+    use super::*;
+
+    /// What ops do, without their spans, registers numbered in the order
+    /// they first occur.
+    fn shape(ops: &[Op]) -> Vec<String> {
+        let mut regs: Vec<Reg> = Vec::new();
+        let mut reg = |r: &Reg| match regs.iter().position(|x| x == r) {
+            Some(i) => i,
+            None => {
+                regs.push(*r);
+                regs.len() - 1
+            }
+        };
+        ops.iter()
+            .map(|op| match op {
+                Op::Getpos {
+                    dst,
+                    object,
+                    relation,
+                    ..
+                } => format!("r{} = getpos({}, {relation:?})", reg(dst), object.0),
+                Op::Moveto { pos, .. } => format!("moveto(r{})", reg(pos)),
+                Op::Call {
+                    primitive, args, ..
+                } => format!("{primitive}({args:?})"),
+            })
+            .collect()
+    }
+
+    /// The generator runs the executor on ops it builds itself
+    /// (`World::grasp_ops`, `World::place_ops`) and writes the code as
+    /// text (`Task::code_for`): the two must be one program. Each step's
+    /// ops are compared with the ops the compiler lowers from the code the
+    /// task file holds.
+    #[test]
+    fn the_ops_the_generator_runs_are_the_ops_the_compiler_reads_from_its_code() {
+        let mut steps = 0;
+        for seed in [1, 2, 3] {
+            for task in generate(seed, 3).unwrap() {
+                let mut session = Session::new();
+                let file = session.add_file("<task>", task.to_json(None));
+                let options = CompileOptions {
+                    verify: false,
+                    ..CompileOptions::default()
+                };
+                let out = session.compile_with(file, InputFormat::LongVil, options);
+                assert!(!out.has_errors(), "{}", task.id);
+                let program = out.program;
+                let w = World::new(&program, &task.objects).unwrap();
+                assert_eq!(program.code.len(), task.steps.len(), "{}", task.id);
+                for (step, code) in task.steps.iter().zip(&program.code) {
+                    let ops = match step.action {
+                        Action::Pick(o) => w.grasp_ops(o, "pick"),
+                        Action::Open(o) => w.grasp_ops(o, "open"),
+                        Action::Close(o) => w.grasp_ops(o, "close"),
+                        Action::Place { rel, reference, .. } => w.place_ops(reference, rel),
+                    };
+                    assert_eq!(
+                        shape(&ops.unwrap()),
+                        shape(&code.ops),
+                        "{} step {}",
+                        task.id,
+                        code.number
+                    );
+                    steps += 1;
+                }
+            }
+        }
+        assert!(steps > 50, "only {steps} steps compared");
+    }
+}
