@@ -62,15 +62,7 @@ impl Walk<'_, '_> {
             for a in self.base.iter().chain(&self.free) {
                 facts.assert(&a.term);
             }
-            let cases: Vec<t::B> = self
-                .free
-                .iter()
-                .flat_map(|a| match a.term.node() {
-                    t::Node::And(xs) => xs.clone(),
-                    _ => vec![a.term.clone()],
-                })
-                .filter(|c| matches!(c.node(), t::Node::Or(_)))
-                .collect();
+            let cases = cases_of(&self.free);
             let mut budget = CASE_BUDGET;
             if facts.false_in_every_case(&mut together.assertions, &cases, &mut budget) {
                 report.queries += 1;
@@ -190,6 +182,7 @@ pub(super) fn fast_outcomes(
             .assertions
             .iter()
             .any(|a| a.constant() == Some(false))
+            || hold_by_cases(base, queries, refuted)
         {
             report.queries += 1;
         } else {
@@ -217,6 +210,60 @@ pub(super) fn fast_outcomes(
             })
             .collect(),
     )
+}
+
+/// The disjunctions among assumptions `free` (the targets' freedom: nothing
+/// overlaps a target, or what does is low enough): the cases a query is
+/// split into.
+fn cases_of(free: &[Tracked]) -> Vec<B> {
+    free.iter()
+        .flat_map(|a| match a.term.node() {
+            t::Node::And(xs) => xs.clone(),
+            _ => vec![a.term.clone()],
+        })
+        .filter(|c| matches!(c.node(), t::Node::Or(_)))
+        .collect()
+}
+
+/// Whether every property the scene does not refute (`refuted` false) is
+/// shown to hold without z3: its assertions false in every case of its own
+/// assumptions (`base` and its `tracked`, the targets assumed free up to
+/// its step), as [`Walk::all_at_once`] decides the combined query. Each
+/// query's assumptions extend the one's before (the walk assumes targets
+/// free step by step), so one set of facts grows along them; a query whose
+/// assumptions do not extend them starts a new set. `false` means "not
+/// shown": z3 is asked.
+fn hold_by_cases(base: &[Tracked], queries: &[Query], refuted: &[bool]) -> bool {
+    let fresh = || {
+        let mut facts = t::Facts::default();
+        for a in base {
+            facts.assert(&a.term);
+        }
+        facts
+    };
+    let mut facts = fresh();
+    let mut asserted: &[Tracked] = &[];
+    for (q, _) in queries.iter().zip(refuted).filter(|(_, r)| !**r) {
+        let extends = q.tracked.len() >= asserted.len()
+            && q.tracked
+                .iter()
+                .zip(asserted)
+                .all(|(a, b)| a.term.id() == b.term.id());
+        if !extends {
+            facts = fresh();
+            asserted = &[];
+        }
+        for a in q.tracked.get(asserted.len()..).unwrap_or_default() {
+            facts.assert(&a.term);
+        }
+        asserted = &q.tracked;
+        let mut assertions = q.assertions.clone();
+        let mut budget = CASE_BUDGET;
+        if !facts.false_in_every_case(&mut assertions, &cases_of(&q.tracked), &mut budget) {
+            return false;
+        }
+    }
+    true
 }
 
 /// Count the queries, their solver time and their SMT-LIB text.
