@@ -10,23 +10,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 mod common;
-use common::{grasp, TempDir};
+use common::{generate_suite, grasp, TempDir};
 
 fn temp_dir(test: &str) -> TempDir {
     TempDir::new("suite", test)
-}
-
-fn generate(seed: u64, per_level: usize, out: &Path) {
-    let o = grasp(&[
-        "bench-suite",
-        "generate",
-        "--seed",
-        &seed.to_string(),
-        "--per-level",
-        &per_level.to_string(),
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// Every file under `dir`, by relative path, with its contents.
@@ -54,9 +41,9 @@ fn manifest(dir: &Path) -> Value {
 #[test]
 fn the_same_seed_writes_the_same_suite() {
     let (a, b, c) = (temp_dir("det-a"), temp_dir("det-b"), temp_dir("det-c"));
-    generate(7, 3, &a);
-    generate(7, 3, &b);
-    generate(8, 3, &c);
+    generate_suite(7, 3, &a);
+    generate_suite(7, 3, &b);
+    generate_suite(8, 3, &c);
     let (ta, tb) = (tree(&a), tree(&b));
     assert!(ta.len() > 9, "{} files", ta.len());
     assert_eq!(ta, tb);
@@ -66,7 +53,7 @@ fn the_same_seed_writes_the_same_suite() {
 #[test]
 fn the_full_suite_has_the_shape_of_longvilbench_and_every_task_verifies() {
     let dir = temp_dir("full");
-    generate(1, 50, &dir);
+    generate_suite(1, 50, &dir);
     let m = manifest(&dir);
     let tasks = m["tasks"].as_array().unwrap();
     assert_eq!(tasks.len(), 150);
@@ -143,7 +130,7 @@ fn the_full_suite_has_the_shape_of_longvilbench_and_every_task_verifies() {
 #[test]
 fn every_mutant_is_labelled_and_differs_from_its_task() {
     let dir = temp_dir("labels");
-    generate(3, 3, &dir);
+    generate_suite(3, 3, &dir);
     let m = manifest(&dir);
     let mut types = std::collections::BTreeSet::new();
     for t in m["tasks"].as_array().unwrap() {
@@ -186,7 +173,7 @@ fn every_mutant_is_labelled_and_differs_from_its_task() {
 #[test]
 fn the_detection_table_of_a_small_suite() {
     let dir = temp_dir("table");
-    generate(1, 4, &dir);
+    generate_suite(1, 4, &dir);
     let o = grasp(&[
         "bench-suite",
         "run",
@@ -265,7 +252,7 @@ fn bad_directories_are_usage_errors() {
 #[test]
 fn correct_tasks_of_a_small_suite_agree_in_sim() {
     let dir = temp_dir("sim");
-    generate(7, 3, &dir);
+    generate_suite(7, 3, &dir);
     let m = manifest(&dir);
     let tasks = m["tasks"].as_array().unwrap();
     assert_eq!(tasks.len(), 9);

@@ -5,26 +5,13 @@
 //! snapshot. Skipped when `../shared` is absent.
 #![cfg(test)]
 
+mod common;
+use common::files_under;
 use grasp_compiler::import::{detect, format_name};
 use grasp_compiler::Session;
 use grasp_verify::Compile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            walk(&p, out);
-        } else {
-            out.push(p);
-        }
-    }
-}
 
 /// `../shared/corpus`, or `None` (and a line saying the test skips) on a
 /// machine without it.
@@ -48,8 +35,7 @@ struct Row {
 #[test]
 fn every_corpus_input_imports_and_checks() {
     let Some(corpus) = corpus_dir() else { return };
-    let mut files = Vec::new();
-    walk(&corpus, &mut files);
+    let files = files_under(&corpus, |_| true);
     let mut rows: BTreeMap<&str, Row> = BTreeMap::new();
     let mut skipped = 0;
     let mut problems = Vec::new();
@@ -163,9 +149,7 @@ fn the_longvil_example_runs_in_sim_in_its_own_world() {
 #[test]
 fn check_and_the_importers_accept_the_same_files() {
     let Some(corpus) = corpus_dir() else { return };
-    let mut files = Vec::new();
-    walk(&corpus, &mut files);
-    files.sort();
+    let files = files_under(&corpus, |_| true);
     let mut txt = 0;
     let mut compared = 0;
     for path in &files {

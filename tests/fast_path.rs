@@ -19,6 +19,7 @@
 #![cfg(test)]
 
 mod common;
+use common::{files_under, has_extension};
 
 use grasp_compiler::{InputFormat, Session};
 use grasp_verify::fast;
@@ -29,21 +30,10 @@ use std::process::Command;
 /// Every input file under `dir` (`.grasp`, `.json`, `.txt`), sorted; not
 /// the suite index or the sidecars.
 fn inputs(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            inputs(&p, out);
-        } else if matches!(
-            p.extension().and_then(|e| e.to_str()),
-            Some("grasp" | "json" | "txt")
-        ) && p.file_name().and_then(|n| n.to_str()) != Some("suite.json")
-        {
-            out.push(p);
-        }
-    }
+    out.extend(files_under(dir, |p| {
+        has_extension(p, &["grasp", "json", "txt"])
+            && p.file_name().and_then(|n| n.to_str()) != Some("suite.json")
+    }));
     out.sort();
 }
 

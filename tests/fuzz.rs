@@ -23,6 +23,8 @@
 //! and writes the input to the temp directory, so it can be replayed.
 #![cfg(test)]
 
+mod common;
+use common::{files_under, has_extension};
 use grasp_compiler::diagnostic::{render_human, to_json, Diagnostic};
 use grasp_compiler::import::detect;
 use grasp_compiler::{InputFormat, Session};
@@ -59,29 +61,17 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn files_under(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            files_under(&p, out);
-        } else if p
-            .extension()
-            .is_some_and(|e| e == "grasp" || e == "json" || e == "txt" || e == "yaml")
-        {
-            out.push(p);
-        }
-    }
+/// Every input file under `dir` (`.grasp`, `.json`, `.txt`, `.yaml`),
+/// sorted.
+fn inputs(dir: &Path) -> Vec<PathBuf> {
+    files_under(dir, |p| has_extension(p, &["grasp", "json", "txt", "yaml"]))
 }
 
 /// The seed inputs: (name, bytes), in a fixed order.
 fn seeds(tmp: &Path) -> Vec<(String, Vec<u8>)> {
     let mut paths = Vec::new();
-    files_under(&root().join("examples"), &mut paths);
-    files_under(&root().join("tests/near_miss"), &mut paths);
+    paths.extend(inputs(&root().join("examples")));
+    paths.extend(inputs(&root().join("tests/near_miss")));
     // A small generated suite: tasks and their mutants in LongVIL's schema.
     let suite = tmp.join("suite");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_grasp"))
@@ -99,11 +89,10 @@ fn seeds(tmp: &Path) -> Vec<(String, Vec<u8>)> {
         .status()
         .unwrap();
     assert!(status.success(), "bench-suite generate failed");
-    files_under(&suite, &mut paths);
+    paths.extend(inputs(&suite));
     let corpus = root().join("../shared/corpus");
     if corpus.is_dir() {
-        let mut c = Vec::new();
-        files_under(&corpus, &mut c);
+        let c = inputs(&corpus);
         // Every input format the corpus has, a bounded sample of each.
         let mut by_dir: BTreeMap<String, usize> = BTreeMap::new();
         for p in c {

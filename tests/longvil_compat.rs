@@ -22,7 +22,7 @@ const EXAMPLE_RESULT: &str = "output/data/example/example/example_clean/gpt-4o-g
 const HANG_SECONDS: u32 = 3;
 
 mod common;
-use common::{grasp, TempDir};
+use common::{files_under, generate_suite, grasp, has_extension, TempDir};
 
 fn temp_dir(test: &str) -> TempDir {
     TempDir::new("longvil", test)
@@ -86,34 +86,21 @@ fn oracle(dir: &Path, pairs: &[(PathBuf, PathBuf)]) -> Vec<Value> {
     v
 }
 
-/// Every `.json` file under `dir`, sorted.
-fn json_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            json_files(&p, out);
-        } else if p.extension().is_some_and(|e| e == "json") {
-            out.push(p);
-        }
-    }
+/// A `.json` file.
+fn json(p: &Path) -> bool {
+    has_extension(p, &["json"])
 }
 
 /// (reference, prediction) pairs of a generated suite: each task against itself and
 /// against each of its mutants.
 fn suite_pairs(dir: &Path) -> Vec<(PathBuf, PathBuf)> {
-    let mut files = Vec::new();
-    json_files(dir, &mut files);
+    let files = files_under(dir, json);
     let mut pairs = Vec::new();
     for task in files.iter().filter(|f| f.ends_with("task.json")) {
         pairs.push((task.clone(), task.clone()));
         let mdir = task.parent().unwrap().join("mutants");
         if mdir.is_dir() {
-            let mut ms = Vec::new();
-            json_files(&mdir, &mut ms);
+            let ms = files_under(&mdir, json);
             pairs.extend(ms.into_iter().map(|m| (task.clone(), m)));
         }
     }
@@ -353,8 +340,7 @@ fn perturbed_pairs(
     seed: u64,
 ) -> Vec<(PathBuf, PathBuf)> {
     let mut rng = Rng(seed);
-    let mut files = Vec::new();
-    json_files(suite, &mut files);
+    let files = files_under(suite, json);
     let mut pairs = Vec::new();
     for (t, task) in files
         .iter()
@@ -546,16 +532,7 @@ fn agrees_with_longvils_evaluator() {
     let mut sources: BTreeMap<String, Vec<(PathBuf, PathBuf)>> = BTreeMap::new();
     for seed in [1u64, 7, 42] {
         let out = dir.join(format!("suite-{seed}"));
-        let o = grasp(&[
-            "bench-suite",
-            "generate",
-            "--seed",
-            &seed.to_string(),
-            "--per-level",
-            "6",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        generate_suite(seed, 6, &out);
         sources.insert(format!("suite seed {seed}"), suite_pairs(&out));
         let pdir = dir.join(format!("perturbed-{seed}"));
         std::fs::create_dir_all(&pdir).unwrap();

@@ -4,6 +4,8 @@
 //! right span, placements auto-stack, and the final states of two examples
 //! are pinned as snapshots.
 
+mod common;
+use common::{compile, example, examples_dir};
 use grasp_compiler::ir::{Arg, ObjectId, Program};
 use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::exec::{
@@ -12,33 +14,7 @@ use grasp_runtime::exec::{
     Support, Trace, Value, World,
 };
 use grasp_verify::Compile;
-use std::path::{Path, PathBuf};
-
-/// Compile grasp source; the program must parse and check without errors
-/// (the verifier's findings are allowed: the failing programs here are
-/// wrong on purpose, and the executor is judged on its own).
-fn compile(name: &str, src: &str) -> (Session, Program) {
-    let mut s = Session::new();
-    let f = s.add_file(name, src);
-    let out = s.compile(f, InputFormat::Grasp);
-    let front: Vec<_> = out
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error() && d.code.stage().is_front_end())
-        .collect();
-    assert!(front.is_empty(), "{name} does not compile: {front:#?}");
-    (s, out.program)
-}
-
-fn examples_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples")
-}
-
-fn example(name: &str) -> (Session, Program) {
-    let path = examples_dir().join(name);
-    let text = std::fs::read_to_string(&path).unwrap();
-    compile(name, &text)
-}
+use std::path::Path;
 
 fn id(p: &Program, name: &str) -> ObjectId {
     p.find_object(name)

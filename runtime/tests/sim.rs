@@ -3,37 +3,24 @@
 //! symbolic executor, an unstable tower is caught, IK round trips, replayed
 //! actions reproduce a square, and bad scenes give clear errors.
 
+mod common;
+use common::examples_dir;
 use grasp_compiler::ir::arm;
 use grasp_compiler::ir::Program;
 use grasp_compiler::resolve::RobotInfo;
-use grasp_compiler::{InputFormat, Session};
 use grasp_runtime::sim::kinematics::{tool_down, Arm, DH, HOME};
 use grasp_runtime::sim::replay::{replay, ReplayOptions};
 use grasp_runtime::sim::{self, FindingKind, SimErrorKind, SimFailure, SimOptions};
-use grasp_verify::Compile;
 use proptest::prelude::*;
-use std::path::{Path, PathBuf};
 
+/// Grasp source compiled without front-end errors (see `common::compile`).
 fn compile(name: &str, src: &str) -> Program {
-    let mut s = Session::new();
-    let f = s.add_file(name, src);
-    let out = s.compile(f, InputFormat::Grasp);
-    let front: Vec<_> = out
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error() && d.code.stage().is_front_end())
-        .collect();
-    assert!(front.is_empty(), "{name} does not compile: {front:#?}");
-    out.program
+    common::compile(name, src).1
 }
 
-fn examples_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples")
-}
-
+/// A bundled example, compiled.
 fn example(name: &str) -> Program {
-    let text = std::fs::read_to_string(examples_dir().join(name)).unwrap();
-    compile(name, &text)
+    common::example(name).1
 }
 
 fn run_example(name: &str) {

@@ -53,6 +53,32 @@ impl Drop for TempDir {
     }
 }
 
+/// Every file under `dir`, recursively, that `keep` accepts, sorted by
+/// path.
+pub fn files_under(dir: &Path, keep: impl Fn(&Path) -> bool) -> Vec<PathBuf> {
+    fn walk(dir: &Path, keep: &dyn Fn(&Path) -> bool, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.is_dir() {
+                walk(&p, keep, out);
+            } else if keep(&p) {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, &keep, &mut out);
+    out.sort();
+    out
+}
+
+/// Whether `p`'s extension is one of `exts`.
+pub fn has_extension(p: &Path, exts: &[&str]) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| exts.contains(&e))
+}
+
 /// The `grasp` binary with `args`, colour off.
 pub fn grasp_command(args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_grasp"));
@@ -63,6 +89,21 @@ pub fn grasp_command(args: &[&str]) -> Command {
 /// Run the `grasp` binary with `args`, colour off, to completion.
 pub fn grasp(args: &[&str]) -> Output {
     grasp_command(args).output().unwrap()
+}
+
+/// `grasp bench-suite generate --seed SEED --per-level PER_LEVEL OUT`,
+/// which must succeed.
+pub fn generate_suite(seed: u64, per_level: usize, out: &Path) {
+    let o = grasp(&[
+        "bench-suite",
+        "generate",
+        "--seed",
+        &seed.to_string(),
+        "--per-level",
+        &per_level.to_string(),
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// A LongVIL task: the wrong-reference repair example of `examples/repair/`
