@@ -42,7 +42,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use grasp_compiler::codes::Code;
 use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::source::FileId;
-use grasp_compiler::{InputFormat, Output, Session};
+use grasp_compiler::{InputFormat, Output, RunRefusal, Session};
 use grasp_verify::solver::SolverOptions;
 use grasp_verify::{Compile, CompileOptions};
 use input::Loaded;
@@ -856,18 +856,13 @@ fn run_program(
         session.import(file, input_format, task),
         CompileOptions::default(),
     );
-    let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error())
-        .partition(|d| d.code.stage().is_front_end());
-    if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
+    if let Some(refusal) = out.run_refusal(unchecked) {
         emit(&session, &out.diagnostics, OutputFormat::Human);
-        if type_errors.is_empty() {
+        if let RunRefusal::Verification(n) = refusal {
             errln!(
                 "{}: not run: {} (pass `--unchecked` to run it anyway)",
                 path.display(),
-                plural(verify_errors.len(), "verification error")
+                plural(n, "verification error")
             );
         }
         return ExitCode::from(1);

@@ -61,6 +61,41 @@ impl Output {
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
+
+    /// Why the program may not be run (`grasp run`, Python's `run`), if it
+    /// may not: errors of the front end always stop it; the verifier's
+    /// only unless the caller runs it unchecked.
+    pub fn run_refusal(&self, unchecked: bool) -> Option<RunRefusal> {
+        let (front, verify) =
+            self.diagnostics
+                .iter()
+                .filter(|d| d.is_error())
+                .fold((0, 0), |(f, v), d| {
+                    if d.code.stage().is_front_end() {
+                        (f + 1, v)
+                    } else {
+                        (f, v + 1)
+                    }
+                });
+        if front > 0 {
+            Some(RunRefusal::FrontEnd(front))
+        } else if verify > 0 && !unchecked {
+            Some(RunRefusal::Verification(verify))
+        } else {
+            None
+        }
+    }
+}
+
+/// Why a compiled program is not run, with how many errors say so.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunRefusal {
+    /// Errors of the front end (syntax, import, names, types): there is no
+    /// whole program to run.
+    FrontEnd(usize),
+    /// Errors of the verifier: the program would fail; it runs only when
+    /// asked to run unchecked.
+    Verification(usize),
 }
 
 /// Environments built from the stdlib, by the set of modules used.

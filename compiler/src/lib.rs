@@ -23,4 +23,4 @@ pub mod types;
 pub use grasp_syntax as syntax;
 pub use grasp_syntax::{codes, diagnostic, source};
 
-pub use driver::{InputFormat, Output, Session};
+pub use driver::{InputFormat, Output, RunRefusal, Session};

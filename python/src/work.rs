@@ -10,7 +10,7 @@
 use crate::load::{load, Input, InputError, Loaded};
 use grasp_compiler::diagnostic::{plural, render_human, to_json, Diagnostic, Severity};
 use grasp_compiler::source::FileId;
-use grasp_compiler::{InputFormat, Session};
+use grasp_compiler::{InputFormat, RunRefusal, Session};
 use grasp_verify::{Compile, CompileOptions};
 
 /// One input with what it needs.
@@ -205,19 +205,13 @@ pub fn run(
         }
     };
     let out = session.compile_parsed(session.import(file, format, task), opts);
-    let (type_errors, verify_errors): (Vec<&Diagnostic>, Vec<&Diagnostic>) = out
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error())
-        .partition(|d| d.code.stage().is_front_end());
-    if !type_errors.is_empty() || (!verify_errors.is_empty() && !unchecked) {
-        let message = if type_errors.is_empty() {
-            format!(
+    if let Some(refusal) = out.run_refusal(unchecked) {
+        let message = match refusal {
+            RunRefusal::Verification(n) => format!(
                 "{name}: not run: {} (pass `unchecked=True` to run it anyway)",
-                plural(verify_errors.len(), "verification error")
-            )
-        } else {
-            format!("{name}: not run: {}", plural(type_errors.len(), "error"))
+                plural(n, "verification error")
+            ),
+            RunRefusal::FrontEnd(n) => format!("{name}: not run: {}", plural(n, "error")),
         };
         return Err(Failure::Diagnosed {
             kind: "check",
