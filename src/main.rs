@@ -540,17 +540,14 @@ fn load_task(
     task: Option<&std::path::Path>,
 ) -> Result<Option<FileId>, ExitCode> {
     let Some(path) = task else { return Ok(None) };
-    match input::load(session, path, Some(InputFormat::LongVil)) {
-        Ok(Loaded::Source { file, .. }) => Ok(Some(file)),
-        Ok(Loaded::Diagnosed(d)) => {
-            emit(session, &[d], OutputFormat::Human);
-            Err(ExitCode::from(1))
-        }
-        Err(e) => {
-            errln!("error: {e}");
-            Err(ExitCode::from(2))
-        }
-    }
+    load_source(
+        session,
+        path,
+        Some(InputFormat::LongVil),
+        OutputFormat::Human,
+    )
+    .map(|(file, _)| Some(file))
+    .map_err(Failed::exit_code)
 }
 
 /// `grasp check`: every file read and compiled (and compared with the
@@ -635,21 +632,10 @@ fn load_demo(
     opts: CompileOptions,
     format: OutputFormat,
 ) -> Result<Output, ExitCode> {
-    match input::load(session, path, None) {
-        Ok(Loaded::Source { file, format: f }) => {
-            let out = session.compile_parsed(session.import(file, f, None), opts);
-            emit(session, &out.diagnostics, format);
-            Ok(out)
-        }
-        Ok(Loaded::Diagnosed(d)) => {
-            emit(session, std::slice::from_ref(&d), format);
-            Err(ExitCode::from(1))
-        }
-        Err(e) => {
-            errln!("error: {e}");
-            Err(ExitCode::from(2))
-        }
-    }
+    let (file, f) = load_source(session, path, None, format).map_err(Failed::exit_code)?;
+    let out = session.compile_parsed(session.import(file, f, None), opts);
+    emit(session, &out.diagnostics, format);
+    Ok(out)
 }
 
 /// `FILE: 2 errors, 1 warning` on stderr, or `FILE: ok (…)` on stdout for a
@@ -763,11 +749,43 @@ fn fmt(
     exit_code(any_error || !not_canonical.is_empty(), io_error)
 }
 
-/// Why a file was not formatted: its findings were shown (`Input`), or it
-/// could not be read (`Io`).
+/// Why a file was not read or formatted: its findings were shown
+/// (`Input`), or it could not be read (`Io`).
 enum Failed {
     Input,
     Io,
+}
+
+impl Failed {
+    /// The exit code that says so: 1 for findings, 2 for a file not read.
+    fn exit_code(self) -> ExitCode {
+        match self {
+            Failed::Input => ExitCode::from(1),
+            Failed::Io => ExitCode::from(2),
+        }
+    }
+}
+
+/// A file read into the session: its id and its format. When it cannot be,
+/// why is shown (the diagnostic, in `show`, or an `error:` line) and the
+/// failure returned.
+pub(crate) fn load_source(
+    session: &mut Session,
+    path: &std::path::Path,
+    from: Option<InputFormat>,
+    show: OutputFormat,
+) -> Result<(FileId, InputFormat), Failed> {
+    match input::load(session, path, from) {
+        Ok(Loaded::Source { file, format }) => Ok((file, format)),
+        Ok(Loaded::Diagnosed(d)) => {
+            emit(session, std::slice::from_ref(&d), show);
+            Err(Failed::Input)
+        }
+        Err(e) => {
+            errln!("error: {e}");
+            Err(Failed::Io)
+        }
+    }
 }
 
 /// A file read, imported and printed in canonical form: its id, its
@@ -779,17 +797,7 @@ fn formatted(
     from: Option<FromFormat>,
     task: Option<FileId>,
 ) -> Result<(FileId, InputFormat, String), Failed> {
-    let (file, format) = match input::load(session, path, from.map(Into::into)) {
-        Ok(Loaded::Source { file, format }) => (file, format),
-        Ok(Loaded::Diagnosed(d)) => {
-            emit(session, &[d], OutputFormat::Human);
-            return Err(Failed::Input);
-        }
-        Err(e) => {
-            errln!("error: {e}");
-            return Err(Failed::Io);
-        }
-    };
+    let (file, format) = load_source(session, path, from.map(Into::into), OutputFormat::Human)?;
     let parsed = session.import(file, format, task);
     let (errors, warnings): (Vec<Diagnostic>, Vec<Diagnostic>) = parsed
         .diagnostics
@@ -841,16 +849,14 @@ fn run_program(
         Ok(t) => t,
         Err(code) => return code,
     };
-    let (file, input_format) = match input::load(&mut session, path, from.map(Into::into)) {
-        Ok(Loaded::Source { file, format }) => (file, format),
-        Ok(Loaded::Diagnosed(d)) => {
-            emit(&session, &[d], OutputFormat::Human);
-            return ExitCode::from(1);
-        }
-        Err(e) => {
-            errln!("error: {e}");
-            return ExitCode::from(2);
-        }
+    let (file, input_format) = match load_source(
+        &mut session,
+        path,
+        from.map(Into::into),
+        OutputFormat::Human,
+    ) {
+        Ok(loaded) => loaded,
+        Err(failed) => return failed.exit_code(),
     };
     let out = session.compile_parsed(
         session.import(file, input_format, task),

@@ -2,7 +2,6 @@
 //! command line (printing, files, timing); the simulation itself is
 //! `grasp_runtime::sim`.
 
-use crate::input::{self, Loaded};
 use crate::{emit, OutputFormat};
 use grasp_compiler::diagnostic::Diagnostic;
 use grasp_compiler::ir::Program;
@@ -282,17 +281,8 @@ pub struct ReplayArgs {
 /// Compile the scene file (names and types must check; the plan is not
 /// verified: only the scene is used).
 fn compile_scene(session: &mut Session, path: &Path) -> Result<grasp_compiler::Output, ExitCode> {
-    let (file, format) = match input::load(session, path, None) {
-        Ok(Loaded::Source { file, format }) => (file, format),
-        Ok(Loaded::Diagnosed(d)) => {
-            emit(session, &[d], OutputFormat::Human);
-            return Err(ExitCode::from(1));
-        }
-        Err(e) => {
-            errln!("error: {e}");
-            return Err(ExitCode::from(2));
-        }
-    };
+    let (file, format) =
+        crate::load_source(session, path, None, OutputFormat::Human).map_err(|f| f.exit_code())?;
     let opts = CompileOptions {
         verify: false,
         ..CompileOptions::default()

@@ -509,10 +509,8 @@ pub enum ReplayFault {
         /// The reader's error.
         error: String,
     },
-    /// A line of the input cannot be read.
+    /// The line after the error's line cannot be read.
     CannotReadLine {
-        /// The line, 1-based.
-        line: usize,
         /// The reader's error.
         error: String,
     },
@@ -556,8 +554,8 @@ impl ReplayFault {
     pub fn words(&self, line: usize) -> String {
         match self {
             ReplayFault::CannotRead { error } => format!("cannot read the actions: {error}"),
-            ReplayFault::CannotReadLine { line, error } => {
-                format!("cannot read line {line}: {error}")
+            ReplayFault::CannotReadLine { error } => {
+                format!("cannot read line {}: {error}", line + 1)
             }
             ReplayFault::Width { count } => format!(
                 "line {line}: an action has 7 numbers (dx, dy, dz, droll, dpitch, dyaw, gripper), this one has {count}"

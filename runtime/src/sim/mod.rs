@@ -163,10 +163,7 @@ pub enum SimFailure {
 
 impl fmt::Display for SimFailure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SimFailure::Symbolic(e) => write!(f, "{e}"),
-            SimFailure::Sim(e) => write!(f, "{e}"),
-        }
+        f.write_str(&self.message())
     }
 }
 

@@ -134,7 +134,6 @@ fn number(line: usize, tok: &str) -> Result<f64, ReplayError> {
 /// before it.
 fn unreadable(line: usize, e: &std::io::Error) -> ReplayError {
     let fault = ReplayFault::CannotReadLine {
-        line: line + 1,
         error: e.to_string(),
     };
     ReplayError::new(line, fault)

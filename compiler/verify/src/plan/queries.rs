@@ -58,10 +58,7 @@ impl Walk<'_, '_> {
         // targets' freedom (nothing overlaps a target, or what does is low
         // enough) and of the stacked heights' conditions.
         if self.use_fast {
-            let mut facts = t::Facts::default();
-            for a in self.base.iter().chain(&self.free) {
-                facts.assert(&a.term);
-            }
+            let facts = facts_of(self.base.iter().chain(&self.free));
             let cases = cases_of(&self.free);
             let mut budget = CASE_BUDGET;
             if facts.false_in_every_case(&mut together.assertions, &cases, &mut budget) {
@@ -145,7 +142,8 @@ pub(super) fn combined(name: &str, assertion: B, tracked: Vec<Tracked>) -> Query
 
 /// The per-property outcomes when the scene refutes some properties
 /// (`refuted`): those fail with the scene as their model, and the others are
-/// asked in one query. `None` when that query does not hold (some property
+/// decided by cases ([`hold_by_cases`]) or else asked in one query. `None`
+/// when that query does not hold (some property
 /// fails only elsewhere, or the solver cannot tell): then every property is
 /// asked on its own, as without the fast path.
 pub(super) fn fast_outcomes(
@@ -212,6 +210,15 @@ pub(super) fn fast_outcomes(
     )
 }
 
+/// What the assertions `ts` decide (see `term::Facts`).
+fn facts_of<'a>(ts: impl IntoIterator<Item = &'a Tracked>) -> t::Facts {
+    let mut facts = t::Facts::default();
+    for a in ts {
+        facts.assert(&a.term);
+    }
+    facts
+}
+
 /// The disjunctions among assumptions `free` (the targets' freedom: nothing
 /// overlaps a target, or what does is low enough): the cases a query is
 /// split into.
@@ -234,14 +241,8 @@ fn cases_of(free: &[Tracked]) -> Vec<B> {
 /// assumptions do not extend them starts a new set. `false` means "not
 /// shown": z3 is asked.
 fn hold_by_cases(base: &[Tracked], queries: &[Query], refuted: &[bool]) -> bool {
-    let fresh = || {
-        let mut facts = t::Facts::default();
-        for a in base {
-            facts.assert(&a.term);
-        }
-        facts
-    };
-    let mut facts = fresh();
+    let mut facts = facts_of(base);
+    let mut cases = Vec::new();
     let mut asserted: &[Tracked] = &[];
     for (q, _) in queries.iter().zip(refuted).filter(|(_, r)| !**r) {
         let extends = q.tracked.len() >= asserted.len()
@@ -250,16 +251,19 @@ fn hold_by_cases(base: &[Tracked], queries: &[Query], refuted: &[bool]) -> bool 
                 .zip(asserted)
                 .all(|(a, b)| a.term.id() == b.term.id());
         if !extends {
-            facts = fresh();
+            facts = facts_of(base);
+            cases.clear();
             asserted = &[];
         }
-        for a in q.tracked.get(asserted.len()..).unwrap_or_default() {
+        let new = q.tracked.get(asserted.len()..).unwrap_or_default();
+        for a in new {
             facts.assert(&a.term);
         }
+        cases.extend(cases_of(new));
         asserted = &q.tracked;
         let mut assertions = q.assertions.clone();
         let mut budget = CASE_BUDGET;
-        if !facts.false_in_every_case(&mut assertions, &cases_of(&q.tracked), &mut budget) {
+        if !facts.false_in_every_case(&mut assertions, &cases, &mut budget) {
             return false;
         }
     }
@@ -277,6 +281,8 @@ pub(super) fn record(report: &mut PlanReport, queries: &[Query], outcomes: &[Out
     }
 }
 
-/// How many cases the combined query may be split into
-/// (`term::Facts::false_in_every_case`) before z3 is asked.
+/// How many cases a query may be split into
+/// (`term::Facts::false_in_every_case`) before z3 is asked: the combined
+/// query of every property, or (`hold_by_cases`) each property the scene
+/// does not refute, each with its own budget.
 const CASE_BUDGET: usize = 64;
