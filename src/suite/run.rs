@@ -103,7 +103,7 @@ pub fn run(
 /// every mutant row.
 fn print_json(manifest: &Manifest, tally: &Tally, seconds: f64, with_demo: bool) {
     let (correct, rows) = (&tally.correct, &tally.rows);
-    let files = correct.n + rows.values().map(|r| r.n).sum::<usize>();
+    let files = tally.files();
     let json = serde_json::json!({
         "seed": manifest.seed,
         "files": files,
@@ -132,8 +132,7 @@ fn print_json(manifest: &Manifest, tally: &Tally, seconds: f64, with_demo: bool)
 fn print_human(manifest: &Manifest, tally: &Tally, seconds: f64, with_demo: bool, explain: bool) {
     let (correct, rows, rejected, jobs) =
         (&tally.correct, &tally.rows, &tally.rejected, tally.jobs);
-    let mutants: usize = rows.values().map(|r| r.n).sum();
-    let files = correct.n + mutants;
+    let (mutants, files) = (tally.mutants(), tally.files());
     outln!("{}", table(correct, rows));
     outln!(
         "{files} files ({} tasks, {mutants} mutants) in {seconds:.2} s on {jobs} thread{}: {:.0} files/s; the {} correct tasks alone {:.0} tasks/s per thread (parse → verify)",

@@ -628,8 +628,10 @@ pub enum Deviation {
     },
     /// A fact a declared action's effects set (or leave) is otherwise.
     Fact {
-        /// The fact, with its objects' names (`wiped(table)`).
-        fact: String,
+        /// The fact's predicate (`wiped`).
+        predicate: String,
+        /// Its objects' names (`table`).
+        objects: Vec<String>,
         /// Whether it holds after the code.
         holds: bool,
         /// The action.
@@ -678,12 +680,14 @@ impl Deviation {
                 format!("after its code `{object}` is {}", state(*closed))
             }
             Deviation::Fact {
-                fact,
+                predicate,
+                objects,
                 holds,
                 action,
                 set,
             } => format!(
-                "after its code `{fact}` is {holds}, but `{action}` {} it {}",
+                "after its code `{}` is {holds}, but `{action}` {} it {}",
+                fact_words(predicate, objects),
                 if *set { "makes" } else { "leaves" },
                 !holds
             ),
@@ -704,4 +708,10 @@ impl Deviation {
             ),
         }
     }
+}
+
+/// A fact in words: `on(red block, blue block)`.
+pub(crate) fn fact_words<S: AsRef<str>>(predicate: &str, objects: &[S]) -> String {
+    let names: Vec<&str> = objects.iter().map(AsRef::as_ref).collect();
+    format!("{predicate}({})", names.join(", "))
 }

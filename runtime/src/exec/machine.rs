@@ -374,13 +374,11 @@ impl<'a> Machine<'a> {
     /// Make `predicate(objs)` `value` in the world (`closed` is the object's
     /// state, the others facts); the change in words (`not wiped(table)`).
     fn set_fact(&mut self, predicate: &str, objs: Vec<ObjectId>, value: bool) -> String {
+        let names: Vec<&str> = objs.iter().map(|o| self.name(*o)).collect();
         let shown = format!(
-            "{}{predicate}({})",
+            "{}{}",
             if value { "" } else { "not " },
-            objs.iter()
-                .map(|o| self.name(*o))
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::findings::fact_words(predicate, &names)
         );
         if predicate == "closed" {
             if let (Some(o), [_]) = (objs.first(), objs.as_slice()) {

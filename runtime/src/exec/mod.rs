@@ -458,13 +458,11 @@ fn declared_deviation(
     }
     let action = || step.action.clone();
     let fact = |(predicate, objs): &(String, Vec<ObjectId>), holds: bool| Deviation::Fact {
-        fact: format!(
-            "{predicate}({})",
-            objs.iter()
-                .map(|o| program.object_name(*o))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        predicate: predicate.clone(),
+        objects: objs
+            .iter()
+            .map(|o| program.object_name(*o).to_string())
+            .collect(),
         holds,
         action: action(),
         set: expected.iter().any(|(p, a, _)| p == predicate && a == objs),
@@ -552,7 +550,7 @@ pub fn facts(program: &Program, world: &World) -> Vec<String> {
     }
     for (predicate, objs) in &world.facts {
         let names: Vec<&str> = objs.iter().map(|o| program.object_name(*o)).collect();
-        out.push(format!("{predicate}({})", names.join(", ")));
+        out.push(findings::fact_words(predicate, &names));
     }
     out.sort();
     out

@@ -274,6 +274,16 @@ pub struct Tally {
 }
 
 impl Tally {
+    /// How many mutants were checked.
+    pub fn mutants(&self) -> usize {
+        self.rows.values().map(|r| r.n).sum()
+    }
+
+    /// How many files were checked: the correct tasks and the mutants.
+    pub fn files(&self) -> usize {
+        self.correct.n + self.mutants()
+    }
+
     /// Count a task and its mutants.
     fn add(&mut self, task: &TaskEntry, outcome: TaskOutcome) {
         self.correct_seconds += outcome.seconds;
