@@ -27,10 +27,16 @@
 //!   sums cancel as they are built (`term`), so the code of a canonical
 //!   step computes the very terms of the plan's own step, and what it could
 //!   do wrong in another configuration (land on an object at the target)
-//!   is what the assumptions exclude: the query is `false` as it stands and
-//!   no solver is asked (87 of the 150 correct tasks of `bench-suite
-//!   generate --seed 1`). Otherwise the solver gets the simplified query,
-//!   which has the same models under the same assumptions.
+//!   is what the assumptions exclude: the query is `false` as it stands,
+//!   or in every case of the targets' freedom and of the if-then-elses
+//!   left in it, and no solver is asked. A case whose facts contradict
+//!   each other (a stacked height taken as at least one block that the
+//!   case's other facts make 0) has no model, and a comparison of
+//!   constant heights (`max` of 0.054 and 0 is at most 0.054) folds
+//!   whichever way each if-then-else goes. Of the 600 correct tasks of
+//!   `bench-suite generate --seed 1` to `--seed 4`, one is left to z3.
+//!   Otherwise the solver gets the simplified query, which has the same
+//!   models under the same assumptions.
 //!
 //! Exact means in rationals ([`Exact`]): a value that is not a small
 //! rational, or a variable the scene does not give, decides nothing and the

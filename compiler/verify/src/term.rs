@@ -930,9 +930,22 @@ pub struct Facts {
     /// The false conjunctions with a conjunct on each key, for the lookup.
     by_key: FxMap<usize, Vec<usize>>,
     /// The bounds of the conjunctions looked up (by node), shared by the
-    /// copies [`Facts::false_in_every_case`] makes: every case looks up the
-    /// same conjunctions.
+    /// copies of these facts: every case looks up the same conjunctions.
     bounds: BoundCache,
+    /// What [`Facts::assert`] changed, newest last, so that a case's facts
+    /// are taken back when the case is done ([`Facts::undo`]).
+    trail: Vec<Undo>,
+}
+
+/// One change to [`Facts`], as it is taken back.
+#[derive(Clone)]
+enum Undo {
+    /// The truth of this node was this before (or there was none).
+    Truth(usize, Option<(B, bool)>),
+    /// A false conjunction was listed under this key.
+    Key(usize),
+    /// A false conjunction was added.
+    FalseAnd,
 }
 
 /// Conjunctions' bounds by node id (the node kept alive beside them).
@@ -1004,6 +1017,56 @@ impl Bound {
     }
 }
 
+/// The value of the comparison `op` of `x` and `y` when it is the same
+/// whichever branch each if-then-else takes: both sides constants, or
+/// if-then-else trees with constants at their leaves (`max` and `min` of
+/// constant heights, for instance), at most [`LEAVES`] of them on a side.
+/// Every value a side can take is one of its leaves, so a comparison that
+/// folds to one value for every pair of leaves has that value. `None` when
+/// a side has another leaf, too many, or the values differ.
+fn same_at_every_leaf(x: &R, y: &R, op: &impl Fn(R, R) -> B) -> Option<bool> {
+    fn leaves(t: &R, out: &mut Vec<R>) -> bool {
+        match t.node() {
+            Node::RealConst(_) if out.len() < LEAVES => {
+                out.push(t.clone());
+                true
+            }
+            Node::IteR(_, a, c) => leaves(a, out) && leaves(c, out),
+            _ => false,
+        }
+    }
+    if !matches!(x.node(), Node::IteR(..)) && !matches!(y.node(), Node::IteR(..)) {
+        return None;
+    }
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    if !leaves(x, &mut xs) || !leaves(y, &mut ys) {
+        return None;
+    }
+    let mut value = None;
+    for a in &xs {
+        for c in &ys {
+            let v = op(a.clone(), c.clone()).constant()?;
+            if *value.get_or_insert(v) != v {
+                return None;
+            }
+        }
+    }
+    value
+}
+
+/// The most leaves [`same_at_every_leaf`] looks at on one side.
+const LEAVES: usize = 8;
+
+/// `x = y`, `x < y` or `x ≤ y`: the comparison `t` is (`≤` for any other
+/// term), of other sides.
+fn compare_like(t: &B, x: R, y: R) -> B {
+    match t.node() {
+        Node::EqR(..) => eq(x, y),
+        Node::Lt(..) => lt(x, y),
+        _ => le(x, y),
+    }
+}
+
 /// The condition of the first if-then-else in `t` (depth first), if any.
 fn ite_condition(t: &B) -> Option<B> {
     fn in_b(t: &B) -> Option<B> {
@@ -1044,16 +1107,43 @@ impl Facts {
                         let list = self.by_key.entry(b.key()).or_default();
                         if list.last() != Some(&at) {
                             list.push(at);
+                            self.trail.push(Undo::Key(b.key()));
                         }
                     }
                     self.false_ands.push((x.clone(), bounds));
+                    self.trail.push(Undo::FalseAnd);
                 }
-                _ => {
-                    self.truths.insert(x.id(), (x.clone(), false));
-                }
+                _ => self.set(x, false),
             },
-            _ => {
-                self.truths.insert(t.id(), (t.clone(), true));
+            _ => self.set(t, true),
+        }
+    }
+
+    /// Take the atom `t` as `value`.
+    fn set(&mut self, t: &B, value: bool) {
+        let before = self.truths.insert(t.id(), (t.clone(), value));
+        self.trail.push(Undo::Truth(t.id(), before));
+    }
+
+    /// Take back what was asserted since the trail was `mark` long.
+    fn undo(&mut self, mark: usize) {
+        while self.trail.len() > mark {
+            match self.trail.pop() {
+                Some(Undo::Truth(id, Some(before))) => {
+                    self.truths.insert(id, before);
+                }
+                Some(Undo::Truth(id, None)) => {
+                    self.truths.remove(&id);
+                }
+                Some(Undo::Key(key)) => {
+                    if let Some(list) = self.by_key.get_mut(&key) {
+                        list.pop();
+                    }
+                }
+                Some(Undo::FalseAnd) => {
+                    self.false_ands.pop();
+                }
+                None => break,
             }
         }
     }
@@ -1068,8 +1158,13 @@ impl Facts {
     /// in every case). At most `budget` cases are tried; `false` means "not
     /// shown", never "satisfiable". `query` is left simplified under the
     /// facts themselves ([`Facts::simplify`]), which is what a solver is
-    /// then asked.
-    pub fn false_in_every_case(&self, query: &mut [B], cases: &[B], budget: &mut usize) -> bool {
+    /// then asked. The facts are as they were when it returns.
+    pub fn false_in_every_case(
+        &mut self,
+        query: &mut [B],
+        cases: &[B],
+        budget: &mut usize,
+    ) -> bool {
         for q in query.iter_mut() {
             *q = self.simplify(q);
         }
@@ -1078,33 +1173,64 @@ impl Facts {
 
     /// [`Facts::false_in_every_case`] of a query already simplified under
     /// these facts.
-    fn false_by_cases(&self, query: &[B], cases: &[B], budget: &mut usize) -> bool {
+    fn false_by_cases(&mut self, query: &[B], cases: &[B], budget: &mut usize) -> bool {
         if query.iter().any(|q| q.constant() == Some(false)) {
             return true;
         }
         let (branches, rest): (Vec<B>, &[B]) = match cases.split_first() {
-            Some((first, rest)) => match first.node() {
-                Node::Or(disjuncts) => (disjuncts.clone(), rest),
-                _ => return self.false_by_cases(query, rest, budget),
-            },
+            Some((first, rest)) => {
+                let Node::Or(disjuncts) = first.node() else {
+                    return self.false_by_cases(query, rest, budget);
+                };
+                let branches: Vec<B> = disjuncts.iter().map(|d| self.simplify(d)).collect();
+                // A disjunct the facts make true holds in every model: its
+                // case is every model, and taking it tells nothing new.
+                if branches.iter().any(|d| d.constant() == Some(true)) {
+                    return self.false_by_cases(query, rest, budget);
+                }
+                (branches, rest)
+            }
+            // Not skipped when the facts decide the condition: the query
+            // may keep it (as simplified before), and each case taken
+            // spends budget, so the split ends.
             None => match query.iter().find_map(ite_condition) {
-                Some(c) => (vec![c.clone(), not(c)], &[]),
-                None => return false,
+                Some(c) => (vec![self.simplify(&c), self.simplify(&not(c))], &[]),
+                None => return self.contradictory(),
             },
         };
         branches.iter().all(|d| {
+            // A case the facts rule out has no model.
+            if d.constant() == Some(false) {
+                return true;
+            }
             if *budget == 0 {
                 return false;
             }
             *budget -= 1;
-            // A case the facts rule out has no model.
-            let d = self.simplify(d);
-            if d.constant() == Some(false) {
-                return true;
-            }
-            let mut facts = self.clone();
-            facts.assert(&d);
-            facts.false_in_every_case(&mut query.to_vec(), rest, budget)
+            let mark = self.trail.len();
+            self.assert(d);
+            let shown = self.false_in_every_case(&mut query.to_vec(), rest, budget);
+            self.undo(mark);
+            shown
+        })
+    }
+
+    /// Whether the facts contradict each other: a comparison taken as true
+    /// (or false) whose sides, simplified under the facts, compare the other
+    /// way (a height taken as at least 0.054 that the other facts make 0).
+    /// Then no model has them all, and a query is false in every one. Only
+    /// asked of a case that decided nothing by itself (the facts are taken
+    /// in turn, so one taken early is not simplified by those after it).
+    fn contradictory(&self) -> bool {
+        let mut memo = Rewrite::default();
+        self.truths.values().any(|(t, v)| {
+            let (Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c)) = t.node() else {
+                return false;
+            };
+            let op = |x: R, y: R| compare_like(t, x, y);
+            let (x, y) = (self.real(a, &mut memo), self.real(c, &mut memo));
+            let value = same_at_every_leaf(&x, &y, &op).or_else(|| op(x, y).constant());
+            value == Some(!*v)
         })
     }
 
@@ -1155,11 +1281,11 @@ impl Facts {
             }
             Node::EqR(a, c) | Node::Lt(a, c) | Node::Le(a, c) => {
                 let (x, y) = (self.real(a, m), self.real(c, m));
-                keep_or(t, same(&x, a) && same(&y, c), || match t.node() {
-                    Node::EqR(..) => eq(x, y),
-                    Node::Lt(..) => lt(x, y),
-                    _ => le(x, y),
-                })
+                let op = |x: R, y: R| compare_like(t, x, y);
+                match same_at_every_leaf(&x, &y, &op) {
+                    Some(v) => bool_const(v),
+                    None => keep_or(t, same(&x, a) && same(&y, c), || op(x, y)),
+                }
             }
             _ => t.clone(),
         };
@@ -1632,6 +1758,55 @@ mod tests {
         let mut only_p = Facts::default();
         only_p.assert(&not(q.clone()));
         assert!(only_p.false_in_every_case(&mut [not(p.clone())], &cases, &mut 8));
+    }
+
+    #[test]
+    fn a_comparison_of_constant_leaves_and_facts_that_contradict() {
+        let a = bool_var("a");
+        // A height that is 0.054 or 0: at most 0.054 whichever it is, and
+        // at most 0 only when `a` is false.
+        let h = ite_r(a.clone(), real(0.054), real(0.0));
+        let facts = Facts::default();
+        assert_eq!(
+            facts.simplify(&le(h.clone(), real(0.054))).constant(),
+            Some(true)
+        );
+        assert_eq!(
+            facts.simplify(&lt(real(0.06), h.clone())).constant(),
+            Some(false)
+        );
+        assert_eq!(facts.simplify(&le(h.clone(), real(0.0))).constant(), None);
+        // Taken in turn: first that a height built on `h` is at least
+        // 0.054, then that `h` is at most 0 (so the height is 0). No model
+        // has both: any query is false in every one.
+        let built = ite_r(le(h.clone(), real(0.0)), real(0.0), h.clone());
+        let mut both = Facts::default();
+        both.assert(&le(real(0.054), built.clone()));
+        both.assert(&le(h.clone(), real(0.0)));
+        assert!(both.false_in_every_case(&mut [tt()], &[], &mut 8));
+        // Either one alone has models.
+        let mut one = Facts::default();
+        one.assert(&le(real(0.054), built));
+        assert!(!one.false_in_every_case(&mut [tt()], &[], &mut 8));
+        let mut other = Facts::default();
+        other.assert(&le(h, real(0.0)));
+        assert!(!other.false_in_every_case(&mut [tt()], &[], &mut 8));
+    }
+
+    #[test]
+    fn a_disjunction_the_facts_satisfy_is_not_split_and_facts_are_taken_back() {
+        let (p, q, r) = (bool_var("p"), bool_var("q"), bool_var("r"));
+        let mut facts = Facts::default();
+        facts.assert(&p);
+        // A hundred cases `p ∨ q`, each true already: none is split, and
+        // the two cases of the condition `r` are all the budget needed.
+        let cases = vec![or([p.clone(), q.clone()]); 100];
+        let below = lt(ite_r(r.clone(), real(1.0), real(2.0)), real(0.0));
+        assert!(facts.false_in_every_case(&mut [below], &cases, &mut 2));
+        // The cases taken are taken back: `q` and `r` are undecided again.
+        assert_eq!(facts.simplify(&q).constant(), None);
+        assert_eq!(facts.simplify(&r).constant(), None);
+        assert_eq!(facts.simplify(&p).constant(), Some(true));
     }
 
     #[test]

@@ -58,7 +58,7 @@ impl Walk<'_, '_> {
         // targets' freedom (nothing overlaps a target, or what does is low
         // enough) and of the stacked heights' conditions.
         if self.use_fast {
-            let facts = facts_of(self.base.iter().chain(&self.free));
+            let mut facts = facts_of(self.base.iter().chain(&self.free));
             let cases = cases_of(&self.free);
             let mut budget = CASE_BUDGET;
             if facts.false_in_every_case(&mut together.assertions, &cases, &mut budget) {
