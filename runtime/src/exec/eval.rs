@@ -629,15 +629,39 @@ pub fn relation_holds(
     a: ObjectId,
     b: ObjectId,
 ) -> Result<bool, ExecError> {
+    relation_truth(program, world, relation, a, b).map_err(|e| {
+        let span = e.span;
+        e.at(0, span)
+    })
+}
+
+/// [`relation_holds`], with the evaluator's own error (for a finding that
+/// keeps only why).
+pub(crate) fn relation_truth(
+    program: &Program,
+    world: &World,
+    relation: &str,
+    a: ObjectId,
+    b: ObjectId,
+) -> R<bool> {
     let mut scratch = Scratch::default();
     let span = program
         .env
         .relation(relation)
         .map_or(Span::default(), |r| r.span);
-    Evaluator::new(program, world, &mut scratch)
-        .relation(relation, a, b, span)
-        .map_err(|e| {
-            let span = e.span;
-            e.at(0, span)
-        })
+    Evaluator::new(program, world, &mut scratch).relation(relation, a, b, span)
+}
+
+/// Whether `expr` is true in `world`, with the caller's buffers and the
+/// evaluator's own error (for a finding that keeps only why).
+pub(crate) fn truth<'a>(
+    program: &'a Program,
+    world: &World,
+    expr: &'a Expr,
+    bindings: &[(&'a str, Value<'a>)],
+    scratch: &mut Scratch<'a>,
+) -> R<bool> {
+    let mut ev = Evaluator::new(program, world, scratch);
+    let v = ev.eval_with(expr, bindings)?;
+    ev.want_bool(v, expr.span())
 }

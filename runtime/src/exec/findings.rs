@@ -202,7 +202,7 @@ impl Outside {
 #[derive(Debug, Clone, PartialEq)]
 pub enum EffectFault {
     /// A condition (`when`) of the effect has no value.
-    When(Box<ExecFault>),
+    When(EvalFault),
     /// A parameter used as an object is bound to something else.
     NotAnObject {
         /// The parameter.
@@ -268,7 +268,7 @@ pub enum ExecFault {
         /// The call, with its arguments (`wipe(table)`).
         call: String,
         /// Why.
-        fault: Box<ExecFault>,
+        fault: EvalFault,
     },
     /// A precondition of a declared primitive does not hold.
     DeclaredPrecondition {
@@ -486,7 +486,7 @@ impl ExecFault {
                 outside.words()
             ),
             ExecFault::CallEval { call, fault } => {
-                format!("`{call}` at step {step}: {}", fault.message(step))
+                format!("`{call}` at step {step}: {}", fault.message())
             }
             ExecFault::DeclaredPrecondition { call, pre } => {
                 format!("`{call}` at step {step} needs `{pre}`, which does not hold")
@@ -495,7 +495,7 @@ impl ExecFault {
                 "an effect of primitive `{primitive}` is outside what grasp models: {reason}"
             ),
             ExecFault::Effect { call, fault } => match fault {
-                EffectFault::When(fault) => format!("`{call}`: {}", fault.message(step)),
+                EffectFault::When(fault) => format!("`{call}`: {}", fault.message()),
                 EffectFault::NotAnObject { name } => {
                     format!("`{call}`: `{name}` is not an object")
                 }
@@ -617,7 +617,7 @@ pub enum Deviation {
         /// The relation.
         fact: Relation,
         /// Why.
-        fault: ExecFault,
+        fault: EvalFault,
     },
     /// After an `open` or `close`, the object is in the other state.
     Left {
@@ -674,7 +674,7 @@ impl Deviation {
             Deviation::Unevaluable { fact, fault } => format!(
                 "after its code `{}` cannot be evaluated: {}",
                 fact.words(),
-                fault.message(0)
+                fault.message()
             ),
             Deviation::Left { object, closed } => {
                 format!("after its code `{object}` is {}", state(*closed))
@@ -714,4 +714,45 @@ impl Deviation {
 pub(crate) fn fact_words<S: AsRef<str>>(predicate: &str, objects: &[S]) -> String {
     let names: Vec<&str> = objects.iter().map(AsRef::as_ref).collect();
     format!("{predicate}({})", names.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A declared primitive's precondition, an effect's condition and a
+    /// step's relation that cannot be evaluated say why in the evaluator's
+    /// own words.
+    #[test]
+    fn what_cannot_be_evaluated_is_worded_with_the_evaluators_reason() {
+        let why = || EvalFault::NoHolds {
+            relation: "near".to_string(),
+        };
+        let reason = "relation `near` has no `holds:`, so it cannot be evaluated";
+        let call = ExecFault::CallEval {
+            call: "wipe(table)".to_string(),
+            fault: why(),
+        };
+        assert_eq!(
+            call.message(3),
+            format!("`wipe(table)` at step 3: {reason}")
+        );
+        let when = ExecFault::Effect {
+            call: "wipe(table)".to_string(),
+            fault: EffectFault::When(why()),
+        };
+        assert_eq!(when.message(3), format!("`wipe(table)`: {reason}"));
+        let step = Deviation::Unevaluable {
+            fact: Relation {
+                relation: "near".to_string(),
+                object: "red cube".to_string(),
+                reference: "blue box".to_string(),
+            },
+            fault: why(),
+        };
+        assert_eq!(
+            step.message(),
+            format!("after its code `near(red cube, blue box)` cannot be evaluated: {reason}")
+        );
+    }
 }

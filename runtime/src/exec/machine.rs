@@ -4,7 +4,7 @@
 //! file implements exactly that text, in the same order.
 
 use super::error::ExecError;
-use super::eval::{Evaluator, Scratch, Value};
+use super::eval::{truth, EvalError, Evaluator, Scratch, Value};
 use super::findings::{Bound, EffectFault, EvalFault, ExecFault, Outside};
 use super::state::{bodies, Body, World};
 use super::trace::{Event, Moved, Support};
@@ -274,14 +274,14 @@ impl<'a> Machine<'a> {
             .map(|p| p.name.clone())
             .zip(shown.iter().cloned())
             .collect();
-        let eval_err = |e: ExecError| {
+        let eval_err = |e: EvalError| {
             err(ExecFault::CallEval {
                 call: call.clone(),
-                fault: Box::new(e.fault),
+                fault: e.fault,
             })
         };
         for pre in &info.pre {
-            if !super::eval::eval_bool(program, &self.world, pre, &binds).map_err(eval_err)? {
+            if !truth(program, &self.world, pre, &binds, &mut self.scratch).map_err(eval_err)? {
                 return Err(err(ExecFault::DeclaredPrecondition {
                     call,
                     pre: effects::show(pre, &subst),
@@ -340,8 +340,9 @@ impl<'a> Machine<'a> {
             }
             let mut applies = true;
             for w in &c.when {
-                applies &= super::eval::eval_bool(program, before, w, binds)
-                    .map_err(|e| err(EffectFault::When(Box::new(e.fault))))?;
+                // Its own buffers: the clauses are this call's, not the program's.
+                applies &= truth(program, before, w, binds, &mut Scratch::default())
+                    .map_err(|e| err(EffectFault::When(e.fault)))?;
             }
             if !applies {
                 continue;

@@ -365,7 +365,7 @@ fn relation_deviation(
         object: program.object_name(o).to_string(),
         reference: program.object_name(rf).to_string(),
     };
-    match relation_holds(program, w, r, o, rf) {
+    match eval::relation_truth(program, w, r, o, rf) {
         Ok(true) => None,
         Ok(false) => Some(Deviation::NotInRelation(fact())),
         Err(e) => Some(Deviation::Unevaluable {
