@@ -93,12 +93,14 @@ pub enum Difference {
     },
 }
 
+/// An object's name in backquotes, or `none` for no object.
+fn named_or(o: &Option<String>, none: &str) -> String {
+    o.as_ref().map_or(none.to_string(), |o| format!("`{o}`"))
+}
+
 impl fmt::Display for Difference {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let held = |o: &Option<String>| {
-            o.as_ref()
-                .map_or("nothing".to_string(), |o| format!("`{o}`"))
-        };
+        let held = |o: &Option<String>| named_or(o, "nothing");
         let state = |closed: bool| if closed { "closed" } else { "open" };
         match self {
             Difference::Holding { sim, sym } => write!(
@@ -356,10 +358,7 @@ impl SimFault {
 
     /// Its words, as met at `step`.
     pub fn words(&self, step: u32) -> String {
-        let thing = |o: &Option<String>| {
-            o.as_ref()
-                .map_or("the table".to_string(), |o| format!("`{o}`"))
-        };
+        let thing = |o: &Option<String>| named_or(o, "the table");
         match self {
             SimFault::NoRobot => "the program's world declares no robot: `use std::tabletop` or `use std::longvil`, or declare one (`robot NAME { base: …, facing: …, … }`)".to_string(),
             SimFault::StartUnreachable { at } => {

@@ -559,9 +559,8 @@ impl Runner<'_> {
         let scene = &self.scene;
         let sim = scene.world();
         if let Some(why) = compare(scene.program, &|i| scene.tilt(i), &sim, sym, &scene.opts) {
-            self.diverged_at = Some(step);
-            let finding = Finding::new(step, span, SimFinding::Diverges { why });
-            self.scene.findings.push(finding);
+            // Recorded as every other finding that ends the comparison.
+            let _ = self.stop(step, span, SimFinding::Diverges { why });
         }
     }
 

@@ -866,7 +866,13 @@ impl<'p> Ctx<'p> {
             // The object giving the support: overlapping, at the support
             // height, and no earlier one also there.
             let mut earlier: Vec<B> = Vec::new();
-            for (o, overlap, fits, s) in &surfaces {
+            for Surface {
+                object: o,
+                overlap,
+                fits,
+                height: s,
+            } in &surfaces
+            {
                 let at = t::and([
                     overlap.clone(),
                     t::eq(s.clone(), support.clone()),
@@ -914,7 +920,7 @@ impl<'p> Ctx<'p> {
     /// What `h`, released at `ee`, may land on: each object it may overlap
     /// there, with whether it does, whether `h` fits inside it (a
     /// container), and the height of the surface it would rest on.
-    fn surfaces_under(&self, w: &World, ee: &[R; 3], h: usize) -> Vec<(usize, B, B, R)> {
+    fn surfaces_under(&self, w: &World, ee: &[R; 3], h: usize) -> Vec<Surface> {
         let mut surfaces = Vec::new();
         for o in 0..self.n() {
             if o == h {
@@ -943,8 +949,13 @@ impl<'p> Ctx<'p> {
             } else {
                 t::ff()
             };
-            let surface = t::ite_r(fits.clone(), self.floor(w, o), self.top(w, o));
-            surfaces.push((o, overlap, fits, surface));
+            let height = t::ite_r(fits.clone(), self.floor(w, o), self.top(w, o));
+            surfaces.push(Surface {
+                object: o,
+                overlap,
+                fits,
+                height,
+            });
         }
         surfaces
     }
@@ -1256,15 +1267,31 @@ impl<'p> Ctx<'p> {
 /// inside a container (where it may pile on anything already in it, a bin of
 /// vegetables, stackable or not), and the height it rests on (the highest
 /// surface it overlaps, the table's 0 when none).
-fn support_of(surfaces: &[(usize, B, B, R)]) -> (B, R) {
+fn support_of(surfaces: &[Surface]) -> (B, R) {
     let in_bin = t::or(
         surfaces
             .iter()
-            .map(|(_, overlap, fits, _)| t::and([overlap.clone(), fits.clone()])),
+            .map(|s| t::and([s.overlap.clone(), s.fits.clone()])),
     );
     let mut support = t::real(0.0);
-    for (_, overlap, _, s) in surfaces {
-        support = t::max(support, t::ite_r(overlap.clone(), s.clone(), t::real(0.0)));
+    for s in surfaces {
+        support = t::max(
+            support,
+            t::ite_r(s.overlap.clone(), s.height.clone(), t::real(0.0)),
+        );
     }
     (in_bin, support)
+}
+
+/// An object a released object may land on ([`Ctx::surfaces_under`]).
+struct Surface {
+    /// The object under it.
+    object: usize,
+    /// Whether the released object overlaps it there.
+    overlap: B,
+    /// Whether it fits inside it (a container).
+    fits: B,
+    /// The height of the surface it would rest on: the container's floor
+    /// when it fits, else the object's top.
+    height: R,
 }
