@@ -31,10 +31,11 @@
 //!   or in every case of the targets' freedom and of the if-then-elses
 //!   left in it, and no solver is asked. A case whose facts contradict
 //!   each other (a stacked height taken as at least one block that the
-//!   case's other facts make 0) has no model, and a comparison of
-//!   constant heights (`max` of 0.054 and 0 is at most 0.054) folds
-//!   whichever way each if-then-else goes. Of the 600 correct tasks of
-//!   `bench-suite generate --seed 1` to `--seed 4`, one is left to z3.
+//!   case's other facts make 0) has no model and is closed as soon as it
+//!   is taken, and a comparison of constant heights (`max` of 0.054 and 0
+//!   is at most 0.054) folds whichever way each if-then-else goes. None of
+//!   the 900 correct tasks of `bench-suite generate --seed 1` to `--seed 6`
+//!   is left to z3.
 //!   Otherwise the solver gets the simplified query, which has the same
 //!   models under the same assumptions.
 //!

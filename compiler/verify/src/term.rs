@@ -1209,7 +1209,10 @@ impl Facts {
             *budget -= 1;
             let mark = self.trail.len();
             self.assert(d);
-            let shown = self.false_in_every_case(&mut query.to_vec(), rest, budget);
+            // A case whose facts contradict each other is closed at once,
+            // before it is split any further.
+            let shown =
+                self.contradictory() || self.false_in_every_case(&mut query.to_vec(), rest, budget);
             self.undo(mark);
             shown
         })
@@ -1807,6 +1810,21 @@ mod tests {
         assert_eq!(facts.simplify(&q).constant(), None);
         assert_eq!(facts.simplify(&r).constant(), None);
         assert_eq!(facts.simplify(&p).constant(), Some(true));
+    }
+
+    #[test]
+    fn a_case_whose_facts_contradict_is_closed_before_it_is_split_further() {
+        let h = ite_r(bool_var("a"), real(0.054), real(0.0));
+        let low = le(h.clone(), real(0.0));
+        // Taken first: a height built on `h` is at least 0.054.
+        let mut facts = Facts::default();
+        facts.assert(&le(real(0.054), ite_r(low.clone(), real(0.0), h.clone())));
+        // The case `h ≤ 0` contradicts it (the height is then 0); the case
+        // `¬(h ≤ 0)` makes the query `h ≤ 0` false. Five more disjunctions
+        // follow: split under the first case, they would need 2⁵ cases.
+        let mut cases = vec![or([low.clone(), not(low.clone())])];
+        cases.extend((0..5).map(|i| or([bool_var(format!("p{i}")), bool_var(format!("q{i}"))])));
+        assert!(facts.false_in_every_case(&mut [low.clone()], &cases, &mut 4));
     }
 
     #[test]

@@ -284,5 +284,8 @@ pub(super) fn record(report: &mut PlanReport, queries: &[Query], outcomes: &[Out
 /// How many cases a query may be split into
 /// (`term::Facts::false_in_every_case`) before z3 is asked: the combined
 /// query of every property, or (`hold_by_cases`) each property the scene
-/// does not refute, each with its own budget.
-const CASE_BUDGET: usize = 64;
+/// does not refute, each with its own budget. The correct tasks of
+/// `bench-suite generate --seed 1` to `--seed 4` need at most 257 (all but
+/// two fewer than 25), and those 257 take less time than a process's
+/// first z3 context alone (about 7 ms).
+const CASE_BUDGET: usize = 512;
