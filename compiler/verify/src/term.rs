@@ -921,7 +921,7 @@ pub fn max(a: R, c: R) -> R {
 /// the formula and the assertions are unsatisfiable together exactly when
 /// the result and the assertions are. The facts keep their nodes alive, so
 /// the ids they are keyed by stay theirs.
-#[derive(Default, Clone)]
+#[derive(Default)]
 pub struct Facts {
     truths: FxMap<usize, (B, bool)>,
     /// Conjunctions known false, by their conjuncts: a conjunction whose
@@ -929,8 +929,8 @@ pub struct Facts {
     false_ands: Vec<(B, Vec<Bound>)>,
     /// The false conjunctions with a conjunct on each key, for the lookup.
     by_key: FxMap<usize, Vec<usize>>,
-    /// The bounds of the conjunctions looked up (by node), shared by the
-    /// copies of these facts: every case looks up the same conjunctions.
+    /// The bounds of the conjunctions looked up (by node): every case
+    /// looks up the same conjunctions.
     bounds: BoundCache,
     /// What [`Facts::assert`] changed, newest last, so that a case's facts
     /// are taken back when the case is done ([`Facts::undo`]).
@@ -938,7 +938,6 @@ pub struct Facts {
 }
 
 /// One change to [`Facts`], as it is taken back.
-#[derive(Clone)]
 enum Undo {
     /// The truth of this node was this before (or there was none).
     Truth(usize, Option<(B, bool)>),
@@ -949,7 +948,7 @@ enum Undo {
 }
 
 /// Conjunctions' bounds by node id (the node kept alive beside them).
-type BoundCache = std::rc::Rc<std::cell::RefCell<FxMap<usize, (B, std::rc::Rc<[Bound]>)>>>;
+type BoundCache = std::cell::RefCell<FxMap<usize, (B, std::rc::Rc<[Bound]>)>>;
 
 /// A conjunct as [`Facts`] compares them: `e + k < c` or `e + k ≤ c` for
 /// constants `k` and `c`, as `e` against `c − k` exactly (keyed by `e`, the
@@ -1158,13 +1157,18 @@ impl Facts {
     /// in every case). At most `budget` cases are tried; `false` means "not
     /// shown", never "satisfiable". `query` is left simplified under the
     /// facts themselves ([`Facts::simplify`]), which is what a solver is
-    /// then asked. The facts are as they were when it returns.
+    /// then asked (not when the facts contradict each other: no model has
+    /// them, and the query is false in every one). The facts are as they
+    /// were when it returns.
     pub fn false_in_every_case(
         &mut self,
         query: &mut [B],
         cases: &[B],
         budget: &mut usize,
     ) -> bool {
+        if self.contradictory() {
+            return true;
+        }
         for q in query.iter_mut() {
             *q = self.simplify(q);
         }
@@ -1194,8 +1198,11 @@ impl Facts {
             // may keep it (as simplified before), and each case taken
             // spends budget, so the split ends.
             None => match query.iter().find_map(ite_condition) {
-                Some(c) => (vec![self.simplify(&c), self.simplify(&not(c))], &[]),
-                None => return self.contradictory(),
+                Some(c) => {
+                    let c = self.simplify(&c);
+                    (vec![c.clone(), not(c)], &[])
+                }
+                None => return false,
             },
         };
         branches.iter().all(|d| {
@@ -1209,10 +1216,7 @@ impl Facts {
             *budget -= 1;
             let mark = self.trail.len();
             self.assert(d);
-            // A case whose facts contradict each other is closed at once,
-            // before it is split any further.
-            let shown =
-                self.contradictory() || self.false_in_every_case(&mut query.to_vec(), rest, budget);
+            let shown = self.false_in_every_case(&mut query.to_vec(), rest, budget);
             self.undo(mark);
             shown
         })
@@ -1221,9 +1225,10 @@ impl Facts {
     /// Whether the facts contradict each other: a comparison taken as true
     /// (or false) whose sides, simplified under the facts, compare the other
     /// way (a height taken as at least 0.054 that the other facts make 0).
-    /// Then no model has them all, and a query is false in every one. Only
-    /// asked of a case that decided nothing by itself (the facts are taken
-    /// in turn, so one taken early is not simplified by those after it).
+    /// Then no model has them all, and a query is false in every one. The
+    /// facts are taken in turn, so one taken early is not simplified by
+    /// those after it: asked each time a case is taken, before the case is
+    /// split any further.
     fn contradictory(&self) -> bool {
         let mut memo = Rewrite::default();
         self.truths.values().any(|(t, v)| {
