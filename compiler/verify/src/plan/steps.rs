@@ -41,10 +41,12 @@ impl Walk<'_, '_> {
             for (o, r, rf) in targets(self.ctx, step, declared) {
                 self.assume_free(k, step, &s, (o, &r, rf), report)?;
             }
-            if let Some(code) = self.code_by_step.get(&step.number).copied() {
-                self.check_code(k, step, code, &s, declared, report);
-            }
+            // The plan's own next state: what the code must reach, and
+            // where the next step starts.
             let ideal = self.ctx.ideal(&s, step);
+            if let Some(code) = self.code_by_step.get(&step.number).copied() {
+                self.check_code(k, step, code, &s, ideal.as_ref().ok(), report);
+            }
             if let Err(e) = &ideal {
                 report
                     .diagnostics
@@ -94,18 +96,20 @@ impl Walk<'_, '_> {
     }
 
     /// Plan–code consistency: the step's code, run from `s`, calls the
-    /// step's primitives and has the plan step's effect without a failure
-    /// (a query unless true as built).
+    /// step's primitives and has the plan step's effect (`ideal_next`, the
+    /// plan's state after the step, when it could be built) without a
+    /// failure (a query unless true as built).
     fn check_code(
         &mut self,
         k: usize,
         step: &PlanStep,
         code: &grasp_compiler::ir::CodeStep,
         s: &World,
-        declared: bool,
+        ideal_next: Option<&World>,
         report: &mut PlanReport,
     ) {
         let (ctx, p) = (self.ctx, self.p);
+        let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
         let wanted: &[&str] = match step.action.as_str() {
             "pick" => &["pick"],
             "place" => &["place"],
@@ -146,8 +150,7 @@ impl Walk<'_, '_> {
             self.static_diags.push(finding.diagnostic());
             return;
         }
-        let ideal_next = ctx.ideal(s, step).ok();
-        match effect_of(ctx, step, s, &run.world, ideal_next.as_ref()) {
+        match effect_of(ctx, step, s, &run.world, ideal_next) {
             Ok(effect) => {
                 let no_failure = t::not(t::or(run.failures.iter().map(|f| f.when.clone())));
                 let all = t::and([effect, no_failure]);
