@@ -6,12 +6,11 @@
 //! the dependencies' vtables). The dynamic loader applies them at every
 //! start, which copies about 50 pages of the binary into the process (a
 //! `grasp check TASK` process spends most of its time starting). Linked at
-//! a fixed address, the binary has almost nothing left to relocate: 60
-//! fewer page faults per process, and `vs_val.py`'s one process per task
-//! went from 0.70 to 0.61 of VAL's time (README, Performance). The cost is
-//! that the binary's own code and data are not at a random address; its
-//! libraries, heap and stack still are, and grasp's code is safe Rust but
-//! for the z3 bindings.
+//! a fixed address, the binary has almost nothing left to relocate: about
+//! 55 fewer page faults and 0.16 M fewer instructions per process (README,
+//! Performance). The cost is that the binary's own code and data are not
+//! at a random address; its libraries, heap and stack still are, and
+//! grasp's code is safe Rust but for the z3 bindings.
 //!
 //! Only the binary: the test binaries and the Python extension keep the
 //! platform's default.
