@@ -84,7 +84,7 @@ use queries::*;
 use report::*;
 pub(crate) use scene::SceneStates;
 use scene::*;
-use steps::targets;
+use steps::{is_declared, targets};
 use world::*;
 
 /// The verifier's findings for one program.

@@ -619,7 +619,7 @@ fn code_difference(failing: &CodeStep<'_, '_>, ev: &mut Evaluator<'_>) -> CodeDi
         code_world,
     } = *failing;
     let st = &ctx.p.plan[step];
-    let declared = !BUILTIN_ACTIONS.contains(&st.action.as_str());
+    let declared = is_declared(st);
     match st.action.as_str() {
         _ if declared => {
             let ideal = states.get(step + 1).unwrap_or(code_world);
@@ -812,7 +812,7 @@ pub(super) fn preconditions(
     }
     // What the relation a step puts an object in requires: for `place`, and
     // for every placement a declared action's effect makes.
-    let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
+    let declared = is_declared(step);
     for (o, r, rf) in targets(ctx, step, declared) {
         if let Some(info) = p.env.relation(&r) {
             let mut renv = BTreeMap::new();

@@ -25,7 +25,7 @@ impl Walk<'_, '_> {
             // A declared action whose effect is outside the fragment: this
             // step and the ones after it are not verified, and the help says
             // why.
-            let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
+            let declared = is_declared(step);
             if declared {
                 if let Err(outside) = effects::clauses(&p.env, &action.params, &action.effect) {
                     let finding = Unverified::EffectOutside {
@@ -109,7 +109,7 @@ impl Walk<'_, '_> {
         report: &mut PlanReport,
     ) {
         let (ctx, p) = (self.ctx, self.p);
-        let declared = !BUILTIN_ACTIONS.contains(&step.action.as_str());
+        let declared = is_declared(step);
         let wanted: &[&str] = match step.action.as_str() {
             "pick" => &["pick"],
             "place" => &["place"],
@@ -174,6 +174,12 @@ impl Walk<'_, '_> {
         }
         self.landings_by_step.push((k, run.landings));
     }
+}
+
+/// Whether the step's action is one the file (or a world) declares, not a
+/// built-in one (`pick`, `place`, `open`, `close`, `follow`).
+pub(super) fn is_declared(step: &PlanStep) -> bool {
+    !BUILTIN_ACTIONS.contains(&step.action.as_str())
 }
 
 /// The placements of `step` whose target is assumed free: object,
