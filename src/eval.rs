@@ -18,6 +18,7 @@ use std::process::ExitCode;
 const MAX_INPUT: u64 = 256 << 20;
 
 #[derive(clap::Subcommand, Debug)]
+#[command(defer = true)]
 pub enum EvalCommand {
     /// Score a predicted demonstration against a reference: action accuracy and state
     /// recall (Video2Demo).

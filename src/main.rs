@@ -66,6 +66,7 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
+#[command(defer = true)]
 enum Command {
     /// Check files: syntax, names, types, plan/code alignment.
     ///

@@ -54,8 +54,10 @@ pub(crate) enum ReportFormat {
     Json,
 }
 
-/// Where the model is and how to talk to it (shared by `repair` and
-/// `generate`).
+// Where the model is and how to talk to it (shared by `repair` and
+// `generate`). Not a doc comment: clap would make it the `about` of both
+// commands, since their arguments are built when the command is chosen
+// (`defer` on `Command`), after the variant's own doc comment.
 #[derive(clap::Args, Debug)]
 pub(crate) struct ModelArgs {
     /// Base URL of an OpenAI-compatible API, e.g. `http://127.0.0.1:8000/v1`

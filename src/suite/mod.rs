@@ -27,6 +27,7 @@ use grasp_suite::{
 };
 
 #[derive(Subcommand, Debug)]
+#[command(defer = true)]
 pub enum SuiteCommand {
     /// Write a LongVILBench-shaped suite: 3 levels × N tasks (block
     /// manipulation, tabletop cleanup, vegetable sorting in turn) in the
