@@ -6,11 +6,14 @@
 //! `$OUT_DIR/stdlib-N.tree` holds its tree (postcard; not its comments,
 //! which no pass reads of a stdlib module), or
 //! nothing when the parse has diagnostics: the front end then parses the
-//! text at run time and reports them, as it always did. `$OUT_DIR/
-//! stdlib_trees.rs` lists the files for `include_bytes!`.
+//! text at run time and reports them, as it always did; and
+//! `stdlib-N.skills` the tree of its skills alone (`stdlib::is_skill`, what
+//! `std::longvil` shares of `std::tabletop`), or nothing likewise.
+//! `$OUT_DIR/stdlib_trees.rs` lists the files for `include_bytes!`.
 
+use grasp_syntax::ast::File;
 use grasp_syntax::source::FileId;
-use grasp_syntax::stdlib::STDLIB;
+use grasp_syntax::stdlib::{is_skill, STDLIB};
 use std::error::Error;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -18,21 +21,37 @@ use std::path::PathBuf;
 fn main() -> Result<(), Box<dyn Error>> {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").ok_or("cargo sets OUT_DIR")?);
     let mut list = String::from(
-        "/// The stdlib's trees from the build script (`compiler/build.rs`), by file id.\n\
-         const STDLIB_TREES: &[&[u8]] = &[\n",
+        "/// The stdlib's trees from the build script (`compiler/build.rs`), by file id:\n\
+         /// each module's, and its skills' alone.\n\
+         const STDLIB_TREES: &[(&[u8], &[u8])] = &[\n",
     );
     for (i, (_, text)) in STDLIB.iter().enumerate() {
         let parsed = grasp_syntax::parse(FileId(u32::try_from(i)?), text);
-        let bytes = if parsed.diagnostics.is_empty() {
-            postcard::to_allocvec(&parsed.file)?
+        let (tree, skills) = if parsed.diagnostics.is_empty() {
+            let skills = File {
+                items: parsed
+                    .file
+                    .items
+                    .iter()
+                    .filter(|i| is_skill(i))
+                    .cloned()
+                    .collect(),
+            };
+            (
+                postcard::to_allocvec(&parsed.file)?,
+                postcard::to_allocvec(&skills)?,
+            )
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         let name = format!("stdlib-{i}.tree");
-        std::fs::write(out.join(&name), bytes)?;
+        let skills_name = format!("stdlib-{i}.skills");
+        std::fs::write(out.join(&name), tree)?;
+        std::fs::write(out.join(&skills_name), skills)?;
         writeln!(
             list,
-            "    include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}\")),"
+            "    (include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}\")), \
+             include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{skills_name}\"))),"
         )?;
     }
     list.push_str("];\n");

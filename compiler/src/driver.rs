@@ -9,7 +9,8 @@ use crate::resolve::findings::ResolveFinding;
 use crate::resolve::{EnvBuilder, Module, STDLIB};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::findings::SyntaxFinding;
-use crate::syntax::{self, ast::Item, Parsed};
+use crate::syntax::stdlib::is_skill;
+use crate::syntax::{self, ast, ast::Item, Parsed};
 use crate::types::findings::TypeFinding;
 use crate::types::{check_items, CheckOptions};
 use std::sync::OnceLock;
@@ -126,16 +127,10 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
         if !full && !skills {
             continue;
         }
-        let is_skill = |i: &Item| {
-            matches!(
-                i,
-                Item::Predicate(_) | Item::Action(_) | Item::Primitive(_) | Item::Axiom(_)
-            )
-        };
-        // The module's own copy of its tree: its formulas move into the
-        // environment.
-        let std_parsed = stdlib_parse(i);
         if full {
+            // The module's own copy of its tree: its formulas move into the
+            // environment.
+            let std_parsed = stdlib_parse(i);
             builder.diagnostics.extend(std_parsed.diagnostics);
             let skill_items: Vec<Item> = if skills {
                 std_parsed
@@ -153,8 +148,7 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
                 builder.add_owned_items(skill_items, Module::Longvil);
             }
         } else {
-            let skill_items = std_parsed.file.items.into_iter().filter(is_skill).collect();
-            builder.add_owned_items(skill_items, Module::Longvil);
+            builder.add_owned_items(stdlib_skills(i), Module::Longvil);
         }
     }
     if let Ok(mut c) = cache.lock() {
@@ -188,13 +182,31 @@ include!(concat!(env!("OUT_DIR"), "/stdlib_trees.rs"));
 /// from the items alone, and loading the comments cost a sixth of the
 /// stdlib's load.
 fn stdlib_tree(i: usize) -> Option<Parsed> {
-    let bytes = STDLIB_TREES.get(i).filter(|b| !b.is_empty())?;
+    let bytes = STDLIB_TREES.get(i).map(|t| t.0).filter(|b| !b.is_empty())?;
     let file = postcard::from_bytes(bytes).ok()?;
     Some(Parsed {
         file,
         comments: Vec::new(),
         diagnostics: Vec::new(),
     })
+}
+
+/// The skills of stdlib module `i` (`stdlib::is_skill`: what `std::longvil`
+/// shares of `std::tabletop`), the caller's own: the build script's tree of
+/// them alone, else those of [`stdlib_parse`]. Loading the skills alone
+/// leaves the module's kinds and relations, which a LongVIL file does not
+/// use, undecoded.
+fn stdlib_skills(i: usize) -> Vec<Item> {
+    let bytes = STDLIB_TREES.get(i).map(|t| t.1).filter(|b| !b.is_empty());
+    match bytes.and_then(|b| postcard::from_bytes::<ast::File>(b).ok()) {
+        Some(file) => file.items,
+        None => stdlib_parse(i)
+            .file
+            .items
+            .into_iter()
+            .filter(is_skill)
+            .collect(),
+    }
 }
 
 /// The parse of stdlib module `i` (its index in `STDLIB`, which is also
@@ -511,7 +523,21 @@ mod tests {
             assert_eq!(tree.file, fresh.file, "{path}");
             let encode = |p: &Parsed| postcard::to_allocvec(&p.file).unwrap();
             assert_eq!(encode(&tree), encode(&fresh), "{path}");
-            assert_eq!(STDLIB_TREES[i], encode(&fresh).as_slice(), "{path}");
+            assert_eq!(STDLIB_TREES[i].0, encode(&fresh).as_slice(), "{path}");
+            let skills: Vec<Item> = fresh
+                .file
+                .items
+                .iter()
+                .filter(|i| is_skill(i))
+                .cloned()
+                .collect();
+            assert_eq!(stdlib_skills(i), skills, "{path}: skills");
+            let skills = ast::File { items: skills };
+            assert_eq!(
+                STDLIB_TREES[i].1,
+                postcard::to_allocvec(&skills).unwrap().as_slice(),
+                "{path}: skills"
+            );
         }
     }
 

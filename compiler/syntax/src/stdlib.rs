@@ -20,3 +20,17 @@ pub const STDLIB: &[(&str, &str)] = &[
         include_str!("../../../stdlib/longvil.grasp"),
     ),
 ];
+
+/// Whether an item of `std::tabletop` is one of the skills that
+/// `std::longvil` shares without the rest of the module: a state predicate,
+/// a plan action, a primitive or an axiom (`std::longvil` is a world of its
+/// own kinds, relations and robot). The build script writes these items of
+/// each module as a tree of their own, so that a LongVIL file loads only
+/// them.
+pub fn is_skill(item: &crate::ast::Item) -> bool {
+    use crate::ast::Item;
+    matches!(
+        item,
+        Item::Predicate(_) | Item::Action(_) | Item::Primitive(_) | Item::Axiom(_)
+    )
+}
