@@ -131,6 +131,14 @@ const MARKERS: &[&str] = &["<begin_code>", "<end_code>", "<end_action>"];
 /// and odd spaces made plain (or removed); typographic quotes that open or
 /// close a string straightened.
 pub(crate) fn clean(src: &str) -> Cleaned {
+    // Every change below needs a `<` or a backtick (a marker or fence) or a
+    // character that is not ASCII (a typographic quote, an odd space): code
+    // without them, most of it, is its own cleaned text.
+    if src.bytes().all(|b| b.is_ascii() && b != b'<' && b != b'`') {
+        let mut out = Cleaned::with_capacity(0);
+        out.text = src.to_string();
+        return out;
+    }
     let mut out = Cleaned::with_capacity(src.len());
     let mut i = 0;
     // The open string's quote class: '\'' or '"'.
@@ -261,5 +269,20 @@ mod tests {
         let c = clean("f(\"it\u{2019}s\")");
         assert_eq!(c.text, "f(\"it\u{2019}s\")");
         assert!(c.quotes.is_empty());
+    }
+
+    /// Plain ASCII code (the fast path) comes back as it is, with nothing
+    /// to map; one marker or one odd space in it is still found.
+    #[test]
+    fn plain_code_is_its_own_cleaned_text() {
+        let src = "x = getpos('box', 'into') # a comment\nmoveto(x)\n";
+        let c = clean(src);
+        assert_eq!(c.text, src);
+        assert!(c.edits.is_empty() && c.markers.is_empty());
+        assert!(c.quotes.is_empty() && c.spaces.is_empty());
+        assert_eq!(c.original(4..10), 4..10);
+        assert_eq!(clean(&format!("{src}<end_code>")).markers.len(), 1);
+        assert_eq!(clean(&format!("{src}```")).markers.len(), 1);
+        assert_eq!(clean(&format!("{src}\u{a0}")).spaces.len(), 1);
     }
 }
