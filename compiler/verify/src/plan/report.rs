@@ -790,8 +790,9 @@ fn relations_of(
 
 /// The preconditions of a plan step in world `w`: the action's `pre:`, then
 /// the `requires:` of the relation a `place` establishes, each with its text
-/// (parameters replaced by the step's arguments). The error, if any, is the
-/// reason one could not be encoded.
+/// (parameters replaced by the step's arguments; left empty for one true as
+/// built, which no query asks and no finding names). The error, if any, is
+/// the reason one could not be encoded.
 pub(super) fn preconditions(
     ctx: &Ctx<'_>,
     step: &PlanStep,
@@ -806,7 +807,7 @@ pub(super) fn preconditions(
     let (env, subst) = step_env(ctx, &action.params, &step.args);
     for pre in &action.pre {
         match ctx.enc_b(w, pre, &env, 0) {
-            Ok(b) => out.push((show(pre, &subst), b)),
+            Ok(b) => out.push((text_unless_true(pre, &subst, &b), b)),
             Err(e) => error = Some(e),
         }
     }
@@ -825,13 +826,23 @@ pub(super) fn preconditions(
             }
             for req in &info.requires {
                 match ctx.enc_b(w, req, &renv, 0) {
-                    Ok(b) => out.push((show(req, &rsub), b)),
+                    Ok(b) => out.push((text_unless_true(req, &rsub, &b), b)),
                     Err(e) => error = Some(e),
                 }
             }
         }
     }
     (out, error)
+}
+
+/// The text of precondition `pre` (encoded as `b`) with `subst`, or
+/// nothing when `b` is true as built.
+fn text_unless_true(pre: &Expr, subst: &BTreeMap<String, String>, b: &B) -> String {
+    if b.constant() == Some(true) {
+        String::new()
+    } else {
+        show(pre, subst)
+    }
 }
 
 /// The last step before `k` after which precondition `index` of step `k`
