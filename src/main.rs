@@ -584,7 +584,13 @@ fn check(
         },
     };
     let mut any_error = demo.as_ref().is_some_and(|d| d.has_errors());
-    for path in files {
+    for (i, path) in files.iter().enumerate() {
+        // The last file's terms and outputs are left to the process's exit
+        // (as a C compiler's driver leaves its trees): freeing them node by
+        // node is about 4 % of a process that checks one task. Earlier
+        // files' are freed, so a batch's memory stays that of one file.
+        let last = i + 1 == files.len();
+        let terms = last.then(grasp_verify::term::KeepAlive::new);
         let loaded = match input::load(&mut session, path, from.map(Into::into)) {
             Ok(l) => l,
             Err(e) => {
@@ -617,11 +623,15 @@ fn check(
         if format == OutputFormat::Human {
             print_verdict(path, &diags, out.as_ref());
         }
+        if last {
+            std::mem::forget((terms, out, diags));
+        }
     }
     if format == OutputFormat::Sarif {
         let log = sarif::log(&session.sources, &sarif_diags);
         outln!("{}", serde_json::to_string_pretty(&log).unwrap_or_default());
     }
+    std::mem::forget((session, demo, sarif_diags));
     exit_code(any_error, io_error)
 }
 
