@@ -99,19 +99,26 @@ pub enum RunRefusal {
     Verification(usize),
 }
 
-/// Environments built from the stdlib, by the set of modules used.
-type EnvCache = std::sync::Mutex<Vec<(Vec<Module>, EnvBuilder)>>;
+/// Environments built from the stdlib, by the set of modules used: `None`
+/// for a set met once, whose environment was handed out as built.
+type EnvCache = std::sync::Mutex<Vec<(Vec<Module>, Option<EnvBuilder>)>>;
 
-/// The environment of the stdlib modules a file uses, built once per set of
-/// modules and cloned for each compilation (the stdlib's file ids are the
-/// same in every session: it is always added first).
+/// The environment of the stdlib modules a file uses (the stdlib's file ids
+/// are the same in every session: it is always added first). The first file
+/// of a set of modules gets it as built; the second builds it again and
+/// keeps a copy, which every later file gets a clone of. A process that
+/// checks one file never copies it, and a batch builds it twice.
 fn stdlib_env(used: &[Module]) -> EnvBuilder {
     use std::sync::Mutex;
     static CACHE: OnceLock<EnvCache> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    let mut met = false;
     if let Ok(c) = cache.lock() {
         if let Some((_, b)) = c.iter().find(|(m, _)| m.as_slice() == used) {
-            return b.clone();
+            match b {
+                Some(b) => return b.clone(),
+                None => met = true,
+            }
         }
     }
     let mut builder = EnvBuilder::new();
@@ -152,7 +159,12 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
         }
     }
     if let Ok(mut c) = cache.lock() {
-        c.push((used.to_vec(), builder.clone()));
+        // Another thread may have met the set, or kept a copy, meanwhile.
+        match c.iter_mut().find(|(m, _)| m.as_slice() == used) {
+            None => c.push((used.to_vec(), None)),
+            Some((_, kept @ None)) if met => *kept = Some(builder.clone()),
+            Some(_) => {}
+        }
     }
     builder
 }
