@@ -360,21 +360,19 @@ fn shallow(command: &Command) -> bool {
     files.iter().chain(task).chain(demo).all(small) && main_stack_at_least(MAIN_STACK)
 }
 
-/// Whether the soft limit of the main thread's stack is at least `bytes`,
-/// as `/proc/self/limits` says (`false` where it cannot be read).
+/// Whether the soft limit of the main thread's stack is at least `bytes`
+/// (`getrlimit`; `false` where there is none to ask).
+#[cfg(unix)]
 fn main_stack_at_least(bytes: u64) -> bool {
-    std::fs::read_to_string("/proc/self/limits")
-        .is_ok_and(|limits| stack_limit_at_least(&limits, bytes))
+    // `None`: unlimited.
+    rustix::process::getrlimit(rustix::process::Resource::Stack)
+        .current
+        .is_none_or(|soft| soft >= bytes)
 }
 
-/// Whether the table of limits `limits` (as in `/proc/self/limits`) gives
-/// the stack a soft limit of at least `bytes`.
-fn stack_limit_at_least(limits: &str, bytes: u64) -> bool {
-    limits
-        .lines()
-        .find_map(|l| l.strip_prefix("Max stack size"))
-        .and_then(|rest| rest.split_whitespace().next())
-        .is_some_and(|soft| soft == "unlimited" || soft.parse::<u64>().is_ok_and(|b| b >= bytes))
+#[cfg(not(unix))]
+fn main_stack_at_least(_bytes: u64) -> bool {
+    false
 }
 
 /// Run the subcommand: one arm per command, each handing its arguments to
@@ -965,22 +963,26 @@ fn explain(code: &str) -> ExitCode {
 mod tests {
     use super::*;
 
+    /// `getrlimit` says what the kernel's own table of this process's
+    /// limits says, for the bound that matters and for two others.
+    #[cfg(target_os = "linux")]
     #[test]
-    fn the_stack_limit_is_read_from_the_soft_column() {
-        let table = |soft: &str| {
-            format!(
-                "Limit                     Soft Limit           Hard Limit           Units\n\
-                 Max cpu time              unlimited            unlimited            seconds\n\
-                 Max stack size            {soft:<20} unlimited            bytes\n"
-            )
-        };
-        assert!(stack_limit_at_least(&table("8388608"), MAIN_STACK));
-        assert!(stack_limit_at_least(&table("unlimited"), MAIN_STACK));
-        assert!(!stack_limit_at_least(&table("4194304"), MAIN_STACK));
-        assert!(!stack_limit_at_least(
-            "Max cpu time  unlimited  unlimited  seconds\n",
-            MAIN_STACK
-        ));
+    fn the_stack_limit_is_the_soft_limit_in_proc_self_limits() {
+        let limits = std::fs::read_to_string("/proc/self/limits").unwrap();
+        let soft = limits
+            .lines()
+            .find_map(|l| l.strip_prefix("Max stack size"))
+            .and_then(|rest| rest.split_whitespace().next())
+            .unwrap()
+            .to_string();
+        for bytes in [MAIN_STACK, 1, u64::MAX] {
+            let expected = soft == "unlimited" || soft.parse::<u64>().unwrap() >= bytes;
+            assert_eq!(
+                main_stack_at_least(bytes),
+                expected,
+                "{bytes} against {soft}"
+            );
+        }
     }
 
     #[test]
