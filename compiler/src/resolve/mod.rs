@@ -535,20 +535,19 @@ impl EnvBuilder {
             .values()
             .flat_map(|k| k.flags.iter().cloned())
             .collect();
-        let kinds: Vec<KindInfo> = self.env.kinds.values().cloned().collect();
-        for k in &kinds {
-            if let Some(p) = &k.parent {
-                if !self.env.kinds.contains_key(p) && p != "object" {
-                    let close = did_you_mean(p, self.env.kinds.keys().map(String::as_str));
-                    self.find(ResolveFinding::UnknownParent {
-                        span: k.span,
-                        kind: k.name.clone(),
-                        parent: p.clone(),
-                        close,
-                    });
-                }
-            }
-        }
+        let kinds = &self.env.kinds;
+        let unknown_parents: Vec<ResolveFinding> = kinds
+            .values()
+            .filter_map(|k| {
+                let p = k.parent.as_ref()?;
+                (!kinds.contains_key(p) && p != "object").then(|| ResolveFinding::UnknownParent {
+                    span: k.span,
+                    kind: k.name.clone(),
+                    parent: p.clone(),
+                    close: did_you_mean(p, kinds.keys().map(String::as_str)),
+                })
+            })
+            .collect();
         // Each kind has at most one parent: walk every chain once, marking
         // the kinds it passes; a walk that comes back to a kind of its own
         // walk found a cycle (linear in the number of kinds, however long
@@ -560,9 +559,9 @@ impl EnvBuilder {
         }
         let mut mark: BTreeMap<&str, Mark> = BTreeMap::new();
         let mut cyclic: BTreeSet<&str> = BTreeSet::new();
-        for k in &kinds {
+        for k in kinds.values() {
             let mut walk: Vec<&str> = Vec::new();
-            let mut cur = self.env.kinds.get(&k.name);
+            let mut cur = kinds.get(&k.name);
             while let Some(c) = cur {
                 match mark.get(c.name.as_str()) {
                     Some(Mark::Done) => break,
@@ -575,21 +574,21 @@ impl EnvBuilder {
                 }
                 mark.insert(c.name.as_str(), Mark::OnWalk);
                 walk.push(c.name.as_str());
-                cur = c.parent.as_deref().and_then(|p| self.env.kinds.get(p));
+                cur = c.parent.as_deref().and_then(|p| kinds.get(p));
             }
             for n in walk {
                 mark.insert(n, Mark::Done);
             }
         }
         let cycles: Vec<ResolveFinding> = kinds
-            .iter()
+            .values()
             .filter(|k| cyclic.contains(k.name.as_str()))
             .map(|k| ResolveFinding::KindCycle {
                 span: k.span,
                 kind: k.name.clone(),
             })
             .collect();
-        for finding in cycles {
+        for finding in unknown_parents.into_iter().chain(cycles) {
             self.find(finding);
         }
         (self.env, self.diagnostics)
