@@ -139,22 +139,9 @@ fn stdlib_env(used: &[Module]) -> EnvBuilder {
             // environment.
             let std_parsed = stdlib_parse(i);
             builder.diagnostics.extend(std_parsed.diagnostics);
-            let skill_items: Vec<Item> = if skills {
-                std_parsed
-                    .file
-                    .items
-                    .iter()
-                    .filter(|i| is_skill(i))
-                    .cloned()
-                    .collect()
-            } else {
-                Vec::new()
-            };
             builder.add_owned_items(std_parsed.file.items, *module);
-            if skills {
-                builder.add_owned_items(skill_items, Module::Longvil);
-            }
-        } else {
+        }
+        if skills {
             builder.add_owned_items(stdlib_skills(i), Module::Longvil);
         }
     }
